@@ -1,0 +1,272 @@
+//! Static-interval detection (Tedaldi et al. 2014, as in the imu_tk library).
+//!
+//! For every sample `i` the variance of each accelerometer axis is taken over a
+//! window of `w` samples centred on `i` (`w` = window length × rate, made odd), and
+//! the Euclidean norm of the three variances `ς(i)` is compared with a threshold
+//! `k · ς_noise`. Sample `i` is *still* when `ς(i) < k · ς_noise`.
+//!
+//! A **pose** is a maximal run of consecutive still samples whose own duration (first
+//! to last still sample) is at least the minimum still time (2 s by default, the
+//! paper's capture length). The pose mean averages exactly the samples of that run.
+//! Each still sample's window reaches half a window beyond it, so the IMU is in fact
+//! still for at least `min_still + window` seconds around a pose: with the defaults
+//! (1 s window, 2 s minimum) a hold of 3 s or more is needed.
+//!
+//! The noise level `ς_noise` is the variance norm over an initial static interval
+//! (30 s by default). When the recording does not start still — its initial interval
+//! is noisier than 10 × the quietest windows, or shorter than the recording allows —
+//! the level is instead the 10th percentile of the variance norms of non-overlapping
+//! windows over the whole recording (the quietest windows), and a notice says so.
+
+use serde::{Deserialize, Serialize};
+
+/// Detector settings.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DetectOptions {
+    /// Variance window length, seconds.
+    pub window_s: f64,
+    /// Minimum still run for a pose, seconds.
+    pub min_still_s: f64,
+    /// Length of the initial static interval used for the noise level, seconds.
+    pub init_static_s: f64,
+}
+
+impl Default for DetectOptions {
+    fn default() -> Self {
+        Self { window_s: 1.0, min_still_s: 2.0, init_static_s: 30.0 }
+    }
+}
+
+/// Where the noise level came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum NoiseSource {
+    /// The variance over the first `seconds` of the recording.
+    InitialInterval { seconds: f64 },
+    /// The quietest windows of the whole recording (10th percentile).
+    QuietestWindows { reason: String },
+}
+
+/// The noise level ς_noise: norm of the per-axis variances (input units²).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NoiseLevel {
+    pub value: f64,
+    pub source: NoiseSource,
+}
+
+/// One static interval.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Interval {
+    /// Index of the first sample.
+    pub start_index: usize,
+    /// Index of the last sample (inclusive).
+    pub end_index: usize,
+    /// Time of the first sample, s.
+    pub t_start: f64,
+    /// Time of the last sample, s.
+    pub t_end: f64,
+    /// Number of samples averaged.
+    pub samples: usize,
+    /// Mean reading (input units).
+    pub mean: [f64; 3],
+    /// Standard deviation of each axis (input units).
+    pub std: [f64; 3],
+}
+
+/// Window length in samples (odd, ≥ 3) for a duration at a rate.
+pub fn window_samples(window_s: f64, rate_hz: f64) -> usize {
+    let w = (window_s * rate_hz).round().max(3.0) as usize;
+    w | 1
+}
+
+/// ς(i) for every sample: the norm of the per-axis variances over the centred window of
+/// `w` samples; `f64::INFINITY` within half a window of either end.
+pub fn window_variance_norm(acc: &[[f64; 3]], w: usize) -> Vec<f64> {
+    let n = acc.len();
+    let mut out = vec![f64::INFINITY; n];
+    if w < 3 || n < w {
+        return out;
+    }
+    let h = w / 2;
+    // Sums of values shifted by the first sample keep the running sums small and exact enough.
+    let shift = acc[0];
+    let mut s = [0.0f64; 3];
+    let mut s2 = [0.0f64; 3];
+    let add = |s: &mut [f64; 3], s2: &mut [f64; 3], v: &[f64; 3], sign: f64| {
+        for a in 0..3 {
+            let d = v[a] - shift[a];
+            s[a] += sign * d;
+            s2[a] += sign * d * d;
+        }
+    };
+    for v in &acc[..w] {
+        add(&mut s, &mut s2, v, 1.0);
+    }
+    let wf = w as f64;
+    let mut i = h;
+    loop {
+        let mut q = 0.0;
+        for a in 0..3 {
+            let var = ((s2[a] - s[a] * s[a] / wf) / (wf - 1.0)).max(0.0);
+            q += var * var;
+        }
+        out[i] = q.sqrt();
+        if i + h + 1 >= n {
+            break;
+        }
+        add(&mut s, &mut s2, &acc[i + h + 1], 1.0);
+        add(&mut s, &mut s2, &acc[i - h], -1.0);
+        i += 1;
+        // Re-anchor now and then so that rounding in the running sums cannot accumulate.
+        if i % 65_536 == 0 {
+            s = [0.0; 3];
+            s2 = [0.0; 3];
+            for v in &acc[i - h..=i + h] {
+                add(&mut s, &mut s2, v, 1.0);
+            }
+        }
+    }
+    out
+}
+
+/// Mean and standard deviation (n − 1) of each axis over a slice of samples.
+pub fn mean_std(acc: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
+    let n = acc.len().max(1) as f64;
+    let mut mean = [0.0; 3];
+    for v in acc {
+        for a in 0..3 {
+            mean[a] += v[a];
+        }
+    }
+    mean.iter_mut().for_each(|m| *m /= n);
+    let mut var = [0.0; 3];
+    for v in acc {
+        for a in 0..3 {
+            var[a] += (v[a] - mean[a]).powi(2);
+        }
+    }
+    let denom = (n - 1.0).max(1.0);
+    (mean, var.map(|v| (v / denom).sqrt()))
+}
+
+/// Norm of the per-axis variances of a slice.
+fn variance_norm(acc: &[[f64; 3]]) -> f64 {
+    let (_, std) = mean_std(acc);
+    std.iter().map(|s| s.powi(4)).sum::<f64>().sqrt()
+}
+
+/// The noise level, from the initial interval when the recording starts still, else
+/// from the quietest windows (see the module docs).
+pub fn noise_level(acc: &[[f64; 3]], rate_hz: f64, options: &DetectOptions) -> NoiseLevel {
+    let w = window_samples(options.window_s, rate_hz);
+    let quiet = quietest_windows(acc, w);
+    let init_n = (options.init_static_s * rate_hz).round() as usize;
+    let reason = if init_n < w {
+        format!("the initial static interval ({:.1} s) is shorter than one window", options.init_static_s)
+    } else if init_n * 2 > acc.len() {
+        format!(
+            "the recording ({:.1} s) is too short for a {:.1} s initial static interval",
+            acc.len() as f64 / rate_hz,
+            options.init_static_s
+        )
+    } else {
+        let init = variance_norm(&acc[..init_n]);
+        if quiet > 0.0 && init > 10.0 * quiet {
+            format!(
+                "the recording does not start still (its first {:.1} s vary {:.0}× more than its quietest windows)",
+                options.init_static_s,
+                init / quiet
+            )
+        } else {
+            return NoiseLevel { value: init, source: NoiseSource::InitialInterval { seconds: options.init_static_s } };
+        }
+    };
+    NoiseLevel { value: quiet, source: NoiseSource::QuietestWindows { reason } }
+}
+
+/// 10th percentile of the variance norms of non-overlapping windows of `w` samples.
+fn quietest_windows(acc: &[[f64; 3]], w: usize) -> f64 {
+    let mut v: Vec<f64> = acc.chunks_exact(w.max(3)).map(variance_norm).filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return variance_norm(acc);
+    }
+    v.sort_by(f64::total_cmp);
+    v[(v.len() - 1) / 10]
+}
+
+/// The static intervals for a threshold on ς: maximal runs of still samples of at least
+/// `min_samples` samples, with their statistics.
+pub fn static_intervals(acc: &[[f64; 3]], times: &[f64], var_norm: &[f64], threshold: f64, min_samples: usize) -> Vec<Interval> {
+    let mut out = Vec::new();
+    let n = acc.len().min(var_norm.len()).min(times.len());
+    let mut i = 0;
+    while i < n {
+        if var_norm[i] >= threshold {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        while i < n && var_norm[i] < threshold {
+            i += 1;
+        }
+        let end = i - 1;
+        if end + 1 - start >= min_samples.max(2) {
+            let (mean, std) = mean_std(&acc[start..=end]);
+            out.push(Interval { start_index: start, end_index: end, t_start: times[start], t_end: times[end], samples: end + 1 - start, mean, std });
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn steps() -> (Vec<[f64; 3]>, Vec<f64>) {
+        // 3 s still, 1 s ramp, 3 s still at 100 Hz with a deterministic tiny dither.
+        let mut acc = Vec::new();
+        for i in 0..700 {
+            let d = if i % 2 == 0 { 1e-3 } else { -1e-3 };
+            let x = if i < 300 {
+                0.0
+            } else if i < 400 {
+                (i - 300) as f64 * 0.1
+            } else {
+                10.0
+            };
+            acc.push([x + d, d, 9.8 - d]);
+        }
+        let t = (0..700).map(|i| i as f64 / 100.0).collect();
+        (acc, t)
+    }
+
+    #[test]
+    fn sliding_variance_matches_direct_computation() {
+        let (acc, _) = steps();
+        let w = 101;
+        let v = window_variance_norm(&acc, w);
+        for i in [50usize, 200, 333, 420, 649] {
+            let direct = variance_norm(&acc[i - 50..=i + 50]);
+            assert!((v[i] - direct).abs() < 1e-9 * direct.max(1e-12), "i={i}: {} vs {direct}", v[i]);
+        }
+        assert!(v[10].is_infinite() && v[690].is_infinite());
+    }
+
+    #[test]
+    fn finds_the_two_still_spans_and_not_the_ramp() {
+        let (acc, t) = steps();
+        let v = window_variance_norm(&acc, 101);
+        let iv = static_intervals(&acc, &t, &v, 1e-4, 150);
+        assert_eq!(iv.len(), 2, "{iv:?}");
+        assert!((iv[0].mean[0]).abs() < 1e-3);
+        assert!((iv[1].mean[0] - 10.0).abs() < 1e-3);
+        assert!(iv[0].end_index < 300 && iv[1].start_index > 400);
+    }
+
+    #[test]
+    fn window_is_odd() {
+        assert_eq!(window_samples(1.0, 100.0), 101);
+        assert_eq!(window_samples(1.0, 102.4), 103);
+        assert_eq!(window_samples(0.0, 100.0), 3);
+    }
+}

@@ -1,0 +1,411 @@
+//! The multi-position fit: a Levenberg–Marquardt problem over static-pose means, with
+//! its analytic Jacobian, the parameter covariance and the observability checks.
+//!
+//! Cost (paper eq. 8, the default): `G(X) = Σ_k r_k²` with `r_k = ‖h(f̄_k, X)‖² − g²`
+//! (m⁴/s⁴). With [`Residual::Norm`] `r_k = ‖h(f̄_k, X)‖ − g` (m/s², the form of the
+//! imu_tk library). The solver is the `levenberg-marquardt` crate; the outcome is
+//! data ([`FitOutcome`] or [`FitError`]), never a panic.
+//!
+//! Uncertainty: `cov = σ² (JᵀJ)⁻¹` with `σ² = G/(N − 9)` at the solution, so a
+//! 1σ value per parameter and the correlation matrix.
+//!
+//! Sign: the cost depends only on norms, so the sign of each scale factor is not
+//! observable; LM keeps the signs of the initial guess.
+
+use std::cell::Cell;
+
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
+use nalgebra::{DMatrix, Dyn, OMatrix, OVector, SMatrix, SVector, U9, storage::Owned};
+use serde::{Deserialize, Serialize};
+
+use super::model::{N_PARAMS, PARAM_NAMES, Params, norm3};
+
+/// Which residual the cost sums.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Residual {
+    /// `‖h‖² − g²` (paper eq. 8).
+    #[default]
+    Squared,
+    /// `‖h‖ − g` (imu_tk).
+    Norm,
+}
+
+impl Residual {
+    /// The residual of one calibrated pose vector `f` against gravity magnitude `g`.
+    pub fn of(self, f: [f64; 3], g: f64) -> f64 {
+        match self {
+            Residual::Squared => f[0] * f[0] + f[1] * f[1] + f[2] * f[2] - g * g,
+            Residual::Norm => norm3(f) - g,
+        }
+    }
+}
+
+/// Minimum number of poses for the nine parameters.
+pub const MIN_POSES: usize = N_PARAMS;
+
+/// Options of one fit.
+#[derive(Clone, Copy, Default)]
+pub struct FitOptions<'a> {
+    /// Residual form of the cost.
+    pub residual: Residual,
+    /// Starting point; `None` derives one from the data ([`initial_guess`]).
+    pub initial_guess: Option<Params>,
+    /// Called once per LM iteration with (iteration, current cost G); return `false` to cancel.
+    pub progress: Option<&'a dyn Fn(usize, f64) -> bool>,
+}
+
+/// Why no calibration came out.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FitError {
+    #[error("{found} usable poses, but the nine parameters need at least {MIN_POSES}: capture more orientations")]
+    TooFewPoses { found: usize },
+    #[error("the {axis} axis barely changes between poses (spread {spread:.3e}): turn the IMU so that {axis} points up and down")]
+    NoSpread { axis: char, spread: f64 },
+    #[error("a pose mean is not a finite number (pose {index})")]
+    NonFinite { index: usize },
+    #[error("gravity magnitude must be a positive number of m/s², got {0}")]
+    BadGravity(f64),
+    #[error("the fit was cancelled")]
+    Cancelled,
+    #[error("the fit did not converge: {0}")]
+    Failed(String),
+}
+
+/// The result of a fit.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitOutcome {
+    /// Estimated parameters.
+    pub params: Params,
+    /// 1σ of each parameter, order of X (NaN when not computable).
+    pub sigma: [f64; N_PARAMS],
+    /// Correlation matrix of the estimates, order of X.
+    pub correlation: [[f64; N_PARAMS]; N_PARAMS],
+    /// The cost G = Σ r² at the solution (m⁴/s⁴ for `squared`, m²/s⁴ for `norm`).
+    pub cost: f64,
+    /// Residual variance G / (N − 9).
+    pub residual_variance: f64,
+    /// LM iterations (Jacobian evaluations).
+    pub iterations: usize,
+    /// Residual evaluations.
+    pub evaluations: usize,
+    /// The solver's termination reason in words.
+    pub termination: String,
+    /// Condition number of the column-normalised JᵀJ.
+    pub condition: f64,
+    /// Per pose: ‖h(f̄_k)‖ − g in m/s² at the solution.
+    pub norm_errors_mps2: Vec<f64>,
+    /// Observability and quality warnings in plain words.
+    pub warnings: Vec<String>,
+}
+
+impl FitOutcome {
+    /// RMS of ‖h(f̄_k)‖ − g over the poses, m/s².
+    pub fn rms_mps2(&self) -> f64 {
+        rms(&self.norm_errors_mps2)
+    }
+}
+
+/// Root mean square of a slice (0 for an empty one).
+pub fn rms(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
+}
+
+/// ‖h(f̄_k, X)‖ − g for every pose mean, m/s².
+pub fn norm_errors(params: &Params, means: &[[f64; 3]], g: f64) -> Vec<f64> {
+    means.iter().map(|m| norm3(params.apply(*m)) - g).collect()
+}
+
+/// A starting point from the data: per axis, scale = spread of the pose means / 2g and
+/// bias = midpoint of the spread; no misalignment. Works for m/s², g and raw counts alike.
+pub fn initial_guess(means: &[[f64; 3]], g: f64) -> Result<Params, FitError> {
+    let mut x = [0.0; N_PARAMS];
+    for axis in 0..3 {
+        let (lo, hi) = means.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), m| (lo.min(m[axis]), hi.max(m[axis])));
+        let spread = hi - lo;
+        let scale_of_values = lo.abs().max(hi.abs()).max(f64::MIN_POSITIVE);
+        if !(spread > 1e-6 * scale_of_values) {
+            return Err(FitError::NoSpread { axis: ['x', 'y', 'z'][axis], spread });
+        }
+        x[axis] = spread / (2.0 * g);
+        x[6 + axis] = 0.5 * (hi + lo);
+    }
+    Ok(Params::from_array(x))
+}
+
+struct PoseProblem<'a> {
+    means: &'a [[f64; 3]],
+    g: f64,
+    residual: Residual,
+    x: SVector<f64, N_PARAMS>,
+    jacobian_calls: Cell<usize>,
+    residual_calls: Cell<usize>,
+    cancelled: Cell<bool>,
+    progress: Option<&'a dyn Fn(usize, f64) -> bool>,
+}
+
+impl PoseProblem<'_> {
+    fn params(&self) -> Params {
+        let mut a = [0.0; N_PARAMS];
+        a.copy_from_slice(self.x.as_slice());
+        Params::from_array(a)
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, U9> for PoseProblem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, U9>;
+    type ParameterStorage = Owned<f64, U9>;
+
+    fn set_params(&mut self, x: &SVector<f64, N_PARAMS>) {
+        self.x.copy_from(x);
+    }
+
+    fn params(&self) -> SVector<f64, N_PARAMS> {
+        self.x
+    }
+
+    fn residuals(&self) -> Option<OVector<f64, Dyn>> {
+        self.residual_calls.set(self.residual_calls.get() + 1);
+        let p = self.params();
+        Some(OVector::<f64, Dyn>::from_iterator(self.means.len(), self.means.iter().map(|m| self.residual.of(p.apply(*m), self.g))))
+    }
+
+    fn jacobian(&self) -> Option<OMatrix<f64, Dyn, U9>> {
+        let n = self.jacobian_calls.get() + 1;
+        self.jacobian_calls.set(n);
+        let p = self.params();
+        let mut j = OMatrix::<f64, Dyn, U9>::zeros(self.means.len());
+        let mut cost = 0.0;
+        for (k, m) in self.means.iter().enumerate() {
+            let (f, d) = p.apply_with_jacobian(*m);
+            let r = self.residual.of(f, self.g);
+            cost += r * r;
+            // d r / dX_j = 2 f·df (squared) or f·df / ‖f‖ (norm).
+            let factor = match self.residual {
+                Residual::Squared => 2.0,
+                Residual::Norm => 1.0 / norm3(f),
+            };
+            for (col, dcol) in d.iter().enumerate() {
+                j[(k, col)] = factor * (f[0] * dcol[0] + f[1] * dcol[1] + f[2] * dcol[2]);
+            }
+        }
+        if let Some(progress) = self.progress
+            && !progress(n, cost)
+        {
+            self.cancelled.set(true);
+            return None;
+        }
+        Some(j)
+    }
+}
+
+/// Fit the nine parameters to static-pose means (input units) for gravity `g` (m/s²).
+pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcome, FitError> {
+    if !(g.is_finite() && g > 0.0) {
+        return Err(FitError::BadGravity(g));
+    }
+    if let Some(index) = means.iter().position(|m| m.iter().any(|v| !v.is_finite())) {
+        return Err(FitError::NonFinite { index });
+    }
+    if means.len() < MIN_POSES {
+        return Err(FitError::TooFewPoses { found: means.len() });
+    }
+    let start = match options.initial_guess {
+        Some(p) => p,
+        None => initial_guess(means, g)?,
+    };
+    let problem = PoseProblem {
+        means,
+        g,
+        residual: options.residual,
+        x: SVector::from(start.to_array()),
+        jacobian_calls: Cell::new(0),
+        residual_calls: Cell::new(0),
+        cancelled: Cell::new(false),
+        progress: options.progress,
+    };
+    let (problem, report) = LevenbergMarquardt::new().with_patience(200).minimize(problem);
+    if problem.cancelled.get() {
+        return Err(FitError::Cancelled);
+    }
+    let termination = describe_termination(&report.termination);
+    if !report.termination.was_successful() {
+        return Err(FitError::Failed(termination));
+    }
+    let params = problem.params();
+    if params.to_array().iter().any(|v| !v.is_finite()) || params.correction_matrix().is_none() {
+        return Err(FitError::Failed("the solution is not finite".into()));
+    }
+    let residuals: Vec<f64> = means.iter().map(|m| options.residual.of(params.apply(*m), g)).collect();
+    let cost: f64 = residuals.iter().map(|r| r * r).sum();
+    let dof = means.len() - N_PARAMS;
+    let residual_variance = if dof > 0 { cost / dof as f64 } else { f64::NAN };
+
+    let jac = problem.jacobian().map(|j| DMatrix::from_fn(j.nrows(), N_PARAMS, |r, c| j[(r, c)]));
+    let (sigma, correlation, condition) = match jac {
+        Some(j) => uncertainty(&j, residual_variance),
+        None => ([f64::NAN; N_PARAMS], [[f64::NAN; N_PARAMS]; N_PARAMS], f64::INFINITY),
+    };
+    let norm_errors_mps2 = norm_errors(&params, means, g);
+    let mut outcome = FitOutcome {
+        params,
+        sigma,
+        correlation,
+        cost,
+        residual_variance,
+        iterations: problem.jacobian_calls.get(),
+        evaluations: report.number_of_evaluations,
+        termination,
+        condition,
+        norm_errors_mps2,
+        warnings: Vec::new(),
+    };
+    outcome.warnings = observability_warnings(&outcome, means, g);
+    Ok(outcome)
+}
+
+fn describe_termination(t: &TerminationReason) -> String {
+    match t {
+        TerminationReason::Converged { ftol, xtol } => match (ftol, xtol) {
+            (true, true) => "converged (cost and parameters stopped changing)".into(),
+            (true, false) => "converged (cost stopped changing)".into(),
+            _ => "converged (parameters stopped changing)".into(),
+        },
+        TerminationReason::ResidualsZero => "converged (residuals are zero)".into(),
+        TerminationReason::Orthogonal => "converged (gradient vanished)".into(),
+        TerminationReason::LostPatience => "stopped: too many evaluations".into(),
+        TerminationReason::Numerical(what) => format!("numerical failure ({what})"),
+        TerminationReason::User(what) => format!("stopped ({what})"),
+        TerminationReason::NoImprovementPossible(what) => format!("no improvement possible ({what})"),
+        other => format!("{other:?}"),
+    }
+}
+
+/// σ, correlation and condition number from the Jacobian at the solution.
+fn uncertainty(j: &DMatrix<f64>, residual_variance: f64) -> ([f64; N_PARAMS], [[f64; N_PARAMS]; N_PARAMS], f64) {
+    let jtj: SMatrix<f64, N_PARAMS, N_PARAMS> = SMatrix::from_fn(|r, c| j.column(r).dot(&j.column(c)));
+    let d: SVector<f64, N_PARAMS> = SVector::from_fn(|i, _| jtj[(i, i)].sqrt());
+    let mut sigma = [f64::NAN; N_PARAMS];
+    let mut corr = [[f64::NAN; N_PARAMS]; N_PARAMS];
+    if d.iter().any(|v| !(*v > 0.0)) {
+        return (sigma, corr, f64::INFINITY);
+    }
+    // Column-normalised normal matrix: well scaled whatever the units of each parameter.
+    let normalised = SMatrix::<f64, N_PARAMS, N_PARAMS>::from_fn(|r, c| jtj[(r, c)] / (d[r] * d[c]));
+    let sv = normalised.singular_values();
+    let (smax, smin) = (sv.max(), sv.min());
+    let condition = if smin > 0.0 { smax / smin } else { f64::INFINITY };
+    let Some(inv_n) = normalised.try_inverse() else {
+        return (sigma, corr, condition);
+    };
+    let cov = SMatrix::<f64, N_PARAMS, N_PARAMS>::from_fn(|r, c| inv_n[(r, c)] / (d[r] * d[c]) * residual_variance);
+    for i in 0..N_PARAMS {
+        sigma[i] = cov[(i, i)].max(0.0).sqrt();
+    }
+    for r in 0..N_PARAMS {
+        for c in 0..N_PARAMS {
+            corr[r][c] = cov[(r, c)] / (sigma[r] * sigma[c]);
+        }
+    }
+    (sigma, corr, condition)
+}
+
+/// Relative 1σ above which a scale factor counts as poorly determined.
+pub const SCALE_REL_SIGMA_LIMIT: f64 = 2e-3;
+/// 1σ (rad) above which a misalignment counts as poorly determined (≈ 0.1°).
+pub const MISALIGNMENT_SIGMA_LIMIT_RAD: f64 = 1.75e-3;
+/// 1σ, as a fraction of g in input units (|s|·g), above which a bias counts as poorly determined (≈ 2 mg).
+pub const BIAS_REL_SIGMA_LIMIT: f64 = 2e-3;
+/// |correlation| above which two estimates are reported as hard to tell apart.
+pub const CORRELATION_LIMIT: f64 = 0.98;
+/// Condition number of the normalised JᵀJ above which the problem is reported as ill-conditioned.
+pub const CONDITION_LIMIT: f64 = 1e6;
+
+/// Whether each parameter's σ is below its limit (`true` = well determined), order of X.
+pub fn well_determined(outcome: &FitOutcome, g: f64) -> [bool; N_PARAMS] {
+    let p = outcome.params.to_array();
+    std::array::from_fn(|i| {
+        let s = outcome.sigma[i];
+        s.is_finite()
+            && match i {
+                0..=2 => s < SCALE_REL_SIGMA_LIMIT * p[i].abs(),
+                3..=5 => s < MISALIGNMENT_SIGMA_LIMIT_RAD,
+                _ => s < BIAS_REL_SIGMA_LIMIT * p[i - 6].abs() * g,
+            }
+    })
+}
+
+/// Plain-word warnings about parameters the poses do not pin down, judged from σ, from
+/// the correlations and from the pose geometry.
+fn observability_warnings(outcome: &FitOutcome, means: &[[f64; 3]], g: f64) -> Vec<String> {
+    let mut w = Vec::new();
+    let n = means.len();
+    if n - N_PARAMS < 6 {
+        w.push(format!("only {n} poses for 9 parameters ({} degrees of freedom): the uncertainties themselves are uncertain; 30 poses are recommended", n - N_PARAMS));
+    }
+    if outcome.condition > CONDITION_LIMIT {
+        w.push(format!("the fit is ill-conditioned (condition number {:.1e}): the poses do not separate all nine parameters", outcome.condition));
+    }
+    // Pose directions after calibration, unit vectors in the sensor frame.
+    let dirs: Vec<[f64; 3]> = means
+        .iter()
+        .map(|m| {
+            let f = outcome.params.apply(*m);
+            let n = norm3(f).max(f64::MIN_POSITIVE);
+            [f[0] / n, f[1] / n, f[2] / n]
+        })
+        .collect();
+    let axis = ['x', 'y', 'z'];
+    let mut geometry_named = [false; N_PARAMS];
+    for i in 0..3 {
+        let up = dirs.iter().any(|d| d[i] > 0.5);
+        let down = dirs.iter().any(|d| d[i] < -0.5);
+        if !(up && down) {
+            let missing = if up { "down" } else { "up" };
+            w.push(format!(
+                "s{a} and b{a} poorly separated: no pose has {a} pointing {missing} (within 60°), so scale and bias of {a} trade off",
+                a = axis[i]
+            ));
+            geometry_named[i] = true;
+            geometry_named[6 + i] = true;
+        }
+    }
+    // a_yz couples x with y, a_zy couples x with z, a_zx couples y with z.
+    for (idx, (a, b)) in [(3usize, (0usize, 1usize)), (4, (0, 2)), (5, (1, 2))] {
+        let load = dirs.iter().map(|d| (d[a] * d[b]).abs()).fold(0.0, f64::max);
+        if load < 0.15 {
+            w.push(format!(
+                "{} poorly determined: no pose loads {} and {} together (every pose sits near a single axis); add poses tilted about 45° between them",
+                PARAM_NAMES[idx], axis[a], axis[b]
+            ));
+            geometry_named[idx] = true;
+        }
+    }
+    let ok = well_determined(outcome, g);
+    let p = outcome.params.to_array();
+    for i in 0..N_PARAMS {
+        if ok[i] || geometry_named[i] {
+            continue;
+        }
+        let s = outcome.sigma[i];
+        let what = match i {
+            0..=2 => format!("1σ = {:.2} % of the scale", 100.0 * s / p[i].abs()),
+            3..=5 => format!("1σ = {:.3}°", s.to_degrees()),
+            _ => format!("1σ = {:.1} mg", 1000.0 * s / (p[i - 6].abs() * g)),
+        };
+        w.push(format!("{} poorly determined: {what}; more poses in varied orientations would pin it down", PARAM_NAMES[i]));
+    }
+    for r in 0..N_PARAMS {
+        for c in (r + 1)..N_PARAMS {
+            let rho = outcome.correlation[r][c];
+            if rho.abs() > CORRELATION_LIMIT {
+                w.push(format!("{} and {} are strongly correlated (ρ = {rho:+.3}): the poses hardly tell them apart", PARAM_NAMES[r], PARAM_NAMES[c]));
+            }
+        }
+    }
+    w
+}

@@ -1,0 +1,10 @@
+//! Pure numerics: no egui, no threads, no I/O.
+
+pub mod detect;
+pub mod fit;
+pub mod gravity;
+pub mod model;
+pub mod pipeline;
+pub mod plan;
+pub mod recording;
+pub mod simulate;

@@ -1,0 +1,193 @@
+//! From a recording to a calibration: detect static intervals for a sweep of
+//! threshold multiples k, fit each pose set, and keep the best one.
+//!
+//! The kept k has the lowest residual variance G/(N − 9) among the fits that
+//! succeeded, whose scales and biases are well determined
+//! ([`fit::well_determined`]), and whose poses still cover every half-axis
+//! (±x, ±y, ±z within 60°) that the union of all successful pose sets covers — a
+//! strict threshold can drop every pose of a noisier direction and still score
+//! well per pose. When no fit meets all three, the best successful one is kept
+//! and a warning says why.
+
+use serde::{Deserialize, Serialize};
+
+use super::detect::{self, DetectOptions, Interval, NoiseLevel};
+use super::fit::{self, FitError, FitOptions, FitOutcome, Residual};
+use super::model::{N_PARAMS, Params};
+use super::recording::{Recording, Units};
+
+/// Settings of a recording calibration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CalibrateOptions {
+    pub detect: DetectOptions,
+    /// Threshold multiples to sweep.
+    pub k_values: Vec<f64>,
+    pub residual: Residual,
+    pub initial_guess: Option<Params>,
+}
+
+impl Default for CalibrateOptions {
+    fn default() -> Self {
+        Self { detect: DetectOptions::default(), k_values: (2..=10).map(f64::from).collect(), residual: Residual::Squared, initial_guess: None }
+    }
+}
+
+/// One k of the sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SweepEntry {
+    pub k: f64,
+    /// Threshold on the variance norm, input units².
+    pub threshold: f64,
+    pub poses: usize,
+    /// Residual variance G/(N − 9) when the fit succeeded.
+    pub residual_variance: Option<f64>,
+    /// Scales and biases all well determined.
+    pub well_determined: bool,
+    /// Poses cover every half-axis the union of pose sets covers.
+    pub directions_complete: bool,
+    /// Why the fit failed, when it did.
+    pub error: Option<String>,
+}
+
+/// A calibration of a recording.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordingCalibration {
+    pub noise: NoiseLevel,
+    pub k: f64,
+    pub intervals: Vec<Interval>,
+    pub fit: FitOutcome,
+    pub sweep: Vec<SweepEntry>,
+    /// RMS of ‖f‖ − g before calibration, m/s² (see [`baseline_params`]).
+    pub rms_before_mps2: f64,
+    /// Per pose ‖f‖ − g before calibration, m/s².
+    pub norm_errors_before_mps2: Vec<f64>,
+    /// Notices about how the result was reached.
+    pub notices: Vec<String>,
+}
+
+/// Why a recording gave no calibration.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrateError {
+    #[error("the recording has only {0} samples")]
+    TooShort(usize),
+    #[error("no threshold gave a usable calibration; with the most poses ({poses} at k = {k}): {error}")]
+    NoFit { k: f64, poses: usize, error: FitError },
+}
+
+/// "Before calibration" means the identity for readings in m/s², and for raw counts
+/// the data-derived per-axis scale and offset (the initial guess), since counts have
+/// no physical magnitude of their own.
+pub fn baseline_params(units: Units, means: &[[f64; 3]], g: f64) -> Params {
+    match units {
+        Units::Raw => fit::initial_guess(means, g).unwrap_or_default(),
+        _ => Params::default(),
+    }
+}
+
+/// Which of the six half-axes (+x, −x, +y, −y, +z, −z) some calibrated pose points within 60° of.
+pub fn half_axes_covered(params: &Params, means: &[[f64; 3]]) -> [bool; 6] {
+    let mut c = [false; 6];
+    for m in means {
+        let f = super::plan::normalize(params.apply(*m));
+        for a in 0..3 {
+            c[2 * a] |= f[a] > 0.5;
+            c[2 * a + 1] |= f[a] < -0.5;
+        }
+    }
+    c
+}
+
+/// Calibrate a recording for gravity `g` (m/s²). `progress` receives the fraction done.
+pub fn calibrate_recording(rec: &Recording, g: f64, options: &CalibrateOptions, progress: &dyn Fn(f32)) -> Result<RecordingCalibration, CalibrateError> {
+    let w = detect::window_samples(options.detect.window_s, rec.rate_hz);
+    if rec.len() < 2 * w {
+        return Err(CalibrateError::TooShort(rec.len()));
+    }
+    let noise = detect::noise_level(&rec.acc, rec.rate_hz, &options.detect);
+    let var = detect::window_variance_norm(&rec.acc, w);
+    let min_samples = (options.detect.min_still_s * rec.rate_hz).ceil() as usize;
+    progress(0.1);
+    struct Candidate {
+        k: f64,
+        intervals: Vec<Interval>,
+        fit: Result<FitOutcome, FitError>,
+        covered: [bool; 6],
+    }
+    let mut candidates = Vec::new();
+    let total = options.k_values.len().max(1);
+    for (i, &k) in options.k_values.iter().enumerate() {
+        let intervals = detect::static_intervals(&rec.acc, &rec.times, &var, k * noise.value, min_samples);
+        let means: Vec<[f64; 3]> = intervals.iter().map(|iv| iv.mean).collect();
+        let fit = fit::fit(&means, g, &FitOptions { residual: options.residual, initial_guess: options.initial_guess, progress: None });
+        let covered = fit.as_ref().map(|f| half_axes_covered(&f.params, &means)).unwrap_or([false; 6]);
+        candidates.push(Candidate { k, intervals, fit, covered });
+        progress(0.1 + 0.9 * (i + 1) as f32 / total as f32);
+    }
+    let mut union = [false; 6];
+    for c in candidates.iter().filter(|c| c.fit.is_ok()) {
+        for a in 0..6 {
+            union[a] |= c.covered[a];
+        }
+    }
+    let complete = |c: &Candidate| (0..6).all(|a| !union[a] || c.covered[a]);
+    let scales_biases_ok = |c: &Candidate| match &c.fit {
+        Ok(f) => {
+            let ok = fit::well_determined(f, g);
+            (0..3).chain(6..N_PARAMS).all(|i| ok[i])
+        }
+        Err(_) => false,
+    };
+    let sweep: Vec<SweepEntry> = candidates
+        .iter()
+        .map(|c| SweepEntry {
+            k: c.k,
+            threshold: c.k * noise.value,
+            poses: c.intervals.len(),
+            residual_variance: c.fit.as_ref().ok().map(|f| f.residual_variance),
+            well_determined: scales_biases_ok(c),
+            directions_complete: c.fit.is_ok() && complete(c),
+            error: c.fit.as_ref().err().map(|e| e.to_string()),
+        })
+        .collect();
+    let rv = |c: &Candidate| c.fit.as_ref().map(|f| f.residual_variance).unwrap_or(f64::INFINITY);
+    let best_by = |pred: &dyn Fn(&Candidate) -> bool| {
+        candidates.iter().enumerate().filter(|(_, c)| c.fit.is_ok() && pred(c)).min_by(|a, b| rv(a.1).total_cmp(&rv(b.1))).map(|(i, _)| i)
+    };
+    let mut notices = Vec::new();
+    let chosen = if let Some(i) = best_by(&|c| complete(c) && scales_biases_ok(c)) {
+        i
+    } else if let Some(i) = best_by(&complete) {
+        notices.push("no threshold gave well-determined scales and biases; kept the lowest residual variance among complete pose sets".into());
+        i
+    } else if let Some(i) = best_by(&|_| true) {
+        notices.push("every pose set misses a direction that another one has; kept the lowest residual variance".into());
+        i
+    } else {
+        let most = candidates.iter().max_by_key(|c| c.intervals.len());
+        return Err(match most {
+            Some(c) => CalibrateError::NoFit {
+                k: c.k,
+                poses: c.intervals.len(),
+                error: c.fit.clone().err().unwrap_or(FitError::TooFewPoses { found: c.intervals.len() }),
+            },
+            None => CalibrateError::NoFit { k: 0.0, poses: 0, error: FitError::TooFewPoses { found: 0 } },
+        });
+    };
+    let c = candidates.swap_remove(chosen);
+    let Ok(fit) = c.fit else {
+        return Err(CalibrateError::NoFit { k: c.k, poses: c.intervals.len(), error: FitError::Failed("lost the chosen fit".into()) });
+    };
+    let means: Vec<[f64; 3]> = c.intervals.iter().map(|iv| iv.mean).collect();
+    let base = baseline_params(rec.units(), &means, g);
+    let before = fit::norm_errors(&base, &means, g);
+    Ok(RecordingCalibration {
+        noise,
+        k: c.k,
+        rms_before_mps2: fit::rms(&before),
+        norm_errors_before_mps2: before,
+        intervals: c.intervals,
+        fit,
+        sweep,
+        notices,
+    })
+}

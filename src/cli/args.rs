@@ -1,0 +1,131 @@
+//! Arguments shared by several subcommands.
+
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+
+use crate::calib::gravity::Gravity;
+use crate::calib::model::{N_PARAMS, Params};
+use crate::calib::recording::Units;
+use crate::io::text::ReadOptions;
+
+/// Units on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum UnitsArg {
+    /// m/s²
+    Mps2,
+    /// multiples of 9.80665 m/s²
+    G,
+    /// raw sensor counts
+    Raw,
+}
+
+impl From<UnitsArg> for Units {
+    fn from(u: UnitsArg) -> Self {
+        match u {
+            UnitsArg::Mps2 => Units::Mps2,
+            UnitsArg::G => Units::G,
+            UnitsArg::Raw => Units::Raw,
+        }
+    }
+}
+
+/// How to read a recording.
+#[derive(Debug, Clone, Args)]
+pub struct ReadArgs {
+    /// The recording: CSV, TSV, semicolon- or whitespace-separated text.
+    pub file: PathBuf,
+    /// Units of the values (default: guessed from their magnitude).
+    #[arg(long, value_enum)]
+    pub units: Option<UnitsArg>,
+    /// Convert raw counts to m/s² with this many counts per g.
+    #[arg(long, value_name = "N")]
+    pub counts_per_g: Option<f64>,
+    /// 0-based time column (default: detected from the header).
+    #[arg(long, value_name = "N")]
+    pub time_col: Option<usize>,
+    /// 0-based x,y,z acceleration columns (default: detected from the header).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_cols)]
+    pub acc_cols: Option<Cols>,
+    /// Sample rate in Hz, when there is no time column or the timestamps go backwards.
+    #[arg(long, value_name = "HZ")]
+    pub rate: Option<f64>,
+    /// Skip and count bad lines instead of stopping at the first.
+    #[arg(long)]
+    pub skip_bad_lines: bool,
+}
+
+/// Three column indices.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cols(pub [usize; 3]);
+
+fn parse_cols(s: &str) -> Result<Cols, String> {
+    let v: Result<Vec<usize>, _> = s.split(',').map(|p| p.trim().parse::<usize>()).collect();
+    match v.as_deref() {
+        Ok([x, y, z]) => Ok(Cols([*x, *y, *z])),
+        _ => Err(format!("expected three 0-based column numbers like 1,2,3, got '{s}'")),
+    }
+}
+
+impl ReadArgs {
+    /// Reader options.
+    pub fn options(&self, default_units: Option<Units>) -> ReadOptions {
+        ReadOptions {
+            time_col: self.time_col,
+            acc_cols: self.acc_cols.map(|c| c.0),
+            rate_hz: self.rate,
+            units: self.units.map(Units::from).or(default_units),
+            counts_per_g: self.counts_per_g,
+            skip_bad_lines: self.skip_bad_lines,
+        }
+    }
+}
+
+/// Local gravity.
+#[derive(Debug, Clone, Args)]
+pub struct GravityArgs {
+    /// Local gravity magnitude, m/s² (default: standard gravity 9.80665).
+    #[arg(long, value_name = "M/S2", conflicts_with = "latitude")]
+    pub gravity: Option<f64>,
+    /// Latitude in degrees, for WGS84 normal gravity.
+    #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
+    pub latitude: Option<f64>,
+    /// Height above the ellipsoid in metres (with --latitude).
+    #[arg(long, value_name = "M", requires = "latitude", allow_hyphen_values = true)]
+    pub height: Option<f64>,
+}
+
+impl GravityArgs {
+    /// The gravity to use, or a message about a bad value.
+    pub fn gravity(&self) -> Result<Gravity, String> {
+        match (self.gravity, self.latitude) {
+            (Some(g), _) if g.is_finite() && (9.7..=9.9).contains(&g) => Ok(Gravity::given(g)),
+            (Some(g), _) => Err(format!("--gravity {g} m/s² is not a plausible local gravity (9.7 … 9.9)")),
+            (None, Some(lat)) if (-90.0..=90.0).contains(&lat) => {
+                let h = self.height.unwrap_or(0.0);
+                if !(-500.0..=10_000.0).contains(&h) {
+                    return Err(format!("--height {h} m is outside −500 … 10000 m"));
+                }
+                Ok(Gravity::wgs84(lat, h))
+            }
+            (None, Some(lat)) => Err(format!("--latitude {lat} is outside −90 … 90 degrees")),
+            (None, None) => Ok(Gravity::standard()),
+        }
+    }
+}
+
+/// Parse nine comma-separated values in the order of X.
+pub fn parse_params(s: &str) -> Result<Params, String> {
+    let v: Result<Vec<f64>, _> = s.split(',').map(|p| p.trim().parse::<f64>()).collect();
+    match v {
+        Ok(v) if v.len() == N_PARAMS && v.iter().all(|x| x.is_finite()) => {
+            let mut a = [0.0; N_PARAMS];
+            a.copy_from_slice(&v);
+            if a[0] == 0.0 || a[1] == 0.0 || a[2] == 0.0 {
+                return Err("scale factors (the first three values) must not be zero".into());
+            }
+            Ok(Params::from_array(a))
+        }
+        _ => Err(format!("expected 9 comma-separated numbers sx,sy,sz,a_yz,a_zy,a_zx,bx,by,bz, got '{s}'")),
+    }
+}

@@ -1,0 +1,191 @@
+//! `plumb calibrate`: recording → static poses → fit → table or result file.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+
+use super::args::{GravityArgs, ReadArgs, parse_params};
+use super::Failure;
+use crate::calib::detect::{DetectOptions, NoiseSource};
+use crate::calib::fit::Residual;
+use crate::calib::gravity::GravitySource;
+use crate::calib::model::{PARAM_NAMES, Params};
+use crate::calib::pipeline::{CalibrateOptions, calibrate_recording};
+use crate::calib::recording::Units;
+use crate::io::result_file::{Metadata, ResultFile};
+use crate::io::text::read_recording;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ResidualArg {
+    /// ‖h‖² − g² (the paper's eq. 8)
+    Squared,
+    /// ‖h‖ − g (imu_tk)
+    Norm,
+}
+
+#[derive(Debug, Args)]
+pub struct CalibrateArgs {
+    #[command(flatten)]
+    pub read: ReadArgs,
+    #[command(flatten)]
+    pub gravity: GravityArgs,
+    /// Residual of the cost.
+    #[arg(long, value_enum, default_value = "squared")]
+    pub residual: ResidualArg,
+    /// Nine comma-separated starting values sx,sy,sz,a_yz,a_zy,a_zx,bx,by,bz (default: from the data).
+    #[arg(long, value_name = "X", value_parser = parse_params, allow_hyphen_values = true)]
+    pub initial_guess: Option<Params>,
+    /// Length of the initial static interval for the noise level, s.
+    #[arg(long, value_name = "S", default_value_t = 30.0)]
+    pub init_static: f64,
+    /// Variance window, s.
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    pub window: f64,
+    /// Minimum still run for a pose, s.
+    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    pub min_still: f64,
+    /// Write the result file here.
+    #[arg(long, short, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Print the result file to stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Device name, for the result file.
+    #[arg(long, default_value = "")]
+    pub device: String,
+    /// Device serial number.
+    #[arg(long, default_value = "")]
+    pub serial: String,
+    /// Operator.
+    #[arg(long, default_value = "")]
+    pub operator: String,
+    /// Procedure label, e.g. hand or robot.
+    #[arg(long, default_value = "")]
+    pub procedure: String,
+    /// Free notes.
+    #[arg(long, default_value = "")]
+    pub notes: String,
+}
+
+pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
+    let gravity = a.gravity.gravity().map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))?;
+    for (name, v) in [("--init-static", a.init_static), ("--window", a.window), ("--min-still", a.min_still)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(Failure::bad_input(anyhow::anyhow!("{name} must be a number of seconds ≥ 0, got {v}")));
+        }
+    }
+    let rec = read_recording(&a.read.file, &a.read.options(None)).map_err(Failure::bad_input)?;
+    let mut notices = rec.notices.clone();
+    if gravity.source == GravitySource::Standard {
+        notices.push("no local gravity given: using standard gravity 9.80665 m/s² (give --gravity or --latitude for a better absolute scale)".into());
+    }
+    let detect = DetectOptions { window_s: a.window, min_still_s: a.min_still, init_static_s: a.init_static };
+    if let NoiseSource::QuietestWindows { reason } = &crate::calib::detect::noise_level(&rec.acc, rec.rate_hz, &detect).source {
+        notices.push(format!("noise level from the quietest windows: {reason}"));
+    }
+    let residual = match a.residual {
+        ResidualArg::Squared => Residual::Squared,
+        ResidualArg::Norm => Residual::Norm,
+    };
+    let options = CalibrateOptions { detect, residual, initial_guess: a.initial_guess, ..Default::default() };
+    let cal = calibrate_recording(&rec, gravity.value, &options, &|_| {}).map_err(Failure::no_calibration)?;
+    let metadata = Metadata {
+        device: a.device,
+        serial: a.serial,
+        operator: a.operator,
+        procedure: a.procedure,
+        notes: a.notes,
+        source: a.read.file.display().to_string(),
+        ..Default::default()
+    }
+    .stamped();
+    let file = ResultFile::from_recording(&cal, rec.rate_hz, detect, gravity, rec.units(), residual, metadata, notices);
+    if let Some(out) = &a.out {
+        file.write(out).map_err(|e| Failure::bad_input(anyhow::anyhow!("{}: cannot write the result file: {e}", out.display())))?;
+    }
+    if a.json {
+        println!("{}", file.to_json());
+    } else {
+        print!("{}", table(&file, rec.len(), rec.duration_s()));
+        if let Some(out) = &a.out {
+            println!("\nResult written to {}", out.display());
+        }
+    }
+    Ok(())
+}
+
+/// Unit label of parameter `i` for readings in `units`.
+pub fn param_unit(i: usize, units: Units) -> &'static str {
+    match (i, units) {
+        (0..=2, Units::Raw) => "counts per m/s²",
+        (0..=2, _) => "(m/s²)/(m/s²)",
+        (3..=5, _) => "rad",
+        (_, Units::Raw) => "counts",
+        _ => "m/s²",
+    }
+}
+
+/// The readable report.
+pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
+    let mut s = String::new();
+    let units = f.accelerometer.input_units;
+    let rate = f.detector.as_ref().map(|d| d.rate_hz).unwrap_or(0.0);
+    let _ = writeln!(s, "Recording   {} — {samples} samples at {rate:.2} Hz ({duration_s:.1} s), units {}", f.metadata.source, units.label());
+    let _ = writeln!(s, "Gravity     {}", f.gravity.describe());
+    if let Some(d) = &f.detector {
+        let src = match &d.noise_level.source {
+            NoiseSource::InitialInterval { seconds } => format!("first {seconds:.1} s"),
+            NoiseSource::QuietestWindows { .. } => "quietest windows".to_string(),
+        };
+        let _ = writeln!(s, "Noise       {:.4e} {}² (variance norm, {src})", d.noise_level.value, units.label());
+        let sweep: Vec<String> = d.sweep.iter().map(|e| format!("k={}:{}", e.k, e.poses)).collect();
+        let _ = writeln!(s, "Poses       {} static intervals at k = {} (poses per k: {})", f.poses.len(), d.k, sweep.join(" "));
+    }
+    let _ = writeln!(s, "Model       f = (K T)^-1 (f_m − b), cost Σ({})²", if f.fit.residual == Residual::Squared { "‖h‖² − g²" } else { "‖h‖ − g" });
+    let _ = writeln!(s);
+    let _ = writeln!(s, "{:<6} {:>18} {:>14}  unit", "param", "value", "1σ");
+    let p = f.accelerometer.params.to_array();
+    let sg = f.accelerometer.sigma.to_array();
+    for i in 0..PARAM_NAMES.len() {
+        let _ = writeln!(s, "{:<6} {:>18.9} {:>14.3e}  {}", PARAM_NAMES[i], p[i], sg[i], param_unit(i, units));
+    }
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "RMS of ‖f‖ − g  before {:.5} m/s² ({:.2} mg)   after {:.6} m/s² ({:.3} mg)",
+        f.fit.rms_before, f.fit.rms_before_mg, f.fit.rms_after, f.fit.rms_after_mg
+    );
+    let _ = writeln!(s, "Fit         {} iterations, {}; cost {:.6e}, residual variance {:.4e}", f.fit.iterations, f.fit.termination, f.fit.cost, f.fit.residual_variance);
+    let _ = writeln!(s);
+    let _ = writeln!(s, "{:>4} {:>10} {:>10} {:>7} {:>36} {:>30} {:>11}", "pose", "t_start s", "t_end s", "samples", "mean (x, y, z)", "std (x, y, z)", "‖f‖−g mg");
+    for (i, pose) in f.poses.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            "{:>4} {:>10.3} {:>10.3} {:>7} {:>12.5} {:>11.5} {:>11.5} {:>9.3e} {:>9.3e} {:>9.3e} {:>11.4}",
+            i + 1,
+            pose.t_start,
+            pose.t_end,
+            pose.samples,
+            pose.mean[0],
+            pose.mean[1],
+            pose.mean[2],
+            pose.std[0],
+            pose.std[1],
+            pose.std[2],
+            crate::io::result_file::mg(pose.residual, f.gravity.value)
+        );
+    }
+    for n in &f.notices {
+        let _ = writeln!(s, "notice: {n}");
+    }
+    if f.warnings.is_empty() {
+        let _ = writeln!(s, "\nNo observability warnings.");
+    } else {
+        let _ = writeln!(s, "\nWarnings:");
+        for w in &f.warnings {
+            let _ = writeln!(s, "  - {w}");
+        }
+    }
+    s
+}

@@ -1,0 +1,104 @@
+//! `plumb simulate`: a recording of a virtual IMU and its truth.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+
+use super::Failure;
+use super::args::{UnitsArg, parse_params};
+use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
+use crate::calib::model::Params;
+use crate::calib::recording::Recording;
+use crate::calib::simulate::{Script, SimConfig, random_truth, simulate_session, truth_in_counts};
+use crate::io::result_file::write_atomically;
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Where to write the recording (CSV: t,ax,ay,az).
+    #[arg(long, short, value_name = "FILE")]
+    pub out: PathBuf,
+    /// Where to write the true parameters (JSON, same keys as the result file).
+    #[arg(long, value_name = "FILE")]
+    pub truth: Option<PathBuf>,
+    /// RNG seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Number of orientations.
+    #[arg(long, default_value_t = 30)]
+    pub poses: usize,
+    /// Sample rate, Hz.
+    #[arg(long, default_value_t = 100.0)]
+    pub rate: f64,
+    /// Usable still time per pose, s.
+    #[arg(long, default_value_t = 2.0)]
+    pub pose_seconds: f64,
+    /// Still time on the table at the start, s.
+    #[arg(long, default_value_t = 30.0)]
+    pub initial_still: f64,
+    /// White-noise density, µg/√Hz.
+    #[arg(long, default_value_t = 150.0)]
+    pub noise: f64,
+    /// Gravity magnitude, m/s².
+    #[arg(long, default_value_t = STANDARD_GRAVITY_MPS2)]
+    pub gravity: f64,
+    /// Output units: m/s² (default) or raw counts.
+    #[arg(long, value_enum, default_value = "mps2")]
+    pub units: UnitsArg,
+    /// Counts per g for --units raw.
+    #[arg(long, value_name = "N", default_value_t = 16384.0)]
+    pub counts_per_g: f64,
+    /// Nine true parameters in m/s² form sx,…,bz (default: random from the seed).
+    #[arg(long, value_name = "X", value_parser = parse_params, allow_hyphen_values = true)]
+    pub params: Option<Params>,
+}
+
+pub fn run(a: SimulateArgs) -> Result<(), Failure> {
+    let bad = |m: String| Failure::bad_input(anyhow::anyhow!(m));
+    if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 100_000.0) {
+        return Err(bad(format!("--rate must be in (0, 100000] Hz, got {}", a.rate)));
+    }
+    if a.poses == 0 || a.poses > 10_000 {
+        return Err(bad(format!("--poses must be 1 … 10000, got {}", a.poses)));
+    }
+    for (n, v) in [("--pose-seconds", a.pose_seconds), ("--initial-still", a.initial_still), ("--noise", a.noise), ("--gravity", a.gravity)] {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(bad(format!("{n} must be a non-negative number, got {v}")));
+        }
+    }
+    let raw = matches!(a.units, UnitsArg::Raw);
+    if matches!(a.units, UnitsArg::G) {
+        return Err(bad("--units g is not offered for output: use mps2 or raw".into()));
+    }
+    let truth = a.params.unwrap_or_else(|| random_truth(a.seed));
+    let config = SimConfig { seed: a.seed, rate_hz: a.rate, noise_ug_per_rt_hz: a.noise, gravity_mps2: a.gravity, ..Default::default() };
+    let script = Script { poses: a.poses, pose_s: a.pose_seconds, initial_still_s: a.initial_still };
+    let rec = simulate_session(config, truth, script, raw.then_some(a.counts_per_g));
+    write_recording(&a.out, &rec, if raw { "raw counts" } else { "m/s^2" }).map_err(|e| bad(format!("{}: cannot write: {e}", a.out.display())))?;
+    let truth_out = if raw { truth_in_counts(&truth, a.counts_per_g) } else { truth };
+    if let Some(p) = &a.truth {
+        let json = serde_json::json!({
+            "format": "plumb.truth/1",
+            "accelerometer": { "params": truth_out, "input_units": if raw { "raw" } else { "mps2" } },
+            "gravity": a.gravity,
+            "seed": a.seed,
+            "noise_ug_per_rt_hz": a.noise,
+            "rate_hz": a.rate,
+        });
+        let text = serde_json::to_string_pretty(&json).unwrap_or_default();
+        write_atomically(p, text.as_bytes()).map_err(|e| bad(format!("{}: cannot write: {e}", p.display())))?;
+    }
+    println!("Wrote {} samples ({:.1} s, {} poses) to {}", rec.len(), rec.duration_s(), a.poses, a.out.display());
+    Ok(())
+}
+
+/// Write `t,ax,ay,az` CSV with a comment line naming the units.
+pub fn write_recording(path: &std::path::Path, rec: &Recording, units: &str) -> std::io::Result<()> {
+    let mut w = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(path)?);
+    writeln!(w, "# plumb simulate; acceleration in {units}; time in s")?;
+    writeln!(w, "t,ax,ay,az")?;
+    for (t, a) in rec.times.iter().zip(&rec.acc) {
+        writeln!(w, "{t:.5},{},{},{}", a[0], a[1], a[2])?;
+    }
+    w.flush()
+}

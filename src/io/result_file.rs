@@ -1,0 +1,265 @@
+//! The result file, `"format": "plumb.calibration/1"` (JSON). See the README for every field.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::calib::detect::{DetectOptions, Interval, NoiseLevel};
+use crate::calib::fit::{FitOutcome, Residual};
+use crate::calib::gravity::Gravity;
+use crate::calib::model::{N_PARAMS, Params};
+use crate::calib::pipeline::{RecordingCalibration, SweepEntry};
+use crate::calib::recording::Units;
+
+/// Format tag of result files.
+pub const FORMAT: &str = "plumb.calibration/1";
+
+/// The model, written into every result file.
+pub const MODEL: &str = "f = (K T)^-1 (f_m - b); K = diag(sx, sy, sz); T = [[1, -a_yz, a_zy], [0, 1, -a_zx], [0, 0, 1]]; f in m/s^2; misalignments in rad; b in input units";
+
+/// A calibration result as stored on disk.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ResultFile {
+    pub format: String,
+    pub model: String,
+    pub accelerometer: Accelerometer,
+    pub gravity: Gravity,
+    pub fit: FitSummary,
+    pub poses: Vec<PoseRecord>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub detector: Option<DetectorSummary>,
+    pub warnings: Vec<String>,
+    #[serde(default)]
+    pub notices: Vec<String>,
+    pub metadata: Metadata,
+}
+
+/// The parameters and their uncertainty.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Accelerometer {
+    pub params: Params,
+    pub sigma: Params,
+    /// 9×9, order of X; `null` where not computable.
+    pub correlation: Vec<Vec<Option<f64>>>,
+    pub input_units: Units,
+    /// Units of scale, misalignment and bias values.
+    pub param_units: ParamUnits,
+}
+
+/// Units of each kind of parameter.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ParamUnits {
+    pub scale: String,
+    pub misalignment: String,
+    pub bias: String,
+}
+
+impl ParamUnits {
+    /// The parameter units for readings in `units`.
+    pub fn for_units(units: Units) -> Self {
+        let (scale, bias) = match units {
+            Units::Raw => ("counts per m/s^2", "counts"),
+            _ => ("1 (m/s^2 per m/s^2)", "m/s^2"),
+        };
+        Self { scale: scale.into(), misalignment: "rad".into(), bias: bias.into() }
+    }
+}
+
+/// How the fit went.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FitSummary {
+    pub residual: Residual,
+    /// G = Σ r² at the solution.
+    pub cost: f64,
+    /// G / (N − 9).
+    pub residual_variance: f64,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub termination: String,
+    /// Condition number of the column-normalised JᵀJ.
+    pub condition: f64,
+    /// RMS of ‖f‖ − g over the poses before calibration, m/s².
+    pub rms_before: f64,
+    /// RMS of ‖f‖ − g over the poses after calibration, m/s².
+    pub rms_after: f64,
+    pub rms_before_mg: f64,
+    pub rms_after_mg: f64,
+}
+
+/// One static pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PoseRecord {
+    pub t_start: f64,
+    pub t_end: f64,
+    pub samples: usize,
+    /// Mean raw reading, input units.
+    pub mean: [f64; 3],
+    /// Standard deviation per axis, input units.
+    #[serde(default)]
+    pub std: [f64; 3],
+    /// ‖f‖ − g after calibration, m/s².
+    pub residual: f64,
+    /// ‖f‖ − g before calibration, m/s².
+    #[serde(default)]
+    pub residual_before: f64,
+}
+
+/// How the poses were found in a recording.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DetectorSummary {
+    pub k: f64,
+    pub noise_level: NoiseLevel,
+    pub options: DetectOptions,
+    pub rate_hz: f64,
+    pub sweep: Vec<SweepEntry>,
+}
+
+/// Who, what and when.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Metadata {
+    pub device: String,
+    pub serial: String,
+    pub operator: String,
+    pub procedure: String,
+    pub notes: String,
+    /// Where the data came from (a file path or a live source).
+    pub source: String,
+    /// RFC 3339 time of the fit.
+    pub created: String,
+    pub software: String,
+}
+
+impl Metadata {
+    /// Fill `created` and `software` with now and this version.
+    pub fn stamped(mut self) -> Self {
+        self.created = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
+        self.software = format!("plumb {}", env!("CARGO_PKG_VERSION"));
+        self
+    }
+}
+
+/// Everything needed to write a result file from a fit over poses.
+pub struct ResultInputs<'a> {
+    pub fit: &'a FitOutcome,
+    pub intervals: &'a [Interval],
+    pub before_mps2: &'a [f64],
+    pub gravity: Gravity,
+    pub units: Units,
+    pub residual: Residual,
+    pub detector: Option<DetectorSummary>,
+    pub notices: Vec<String>,
+    pub metadata: Metadata,
+}
+
+impl ResultFile {
+    /// Build the file content.
+    pub fn new(i: ResultInputs) -> Self {
+        let rms_before = crate::calib::fit::rms(i.before_mps2);
+        let rms_after = i.fit.rms_mps2();
+        let g = i.gravity.value;
+        let poses = i
+            .intervals
+            .iter()
+            .enumerate()
+            .map(|(k, iv)| PoseRecord {
+                t_start: iv.t_start,
+                t_end: iv.t_end,
+                samples: iv.samples,
+                mean: iv.mean,
+                std: iv.std,
+                residual: i.fit.norm_errors_mps2.get(k).copied().unwrap_or(f64::NAN),
+                residual_before: i.before_mps2.get(k).copied().unwrap_or(f64::NAN),
+            })
+            .collect();
+        let correlation = (0..N_PARAMS).map(|r| (0..N_PARAMS).map(|c| Some(i.fit.correlation[r][c]).filter(|v| v.is_finite())).collect()).collect();
+        Self {
+            format: FORMAT.into(),
+            model: MODEL.into(),
+            accelerometer: Accelerometer {
+                params: i.fit.params,
+                sigma: Params::from_array(i.fit.sigma),
+                correlation,
+                input_units: i.units,
+                param_units: ParamUnits::for_units(i.units),
+            },
+            gravity: i.gravity,
+            fit: FitSummary {
+                residual: i.residual,
+                cost: i.fit.cost,
+                residual_variance: i.fit.residual_variance,
+                iterations: i.fit.iterations,
+                evaluations: i.fit.evaluations,
+                termination: i.fit.termination.clone(),
+                condition: i.fit.condition,
+                rms_before,
+                rms_after,
+                rms_before_mg: mg(rms_before, g),
+                rms_after_mg: mg(rms_after, g),
+            },
+            poses,
+            detector: i.detector,
+            warnings: i.fit.warnings.clone(),
+            notices: i.notices,
+            metadata: i.metadata,
+        }
+    }
+
+    /// The result of a recording calibration.
+    pub fn from_recording(c: &RecordingCalibration, rate_hz: f64, options: DetectOptions, gravity: Gravity, units: Units, residual: Residual, metadata: Metadata, mut notices: Vec<String>) -> Self {
+        notices.extend(c.notices.iter().cloned());
+        Self::new(ResultInputs {
+            fit: &c.fit,
+            intervals: &c.intervals,
+            before_mps2: &c.norm_errors_before_mps2,
+            gravity,
+            units,
+            residual,
+            detector: Some(DetectorSummary { k: c.k, noise_level: c.noise.clone(), options, rate_hz, sweep: c.sweep.clone() }),
+            notices,
+            metadata,
+        })
+    }
+
+    /// Pretty JSON text.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
+    }
+
+    /// Write atomically (temporary file, then rename).
+    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        write_atomically(path, self.to_json().as_bytes())
+    }
+
+    /// Read and check the format tag.
+    pub fn read(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
+        let file: ResultFile = serde_json::from_str(&text).map_err(|e| format!("{}:{}:{}: not a Plumb result file: {e}", path.display(), e.line(), e.column()))?;
+        if file.format != FORMAT {
+            return Err(format!("{}: format '{}' is not '{FORMAT}'", path.display(), file.format));
+        }
+        Ok(file)
+    }
+}
+
+/// m/s² to milli-g (of the gravity in use).
+pub fn mg(v_mps2: f64, g: f64) -> f64 {
+    1000.0 * v_mps2 / g
+}
+
+/// Write `bytes` to `path` through a temporary file in the same folder and a rename,
+/// so a reader never sees half a file and a crash never destroys the old one.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    use std::io::Write;
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
+    {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })
+}

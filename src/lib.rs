@@ -1,0 +1,25 @@
+//! Plumb: multi-position calibration of a MEMS accelerometer triad.
+//!
+//! # Model (Tedaldi et al. 2014; paper eq. 2–8)
+//! A raw reading `f_m` is corrected to specific force `f = (K T)^-1 (f_m − b)` with
+//! `K = diag(sx, sy, sz)`, `T = [[1, −a_yz, a_zy], [0, 1, −a_zx], [0, 0, 1]]` and the
+//! bias `b` subtracted from the raw reading (paper eq. 7; its eq. 1 writes the bias
+//! inside, `f + b`, which differs by `K T`). Parameters always come in the order
+//! `X = [sx, sy, sz, a_yz, a_zy, a_zx, bx, by, bz]`.
+//!
+//! # Units and frames
+//! - Calibrated output is m/s². Scales are input units per m/s² (1 for a perfect
+//!   m/s² sensor, counts per m/s² for a raw one); biases are in input units.
+//! - Misalignments are small angles in radians, signs as in `T` above.
+//! - A resting accelerometer measures specific force, which points **up** in the
+//!   sensor frame (opposite to gravity): +1 g on an axis that points up.
+//!
+//! # Layers
+//! - [`calib`]: pure numerics (model, fit, detector, gravity, plan, simulator, pipeline);
+//! - [`io`]: files (recordings, result files);
+//! - [`cli`]: the command line, thin over the library;
+//! - `ui`: the egui wizard (the only module that uses egui).
+
+pub mod calib;
+pub mod cli;
+pub mod io;
