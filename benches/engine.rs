@@ -1,1 +1,81 @@
-fn main(){}
+//! Engine benchmarks: text parsing throughput, the 30-pose fit, and the Xsens recording end to end.
+//!
+//! `cargo bench --bench engine`; the one-hour recording figure comes from `scripts/bench.sh`.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::hint::black_box;
+use std::path::PathBuf;
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use plumb::calib::fit::{FitOptions, fit};
+use plumb::calib::gravity::STANDARD_GRAVITY_MPS2;
+use plumb::calib::pipeline::{CalibrateOptions, calibrate_recording};
+use plumb::calib::plan::targets;
+use plumb::calib::recording::Units;
+use plumb::calib::simulate::{SimConfig, pose_means, random_truth};
+use plumb::io::text::{ReadOptions, read_recording, read_recording_from};
+use rand::SeedableRng;
+
+fn xsens() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat")
+}
+
+fn benches(c: &mut Criterion) {
+    // Parsing: a CSV of simulated samples held in memory (no disk in the loop).
+    let rec = plumb::calib::simulate::simulate_session(SimConfig::default(), random_truth(1), Default::default(), None);
+    let mut text = String::from("t,ax,ay,az\n");
+    for _ in 0..8 {
+        for (t, a) in rec.times.iter().zip(&rec.acc) {
+            text.push_str(&format!("{t:.5},{:.6},{:.6},{:.6}\n", a[0], a[1], a[2]));
+        }
+    }
+    let bytes = text.into_bytes();
+    let mut g = c.benchmark_group("parse");
+    g.throughput(Throughput::Bytes(bytes.len() as u64));
+    g.bench_function("csv_t_ax_ay_az", |b| {
+        b.iter(|| {
+            read_recording_from(
+                black_box(&bytes[..]),
+                "bench.csv",
+                &ReadOptions { units: Some(Units::Mps2), ..Default::default() },
+            )
+            .map(|r| r.len())
+        })
+    });
+    let xsens_bytes = std::fs::read(xsens()).unwrap_or_default();
+    g.throughput(Throughput::Bytes(xsens_bytes.len() as u64));
+    g.bench_function("xsens_whitespace", |b| {
+        b.iter(|| {
+            read_recording_from(
+                black_box(&xsens_bytes[..]),
+                "xsens",
+                &ReadOptions { units: Some(Units::Raw), ..Default::default() },
+            )
+            .map(|r| r.len())
+        })
+    });
+    g.finish();
+
+    let truth = random_truth(2);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    let means =
+        pose_means(&truth, &targets(30), STANDARD_GRAVITY_MPS2, SimConfig::default().noise_sigma_mps2(), 200, &mut rng);
+    c.bench_function("fit_30_poses", |b| {
+        b.iter(|| fit(black_box(&means), STANDARD_GRAVITY_MPS2, &FitOptions::default()).map(|o| o.cost))
+    });
+
+    c.bench_function("xsens_end_to_end", |b| {
+        b.iter(|| {
+            let rec = read_recording(&xsens(), &ReadOptions { units: Some(Units::Raw), ..Default::default() }).ok()?;
+            calibrate_recording(&rec, 9.81744, &CalibrateOptions::default(), &|_| {}).ok().map(|c| c.fit.cost)
+        })
+    });
+}
+
+criterion_group! {
+    name = engine;
+    config = Criterion::default().sample_size(20).measurement_time(std::time::Duration::from_secs(3));
+    targets = benches
+}
+criterion_main!(engine);

@@ -15,7 +15,7 @@
 use std::cell::Cell;
 
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
-use nalgebra::{DMatrix, Dyn, OMatrix, OVector, SMatrix, SVector, U9, storage::Owned};
+use nalgebra::{DMatrix, DVector, Dyn, OMatrix, OVector, storage::Owned};
 use serde::{Deserialize, Serialize};
 
 use super::model::{N_PARAMS, PARAM_NAMES, Params, norm3};
@@ -60,7 +60,9 @@ pub struct FitOptions<'a> {
 pub enum FitError {
     #[error("{found} usable poses, but the nine parameters need at least {MIN_POSES}: capture more orientations")]
     TooFewPoses { found: usize },
-    #[error("the {axis} axis barely changes between poses (spread {spread:.3e}): turn the IMU so that {axis} points up and down")]
+    #[error(
+        "the {axis} axis barely changes between poses (spread {spread:.3e}): turn the IMU so that {axis} points up and down"
+    )]
     NoSpread { axis: char, spread: f64 },
     #[error("a pose mean is not a finite number (pose {index})")]
     NonFinite { index: usize },
@@ -95,6 +97,8 @@ pub struct FitOutcome {
     pub condition: f64,
     /// Per pose: ‖h(f̄_k)‖ − g in m/s² at the solution.
     pub norm_errors_mps2: Vec<f64>,
+    /// Indices of parameters held at their initial value because the poses cannot determine them.
+    pub held: Vec<usize>,
     /// Observability and quality warnings in plain words.
     pub warnings: Vec<String>,
 }
@@ -124,10 +128,11 @@ pub fn norm_errors(params: &Params, means: &[[f64; 3]], g: f64) -> Vec<f64> {
 pub fn initial_guess(means: &[[f64; 3]], g: f64) -> Result<Params, FitError> {
     let mut x = [0.0; N_PARAMS];
     for axis in 0..3 {
-        let (lo, hi) = means.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), m| (lo.min(m[axis]), hi.max(m[axis])));
+        let (lo, hi) =
+            means.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), m| (lo.min(m[axis]), hi.max(m[axis])));
         let spread = hi - lo;
         let scale_of_values = lo.abs().max(hi.abs()).max(f64::MIN_POSITIVE);
-        if !(spread > 1e-6 * scale_of_values) {
+        if spread.is_nan() || spread <= 1e-6 * scale_of_values {
             return Err(FitError::NoSpread { axis: ['x', 'y', 'z'][axis], spread });
         }
         x[axis] = spread / (2.0 * g);
@@ -140,45 +145,29 @@ struct PoseProblem<'a> {
     means: &'a [[f64; 3]],
     g: f64,
     residual: Residual,
-    x: SVector<f64, N_PARAMS>,
+    /// All nine values; the active ones are overwritten from `x`.
+    full: [f64; N_PARAMS],
+    /// Indices (into X) of the parameters being estimated.
+    active: Vec<usize>,
+    x: DVector<f64>,
     jacobian_calls: Cell<usize>,
-    residual_calls: Cell<usize>,
     cancelled: Cell<bool>,
     progress: Option<&'a dyn Fn(usize, f64) -> bool>,
 }
 
 impl PoseProblem<'_> {
     fn params(&self) -> Params {
-        let mut a = [0.0; N_PARAMS];
-        a.copy_from_slice(self.x.as_slice());
+        let mut a = self.full;
+        for (k, &i) in self.active.iter().enumerate() {
+            a[i] = self.x[k];
+        }
         Params::from_array(a)
     }
-}
 
-impl LeastSquaresProblem<f64, Dyn, U9> for PoseProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, U9>;
-    type ParameterStorage = Owned<f64, U9>;
-
-    fn set_params(&mut self, x: &SVector<f64, N_PARAMS>) {
-        self.x.copy_from(x);
-    }
-
-    fn params(&self) -> SVector<f64, N_PARAMS> {
-        self.x
-    }
-
-    fn residuals(&self) -> Option<OVector<f64, Dyn>> {
-        self.residual_calls.set(self.residual_calls.get() + 1);
+    /// The full 9-column Jacobian at the current parameters, and the cost.
+    fn full_jacobian(&self) -> (DMatrix<f64>, f64) {
         let p = self.params();
-        Some(OVector::<f64, Dyn>::from_iterator(self.means.len(), self.means.iter().map(|m| self.residual.of(p.apply(*m), self.g))))
-    }
-
-    fn jacobian(&self) -> Option<OMatrix<f64, Dyn, U9>> {
-        let n = self.jacobian_calls.get() + 1;
-        self.jacobian_calls.set(n);
-        let p = self.params();
-        let mut j = OMatrix::<f64, Dyn, U9>::zeros(self.means.len());
+        let mut j = DMatrix::<f64>::zeros(self.means.len(), N_PARAMS);
         let mut cost = 0.0;
         for (k, m) in self.means.iter().enumerate() {
             let (f, d) = p.apply_with_jacobian(*m);
@@ -193,15 +182,60 @@ impl LeastSquaresProblem<f64, Dyn, U9> for PoseProblem<'_> {
                 j[(k, col)] = factor * (f[0] * dcol[0] + f[1] * dcol[1] + f[2] * dcol[2]);
             }
         }
+        (j, cost)
+    }
+}
+
+impl LeastSquaresProblem<f64, Dyn, Dyn> for PoseProblem<'_> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, x: &DVector<f64>) {
+        self.x.copy_from(x);
+    }
+
+    fn params(&self) -> DVector<f64> {
+        self.x.clone()
+    }
+
+    fn residuals(&self) -> Option<OVector<f64, Dyn>> {
+        let p = self.params();
+        Some(OVector::<f64, Dyn>::from_iterator(
+            self.means.len(),
+            self.means.iter().map(|m| self.residual.of(p.apply(*m), self.g)),
+        ))
+    }
+
+    fn jacobian(&self) -> Option<OMatrix<f64, Dyn, Dyn>> {
+        let n = self.jacobian_calls.get() + 1;
+        self.jacobian_calls.set(n);
+        let (full, cost) = self.full_jacobian();
         if let Some(progress) = self.progress
             && !progress(n, cost)
         {
             self.cancelled.set(true);
             return None;
         }
-        Some(j)
+        Some(full.select_columns(&self.active))
     }
 }
+
+/// Misalignments that the pose geometry cannot determine: `a_yz` needs a pose that loads
+/// x and y together (|u_x u_y| ≥ 0.15 for the unit direction u), `a_zy` x and z, `a_zx`
+/// y and z. With only poses near the six axis directions they enter the cost at second
+/// order only, and the fit would wander along a flat valley.
+pub fn unobservable_misalignments(params: &Params, means: &[[f64; 3]]) -> Vec<usize> {
+    let dirs: Vec<[f64; 3]> = means.iter().map(|m| super::plan::normalize(params.apply(*m))).collect();
+    [(3usize, (0usize, 1usize)), (4, (0, 2)), (5, (1, 2))]
+        .into_iter()
+        .filter(|(_, (a, b))| dirs.iter().map(|d| (d[*a] * d[*b]).abs()).fold(0.0, f64::max) < COUPLING_LIMIT)
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// Smallest |u_a u_b| over the best pose for a misalignment to count as observable.
+pub const COUPLING_LIMIT: f64 = 0.15;
 
 /// Fit the nine parameters to static-pose means (input units) for gravity `g` (m/s²).
 pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcome, FitError> {
@@ -218,13 +252,17 @@ pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcom
         Some(p) => p,
         None => initial_guess(means, g)?,
     };
+    let held = unobservable_misalignments(&start, means);
+    let active: Vec<usize> = (0..N_PARAMS).filter(|i| !held.contains(i)).collect();
+    let full = start.to_array();
     let problem = PoseProblem {
         means,
         g,
         residual: options.residual,
-        x: SVector::from(start.to_array()),
+        x: DVector::from_iterator(active.len(), active.iter().map(|&i| full[i])),
+        full,
+        active,
         jacobian_calls: Cell::new(0),
-        residual_calls: Cell::new(0),
         cancelled: Cell::new(false),
         progress: options.progress,
     };
@@ -242,14 +280,11 @@ pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcom
     }
     let residuals: Vec<f64> = means.iter().map(|m| options.residual.of(params.apply(*m), g)).collect();
     let cost: f64 = residuals.iter().map(|r| r * r).sum();
-    let dof = means.len() - N_PARAMS;
+    let dof = means.len().saturating_sub(problem.active.len());
     let residual_variance = if dof > 0 { cost / dof as f64 } else { f64::NAN };
 
-    let jac = problem.jacobian().map(|j| DMatrix::from_fn(j.nrows(), N_PARAMS, |r, c| j[(r, c)]));
-    let (sigma, correlation, condition) = match jac {
-        Some(j) => uncertainty(&j, residual_variance),
-        None => ([f64::NAN; N_PARAMS], [[f64::NAN; N_PARAMS]; N_PARAMS], f64::INFINITY),
-    };
+    let (jac, _) = problem.full_jacobian();
+    let (sigma, correlation, condition) = uncertainty(&jac, &problem.active, residual_variance);
     let norm_errors_mps2 = norm_errors(&params, means, g);
     let mut outcome = FitOutcome {
         params,
@@ -258,13 +293,14 @@ pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcom
         cost,
         residual_variance,
         iterations: problem.jacobian_calls.get(),
+        held: held.clone(),
         evaluations: report.number_of_evaluations,
         termination,
         condition,
         norm_errors_mps2,
         warnings: Vec::new(),
     };
-    outcome.warnings = observability_warnings(&outcome, means, g);
+    outcome.warnings = observability_warnings(&outcome, means, g, &held);
     Ok(outcome)
 }
 
@@ -280,35 +316,44 @@ fn describe_termination(t: &TerminationReason) -> String {
         TerminationReason::LostPatience => "stopped: too many evaluations".into(),
         TerminationReason::Numerical(what) => format!("numerical failure ({what})"),
         TerminationReason::User(what) => format!("stopped ({what})"),
-        TerminationReason::NoImprovementPossible(what) => format!("no improvement possible ({what})"),
+        TerminationReason::NoImprovementPossible(what) => {
+            format!("no improvement possible ({what})")
+        }
         other => format!("{other:?}"),
     }
 }
 
-/// σ, correlation and condition number from the Jacobian at the solution.
-fn uncertainty(j: &DMatrix<f64>, residual_variance: f64) -> ([f64; N_PARAMS], [[f64; N_PARAMS]; N_PARAMS], f64) {
-    let jtj: SMatrix<f64, N_PARAMS, N_PARAMS> = SMatrix::from_fn(|r, c| j.column(r).dot(&j.column(c)));
-    let d: SVector<f64, N_PARAMS> = SVector::from_fn(|i, _| jtj[(i, i)].sqrt());
+/// σ, correlation and condition number from the Jacobian at the solution, over the
+/// active parameters (held ones get NaN).
+fn uncertainty(
+    j: &DMatrix<f64>,
+    active: &[usize],
+    residual_variance: f64,
+) -> ([f64; N_PARAMS], [[f64; N_PARAMS]; N_PARAMS], f64) {
     let mut sigma = [f64::NAN; N_PARAMS];
     let mut corr = [[f64::NAN; N_PARAMS]; N_PARAMS];
-    if d.iter().any(|v| !(*v > 0.0)) {
+    let ja = j.select_columns(active);
+    let jtj = ja.transpose() * &ja;
+    let n = active.len();
+    let d: Vec<f64> = (0..n).map(|i| jtj[(i, i)].sqrt()).collect();
+    if d.iter().any(|v| v.is_nan() || *v <= 0.0) {
         return (sigma, corr, f64::INFINITY);
     }
     // Column-normalised normal matrix: well scaled whatever the units of each parameter.
-    let normalised = SMatrix::<f64, N_PARAMS, N_PARAMS>::from_fn(|r, c| jtj[(r, c)] / (d[r] * d[c]));
-    let sv = normalised.singular_values();
+    let normalised = DMatrix::<f64>::from_fn(n, n, |r, c| jtj[(r, c)] / (d[r] * d[c]));
+    let sv = normalised.clone().singular_values();
     let (smax, smin) = (sv.max(), sv.min());
     let condition = if smin > 0.0 { smax / smin } else { f64::INFINITY };
     let Some(inv_n) = normalised.try_inverse() else {
         return (sigma, corr, condition);
     };
-    let cov = SMatrix::<f64, N_PARAMS, N_PARAMS>::from_fn(|r, c| inv_n[(r, c)] / (d[r] * d[c]) * residual_variance);
-    for i in 0..N_PARAMS {
-        sigma[i] = cov[(i, i)].max(0.0).sqrt();
+    let cov = DMatrix::<f64>::from_fn(n, n, |r, c| inv_n[(r, c)] / (d[r] * d[c]) * residual_variance);
+    for (k, &i) in active.iter().enumerate() {
+        sigma[i] = cov[(k, k)].max(0.0).sqrt();
     }
-    for r in 0..N_PARAMS {
-        for c in 0..N_PARAMS {
-            corr[r][c] = cov[(r, c)] / (sigma[r] * sigma[c]);
+    for (r, &i) in active.iter().enumerate() {
+        for (c, &j) in active.iter().enumerate() {
+            corr[i][j] = cov[(r, c)] / (sigma[i] * sigma[j]);
         }
     }
     (sigma, corr, condition)
@@ -341,14 +386,21 @@ pub fn well_determined(outcome: &FitOutcome, g: f64) -> [bool; N_PARAMS] {
 
 /// Plain-word warnings about parameters the poses do not pin down, judged from σ, from
 /// the correlations and from the pose geometry.
-fn observability_warnings(outcome: &FitOutcome, means: &[[f64; 3]], g: f64) -> Vec<String> {
+fn observability_warnings(outcome: &FitOutcome, means: &[[f64; 3]], g: f64, held: &[usize]) -> Vec<String> {
     let mut w = Vec::new();
     let n = means.len();
-    if n - N_PARAMS < 6 {
-        w.push(format!("only {n} poses for 9 parameters ({} degrees of freedom): the uncertainties themselves are uncertain; 30 poses are recommended", n - N_PARAMS));
+    let p_active = N_PARAMS - held.len();
+    if n.saturating_sub(p_active) < 6 {
+        w.push(format!(
+            "only {n} poses for {p_active} parameters ({} degrees of freedom): the uncertainties themselves are uncertain; 30 poses are recommended",
+            n.saturating_sub(p_active)
+        ));
     }
     if outcome.condition > CONDITION_LIMIT {
-        w.push(format!("the fit is ill-conditioned (condition number {:.1e}): the poses do not separate all nine parameters", outcome.condition));
+        w.push(format!(
+            "the fit is ill-conditioned (condition number {:.1e}): the poses do not separate all nine parameters",
+            outcome.condition
+        ));
     }
     // Pose directions after calibration, unit vectors in the sensor frame.
     let dirs: Vec<[f64; 3]> = means
@@ -377,9 +429,14 @@ fn observability_warnings(outcome: &FitOutcome, means: &[[f64; 3]], g: f64) -> V
     // a_yz couples x with y, a_zy couples x with z, a_zx couples y with z.
     for (idx, (a, b)) in [(3usize, (0usize, 1usize)), (4, (0, 2)), (5, (1, 2))] {
         let load = dirs.iter().map(|d| (d[a] * d[b]).abs()).fold(0.0, f64::max);
-        if load < 0.15 {
+        if held.contains(&idx) || load < COUPLING_LIMIT {
+            let fate = if held.contains(&idx) {
+                format!("not estimated, held at {:.4}", outcome.params.to_array()[idx])
+            } else {
+                "poorly determined".into()
+            };
             w.push(format!(
-                "{} poorly determined: no pose loads {} and {} together (every pose sits near a single axis); add poses tilted about 45° between them",
+                "{} {fate}: no pose loads {} and {} together (every pose sits near a single axis); add poses tilted about 45° between them",
                 PARAM_NAMES[idx], axis[a], axis[b]
             ));
             geometry_named[idx] = true;
@@ -388,7 +445,7 @@ fn observability_warnings(outcome: &FitOutcome, means: &[[f64; 3]], g: f64) -> V
     let ok = well_determined(outcome, g);
     let p = outcome.params.to_array();
     for i in 0..N_PARAMS {
-        if ok[i] || geometry_named[i] {
+        if ok[i] || geometry_named[i] || held.contains(&i) {
             continue;
         }
         let s = outcome.sigma[i];
@@ -397,15 +454,130 @@ fn observability_warnings(outcome: &FitOutcome, means: &[[f64; 3]], g: f64) -> V
             3..=5 => format!("1σ = {:.3}°", s.to_degrees()),
             _ => format!("1σ = {:.1} mg", 1000.0 * s / (p[i - 6].abs() * g)),
         };
-        w.push(format!("{} poorly determined: {what}; more poses in varied orientations would pin it down", PARAM_NAMES[i]));
+        w.push(format!(
+            "{} poorly determined: {what}; more poses in varied orientations would pin it down",
+            PARAM_NAMES[i]
+        ));
     }
     for r in 0..N_PARAMS {
         for c in (r + 1)..N_PARAMS {
             let rho = outcome.correlation[r][c];
             if rho.abs() > CORRELATION_LIMIT {
-                w.push(format!("{} and {} are strongly correlated (ρ = {rho:+.3}): the poses hardly tell them apart", PARAM_NAMES[r], PARAM_NAMES[c]));
+                w.push(format!(
+                    "{} and {} are strongly correlated (ρ = {rho:+.3}): the poses hardly tell them apart",
+                    PARAM_NAMES[r], PARAM_NAMES[c]
+                ));
             }
         }
     }
     w
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calib::plan::targets;
+    use levenberg_marquardt::differentiate_numerically;
+
+    fn truth() -> Params {
+        Params::from_array([1.013, 0.987, 1.004, 0.0021, -0.0043, 0.0035, 0.12, -0.21, 0.07])
+    }
+
+    fn exact_means(p: &Params, n: usize, g: f64) -> Vec<[f64; 3]> {
+        targets(n).iter().map(|d| p.distort([g * d[0], g * d[1], g * d[2]])).collect()
+    }
+
+    fn problem<'a>(means: &'a [[f64; 3]], residual: Residual, at: Params) -> PoseProblem<'a> {
+        PoseProblem {
+            means,
+            g: 9.81,
+            residual,
+            full: at.to_array(),
+            active: (0..N_PARAMS).collect(),
+            x: DVector::from_column_slice(&at.to_array()),
+            jacobian_calls: Cell::new(0),
+            cancelled: Cell::new(false),
+            progress: None,
+        }
+    }
+
+    #[test]
+    fn analytic_jacobian_matches_numerical_differentiation() {
+        let means = exact_means(&truth(), 30, 9.81);
+        let away = Params::from_array([1.05, 0.95, 0.97, 0.01, -0.02, 0.015, 0.3, -0.1, 0.2]);
+        for residual in [Residual::Squared, Residual::Norm] {
+            let mut pr = problem(&means, residual, away);
+            let numeric = differentiate_numerically(&mut pr).expect("numerical Jacobian");
+            let analytic = pr.jacobian().expect("analytic Jacobian");
+            let scale = analytic.amax();
+            let diff = (&numeric - &analytic).amax();
+            assert!(diff < 1e-6 * scale, "{residual:?}: max difference {diff} (scale {scale})");
+        }
+    }
+
+    #[test]
+    fn recovers_exact_truth_from_noise_free_poses() {
+        let t = truth();
+        let means = exact_means(&t, 30, 9.81);
+        let out = fit(&means, 9.81, &FitOptions::default()).expect("fit");
+        for (a, b) in out.params.to_array().iter().zip(t.to_array()) {
+            assert!((a - b).abs() < 1e-9, "{:?} vs {t:?}", out.params);
+        }
+        assert!(out.rms_mps2() < 1e-9);
+    }
+
+    #[test]
+    fn scale_signs_follow_the_initial_guess() {
+        // The paper's guess has negative scales; the cost only sees norms.
+        let means = exact_means(&truth(), 30, 9.81);
+        let paper = Params::from_array([-1.0006, -0.9992, -0.9972, 0.0, 0.0, 0.0, 0.0270, 0.0075, -0.0060]);
+        let positive = Params::from_array([1.0006, 0.9992, 0.9972, 0.0, 0.0, 0.0, 0.0270, 0.0075, -0.0060]);
+        let neg =
+            fit(&means, 9.81, &FitOptions { initial_guess: Some(paper), ..Default::default() }).expect("paper guess");
+        let pos = fit(&means, 9.81, &FitOptions { initial_guess: Some(positive), ..Default::default() })
+            .expect("positive guess");
+        assert!((neg.cost - pos.cost).abs() < 1e-12, "costs {} vs {}", neg.cost, pos.cost);
+        let (n, p) = (neg.params.to_array(), pos.params.to_array());
+        for i in 0..3 {
+            assert!(n[i] < 0.0 && p[i] > 0.0);
+            assert!((n[i] + p[i]).abs() < 1e-9, "scale {i}: {} vs {}", n[i], p[i]);
+        }
+        for i in 3..N_PARAMS {
+            assert!((n[i] - p[i]).abs() < 1e-9, "param {i}: {} vs {}", n[i], p[i]);
+        }
+    }
+
+    #[test]
+    fn too_few_poses_is_an_error() {
+        let means = exact_means(&truth(), 8, 9.81);
+        assert_eq!(fit(&means, 9.81, &FitOptions::default()), Err(FitError::TooFewPoses { found: 8 }));
+    }
+
+    #[test]
+    fn axis_only_poses_hold_misalignments_and_say_why() {
+        let t = truth();
+        let dirs =
+            [[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]];
+        let mut means: Vec<[f64; 3]> =
+            dirs.iter().map(|d| t.distort([9.81 * d[0], 9.81 * d[1], 9.81 * d[2]])).collect();
+        means.extend(means.clone());
+        let out = fit(&means, 9.81, &FitOptions::default()).expect("fit");
+        assert_eq!(out.held, vec![3, 4, 5]);
+        assert!(
+            out.warnings
+                .iter()
+                .any(|w| w.starts_with("a_zy not estimated") && w.contains("no pose loads x and z together")),
+            "{:?}",
+            out.warnings
+        );
+        assert!(out.sigma[4].is_nan() && out.sigma[0].is_finite());
+    }
+
+    #[test]
+    fn cancel_from_progress_stops_the_fit() {
+        let means = exact_means(&truth(), 30, 9.81);
+        let stop = |_: usize, _: f64| false;
+        let r = fit(&means, 9.81, &FitOptions { progress: Some(&stop), ..Default::default() });
+        assert_eq!(r, Err(FitError::Cancelled));
+    }
 }

@@ -55,7 +55,10 @@ impl Gravity {
 
     /// WGS84 normal gravity at `latitude_deg` (−90…90) and `height_m` above the ellipsoid.
     pub fn wgs84(latitude_deg: f64, height_m: f64) -> Self {
-        Self { value: normal_gravity_mps2(latitude_deg, height_m), source: GravitySource::Wgs84 { latitude_deg, height_m } }
+        Self {
+            value: normal_gravity_mps2(latitude_deg, height_m),
+            source: GravitySource::Wgs84 { latitude_deg, height_m },
+        }
     }
 
     /// A one-line description, e.g. "9.80665 m/s² (standard gravity)".
@@ -74,7 +77,9 @@ impl Gravity {
 pub fn normal_gravity_mps2(latitude_deg: f64, height_m: f64) -> f64 {
     let s2 = latitude_deg.to_radians().sin().powi(2);
     let gamma = GAMMA_E * (1.0 + SOMIGLIANA_K * s2) / (1.0 - E2 * s2).sqrt();
-    gamma * (1.0 - 2.0 / A * (1.0 + FLATTENING + M_RATIO - 2.0 * FLATTENING * s2) * height_m + 3.0 * height_m * height_m / (A * A))
+    gamma
+        * (1.0 - 2.0 / A * (1.0 + FLATTENING + M_RATIO - 2.0 * FLATTENING * s2) * height_m
+            + 3.0 * height_m * height_m / (A * A))
 }
 
 #[cfg(test)]

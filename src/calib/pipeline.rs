@@ -28,7 +28,12 @@ pub struct CalibrateOptions {
 
 impl Default for CalibrateOptions {
     fn default() -> Self {
-        Self { detect: DetectOptions::default(), k_values: (2..=10).map(f64::from).collect(), residual: Residual::Squared, initial_guess: None }
+        Self {
+            detect: DetectOptions::default(),
+            k_values: (2..=10).map(f64::from).collect(),
+            residual: Residual::Squared,
+            initial_guess: None,
+        }
     }
 }
 
@@ -98,7 +103,12 @@ pub fn half_axes_covered(params: &Params, means: &[[f64; 3]]) -> [bool; 6] {
 }
 
 /// Calibrate a recording for gravity `g` (m/s²). `progress` receives the fraction done.
-pub fn calibrate_recording(rec: &Recording, g: f64, options: &CalibrateOptions, progress: &dyn Fn(f32)) -> Result<RecordingCalibration, CalibrateError> {
+pub fn calibrate_recording(
+    rec: &Recording,
+    g: f64,
+    options: &CalibrateOptions,
+    progress: &dyn Fn(f32),
+) -> Result<RecordingCalibration, CalibrateError> {
     let w = detect::window_samples(options.detect.window_s, rec.rate_hz);
     if rec.len() < 2 * w {
         return Err(CalibrateError::TooShort(rec.len()));
@@ -118,7 +128,11 @@ pub fn calibrate_recording(rec: &Recording, g: f64, options: &CalibrateOptions, 
     for (i, &k) in options.k_values.iter().enumerate() {
         let intervals = detect::static_intervals(&rec.acc, &rec.times, &var, k * noise.value, min_samples);
         let means: Vec<[f64; 3]> = intervals.iter().map(|iv| iv.mean).collect();
-        let fit = fit::fit(&means, g, &FitOptions { residual: options.residual, initial_guess: options.initial_guess, progress: None });
+        let fit = fit::fit(
+            &means,
+            g,
+            &FitOptions { residual: options.residual, initial_guess: options.initial_guess, progress: None },
+        );
         let covered = fit.as_ref().map(|f| half_axes_covered(&f.params, &means)).unwrap_or([false; 6]);
         candidates.push(Candidate { k, intervals, fit, covered });
         progress(0.1 + 0.9 * (i + 1) as f32 / total as f32);
@@ -151,7 +165,12 @@ pub fn calibrate_recording(rec: &Recording, g: f64, options: &CalibrateOptions, 
         .collect();
     let rv = |c: &Candidate| c.fit.as_ref().map(|f| f.residual_variance).unwrap_or(f64::INFINITY);
     let best_by = |pred: &dyn Fn(&Candidate) -> bool| {
-        candidates.iter().enumerate().filter(|(_, c)| c.fit.is_ok() && pred(c)).min_by(|a, b| rv(a.1).total_cmp(&rv(b.1))).map(|(i, _)| i)
+        candidates
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.fit.is_ok() && pred(c))
+            .min_by(|a, b| rv(a.1).total_cmp(&rv(b.1)))
+            .map(|(i, _)| i)
     };
     let mut notices = Vec::new();
     let chosen = if let Some(i) = best_by(&|c| complete(c) && scales_biases_ok(c)) {
@@ -160,7 +179,8 @@ pub fn calibrate_recording(rec: &Recording, g: f64, options: &CalibrateOptions, 
         notices.push("no threshold gave well-determined scales and biases; kept the lowest residual variance among complete pose sets".into());
         i
     } else if let Some(i) = best_by(&|_| true) {
-        notices.push("every pose set misses a direction that another one has; kept the lowest residual variance".into());
+        notices
+            .push("every pose set misses a direction that another one has; kept the lowest residual variance".into());
         i
     } else {
         let most = candidates.iter().max_by_key(|c| c.intervals.len());
@@ -175,7 +195,11 @@ pub fn calibrate_recording(rec: &Recording, g: f64, options: &CalibrateOptions, 
     };
     let c = candidates.swap_remove(chosen);
     let Ok(fit) = c.fit else {
-        return Err(CalibrateError::NoFit { k: c.k, poses: c.intervals.len(), error: FitError::Failed("lost the chosen fit".into()) });
+        return Err(CalibrateError::NoFit {
+            k: c.k,
+            poses: c.intervals.len(),
+            error: FitError::Failed("lost the chosen fit".into()),
+        });
     };
     let means: Vec<[f64; 3]> = c.intervals.iter().map(|iv| iv.mean).collect();
     let base = baseline_params(rec.units(), &means, g);

@@ -25,7 +25,8 @@ pub fn angle_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
 /// The 30 vertices of an icosidodecahedron as unit vectors; the first six are ±x, ±y, ±z.
 pub fn icosidodecahedron() -> Vec<[f64; 3]> {
     let phi = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut v = vec![[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]];
+    let mut v =
+        vec![[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]];
     let (a, b, c) = (0.5, phi / 2.0, phi * phi / 2.0);
     for sa in [1.0, -1.0] {
         for sb in [1.0, -1.0] {
@@ -83,7 +84,8 @@ mod tests {
         assert_eq!(v.len(), 30);
         for (i, a) in v.iter().enumerate() {
             assert!((a.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12);
-            let nearest = v.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, b)| angle_deg(*a, *b)).fold(180.0, f64::min);
+            let nearest =
+                v.iter().enumerate().filter(|(j, _)| *j != i).map(|(_, b)| angle_deg(*a, *b)).fold(180.0, f64::min);
             assert!((nearest - 36.0).abs() < 1e-9, "nearest neighbour {nearest}°");
         }
     }

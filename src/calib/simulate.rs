@@ -67,7 +67,7 @@ impl SimConfig {
 /// Random truth in realistic MEMS ranges: scales 1 ± 2 %, misalignments ± 0.6°
 /// (± 0.01 rad), biases ± 0.3 m/s² (≈ ± 30 mg). Units: m/s² in, m/s² out.
 pub fn random_truth(seed: u64) -> Params {
-    let mut rng = StdRng::seed_from_u64(seed ^ 0x7472_7574_68);
+    let mut rng = StdRng::seed_from_u64(seed ^ 0x0074_7275_7468);
     let mut u = |a: f64| rng.random_range(-a..=a);
     Params::from_array([1.0 + u(0.02), 1.0 + u(0.02), 1.0 + u(0.02), u(0.01), u(0.01), u(0.01), u(0.3), u(0.3), u(0.3)])
 }
@@ -220,7 +220,11 @@ pub fn slerp(a: [f64; 3], b: [f64; 3], s: f64) -> [f64; 3] {
         // Antipodal: rotate through any perpendicular.
         let (e1, _) = perpendiculars(a);
         let ang = std::f64::consts::PI * s;
-        return normalize([a[0] * ang.cos() + e1[0] * ang.sin(), a[1] * ang.cos() + e1[1] * ang.sin(), a[2] * ang.cos() + e1[2] * ang.sin()]);
+        return normalize([
+            a[0] * ang.cos() + e1[0] * ang.sin(),
+            a[1] * ang.cos() + e1[1] * ang.sin(),
+            a[2] * ang.cos() + e1[2] * ang.sin(),
+        ]);
     }
     let wa = ((1.0 - s) * theta).sin() / sin;
     let wb = (s * theta).sin() / sin;
@@ -271,7 +275,11 @@ pub fn simulate_session(config: SimConfig, truth: Params, script: Script, counts
     let initial = (script.initial_still_s * config.rate_hz).round() as usize;
     let order = visiting_order(&targets(script.poses));
     let total = initial + order.len() * (hold + mv);
-    let mut rec = Recording { rate_hz: config.rate_hz, units: Some(if counts_per_g.is_some() { Units::Raw } else { Units::Mps2 }), ..Default::default() };
+    let mut rec = Recording {
+        rate_hz: config.rate_hz,
+        units: Some(if counts_per_g.is_some() { Units::Raw } else { Units::Mps2 }),
+        ..Default::default()
+    };
     rec.times.reserve(total);
     rec.acc.reserve(total);
     let c = counts_per_g.map(|c| c / STANDARD_GRAVITY_MPS2);
@@ -305,7 +313,14 @@ pub fn simulate_session(config: SimConfig, truth: Params, script: Script, counts
 
 /// Pose means for a Monte-Carlo study without simulating each sample: the true reading
 /// at each direction plus the noise of an average of `samples` samples.
-pub fn pose_means(truth: &Params, dirs: &[[f64; 3]], g: f64, sigma_per_sample: f64, samples: usize, rng: &mut impl Rng) -> Vec<[f64; 3]> {
+pub fn pose_means(
+    truth: &Params,
+    dirs: &[[f64; 3]],
+    g: f64,
+    sigma_per_sample: f64,
+    samples: usize,
+    rng: &mut impl Rng,
+) -> Vec<[f64; 3]> {
     let s = sigma_per_sample / (samples.max(1) as f64).sqrt();
     dirs.iter()
         .map(|d| {
@@ -325,17 +340,25 @@ mod tests {
 
     #[test]
     fn same_seed_same_samples() {
-        let a = simulate_session(SimConfig::default(), random_truth(3), Script { poses: 6, ..Default::default() }, None);
-        let b = simulate_session(SimConfig::default(), random_truth(3), Script { poses: 6, ..Default::default() }, None);
+        let a =
+            simulate_session(SimConfig::default(), random_truth(3), Script { poses: 6, ..Default::default() }, None);
+        let b =
+            simulate_session(SimConfig::default(), random_truth(3), Script { poses: 6, ..Default::default() }, None);
         assert_eq!(a.acc, b.acc);
-        let c = simulate_session(SimConfig { seed: 9, ..Default::default() }, random_truth(3), Script { poses: 6, ..Default::default() }, None);
+        let c = simulate_session(
+            SimConfig { seed: 9, ..Default::default() },
+            random_truth(3),
+            Script { poses: 6, ..Default::default() },
+            None,
+        );
         assert_ne!(a.acc, c.acc);
     }
 
     #[test]
     fn resting_reading_matches_truth() {
         let truth = random_truth(5);
-        let mut sim = Simulator::new(SimConfig { noise_ug_per_rt_hz: 0.0, tremor_deg: 0.0, ..Default::default() }, truth);
+        let mut sim =
+            Simulator::new(SimConfig { noise_ug_per_rt_hz: 0.0, tremor_deg: 0.0, ..Default::default() }, truth);
         let (_, m) = sim.next_sample();
         let f = truth.apply(m);
         assert!((norm3(f) - STANDARD_GRAVITY_MPS2).abs() < 1e-9);

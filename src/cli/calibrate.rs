@@ -5,15 +5,15 @@ use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
 
-use super::args::{GravityArgs, ReadArgs, parse_params};
 use super::Failure;
+use super::args::{GravityArgs, ReadArgs, parse_params};
 use crate::calib::detect::{DetectOptions, NoiseSource};
 use crate::calib::fit::Residual;
 use crate::calib::gravity::GravitySource;
 use crate::calib::model::{PARAM_NAMES, Params};
 use crate::calib::pipeline::{CalibrateOptions, calibrate_recording};
 use crate::calib::recording::Units;
-use crate::io::result_file::{Metadata, ResultFile};
+use crate::io::result_file::{Metadata, RecordingContext, ResultFile};
 use crate::io::text::read_recording;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -81,7 +81,9 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         notices.push("no local gravity given: using standard gravity 9.80665 m/s² (give --gravity or --latitude for a better absolute scale)".into());
     }
     let detect = DetectOptions { window_s: a.window, min_still_s: a.min_still, init_static_s: a.init_static };
-    if let NoiseSource::QuietestWindows { reason } = &crate::calib::detect::noise_level(&rec.acc, rec.rate_hz, &detect).source {
+    if let NoiseSource::QuietestWindows { reason } =
+        &crate::calib::detect::noise_level(&rec.acc, rec.rate_hz, &detect).source
+    {
         notices.push(format!("noise level from the quietest windows: {reason}"));
     }
     let residual = match a.residual {
@@ -100,9 +102,12 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         ..Default::default()
     }
     .stamped();
-    let file = ResultFile::from_recording(&cal, rec.rate_hz, detect, gravity, rec.units(), residual, metadata, notices);
+    let context =
+        RecordingContext { rate_hz: rec.rate_hz, detect, gravity, units: rec.units(), residual, metadata, notices };
+    let file = ResultFile::from_recording(&cal, context);
     if let Some(out) = &a.out {
-        file.write(out).map_err(|e| Failure::bad_input(anyhow::anyhow!("{}: cannot write the result file: {e}", out.display())))?;
+        file.write(out)
+            .map_err(|e| Failure::bad_input(anyhow::anyhow!("{}: cannot write the result file: {e}", out.display())))?;
     }
     if a.json {
         println!("{}", file.to_json());
@@ -131,24 +136,45 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
     let mut s = String::new();
     let units = f.accelerometer.input_units;
     let rate = f.detector.as_ref().map(|d| d.rate_hz).unwrap_or(0.0);
-    let _ = writeln!(s, "Recording   {} — {samples} samples at {rate:.2} Hz ({duration_s:.1} s), units {}", f.metadata.source, units.label());
+    let _ = writeln!(
+        s,
+        "Recording   {} — {samples} samples at {rate:.2} Hz ({duration_s:.1} s), units {}",
+        f.metadata.source,
+        units.label()
+    );
     let _ = writeln!(s, "Gravity     {}", f.gravity.describe());
     if let Some(d) = &f.detector {
         let src = match &d.noise_level.source {
             NoiseSource::InitialInterval { seconds } => format!("first {seconds:.1} s"),
             NoiseSource::QuietestWindows { .. } => "quietest windows".to_string(),
         };
-        let _ = writeln!(s, "Noise       {:.4e} {}² (variance norm, {src})", d.noise_level.value, units.label());
+        let _ = writeln!(
+            s,
+            "Noise       {:.4e} ({})² (norm of the per-axis variances, {src})",
+            d.noise_level.value,
+            units.label()
+        );
         let sweep: Vec<String> = d.sweep.iter().map(|e| format!("k={}:{}", e.k, e.poses)).collect();
-        let _ = writeln!(s, "Poses       {} static intervals at k = {} (poses per k: {})", f.poses.len(), d.k, sweep.join(" "));
+        let _ = writeln!(
+            s,
+            "Poses       {} static intervals at k = {} (poses per k: {})",
+            f.poses.len(),
+            d.k,
+            sweep.join(" ")
+        );
     }
-    let _ = writeln!(s, "Model       f = (K T)^-1 (f_m − b), cost Σ({})²", if f.fit.residual == Residual::Squared { "‖h‖² − g²" } else { "‖h‖ − g" });
+    let _ = writeln!(
+        s,
+        "Model       f = (K T)^-1 (f_m − b), cost Σ({})²",
+        if f.fit.residual == Residual::Squared { "‖h‖² − g²" } else { "‖h‖ − g" }
+    );
     let _ = writeln!(s);
     let _ = writeln!(s, "{:<6} {:>18} {:>14}  unit", "param", "value", "1σ");
     let p = f.accelerometer.params.to_array();
     let sg = f.accelerometer.sigma.to_array();
     for i in 0..PARAM_NAMES.len() {
-        let _ = writeln!(s, "{:<6} {:>18.9} {:>14.3e}  {}", PARAM_NAMES[i], p[i], sg[i], param_unit(i, units));
+        let sigma = if sg[i].is_finite() { format!("{:.3e}", sg[i]) } else { "held".to_string() };
+        let _ = writeln!(s, "{:<6} {:>18.9} {:>14}  {}", PARAM_NAMES[i], p[i], sigma, param_unit(i, units));
     }
     let _ = writeln!(s);
     let _ = writeln!(
@@ -156,9 +182,17 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
         "RMS of ‖f‖ − g  before {:.5} m/s² ({:.2} mg)   after {:.6} m/s² ({:.3} mg)",
         f.fit.rms_before, f.fit.rms_before_mg, f.fit.rms_after, f.fit.rms_after_mg
     );
-    let _ = writeln!(s, "Fit         {} iterations, {}; cost {:.6e}, residual variance {:.4e}", f.fit.iterations, f.fit.termination, f.fit.cost, f.fit.residual_variance);
+    let _ = writeln!(
+        s,
+        "Fit         {} iterations, {}; cost {:.6e}, residual variance {:.4e}",
+        f.fit.iterations, f.fit.termination, f.fit.cost, f.fit.residual_variance
+    );
     let _ = writeln!(s);
-    let _ = writeln!(s, "{:>4} {:>10} {:>10} {:>7} {:>36} {:>30} {:>11}", "pose", "t_start s", "t_end s", "samples", "mean (x, y, z)", "std (x, y, z)", "‖f‖−g mg");
+    let _ = writeln!(
+        s,
+        "{:>4} {:>10} {:>10} {:>7} {:>36} {:>30} {:>11}",
+        "pose", "t_start s", "t_end s", "samples", "mean (x, y, z)", "std (x, y, z)", "‖f‖−g mg"
+    );
     for (i, pose) in f.poses.iter().enumerate() {
         let _ = writeln!(
             s,

@@ -27,7 +27,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Find the static poses in a recording and fit the nine parameters.
-    Calibrate(calibrate::CalibrateArgs),
+    Calibrate(Box<calibrate::CalibrateArgs>),
     /// Write a recording of a virtual IMU with known truth.
     Simulate(simulate::SimulateArgs),
     /// Apply a result file to a recording and write calibrated samples.
@@ -54,7 +54,7 @@ impl Failure {
 /// Run a parsed command; returns the process exit code.
 pub fn run(command: Command) -> i32 {
     let result = match command {
-        Command::Calibrate(a) => calibrate::run(a),
+        Command::Calibrate(a) => calibrate::run(*a),
         Command::Simulate(a) => simulate::run(a),
         Command::Apply(a) => apply::run(a),
     };

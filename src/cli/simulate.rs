@@ -61,7 +61,12 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
     if a.poses == 0 || a.poses > 10_000 {
         return Err(bad(format!("--poses must be 1 … 10000, got {}", a.poses)));
     }
-    for (n, v) in [("--pose-seconds", a.pose_seconds), ("--initial-still", a.initial_still), ("--noise", a.noise), ("--gravity", a.gravity)] {
+    for (n, v) in [
+        ("--pose-seconds", a.pose_seconds),
+        ("--initial-still", a.initial_still),
+        ("--noise", a.noise),
+        ("--gravity", a.gravity),
+    ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(bad(format!("{n} must be a non-negative number, got {v}")));
         }
@@ -71,10 +76,17 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
         return Err(bad("--units g is not offered for output: use mps2 or raw".into()));
     }
     let truth = a.params.unwrap_or_else(|| random_truth(a.seed));
-    let config = SimConfig { seed: a.seed, rate_hz: a.rate, noise_ug_per_rt_hz: a.noise, gravity_mps2: a.gravity, ..Default::default() };
+    let config = SimConfig {
+        seed: a.seed,
+        rate_hz: a.rate,
+        noise_ug_per_rt_hz: a.noise,
+        gravity_mps2: a.gravity,
+        ..Default::default()
+    };
     let script = Script { poses: a.poses, pose_s: a.pose_seconds, initial_still_s: a.initial_still };
     let rec = simulate_session(config, truth, script, raw.then_some(a.counts_per_g));
-    write_recording(&a.out, &rec, if raw { "raw counts" } else { "m/s^2" }).map_err(|e| bad(format!("{}: cannot write: {e}", a.out.display())))?;
+    write_recording(&a.out, &rec, if raw { "raw counts" } else { "m/s^2" })
+        .map_err(|e| bad(format!("{}: cannot write: {e}", a.out.display())))?;
     let truth_out = if raw { truth_in_counts(&truth, a.counts_per_g) } else { truth };
     if let Some(p) = &a.truth {
         let json = serde_json::json!({

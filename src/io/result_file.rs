@@ -152,6 +152,17 @@ pub struct ResultInputs<'a> {
     pub metadata: Metadata,
 }
 
+/// What a recording calibration ran with, for its result file.
+pub struct RecordingContext {
+    pub rate_hz: f64,
+    pub detect: DetectOptions,
+    pub gravity: Gravity,
+    pub units: Units,
+    pub residual: Residual,
+    pub metadata: Metadata,
+    pub notices: Vec<String>,
+}
+
 impl ResultFile {
     /// Build the file content.
     pub fn new(i: ResultInputs) -> Self {
@@ -172,7 +183,9 @@ impl ResultFile {
                 residual_before: i.before_mps2.get(k).copied().unwrap_or(f64::NAN),
             })
             .collect();
-        let correlation = (0..N_PARAMS).map(|r| (0..N_PARAMS).map(|c| Some(i.fit.correlation[r][c]).filter(|v| v.is_finite())).collect()).collect();
+        let correlation = (0..N_PARAMS)
+            .map(|r| (0..N_PARAMS).map(|c| Some(i.fit.correlation[r][c]).filter(|v| v.is_finite())).collect())
+            .collect();
         Self {
             format: FORMAT.into(),
             model: MODEL.into(),
@@ -206,18 +219,25 @@ impl ResultFile {
     }
 
     /// The result of a recording calibration.
-    pub fn from_recording(c: &RecordingCalibration, rate_hz: f64, options: DetectOptions, gravity: Gravity, units: Units, residual: Residual, metadata: Metadata, mut notices: Vec<String>) -> Self {
+    pub fn from_recording(c: &RecordingCalibration, context: RecordingContext) -> Self {
+        let mut notices = context.notices;
         notices.extend(c.notices.iter().cloned());
         Self::new(ResultInputs {
             fit: &c.fit,
             intervals: &c.intervals,
             before_mps2: &c.norm_errors_before_mps2,
-            gravity,
-            units,
-            residual,
-            detector: Some(DetectorSummary { k: c.k, noise_level: c.noise.clone(), options, rate_hz, sweep: c.sweep.clone() }),
+            gravity: context.gravity,
+            units: context.units,
+            residual: context.residual,
+            detector: Some(DetectorSummary {
+                k: c.k,
+                noise_level: c.noise.clone(),
+                options: context.detect,
+                rate_hz: context.rate_hz,
+                sweep: c.sweep.clone(),
+            }),
             notices,
-            metadata,
+            metadata: context.metadata,
         })
     }
 
@@ -233,8 +253,10 @@ impl ResultFile {
 
     /// Read and check the format tag.
     pub fn read(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
-        let file: ResultFile = serde_json::from_str(&text).map_err(|e| format!("{}:{}:{}: not a Plumb result file: {e}", path.display(), e.line(), e.column()))?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
+        let file: ResultFile = serde_json::from_str(&text)
+            .map_err(|e| format!("{}:{}:{}: not a Plumb result file: {e}", path.display(), e.line(), e.column()))?;
         if file.format != FORMAT {
             return Err(format!("{}: format '{}' is not '{FORMAT}'", path.display(), file.format));
         }

@@ -162,7 +162,8 @@ fn role_of(name: &[u8]) -> Role {
         }
         return Role::Other;
     }
-    const PREFIXES: [&str; 8] = ["a", "acc", "accl", "accel", "acceleration", "accelerometer", "linearacceleration", "imuacc"];
+    const PREFIXES: [&str; 8] =
+        ["a", "acc", "accl", "accel", "acceleration", "accelerometer", "linearacceleration", "imuacc"];
     if let Some(last) = n.chars().last()
         && let Some(axis) = axis_of(last)
     {
@@ -208,10 +209,14 @@ fn layout_from_header(fields: &[&[u8]]) -> Option<Layout> {
 fn metadata_rate(fields: &[&[u8]]) -> Option<f64> {
     let [key, value] = fields else { return None };
     let k = normalise(key);
-    let is_rate = ["fs", "rate", "samplerate", "samplingrate", "samplingfrequency", "frequency", "hz", "odr", "ratehz"].contains(&k.as_str());
+    let is_rate = ["fs", "rate", "samplerate", "samplingrate", "samplingfrequency", "frequency", "hz", "odr", "ratehz"]
+        .contains(&k.as_str());
     let v = parse_number(value).ok()?;
     (is_rate && v > 0.0).then_some(v)
 }
+
+/// A line with its 1-based number; `Err(number)` for a line over [`MAX_LINE_BYTES`].
+pub type NumberedLine<'a> = (usize, Result<&'a [u8], usize>);
 
 /// Streams lines of at most [`MAX_LINE_BYTES`], counting them.
 pub struct LineReader<R> {
@@ -227,7 +232,7 @@ impl<R: BufRead> LineReader<R> {
 
     /// The next line without its newline, `Ok(None)` at the end; `Err(line number)` for a
     /// line over the limit (the rest of it is skipped).
-    pub fn next_line(&mut self) -> std::io::Result<Option<(usize, Result<&[u8], usize>)>> {
+    pub fn next_line(&mut self) -> std::io::Result<Option<NumberedLine<'_>>> {
         self.buf.clear();
         let n = (&mut self.inner).take(MAX_LINE_BYTES as u64 + 1).read_until(b'\n', &mut self.buf)?;
         if n == 0 {
@@ -276,7 +281,8 @@ struct BadLines {
 
 /// Read a recording from any buffered reader; `name` is used in messages.
 pub fn read_recording_from<R: BufRead>(reader: R, name: &str, options: &ReadOptions) -> Result<Recording, ReadError> {
-    let at = |line: usize, column: usize, message: String| ReadError::At { path: name.to_string(), line, column, message };
+    let at =
+        |line: usize, column: usize, message: String| ReadError::At { path: name.to_string(), line, column, message };
     let mut lines = LineReader::new(reader);
     let mut rec = Recording::default();
     let mut delim: Option<Delimiter> = None;
@@ -328,7 +334,10 @@ pub fn read_recording_from<R: BufRead>(reader: R, name: &str, options: &ReadOpti
                         }
                     },
                     None => {
-                        err = Some((line.len() + 1, format!("row has {} fields, column {} is missing", ranges.len(), col + 1)));
+                        err = Some((
+                            line.len() + 1,
+                            format!("row has {} fields, column {} is missing", ranges.len(), col + 1),
+                        ));
                         break;
                     }
                 }
@@ -382,14 +391,21 @@ pub fn read_recording_from<R: BufRead>(reader: R, name: &str, options: &ReadOpti
                 rec.notices.push(format!("{name}: no header; reading column 1 as time (s) and columns 2–4 as x, y, z (use --time-col/--acc-cols otherwise)"));
                 Layout { time: Some((0, 1.0)), acc: [1, 2, 3] }
             }
-            _ => return Err(at(line_no, 1, format!("a data row needs at least 3 numbers (x, y, z), this one has {n}"))),
+            _ => {
+                return Err(at(line_no, 1, format!("a data row needs at least 3 numbers (x, y, z), this one has {n}")));
+            }
         };
         let lay = apply_overrides(guessed, options, n).map_err(|m| at(line_no, 1, m))?;
         layout = Some(lay);
         if let Some((t, scale)) = lay.time {
             times_raw.push(values.get(t).copied().unwrap_or(0.0) * scale);
         }
-        let get = |i: usize| values.get(i).copied().ok_or_else(|| at(line_no, line.len() + 1, format!("row has {n} fields, column {} is missing", i + 1)));
+        let get = |i: usize| {
+            values
+                .get(i)
+                .copied()
+                .ok_or_else(|| at(line_no, line.len() + 1, format!("row has {n} fields, column {} is missing", i + 1)))
+        };
         rec.acc.push([get(lay.acc[0])?, get(lay.acc[1])?, get(lay.acc[2])?]);
     }
 
@@ -400,12 +416,17 @@ pub fn read_recording_from<R: BufRead>(reader: R, name: &str, options: &ReadOpti
         let message = if header_seen || layout.is_some() {
             "the file has a header but no data rows".to_string()
         } else {
-            "no data rows found: expected lines of numbers (t, x, y, z or x, y, z), optionally after a header".to_string()
+            "no data rows found: expected lines of numbers (t, x, y, z or x, y, z), optionally after a header"
+                .to_string()
         };
         return Err(ReadError::File { path: name.into(), message });
     }
     if bad.count > 0 {
-        rec.notices.push(format!("{name}: skipped {} bad line(s); first: {}", bad.count, bad.first.unwrap_or_default()));
+        rec.notices.push(format!(
+            "{name}: skipped {} bad line(s); first: {}",
+            bad.count,
+            bad.first.unwrap_or_default()
+        ));
     }
     finish_times(&mut rec, times_raw, options, meta_rate, name)?;
     finish_units(&mut rec, options, name)?;
@@ -439,13 +460,22 @@ fn apply_overrides(mut l: Layout, options: &ReadOptions, n_fields: usize) -> Res
     Ok(l)
 }
 
-fn finish_times(rec: &mut Recording, times: Vec<f64>, options: &ReadOptions, meta_rate: Option<f64>, name: &str) -> Result<(), ReadError> {
+fn finish_times(
+    rec: &mut Recording,
+    times: Vec<f64>,
+    options: &ReadOptions,
+    meta_rate: Option<f64>,
+    name: &str,
+) -> Result<(), ReadError> {
     let n = rec.acc.len();
     let uniform = |rate: f64| (0..n).map(|i| i as f64 / rate).collect::<Vec<f64>>();
     if let Some(r) = options.rate_hz
         && !(r.is_finite() && r > 0.0)
     {
-        return Err(ReadError::File { path: name.into(), message: format!("--rate must be a positive number of Hz, got {r}") });
+        return Err(ReadError::File {
+            path: name.into(),
+            message: format!("--rate must be a positive number of Hz, got {r}"),
+        });
     }
     if times.len() != n {
         let Some(rate) = options.rate_hz.or(meta_rate) else {
@@ -484,12 +514,16 @@ fn finish_times(rec: &mut Recording, times: Vec<f64>, options: &ReadOptions, met
         Some(r) => r,
         None if n >= 2 && span > 0.0 => (n - 1) as f64 / span,
         None => {
-            return Err(ReadError::File { path: name.into(), message: "all timestamps are equal: give the sample rate with --rate HZ".into() });
+            return Err(ReadError::File {
+                path: name.into(),
+                message: "all timestamps are equal: give the sample rate with --rate HZ".into(),
+            });
         }
     };
     let repeats = times.windows(2).filter(|w| w[1] == w[0]).count();
     if repeats > 0 {
-        rec.notices.push(format!("{name}: {repeats} repeated timestamps; the rate {rate:.3} Hz comes from the overall span"));
+        rec.notices
+            .push(format!("{name}: {repeats} repeated timestamps; the rate {rate:.3} Hz comes from the overall span"));
     }
     rec.rate_hz = rate;
     rec.times = times;
@@ -500,11 +534,15 @@ fn finish_units(rec: &mut Recording, options: &ReadOptions, name: &str) -> Resul
     let units = match options.units {
         Some(u) => u,
         None => {
-            let mut norms: Vec<f64> = rec.acc.iter().step_by((rec.acc.len() / 2000).max(1)).map(|v| norm3(*v)).collect();
+            let mut norms: Vec<f64> =
+                rec.acc.iter().step_by((rec.acc.len() / 2000).max(1)).map(|v| norm3(*v)).collect();
             norms.sort_by(f64::total_cmp);
             let typical = norms.get(norms.len() / 2).copied().unwrap_or(0.0);
             let u = if options.counts_per_g.is_some() { Units::Raw } else { Units::guess(typical) };
-            rec.notices.push(format!("{name}: units taken as {} (typical magnitude {typical:.4}); set --units to override", u.label()));
+            rec.notices.push(format!(
+                "{name}: units taken as {} (typical magnitude {typical:.4}); set --units to override",
+                u.label()
+            ));
             u
         }
     };
@@ -512,7 +550,10 @@ fn finish_units(rec: &mut Recording, options: &ReadOptions, name: &str) -> Resul
         (Units::G, _) => Some(STANDARD_GRAVITY_MPS2),
         (Units::Raw, Some(c)) if c.is_finite() && c > 0.0 => Some(STANDARD_GRAVITY_MPS2 / c),
         (Units::Raw, Some(c)) => {
-            return Err(ReadError::File { path: name.into(), message: format!("--counts-per-g must be positive, got {c}") });
+            return Err(ReadError::File {
+                path: name.into(),
+                message: format!("--counts-per-g must be positive, got {c}"),
+            });
         }
         _ => None,
     };
@@ -553,7 +594,9 @@ mod tests {
 
     #[test]
     fn csv_with_header_time_and_comments() {
-        let r = read("# made by hand\ntime,acc_x,acc_y,acc_z\n0.0,1,2,3\n0.5,4,5,6\n1.0,7,8,9\n", &ReadOptions::default()).unwrap();
+        let r =
+            read("# made by hand\ntime,acc_x,acc_y,acc_z\n0.0,1,2,3\n0.5,4,5,6\n1.0,7,8,9\n", &ReadOptions::default())
+                .unwrap();
         assert_eq!(r.acc, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]]);
         assert!((r.rate_hz - 2.0).abs() < 1e-12);
     }
@@ -567,7 +610,8 @@ mod tests {
 
     #[test]
     fn metadata_lines_before_header_give_the_rate() {
-        let r = read("Fs,100\nLogging Type,0\nax,ay,az,gx,gy,gz\n1,2,3,0,0,0\n4,5,6,0,0,0\n", &ReadOptions::default()).unwrap();
+        let r = read("Fs,100\nLogging Type,0\nax,ay,az,gx,gy,gz\n1,2,3,0,0,0\n4,5,6,0,0,0\n", &ReadOptions::default())
+            .unwrap();
         assert_eq!(r.rate_hz, 100.0);
         assert_eq!(r.acc.len(), 2);
     }

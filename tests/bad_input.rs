@@ -1,0 +1,135 @@
+//! Every kind of bad input gives a clear error naming what and where, never a panic.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use plumb::io::text::{ReadOptions, read_recording, read_recording_from};
+
+fn plumb() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_plumb"))
+}
+
+fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).expect("write test file");
+    p
+}
+
+fn calibrate(path: &Path, extra: &[&str]) -> (i32, String) {
+    let out = plumb().arg("calibrate").arg(path).args(extra).output().expect("run plumb");
+    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+#[test]
+fn empty_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = write(dir.path(), "empty.csv", b"");
+    let (code, err) = calibrate(&p, &[]);
+    assert_eq!(code, 2);
+    assert!(err.contains("empty.csv") && err.contains("the file is empty"), "{err}");
+}
+
+#[test]
+fn header_only() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = write(dir.path(), "header.csv", b"t,ax,ay,az\n");
+    let (code, err) = calibrate(&p, &[]);
+    assert_eq!(code, 2);
+    assert!(err.contains("header but no data rows"), "{err}");
+}
+
+#[test]
+fn binary_garbage_never_panics() {
+    // Deterministic pseudo-random bytes, with and without newlines.
+    let mut x: u64 = 0x9E37_79B9_7F4A_7C15;
+    let mut bytes = Vec::new();
+    for _ in 0..200_000 {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        bytes.push((x >> 24) as u8);
+    }
+    for opts in
+        [ReadOptions::default(), ReadOptions { skip_bad_lines: true, rate_hz: Some(100.0), ..Default::default() }]
+    {
+        let r = read_recording_from(&bytes[..], "noise.bin", &opts);
+        let e = r.expect_err("garbage must not read as a recording").to_string();
+        assert!(e.starts_with("noise.bin"), "{e}");
+    }
+    let no_newline = vec![b'7'; 200_000];
+    let e = read_recording_from(&no_newline[..], "long.txt", &ReadOptions::default())
+        .expect_err("overlong line")
+        .to_string();
+    assert!(e.contains("longer than 64 KiB"), "{e}");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = write(dir.path(), "noise.bin", &bytes);
+    let (code, err) = calibrate(&p, &[]);
+    assert_eq!(code, 2, "{err}");
+}
+
+#[test]
+fn nan_is_rejected_with_line_and_column() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = write(dir.path(), "nan.csv", b"t,ax,ay,az\n0,1,2,3\n0.01,1,NaN,3\n");
+    let (code, err) = calibrate(&p, &[]);
+    assert_eq!(code, 2);
+    assert!(err.contains("nan.csv:3:8:") && err.contains("'NaN' is not a finite number"), "{err}");
+}
+
+#[test]
+fn ragged_rows_name_the_missing_column() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = write(dir.path(), "ragged.csv", b"t,ax,ay,az\n0,1,2,3\n0.01,1,2\n0.02,1,2,3\n");
+    let (code, err) = calibrate(&p, &[]);
+    assert_eq!(code, 2);
+    assert!(err.contains("ragged.csv:3:") && err.contains("column 4 is missing"), "{err}");
+    // With --skip-bad-lines the row is counted and skipped (and the file is then too short to calibrate).
+    let r = read_recording(&p, &ReadOptions { skip_bad_lines: true, ..Default::default() }).expect("skip");
+    assert_eq!(r.len(), 2);
+    assert!(r.notices.iter().any(|n| n.contains("skipped 1 bad line")));
+}
+
+#[test]
+fn too_few_poses_exits_3() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rec = dir.path().join("few.csv");
+    let out = plumb().args(["simulate", "--poses", "6", "--out"]).arg(&rec).output().expect("simulate");
+    assert!(out.status.success());
+    let (code, err) = calibrate(&rec, &[]);
+    assert_eq!(code, 3, "{err}");
+    assert!(err.contains("usable poses") && err.contains("at least 9"), "{err}");
+}
+
+#[test]
+fn missing_file_and_bad_options() {
+    let (code, err) = calibrate(Path::new("no/such/file.csv"), &[]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no/such/file.csv") && err.contains("cannot read"), "{err}");
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = write(dir.path(), "ok.csv", b"ax,ay,az\n1,2,3\n");
+    let (code, err) = calibrate(&p, &[]);
+    assert_eq!(code, 2);
+    assert!(err.contains("no time column") && err.contains("--rate"), "{err}");
+    let (code, err) = calibrate(&p, &["--initial-guess", "1,2,3"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("9 comma-separated"), "{err}");
+    let (code, err) = calibrate(&p, &["--gravity", "98"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("not a plausible local gravity"), "{err}");
+}
+
+#[test]
+fn backwards_timestamps_need_a_rate() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let p = write(dir.path(), "back.csv", b"t,ax,ay,az\n0,1,2,3\n1,1,2,3\n0.5,1,2,3\n");
+    let e = read_recording(&p, &ReadOptions::default()).expect_err("backwards").to_string();
+    assert!(e.contains("timestamps go backwards") && e.contains("--rate"), "{e}");
+    let r = read_recording(&p, &ReadOptions { rate_hz: Some(10.0), ..Default::default() }).expect("with rate");
+    assert_eq!(r.times, vec![0.0, 0.1, 0.2]);
+    // Repeated (quantised) timestamps are fine: the rate comes from the overall span.
+    let q = write(dir.path(), "quant.csv", b"t,ax,ay,az\n0,1,2,3\n0,1,2,3\n0.02,1,2,3\n0.02,1,2,3\n0.04,1,2,3\n");
+    let r = read_recording(&q, &ReadOptions::default()).expect("quantised");
+    assert!((r.rate_hz - 100.0).abs() < 1e-9);
+}

@@ -1,0 +1,136 @@
+//! The command line end to end: simulate → calibrate → apply, JSON output, exit codes.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+use plumb::calib::model::{PARAM_NAMES, Params};
+use plumb::io::result_file::ResultFile;
+
+fn plumb() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_plumb"))
+}
+
+fn data(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel)
+}
+
+#[test]
+fn simulate_then_calibrate_recovers_the_truth_within_3_sigma() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (rec, truth, result) =
+        (dir.path().join("sim.csv"), dir.path().join("truth.json"), dir.path().join("result.json"));
+    let out = plumb()
+        .args(["simulate", "--seed", "7", "--out"])
+        .arg(&rec)
+        .arg("--truth")
+        .arg(&truth)
+        .output()
+        .expect("simulate");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = plumb().arg("calibrate").arg(&rec).arg("--out").arg(&result).output().expect("calibrate");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("30 static intervals"), "{stdout}");
+    assert!(stdout.contains("standard gravity"), "{stdout}");
+    let r = ResultFile::read(&result).expect("result file");
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&truth).expect("truth")).expect("json");
+    let t: Params = serde_json::from_value(t["accelerometer"]["params"].clone()).expect("truth params");
+    let (p, s, t) = (r.accelerometer.params.to_array(), r.accelerometer.sigma.to_array(), t.to_array());
+    for i in 0..9 {
+        assert!((p[i] - t[i]).abs() <= 3.0 * s[i], "{}: {} vs truth {} (σ {})", PARAM_NAMES[i], p[i], t[i], s[i]);
+    }
+    assert_eq!(r.poses.len(), 30);
+    assert!(r.fit.rms_after_mg < 0.5 && r.fit.rms_before_mg > 5.0, "{:?}", r.fit);
+
+    // apply: calibrated poses have the magnitude of gravity.
+    let cal = dir.path().join("cal.csv");
+    let out = plumb().arg("apply").arg(&result).arg(&rec).arg("--out").arg(&cal).output().expect("apply");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&cal).expect("calibrated file");
+    let first = text.lines().nth(2).expect("a data row");
+    let norm: f64 = first.rsplit(',').next().and_then(|v| v.parse().ok()).expect("norm column");
+    assert!((norm - 9.80665).abs() < 0.05, "{first}");
+}
+
+#[test]
+fn raw_count_simulation_reads_with_no_options() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (rec, truth) = (dir.path().join("raw.csv"), dir.path().join("truth.json"));
+    let out = plumb()
+        .args(["simulate", "--units", "raw", "--counts-per-g", "16384", "--out"])
+        .arg(&rec)
+        .arg("--truth")
+        .arg(&truth)
+        .output()
+        .expect("simulate");
+    assert!(out.status.success());
+    let out = plumb().arg("calibrate").arg(&rec).arg("--json").output().expect("calibrate");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("--json prints JSON");
+    assert_eq!(v["format"], "plumb.calibration/1");
+    assert_eq!(v["accelerometer"]["input_units"], "raw");
+    let sx = v["accelerometer"]["params"]["sx"].as_f64().expect("sx");
+    assert!((sx / (16384.0 / 9.80665) - 1.0).abs() < 0.03, "sx = {sx} counts per m/s²");
+    for key in ["sigma", "correlation"] {
+        assert!(!v["accelerometer"][key].is_null(), "{key}");
+    }
+    for key in ["residual", "cost", "iterations", "termination", "rms_before", "rms_after"] {
+        assert!(!v["fit"][key].is_null(), "fit.{key}");
+    }
+    assert!(v["detector"]["k"].as_f64().is_some());
+    assert!(v["metadata"]["software"].as_str().is_some_and(|s| s.starts_with("plumb ")));
+}
+
+#[test]
+fn paper_initial_guess_and_norm_residual_on_the_xsens_recording() {
+    let f = data("imu_tk_xsens/xsens_acc.mat");
+    let out = plumb()
+        .arg("calibrate")
+        .arg(&f)
+        .args(["--units", "raw", "--gravity", "9.81744", "--residual", "norm", "--json"])
+        .output()
+        .expect("run");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["fit"]["residual"], "norm");
+    assert!((v["accelerometer"]["params"]["sy"].as_f64().unwrap_or(0.0) - 413.0).abs() < 2.0);
+    // The paper's guess (negative scales) on m/s² data from the simulator.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rec = dir.path().join("sim.csv");
+    assert!(plumb().args(["simulate", "--out"]).arg(&rec).status().expect("simulate").success());
+    let out = plumb()
+        .arg("calibrate")
+        .arg(&rec)
+        .args(["--initial-guess", "-1.0006,-0.9992,-0.9972,0,0,0,0.0270,0.0075,-0.0060", "--json"])
+        .output()
+        .expect("run");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert!(v["accelerometer"]["params"]["sx"].as_f64().unwrap_or(0.0) < -0.9);
+}
+
+#[test]
+fn latitude_gives_wgs84_gravity_in_the_result() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rec = dir.path().join("sim.csv");
+    assert!(plumb().args(["simulate", "--out"]).arg(&rec).status().expect("simulate").success());
+    let out = plumb()
+        .arg("calibrate")
+        .arg(&rec)
+        .args(["--latitude", "45", "--height", "100", "--json"])
+        .output()
+        .expect("run");
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["gravity"]["source"]["kind"], "wgs84");
+    let g = v["gravity"]["value"].as_f64().expect("g");
+    assert!((g - 9.80589).abs() < 1e-4, "{g}");
+}
+
+#[test]
+fn unknown_command_is_a_usage_error() {
+    let out = plumb().arg("frobnicate").output().expect("run");
+    assert_eq!(out.status.code(), Some(2));
+}

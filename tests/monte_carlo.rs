@@ -1,0 +1,70 @@
+//! Monte-Carlo checks of the fit and its uncertainty on the simulator (seeded).
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use plumb::calib::fit::{FitOptions, fit};
+use plumb::calib::gravity::STANDARD_GRAVITY_MPS2;
+use plumb::calib::model::{N_PARAMS, PARAM_NAMES};
+use plumb::calib::pipeline::{CalibrateOptions, calibrate_recording};
+use plumb::calib::plan::targets;
+use plumb::calib::simulate::{Script, SimConfig, pose_means, random_truth, simulate_session};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+
+#[test]
+fn truth_within_3_sigma_and_sigma_matches_the_spread() {
+    let g = STANDARD_GRAVITY_MPS2;
+    let truth = random_truth(11);
+    let dirs = targets(30);
+    let sigma_sample = SimConfig::default().noise_sigma_mps2();
+    let runs = 400;
+    let mut estimates = vec![[0.0; N_PARAMS]; runs];
+    let mut sigmas = vec![[0.0; N_PARAMS]; runs];
+    let mut inside = 0usize;
+    for seed in 0..runs {
+        let mut rng = StdRng::seed_from_u64(seed as u64);
+        let means = pose_means(&truth, &dirs, g, sigma_sample, 250, &mut rng);
+        let out = fit(&means, g, &FitOptions::default()).expect("fit");
+        estimates[seed] = out.params.to_array();
+        sigmas[seed] = out.sigma;
+        let t = truth.to_array();
+        inside += (0..N_PARAMS).filter(|&i| (estimates[seed][i] - t[i]).abs() <= 3.0 * out.sigma[i]).count();
+    }
+    let fraction = inside as f64 / (runs * N_PARAMS) as f64;
+    assert!(fraction >= 0.97, "truth within 3σ for only {:.1} % of estimates", 100.0 * fraction);
+    for i in 0..N_PARAMS {
+        let mean = estimates.iter().map(|e| e[i]).sum::<f64>() / runs as f64;
+        let spread = (estimates.iter().map(|e| (e[i] - mean).powi(2)).sum::<f64>() / (runs - 1) as f64).sqrt();
+        let reported = sigmas.iter().map(|s| s[i]).sum::<f64>() / runs as f64;
+        let ratio = reported / spread;
+        assert!(
+            (0.7..=1.3).contains(&ratio),
+            "{}: reported σ {reported:.3e} vs spread {spread:.3e} (ratio {ratio:.2})",
+            PARAM_NAMES[i]
+        );
+    }
+}
+
+#[test]
+fn full_simulated_sessions_recover_the_truth() {
+    // Sample by sample: virtual hand, tremor, detector, k sweep, fit.
+    let mut inside = 0;
+    let mut total = 0;
+    for seed in 1..=12u64 {
+        let truth = random_truth(seed);
+        let config = SimConfig { seed, ..Default::default() };
+        let rec = simulate_session(config, truth, Script::default(), None);
+        let cal =
+            calibrate_recording(&rec, config.gravity_mps2, &CalibrateOptions::default(), &|_| {}).expect("calibrate");
+        assert_eq!(cal.intervals.len(), 30, "seed {seed}: {} poses", cal.intervals.len());
+        let (p, t) = (cal.fit.params.to_array(), truth.to_array());
+        for i in 0..N_PARAMS {
+            total += 1;
+            if (p[i] - t[i]).abs() <= 3.0 * cal.fit.sigma[i] {
+                inside += 1;
+            }
+        }
+        assert!(cal.fit.warnings.is_empty(), "seed {seed}: {:?}", cal.fit.warnings);
+    }
+    assert!(inside as f64 >= 0.95 * total as f64, "{inside}/{total} within 3σ");
+}
