@@ -23,3 +23,5 @@
 pub mod calib;
 pub mod cli;
 pub mod io;
+pub mod ui;
+pub mod worker;

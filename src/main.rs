@@ -6,11 +6,15 @@ fn main() {
     let cli = plumb::cli::Cli::parse();
     let code = match cli.command {
         Some(command) => plumb::cli::run(command),
-        None => {
-            use clap::CommandFactory;
-            let _ = plumb::cli::Cli::command().print_help();
-            0
-        }
+        None => match plumb::ui::run() {
+            Ok(()) => 0,
+            Err(e) => {
+                eprintln!(
+                    "plumb: error: cannot open the window: {e}. Is a display available? The command line works without one: plumb --help"
+                );
+                1
+            }
+        },
     };
     std::process::exit(code);
 }

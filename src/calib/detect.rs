@@ -151,7 +151,7 @@ pub fn mean_std(acc: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
 }
 
 /// Norm of the per-axis variances of a slice.
-fn variance_norm(acc: &[[f64; 3]]) -> f64 {
+pub fn variance_norm(acc: &[[f64; 3]]) -> f64 {
     let (_, std) = mean_std(acc);
     std.iter().map(|s| s.powi(4)).sum::<f64>().sqrt()
 }

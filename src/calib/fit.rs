@@ -141,6 +141,17 @@ pub fn initial_guess(means: &[[f64; 3]], g: f64) -> Result<Params, FitError> {
     Ok(Params::from_array(x))
 }
 
+/// One pose's residual and its gradient with respect to X (a row of the Jacobian):
+/// `dr/dX_j = 2 f·df/dX_j` for `squared`, `f·df/dX_j / ‖f‖` for `norm`.
+pub fn residual_and_gradient(p: &Params, mean: [f64; 3], g: f64, residual: Residual) -> (f64, [f64; N_PARAMS]) {
+    let (f, d) = p.apply_with_jacobian(mean);
+    let factor = match residual {
+        Residual::Squared => 2.0,
+        Residual::Norm => 1.0 / norm3(f),
+    };
+    (residual.of(f, g), d.map(|dcol| factor * (f[0] * dcol[0] + f[1] * dcol[1] + f[2] * dcol[2])))
+}
+
 struct PoseProblem<'a> {
     means: &'a [[f64; 3]],
     g: f64,
@@ -170,16 +181,10 @@ impl PoseProblem<'_> {
         let mut j = DMatrix::<f64>::zeros(self.means.len(), N_PARAMS);
         let mut cost = 0.0;
         for (k, m) in self.means.iter().enumerate() {
-            let (f, d) = p.apply_with_jacobian(*m);
-            let r = self.residual.of(f, self.g);
+            let (r, row) = residual_and_gradient(&p, *m, self.g, self.residual);
             cost += r * r;
-            // d r / dX_j = 2 f·df (squared) or f·df / ‖f‖ (norm).
-            let factor = match self.residual {
-                Residual::Squared => 2.0,
-                Residual::Norm => 1.0 / norm3(f),
-            };
-            for (col, dcol) in d.iter().enumerate() {
-                j[(k, col)] = factor * (f[0] * dcol[0] + f[1] * dcol[1] + f[2] * dcol[2]);
+            for (col, v) in row.iter().enumerate() {
+                j[(k, col)] = *v;
             }
         }
         (j, cost)

@@ -1,4 +1,5 @@
 //! Readers and writers of files.
 
 pub mod result_file;
+pub mod session;
 pub mod text;

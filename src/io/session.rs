@@ -1,0 +1,156 @@
+//! Session files: everything a wizard session captured (metadata, every pose with its
+//! raw samples, the fit result), saved atomically after every capture so that a crash
+//! or a kill loses nothing. `"format": "plumb.session/1"`, one JSON file per session in
+//! the sessions folder.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::result_file::{Metadata, ResultFile, write_atomically};
+use crate::calib::capture::{CaptureSettings, NoiseFloor, Pose};
+use crate::calib::gravity::Gravity;
+use crate::calib::recording::Units;
+
+/// Format tag of session files.
+pub const SESSION_FORMAT: &str = "plumb.session/1";
+
+/// How far a session got.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SessionStatus {
+    /// Poses are being captured: offered for resumption on start.
+    Capturing,
+    /// A calibration was fitted.
+    Fitted,
+    /// Closed by the user (finished or discarded).
+    Closed,
+}
+
+/// A verification pose: a fresh reading with the calibration applied.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct VerifyPose {
+    pub mean: [f64; 3],
+    /// ‖f‖ − g, milli-g.
+    pub error_mg: f64,
+    pub pass: bool,
+}
+
+/// A wizard session on disk.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionFile {
+    pub format: String,
+    pub id: String,
+    pub status: SessionStatus,
+    pub updated: String,
+    pub metadata: Metadata,
+    pub units: Units,
+    pub gravity: Gravity,
+    pub capture: CaptureSettings,
+    pub noise: Option<NoiseFloor>,
+    pub poses: Vec<Pose>,
+    #[serde(default)]
+    pub skipped: Vec<bool>,
+    #[serde(default)]
+    pub result: Option<ResultFile>,
+    #[serde(default)]
+    pub verify: Vec<VerifyPose>,
+}
+
+impl SessionFile {
+    /// Path of this session in `dir`.
+    pub fn path_in(&self, dir: &Path) -> PathBuf {
+        dir.join(format!("{}.plumb-session.json", self.id))
+    }
+
+    /// Save atomically into `dir` (created if needed); returns the path.
+    pub fn save(&mut self, dir: &Path) -> std::io::Result<PathBuf> {
+        std::fs::create_dir_all(dir)?;
+        self.updated = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
+        let path = self.path_in(dir);
+        let text = serde_json::to_string(self).map_err(std::io::Error::other)?;
+        write_atomically(&path, text.as_bytes())?;
+        Ok(path)
+    }
+
+    /// Load one session file.
+    pub fn load(path: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read: {e}", path.display()))?;
+        let s: SessionFile = serde_json::from_str(&text)
+            .map_err(|e| format!("{}:{}:{}: not a Plumb session: {e}", path.display(), e.line(), e.column()))?;
+        if s.format != SESSION_FORMAT {
+            return Err(format!("{}: format '{}' is not '{SESSION_FORMAT}'", path.display(), s.format));
+        }
+        Ok(s)
+    }
+}
+
+/// A new session id from the current time, e.g. `20261213-124107`.
+pub fn new_session_id() -> String {
+    let now = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
+    now.chars().filter(|c| c.is_ascii_digit()).take(14).enumerate().fold(String::new(), |mut s, (i, c)| {
+        if i == 8 {
+            s.push('-');
+        }
+        s.push(c);
+        s
+    })
+}
+
+/// All readable sessions in `dir`, newest first, with the files that could not be read.
+pub fn list_sessions(dir: &Path) -> (Vec<(PathBuf, SessionFile)>, Vec<String>) {
+    let mut ok = Vec::new();
+    let mut bad = Vec::new();
+    let Ok(entries) = std::fs::read_dir(dir) else { return (ok, bad) };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.to_string_lossy().ends_with(".plumb-session.json") {
+            match SessionFile::load(&p) {
+                Ok(s) => ok.push((p, s)),
+                Err(m) => bad.push(m),
+            }
+        }
+    }
+    ok.sort_by(|a, b| b.1.updated.cmp(&a.1.updated).then(b.1.id.cmp(&a.1.id)));
+    (ok, bad)
+}
+
+/// The newest session still capturing with at least one pose, if any.
+pub fn unfinished_session(dir: &Path) -> Option<(PathBuf, SessionFile)> {
+    list_sessions(dir).0.into_iter().find(|(_, s)| s.status == SessionStatus::Capturing && !s.poses.is_empty())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn save_load_and_find_unfinished() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut s = SessionFile {
+            format: SESSION_FORMAT.into(),
+            id: "20260101-000000".into(),
+            status: SessionStatus::Capturing,
+            updated: String::new(),
+            metadata: Metadata::default(),
+            units: Units::Mps2,
+            gravity: Gravity::standard(),
+            capture: CaptureSettings::default(),
+            noise: None,
+            poses: vec![Pose::from_samples(0.0, 2.0, vec![[0.0, 0.0, 9.8]; 4], Some(4))],
+            skipped: vec![false; 30],
+            result: None,
+            verify: vec![],
+        };
+        let p = s.save(dir.path()).unwrap();
+        assert_eq!(SessionFile::load(&p).unwrap().poses, s.poses);
+        assert_eq!(unfinished_session(dir.path()).map(|x| x.1.id), Some(s.id.clone()));
+        s.status = SessionStatus::Closed;
+        s.save(dir.path()).unwrap();
+        assert!(unfinished_session(dir.path()).is_none());
+        std::fs::write(dir.path().join("broken.plumb-session.json"), "{").unwrap();
+        let (ok, bad) = list_sessions(dir.path());
+        assert_eq!((ok.len(), bad.len()), (1, 1));
+        assert!(bad[0].contains("broken.plumb-session.json"));
+    }
+}

@@ -1,0 +1,104 @@
+//! File dialogs, off the UI thread. The native ones run rfd on a named thread and
+//! deliver the answer through a bounded channel; tests script the answers. Every
+//! dialog may answer `None` (cancelled, or no dialog available), and the app copes.
+
+use std::path::PathBuf;
+
+use crossbeam_channel::{Receiver, Sender, bounded};
+
+/// Which dialog.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DialogKind {
+    OpenRecording,
+    SaveResult,
+    SaveSession,
+}
+
+/// A source of dialog answers.
+pub trait Dialogs {
+    /// Open a dialog (a second request while one is open is ignored).
+    fn request(&mut self, kind: DialogKind, suggested_name: &str);
+    /// An answer, if one has arrived.
+    fn poll(&mut self) -> Option<(DialogKind, Option<PathBuf>)>;
+}
+
+/// rfd dialogs on the thread `plumb-dialog`.
+pub struct NativeDialogs {
+    tx: Sender<(DialogKind, Option<PathBuf>)>,
+    rx: Receiver<(DialogKind, Option<PathBuf>)>,
+    open: bool,
+}
+
+impl Default for NativeDialogs {
+    fn default() -> Self {
+        let (tx, rx) = bounded(4);
+        Self { tx, rx, open: false }
+    }
+}
+
+impl Dialogs for NativeDialogs {
+    fn request(&mut self, kind: DialogKind, suggested_name: &str) {
+        if self.open {
+            return;
+        }
+        let tx = self.tx.clone();
+        let name = suggested_name.to_string();
+        let spawned = std::thread::Builder::new().name("plumb-dialog".into()).spawn(move || {
+            let d = rfd::FileDialog::new();
+            let path = match kind {
+                DialogKind::OpenRecording => d
+                    .set_title("Open a recording")
+                    .add_filter("recordings", &["csv", "tsv", "txt", "mat", "dat", "log"])
+                    .add_filter("all files", &["*"])
+                    .pick_file(),
+                DialogKind::SaveResult => d
+                    .set_title("Save the result file")
+                    .set_file_name(&name)
+                    .add_filter("Plumb result", &["json"])
+                    .save_file(),
+                DialogKind::SaveSession => d
+                    .set_title("Save the session")
+                    .set_file_name(&name)
+                    .add_filter("Plumb session", &["json"])
+                    .save_file(),
+            };
+            let _ = tx.send((kind, path));
+        });
+        self.open = spawned.is_ok();
+    }
+
+    fn poll(&mut self) -> Option<(DialogKind, Option<PathBuf>)> {
+        let r = self.rx.try_recv().ok();
+        if r.is_some() {
+            self.open = false;
+        }
+        r
+    }
+}
+
+/// Scripted answers for tests: each request takes the next answer (default `None`).
+#[derive(Default)]
+pub struct ScriptedDialogs {
+    pub answers: std::collections::VecDeque<Option<PathBuf>>,
+    pending: Option<DialogKind>,
+    /// Every request made, for assertions.
+    pub asked: Vec<DialogKind>,
+}
+
+impl ScriptedDialogs {
+    pub fn new(answers: impl IntoIterator<Item = Option<PathBuf>>) -> Self {
+        Self { answers: answers.into_iter().collect(), pending: None, asked: Vec::new() }
+    }
+}
+
+impl Dialogs for ScriptedDialogs {
+    fn request(&mut self, kind: DialogKind, _suggested_name: &str) {
+        self.asked.push(kind);
+        self.pending = Some(kind);
+    }
+
+    fn poll(&mut self) -> Option<(DialogKind, Option<PathBuf>)> {
+        let kind = self.pending.take()?;
+        Some((kind, self.answers.pop_front().flatten()))
+    }
+}

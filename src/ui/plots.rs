@@ -1,0 +1,100 @@
+//! Plots (egui_plot): the live last 10 s, a whole recording with its static intervals
+//! shaded, and the per-pose residuals before and after calibration.
+
+use egui::{Color32, Ui};
+use egui_plot::{Bar, BarChart, Corner, Legend, Line, Plot, PlotPoints, Span};
+
+use super::theme;
+use crate::calib::capture::LiveBuffer;
+use crate::calib::recording::Recording;
+
+/// Most points drawn per line (longer series are decimated by taking every n-th).
+const MAX_POINTS: usize = 1500;
+
+fn lines<'a>(t: &[f64], v: &[[f64; 3]], t0: f64) -> [Line<'a>; 4] {
+    let stride = (t.len() / MAX_POINTS).max(1);
+    let pts = |f: &dyn Fn(&[f64; 3]) -> f64| -> PlotPoints<'a> {
+        t.iter().zip(v).step_by(stride).map(|(t, v)| [t - t0, f(v)]).collect()
+    };
+    [
+        Line::new("x", pts(&|v| v[0])).color(theme::AXIS_X),
+        Line::new("y", pts(&|v| v[1])).color(theme::AXIS_Y),
+        Line::new("z", pts(&|v| v[2])).color(theme::AXIS_Z),
+        Line::new("‖f‖", pts(&|v| (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt())).color(theme::NORM),
+    ]
+}
+
+/// The last `seconds` of the live buffer, time relative to now; `spans` are captured
+/// intervals (absolute times) with labels.
+pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64, String)], unit: &str, height: f32) {
+    let now = buffer.last_time().unwrap_or(0.0);
+    let (t, v): (Vec<f64>, Vec<[f64; 3]>) = buffer.since(now - seconds).map(|s| (s.0, s.1)).unzip();
+    let [x, y, z, n] = lines(&t, &v, now);
+    Plot::new("live_plot")
+        .height(height)
+        .legend(Legend::default().position(Corner::RightTop))
+        .x_axis_label("s (0 = now)")
+        .y_axis_label(unit)
+        .include_x(-seconds)
+        .include_x(0.0)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .show(ui, |p| {
+            for (a, b, label) in spans {
+                if *b >= now - seconds {
+                    p.add(
+                        Span::new(label.clone(), (a - now)..=(b - now))
+                            .fill(Color32::from_rgba_unmultiplied(0, 158, 115, 40))
+                            .border_width(0.0),
+                    );
+                }
+            }
+            p.line(x);
+            p.line(y);
+            p.line(z);
+            p.line(n);
+        });
+}
+
+/// A whole recording with its static intervals shaded.
+pub fn recording(ui: &mut Ui, rec: &Recording, intervals: &[(f64, f64)], height: f32) {
+    let t0 = rec.times.first().copied().unwrap_or(0.0);
+    let [x, y, z, n] = lines(&rec.times, &rec.acc, t0);
+    Plot::new("recording_plot")
+        .height(height)
+        .legend(Legend::default().position(Corner::RightTop))
+        .x_axis_label("s")
+        .y_axis_label(rec.units().label())
+        .show(ui, |p| {
+            for (i, (a, b)) in intervals.iter().enumerate() {
+                p.add(
+                    Span::new(format!("pose {}", i + 1), (a - t0)..=(b - t0))
+                        .fill(Color32::from_rgba_unmultiplied(0, 158, 115, 45))
+                        .border_width(0.0),
+                );
+            }
+            p.line(x);
+            p.line(y);
+            p.line(z);
+            p.line(n);
+        });
+}
+
+/// Per-pose ‖f‖ − g before and after, in mg.
+pub fn residuals(ui: &mut Ui, before_mg: &[f64], after_mg: &[f64], height: f32) {
+    let bars = |v: &[f64], offset: f64, c: Color32| -> Vec<Bar> {
+        v.iter().enumerate().map(|(i, r)| Bar::new(i as f64 + 1.0 + offset, *r).width(0.38).fill(c)).collect()
+    };
+    Plot::new("residual_plot")
+        .height(height)
+        .legend(Legend::default().position(Corner::RightTop))
+        .x_axis_label("pose")
+        .y_axis_label("‖f‖ − g  (mg)")
+        .allow_drag(false)
+        .allow_scroll(false)
+        .show(ui, |p| {
+            p.add(BarChart::new("before", bars(before_mg, -0.2, theme::GREY)).color(theme::GREY));
+            p.add(BarChart::new("after", bars(after_mg, 0.2, theme::ORANGE)).color(theme::ORANGE));
+        });
+}

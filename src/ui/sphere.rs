@@ -1,0 +1,233 @@
+//! The 3D view: a shaded unit sphere with a light grid (back side dimmed), the sensor
+//! axes, the live gravity arrow, the targets and the captured poses — painted with
+//! egui's painter in an orthographic projection. Drag to turn, double-click to reset.
+//!
+//! Everything is drawn as the direction of **gravity** in the sensor frame, i.e. the
+//! opposite of the accelerometer reading (a reading points up): lying flat with z
+//! up, the arrow points down along −z.
+
+use egui::{Align2, Color32, FontId, Pos2, Rect, Sense, Shape, Stroke, Ui, Vec2, pos2, vec2};
+
+use super::theme;
+
+/// The view's orientation, degrees.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SphereView {
+    pub yaw_deg: f32,
+    pub pitch_deg: f32,
+}
+
+impl Default for SphereView {
+    fn default() -> Self {
+        Self { yaw_deg: -35.0, pitch_deg: 18.0 }
+    }
+}
+
+/// How a marker looks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Marker {
+    /// A pending target: hollow circle.
+    Pending,
+    /// The next target: double ring with a dot.
+    Next,
+    /// A target already covered: small filled disc.
+    CoveredTarget,
+    /// A skipped target: a cross.
+    Skipped,
+    /// A captured pose: filled dot in a colour.
+    Pose(Color32),
+}
+
+/// What to draw: directions are *readings* (up) and are drawn negated (gravity).
+pub struct Scene<'a> {
+    pub arrow_up: Option<[f64; 3]>,
+    pub markers: &'a [([f64; 3], Marker)],
+    pub title: &'a str,
+}
+
+impl SphereView {
+    fn rotate(&self, p: [f64; 3]) -> (f32, f32, f32) {
+        // Yaw about the sensor z axis, then pitch about the screen's horizontal axis.
+        let (y, t) = (self.yaw_deg.to_radians() as f64, self.pitch_deg.to_radians() as f64);
+        let (x1, y1, z1) = (p[0] * y.cos() - p[1] * y.sin(), p[0] * y.sin() + p[1] * y.cos(), p[2]);
+        let (y2, z2) = (y1 * t.cos() - z1 * t.sin(), y1 * t.sin() + z1 * t.cos());
+        // Screen x = x1, screen up = z2, depth = y2 (positive = away from the viewer).
+        (x1 as f32, z2 as f32, y2 as f32)
+    }
+}
+
+/// Draw the sphere into `size`; returns the response (drag and double-click handled here).
+pub fn show(ui: &mut Ui, view: &mut SphereView, scene: &Scene, size: Vec2) -> egui::Response {
+    let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
+    let response = response.on_hover_text("drag to turn the view · double-click to reset");
+    if response.dragged() {
+        let d = response.drag_delta();
+        view.yaw_deg -= d.x * 0.4;
+        view.pitch_deg = (view.pitch_deg + d.y * 0.4).clamp(-89.0, 89.0);
+    }
+    if response.double_clicked() {
+        *view = SphereView::default();
+    }
+    let painter = ui.painter_at(rect);
+    painter.rect_filled(rect, 6.0, theme::PANEL_DARK);
+    painter.text(
+        rect.left_top() + vec2(12.0, 10.0),
+        Align2::LEFT_TOP,
+        scene.title,
+        FontId::proportional(15.0),
+        ui.visuals().strong_text_color(),
+    );
+    painter.text(
+        rect.left_top() + vec2(12.0, 30.0),
+        Align2::LEFT_TOP,
+        "drag to turn · double-click to reset",
+        FontId::proportional(11.5),
+        theme::GREY,
+    );
+
+    let radius = 0.40 * rect.width().min(rect.height());
+    let center = rect.center() + vec2(0.0, 8.0);
+    let project = |p: [f64; 3]| -> (Pos2, bool) {
+        let (x, y, d) = view.rotate(p);
+        (center + vec2(x, -y) * radius, d <= 0.0)
+    };
+
+    // Body: a disc shaded towards a light at the upper left.
+    painter.circle_filled(center, radius, theme::SPHERE_FILL);
+    for k in 1..=6 {
+        let f = k as f32 / 6.0;
+        let c = center + vec2(-0.28, -0.32) * radius * f;
+        painter.circle_filled(c, radius * (1.0 - 0.75 * f), Color32::from_rgba_unmultiplied(120, 140, 175, 7));
+    }
+    painter.circle_stroke(center, radius, Stroke::new(1.2, Color32::from_rgba_unmultiplied(170, 185, 210, 140)));
+
+    // Grid: parallels every 30°, meridians every 30°, split into front and back segments.
+    let draw_curve = |pts: Vec<[f64; 3]>| {
+        for w in pts.windows(2) {
+            let (a, fa) = project(w[0]);
+            let (b, fb) = project(w[1]);
+            painter.line_segment([a, b], theme::grid_stroke(fa && fb));
+        }
+    };
+    for lat in [-60.0f64, -30.0, 0.0, 30.0, 60.0] {
+        let (c, z) = (lat.to_radians().cos(), lat.to_radians().sin());
+        draw_curve((0..=72).map(|i| (i as f64 * 5.0).to_radians()).map(|a| [c * a.cos(), c * a.sin(), z]).collect());
+    }
+    for lon in (0..6).map(|i| i as f64 * 30.0) {
+        let (c, s) = (lon.to_radians().cos(), lon.to_radians().sin());
+        draw_curve(
+            (0..=72).map(|i| (i as f64 * 5.0).to_radians()).map(|a| [a.cos() * c, a.cos() * s, a.sin()]).collect(),
+        );
+    }
+
+    // Sensor axes, labelled.
+    for (axis, colour, label) in [
+        ([1.0, 0.0, 0.0], theme::AXIS_X, "X"),
+        ([0.0, 1.0, 0.0], theme::AXIS_Y, "Y"),
+        ([0.0, 0.0, 1.0], theme::AXIS_Z, "Z"),
+    ] {
+        let (tip, front) = project([axis[0] * 1.12, axis[1] * 1.12, axis[2] * 1.12]);
+        let c = if front { colour } else { theme::dim(colour) };
+        painter.arrow(center, tip - center, Stroke::new(1.6, c));
+        let (lab, _) = project([axis[0] * 1.22, axis[1] * 1.22, axis[2] * 1.22]);
+        painter.text(lab, Align2::CENTER_CENTER, label, FontId::proportional(15.0), c);
+    }
+
+    // Markers: back ones first (dimmed), then front ones.
+    let neg = |d: [f64; 3]| {
+        let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-12);
+        [-d[0] / n, -d[1] / n, -d[2] / n]
+    };
+    let mut items: Vec<(Pos2, bool, Marker)> = scene
+        .markers
+        .iter()
+        .map(|(d, m)| {
+            let (p, f) = project(neg(*d));
+            (p, f, *m)
+        })
+        .collect();
+    items.sort_by_key(|i| i.1);
+    let t = ui.input(|i| i.time) as f32;
+    for (p, front, m) in items {
+        let fade = |c: Color32| if front { c } else { theme::dim(c) };
+        match m {
+            Marker::Pending => {
+                painter.circle_stroke(p, 5.0, Stroke::new(1.5, fade(theme::PENDING)));
+            }
+            Marker::CoveredTarget => {
+                painter.circle_stroke(p, 5.0, Stroke::new(1.0, fade(theme::CAPTURED)));
+            }
+            Marker::Skipped => {
+                let s = 4.0;
+                let st = Stroke::new(1.5, fade(theme::GREY));
+                painter.line_segment([p + vec2(-s, -s), p + vec2(s, s)], st);
+                painter.line_segment([p + vec2(-s, s), p + vec2(s, -s)], st);
+            }
+            Marker::Next => {
+                let pulse = 9.0 + 2.0 * (t * 3.0).sin().abs();
+                painter.circle_stroke(p, pulse, Stroke::new(2.5, fade(theme::NEXT)));
+                painter.circle_stroke(p, 5.0, Stroke::new(1.5, fade(theme::NEXT)));
+                painter.circle_filled(p, 2.5, fade(theme::NEXT));
+            }
+            Marker::Pose(c) => {
+                painter.circle_filled(p, 5.5, fade(c));
+                painter.circle_stroke(p, 5.5, Stroke::new(1.0, fade(Color32::from_gray(235))));
+            }
+        }
+    }
+
+    // The live gravity arrow.
+    if let Some(up) = scene.arrow_up {
+        let (tip, front) = project(neg(up));
+        let c = if front { theme::ARROW } else { theme::ARROW.gamma_multiply(0.7) };
+        let dir = (tip - center).normalized();
+        let shaft_end = tip - dir * 12.0;
+        painter.line_segment([center, shaft_end], Stroke::new(5.0, c));
+        let side = vec2(-dir.y, dir.x) * 7.0;
+        painter.add(Shape::convex_polygon(vec![tip, shaft_end + side, shaft_end - side], c, Stroke::NONE));
+    }
+    legend(&painter, rect);
+    response
+}
+
+fn legend(painter: &egui::Painter, rect: Rect) {
+    let x = rect.right() - 150.0;
+    let mut y = rect.bottom() - 92.0;
+    let font = FontId::proportional(12.0);
+    let row = |y: f32, draw: &dyn Fn(Pos2), text: &str| {
+        draw(pos2(x, y));
+        painter.text(pos2(x + 14.0, y), Align2::LEFT_CENTER, text, font.clone(), theme::GREY);
+    };
+    row(
+        y,
+        &|p| {
+            painter.line_segment([p - vec2(6.0, 0.0), p + vec2(6.0, 0.0)], Stroke::new(4.0, theme::ARROW));
+        },
+        "gravity (live)",
+    );
+    y += 18.0;
+    row(
+        y,
+        &|p| {
+            painter.circle_stroke(p, 5.0, Stroke::new(1.5, theme::PENDING));
+        },
+        "pending target",
+    );
+    y += 18.0;
+    row(
+        y,
+        &|p| {
+            painter.circle_stroke(p, 7.0, Stroke::new(2.0, theme::NEXT));
+            painter.circle_filled(p, 2.5, theme::NEXT);
+        },
+        "next target",
+    );
+    y += 18.0;
+    row(
+        y,
+        &|p| {
+            painter.circle_filled(p, 5.0, theme::CAPTURED);
+        },
+        "captured pose",
+    );
+}

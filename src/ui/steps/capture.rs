@@ -1,0 +1,199 @@
+//! Step 3 — Capture: the sphere with the live gravity arrow and the targets, the
+//! guidance in words, the stillness meter, the capture controls, the pose list and
+//! the last 10 s of the signal.
+
+use egui::{Align2, FontId, RichText, Sense, Stroke, Ui, vec2};
+
+use crate::calib::capture::TargetState;
+use crate::calib::plan::angle_deg;
+use crate::ui::app::{Action, MIN_POSES_FOR_FIT, PlumbApp};
+use crate::ui::sphere::{self, Marker};
+use crate::ui::{plots, theme};
+
+pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
+    let states = app.target_states();
+    let mut markers: Vec<([f64; 3], Marker)> = app
+        .targets
+        .iter()
+        .zip(&states)
+        .enumerate()
+        .map(|(i, (t, s))| {
+            let m = if app.next.as_ref().is_some_and(|n| n.index == i) {
+                Marker::Next
+            } else {
+                match s {
+                    TargetState::Pending => Marker::Pending,
+                    TargetState::Captured => Marker::CoveredTarget,
+                    TargetState::Skipped => Marker::Skipped,
+                }
+            };
+            (*t, m)
+        })
+        .collect();
+    markers.extend(app.poses.iter().map(|p| (p.direction(), Marker::Pose(theme::CAPTURED))));
+    let plot_h = 210.0;
+    let avail = ui.available_size();
+    let top_h = (avail.y - plot_h - 30.0).max(360.0);
+    let side_w = 400.0f32.min(avail.x * 0.42);
+    ui.horizontal_top(|ui| {
+        let sphere_size = vec2((avail.x - side_w - 12.0).max(300.0), top_h);
+        let up = app.live_up();
+        sphere::show(
+            ui,
+            &mut app.view,
+            &sphere::Scene { arrow_up: up, markers: &markers, title: "Gravity in the sensor frame" },
+            sphere_size,
+        );
+        ui.allocate_ui(vec2(side_w, top_h), |ui| side(ui, app, actions));
+    });
+    ui.add_space(4.0);
+    ui.label(RichText::new("Last 10 s  (captured intervals shaded)").color(theme::GREY));
+    let spans: Vec<(f64, f64, String)> =
+        app.poses.iter().enumerate().map(|(i, p)| (p.t_start, p.t_end, format!("captured #{}", i + 1))).collect();
+    plots::live(ui, &app.buffer, 10.0, &spans, app.units().label(), plot_h);
+}
+
+fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
+    let total = app.targets.len();
+    let n = app.poses.len();
+    ui.label(RichText::new(format!("Pose {} of {total}", (n + 1).min(total))).size(22.0).strong());
+    ui.add(
+        egui::ProgressBar::new(n as f32 / total as f32)
+            .text(format!("{n} / {total} captured"))
+            .desired_width(ui.available_width()),
+    );
+    ui.add_space(8.0);
+    let up = app.live_up();
+    match (&app.next, up) {
+        (Some(next), Some(up)) => {
+            let to_go = angle_deg(up, app.targets[next.index]);
+            let on = to_go <= app.settings.capture.tolerance_deg;
+            let text = if on {
+                "On target — hold still".to_string()
+            } else {
+                format!("Tilt until the arrow reaches the highlighted target — {to_go:.0}° to go")
+            };
+            ui.label(RichText::new(text).size(17.0).color(if on {
+                theme::OK
+            } else {
+                ui.visuals().strong_text_color()
+            }));
+            ui.label(RichText::new(format!("chosen because it {}", next.reason)).color(theme::GREY));
+        }
+        (None, _) if n >= MIN_POSES_FOR_FIT => {
+            ui.label(RichText::new("All targets done: fit the calibration").size(17.0));
+        }
+        _ => {
+            ui.label(RichText::new("Waiting for samples…").size(17.0));
+        }
+    }
+    ui.add_space(8.0);
+    stillness_meter(ui, app);
+    ui.label(
+        RichText::new(if app.settings.capture.auto_capture {
+            format!(
+                "Auto-capture: hold still {:.1} s within {:.0}° of the target",
+                app.settings.capture.capture_s, app.settings.capture.tolerance_deg
+            )
+        } else {
+            "Auto-capture is off: press Space to capture".into()
+        })
+        .small()
+        .color(theme::GREY),
+    );
+    if let Some(r) = &app.last_refusal {
+        ui.label(RichText::new(r).color(theme::WARN));
+    }
+    ui.add_space(6.0);
+    ui.horizontal(|ui| {
+        let b = |t: &str, k: &str| egui::Button::new(RichText::new(format!("{t}\n{k}"))).min_size(vec2(118.0, 44.0));
+        if ui.add(b("Capture now", "Space")).clicked() {
+            actions.push(Action::CaptureNow);
+        }
+        if ui.add_enabled(app.next.is_some(), b("Skip target", "S")).clicked() {
+            actions.push(Action::SkipTarget);
+        }
+        if ui.add_enabled(n > 0, b("Undo last", "Ctrl+Z")).clicked() {
+            actions.push(Action::Undo);
+        }
+    });
+    let fit_label = if n >= total { "Fit now  (F)".to_string() } else { format!("Fit now with {n} poses  (F)") };
+    let fit =
+        ui.add_enabled(n >= MIN_POSES_FOR_FIT, egui::Button::new(fit_label).min_size(vec2(ui.available_width(), 30.0)));
+    let fit = if n < total {
+        fit.on_hover_text("fewer than 30 poses: coverage is incomplete and the result may be weak")
+    } else {
+        fit
+    };
+    if fit.clicked() {
+        actions.push(Action::StartFit);
+    }
+    ui.add_space(6.0);
+    ui.label(RichText::new("Captured poses").color(theme::GREY));
+    egui::ScrollArea::vertical().id_salt("pose_list").show(ui, |ui| {
+        for (i, p) in app.poses.iter().enumerate().rev() {
+            ui.horizontal(|ui| {
+                ui.label(
+                    RichText::new(format!(
+                        "#{:<2} f = ({:+.2}, {:+.2}, {:+.2})  {:.1} s",
+                        i + 1,
+                        p.mean[0],
+                        p.mean[1],
+                        p.mean[2],
+                        p.t_end - p.t_start
+                    ))
+                    .monospace(),
+                );
+                if ui.small_button("↻").on_hover_text(format!("re-capture pose {}", i + 1)).clicked() {
+                    actions.push(Action::Recapture(i));
+                }
+                if ui.small_button("✖").on_hover_text(format!("delete pose {}", i + 1)).clicked() {
+                    actions.push(Action::DeletePose(i));
+                }
+            });
+        }
+    });
+}
+
+fn stillness_meter(ui: &mut Ui, app: &PlumbApp) {
+    let var = app.buffer.variance_norm();
+    let thr = app.buffer.threshold();
+    let still_s = app.buffer.still_for_s();
+    let ratio = if var.is_finite() && thr.is_finite() && thr > 0.0 { var / thr } else { f64::INFINITY };
+    ui.horizontal(|ui| {
+        ui.label("Stillness");
+        let (state, c) = if ratio < 1.0 {
+            (format!("still {:.1} s", still_s), theme::OK)
+        } else {
+            ("moving".to_string(), theme::WARN)
+        };
+        ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+            ui.label(RichText::new(state).color(c).strong())
+        });
+    });
+    let (rect, _) = ui.allocate_exact_size(vec2(ui.available_width(), 18.0), Sense::hover());
+    let p = ui.painter_at(rect);
+    p.rect_filled(rect, 3.0, theme::PANEL_DARK);
+    // Log scale: threshold at 60 %; 100× below it at 0 %, 10× above at 100 %.
+    let frac = if ratio.is_finite() {
+        ((ratio.max(1e-9).log10() + 2.0) / (10f64.log10() + 2.0)).clamp(0.0, 1.0) as f32
+    } else {
+        1.0
+    };
+    let mut fill = rect;
+    fill.set_width(rect.width() * frac);
+    p.rect_filled(fill, 3.0, if ratio < 1.0 { theme::OK } else { theme::WARN });
+    let tx = rect.left() + rect.width() * (2.0 / 3.0);
+    p.line_segment(
+        [egui::pos2(tx, rect.top() - 2.0), egui::pos2(tx, rect.bottom() + 2.0)],
+        Stroke::new(2.0, egui::Color32::WHITE),
+    );
+    ui.painter().text(
+        egui::pos2(tx, rect.bottom() + 3.0),
+        Align2::CENTER_TOP,
+        "threshold",
+        FontId::proportional(11.0),
+        theme::GREY,
+    );
+    ui.add_space(14.0);
+}

@@ -1,0 +1,167 @@
+//! Step 5 — Results: parameters ± 1σ with units, RMS before/after, warnings in plain
+//! words, residuals per pose, the sphere coloured by residual, a pose table where a
+//! pose can be excluded (which re-fits at once), export and save.
+
+use egui::{RichText, Ui, vec2};
+
+use super::figure;
+use crate::calib::model::PARAM_NAMES;
+use crate::calib::recording::Units;
+use crate::io::result_file::mg;
+use crate::ui::app::{Action, FitState, PlumbApp};
+use crate::ui::sphere::{self, Marker};
+use crate::ui::{plots, theme};
+
+/// Unit of parameter `i` for readings in `units`.
+pub fn unit(i: usize, units: Units) -> &'static str {
+    match (i, units) {
+        (0..=2, Units::Raw) => "counts/(m/s²)",
+        (0..=2, _) => "—",
+        (3..=5, _) => "mrad",
+        (_, Units::Raw) => "counts",
+        _ => "mg",
+    }
+}
+
+pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
+    let (Some(fit), Some(result)) = (app.fit.clone(), app.result.clone()) else {
+        ui.label("No result yet.");
+        return;
+    };
+    let g = app.gravity().value;
+    let units = app.units();
+    egui::ScrollArea::vertical().show(ui, |ui| {
+        ui.horizontal(|ui| {
+            ui.heading("5  Results");
+            if matches!(app.fit_state, FitState::Running { .. }) {
+                ui.spinner();
+                ui.label("re-fitting…");
+            }
+        });
+        ui.horizontal(|ui| {
+            figure(ui, "RMS of ‖f‖ − g before", format!("{:.2} mg", result.fit.rms_before_mg), theme::GREY);
+            ui.add_space(24.0);
+            figure(ui, "after", format!("{:.3} mg", result.fit.rms_after_mg), theme::OK);
+            ui.add_space(24.0);
+            figure(ui, "poses", format!("{}", result.poses.len()), ui.visuals().strong_text_color());
+            ui.add_space(24.0);
+            figure(ui, "fit", format!("{} iterations", fit.iterations), ui.visuals().strong_text_color());
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                if ui.button("Verify  ▶").clicked() {
+                    actions.push(Action::Goto(crate::ui::app::Step::Verify));
+                }
+                if ui.button("Save session…").clicked() {
+                    actions.push(Action::SaveSession);
+                }
+                if ui.button("Export result…").clicked() {
+                    actions.push(Action::ExportResult);
+                }
+            });
+        });
+        ui.add_space(6.0);
+        ui.columns(2, |cols| {
+            let ui = &mut cols[0];
+            ui.label(RichText::new("Parameters  (f = (K T)⁻¹ (f_m − b))").strong());
+            egui::Grid::new("params").num_columns(4).striped(true).spacing([18.0, 4.0]).show(ui, |ui| {
+                for h in ["", "value", "± 1σ", "unit"] {
+                    ui.label(RichText::new(h).color(theme::GREY));
+                }
+                ui.end_row();
+                let p = fit.params.to_array();
+                for i in 0..9 {
+                    // Display: misalignments in mrad; m/s² biases in mg.
+                    let k = match (i, units) {
+                        (3..=5, _) => 1000.0,
+                        (6..=8, Units::Mps2) => 1000.0 / g,
+                        _ => 1.0,
+                    };
+                    ui.label(RichText::new(PARAM_NAMES[i]).monospace());
+                    ui.label(RichText::new(format!("{:.6}", p[i] * k)).monospace());
+                    let s = fit.sigma[i];
+                    ui.label(
+                        RichText::new(if s.is_finite() { format!("{:.2e}", s * k) } else { "held".into() }).monospace(),
+                    );
+                    ui.label(unit(i, units));
+                    ui.end_row();
+                }
+            });
+            ui.label(
+                RichText::new(format!(
+                    "Gravity {}. Biases in mg of this gravity; misalignment signs as in T.",
+                    app.gravity().describe()
+                ))
+                .small()
+                .color(theme::GREY),
+            );
+            ui.add_space(6.0);
+            if fit.warnings.is_empty() {
+                ui.label(RichText::new("✓ every parameter is well determined by these poses").color(theme::OK));
+            }
+            for w in &fit.warnings {
+                ui.label(RichText::new(format!("⚠ {w}")).color(theme::WARN));
+            }
+            ui.add_space(6.0);
+            ui.label(RichText::new("‖f‖ − g per pose, before (grey) and after (orange)").strong());
+            let before: Vec<f64> = app.fit_before_mps2.iter().map(|v| mg(*v, g)).collect();
+            let after: Vec<f64> = fit.norm_errors_mps2.iter().map(|v| mg(*v, g)).collect();
+            plots::residuals(ui, &before, &after, 200.0);
+
+            let ui = &mut cols[1];
+            let max_mg = after.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-6);
+            let kept: Vec<usize> = (0..app.poses.len()).filter(|i| !app.poses[*i].excluded).collect();
+            let markers: Vec<([f64; 3], Marker)> = kept
+                .iter()
+                .enumerate()
+                .map(|(k, &i)| {
+                    (
+                        crate::calib::plan::normalize(fit.params.apply(app.poses[i].mean)),
+                        Marker::Pose(theme::residual_colour(after.get(k).copied().unwrap_or(0.0).abs(), max_mg)),
+                    )
+                })
+                .collect();
+            sphere::show(
+                ui,
+                &mut app.results_view,
+                &sphere::Scene {
+                    arrow_up: None,
+                    markers: &markers,
+                    title: "Poses coloured by |‖f‖ − g| (blue 0 → yellow max)",
+                },
+                vec2(ui.available_width(), 330.0),
+            );
+            ui.label(RichText::new(format!("colour scale 0 … {max_mg:.3} mg")).small().color(theme::GREY));
+            ui.add_space(6.0);
+            ui.label(RichText::new("Poses — untick to leave one out (re-fits at once)").strong());
+            egui::ScrollArea::vertical().id_salt("pose_table").max_height(260.0).show(ui, |ui| {
+                egui::Grid::new("pose_table_grid").num_columns(4).striped(true).show(ui, |ui| {
+                    for h in ["use", "pose", "mean reading", "‖f‖ − g"] {
+                        ui.label(RichText::new(h).color(theme::GREY));
+                    }
+                    ui.end_row();
+                    let mut k = 0;
+                    for (i, p) in app.poses.iter().enumerate() {
+                        let mut used = !p.excluded;
+                        if ui.checkbox(&mut used, format!("use pose {}", i + 1)).changed() {
+                            actions.push(Action::ToggleExclude(i));
+                        }
+                        ui.label(format!("#{}", i + 1));
+                        ui.label(
+                            RichText::new(format!("({:+.3}, {:+.3}, {:+.3})", p.mean[0], p.mean[1], p.mean[2]))
+                                .monospace(),
+                        );
+                        if p.excluded {
+                            ui.label(RichText::new("excluded").color(theme::GREY));
+                        } else {
+                            ui.label(
+                                RichText::new(format!("{:+.3} mg", after.get(k).copied().unwrap_or(f64::NAN)))
+                                    .monospace(),
+                            );
+                            k += 1;
+                        }
+                        ui.end_row();
+                    }
+                });
+            });
+        });
+    });
+}

@@ -1,0 +1,174 @@
+//! Step 1 — Source: simulator or recording, units, local gravity, device and session details.
+
+use egui::{RichText, Ui};
+
+use super::{number_field, text_field};
+use crate::ui::app::{Action, GravityMode, PlumbApp, SourceKind, UnitsChoice};
+use crate::ui::{plots, sphere, theme};
+
+pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
+    egui::ScrollArea::vertical().show(ui, |ui| {
+        ui.heading("1  Source");
+        ui.label(
+            RichText::new("Where the accelerometer samples come from, and what the result should record.")
+                .color(theme::GREY),
+        );
+        ui.add_space(10.0);
+        ui.columns(2, |cols| {
+            let ui = &mut cols[0];
+            ui.label(RichText::new("Samples").strong());
+            ui.horizontal(|ui| {
+                if ui
+                    .selectable_label(app.settings.source == SourceKind::Simulator, "Simulator (virtual hand)")
+                    .clicked()
+                {
+                    actions.push(Action::ChooseSource(SourceKind::Simulator));
+                }
+                if ui.selectable_label(app.settings.source == SourceKind::Recording, "Recording file").clicked() {
+                    actions.push(Action::ChooseSource(SourceKind::Recording));
+                }
+            });
+            ui.add_space(6.0);
+            match app.settings.source {
+                SourceKind::Simulator => {
+                    ui.checkbox(&mut app.settings.sim_follows, "Virtual hand follows the guidance by itself");
+                    ui.label(
+                        RichText::new("Off: drag the small sphere on the right to turn the simulated IMU.")
+                            .small()
+                            .color(theme::GREY),
+                    );
+                    ui.horizontal(|ui| {
+                        let l = ui.label("Seed");
+                        ui.add(egui::DragValue::new(&mut app.settings.sim_seed).range(0..=u64::MAX)).labelled_by(l.id);
+                    });
+                    ui.add_space(8.0);
+                    if ui
+                        .add(
+                            egui::Button::new(RichText::new("Next: still check  ▶").strong())
+                                .min_size(egui::vec2(200.0, 34.0)),
+                        )
+                        .clicked()
+                    {
+                        actions.push(Action::StartStillCheck);
+                    }
+                }
+                SourceKind::Recording => {
+                    ui.horizontal(|ui| {
+                        if ui.button("Open recording…").clicked() {
+                            actions.push(Action::OpenRecording);
+                        }
+                        ui.label(RichText::new("or drop a file onto the window").color(theme::GREY));
+                    });
+                    ui.horizontal(|ui| {
+                        let l = ui.label("Units");
+                        egui::ComboBox::from_id_salt("units")
+                            .selected_text(match app.settings.units {
+                                UnitsChoice::Auto => "guess from magnitude",
+                                UnitsChoice::Mps2 => "m/s²",
+                                UnitsChoice::G => "g",
+                                UnitsChoice::Raw => "raw counts",
+                            })
+                            .show_ui(ui, |ui| {
+                                ui.selectable_value(&mut app.settings.units, UnitsChoice::Auto, "guess from magnitude");
+                                ui.selectable_value(&mut app.settings.units, UnitsChoice::Mps2, "m/s²");
+                                ui.selectable_value(&mut app.settings.units, UnitsChoice::G, "g");
+                                ui.selectable_value(&mut app.settings.units, UnitsChoice::Raw, "raw counts");
+                            })
+                            .response
+                            .labelled_by(l.id);
+                    });
+                    if let Some((_, f, stage)) = app.analysing {
+                        ui.add(egui::ProgressBar::new(f).text(format!("analysing: {stage}")).show_percentage());
+                    }
+                    if let Some(a) = &app.analysis {
+                        ui.label(format!(
+                            "{} — {} samples, {:.1} s at {:.2} Hz, {} static intervals",
+                            a.path.display(),
+                            a.recording.len(),
+                            a.recording.duration_s(),
+                            a.recording.rate_hz,
+                            a.calibration.intervals.len()
+                        ));
+                        if ui.button("Results  ▶").clicked() {
+                            actions.push(Action::Goto(crate::ui::app::Step::Results));
+                        }
+                    }
+                }
+            }
+            ui.add_space(14.0);
+            ui.label(RichText::new("Local gravity").strong());
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut app.settings.gravity_mode, GravityMode::Standard, "standard 9.80665");
+                ui.radio_value(&mut app.settings.gravity_mode, GravityMode::Value, "value");
+                ui.radio_value(&mut app.settings.gravity_mode, GravityMode::Latitude, "latitude + height (WGS84)");
+            });
+            match app.settings.gravity_mode {
+                GravityMode::Standard => {}
+                GravityMode::Value => {
+                    ui.horizontal(|ui| {
+                        number_field(ui, "g", &mut app.settings.gravity_mps2, 9.7..=9.9, 0.0001, " m/s²")
+                    });
+                }
+                GravityMode::Latitude => {
+                    ui.horizontal(|ui| {
+                        number_field(ui, "Latitude", &mut app.settings.latitude_deg, -90.0..=90.0, 0.01, "°");
+                        number_field(ui, "Height", &mut app.settings.height_m, -500.0..=10000.0, 1.0, " m");
+                    });
+                }
+            }
+            ui.label(RichText::new(app.gravity().describe()).color(theme::GREY));
+
+            let ui = &mut cols[1];
+            ui.label(RichText::new("Device and session").strong());
+            egui::Grid::new("meta").num_columns(2).spacing([10.0, 6.0]).show(ui, |ui| {
+                let m = &mut app.settings.metadata;
+                for (label, value) in [
+                    ("Device", &mut m.device),
+                    ("Serial", &mut m.serial),
+                    ("Operator", &mut m.operator),
+                    ("Procedure", &mut m.procedure),
+                    ("Notes", &mut m.notes),
+                ] {
+                    text_field(ui, label, value);
+                    ui.end_row();
+                }
+            });
+            ui.label(
+                RichText::new("Procedure: e.g. hand or robot — used to group sessions when comparing.")
+                    .small()
+                    .color(theme::GREY),
+            );
+            ui.add_space(10.0);
+            ui.label(
+                RichText::new(format!("Sessions are autosaved to {}", app.settings.sessions_dir().display()))
+                    .small()
+                    .color(theme::GREY),
+            );
+            if app.settings.source == SourceKind::Simulator && !app.settings.sim_follows {
+                let up = app.live_up();
+                let mut view = app.view;
+                let resp = sphere::show(
+                    ui,
+                    &mut view,
+                    &sphere::Scene { arrow_up: up, markers: &[], title: "Turn the simulated IMU" },
+                    egui::vec2(320.0, 300.0),
+                );
+                if resp.dragged()
+                    && let Some(u) = up
+                {
+                    let d = resp.drag_delta();
+                    let (yaw, pitch) = ((d.x as f64) * 0.01, (d.y as f64) * 0.01);
+                    let v = [u[0] * yaw.cos() - u[1] * yaw.sin(), u[0] * yaw.sin() + u[1] * yaw.cos(), u[2]];
+                    let v = [v[0], v[1] * pitch.cos() - v[2] * pitch.sin(), v[1] * pitch.sin() + v[2] * pitch.cos()];
+                    actions.push(Action::SetSimDirection(v));
+                }
+            }
+        });
+        if let (Some(a), crate::ui::app::SourceKind::Recording) = (&app.analysis, app.settings.source) {
+            ui.add_space(10.0);
+            ui.label(RichText::new("The recording, with the static intervals found (shaded)").strong());
+            let spans: Vec<(f64, f64)> = a.calibration.intervals.iter().map(|i| (i.t_start, i.t_end)).collect();
+            plots::recording(ui, &a.recording, &spans, 260.0);
+        }
+    });
+}

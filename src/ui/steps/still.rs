@@ -1,0 +1,61 @@
+//! Step 2 — Still check: hold the IMU still to measure the noise floor per axis.
+
+use egui::{RichText, Ui};
+
+use crate::ui::app::{Action, PlumbApp};
+use crate::ui::{plots, theme};
+
+pub fn show(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
+    ui.heading("2  Still check");
+    ui.label(
+        RichText::new(
+            "Lay the IMU down and keep it still: its noise floor sets the stillness threshold for capturing poses.",
+        )
+        .color(theme::GREY),
+    );
+    ui.add_space(10.0);
+    match (&app.still_check, &app.noise) {
+        (Some(c), _) => {
+            let elapsed = (app.clock.now_s() - c.started_s).max(0.0);
+            let f = (elapsed / app.settings.still_check_s).clamp(0.0, 1.0) as f32;
+            ui.add(
+                egui::ProgressBar::new(f)
+                    .text(format!("holding still… {:.1} / {:.0} s", elapsed, app.settings.still_check_s))
+                    .desired_width(420.0),
+            );
+        }
+        (None, Some(n)) => {
+            ui.label(format!(
+                "Noise floor: σ = ({:.4}, {:.4}, {:.4}) m/s² per axis, {:.4} m/s² rms",
+                n.std[0],
+                n.std[1],
+                n.std[2],
+                n.rms()
+            ));
+            ui.label(format!(
+                "Stillness threshold: window variance norm < {:.2e} (m/s²)² = {} × the noise floor, over {:.1} s windows",
+                app.buffer.threshold(),
+                app.settings.capture.still_k,
+                app.settings.capture.window_s
+            ));
+            ui.horizontal(|ui| {
+                if ui.button("Check again").clicked() {
+                    actions.push(Action::StartStillCheck);
+                }
+                if ui.button("Capture poses  ▶").clicked() {
+                    actions.push(Action::Goto(crate::ui::app::Step::Capture));
+                }
+            });
+        }
+        (None, None) => {
+            if ui
+                .add(egui::Button::new(RichText::new("Start still check").strong()).min_size(egui::vec2(200.0, 34.0)))
+                .clicked()
+            {
+                actions.push(Action::StartStillCheck);
+            }
+        }
+    }
+    ui.add_space(12.0);
+    plots::live(ui, &app.buffer, 10.0, &[], "m/s²", 300.0);
+}

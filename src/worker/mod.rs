@@ -1,0 +1,224 @@
+//! The boundary between the UI and background work: [`Command`] values go in,
+//! [`Event`] values come out, over bounded channels, on one named thread.
+//!
+//! The worker never touches the UI: it calls a waker (the UI passes
+//! `ctx.request_repaint`) after each event. Progress events are dropped when the
+//! UI is behind (the channel is bounded); results are always delivered. Dropping
+//! the [`Worker`] stops and joins its thread.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::thread::JoinHandle;
+
+use crossbeam_channel::{Receiver, Sender, bounded};
+
+use crate::calib::fit::{FitError, FitOptions, FitOutcome, Residual, fit};
+use crate::calib::model::Params;
+use crate::calib::pipeline::{CalibrateOptions, RecordingCalibration, calibrate_recording};
+use crate::calib::recording::Recording;
+use crate::io::text::{ReadOptions, read_recording};
+
+/// Work for the background thread.
+#[derive(Debug, Clone)]
+pub enum Command {
+    /// Fit pose means (input units) for gravity `g` (m/s²).
+    Fit { job: u64, means: Vec<[f64; 3]>, g: f64, residual: Residual, initial_guess: Option<Params> },
+    /// Read a recording and calibrate it.
+    Analyse { job: u64, path: PathBuf, read: ReadOptions, g: f64, options: CalibrateOptions },
+}
+
+/// A recording read and calibrated.
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    pub path: PathBuf,
+    pub recording: Recording,
+    pub calibration: RecordingCalibration,
+}
+
+/// What the background thread reports.
+#[derive(Debug, Clone)]
+pub enum Event {
+    FitProgress {
+        job: u64,
+        iteration: usize,
+        cost: f64,
+    },
+    FitDone {
+        job: u64,
+        result: Result<FitOutcome, FitError>,
+    },
+    AnalyseProgress {
+        job: u64,
+        fraction: f32,
+        stage: &'static str,
+    },
+    /// On failure the message names the file and what went wrong.
+    AnalyseDone {
+        job: u64,
+        result: Result<Box<Analysis>, String>,
+    },
+}
+
+enum Message {
+    Work(Command),
+    Shutdown,
+}
+
+/// Handle to the worker thread.
+pub struct Worker {
+    commands: Sender<Message>,
+    events: Receiver<Event>,
+    cancel: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+    next_job: u64,
+}
+
+impl Worker {
+    /// Start the thread `plumb-worker`; `wake` is called after every event.
+    pub fn spawn(wake: Box<dyn Fn() + Send>) -> std::io::Result<Self> {
+        let (ctx, crx) = bounded::<Message>(16);
+        let (etx, erx) = bounded::<Event>(64);
+        let cancel = Arc::new(AtomicBool::new(false));
+        let flag = cancel.clone();
+        let thread = std::thread::Builder::new().name("plumb-worker".into()).spawn(move || {
+            while let Ok(Message::Work(cmd)) = crx.recv() {
+                flag.store(false, Ordering::SeqCst);
+                run(cmd, &etx, &flag, &*wake);
+            }
+        })?;
+        Ok(Self { commands: ctx, events: erx, cancel, thread: Some(thread), next_job: 1 })
+    }
+
+    /// A fresh job id.
+    pub fn job_id(&mut self) -> u64 {
+        self.next_job += 1;
+        self.next_job
+    }
+
+    /// Queue work; `false` when the queue is full or the thread is gone.
+    pub fn send(&self, cmd: Command) -> bool {
+        self.commands.try_send(Message::Work(cmd)).is_ok()
+    }
+
+    /// Ask the running job to stop.
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::SeqCst);
+    }
+
+    /// Events that have arrived, without waiting.
+    pub fn poll(&self) -> Vec<Event> {
+        self.events.try_iter().collect()
+    }
+
+    /// Wait for the next event (tests).
+    pub fn wait(&self, timeout: std::time::Duration) -> Option<Event> {
+        self.events.recv_timeout(timeout).ok()
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        self.cancel();
+        let _ = self.commands.send(Message::Shutdown);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn()) {
+    match cmd {
+        Command::Fit { job, means, g, residual, initial_guess } => {
+            let progress = |iteration: usize, cost: f64| {
+                if events.try_send(Event::FitProgress { job, iteration, cost }).is_ok() {
+                    wake();
+                }
+                !cancel.load(Ordering::SeqCst)
+            };
+            let result = fit(&means, g, &FitOptions { residual, initial_guess, progress: Some(&progress) });
+            let _ = events.send(Event::FitDone { job, result });
+            wake();
+        }
+        Command::Analyse { job, path, read, g, options } => {
+            let _ = events.try_send(Event::AnalyseProgress { job, fraction: 0.0, stage: "reading" });
+            wake();
+            let result = read_recording(&path, &read).map_err(|e| e.to_string()).and_then(|recording| {
+                let _ =
+                    events.try_send(Event::AnalyseProgress { job, fraction: 0.3, stage: "finding static intervals" });
+                wake();
+                let progress = |f: f32| {
+                    if events
+                        .try_send(Event::AnalyseProgress { job, fraction: 0.3 + 0.7 * f, stage: "fitting" })
+                        .is_ok()
+                    {
+                        wake();
+                    }
+                };
+                calibrate_recording(&recording, g, &options, &progress)
+                    .map(|calibration| Box::new(Analysis { path: path.clone(), recording, calibration }))
+                    .map_err(|e| format!("{}: {e}", path.display()))
+            });
+            let _ = events.send(Event::AnalyseDone { job, result });
+            wake();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::calib::plan::targets;
+    use std::time::Duration;
+
+    #[test]
+    fn fit_runs_on_the_named_thread_and_reports() {
+        let woke = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+        let w2 = woke.clone();
+        let mut w = Worker::spawn(Box::new(move || {
+            assert_eq!(std::thread::current().name(), Some("plumb-worker"));
+            w2.fetch_add(1, Ordering::SeqCst);
+        }))
+        .unwrap();
+        let truth = Params::from_array([1.01, 0.99, 1.0, 0.001, 0.002, -0.001, 0.1, 0.0, -0.1]);
+        let means: Vec<[f64; 3]> =
+            targets(30).iter().map(|d| truth.distort([9.8 * d[0], 9.8 * d[1], 9.8 * d[2]])).collect();
+        let job = w.job_id();
+        assert!(w.send(Command::Fit { job, means, g: 9.8, residual: Residual::Squared, initial_guess: None }));
+        let mut done = None;
+        while let Some(e) = w.wait(Duration::from_secs(10)) {
+            if let Event::FitDone { job: j, result } = e {
+                done = Some((j, result));
+                break;
+            }
+        }
+        let (j, r) = done.expect("fit finished");
+        assert_eq!(j, job);
+        assert!((r.unwrap().params.sx - 1.01).abs() < 1e-9);
+        assert!(woke.load(Ordering::SeqCst) >= 1);
+    }
+
+    #[test]
+    fn analyse_reports_a_missing_file_by_name() {
+        let mut w = Worker::spawn(Box::new(|| {})).unwrap();
+        let job = w.job_id();
+        w.send(Command::Analyse {
+            job,
+            path: "nope/missing.csv".into(),
+            read: ReadOptions::default(),
+            g: 9.8,
+            options: CalibrateOptions::default(),
+        });
+        loop {
+            match w.wait(Duration::from_secs(10)) {
+                Some(Event::AnalyseDone { result, .. }) => {
+                    let e = result.err().unwrap();
+                    assert!(e.contains("nope/missing.csv"), "{e}");
+                    break;
+                }
+                Some(_) => continue,
+                None => panic!("no answer"),
+            }
+        }
+    }
+}
