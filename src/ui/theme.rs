@@ -55,8 +55,26 @@ pub fn residual_colour(abs_mg: f64, max_mg: f64) -> Color32 {
     Color32::from_rgb(lerp(BLUE.r(), YELLOW.r()), lerp(BLUE.g(), YELLOW.g()), lerp(BLUE.b(), YELLOW.b()))
 }
 
-/// Apply Plumb's look to a context: dark, a little larger text, roomy buttons.
+/// DejaVu Sans and Sans Mono (assets/fonts, DejaVu licence): fallbacks after egui's own
+/// fonts for the symbols the wizard uses (✓ ⚠ ▶ ‖ ² ⁻ −) that those lack.
+pub fn fonts() -> egui::FontDefinitions {
+    use std::sync::Arc;
+    let mut fonts = egui::FontDefinitions::default();
+    fonts.font_data.insert("dejavu".into(), Arc::new(egui::FontData::from_static(include_bytes!("../../assets/fonts/DejaVuSans.ttf"))));
+    fonts.font_data.insert("dejavu-mono".into(), Arc::new(egui::FontData::from_static(include_bytes!("../../assets/fonts/DejaVuSansMono.ttf"))));
+    for (family, name) in [(egui::FontFamily::Proportional, "dejavu"), (egui::FontFamily::Monospace, "dejavu-mono")] {
+        let list = fonts.families.entry(family).or_default();
+        list.push(name.into());
+        if name == "dejavu-mono" {
+            list.push("dejavu".into());
+        }
+    }
+    fonts
+}
+
+/// Apply Plumb's look to a context: dark, a little larger text, roomy buttons, fonts.
 pub fn apply(ctx: &egui::Context) {
+    ctx.set_fonts(fonts());
     ctx.set_visuals(egui::Visuals::dark());
     let mut style = (*ctx.global_style()).clone();
     style.spacing.button_padding = egui::vec2(10.0, 6.0);

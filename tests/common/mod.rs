@@ -1,0 +1,58 @@
+//! Shared helpers for the UI tests: the real app on virtual time in a kittest harness.
+
+#![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+
+use egui_kittest::Harness;
+use plumb::ui::app::{FitState, PlumbApp, Settings, Step};
+use plumb::ui::dialogs::ScriptedDialogs;
+use plumb::ui::{Clock, theme};
+
+/// Virtual seconds per frame.
+pub const FRAME_S: f64 = 0.1;
+
+pub fn settings(sessions: &Path) -> Settings {
+    Settings { sessions_dir: Some(sessions.to_path_buf()), ..Default::default() }
+}
+
+pub fn app(settings: Settings, answers: Vec<Option<PathBuf>>) -> PlumbApp {
+    PlumbApp::new(settings, Clock::virtual_steps(FRAME_S), Box::new(ScriptedDialogs::new(answers)), None)
+}
+
+pub fn harness(app: PlumbApp) -> Harness<'static, PlumbApp> {
+    Harness::builder()
+        .with_size(egui::vec2(1400.0, 880.0))
+        .build_ui_state(
+            |ui, app: &mut PlumbApp| {
+                theme::apply(ui.ctx());
+                app.ui_contents(ui)
+            },
+            app,
+        )
+}
+
+/// Step frames until `done` or `max` frames; returns whether `done` became true.
+pub fn step_until(h: &mut Harness<'static, PlumbApp>, max: usize, done: impl Fn(&PlumbApp) -> bool) -> bool {
+    for _ in 0..max {
+        if done(h.state()) {
+            return true;
+        }
+        h.step();
+        if matches!(h.state().fit_state, FitState::Running { .. }) || h.state().analysing.is_some() {
+            std::thread::sleep(std::time::Duration::from_millis(2));
+        }
+    }
+    done(h.state())
+}
+
+/// Click through source and still check to the capture step.
+pub fn to_capture(h: &mut Harness<'static, PlumbApp>) {
+    use egui_kittest::kittest::Queryable;
+    h.step();
+    h.get_by_label("Next: still check  ▶").click();
+    h.step();
+    assert_eq!(h.state().step, Step::StillCheck);
+    assert!(step_until(h, 200, |a| a.step == Step::Capture), "still check did not finish");
+    assert!(h.state().noise.is_some());
+}

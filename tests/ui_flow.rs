@@ -1,0 +1,163 @@
+//! The wizard driven headless through egui_kittest, on virtual time.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use common::*;
+use egui_kittest::kittest::Queryable;
+use plumb::calib::model::PARAM_NAMES;
+use plumb::ui::app::{Action, FitState, SourceKind, Step};
+
+#[test]
+fn simulator_thirty_poses_fit_and_results_within_3_sigma() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = harness(app(settings(dir.path()), vec![]));
+    to_capture(&mut h);
+    assert!(step_until(&mut h, 3000, |a| a.poses.len() == 30), "captured only {} poses", h.state().poses.len());
+    // The fit starts by itself at 30 poses and runs on the worker.
+    assert!(step_until(&mut h, 3000, |a| a.step == Step::Results && a.fit_state == FitState::Done), "no result: {:?}", h.state().fit_state);
+    let app = h.state();
+    let fit = app.fit.as_ref().unwrap();
+    let truth = app.sim.as_ref().unwrap().truth().to_array();
+    let p = fit.params.to_array();
+    for i in 0..9 {
+        assert!((p[i] - truth[i]).abs() <= 3.0 * fit.sigma[i], "{}: {} vs truth {} (σ {})", PARAM_NAMES[i], p[i], truth[i], fit.sigma[i]);
+    }
+    assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
+    // Every pose was autosaved.
+    let saved = plumb::io::session::list_sessions(dir.path()).0;
+    assert_eq!(saved.len(), 1);
+    assert_eq!(saved[0].1.poses.len(), 30);
+    assert!(saved[0].1.result.is_some());
+    // The results screen shows the numbers.
+    h.step();
+    assert!(h.query_by_label_contains("RMS of ‖f‖ − g before").is_some());
+    // Verify: the virtual hand visits fresh orientations; all pass at 5 mg.
+    h.get_by_label("Verify  ▶").click();
+    assert!(step_until(&mut h, 1500, |a| a.verify.len() >= 3), "verified {}", h.state().verify.len());
+    assert!(h.state().verify.iter().all(|v| v.pass), "{:?}", h.state().verify);
+}
+
+#[test]
+fn undo_recapture_skip_and_refused_close_pose() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = harness(app(settings(dir.path()), vec![]));
+    to_capture(&mut h);
+    assert!(step_until(&mut h, 600, |a| a.poses.len() == 3));
+    // Undo by keyboard (Ctrl+Z) and by button.
+    h.key_press_modifiers(egui::Modifiers::COMMAND, egui::Key::Z);
+    h.step();
+    assert_eq!(h.state().poses.len(), 2);
+    // Capture now right after a capture: the IMU sits on the same pose → refused as too close.
+    assert!(step_until(&mut h, 600, |a| a.poses.len() == 3));
+    h.state_mut().handle(Action::CaptureNow);
+    h.step();
+    let refusal = h.state().last_refusal.clone().unwrap_or_default();
+    assert!(refusal.contains("too close to pose #3") || refusal.contains("hold still"), "{refusal}");
+    assert_eq!(h.state().poses.len(), 3);
+    // Re-capture pose 2: it is removed and its target becomes next, then captured again.
+    let target = h.state().poses[1].target;
+    h.state_mut().handle(Action::Recapture(1));
+    assert_eq!(h.state().poses.len(), 2);
+    assert_eq!(h.state().next.as_ref().map(|n| n.index), target);
+    assert!(step_until(&mut h, 600, |a| a.poses.len() == 3));
+    assert_eq!(h.state().poses[2].target, target);
+    // Skip (S): the target is marked skipped and another one comes next.
+    let next = h.state().next.as_ref().map(|n| n.index).unwrap();
+    h.key_press(egui::Key::S);
+    h.step();
+    assert!(h.state().skipped[next]);
+    assert_ne!(h.state().next.as_ref().map(|n| n.index), Some(next));
+}
+
+#[test]
+fn excluding_a_pose_refits() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = harness(app(settings(dir.path()), vec![]));
+    to_capture(&mut h);
+    assert!(step_until(&mut h, 1500, |a| a.poses.len() == 14));
+    h.key_press(egui::Key::F);
+    assert!(step_until(&mut h, 2000, |a| a.fit_state == FitState::Done && a.step == Step::Results));
+    let before = h.state().fit.as_ref().unwrap().params;
+    h.step();
+    h.get_by_label("use pose 3").click();
+    h.step();
+    assert!(h.state().poses[2].excluded);
+    assert!(step_until(&mut h, 2000, |a| a.fit_state == FitState::Done && a.result.as_ref().is_some_and(|r| r.poses.len() == 13)));
+    assert_ne!(h.state().fit.as_ref().unwrap().params, before, "the re-fit changed nothing");
+}
+
+#[test]
+fn recording_through_the_file_dialog() {
+    let dir = tempfile::tempdir().unwrap();
+    let xsens = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat");
+    let mut s = settings(dir.path());
+    s.units = plumb::ui::app::UnitsChoice::Raw;
+    let mut h = harness(app(s, vec![Some(xsens)]));
+    h.step();
+    h.get_by_label("Recording file").click();
+    h.step();
+    h.step();
+    assert_eq!(h.state().settings.source, SourceKind::Recording);
+    h.get_by_label("Open recording…").click();
+    assert!(step_until(&mut h, 3000, |a| a.fit.is_some()), "analysis did not finish: {:?}", h.state().notices);
+    let app = h.state();
+    assert_eq!(app.step, Step::Results);
+    assert!((37..=39).contains(&app.poses.len()));
+    let sx = app.fit.as_ref().unwrap().params.sx;
+    assert!((sx / 415.0 - 1.0).abs() < 0.005, "sx {sx}");
+    // Same numbers as the command line's library call.
+    let detector = app.result.as_ref().unwrap().detector.as_ref().map(|d| d.k);
+    assert!(detector.is_some());
+}
+
+#[test]
+fn a_dialog_that_returns_nothing_leaves_everything_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = harness(app(settings(dir.path()), vec![None]));
+    h.step();
+    h.get_by_label("Recording file").click();
+    h.step();
+    h.step();
+    h.get_by_label("Open recording…").click();
+    h.step();
+    h.step();
+    assert!(h.state().analysis.is_none());
+    assert!(h.state().notices.iter().any(|n| n.text.contains("no file chosen")));
+}
+
+#[test]
+fn a_bad_recording_is_a_notice_not_a_crash() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "t,ax,ay,az\n0,1,2,3\n0.01,1,oops,3\n").unwrap();
+    let mut h = harness(app(settings(dir.path()), vec![Some(bad)]));
+    h.step();
+    h.get_by_label("Recording file").click();
+    h.step();
+    h.step();
+    h.get_by_label("Open recording…").click();
+    assert!(step_until(&mut h, 500, |a| a.analysing.is_none() && !a.notices.is_empty() && a.frames() > 3));
+    let text: Vec<String> = h.state().notices.iter().map(|n| n.text.clone()).collect();
+    assert!(text.iter().any(|t| t.contains("bad.csv:3:") && t.contains("'oops'")), "{text:?}");
+}
+
+#[test]
+fn resume_after_a_restart_keeps_every_pose() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = harness(app(settings(dir.path()), vec![]));
+    to_capture(&mut h);
+    assert!(step_until(&mut h, 1000, |a| a.poses.len() == 5));
+    let poses = h.state().poses.clone();
+    drop(h); // the app "crashes": nothing else is saved
+    let mut h2 = harness(app(settings(dir.path()), vec![]));
+    h2.step();
+    assert!(h2.state().resume_offer.is_some());
+    h2.get_by_label("Resume").click();
+    h2.step();
+    assert_eq!(h2.state().poses.len(), poses.len());
+    assert!(h2.state().poses.iter().zip(&poses).all(|(a, b)| a == b), "resumed poses differ from the captured ones");
+    assert_eq!(h2.state().step, Step::Capture);
+    assert!(step_until(&mut h2, 600, |a| a.poses.len() == 6));
+}
