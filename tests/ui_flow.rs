@@ -16,13 +16,24 @@ fn simulator_thirty_poses_fit_and_results_within_3_sigma() {
     to_capture(&mut h);
     assert!(step_until(&mut h, 3000, |a| a.poses.len() == 30), "captured only {} poses", h.state().poses.len());
     // The fit starts by itself at 30 poses and runs on the worker.
-    assert!(step_until(&mut h, 3000, |a| a.step == Step::Results && a.fit_state == FitState::Done), "no result: {:?}", h.state().fit_state);
+    assert!(
+        step_until(&mut h, 3000, |a| a.step == Step::Results && a.fit_state == FitState::Done),
+        "no result: {:?}",
+        h.state().fit_state
+    );
     let app = h.state();
     let fit = app.fit.as_ref().unwrap();
     let truth = app.sim.as_ref().unwrap().truth().to_array();
     let p = fit.params.to_array();
     for i in 0..9 {
-        assert!((p[i] - truth[i]).abs() <= 3.0 * fit.sigma[i], "{}: {} vs truth {} (σ {})", PARAM_NAMES[i], p[i], truth[i], fit.sigma[i]);
+        assert!(
+            (p[i] - truth[i]).abs() <= 3.0 * fit.sigma[i],
+            "{}: {} vs truth {} (σ {})",
+            PARAM_NAMES[i],
+            p[i],
+            truth[i],
+            fit.sigma[i]
+        );
     }
     assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
     // Every pose was autosaved.
@@ -84,7 +95,8 @@ fn excluding_a_pose_refits() {
     h.get_by_label("use pose 3").click();
     h.step();
     assert!(h.state().poses[2].excluded);
-    assert!(step_until(&mut h, 2000, |a| a.fit_state == FitState::Done && a.result.as_ref().is_some_and(|r| r.poses.len() == 13)));
+    assert!(step_until(&mut h, 2000, |a| a.fit_state == FitState::Done
+        && a.result.as_ref().is_some_and(|r| r.poses.len() == 13)));
     assert_ne!(h.state().fit.as_ref().unwrap().params, before, "the re-fit changed nothing");
 }
 

@@ -239,6 +239,7 @@ pub enum Action {
     DiscardResume,
     NewSession,
     DismissNotice(usize),
+    ToggleHelp,
     SetSimDirection([f64; 3]),
 }
 
@@ -680,7 +681,7 @@ impl PlumbApp {
 
     // ------------------------------------------------------------------ fit
 
-    fn fit_finished(&mut self, result: Result<FitOutcome, FitError>) {
+    fn fit_finished(&mut self, result: Result<Box<FitOutcome>, FitError>) {
         match result {
             Ok(out) => {
                 let g = self.gravity();
@@ -733,7 +734,7 @@ impl PlumbApp {
                 };
                 self.fit_before_mps2 = before;
                 self.result = Some(result);
-                self.fit = Some(out);
+                self.fit = Some(*out);
                 self.fit_state = FitState::Done;
                 self.session.status = SessionStatus::Fitted;
                 self.step = Step::Results;
@@ -785,7 +786,7 @@ impl PlumbApp {
                 self.analysis = Some(a);
                 let job = self.worker().map(|w| w.job_id()).unwrap_or(0);
                 self.fit_state = FitState::Running { job, iteration: 0, cost: 0.0 };
-                self.fit_finished(Ok(fit));
+                self.fit_finished(Ok(Box::new(fit)));
             }
             Err(e) => {
                 self.notify(Level::Error, format!("{e}. Check the file, or set its units and rate on the Source step"))
@@ -1056,6 +1057,7 @@ impl PlumbApp {
                     self.notices.remove(i);
                 }
             }
+            Action::ToggleHelp => self.settings.show_help = !self.settings.show_help,
             Action::SetSimDirection(d) => {
                 if let Some(sim) = self.sim.as_mut() {
                     sim.set_direction(d);
@@ -1100,6 +1102,9 @@ impl PlumbApp {
                     },
                 ),
             },
+            Step::Capture if !self.is_live() => {
+                (!self.poses.is_empty(), format!("{} poses from the recording", self.poses.len()))
+            }
             Step::Capture => {
                 (self.poses.len() >= self.targets.len(), format!("{} / {} poses", self.poses.len(), self.targets.len()))
             }

@@ -25,8 +25,8 @@ fn lines<'a>(t: &[f64], v: &[[f64; 3]], t0: f64) -> [Line<'a>; 4] {
 }
 
 /// The last `seconds` of the live buffer, time relative to now; `spans` are captured
-/// intervals (absolute times) with labels.
-pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64, String)], unit: &str, height: f32) {
+/// intervals (absolute times).
+pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64)], unit: &str, height: f32) {
     let now = buffer.last_time().unwrap_or(0.0);
     let (t, v): (Vec<f64>, Vec<[f64; 3]>) = buffer.since(now - seconds).map(|s| (s.0, s.1)).unzip();
     let [x, y, z, n] = lines(&t, &v, now);
@@ -41,10 +41,10 @@ pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64, 
         .allow_zoom(false)
         .allow_scroll(false)
         .show(ui, |p| {
-            for (a, b, label) in spans {
+            for (a, b) in spans {
                 if *b >= now - seconds {
                     p.add(
-                        Span::new(label.clone(), (a - now)..=(b - now))
+                        Span::new("captured", (a - now)..=(b - now))
                             .fill(Color32::from_rgba_unmultiplied(0, 158, 115, 40))
                             .border_width(0.0),
                     );
@@ -67,9 +67,9 @@ pub fn recording(ui: &mut Ui, rec: &Recording, intervals: &[(f64, f64)], height:
         .x_axis_label("s")
         .y_axis_label(rec.units().label())
         .show(ui, |p| {
-            for (i, (a, b)) in intervals.iter().enumerate() {
+            for (a, b) in intervals {
                 p.add(
-                    Span::new(format!("pose {}", i + 1), (a - t0)..=(b - t0))
+                    Span::new("static interval", (a - t0)..=(b - t0))
                         .fill(Color32::from_rgba_unmultiplied(0, 158, 115, 45))
                         .border_width(0.0),
                 );
@@ -81,20 +81,16 @@ pub fn recording(ui: &mut Ui, rec: &Recording, intervals: &[(f64, f64)], height:
         });
 }
 
-/// Per-pose ‖f‖ − g before and after, in mg.
-pub fn residuals(ui: &mut Ui, before_mg: &[f64], after_mg: &[f64], height: f32) {
-    let bars = |v: &[f64], offset: f64, c: Color32| -> Vec<Bar> {
-        v.iter().enumerate().map(|(i, r)| Bar::new(i as f64 + 1.0 + offset, *r).width(0.38).fill(c)).collect()
-    };
-    Plot::new("residual_plot")
+/// Per-pose ‖f‖ − g in mg as bars, one chart per series so that each has its own scale.
+pub fn residuals(ui: &mut Ui, id: &str, name: &str, values_mg: &[f64], colour: Color32, height: f32) {
+    let bars: Vec<Bar> =
+        values_mg.iter().enumerate().map(|(i, r)| Bar::new(i as f64 + 1.0, *r).width(0.7).fill(colour)).collect();
+    Plot::new(id)
         .height(height)
         .legend(Legend::default().position(Corner::RightTop))
         .x_axis_label("pose")
-        .y_axis_label("‖f‖ − g  (mg)")
+        .y_axis_label("mg")
         .allow_drag(false)
         .allow_scroll(false)
-        .show(ui, |p| {
-            p.add(BarChart::new("before", bars(before_mg, -0.2, theme::GREY)).color(theme::GREY));
-            p.add(BarChart::new("after", bars(after_mg, 0.2, theme::ORANGE)).color(theme::ORANGE));
-        });
+        .show(ui, |p| p.add(BarChart::new(name, bars).color(colour)));
 }

@@ -43,6 +43,8 @@ pub struct Scene<'a> {
     pub arrow_up: Option<[f64; 3]>,
     pub markers: &'a [([f64; 3], Marker)],
     pub title: &'a str,
+    /// Draw the capture legend (arrow, pending, next, captured).
+    pub legend: bool,
 }
 
 impl SphereView {
@@ -85,8 +87,8 @@ pub fn show(ui: &mut Ui, view: &mut SphereView, scene: &Scene, size: Vec2) -> eg
         theme::GREY,
     );
 
-    let radius = 0.40 * rect.width().min(rect.height());
-    let center = rect.center() + vec2(0.0, 8.0);
+    let radius = 0.38 * rect.width().min(rect.height() - 30.0);
+    let center = rect.center() + vec2(0.0, 16.0);
     let project = |p: [f64; 3]| -> (Pos2, bool) {
         let (x, y, d) = view.rotate(p);
         (center + vec2(x, -y) * radius, d <= 0.0)
@@ -186,7 +188,9 @@ pub fn show(ui: &mut Ui, view: &mut SphereView, scene: &Scene, size: Vec2) -> eg
         let side = vec2(-dir.y, dir.x) * 7.0;
         painter.add(Shape::convex_polygon(vec![tip, shaft_end + side, shaft_end - side], c, Stroke::NONE));
     }
-    legend(&painter, rect);
+    if scene.legend {
+        legend(&painter, rect);
+    }
     response
 }
 

@@ -60,8 +60,14 @@ pub fn residual_colour(abs_mg: f64, max_mg: f64) -> Color32 {
 pub fn fonts() -> egui::FontDefinitions {
     use std::sync::Arc;
     let mut fonts = egui::FontDefinitions::default();
-    fonts.font_data.insert("dejavu".into(), Arc::new(egui::FontData::from_static(include_bytes!("../../assets/fonts/DejaVuSans.ttf"))));
-    fonts.font_data.insert("dejavu-mono".into(), Arc::new(egui::FontData::from_static(include_bytes!("../../assets/fonts/DejaVuSansMono.ttf"))));
+    fonts.font_data.insert(
+        "dejavu".into(),
+        Arc::new(egui::FontData::from_static(include_bytes!("../../assets/fonts/DejaVuSans.ttf"))),
+    );
+    fonts.font_data.insert(
+        "dejavu-mono".into(),
+        Arc::new(egui::FontData::from_static(include_bytes!("../../assets/fonts/DejaVuSansMono.ttf"))),
+    );
     for (family, name) in [(egui::FontFamily::Proportional, "dejavu"), (egui::FontFamily::Monospace, "dejavu-mono")] {
         let list = fonts.families.entry(family).or_default();
         list.push(name.into());

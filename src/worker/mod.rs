@@ -46,7 +46,7 @@ pub enum Event {
     },
     FitDone {
         job: u64,
-        result: Result<FitOutcome, FitError>,
+        result: Result<Box<FitOutcome>, FitError>,
     },
     AnalyseProgress {
         job: u64,
@@ -61,7 +61,7 @@ pub enum Event {
 }
 
 enum Message {
-    Work(Command),
+    Work(Box<Command>),
     Shutdown,
 }
 
@@ -84,7 +84,7 @@ impl Worker {
         let thread = std::thread::Builder::new().name("plumb-worker".into()).spawn(move || {
             while let Ok(Message::Work(cmd)) = crx.recv() {
                 flag.store(false, Ordering::SeqCst);
-                run(cmd, &etx, &flag, &*wake);
+                run(*cmd, &etx, &flag, &*wake);
             }
         })?;
         Ok(Self { commands: ctx, events: erx, cancel, thread: Some(thread), next_job: 1 })
@@ -98,7 +98,7 @@ impl Worker {
 
     /// Queue work; `false` when the queue is full or the thread is gone.
     pub fn send(&self, cmd: Command) -> bool {
-        self.commands.try_send(Message::Work(cmd)).is_ok()
+        self.commands.try_send(Message::Work(Box::new(cmd))).is_ok()
     }
 
     /// Ask the running job to stop.
@@ -137,7 +137,7 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
                 !cancel.load(Ordering::SeqCst)
             };
             let result = fit(&means, g, &FitOptions { residual, initial_guess, progress: Some(&progress) });
-            let _ = events.send(Event::FitDone { job, result });
+            let _ = events.send(Event::FitDone { job, result: result.map(Box::new) });
             wake();
         }
         Command::Analyse { job, path, read, g, options } => {

@@ -21,15 +21,13 @@ pub fn app(settings: Settings, answers: Vec<Option<PathBuf>>) -> PlumbApp {
 }
 
 pub fn harness(app: PlumbApp) -> Harness<'static, PlumbApp> {
-    Harness::builder()
-        .with_size(egui::vec2(1400.0, 880.0))
-        .build_ui_state(
-            |ui, app: &mut PlumbApp| {
-                theme::apply(ui.ctx());
-                app.ui_contents(ui)
-            },
-            app,
-        )
+    Harness::builder().with_size(egui::vec2(1400.0, 880.0)).build_ui_state(
+        |ui, app: &mut PlumbApp| {
+            theme::apply(ui.ctx());
+            app.ui_contents(ui)
+        },
+        app,
+    )
 }
 
 /// Step frames until `done` or `max` frames; returns whether `done` became true.

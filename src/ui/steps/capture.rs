@@ -41,15 +41,17 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
         sphere::show(
             ui,
             &mut app.view,
-            &sphere::Scene { arrow_up: up, markers: &markers, title: "Gravity in the sensor frame" },
+            &sphere::Scene { arrow_up: up, markers: &markers, title: "Gravity in the sensor frame", legend: true },
             sphere_size,
         );
-        ui.allocate_ui(vec2(side_w, top_h), |ui| side(ui, app, actions));
+        ui.allocate_ui_with_layout(vec2(side_w, top_h), egui::Layout::top_down(egui::Align::Min), |ui| {
+            ui.set_width(side_w);
+            side(ui, app, actions)
+        });
     });
     ui.add_space(4.0);
     ui.label(RichText::new("Last 10 s  (captured intervals shaded)").color(theme::GREY));
-    let spans: Vec<(f64, f64, String)> =
-        app.poses.iter().enumerate().map(|(i, p)| (p.t_start, p.t_end, format!("captured #{}", i + 1))).collect();
+    let spans: Vec<(f64, f64)> = app.poses.iter().map(|p| (p.t_start, p.t_end)).collect();
     plots::live(ui, &app.buffer, 10.0, &spans, app.units().label(), plot_h);
 }
 
@@ -135,7 +137,7 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
             ui.horizontal(|ui| {
                 ui.label(
                     RichText::new(format!(
-                        "#{:<2} f = ({:+.2}, {:+.2}, {:+.2})  {:.1} s",
+                        "#{:<2} f = ({:+6.2}, {:+6.2}, {:+6.2})  {:.1} s",
                         i + 1,
                         p.mean[0],
                         p.mean[1],

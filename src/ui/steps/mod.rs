@@ -105,7 +105,7 @@ fn step_list(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
         ui.label(if v.is_empty() { "—" } else { v });
         ui.add_space(4.0);
     };
-    field(ui, "Device", &format!("{} {}", m.device, m.serial).trim().to_string());
+    field(ui, "Device", format!("{} {}", m.device, m.serial).trim());
     field(
         ui,
         "Operator · procedure",
@@ -124,7 +124,7 @@ fn step_list(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
             actions.push(Action::NewSession);
         }
         if ui.button("Help (F1)").clicked() {
-            actions.push(Action::Goto(app.step));
+            actions.push(Action::ToggleHelp);
         }
     });
 }

@@ -101,10 +101,11 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 ui.label(RichText::new(format!("⚠ {w}")).color(theme::WARN));
             }
             ui.add_space(6.0);
-            ui.label(RichText::new("‖f‖ − g per pose, before (grey) and after (orange)").strong());
+            ui.label(RichText::new("‖f‖ − g per pose, before and after calibration").strong());
             let before: Vec<f64> = app.fit_before_mps2.iter().map(|v| mg(*v, g)).collect();
             let after: Vec<f64> = fit.norm_errors_mps2.iter().map(|v| mg(*v, g)).collect();
-            plots::residuals(ui, &before, &after, 200.0);
+            plots::residuals(ui, "residuals_before", "before", &before, theme::GREY, 140.0);
+            plots::residuals(ui, "residuals_after", "after", &after, theme::ORANGE, 140.0);
 
             let ui = &mut cols[1];
             let max_mg = after.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-6);
@@ -125,43 +126,46 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 &sphere::Scene {
                     arrow_up: None,
                     markers: &markers,
-                    title: "Poses coloured by |‖f‖ − g| (blue 0 → yellow max)",
+                    title: "Poses coloured by |‖f‖ − g|  (blue 0 → yellow max)",
+                    legend: false,
                 },
                 vec2(ui.available_width(), 330.0),
             );
             ui.label(RichText::new(format!("colour scale 0 … {max_mg:.3} mg")).small().color(theme::GREY));
             ui.add_space(6.0);
             ui.label(RichText::new("Poses — untick to leave one out (re-fits at once)").strong());
-            egui::ScrollArea::vertical().id_salt("pose_table").max_height(260.0).show(ui, |ui| {
-                egui::Grid::new("pose_table_grid").num_columns(4).striped(true).show(ui, |ui| {
-                    for h in ["use", "pose", "mean reading", "‖f‖ − g"] {
-                        ui.label(RichText::new(h).color(theme::GREY));
-                    }
-                    ui.end_row();
-                    let mut k = 0;
-                    for (i, p) in app.poses.iter().enumerate() {
-                        let mut used = !p.excluded;
-                        if ui.checkbox(&mut used, format!("use pose {}", i + 1)).changed() {
-                            actions.push(Action::ToggleExclude(i));
-                        }
-                        ui.label(format!("#{}", i + 1));
-                        ui.label(
-                            RichText::new(format!("({:+.3}, {:+.3}, {:+.3})", p.mean[0], p.mean[1], p.mean[2]))
-                                .monospace(),
-                        );
-                        if p.excluded {
-                            ui.label(RichText::new("excluded").color(theme::GREY));
-                        } else {
-                            ui.label(
-                                RichText::new(format!("{:+.3} mg", after.get(k).copied().unwrap_or(f64::NAN)))
-                                    .monospace(),
-                            );
-                            k += 1;
+            egui::ScrollArea::vertical().id_salt("pose_table").max_height(ui.available_height().max(200.0)).show(
+                ui,
+                |ui| {
+                    egui::Grid::new("pose_table_grid").num_columns(3).striped(true).show(ui, |ui| {
+                        for h in ["use", "mean reading", "‖f‖ − g"] {
+                            ui.label(RichText::new(h).color(theme::GREY));
                         }
                         ui.end_row();
-                    }
-                });
-            });
+                        let mut k = 0;
+                        for (i, p) in app.poses.iter().enumerate() {
+                            let mut used = !p.excluded;
+                            if ui.checkbox(&mut used, format!("use pose {}", i + 1)).changed() {
+                                actions.push(Action::ToggleExclude(i));
+                            }
+                            ui.label(
+                                RichText::new(format!("({:+.3}, {:+.3}, {:+.3})", p.mean[0], p.mean[1], p.mean[2]))
+                                    .monospace(),
+                            );
+                            if p.excluded {
+                                ui.label(RichText::new("excluded").color(theme::GREY));
+                            } else {
+                                ui.label(
+                                    RichText::new(format!("{:+.3} mg", after.get(k).copied().unwrap_or(f64::NAN)))
+                                        .monospace(),
+                                );
+                                k += 1;
+                            }
+                            ui.end_row();
+                        }
+                    });
+                },
+            );
         });
     });
 }

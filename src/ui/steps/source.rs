@@ -83,15 +83,17 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     if let Some(a) = &app.analysis {
                         ui.label(format!(
                             "{} — {} samples, {:.1} s at {:.2} Hz, {} static intervals",
-                            a.path.display(),
+                            a.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
                             a.recording.len(),
                             a.recording.duration_s(),
                             a.recording.rate_hz,
                             a.calibration.intervals.len()
                         ));
-                        if ui.button("Results  ▶").clicked() {
-                            actions.push(Action::Goto(crate::ui::app::Step::Results));
-                        }
+                        ui.horizontal(|ui| {
+                            if ui.button("Results  ▶").clicked() {
+                                actions.push(Action::Goto(crate::ui::app::Step::Results));
+                            }
+                        });
                     }
                 }
             }
@@ -150,7 +152,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 let resp = sphere::show(
                     ui,
                     &mut view,
-                    &sphere::Scene { arrow_up: up, markers: &[], title: "Turn the simulated IMU" },
+                    &sphere::Scene { arrow_up: up, markers: &[], title: "Turn the simulated IMU", legend: false },
                     egui::vec2(320.0, 300.0),
                 );
                 if resp.dragged()
@@ -168,7 +170,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             ui.add_space(10.0);
             ui.label(RichText::new("The recording, with the static intervals found (shaded)").strong());
             let spans: Vec<(f64, f64)> = a.calibration.intervals.iter().map(|i| (i.t_start, i.t_end)).collect();
-            plots::recording(ui, &a.recording, &spans, 260.0);
+            plots::recording(ui, &a.recording, &spans, (ui.available_height() - 10.0).max(260.0));
         }
     });
 }

@@ -1,0 +1,89 @@
+//! Image snapshots of the real screens into `screenshots/` (feature `snapshot`; needs a
+//! wgpu adapter — Mesa's lavapipe or llvmpipe is enough). `UPDATE_SNAPSHOTS=1` rewrites them.
+
+#![cfg(feature = "snapshot")]
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use common::*;
+use egui_kittest::SnapshotOptions;
+use egui_kittest::kittest::Queryable;
+use plumb::ui::app::{FitState, Step, UnitsChoice};
+
+fn options() -> SnapshotOptions {
+    // A little slack for rasteriser differences between software renderers.
+    SnapshotOptions::new().output_path("screenshots").max_failed_pixels(6000)
+}
+
+/// Make the text that depends on the wall clock stable.
+fn freeze(h: &mut egui_kittest::Harness<'static, plumb::ui::PlumbApp>) {
+    h.set_render_cursor(false);
+    let app = h.state_mut();
+    app.session.id = "20261213-101500".into();
+    app.last_autosave = Some("2026-12-13T10:21:07Z".into());
+    app.settings.capture.auto_capture = false;
+    app.notices.clear();
+}
+
+fn fixed_settings() -> plumb::ui::Settings {
+    let mut s = settings(std::path::Path::new("target/snapshot-sessions"));
+    s.metadata.device = "MTi-G-700".into();
+    s.metadata.serial = "#0370A1".into();
+    s.metadata.operator = "J. E.".into();
+    s.metadata.procedure = "hand".into();
+    s.gravity_mode = plumb::ui::app::GravityMode::Latitude;
+    s.latitude_deg = -26.30;
+    s.height_m = 4.0;
+    s
+}
+
+#[test]
+fn capture_screen_half_way() {
+    let _ = std::fs::remove_dir_all("target/snapshot-sessions");
+    let mut h = harness(app(fixed_settings(), vec![]));
+    to_capture(&mut h);
+    assert!(step_until(&mut h, 2000, |a| a.poses.len() == 15));
+    // Part-way into the move to the next target, so that the arrow and the guidance show.
+    assert!(step_until(&mut h, 200, |a| a.sim.as_ref().is_some_and(|s| !s.is_holding())));
+    h.step();
+    h.step();
+    freeze(&mut h);
+    h.step();
+    h.snapshot_options("capture", &options());
+}
+
+#[test]
+fn results_screen() {
+    let _ = std::fs::remove_dir_all("target/snapshot-sessions-r");
+    let mut s = fixed_settings();
+    s.sessions_dir = Some("target/snapshot-sessions-r".into());
+    let mut h = harness(app(s, vec![]));
+    to_capture(&mut h);
+    assert!(step_until(&mut h, 4000, |a| a.step == Step::Results && a.fit_state == FitState::Done));
+    freeze(&mut h);
+    h.step();
+    h.step();
+    h.snapshot_options("results", &options());
+}
+
+#[test]
+fn recording_view() {
+    let xsens = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat");
+    let mut s = fixed_settings();
+    s.units = UnitsChoice::Raw;
+    s.gravity_mode = plumb::ui::app::GravityMode::Value;
+    s.gravity_mps2 = 9.81744;
+    let mut h = harness(app(s, vec![Some(xsens)]));
+    h.step();
+    h.get_by_label("Recording file").click();
+    h.step();
+    h.step();
+    h.get_by_label("Open recording…").click();
+    assert!(step_until(&mut h, 3000, |a| a.fit.is_some()));
+    h.state_mut().step = Step::Source;
+    freeze(&mut h);
+    h.step();
+    h.step();
+    h.snapshot_options("recording", &options());
+}
