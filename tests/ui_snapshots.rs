@@ -22,7 +22,6 @@ fn freeze(h: &mut egui_kittest::Harness<'static, plumb::ui::PlumbApp>) {
     let app = h.state_mut();
     app.session.id = "20261213-101500".into();
     app.last_autosave = Some("2026-12-13T10:21:07Z".into());
-    app.settings.capture.auto_capture = false;
     app.notices.clear();
 }
 

@@ -1,0 +1,71 @@
+//! One frame of the capture screen (the `ui` pass, headless) with the simulator
+//! streaming at 1 kHz and the 10 s plot: `cargo bench --bench ui_frame`.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use egui_kittest::Harness;
+use plumb::ui::app::{PlumbApp, Settings, Step};
+use plumb::ui::dialogs::ScriptedDialogs;
+use plumb::ui::{Clock, theme};
+
+fn capture_screen() -> Harness<'static, PlumbApp> {
+    let dir = std::env::temp_dir().join(format!("plumb-bench-{}", std::process::id()));
+    let settings = Settings { sim_rate_hz: 1000.0, sessions_dir: Some(dir), ..Default::default() };
+    // 60 frames per second of virtual time: about 17 new samples per frame at 1 kHz.
+    let app = PlumbApp::new(settings, Clock::virtual_steps(1.0 / 60.0), Box::new(ScriptedDialogs::default()), None);
+    let mut h = Harness::builder().with_size(egui::vec2(1400.0, 880.0)).build_ui_state(
+        |ui, app: &mut PlumbApp| {
+            theme::apply(ui.ctx());
+            app.ui_contents(ui)
+        },
+        app,
+    );
+    h.step();
+    h.state_mut().handle(plumb::ui::app::Action::StartStillCheck);
+    for _ in 0..1200 {
+        h.step();
+        if h.state().step == Step::Capture && h.state().poses.len() >= 5 {
+            break;
+        }
+    }
+    assert_eq!(h.state().step, Step::Capture);
+    h
+}
+
+fn bench(c: &mut Criterion) {
+    let mut h = capture_screen();
+    c.bench_function("capture_frame_1khz", |b| b.iter(|| h.step()));
+    // Memory over one hour of a 1 kHz stream: logic ticks only (no drawing), 60 per second.
+    let rss_before = rss_kib();
+    for i in 0..(3600 * 60) {
+        h.state_mut().tick();
+        if i == 600 * 60 {
+            eprintln!("after 10 min: RSS {} KiB", rss_kib());
+        }
+    }
+    eprintln!(
+        "one hour at 1 kHz: RSS {rss_before} KiB before, {} KiB after; live buffer {} samples (capacity {})",
+        rss_kib(),
+        h.state().buffer.len(),
+        h.state().buffer.capacity()
+    );
+}
+
+fn rss_kib() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmRSS:"))
+                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
+        })
+        .unwrap_or(0)
+}
+
+criterion_group! {
+    name = ui;
+    config = Criterion::default().sample_size(200).measurement_time(std::time::Duration::from_secs(5));
+    targets = bench
+}
+criterion_main!(ui);
