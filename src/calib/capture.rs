@@ -142,27 +142,6 @@ impl LiveBuffer {
         self.threshold
     }
 
-    /// Forget everything.
-    pub fn clear(&mut self) {
-        let t = self.threshold;
-        *self = Self { threshold: t, ..Self::new_like(self) };
-    }
-
-    fn new_like(other: &Self) -> Self {
-        Self {
-            samples: VecDeque::with_capacity(other.capacity),
-            capacity: other.capacity,
-            window: other.window,
-            shift: [0.0; 3],
-            sum: [0.0; 3],
-            sum2: [0.0; 3],
-            in_window: 0,
-            pushes: 0,
-            still_since: None,
-            threshold: other.threshold,
-        }
-    }
-
     /// Add a sample.
     pub fn push(&mut self, t: f64, v: [f64; 3]) {
         if self.samples.is_empty() {

@@ -15,11 +15,13 @@ use super::theme;
 pub struct SphereView {
     pub yaw_deg: f32,
     pub pitch_deg: f32,
+    /// The user turned the view: stop following the target until a double-click.
+    pub manual: bool,
 }
 
 impl Default for SphereView {
     fn default() -> Self {
-        Self { yaw_deg: -35.0, pitch_deg: 18.0 }
+        Self { yaw_deg: -35.0, pitch_deg: 18.0, manual: false }
     }
 }
 
@@ -48,6 +50,21 @@ pub struct Scene<'a> {
 }
 
 impl SphereView {
+    /// Ease the view (unless turned by hand) so that the point of the sphere showing the
+    /// reading direction `up` faces the viewer, keeping the pitch modest so that z stays up.
+    pub fn follow(&mut self, up: [f64; 3]) {
+        if self.manual {
+            return;
+        }
+        let p = [-up[0], -up[1], -up[2]]; // drawn as gravity
+        let yaw = (-p[0]).atan2(-p[1]).to_degrees() as f32;
+        let y1 = -(p[0] * p[0] + p[1] * p[1]).sqrt();
+        let pitch = (p[2].atan2(-y1).to_degrees() as f32).clamp(-35.0, 35.0);
+        let wrap = |a: f32| (a + 540.0).rem_euclid(360.0) - 180.0;
+        self.yaw_deg = wrap(self.yaw_deg + 0.08 * wrap(yaw - self.yaw_deg));
+        self.pitch_deg += 0.08 * (pitch - self.pitch_deg);
+    }
+
     fn rotate(&self, p: [f64; 3]) -> (f32, f32, f32) {
         // Yaw about the sensor z axis, then pitch about the screen's horizontal axis.
         let (y, t) = (self.yaw_deg.to_radians() as f64, self.pitch_deg.to_radians() as f64);
@@ -62,10 +79,12 @@ impl SphereView {
 pub fn show(ui: &mut Ui, view: &mut SphereView, scene: &Scene, size: Vec2) -> egui::Response {
     let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
     let response = response.on_hover_text("drag to turn the view · double-click to reset");
-    if response.dragged() {
+    // Shift+drag is left to the caller (it turns the simulated IMU).
+    if response.dragged() && !ui.input(|i| i.modifiers.shift) {
         let d = response.drag_delta();
         view.yaw_deg -= d.x * 0.4;
         view.pitch_deg = (view.pitch_deg + d.y * 0.4).clamp(-89.0, 89.0);
+        view.manual = true;
     }
     if response.double_clicked() {
         *view = SphereView::default();
@@ -79,13 +98,12 @@ pub fn show(ui: &mut Ui, view: &mut SphereView, scene: &Scene, size: Vec2) -> eg
         FontId::proportional(15.0),
         ui.visuals().strong_text_color(),
     );
-    painter.text(
-        rect.left_top() + vec2(12.0, 30.0),
-        Align2::LEFT_TOP,
-        "drag to turn · double-click to reset",
-        FontId::proportional(11.5),
-        theme::GREY,
-    );
+    let hint = if view.manual {
+        "drag to turn · double-click to follow the target again"
+    } else {
+        "follows the target · drag to turn · double-click to reset"
+    };
+    painter.text(rect.left_top() + vec2(12.0, 30.0), Align2::LEFT_TOP, hint, FontId::proportional(11.5), theme::GREY);
 
     let radius = 0.38 * rect.width().min(rect.height() - 30.0);
     let center = rect.center() + vec2(0.0, 16.0);

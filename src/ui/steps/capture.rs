@@ -38,12 +38,26 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     ui.horizontal_top(|ui| {
         let sphere_size = vec2((avail.x - side_w - 12.0).max(300.0), top_h);
         let up = app.live_up();
-        sphere::show(
+        if let (Some(next), Some(u)) = (&app.next, up) {
+            let t = app.targets[next.index];
+            app.view.follow(crate::calib::plan::normalize([t[0] + u[0], t[1] + u[1], t[2] + u[2]]));
+        }
+        let title = "Gravity in the sensor frame";
+        let resp = sphere::show(
             ui,
             &mut app.view,
-            &sphere::Scene { arrow_up: up, markers: &markers, title: "Gravity in the sensor frame", legend: true },
+            &sphere::Scene { arrow_up: up, markers: &markers, title, legend: true },
             sphere_size,
         );
+        // Shift+drag turns the simulated IMU when the virtual hand does not follow by itself.
+        if resp.dragged()
+            && ui.input(|i| i.modifiers.shift)
+            && app.sim.is_some()
+            && !app.settings.sim_follows
+            && let Some(u) = up
+        {
+            actions.push(Action::SetSimDirection(turned(u, resp.drag_delta())));
+        }
         ui.allocate_ui_with_layout(vec2(side_w, top_h), egui::Layout::top_down(egui::Align::Min), |ui| {
             ui.set_width(side_w);
             side(ui, app, actions)
@@ -131,30 +145,43 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
         actions.push(Action::StartFit);
     }
     ui.add_space(6.0);
-    ui.label(RichText::new("Captured poses").color(theme::GREY));
+    ui.label(
+        RichText::new(format!(
+            "Captured poses — mean reading ({}), {:.1} s each",
+            app.units().label(),
+            app.settings.capture.capture_s
+        ))
+        .color(theme::GREY),
+    );
     egui::ScrollArea::vertical().id_salt("pose_list").show(ui, |ui| {
         for (i, p) in app.poses.iter().enumerate().rev() {
             ui.horizontal(|ui| {
                 ui.label(
                     RichText::new(format!(
-                        "#{:<2} f = ({:+6.2}, {:+6.2}, {:+6.2})  {:.1} s",
+                        "#{:<2} ({:+6.2}, {:+6.2}, {:+6.2})",
                         i + 1,
                         p.mean[0],
                         p.mean[1],
-                        p.mean[2],
-                        p.t_end - p.t_start
+                        p.mean[2]
                     ))
                     .monospace(),
                 );
-                if ui.small_button("↻").on_hover_text(format!("re-capture pose {}", i + 1)).clicked() {
+                if ui.small_button("redo").on_hover_text(format!("re-capture pose {}", i + 1)).clicked() {
                     actions.push(Action::Recapture(i));
                 }
-                if ui.small_button("✖").on_hover_text(format!("delete pose {}", i + 1)).clicked() {
+                if ui.small_button("delete").on_hover_text(format!("delete pose {}", i + 1)).clicked() {
                     actions.push(Action::DeletePose(i));
                 }
             });
         }
     });
+}
+
+/// A reading direction turned by a mouse drag (pixels): yaw about z, then tilt about x.
+pub fn turned(u: [f64; 3], d: egui::Vec2) -> [f64; 3] {
+    let (yaw, pitch) = ((d.x as f64) * 0.01, (d.y as f64) * 0.01);
+    let v = [u[0] * yaw.cos() - u[1] * yaw.sin(), u[0] * yaw.sin() + u[1] * yaw.cos(), u[2]];
+    [v[0], v[1] * pitch.cos() - v[2] * pitch.sin(), v[1] * pitch.sin() + v[2] * pitch.cos()]
 }
 
 fn stillness_meter(ui: &mut Ui, app: &PlumbApp) {

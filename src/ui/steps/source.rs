@@ -158,11 +158,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 if resp.dragged()
                     && let Some(u) = up
                 {
-                    let d = resp.drag_delta();
-                    let (yaw, pitch) = ((d.x as f64) * 0.01, (d.y as f64) * 0.01);
-                    let v = [u[0] * yaw.cos() - u[1] * yaw.sin(), u[0] * yaw.sin() + u[1] * yaw.cos(), u[2]];
-                    let v = [v[0], v[1] * pitch.cos() - v[2] * pitch.sin(), v[1] * pitch.sin() + v[2] * pitch.cos()];
-                    actions.push(Action::SetSimDirection(v));
+                    actions.push(Action::SetSimDirection(super::capture::turned(u, resp.drag_delta())));
                 }
             }
         });

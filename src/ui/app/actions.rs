@@ -1,0 +1,282 @@
+//! Every user action, handled in one place, and what each step needs.
+
+use super::*;
+impl PlumbApp {
+    /// Carry out a user action.
+    pub fn handle(&mut self, action: Action) {
+        match action {
+            Action::Goto(step) => {
+                if self.can_go(step) {
+                    self.step = step;
+                }
+            }
+            Action::ChooseSource(kind) => {
+                self.settings.source = kind;
+                match kind {
+                    SourceKind::Simulator => {
+                        self.analysis = None;
+                        if self.sim.is_none() {
+                            self.start_simulator();
+                        }
+                    }
+                    SourceKind::Recording => self.sim = None,
+                }
+            }
+            Action::OpenRecording => self.dialogs.request(DialogKind::OpenRecording, ""),
+            Action::LoadRecording(path) => {
+                self.settings.source = SourceKind::Recording;
+                self.sim = None;
+                let read = ReadOptions {
+                    units: match self.settings.units {
+                        UnitsChoice::Auto => None,
+                        UnitsChoice::Mps2 => Some(Units::Mps2),
+                        UnitsChoice::G => Some(Units::G),
+                        UnitsChoice::Raw => Some(Units::Raw),
+                    },
+                    ..Default::default()
+                };
+                let g = self.gravity().value;
+                let Some(w) = self.worker() else { return };
+                let job = w.job_id();
+                if w.send(Command::Analyse {
+                    job,
+                    path: path.clone(),
+                    read: read.clone(),
+                    g,
+                    options: Default::default(),
+                }) {
+                    self.analysing = Some((job, 0.0, "reading"));
+                    self.poses.clear();
+                    self.fit = None;
+                    self.result = None;
+                    self.step = Step::Source;
+                } else {
+                    self.notify(Level::Warning, "the worker is busy: try again in a moment");
+                }
+                let _ = read;
+            }
+            Action::StartStillCheck => {
+                if !self.is_live() {
+                    self.notify(
+                        Level::Warning,
+                        "the still check needs a live source: choose the simulator (or a device)",
+                    );
+                    return;
+                }
+                self.step = Step::StillCheck;
+                self.still_check =
+                    Some(StillCheck { started_s: self.buffer.last_time().unwrap_or(0.0), samples: Vec::new() });
+            }
+            Action::CaptureNow => {
+                let t = self.next.as_ref().map(|n| n.index).filter(|i| {
+                    self.live_up()
+                        .is_some_and(|u| angle_deg(u, self.targets[*i]) <= self.settings.capture.tolerance_deg)
+                });
+                let _ = self.capture(t, true);
+            }
+            Action::SkipTarget => {
+                if let Some(n) = self.next.take() {
+                    self.skipped[n.index] = true;
+                    self.hand_goal = None;
+                    self.choose_next();
+                    self.autosave();
+                }
+            }
+            Action::Undo => {
+                if self.poses.pop().is_some() {
+                    self.choose_next();
+                    self.autosave();
+                }
+            }
+            Action::DeletePose(i) => {
+                if i < self.poses.len() {
+                    self.poses.remove(i);
+                    self.choose_next();
+                    self.autosave();
+                }
+            }
+            Action::Recapture(i) => {
+                if i < self.poses.len() {
+                    let p = self.poses.remove(i);
+                    let t = p.target.unwrap_or_else(|| {
+                        let d = p.direction();
+                        (0..self.targets.len())
+                            .min_by(|a, b| angle_deg(self.targets[*a], d).total_cmp(&angle_deg(self.targets[*b], d)))
+                            .unwrap_or(0)
+                    });
+                    self.skipped[t] = false;
+                    self.next = Some(NextTarget {
+                        index: t,
+                        angle_deg: self.live_up().map(|u| angle_deg(u, self.targets[t])).unwrap_or(0.0),
+                        reason: format!("re-capture of pose #{}", i + 1),
+                    });
+                    self.hand_goal = None;
+                    self.step = Step::Capture;
+                    self.autosave();
+                }
+            }
+            Action::StartFit => {
+                let means: Vec<[f64; 3]> = self.fit_poses().iter().map(|p| p.mean).collect();
+                if means.len() < crate::calib::fit::MIN_POSES {
+                    self.notify(Level::Warning, format!("{} poses: the fit needs at least 9", means.len()));
+                    return;
+                }
+                if means.len() < 30 && self.settings.source == SourceKind::Simulator {
+                    self.notify(
+                        Level::Warning,
+                        format!(
+                            "fitting with {} of 30 poses: coverage is incomplete, the result may be weak",
+                            means.len()
+                        ),
+                    );
+                }
+                let g = self.gravity().value;
+                let initial_guess = self.fit.as_ref().map(|f| f.params);
+                let Some(w) = self.worker() else { return };
+                let job = w.job_id();
+                if w.send(Command::Fit { job, means, g, residual: Residual::Squared, initial_guess }) {
+                    self.fit_state = FitState::Running { job, iteration: 0, cost: 0.0 };
+                    if self.step != Step::Results {
+                        self.step = Step::Fit;
+                    }
+                } else {
+                    self.notify(Level::Warning, "the worker is busy: try again in a moment");
+                }
+            }
+            Action::CancelFit => {
+                if let Some(w) = &self.worker {
+                    w.cancel();
+                }
+            }
+            Action::ToggleExclude(i) => {
+                if let Some(p) = self.poses.get_mut(i) {
+                    p.excluded = !p.excluded;
+                    self.handle(Action::StartFit);
+                }
+            }
+            Action::ExportResult => {
+                let name = format!("{}-result.json", self.session.id);
+                self.dialogs.request(DialogKind::SaveResult, &name);
+            }
+            Action::SaveSession => {
+                let name = format!("{}.plumb-session.json", self.session.id);
+                self.dialogs.request(DialogKind::SaveSession, &name);
+            }
+            Action::CaptureVerify => {
+                let Some(params) = self.fit.as_ref().map(|f| f.params) else { return };
+                if self.buffer.still_for_s() < self.settings.capture.capture_s {
+                    self.last_refusal = Some(format!(
+                        "hold still: still for {:.1} s of {:.1} s",
+                        self.buffer.still_for_s(),
+                        self.settings.capture.capture_s
+                    ));
+                    return;
+                }
+                if let Some(mean) = self.last_still_mean() {
+                    self.add_verify(mean, params);
+                }
+            }
+            Action::ClearVerify => self.verify.clear(),
+            Action::Resume => {
+                if let Some((_, s)) = self.resume_offer.take() {
+                    self.resume(s);
+                }
+            }
+            Action::DiscardResume => {
+                if let Some((_, mut s)) = self.resume_offer.take() {
+                    s.status = SessionStatus::Closed;
+                    let _ = s.save(&self.settings.sessions_dir());
+                }
+            }
+            Action::NewSession => {
+                self.session.status = SessionStatus::Closed;
+                self.autosave();
+                self.session = new_session(&self.settings);
+                self.poses.clear();
+                self.skipped = vec![false; self.targets.len()];
+                self.fit = None;
+                self.result = None;
+                self.fit_state = FitState::Idle;
+                self.verify.clear();
+                self.auto_fit_done = false;
+                self.step = Step::Source;
+            }
+            Action::DismissNotice(i) => {
+                if i < self.notices.len() {
+                    self.notices.remove(i);
+                }
+            }
+            Action::ToggleHelp => self.settings.show_help = !self.settings.show_help,
+            Action::SetSimDirection(d) => {
+                if let Some(sim) = self.sim.as_mut() {
+                    sim.set_direction(d);
+                }
+            }
+        }
+    }
+
+    /// Whether the step list may jump to a step now.
+    pub fn can_go(&self, step: Step) -> bool {
+        match step {
+            Step::Source => true,
+            Step::StillCheck => self.is_live(),
+            Step::Capture => self.noise.is_some() && self.is_live(),
+            Step::Fit => self.fit_poses().len() >= crate::calib::fit::MIN_POSES,
+            Step::Results => self.fit.is_some(),
+            Step::Verify => self.fit.is_some() && self.is_live(),
+        }
+    }
+
+    /// What a step still needs, in words (for the step list).
+    pub fn step_status(&self, step: Step) -> (bool, String) {
+        match step {
+            Step::Source => (
+                self.is_live() || self.analysis.is_some(),
+                if self.is_live() {
+                    "simulator".into()
+                } else if self.analysis.is_some() {
+                    "recording loaded".into()
+                } else {
+                    "choose a source".into()
+                },
+            ),
+            Step::StillCheck => match self.noise {
+                Some(n) => (true, format!("{:.4} m/s² rms", n.rms())),
+                None => (
+                    false,
+                    if self.is_live() {
+                        format!("hold still {:.0} s", self.settings.still_check_s)
+                    } else {
+                        "live sources only".into()
+                    },
+                ),
+            },
+            Step::Capture if !self.is_live() => {
+                (!self.poses.is_empty(), format!("{} poses from the recording", self.poses.len()))
+            }
+            Step::Capture => {
+                (self.poses.len() >= self.targets.len(), format!("{} / {} poses", self.poses.len(), self.targets.len()))
+            }
+            Step::Fit => match &self.fit_state {
+                FitState::Running { iteration, .. } => (false, format!("running, iteration {iteration}")),
+                FitState::Failed(_) => (false, "failed".into()),
+                _ if self.fit.is_some() => (true, "done".into()),
+                _ => (false, format!("needs {MIN_POSES_FOR_FIT}+ poses")),
+            },
+            Step::Results => (
+                self.fit.is_some(),
+                self.result
+                    .as_ref()
+                    .map(|r| format!("{:.3} mg rms", r.fit.rms_after_mg))
+                    .unwrap_or_else(|| "after the fit".into()),
+            ),
+            Step::Verify => {
+                let passed = self.verify.iter().filter(|v| v.pass).count();
+                (
+                    self.verify.len() >= MIN_VERIFY_POSES && passed == self.verify.len(),
+                    format!("{} / {MIN_VERIFY_POSES} poses", self.verify.len()),
+                )
+            }
+        }
+    }
+}

@@ -1,0 +1,117 @@
+//! What happens when a fit or a recording analysis comes back from the worker.
+
+use super::*;
+impl PlumbApp {
+    pub(super) fn fit_finished(&mut self, result: Result<Box<FitOutcome>, FitError>) {
+        match result {
+            Ok(out) => {
+                let g = self.gravity();
+                let poses: Vec<&Pose> = self.fit_poses();
+                let means: Vec<[f64; 3]> = poses.iter().map(|p| p.mean).collect();
+                let before = norm_errors(
+                    &crate::calib::pipeline::baseline_params(self.units(), &means, g.value),
+                    &means,
+                    g.value,
+                );
+                let intervals: Vec<crate::calib::detect::Interval> = poses
+                    .iter()
+                    .map(|p| crate::calib::detect::Interval {
+                        start_index: 0,
+                        end_index: 0,
+                        t_start: p.t_start,
+                        t_end: p.t_end,
+                        samples: p.raw.len().max(1),
+                        mean: p.mean,
+                        std: p.std,
+                    })
+                    .collect();
+                let metadata = Metadata { source: self.source_label(), ..self.settings.metadata.clone() }.stamped();
+                let result = match (&self.analysis, self.settings.source) {
+                    (Some(a), SourceKind::Recording)
+                        if poses.len() == a.calibration.intervals.len() && a.calibration.fit.params == out.params =>
+                    {
+                        let ctx = RecordingContext {
+                            rate_hz: a.recording.rate_hz,
+                            detect: Default::default(),
+                            gravity: g,
+                            units: self.units(),
+                            residual: Residual::Squared,
+                            metadata,
+                            notices: a.recording.notices.clone(),
+                        };
+                        ResultFile::from_recording(&a.calibration, ctx)
+                    }
+                    _ => ResultFile::new(ResultInputs {
+                        fit: &out,
+                        intervals: &intervals,
+                        before_mps2: &before,
+                        gravity: g,
+                        units: self.units(),
+                        residual: Residual::Squared,
+                        detector: None,
+                        notices: Vec::new(),
+                        metadata,
+                    }),
+                };
+                self.fit_before_mps2 = before;
+                self.result = Some(result);
+                self.fit = Some(*out);
+                self.fit_state = FitState::Done;
+                self.session.status = SessionStatus::Fitted;
+                self.step = Step::Results;
+                self.autosave();
+            }
+            Err(FitError::Cancelled) => {
+                self.fit_state = FitState::Idle;
+                self.notify(Level::Info, "fit cancelled");
+            }
+            Err(e) => {
+                self.fit_state = FitState::Failed(e.to_string());
+                self.notify(
+                    Level::Error,
+                    format!("the fit failed: {e}. Capture more varied poses, or delete outliers, then fit again"),
+                );
+            }
+        }
+    }
+
+    pub(super) fn source_label(&self) -> String {
+        match (self.settings.source, &self.analysis) {
+            (SourceKind::Recording, Some(a)) => a.path.display().to_string(),
+            (SourceKind::Recording, None) => "recording".into(),
+            (SourceKind::Simulator, _) => format!("simulator (seed {})", self.settings.sim_seed),
+        }
+    }
+
+    pub(super) fn analysis_finished(&mut self, result: Result<Box<Analysis>, String>) {
+        match result {
+            Ok(a) => {
+                self.poses = a
+                    .calibration
+                    .intervals
+                    .iter()
+                    .map(|iv| {
+                        let raw =
+                            a.recording.acc.get(iv.start_index..=iv.end_index).map(|s| s.to_vec()).unwrap_or_default();
+                        let mut p = Pose::from_samples(iv.t_start, iv.t_end, raw, None);
+                        p.mean = iv.mean;
+                        p.std = iv.std;
+                        p
+                    })
+                    .collect();
+                for n in a.recording.notices.iter().chain(&a.calibration.notices) {
+                    self.notices.push(Notice { level: Level::Info, text: n.clone() });
+                }
+                let fit = a.calibration.fit.clone();
+                self.settings.last_recording = Some(a.path.clone());
+                self.analysis = Some(a);
+                let job = self.worker().map(|w| w.job_id()).unwrap_or(0);
+                self.fit_state = FitState::Running { job, iteration: 0, cost: 0.0 };
+                self.fit_finished(Ok(Box::new(fit)));
+            }
+            Err(e) => {
+                self.notify(Level::Error, format!("{e}. Check the file, or set its units and rate on the Source step"))
+            }
+        }
+    }
+}

@@ -1,0 +1,278 @@
+//! Each frame's logic: time, the simulated source, the virtual hand, worker events,
+//! dialog answers, the still check, captures and the next target.
+
+use super::*;
+impl PlumbApp {
+    /// Advance one frame of logic (time, sources, worker, dialogs, capture).
+    pub fn tick(&mut self) {
+        self.frame_count += 1;
+        self.clock.tick();
+        self.pump_sources();
+        self.drive_hand();
+        self.poll_worker();
+        self.poll_dialogs();
+        self.update_still_check();
+        self.update_capture();
+    }
+
+    pub(super) fn pump_sources(&mut self) {
+        let now = self.clock.now_s();
+        let Some(sim) = self.sim.as_mut() else { return };
+        // Never more than 2 s of samples per frame, so a stalled UI cannot spiral.
+        let max = (2.0 * sim.config().rate_hz) as usize;
+        let mut n = 0;
+        while sim.time_s() <= now && n < max {
+            let (t, v) = sim.next_sample();
+            self.buffer.push(t, v);
+            n += 1;
+        }
+        if n == max {
+            // Skip what could not be produced in time.
+            while sim.time_s() <= now - 0.5 {
+                let _ = sim.next_sample();
+            }
+        }
+    }
+
+    /// The virtual hand: in capture it turns to the next target after a short pause
+    /// (with a few degrees of hand error); in verify it visits fresh orientations.
+    pub(super) fn drive_hand(&mut self) {
+        if !self.settings.sim_follows {
+            return;
+        }
+        let now = self.clock.now_s();
+        let goal = match self.step {
+            Step::Capture => self.next.as_ref().map(|n| self.targets[n.index]),
+            Step::Verify => {
+                let dirs =
+                    [[0.6, 0.3, 0.74], [-0.5, 0.7, -0.5], [0.2, -0.9, 0.38], [-0.7, -0.2, 0.68], [0.1, 0.5, -0.86]];
+                Some(normalize(dirs[self.verify_hand % dirs.len()]))
+            }
+            _ => None,
+        };
+        let Some(goal) = goal else { return };
+        let Some(sim) = self.sim.as_mut() else { return };
+        if !sim.is_holding() {
+            self.hand_ready_at = now + 0.6;
+            return;
+        }
+        if self.hand_goal == Some(goal) || now < self.hand_ready_at {
+            return;
+        }
+        // A hand is not exact: aim up to 4° off, deterministically per goal.
+        let k = (goal[0] * 7.0 + goal[1] * 13.0 + goal[2] * 17.0).sin();
+        let aim = normalize([goal[0] + 0.05 * k, goal[1] - 0.04 * k, goal[2] + 0.03 * k]);
+        sim.move_to(aim);
+        self.hand_goal = Some(goal);
+    }
+
+    pub(super) fn poll_worker(&mut self) {
+        let Some(w) = self.worker.as_ref() else { return };
+        for e in w.poll() {
+            match e {
+                Event::FitProgress { job, iteration, cost } => {
+                    if let FitState::Running { job: j, .. } = self.fit_state
+                        && j == job
+                    {
+                        self.fit_state = FitState::Running { job, iteration, cost };
+                    }
+                }
+                Event::FitDone { job, result } => {
+                    if matches!(self.fit_state, FitState::Running { job: j, .. } if j == job) {
+                        self.fit_finished(result);
+                    }
+                }
+                Event::AnalyseProgress { job, fraction, stage } => {
+                    if self.analysing.is_some_and(|a| a.0 == job) {
+                        self.analysing = Some((job, fraction, stage));
+                    }
+                }
+                Event::AnalyseDone { job, result } => {
+                    if self.analysing.is_some_and(|a| a.0 == job) {
+                        self.analysing = None;
+                        self.analysis_finished(result);
+                    }
+                }
+            }
+        }
+    }
+
+    pub(super) fn poll_dialogs(&mut self) {
+        while let Some((kind, path)) = self.dialogs.poll() {
+            match (kind, path) {
+                (_, None) => self.notify(Level::Info, "no file chosen"),
+                (DialogKind::OpenRecording, Some(p)) => self.handle(Action::LoadRecording(p)),
+                (DialogKind::SaveResult, Some(p)) => match &self.result {
+                    Some(r) => match r.write(&p) {
+                        Ok(()) => self.notify(Level::Info, format!("result written to {}", p.display())),
+                        Err(e) => self.notify(
+                            Level::Error,
+                            format!("{}: cannot write the result: {e}; choose another folder", p.display()),
+                        ),
+                    },
+                    None => self.notify(Level::Warning, "no result to export yet: run the fit first"),
+                },
+                (DialogKind::SaveSession, Some(p)) => {
+                    self.sync_session();
+                    let text = serde_json::to_string_pretty(&self.session).unwrap_or_default();
+                    match crate::io::result_file::write_atomically(&p, text.as_bytes()) {
+                        Ok(()) => self.notify(Level::Info, format!("session saved to {}", p.display())),
+                        Err(e) => self.notify(Level::Error, format!("{}: cannot save the session: {e}", p.display())),
+                    }
+                }
+            }
+        }
+    }
+
+    pub(super) fn update_still_check(&mut self) {
+        let Some(check) = self.still_check.as_mut() else { return };
+        let since = check.started_s;
+        check.samples = self.buffer.since(since).map(|s| s.1).collect();
+        let elapsed = self.clock.now_s() - since;
+        if elapsed < self.settings.still_check_s {
+            return;
+        }
+        let samples = std::mem::take(&mut check.samples);
+        self.still_check = None;
+        match NoiseFloor::measure(&samples) {
+            Some(n) => {
+                // A moving IMU shows in the check: its spread dwarfs a MEMS noise floor.
+                let g = self.gravity().value;
+                if n.rms() > 0.05 * g {
+                    self.notify(
+                        Level::Warning,
+                        format!(
+                            "the IMU moved during the still check (noise {:.3} m/s² rms): lay it down and check again",
+                            n.rms()
+                        ),
+                    );
+                    return;
+                }
+                self.buffer.set_threshold(self.settings.capture.still_k * n.variance_norm);
+                self.noise = Some(n);
+                self.notify(Level::Info, format!("noise floor {:.4} m/s² rms; stillness threshold set", n.rms()));
+                self.step = Step::Capture;
+                self.choose_next();
+                self.autosave();
+            }
+            None => self.notify(Level::Error, "no samples arrived during the still check: check the source"),
+        }
+    }
+
+    pub(super) fn update_capture(&mut self) {
+        if self.step == Step::Verify {
+            return self.update_verify();
+        }
+        if self.step != Step::Capture || self.noise.is_none() {
+            return;
+        }
+        if self.next.is_none() && self.poses.len() < self.targets.len() {
+            self.choose_next();
+        }
+        let s = self.settings.capture;
+        if s.auto_capture
+            && let (Some(next), Some(up)) = (&self.next, self.live_up())
+            && angle_deg(up, self.targets[next.index]) <= s.tolerance_deg
+            && self.buffer.still_for_s() >= s.capture_s
+        {
+            let _ = self.capture(Some(next.index), false);
+        }
+        let pending = self.target_states().iter().filter(|t| **t == TargetState::Pending).count();
+        if pending == 0
+            && !self.auto_fit_done
+            && self.poses.len() >= MIN_POSES_FOR_FIT
+            && self.fit_state == FitState::Idle
+        {
+            self.auto_fit_done = true;
+            self.handle(Action::StartFit);
+        }
+    }
+
+    pub(super) fn update_verify(&mut self) {
+        let (Some(params), Some(_)) = (self.fit.as_ref().map(|f| f.params), self.live_up()) else { return };
+        let s = self.settings.capture;
+        if !s.auto_capture || self.buffer.still_for_s() < s.capture_s + 0.5 {
+            return;
+        }
+        let Some(mean) = self.last_still_mean() else { return };
+        let dir = normalize(params.apply(mean));
+        let fresh = self.verify.iter().all(|v| angle_deg(normalize(params.apply(v.mean)), dir) > s.min_separation_deg)
+            && self.poses.iter().all(|p| angle_deg(p.direction(), normalize(mean)) > 3.0);
+        if fresh && self.verify.len() < 8 && self.settings.sim_follows {
+            self.add_verify(mean, params);
+        }
+    }
+
+    pub(super) fn last_still_mean(&self) -> Option<[f64; 3]> {
+        let end = self.buffer.last_time()?;
+        let raw: Vec<[f64; 3]> = self.buffer.since(end - self.settings.capture.capture_s).map(|s| s.1).collect();
+        (raw.len() >= 3).then(|| crate::calib::detect::mean_std(&raw).0)
+    }
+
+    pub(super) fn add_verify(&mut self, mean: [f64; 3], params: Params) {
+        let g = self.gravity().value;
+        let err = mg(norm3(params.apply(mean)) - g, g);
+        self.verify.push(VerifyPose { mean, error_mg: err, pass: err.abs() <= self.settings.verify_tolerance_mg });
+        self.verify_hand += 1;
+        self.autosave();
+    }
+
+    /// Capture a pose from the last `capture_s` seconds; `target` marks which target it was for.
+    pub fn capture(&mut self, target: Option<usize>, manual: bool) -> Result<(), Refusal> {
+        let s = self.settings.capture;
+        let still = self.buffer.still_for_s();
+        let result = (|| {
+            let end = self.buffer.last_time().ok_or(Refusal::NoData)?;
+            if still < s.capture_s {
+                return Err(Refusal::NotStill { still_s: still, needed_s: s.capture_s });
+            }
+            let raw: Vec<[f64; 3]> = self.buffer.since(end - s.capture_s).map(|x| x.1).collect();
+            let pose = Pose::from_samples(end - s.capture_s, end, raw, target);
+            check_separation(&self.poses, pose.direction(), s.min_separation_deg)?;
+            Ok(pose)
+        })();
+        match result {
+            Ok(mut pose) => {
+                if manual && pose.target.is_none() {
+                    // A manual pose counts for the nearest target within tolerance.
+                    let d = pose.direction();
+                    pose.target = (0..self.targets.len())
+                        .filter(|i| angle_deg(self.targets[*i], d) <= s.tolerance_deg)
+                        .min_by(|a, b| angle_deg(self.targets[*a], d).total_cmp(&angle_deg(self.targets[*b], d)));
+                }
+                self.poses.push(pose);
+                self.last_refusal = None;
+                self.hand_goal = None;
+                self.choose_next();
+                self.autosave();
+                Ok(())
+            }
+            Err(r) => {
+                if manual || !matches!(r, Refusal::NotStill { .. }) {
+                    self.last_refusal = Some(format!("pose refused: {r}"));
+                }
+                Err(r)
+            }
+        }
+    }
+
+    pub(super) fn choose_next(&mut self) {
+        let states = self.target_states();
+        let pending: Vec<usize> = (0..self.targets.len()).filter(|i| states[*i] == TargetState::Pending).collect();
+        let up = self.live_up().unwrap_or([0.0, 0.0, 1.0]);
+        let params = self.fit.as_ref().map(|f| f.params).unwrap_or_default();
+        let means: Vec<[f64; 3]> = self.poses.iter().map(|p| p.mean).collect();
+        let n = (self.settings.capture.capture_s * self.settings.sim_rate_hz).max(1.0);
+        let sigma = self.noise.map(|n| n.rms()).unwrap_or(0.01) / n.sqrt();
+        self.next = next_target(
+            &self.targets,
+            &pending,
+            &means,
+            up,
+            &params,
+            self.gravity().value,
+            sigma,
+            self.settings.capture.order,
+        );
+    }
+}

@@ -1,0 +1,59 @@
+//! Autosave, resume and the session record.
+
+use super::*;
+impl PlumbApp {
+    pub(super) fn sync_session(&mut self) {
+        self.session.metadata = self.settings.metadata.clone();
+        self.session.gravity = self.gravity();
+        self.session.capture = self.settings.capture;
+        self.session.units = self.units();
+        self.session.noise = self.noise;
+        self.session.poses = self.poses.clone();
+        self.session.skipped = self.skipped.clone();
+        self.session.result = self.result.clone();
+        self.session.verify = self.verify.clone();
+    }
+
+    /// Save the session atomically into the sessions folder.
+    pub fn autosave(&mut self) {
+        if self.settings.source == SourceKind::Recording {
+            return;
+        }
+        self.sync_session();
+        let dir = self.settings.sessions_dir();
+        match self.session.save(&dir) {
+            Ok(_) => self.last_autosave = Some(self.session.updated.clone()),
+            Err(e) => self.notify(
+                Level::Error,
+                format!(
+                    "{}: cannot autosave the session: {e}. Set another sessions folder on the Source step",
+                    dir.display()
+                ),
+            ),
+        }
+    }
+
+    pub(super) fn resume(&mut self, s: SessionFile) {
+        self.settings.metadata = s.metadata.clone();
+        self.settings.capture = s.capture;
+        self.poses = s.poses.clone();
+        self.skipped =
+            if s.skipped.len() == self.targets.len() { s.skipped.clone() } else { vec![false; self.targets.len()] };
+        self.noise = s.noise;
+        self.verify = s.verify.clone();
+        self.session = s;
+        self.session.status = SessionStatus::Capturing;
+        self.settings.source = SourceKind::Simulator;
+        if self.sim.is_none() {
+            self.start_simulator();
+        }
+        if let Some(n) = self.noise {
+            self.buffer.set_threshold(self.settings.capture.still_k * n.variance_norm);
+            self.step = Step::Capture;
+        } else {
+            self.step = Step::StillCheck;
+        }
+        self.choose_next();
+        self.notify(Level::Info, format!("resumed session {} with {} poses", self.session.id, self.poses.len()));
+    }
+}
