@@ -66,6 +66,7 @@ pub fn recording(ui: &mut Ui, rec: &Recording, intervals: &[(f64, f64)], height:
         .legend(Legend::default().position(Corner::RightTop))
         .x_axis_label("s")
         .y_axis_label(rec.units().label())
+        .show_grid(egui::Vec2b::new(false, true))
         .show(ui, |p| {
             for (a, b) in intervals {
                 p.add(

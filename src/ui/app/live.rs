@@ -11,8 +11,19 @@ impl PlumbApp {
         self.drive_hand();
         self.poll_worker();
         self.poll_dialogs();
+        self.apply_threshold();
         self.update_still_check();
         self.update_capture();
+    }
+
+    /// Keep the stillness threshold in step with the settings (they can change at any time).
+    pub(super) fn apply_threshold(&mut self) {
+        if let Some(n) = self.noise {
+            let t = self.settings.capture.still_k * n.variance_norm;
+            if (self.buffer.threshold() - t).abs() > 1e-9 * t {
+                self.buffer.set_threshold(t);
+            }
+        }
     }
 
     pub(super) fn pump_sources(&mut self) {

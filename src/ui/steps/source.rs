@@ -98,6 +98,28 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 }
             }
             ui.add_space(14.0);
+            ui.collapsing("Capture settings", |ui| {
+                let c = &mut app.settings.capture;
+                egui::Grid::new("capture_settings").num_columns(2).spacing([10.0, 6.0]).show(ui, |ui| {
+                    number_field(ui, "Target tolerance", &mut c.tolerance_deg, 2.0..=30.0, 0.5, "°");
+                    ui.end_row();
+                    number_field(ui, "Capture duration", &mut c.capture_s, 0.5..=20.0, 0.1, " s");
+                    ui.end_row();
+                    number_field(ui, "Minimum separation", &mut c.min_separation_deg, 0.0..=30.0, 0.5, "°");
+                    ui.end_row();
+                    number_field(ui, "Stillness threshold", &mut c.still_k, 1.5..=50.0, 0.1, " × noise");
+                    ui.end_row();
+                    number_field(ui, "Still check", &mut app.settings.still_check_s, 2.0..=60.0, 0.5, " s");
+                    ui.end_row();
+                });
+                ui.checkbox(&mut c.auto_capture, "Auto-capture when on target and still");
+                ui.horizontal(|ui| {
+                    ui.label("Next target");
+                    ui.radio_value(&mut c.order, crate::calib::capture::TargetOrder::Informative, "most informative");
+                    ui.radio_value(&mut c.order, crate::calib::capture::TargetOrder::Nearest, "nearest first");
+                });
+            });
+            ui.add_space(10.0);
             ui.label(RichText::new("Local gravity").strong());
             ui.horizontal(|ui| {
                 ui.radio_value(&mut app.settings.gravity_mode, GravityMode::Standard, "standard 9.80665");
