@@ -12,6 +12,20 @@ fn plumb() -> Command {
     Command::new(env!("CARGO_BIN_EXE_plumb"))
 }
 
+/// `plumb calibrate FILE ARGS… --json`, asserting success; the parsed result file.
+fn calibrate_json(file: &std::path::Path, args: &[&str]) -> serde_json::Value {
+    let out = plumb().arg("calibrate").arg(file).args(args).arg("--json").output().expect("run");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).expect("--json prints JSON")
+}
+
+/// A default simulated recording in `dir`.
+fn simulated(dir: &std::path::Path) -> PathBuf {
+    let rec = dir.join("sim.csv");
+    assert!(plumb().args(["simulate", "--out"]).arg(&rec).status().expect("simulate").success());
+    rec
+}
+
 fn data(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel)
 }
@@ -86,44 +100,22 @@ fn raw_count_simulation_reads_with_no_options() {
 #[test]
 fn paper_initial_guess_and_norm_residual_on_the_xsens_recording() {
     let f = data("imu_tk_xsens/xsens_acc.mat");
-    let out = plumb()
-        .arg("calibrate")
-        .arg(&f)
-        .args(["--units", "raw", "--gravity", "9.81744", "--residual", "norm", "--json"])
-        .output()
-        .expect("run");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let v = calibrate_json(&f, &["--units", "raw", "--gravity", "9.81744", "--residual", "norm"]);
     assert_eq!(v["fit"]["residual"], "norm");
     assert!((v["accelerometer"]["params"]["sy"].as_f64().unwrap_or(0.0) - 413.0).abs() < 2.0);
     // The paper's guess (negative scales) on m/s² data from the simulator.
     let dir = tempfile::tempdir().expect("tempdir");
-    let rec = dir.path().join("sim.csv");
-    assert!(plumb().args(["simulate", "--out"]).arg(&rec).status().expect("simulate").success());
-    let out = plumb()
-        .arg("calibrate")
-        .arg(&rec)
-        .args(["--initial-guess", "-1.0006,-0.9992,-0.9972,0,0,0,0.0270,0.0075,-0.0060", "--json"])
-        .output()
-        .expect("run");
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let v = calibrate_json(
+        &simulated(dir.path()),
+        &["--initial-guess", "-1.0006,-0.9992,-0.9972,0,0,0,0.0270,0.0075,-0.0060"],
+    );
     assert!(v["accelerometer"]["params"]["sx"].as_f64().unwrap_or(0.0) < -0.9);
 }
 
 #[test]
 fn latitude_gives_wgs84_gravity_in_the_result() {
     let dir = tempfile::tempdir().expect("tempdir");
-    let rec = dir.path().join("sim.csv");
-    assert!(plumb().args(["simulate", "--out"]).arg(&rec).status().expect("simulate").success());
-    let out = plumb()
-        .arg("calibrate")
-        .arg(&rec)
-        .args(["--latitude", "45", "--height", "100", "--json"])
-        .output()
-        .expect("run");
-    assert!(out.status.success());
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let v = calibrate_json(&simulated(dir.path()), &["--latitude", "45", "--height", "100"]);
     assert_eq!(v["gravity"]["source"]["kind"], "wgs84");
     let g = v["gravity"]["value"].as_f64().expect("g");
     assert!((g - 9.80589).abs() < 1e-4, "{g}");

@@ -24,6 +24,11 @@ fn lines<'a>(t: &[f64], v: &[[f64; 3]], t0: f64) -> [Line<'a>; 4] {
     ]
 }
 
+/// A shaded time span (a captured pose or a static interval).
+fn shade(name: &str, range: std::ops::RangeInclusive<f64>) -> Span {
+    Span::new(name, range).fill(Color32::from_rgba_unmultiplied(0, 158, 115, 42)).border_width(0.0)
+}
+
 /// The last `seconds` of the live buffer, time relative to now; `spans` are captured
 /// intervals (absolute times).
 pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64)], unit: &str, height: f32) {
@@ -43,11 +48,7 @@ pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64)]
         .show(ui, |p| {
             for (a, b) in spans {
                 if *b >= now - seconds {
-                    p.add(
-                        Span::new("captured", (a - now)..=(b - now))
-                            .fill(Color32::from_rgba_unmultiplied(0, 158, 115, 40))
-                            .border_width(0.0),
-                    );
+                    p.add(shade("captured", (a - now)..=(b - now)));
                 }
             }
             p.line(x);
@@ -69,11 +70,7 @@ pub fn recording(ui: &mut Ui, rec: &Recording, intervals: &[(f64, f64)], height:
         .show_grid(egui::Vec2b::new(false, true))
         .show(ui, |p| {
             for (a, b) in intervals {
-                p.add(
-                    Span::new("static interval", (a - t0)..=(b - t0))
-                        .fill(Color32::from_rgba_unmultiplied(0, 158, 115, 45))
-                        .border_width(0.0),
-                );
+                p.add(shade("static interval", (a - t0)..=(b - t0)));
             }
             p.line(x);
             p.line(y);
