@@ -1,9 +1,7 @@
 //! Entry point: parse the command line; with no command, open the wizard.
 
-use clap::Parser;
-
 fn main() {
-    let cli = plumb::cli::Cli::parse();
+    let cli = plumb::cli::parse();
     let code = match cli.command {
         Some(command) => plumb::cli::run(command),
         None => match plumb::ui::run() {

@@ -9,3 +9,4 @@ pub mod pipeline;
 pub mod plan;
 pub mod recording;
 pub mod simulate;
+pub mod stats;

@@ -48,6 +48,6 @@ pub fn run(a: ApplyArgs) -> Result<(), Failure> {
         w.flush()
     };
     write().map_err(|e| Failure::bad_input(anyhow::anyhow!("{}: cannot write: {e}", out.display())))?;
-    println!("Wrote {} calibrated samples to {}", rec.len(), out.display());
+    super::out(&format!("Wrote {} calibrated samples to {}\n", rec.len(), out.display()));
     Ok(())
 }

@@ -110,11 +110,11 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
             .map_err(|e| Failure::bad_input(anyhow::anyhow!("{}: cannot write the result file: {e}", out.display())))?;
     }
     if a.json {
-        println!("{}", file.to_json());
+        super::out(&format!("{}\n", file.to_json()));
     } else {
-        print!("{}", table(&file, rec.len(), rec.duration_s()));
+        super::out(&table(&file, rec.len(), rec.duration_s()));
         if let Some(out) = &a.out {
-            println!("\nResult written to {}", out.display());
+            super::out(&format!("\nResult written to {}\n", out.display()));
         }
     }
     Ok(())

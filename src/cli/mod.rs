@@ -5,6 +5,7 @@
 mod apply;
 mod args;
 mod calibrate;
+mod compare;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -32,6 +33,8 @@ pub enum Command {
     Simulate(simulate::SimulateArgs),
     /// Apply a result file to a recording and write calibrated samples.
     Apply(apply::ApplyArgs),
+    /// Compare groups of calibrations (e.g. by hand vs by robot): the paper's F- and t-tests.
+    Compare(compare::CompareArgs),
 }
 
 /// An error with its exit code, printed once at the edge.
@@ -51,12 +54,33 @@ impl Failure {
     }
 }
 
+/// Parse the process arguments (exiting on a usage error, code 2), keeping each
+/// `compare --group` occurrence separate.
+pub fn parse() -> Cli {
+    use clap::{CommandFactory, FromArgMatches};
+    let matches = Cli::command().get_matches();
+    let mut cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
+    if let (Some(Command::Compare(args)), Some(m)) = (cli.command.as_mut(), matches.subcommand_matches("compare")) {
+        args.groups =
+            m.get_occurrences::<String>("group").map(|o| o.map(|g| g.cloned().collect()).collect()).unwrap_or_default();
+    }
+    cli
+}
+
+/// Print to stdout; a closed pipe (`plumb … | head`) is not an error worth a panic.
+pub fn out(text: &str) {
+    use std::io::Write;
+    let mut o = std::io::stdout().lock();
+    let _ = o.write_all(text.as_bytes()).and_then(|_| o.flush());
+}
+
 /// Run a parsed command; returns the process exit code.
 pub fn run(command: Command) -> i32 {
     let result = match command {
         Command::Calibrate(a) => calibrate::run(*a),
         Command::Simulate(a) => simulate::run(a),
         Command::Apply(a) => apply::run(a),
+        Command::Compare(a) => compare::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -100,7 +100,13 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
         let text = serde_json::to_string_pretty(&json).unwrap_or_default();
         write_atomically(p, text.as_bytes()).map_err(|e| bad(format!("{}: cannot write: {e}", p.display())))?;
     }
-    println!("Wrote {} samples ({:.1} s, {} poses) to {}", rec.len(), rec.duration_s(), a.poses, a.out.display());
+    super::out(&format!(
+        "Wrote {} samples ({:.1} s, {} poses) to {}\n",
+        rec.len(),
+        rec.duration_s(),
+        a.poses,
+        a.out.display()
+    ));
     Ok(())
 }
 
