@@ -35,6 +35,17 @@ impl Units {
         }
     }
 
+    /// Unit of parameter `i` of X (0-based) for readings in these units.
+    pub fn param_unit(self, i: usize) -> &'static str {
+        match (i, self) {
+            (0..=2, Units::Raw) => "counts per m/s²",
+            (0..=2, _) => "(m/s²)/(m/s²)",
+            (3..=5, _) => "rad",
+            (_, Units::Raw) => "counts",
+            _ => "m/s²",
+        }
+    }
+
     /// Guess the units from the typical magnitude of readings: ≈ 9.8 → m/s², ≈ 1 → g, else raw.
     pub fn guess(typical_norm: f64) -> Units {
         if (0.5..=1.5).contains(&typical_norm) {

@@ -228,3 +228,65 @@ mod tests {
         assert!((f.p.unwrap() - t.p.unwrap()).abs() < 1e-9);
     }
 }
+
+/// Per pair of groups (a, b): per parameter (F-test, t-test).
+pub type PairTests = ((usize, usize), Vec<(TestResult, TestResult)>);
+
+/// The whole comparison of named groups of parameter vectors (order of X).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// Group names, in the given order.
+    pub names: Vec<String>,
+    /// Per group, the parameter vectors of its sessions.
+    pub values: Vec<Vec<[f64; N]>>,
+    /// Per group, per parameter.
+    pub summaries: Vec<[Summary; N]>,
+    /// Per pair of groups (a, b) with a < b: per parameter (F-test, t-test).
+    pub tests: Vec<PairTests>,
+    /// One-way ANOVA per parameter when there are more than two groups.
+    pub anova: Option<Vec<TestResult>>,
+    pub welch: bool,
+}
+
+const N: usize = crate::calib::model::N_PARAMS;
+
+impl Comparison {
+    /// Compare groups; each needs at least two sessions.
+    pub fn new(groups: Vec<(String, Vec<[f64; N]>)>, welch: bool) -> Result<Self, (String, StatsError)> {
+        let mut summaries = Vec::new();
+        for (name, v) in &groups {
+            let mut s = [Summary { n: 0, mean: 0.0, sd: 0.0, repeatability: 0.0 }; N];
+            for (i, slot) in s.iter_mut().enumerate() {
+                *slot = summarise(&v.iter().map(|x| x[i]).collect::<Vec<_>>()).map_err(|e| (name.clone(), e))?;
+            }
+            summaries.push(s);
+        }
+        let k = groups.len();
+        let tests = (0..k)
+            .flat_map(|a| ((a + 1)..k).map(move |b| (a, b)))
+            .map(|(a, b)| {
+                (
+                    (a, b),
+                    (0..N)
+                        .map(|p| {
+                            (
+                                f_test(&summaries[a][p], &summaries[b][p]),
+                                t_test(&summaries[a][p], &summaries[b][p], welch),
+                            )
+                        })
+                        .collect(),
+                )
+            })
+            .collect();
+        let anova = (k > 2).then(|| {
+            (0..N)
+                .map(|p| {
+                    let cols: Vec<Vec<f64>> = groups.iter().map(|(_, v)| v.iter().map(|x| x[p]).collect()).collect();
+                    anova(&cols.iter().map(|c| c.as_slice()).collect::<Vec<_>>())
+                })
+                .collect()
+        });
+        let (names, values) = groups.into_iter().unzip();
+        Ok(Self { names, values, summaries, tests, anova, welch })
+    }
+}

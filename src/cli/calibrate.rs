@@ -12,7 +12,6 @@ use crate::calib::fit::Residual;
 use crate::calib::gravity::GravitySource;
 use crate::calib::model::{PARAM_NAMES, Params};
 use crate::calib::pipeline::{CalibrateOptions, calibrate_recording};
-use crate::calib::recording::Units;
 use crate::io::result_file::{Metadata, RecordingContext, ResultFile};
 use crate::io::text::read_recording;
 
@@ -120,17 +119,6 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Unit label of parameter `i` for readings in `units`.
-pub fn param_unit(i: usize, units: Units) -> &'static str {
-    match (i, units) {
-        (0..=2, Units::Raw) => "counts per m/s²",
-        (0..=2, _) => "(m/s²)/(m/s²)",
-        (3..=5, _) => "rad",
-        (_, Units::Raw) => "counts",
-        _ => "m/s²",
-    }
-}
-
 /// The readable report.
 pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
     let mut s = String::new();
@@ -174,7 +162,7 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
     let sg = f.accelerometer.sigma.to_array();
     for i in 0..PARAM_NAMES.len() {
         let sigma = if sg[i].is_finite() { format!("{:.3e}", sg[i]) } else { "held".to_string() };
-        let _ = writeln!(s, "{:<6} {:>18.9} {:>14}  {}", PARAM_NAMES[i], p[i], sigma, param_unit(i, units));
+        let _ = writeln!(s, "{:<6} {:>18.9} {:>14}  {}", PARAM_NAMES[i], p[i], sigma, units.param_unit(i));
     }
     let _ = writeln!(s);
     let _ = writeln!(

@@ -1,16 +1,13 @@
 //! `plumb compare`: the paper's two tables for groups of result files.
 
-use std::fmt::Write as _;
 use std::path::PathBuf;
 
-use clap::{ArgAction, Args};
-use serde_json::{Map, Value, json};
-
 use super::Failure;
-use super::calibrate::param_unit;
-use crate::calib::model::{N_PARAMS, PARAM_NAMES};
-use crate::calib::stats::{Summary, TestResult, anova, f_test, summarise, t_test};
+use crate::calib::recording::Units;
+use crate::calib::stats::Comparison;
+use crate::io::comparison::{text_tables, to_json};
 use crate::io::result_file::ResultFile;
+use clap::{ArgAction, Args};
 
 #[derive(Debug, Args)]
 pub struct CompareArgs {
@@ -32,12 +29,6 @@ pub struct CompareArgs {
     /// Compare files from different devices or units anyway.
     #[arg(long)]
     pub force: bool,
-}
-
-struct Group {
-    name: String,
-    values: Vec<[f64; N_PARAMS]>,
-    summaries: Vec<Summary>,
 }
 
 pub fn run(a: CompareArgs) -> Result<(), Failure> {
@@ -76,175 +67,17 @@ pub fn run(a: CompareArgs) -> Result<(), Failure> {
             }
             values.push(r.accelerometer.params.to_array());
         }
-        let summaries = (0..N_PARAMS)
-            .map(|i| summarise(&values.iter().map(|v| v[i]).collect::<Vec<_>>()))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| bad(format!("group '{name}': {e}")))?;
-        groups.push(Group { name: name.clone(), values, summaries });
+        groups.push((name.clone(), values));
     }
-    let units = crate::calib::recording::Units::Mps2;
-    let units =
-        first.as_ref().map(|f| if f.1 == "raw" { crate::calib::recording::Units::Raw } else { units }).unwrap_or(units);
-    let pairs: Vec<(usize, usize)> =
-        (0..groups.len()).flat_map(|i| ((i + 1)..groups.len()).map(move |j| (i, j))).collect();
-    let tests: Vec<Vec<(TestResult, TestResult)>> = pairs
-        .iter()
-        .map(|&(i, j)| {
-            (0..N_PARAMS)
-                .map(|p| {
-                    (
-                        f_test(&groups[i].summaries[p], &groups[j].summaries[p]),
-                        t_test(&groups[i].summaries[p], &groups[j].summaries[p], a.welch),
-                    )
-                })
-                .collect()
-        })
-        .collect();
-    let anovas: Option<Vec<TestResult>> = (groups.len() > 2).then(|| {
-        (0..N_PARAMS)
-            .map(|p| {
-                let cols: Vec<Vec<f64>> = groups.iter().map(|g| g.values.iter().map(|v| v[p]).collect()).collect();
-                let refs: Vec<&[f64]> = cols.iter().map(|c| c.as_slice()).collect();
-                anova(&refs)
-            })
-            .collect()
-    });
+    let units = match first.as_ref() {
+        Some(f) if f.1 == "raw" => Units::Raw,
+        _ => Units::Mps2,
+    };
+    let c = Comparison::new(groups, a.welch).map_err(|(name, e)| bad(format!("group '{name}': {e}")))?;
     if a.json {
-        super::out(&format!(
-            "{}\n",
-            serde_json::to_string_pretty(&to_json(&groups, &pairs, &tests, anovas.as_deref(), &a)).unwrap_or_default()
-        ));
+        super::out(&format!("{}\n", serde_json::to_string_pretty(&to_json(&c, a.alpha)).unwrap_or_default()));
     } else {
-        super::out(&tables(&groups, &pairs, &tests, anovas.as_deref(), &a, units));
+        super::out(&text_tables(&c, a.alpha, units));
     }
     Ok(())
-}
-
-fn num(v: Option<f64>) -> Value {
-    v.filter(|x| x.is_finite()).map(Value::from).unwrap_or(Value::Null)
-}
-
-fn to_json(
-    groups: &[Group],
-    pairs: &[(usize, usize)],
-    tests: &[Vec<(TestResult, TestResult)>],
-    anovas: Option<&[TestResult]>,
-    a: &CompareArgs,
-) -> Value {
-    let mut gs = Map::new();
-    for g in groups {
-        let mut ps = Map::new();
-        for (i, s) in g.summaries.iter().enumerate() {
-            ps.insert(PARAM_NAMES[i].into(), json!({"mean": s.mean, "sd": s.sd, "repeatability": s.repeatability}));
-        }
-        gs.insert(g.name.clone(), json!({"n": g.values.len(), "params": ps}));
-    }
-    let ts: Vec<Value> = pairs
-        .iter()
-        .zip(tests)
-        .map(|(&(i, j), row)| {
-            let mut ps = Map::new();
-            for (k, (f, t)) in row.iter().enumerate() {
-                let note: Vec<String> = [f.note.clone(), t.note.clone()].into_iter().flatten().collect();
-                ps.insert(
-                    PARAM_NAMES[k].into(),
-                    json!({"f": num(f.statistic), "f_p": num(f.p), "t": num(t.statistic), "t_df": num(Some(t.df.0)), "t_p": num(t.p), "note": if note.is_empty() { Value::Null } else { Value::from(note.join("; ")) }}),
-                );
-            }
-            json!({"a": groups[i].name, "b": groups[j].name, "params": ps})
-        })
-        .collect();
-    let mut out =
-        json!({"groups": gs, "tests": ts, "alpha": a.alpha, "t_test": if a.welch { "welch" } else { "pooled" }});
-    if let Some(an) = anovas {
-        let mut ps = Map::new();
-        for (k, r) in an.iter().enumerate() {
-            ps.insert(
-                PARAM_NAMES[k].into(),
-                json!({"f": num(r.statistic), "df": [r.df.0, r.df.1], "p": num(r.p), "note": r.note}),
-            );
-        }
-        out["anova"] = Value::Object(ps);
-    }
-    out
-}
-
-fn p_text(r: &TestResult, alpha: f64) -> String {
-    match r.p {
-        Some(p) if r.significant(alpha) => format!("{p:.3} *"),
-        Some(p) => format!("{p:.3}"),
-        None => "—".into(),
-    }
-}
-
-fn tables(
-    groups: &[Group],
-    pairs: &[(usize, usize)],
-    tests: &[Vec<(TestResult, TestResult)>],
-    anovas: Option<&[TestResult]>,
-    a: &CompareArgs,
-    units: crate::calib::recording::Units,
-) -> String {
-    let mut s = String::new();
-    let _ =
-        writeln!(s, "Table 1 — per group: mean, standard deviation (n − 1), repeatability (95 %) = t(0.975, n − 1)·s");
-    let _ = write!(s, "{:<6} {:<16}", "param", "unit");
-    for g in groups {
-        let _ = write!(s, " | {:^44}", format!("{} (n = {})", g.name, g.values.len()));
-    }
-    let _ = writeln!(s);
-    let _ = write!(s, "{:<6} {:<16}", "", "");
-    for _ in groups {
-        let _ = write!(s, " | {:>14} {:>14} {:>14}", "mean", "sd", "repeatability");
-    }
-    let _ = writeln!(s);
-    for i in 0..N_PARAMS {
-        let _ = write!(s, "{:<6} {:<16}", PARAM_NAMES[i], param_unit(i, units));
-        for g in groups {
-            let m = &g.summaries[i];
-            let _ = write!(s, " | {:>14.6e} {:>14.3e} {:>14.3e}", m.mean, m.sd, m.repeatability);
-        }
-        let _ = writeln!(s);
-    }
-    for (&(i, j), row) in pairs.iter().zip(tests) {
-        let _ = writeln!(
-            s,
-            "\nTable 2 — {} vs {}: F-test of variances (H1: σ differ) and {} t-test of means (H1: μ differ); * = significant at α = {}",
-            groups[i].name,
-            groups[j].name,
-            if a.welch { "Welch" } else { "pooled" },
-            a.alpha
-        );
-        let _ = writeln!(s, "{:<6} {:>10} {:>9} {:>10} {:>7} {:>9}  note", "param", "F", "p (F)", "t", "df", "p (t)");
-        for (k, (f, t)) in row.iter().enumerate() {
-            let note: Vec<String> = [f.note.clone(), t.note.clone()].into_iter().flatten().collect();
-            let _ = writeln!(
-                s,
-                "{:<6} {:>10} {:>9} {:>10} {:>7.2} {:>9}  {}",
-                PARAM_NAMES[k],
-                f.statistic.map(|v| format!("{v:.4}")).unwrap_or_else(|| "—".into()),
-                p_text(f, a.alpha),
-                t.statistic.map(|v| format!("{v:.4}")).unwrap_or_else(|| "—".into()),
-                t.df.0,
-                p_text(t, a.alpha),
-                note.join("; ")
-            );
-        }
-    }
-    if let Some(an) = anovas {
-        let _ = writeln!(s, "\nOne-way ANOVA of the means over all {} groups", groups.len());
-        for (k, r) in an.iter().enumerate() {
-            let _ = writeln!(
-                s,
-                "{:<6} F = {:>10}  df = ({}, {})  p = {}  {}",
-                PARAM_NAMES[k],
-                r.statistic.map(|v| format!("{v:.4}")).unwrap_or_else(|| "—".into()),
-                r.df.0,
-                r.df.1,
-                p_text(r, a.alpha),
-                r.note.clone().unwrap_or_default()
-            );
-        }
-    }
-    s
 }

@@ -1,5 +1,6 @@
 //! Readers and writers of files.
 
+pub mod comparison;
 pub mod result_file;
 pub mod session;
 pub mod text;
