@@ -86,3 +86,25 @@ fn recording_view() {
     h.step();
     h.snapshot_options("recording", &options());
 }
+
+#[test]
+fn compare_screen() {
+    // Six saved sessions made by the CLI path: three "hand", three "robot" with bx 2 mg higher.
+    let dir = std::path::Path::new("target/snapshot-sessions-c");
+    let _ = std::fs::remove_dir_all(dir);
+    for k in 0..3u64 {
+        common::compare_fixture::saved_session(dir, &format!("2026120{}-100000", k + 1), "hand", 0.10, k);
+        common::compare_fixture::saved_session(dir, &format!("2026121{}-100000", k + 1), "robot", 0.12, 100 + k);
+    }
+    let mut s = fixed_settings();
+    s.sessions_dir = Some(dir.to_path_buf());
+    let mut h = harness_sized(app(s, vec![]), egui::vec2(1400.0, 1480.0));
+    h.step();
+    h.state_mut().handle(plumb::ui::app::Action::OpenCompare);
+    assert!(step_until(&mut h, 200, |a| a.compare.as_ref().is_some_and(|c| c.loading.is_none() && c.rows.len() == 6)));
+    h.state_mut().handle(plumb::ui::app::Action::CompareGroupByProcedure);
+    freeze(&mut h);
+    h.step();
+    h.step();
+    h.snapshot_options("compare", &options());
+}

@@ -12,6 +12,8 @@ pub enum DialogKind {
     OpenRecording,
     SaveResult,
     SaveSession,
+    SaveCompareCsv,
+    SaveCompareMarkdown,
 }
 
 /// A source of dialog answers.
@@ -60,6 +62,14 @@ impl Dialogs for NativeDialogs {
                     .set_title("Save the session")
                     .set_file_name(&name)
                     .add_filter("Plumb session", &["json"])
+                    .save_file(),
+                DialogKind::SaveCompareCsv => {
+                    d.set_title("Export the comparison").set_file_name(&name).add_filter("CSV", &["csv"]).save_file()
+                }
+                DialogKind::SaveCompareMarkdown => d
+                    .set_title("Export the comparison")
+                    .set_file_name(&name)
+                    .add_filter("Markdown", &["md"])
                     .save_file(),
             };
             let _ = tx.send((kind, path));

@@ -6,6 +6,7 @@
 //! virtual time ([`app::Clock::Virtual`]) with scripted dialog answers.
 
 pub mod app;
+pub mod compare;
 pub mod dialogs;
 pub mod plots;
 pub mod sphere;

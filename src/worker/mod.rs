@@ -26,6 +26,8 @@ pub enum Command {
     Fit { job: u64, means: Vec<[f64; 3]>, g: f64, residual: Residual, initial_guess: Option<Params> },
     /// Read a recording and calibrate it.
     Analyse { job: u64, path: PathBuf, read: ReadOptions, g: f64, options: CalibrateOptions },
+    /// Read every session file in a folder.
+    LoadSessions { job: u64, dir: PathBuf },
 }
 
 /// A recording read and calibrated.
@@ -57,6 +59,12 @@ pub enum Event {
     AnalyseDone {
         job: u64,
         result: Result<Box<Analysis>, String>,
+    },
+    /// The sessions of a folder, newest first, and the files that could not be read.
+    SessionsLoaded {
+        job: u64,
+        sessions: Vec<(PathBuf, crate::io::session::SessionFile)>,
+        errors: Vec<String>,
     },
 }
 
@@ -138,6 +146,11 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
             };
             let result = fit(&means, g, &FitOptions { residual, initial_guess, progress: Some(&progress) });
             let _ = events.send(Event::FitDone { job, result: result.map(Box::new) });
+            wake();
+        }
+        Command::LoadSessions { job, dir } => {
+            let (sessions, errors) = crate::io::session::list_sessions(&dir);
+            let _ = events.send(Event::SessionsLoaded { job, sessions, errors });
             wake();
         }
         Command::Analyse { job, path, read, g, options } => {

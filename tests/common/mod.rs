@@ -2,6 +2,8 @@
 
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
+pub mod compare_fixture;
+
 use std::path::{Path, PathBuf};
 
 use egui_kittest::Harness;
@@ -21,7 +23,11 @@ pub fn app(settings: Settings, answers: Vec<Option<PathBuf>>) -> PlumbApp {
 }
 
 pub fn harness(app: PlumbApp) -> Harness<'static, PlumbApp> {
-    Harness::builder().with_size(egui::vec2(1400.0, 880.0)).build_ui_state(
+    harness_sized(app, egui::vec2(1400.0, 880.0))
+}
+
+pub fn harness_sized(app: PlumbApp, size: egui::Vec2) -> Harness<'static, PlumbApp> {
+    Harness::builder().with_size(size).build_ui_state(
         |ui, app: &mut PlumbApp| {
             theme::apply(ui.ctx());
             app.ui_contents(ui)

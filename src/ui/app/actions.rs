@@ -8,6 +8,7 @@ impl PlumbApp {
             Action::Goto(step) => {
                 if self.can_go(step) {
                     self.step = step;
+                    self.compare = None;
                 }
             }
             Action::ChooseSource(kind) => {
@@ -205,6 +206,37 @@ impl PlumbApp {
                 if i < self.notices.len() {
                     self.notices.remove(i);
                 }
+            }
+            Action::OpenCompare => {
+                let dir = self.settings.sessions_dir();
+                let mut screen = super::super::compare::CompareScreen::default();
+                if let Some(w) = self.worker() {
+                    let job = w.job_id();
+                    if w.send(Command::LoadSessions { job, dir }) {
+                        screen.loading = Some(job);
+                    }
+                }
+                self.compare = Some(screen);
+            }
+            Action::CloseCompare => self.compare = None,
+            Action::CompareGroupByProcedure => {
+                if let Some(c) = self.compare.as_mut() {
+                    c.group_by_procedure();
+                }
+            }
+            Action::CompareSetGroup(i, g) => {
+                if let Some(r) = self.compare.as_mut().and_then(|c| c.rows.get_mut(i)) {
+                    r.group = g;
+                }
+            }
+            Action::CompareSort(k) => {
+                if let Some(c) = self.compare.as_mut() {
+                    c.sort_by(k);
+                }
+            }
+            Action::ExportCompare(kind) => {
+                let ext = if kind == DialogKind::SaveCompareCsv { "csv" } else { "md" };
+                self.dialogs.request(kind, &format!("comparison.{ext}"));
             }
             Action::ToggleHelp => self.settings.show_help = !self.settings.show_help,
             Action::SetSimDirection(d) => {

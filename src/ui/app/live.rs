@@ -98,6 +98,18 @@ impl PlumbApp {
                         self.analysing = Some((job, fraction, stage));
                     }
                 }
+                Event::SessionsLoaded { job, sessions, errors } => {
+                    if let Some(c) = self.compare.as_mut()
+                        && c.loading == Some(job)
+                    {
+                        c.loading = None;
+                        c.rows = sessions
+                            .iter()
+                            .filter_map(|(p, s)| super::super::compare::Row::from_session(p.clone(), s))
+                            .collect();
+                        c.errors = errors;
+                    }
+                }
                 Event::AnalyseDone { job, result } => {
                     if self.analysing.is_some_and(|a| a.0 == job) {
                         self.analysing = None;
@@ -123,6 +135,21 @@ impl PlumbApp {
                     },
                     None => self.notify(Level::Warning, "no result to export yet: run the fit first"),
                 },
+                (kind @ (DialogKind::SaveCompareCsv | DialogKind::SaveCompareMarkdown), Some(p)) => {
+                    let text = self.compare.as_ref().and_then(|c| c.comparison().ok()).map(|(c, units)| {
+                        let alpha = self.compare.as_ref().map(|s| s.alpha).unwrap_or(0.05);
+                        if kind == DialogKind::SaveCompareCsv {
+                            crate::io::comparison::csv(&c, alpha, units)
+                        } else {
+                            crate::io::comparison::markdown(&c, alpha, units)
+                        }
+                    });
+                    match text.map(|t| crate::io::result_file::write_atomically(&p, t.as_bytes())) {
+                        Some(Ok(())) => self.notify(Level::Info, format!("comparison written to {}", p.display())),
+                        Some(Err(e)) => self.notify(Level::Error, format!("{}: cannot write: {e}", p.display())),
+                        None => self.notify(Level::Warning, "nothing to export: put sessions into two groups first"),
+                    }
+                }
                 (DialogKind::SaveSession, Some(p)) => {
                     self.sync_session();
                     let text = serde_json::to_string_pretty(&self.session).unwrap_or_default();

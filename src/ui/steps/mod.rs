@@ -3,6 +3,7 @@
 //! edits settings; actions are handled by the app after drawing.
 
 mod capture;
+mod compare;
 mod fit;
 mod results;
 mod source;
@@ -33,6 +34,10 @@ pub fn frame(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     }
     if app.settings.show_help {
         egui::Panel::right("help").exact_size(300.0).show(ui, help);
+    }
+    if app.compare.is_some() {
+        egui::CentralPanel::default().show(ui, |ui| compare::show(ui, app, actions));
+        return;
     }
     egui::CentralPanel::default().show(ui, |ui| match app.step {
         Step::Source => source::show(ui, app, actions),
@@ -120,6 +125,10 @@ fn step_list(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
     field(ui, "Noise floor", &app.noise.map(|n| format!("{:.4} m/s² rms", n.rms())).unwrap_or_default());
     ui.with_layout(Layout::bottom_up(Align::Min), |ui| {
         ui.add_space(8.0);
+        if ui.button("Compare sessions").on_hover_text("compare saved calibrations, e.g. by hand vs by robot").clicked()
+        {
+            actions.push(if app.compare.is_some() { Action::CloseCompare } else { Action::OpenCompare });
+        }
         if ui.button("New session").on_hover_text("close this session and start again").clicked() {
             actions.push(Action::NewSession);
         }
