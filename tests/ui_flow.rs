@@ -83,9 +83,10 @@ fn undo_recapture_skip_and_refused_close_pose() {
 }
 
 #[test]
-fn excluding_a_pose_refits() {
+fn excluding_a_pose_refits_and_exports() {
     let dir = tempfile::tempdir().unwrap();
-    let mut h = harness(app(settings(dir.path()), vec![]));
+    let (report, header) = (dir.path().join("r.html"), dir.path().join("cal.h"));
+    let mut h = harness(app(settings(dir.path()), vec![Some(report.clone()), Some(header.clone())]));
     to_capture(&mut h);
     assert!(step_until(&mut h, 1500, |a| a.poses.len() == 14));
     h.key_press(egui::Key::F);
@@ -98,6 +99,16 @@ fn excluding_a_pose_refits() {
     assert!(step_until(&mut h, 2000, |a| a.fit_state == FitState::Done
         && a.result.as_ref().is_some_and(|r| r.poses.len() == 13)));
     assert_ne!(h.state().fit.as_ref().unwrap().params, before, "the re-fit changed nothing");
+    // Export the report and a C header from the Results screen.
+    h.step();
+    h.get_by_label("Export report…").click();
+    assert!(step_until(&mut h, 10, |_| report.exists()));
+    assert!(std::fs::read_to_string(&report).unwrap().contains("<svg"));
+    h.state_mut().settings.export_format = "c-header".into();
+    h.step();
+    h.get_by_label("Export…").click();
+    assert!(step_until(&mut h, 10, |_| header.exists()));
+    assert!(std::fs::read_to_string(&header).unwrap().contains("plumb_acc_apply"));
 }
 
 #[test]

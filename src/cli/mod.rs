@@ -6,6 +6,7 @@ mod apply;
 mod args;
 mod calibrate;
 mod compare;
+mod export;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -35,6 +36,10 @@ pub enum Command {
     Apply(apply::ApplyArgs),
     /// Compare groups of calibrations (e.g. by hand vs by robot): the paper's F- and t-tests.
     Compare(compare::CompareArgs),
+    /// Write a result in a format firmware and tools load (or read an imu_tk .calib).
+    Export(export::ExportArgs),
+    /// Write a printable HTML report of a result.
+    Report(export::ReportArgs),
 }
 
 /// An error with its exit code, printed once at the edge.
@@ -81,6 +86,8 @@ pub fn run(command: Command) -> i32 {
         Command::Simulate(a) => simulate::run(a),
         Command::Apply(a) => apply::run(a),
         Command::Compare(a) => compare::run(a),
+        Command::Export(a) => export::run(a),
+        Command::Report(a) => export::run_report(a),
     };
     match result {
         Ok(()) => 0,

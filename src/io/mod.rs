@@ -1,6 +1,8 @@
 //! Readers and writers of files.
 
 pub mod comparison;
+pub mod export;
+pub mod report;
 pub mod result_file;
 pub mod session;
 pub mod text;

@@ -70,19 +70,26 @@ impl ParamUnits {
 pub struct FitSummary {
     pub residual: Residual,
     /// G = Σ r² at the solution.
+    #[serde(with = "crate::calib::model::nan_as_null")]
     pub cost: f64,
     /// G / (N − 9).
+    #[serde(with = "crate::calib::model::nan_as_null")]
     pub residual_variance: f64,
     pub iterations: usize,
     pub evaluations: usize,
     pub termination: String,
     /// Condition number of the column-normalised JᵀJ.
+    #[serde(with = "crate::calib::model::nan_as_null")]
     pub condition: f64,
     /// RMS of ‖f‖ − g over the poses before calibration, m/s².
+    #[serde(with = "crate::calib::model::nan_as_null")]
     pub rms_before: f64,
     /// RMS of ‖f‖ − g over the poses after calibration, m/s².
+    #[serde(with = "crate::calib::model::nan_as_null")]
     pub rms_after: f64,
+    #[serde(with = "crate::calib::model::nan_as_null")]
     pub rms_before_mg: f64,
+    #[serde(with = "crate::calib::model::nan_as_null")]
     pub rms_after_mg: f64,
 }
 
@@ -239,6 +246,41 @@ impl ResultFile {
             notices,
             metadata: context.metadata,
         })
+    }
+
+    /// A result file for parameters that came from elsewhere (e.g. an imu_tk `.calib`):
+    /// no uncertainty, no poses, no fit figures (all `null`).
+    pub fn imported(params: Params, units: Units, source: &str, how: &str) -> Self {
+        Self {
+            format: FORMAT.into(),
+            model: MODEL.into(),
+            accelerometer: Accelerometer {
+                params,
+                sigma: Params::from_array([f64::NAN; N_PARAMS]),
+                correlation: vec![vec![None; N_PARAMS]; N_PARAMS],
+                input_units: units,
+                param_units: ParamUnits::for_units(units),
+            },
+            gravity: Gravity::standard(),
+            fit: FitSummary {
+                residual: Residual::Squared,
+                cost: f64::NAN,
+                residual_variance: f64::NAN,
+                iterations: 0,
+                evaluations: 0,
+                termination: how.into(),
+                condition: f64::NAN,
+                rms_before: f64::NAN,
+                rms_after: f64::NAN,
+                rms_before_mg: f64::NAN,
+                rms_after_mg: f64::NAN,
+            },
+            poses: Vec::new(),
+            detector: None,
+            warnings: Vec::new(),
+            notices: vec![how.into()],
+            metadata: Metadata { source: source.into(), ..Default::default() }.stamped(),
+        }
     }
 
     /// Pretty JSON text.

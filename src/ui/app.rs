@@ -113,6 +113,8 @@ pub struct Settings {
     pub sim_rate_hz: f64,
     pub last_recording: Option<PathBuf>,
     pub show_help: bool,
+    /// The export format last chosen on the Results step (a name from `Format::ALL`).
+    pub export_format: String,
 }
 
 impl Default for Settings {
@@ -135,6 +137,7 @@ impl Default for Settings {
             sim_rate_hz: 100.0,
             last_recording: None,
             show_help: false,
+            export_format: "json".into(),
         }
     }
 }
@@ -236,7 +239,6 @@ pub enum Action {
     StartFit,
     CancelFit,
     ToggleExclude(usize),
-    ExportResult,
     SaveSession,
     CaptureVerify,
     ClearVerify,
@@ -250,6 +252,8 @@ pub enum Action {
     CompareSetGroup(usize, Option<String>),
     CompareSort(super::compare::SortKey),
     ExportCompare(DialogKind),
+    /// Export the result in a format, or the report.
+    ExportAs(DialogKind),
     ToggleHelp,
     SetSimDirection([f64; 3]),
 }

@@ -10,10 +10,13 @@ use crossbeam_channel::{Receiver, Sender, bounded};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DialogKind {
     OpenRecording,
-    SaveResult,
     SaveSession,
     SaveCompareCsv,
     SaveCompareMarkdown,
+    /// The result in an export format.
+    SaveExport(crate::io::export::Format),
+    /// The printable HTML report.
+    SaveReport,
 }
 
 /// A source of dialog answers.
@@ -53,16 +56,19 @@ impl Dialogs for NativeDialogs {
                     .add_filter("recordings", &["csv", "tsv", "txt", "mat", "dat", "log"])
                     .add_filter("all files", &["*"])
                     .pick_file(),
-                DialogKind::SaveResult => d
-                    .set_title("Save the result file")
-                    .set_file_name(&name)
-                    .add_filter("Plumb result", &["json"])
-                    .save_file(),
                 DialogKind::SaveSession => d
                     .set_title("Save the session")
                     .set_file_name(&name)
                     .add_filter("Plumb session", &["json"])
                     .save_file(),
+                DialogKind::SaveExport(f) => d
+                    .set_title("Export the calibration")
+                    .set_file_name(&name)
+                    .add_filter(f.extension(), &[f.extension()])
+                    .save_file(),
+                DialogKind::SaveReport => {
+                    d.set_title("Save the report").set_file_name(&name).add_filter("HTML", &["html"]).save_file()
+                }
                 DialogKind::SaveCompareCsv => {
                     d.set_title("Export the comparison").set_file_name(&name).add_filter("CSV", &["csv"]).save_file()
                 }

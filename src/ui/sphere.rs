@@ -98,10 +98,10 @@ pub fn show(ui: &mut Ui, view: &mut SphereView, scene: &Scene, size: Vec2) -> eg
         FontId::proportional(15.0),
         ui.visuals().strong_text_color(),
     );
-    let hint = if view.manual {
-        "drag to turn · double-click to follow the target again"
-    } else {
-        "follows the target · drag to turn · double-click to reset"
+    let hint = match (scene.legend, view.manual) {
+        (false, _) => "drag to turn · double-click to reset",
+        (true, true) => "drag to turn · double-click to follow the target again",
+        (true, false) => "follows the target · drag to turn · double-click to reset",
     };
     painter.text(rect.left_top() + vec2(12.0, 30.0), Align2::LEFT_TOP, hint, FontId::proportional(11.5), theme::GREY);
 

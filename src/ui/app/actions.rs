@@ -155,10 +155,6 @@ impl PlumbApp {
                     self.handle(Action::StartFit);
                 }
             }
-            Action::ExportResult => {
-                let name = format!("{}-result.json", self.session.id);
-                self.dialogs.request(DialogKind::SaveResult, &name);
-            }
             Action::SaveSession => {
                 let name = format!("{}.plumb-session.json", self.session.id);
                 self.dialogs.request(DialogKind::SaveSession, &name);
@@ -233,6 +229,13 @@ impl PlumbApp {
                 if let Some(c) = self.compare.as_mut() {
                     c.sort_by(k);
                 }
+            }
+            Action::ExportAs(kind) => {
+                let name = match kind {
+                    DialogKind::SaveExport(f) => format!("{}-calibration.{}", self.session.id, f.extension()),
+                    _ => format!("{}-report.html", self.session.id),
+                };
+                self.dialogs.request(kind, &name);
             }
             Action::ExportCompare(kind) => {
                 let ext = if kind == DialogKind::SaveCompareCsv { "csv" } else { "md" };

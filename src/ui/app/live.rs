@@ -125,16 +125,26 @@ impl PlumbApp {
             match (kind, path) {
                 (_, None) => self.notify(Level::Info, "no file chosen"),
                 (DialogKind::OpenRecording, Some(p)) => self.handle(Action::LoadRecording(p)),
-                (DialogKind::SaveResult, Some(p)) => match &self.result {
-                    Some(r) => match r.write(&p) {
-                        Ok(()) => self.notify(Level::Info, format!("result written to {}", p.display())),
-                        Err(e) => self.notify(
-                            Level::Error,
-                            format!("{}: cannot write the result: {e}; choose another folder", p.display()),
-                        ),
-                    },
-                    None => self.notify(Level::Warning, "no result to export yet: run the fit first"),
-                },
+                (kind @ (DialogKind::SaveExport(_) | DialogKind::SaveReport), Some(p)) => {
+                    let text = match (&self.result, kind) {
+                        (None, _) => Err("no result to export yet: run the fit first".to_string()),
+                        (Some(r), DialogKind::SaveExport(f)) => crate::io::export::export(r, f, &Default::default())
+                            .map(|e| {
+                                for w in e.warnings {
+                                    self.notices.push(Notice { level: Level::Warning, text: w });
+                                }
+                                e.text
+                            })
+                            .map_err(|e| e.to_string()),
+                        (Some(r), _) => Ok(crate::io::report::html(r)),
+                    };
+                    match text.map(|t| crate::io::result_file::write_atomically(&p, t.as_bytes())) {
+                        Ok(Ok(())) => self.notify(Level::Info, format!("written to {}", p.display())),
+                        Ok(Err(e)) => self
+                            .notify(Level::Error, format!("{}: cannot write: {e}; choose another folder", p.display())),
+                        Err(e) => self.notify(Level::Warning, e),
+                    }
+                }
                 (kind @ (DialogKind::SaveCompareCsv | DialogKind::SaveCompareMarkdown), Some(p)) => {
                     let text = self.compare.as_ref().and_then(|c| c.comparison().ok()).map(|(c, units)| {
                         let alpha = self.compare.as_ref().map(|s| s.alpha).unwrap_or(0.05);

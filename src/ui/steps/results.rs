@@ -53,9 +53,23 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 if ui.button("Save session…").clicked() {
                     actions.push(Action::SaveSession);
                 }
-                if ui.button("Export result…").clicked() {
-                    actions.push(Action::ExportResult);
+                if ui.button("Export report…").clicked() {
+                    actions.push(Action::ExportAs(crate::ui::dialogs::DialogKind::SaveReport));
                 }
+                let format = crate::io::export::Format::parse(&app.settings.export_format)
+                    .unwrap_or(crate::io::export::Format::Json);
+                if ui.button("Export…").on_hover_text("json, yaml, csv, imu_tk, ArduPilot, PX4 or a C header").clicked()
+                {
+                    actions.push(Action::ExportAs(crate::ui::dialogs::DialogKind::SaveExport(format)));
+                }
+                egui::ComboBox::from_label("Format").selected_text(app.settings.export_format.clone()).show_ui(
+                    ui,
+                    |ui| {
+                        for (_, name) in crate::io::export::Format::ALL {
+                            ui.selectable_value(&mut app.settings.export_format, name.to_string(), name);
+                        }
+                    },
+                );
             });
         });
         ui.add_space(6.0);

@@ -1,0 +1,199 @@
+//! A printable calibration report: one self-contained HTML file (inline CSS and SVG, no
+//! scripts, no external resources) that any browser prints to PDF on A4.
+
+use std::fmt::Write as _;
+
+use super::result_file::{ResultFile, mg};
+use crate::calib::model::{PARAM_NAMES, norm3};
+use crate::calib::recording::Units;
+
+fn esc(s: &str) -> String {
+    if s.trim().is_empty() {
+        return "—".into();
+    }
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// The report for a result file.
+pub fn html(r: &ResultFile) -> String {
+    let m = &r.metadata;
+    let units = r.accelerometer.input_units;
+    let g = r.gravity.value;
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        r#"<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8">
+<title>Accelerometer calibration — {device}</title>
+<style>
+@page {{ size: A4; margin: 14mm; }}
+body {{ font-family: "DejaVu Sans", Arial, sans-serif; font-size: 10pt; color: #1b1f26; max-width: 182mm; margin: 0 auto; }}
+h1 {{ font-size: 17pt; margin: 0 0 2mm; }} h2 {{ font-size: 12pt; margin: 6mm 0 2mm; border-bottom: 1px solid #bbb; }}
+table {{ border-collapse: collapse; width: 100%; }} td, th {{ padding: 1px 6px; text-align: right; }}
+th {{ background: #eef1f5; }} td:first-child, th:first-child {{ text-align: left; }}
+tr:nth-child(even) td {{ background: #f7f8fa; }} .mono {{ font-family: "DejaVu Sans Mono", monospace; }}
+.meta td {{ text-align: left; }} .warn {{ color: #a64b00; }} .ok {{ color: #00734f; }}
+.figs {{ display: flex; gap: 4mm; flex-wrap: wrap; }} .fig {{ flex: 1 1 80mm; }} .fig svg {{ width: 100%; height: auto; }}
+.small {{ font-size: 8.5pt; color: #555; }} .poses td, .poses th {{ font-size: 8pt; white-space: nowrap; }}
+</style></head><body>
+<h1>Accelerometer calibration report</h1>
+<table class="meta"><tr><td>Device</td><td>{device} · {serial}</td><td>Operator</td><td>{operator}</td></tr>
+<tr><td>Procedure</td><td>{procedure}</td><td>Created</td><td>{created}</td></tr>
+<tr><td>Source</td><td colspan="3">{source}</td></tr>
+<tr><td>Notes</td><td colspan="3">{notes}</td></tr>
+<tr><td>Gravity</td><td colspan="3">{gravity}</td></tr>
+<tr><td>Software</td><td colspan="3">{software}</td></tr></table>
+"#,
+        device = esc(&m.device),
+        serial = esc(&m.serial),
+        operator = esc(&m.operator),
+        procedure = esc(&m.procedure),
+        created = esc(&m.created),
+        source = esc(&m.source),
+        notes = esc(&m.notes),
+        gravity = esc(&r.gravity.describe()),
+        software = esc(&m.software),
+    );
+    let _ = write!(
+        s,
+        r#"<h2>Result</h2>
+<p>Model <span class="mono">f = (K T)<sup>−1</sup> (f<sub>m</sub> − b)</span>, K = diag(sx, sy, sz), T = [[1, −a_yz, a_zy], [0, 1, −a_zx], [0, 0, 1]]; f in m/s², raw readings and biases in {u}, misalignments in rad. {n} poses.
+RMS of ‖f‖ − g over the poses: <b>{before:.3} mg before</b>, <b class="ok">{after:.4} mg after</b>.</p>
+<table><tr><th>parameter</th><th>value</th><th>± 1σ</th><th>unit</th></tr>
+"#,
+        u = units.label(),
+        n = r.poses.len(),
+        before = r.fit.rms_before_mg,
+        after = r.fit.rms_after_mg
+    );
+    let p = r.accelerometer.params.to_array();
+    let sg = r.accelerometer.sigma.to_array();
+    for i in 0..9 {
+        let sigma = if sg[i].is_finite() { format!("{:.3e}", sg[i]) } else { "held (not estimated)".into() };
+        let _ = writeln!(
+            s,
+            r#"<tr><td class="mono">{}</td><td class="mono">{:.9}</td><td class="mono">{sigma}</td><td>{}</td></tr>"#,
+            PARAM_NAMES[i],
+            p[i],
+            units.param_unit(i)
+        );
+    }
+    s.push_str("</table>\n");
+    if r.warnings.is_empty() {
+        s.push_str(r#"<p class="ok">Every parameter is well determined by these poses.</p>"#);
+    } else {
+        s.push_str("<ul>");
+        for w in &r.warnings {
+            let _ = write!(s, r#"<li class="warn">{}</li>"#, esc(w));
+        }
+        s.push_str("</ul>");
+    }
+    let _ = write!(
+        s,
+        r#"<h2>Figures</h2><div class="figs"><div class="fig">{}<p class="small">Coverage: each pose's reading direction (up in the sensor frame), upper (z ≥ 0) and lower hemisphere seen from above and from below.</p></div>
+<div class="fig">{}{}<p class="small">‖f‖ − g per pose in mg, before and after calibration (each on its own scale).</p></div></div>
+"#,
+        coverage_svg(r),
+        bars_svg("before", &r.poses.iter().map(|p| mg(p.residual_before, g)).collect::<Vec<_>>(), "#8a909c"),
+        bars_svg("after", &r.poses.iter().map(|p| mg(p.residual, g)).collect::<Vec<_>>(), "#d98c00"),
+    );
+    s.push_str(r#"<h2>Poses</h2><table class="poses"><tr><th>#</th><th>t start (s)</th><th>t end (s)</th><th>samples</th><th>mean reading x, y, z</th><th>before (mg)</th><th>after (mg)</th></tr>"#);
+    for (i, q) in r.poses.iter().enumerate() {
+        let _ = write!(
+            s,
+            r#"<tr><td>{}</td><td>{:.2}</td><td>{:.2}</td><td>{}</td><td class="mono">{:.3}, {:.3}, {:.3}</td><td class="mono">{:+.3}</td><td class="mono">{:+.4}</td></tr>"#,
+            i + 1,
+            q.t_start,
+            q.t_end,
+            q.samples,
+            q.mean[0],
+            q.mean[1],
+            q.mean[2],
+            mg(q.residual_before, g),
+            mg(q.residual, g)
+        );
+    }
+    s.push_str("</table>\n");
+    if units == Units::Raw {
+        s.push_str(r#"<p class="small">Raw counts: "before" uses the data-derived per-axis scale and offset.</p>"#);
+    }
+    s.push_str("</body></html>\n");
+    s
+}
+
+fn coverage_svg(r: &ResultFile) -> String {
+    let p = r.accelerometer.params;
+    let dirs: Vec<[f64; 3]> = r
+        .poses
+        .iter()
+        .map(|q| {
+            let f = p.apply(q.mean);
+            let n = norm3(f).max(1e-12);
+            [f[0] / n, f[1] / n, f[2] / n]
+        })
+        .collect();
+    let mut s = String::from(
+        r#"<svg viewBox="0 0 300 160" xmlns="http://www.w3.org/2000/svg" role="img" aria-label="pose coverage">"#,
+    );
+    for (cx, label, upper) in [(78.0, "z up (seen from +z)", true), (222.0, "z down (seen from −z)", false)] {
+        let _ = write!(
+            s,
+            r##"<circle cx="{cx}" cy="80" r="62" fill="#eef1f5" stroke="#8a909c"/><circle cx="{cx}" cy="80" r="31" fill="none" stroke="#c9ced6" stroke-dasharray="3 3"/>"##
+        );
+        let _ = write!(
+            s,
+            r##"<line x1="{}" y1="80" x2="{}" y2="80" stroke="#d55e00"/><text x="{}" y="84" font-size="9" fill="#d55e00">x</text>"##,
+            cx,
+            cx + 62.0,
+            cx + 64.0
+        );
+        let ysign = if upper { -1.0 } else { 1.0 };
+        let _ = write!(
+            s,
+            r##"<line x1="{cx}" y1="80" x2="{cx}" y2="{}" stroke="#009e73"/><text x="{}" y="{}" font-size="9" fill="#009e73">y</text>"##,
+            80.0 + ysign * 62.0,
+            cx + 3.0,
+            80.0 + ysign * 66.0 + 3.0
+        );
+        let _ =
+            write!(s, r##"<text x="{cx}" y="156" font-size="10" text-anchor="middle" fill="#1b1f26">{label}</text>"##);
+        for d in dirs.iter().filter(|d| (d[2] >= 0.0) == upper) {
+            let (x, y) = (cx + 62.0 * d[0], 80.0 + ysign * 62.0 * d[1]);
+            let _ = write!(
+                s,
+                r##"<circle cx="{x:.1}" cy="{y:.1}" r="3.2" fill="#009e73" stroke="#fff" stroke-width="0.8"/>"##
+            );
+        }
+    }
+    s.push_str("</svg>");
+    s
+}
+
+fn bars_svg(name: &str, v: &[f64], colour: &str) -> String {
+    let (w, h, left) = (300.0, 80.0, 34.0);
+    let max = v.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-9);
+    let n = v.len().max(1) as f64;
+    let bw = (w - left - 4.0) / n;
+    let mut s = format!(
+        r#"<svg viewBox="0 0 {w} {h}" xmlns="http://www.w3.org/2000/svg" role="img" aria-label="residuals {name}">"#
+    );
+    let mid = h / 2.0;
+    let _ = write!(
+        s,
+        r##"<line x1="{left}" y1="{mid}" x2="{w}" y2="{mid}" stroke="#8a909c" stroke-width="0.6"/><text x="2" y="10" font-size="8">{max:.3}</text><text x="2" y="{}" font-size="8">−{max:.3}</text><text x="{}" y="10" font-size="9" text-anchor="end">{name}</text>"##,
+        h - 2.0,
+        w - 2.0
+    );
+    for (i, r) in v.iter().enumerate() {
+        let bh = (r.abs() / max) * (mid - 4.0);
+        let y = if *r >= 0.0 { mid - bh } else { mid };
+        let _ = write!(
+            s,
+            r#"<rect x="{:.2}" y="{y:.2}" width="{:.2}" height="{bh:.2}" fill="{colour}"/>"#,
+            left + i as f64 * bw + 0.15 * bw,
+            0.7 * bw
+        );
+    }
+    s.push_str("</svg>");
+    s
+}
