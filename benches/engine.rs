@@ -57,6 +57,27 @@ fn benches(c: &mut Criterion) {
     });
     g.finish();
 
+    // The live line protocol: lines per second through the parser, one core.
+    let lines: Vec<u8> = (0..100_000)
+        .flat_map(|i| {
+            format!("{:.3},{:.5},{:.5},{:.5}\n", i as f64 * 0.001, 0.1234 + i as f64 * 1e-6, -0.5678, 9.80665)
+                .into_bytes()
+        })
+        .collect();
+    let mut g = c.benchmark_group("line_protocol");
+    g.throughput(Throughput::Elements(100_000));
+    g.bench_function("t_ax_ay_az_100k_lines", |b| {
+        b.iter(|| {
+            let mut p = plumb::source::line::LineParser::new(Default::default());
+            let mut out = Vec::with_capacity(100_000);
+            for chunk in lines.chunks(4096) {
+                p.feed(black_box(chunk), &mut out);
+            }
+            out.len()
+        })
+    });
+    g.finish();
+
     let truth = random_truth(2);
     let mut rng = rand::rngs::StdRng::seed_from_u64(3);
     let means =

@@ -23,5 +23,6 @@
 pub mod calib;
 pub mod cli;
 pub mod io;
+pub mod source;
 pub mod ui;
 pub mod worker;

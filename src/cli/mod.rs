@@ -7,6 +7,7 @@ mod args;
 mod calibrate;
 mod compare;
 mod export;
+mod record;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -40,6 +41,8 @@ pub enum Command {
     Export(export::ExportArgs),
     /// Write a printable HTML report of a result.
     Report(export::ReportArgs),
+    /// Record a live source (serial, UDP, TCP) into a file for `plumb calibrate`.
+    Record(record::RecordArgs),
 }
 
 /// An error with its exit code, printed once at the edge.
@@ -88,6 +91,7 @@ pub fn run(command: Command) -> i32 {
         Command::Compare(a) => compare::run(a),
         Command::Export(a) => export::run(a),
         Command::Report(a) => export::run_report(a),
+        Command::Record(a) => record::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -183,12 +183,12 @@ fn role_of(name: &[u8]) -> Role {
 
 /// Column layout of the data rows.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Layout {
-    time: Option<(usize, f64)>,
-    acc: [usize; 3],
+pub(crate) struct Layout {
+    pub(crate) time: Option<(usize, f64)>,
+    pub(crate) acc: [usize; 3],
 }
 
-fn layout_from_header(fields: &[&[u8]]) -> Option<Layout> {
+pub(crate) fn layout_from_header(fields: &[&[u8]]) -> Option<Layout> {
     let roles: Vec<Role> = fields.iter().map(|f| role_of(f)).collect();
     let mut acc = [None; 3];
     let mut axis = [None; 3];

@@ -1,0 +1,279 @@
+//! The live line protocol: one sample per line, numbers separated by commas, spaces,
+//! tabs or semicolons, an optional header line, an optional timestamp column. The same
+//! tokenizer and header rules as recordings (`io::text`). Garbage is counted, never
+//! fatal, and memory stays bounded whatever arrives: a line longer than
+//! [`MAX_LIVE_LINE`] is dropped up to its newline, and only the last few lines are kept
+//! for the preview.
+
+use std::collections::VecDeque;
+
+use serde::{Deserialize, Serialize};
+
+use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
+use crate::io::text::{Delimiter, Layout, layout_from_header, parse_number, split_fields};
+
+/// Longest accepted live line, bytes.
+pub const MAX_LIVE_LINE: usize = 4096;
+/// Lines kept for the preview.
+pub const PREVIEW_LINES: usize = 8;
+
+/// Units of a live stream.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum LiveUnits {
+    Mps2,
+    G,
+    /// Raw counts converted with this many counts per g.
+    Counts {
+        per_g: f64,
+    },
+}
+
+impl LiveUnits {
+    fn factor(self) -> f64 {
+        match self {
+            LiveUnits::Mps2 => 1.0,
+            LiveUnits::G => STANDARD_GRAVITY_MPS2,
+            LiveUnits::Counts { per_g } => STANDARD_GRAVITY_MPS2 / per_g,
+        }
+    }
+}
+
+/// How to read the stream.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LineConfig {
+    pub time_col: Option<usize>,
+    pub acc_cols: Option<[usize; 3]>,
+    pub units: LiveUnits,
+    /// Sensor axis i is `sign · column value remap[i].0` (for boards mounted differently).
+    pub remap: [(usize, f64); 3],
+}
+
+impl Default for LineConfig {
+    fn default() -> Self {
+        Self { time_col: None, acc_cols: None, units: LiveUnits::Mps2, remap: [(0, 1.0), (1, 1.0), (2, 1.0)] }
+    }
+}
+
+/// One sample: the device's time if it sends one (s), and the acceleration in m/s².
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LiveSample {
+    pub device_time_s: Option<f64>,
+    pub acc_mps2: [f64; 3],
+}
+
+/// What arrived.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LineStats {
+    pub lines: u64,
+    pub samples: u64,
+    pub bad: u64,
+    pub too_long: u64,
+    pub last_error: Option<String>,
+}
+
+/// Turns bytes into samples.
+#[derive(Debug, Clone)]
+pub struct LineParser {
+    config: LineConfig,
+    buf: Vec<u8>,
+    discarding: bool,
+    layout: Option<Layout>,
+    pub stats: LineStats,
+    /// The last lines, raw (reused buffers; turned into text only when asked).
+    preview: VecDeque<Vec<u8>>,
+    ranges: Vec<(usize, usize)>,
+    numbers: Vec<Option<f64>>,
+}
+
+impl LineParser {
+    pub fn new(config: LineConfig) -> Self {
+        Self {
+            config,
+            buf: Vec::with_capacity(256),
+            discarding: false,
+            layout: None,
+            stats: LineStats::default(),
+            preview: VecDeque::with_capacity(PREVIEW_LINES),
+            ranges: Vec::with_capacity(16),
+            numbers: Vec::with_capacity(16),
+        }
+    }
+
+    /// The last lines received (lossy text, control characters shown as ·), oldest first.
+    pub fn preview(&self) -> Vec<String> {
+        self.preview.iter().map(|l| show(l)).collect()
+    }
+
+    /// Feed a chunk of bytes; complete lines become samples in `out`.
+    pub fn feed(&mut self, bytes: &[u8], out: &mut Vec<LiveSample>) {
+        for chunk in bytes.split_inclusive(|b| *b == b'\n') {
+            let complete = chunk.last() == Some(&b'\n');
+            let body = if complete { &chunk[..chunk.len() - 1] } else { chunk };
+            if self.discarding {
+                if complete {
+                    self.discarding = false;
+                }
+                continue;
+            }
+            if self.buf.len() + body.len() > MAX_LIVE_LINE {
+                self.buf.clear();
+                self.stats.too_long += 1;
+                self.stats.lines += 1;
+                self.stats.last_error = Some(format!("a line longer than {MAX_LIVE_LINE} bytes was dropped"));
+                self.discarding = !complete;
+                continue;
+            }
+            self.buf.extend_from_slice(body);
+            if complete {
+                let line = std::mem::take(&mut self.buf);
+                self.line(&line, out);
+                self.buf = line;
+                self.buf.clear();
+            }
+        }
+    }
+
+    fn bad(&mut self, why: String) {
+        self.stats.bad += 1;
+        self.stats.last_error = Some(why);
+    }
+
+    fn line(&mut self, raw: &[u8], out: &mut Vec<LiveSample>) {
+        let line = raw.trim_ascii();
+        if line.is_empty() {
+            return;
+        }
+        self.stats.lines += 1;
+        let mut slot =
+            if self.preview.len() == PREVIEW_LINES { self.preview.pop_front().unwrap_or_default() } else { Vec::new() };
+        slot.clear();
+        slot.extend_from_slice(&line[..line.len().min(120)]);
+        self.preview.push_back(slot);
+        if line[0] == b'#' {
+            return;
+        }
+        // Per line: a garbage line must not decide how the good ones split.
+        let delim = Delimiter::detect(line);
+        let mut ranges = std::mem::take(&mut self.ranges);
+        let mut numbers = std::mem::take(&mut self.numbers);
+        ranges.clear();
+        numbers.clear();
+        split_fields(line, delim, |a, b| ranges.push((a, b)));
+        numbers.extend(ranges.iter().map(|&(a, b)| parse_number(&line[a..b]).ok()));
+        self.sample(line, &ranges, &numbers, out);
+        self.ranges = ranges;
+        self.numbers = numbers;
+    }
+
+    fn sample(&mut self, line: &[u8], ranges: &[(usize, usize)], numbers: &[Option<f64>], out: &mut Vec<LiveSample>) {
+        let field = |i: usize| ranges.get(i).map(|&(a, b)| &line[a..b]);
+        if numbers.iter().any(|n| n.is_none()) {
+            // A header (before or between data), or garbage.
+            let names: Vec<&[u8]> = (0..ranges.len()).filter_map(field).collect();
+            if let Some(l) = layout_from_header(&names) {
+                self.layout = Some(self.apply(l));
+                return;
+            }
+            return self.bad(format!("not a row of numbers: '{}'", show(&line[..line.len().min(60)])));
+        }
+        let n = numbers.len();
+        let layout = match self.layout {
+            Some(l) => l,
+            None => {
+                let guess = match n {
+                    3 => Layout { time: None, acc: [0, 1, 2] },
+                    n if n >= 4 => Layout { time: Some((0, 1.0)), acc: [1, 2, 3] },
+                    _ => return self.bad(format!("{n} numbers: a sample needs at least x, y, z")),
+                };
+                *self.layout.insert(self.apply(guess))
+            }
+        };
+        let get = |i: usize| numbers.get(i).copied().flatten();
+        let (Some(x), Some(y), Some(z)) = (get(layout.acc[0]), get(layout.acc[1]), get(layout.acc[2])) else {
+            return self.bad(format!("{n} numbers, but the acceleration columns are {:?}", layout.acc));
+        };
+        let v = [x, y, z];
+        let k = self.config.units.factor();
+        let acc = self.config.remap.map(|(i, s)| s * v.get(i).copied().unwrap_or(f64::NAN) * k);
+        if acc.iter().any(|a| !a.is_finite()) {
+            return self.bad("the axis remap names a column that does not exist".into());
+        }
+        let device_time_s = layout.time.and_then(|(i, scale)| get(i).map(|t| t * scale));
+        self.stats.samples += 1;
+        out.push(LiveSample { device_time_s, acc_mps2: acc });
+    }
+
+    fn apply(&self, mut l: Layout) -> Layout {
+        if let Some(a) = self.config.acc_cols {
+            l.acc = a;
+        }
+        if let Some(t) = self.config.time_col {
+            l.time = Some((t, 1.0));
+        }
+        l
+    }
+}
+
+fn show(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).chars().map(|c| if c.is_control() { '·' } else { c }).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(cfg: LineConfig, chunks: &[&[u8]]) -> (Vec<LiveSample>, LineStats) {
+        let mut p = LineParser::new(cfg);
+        let mut out = Vec::new();
+        for c in chunks {
+            p.feed(c, &mut out);
+        }
+        (out, p.stats)
+    }
+
+    #[test]
+    fn clean_lines_split_across_chunks() {
+        let (s, st) = parse(LineConfig::default(), &[b"t,ax,ay,az\n0.01,1,2,", b"3\n0.02,4,5,6\n"]);
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[0].acc_mps2, [1.0, 2.0, 3.0]);
+        assert_eq!(s[1].device_time_s, Some(0.02));
+        assert_eq!(st.bad, 0);
+    }
+
+    #[test]
+    fn garbage_is_counted_not_fatal() {
+        let (s, st) = parse(LineConfig::default(), &[b"hello\n1 2 3\n1;2\nnan nan nan\n\xff\xfe\x00\n4,5,6\n"]);
+        assert_eq!(s.len(), 2);
+        assert_eq!(st.bad, 4, "{st:?}");
+    }
+
+    #[test]
+    fn endless_line_keeps_memory_bounded() {
+        let mut p = LineParser::new(LineConfig::default());
+        let mut out = Vec::new();
+        let junk = vec![b'7'; 1000];
+        for _ in 0..10_000 {
+            p.feed(&junk, &mut out);
+            assert!(p.buf.capacity() <= 2 * MAX_LIVE_LINE + 256);
+        }
+        p.feed(b"\n1,2,3\n", &mut out);
+        assert_eq!(out.len(), 1);
+        assert_eq!(p.stats.too_long, 1);
+    }
+
+    #[test]
+    fn units_and_remap() {
+        let cfg = LineConfig {
+            units: LiveUnits::Counts { per_g: 16384.0 },
+            remap: [(1, 1.0), (0, -1.0), (2, 1.0)],
+            ..Default::default()
+        };
+        let (s, _) = parse(cfg, &[b"16384 0 -16384\n"]);
+        let g = STANDARD_GRAVITY_MPS2;
+        assert!(
+            (s[0].acc_mps2[0] - 0.0).abs() < 1e-12
+                && (s[0].acc_mps2[1] + g).abs() < 1e-12
+                && (s[0].acc_mps2[2] + g).abs() < 1e-12
+        );
+    }
+}

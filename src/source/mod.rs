@@ -1,0 +1,6 @@
+//! Live sample sources: where the data comes from ([`spec::SourceSpec`]) and the line
+//! protocol they speak ([`line`]).
+
+pub mod line;
+pub mod run;
+pub mod spec;

@@ -1,0 +1,160 @@
+//! Live sources on loopback and pseudo-terminals only, bounded in count and time.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::io::Write;
+use std::net::{TcpListener, UdpSocket};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use plumb::source::line::LineConfig;
+use plumb::source::run::{SourceHandle, TimedSample, open};
+use plumb::source::spec::SourceSpec;
+
+/// Collect samples until `n` arrived or `timeout` passed.
+fn collect(src: &SourceHandle, n: usize, timeout: Duration) -> Vec<TimedSample> {
+    let end = Instant::now() + timeout;
+    let mut out = Vec::new();
+    while out.len() < n && Instant::now() < end {
+        if let Ok(b) = src.samples.recv_timeout(Duration::from_millis(50)) {
+            out.extend(b);
+        }
+    }
+    out
+}
+
+fn free_udp() -> std::net::SocketAddr {
+    UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap()
+}
+
+#[test]
+fn udp_clean_lines_and_garbage() {
+    let addr = free_udp();
+    let src = open(&SourceSpec::Udp { bind: addr }, LineConfig::default()).unwrap();
+    let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    for i in 0..200 {
+        let line = match i % 20 {
+            0 => "garbage line\n".to_string(),
+            1 => "\u{0}\u{1}\u{2}\u{ff}\n".to_string(),
+            _ => format!("{},0.1,-0.2,9.8\n", i as f64 * 0.01),
+        };
+        tx.send_to(line.as_bytes(), addr).unwrap();
+    }
+    let got = collect(&src, 180, Duration::from_secs(5));
+    assert_eq!(got.len(), 180);
+    assert_eq!(got[0].acc_mps2, [0.1, -0.2, 9.8]);
+    assert!((got[1].t_s - 0.03).abs() < 1e-9, "device time used: {}", got[1].t_s);
+    std::thread::sleep(Duration::from_millis(1100));
+    let st = src.status();
+    assert_eq!(st.line.bad, 20, "{st:?}");
+}
+
+#[test]
+fn tcp_server_that_drops_the_connection_is_reconnected() {
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap();
+    let server = std::thread::spawn(move || {
+        for round in 0..2 {
+            let (mut s, _) = listener.accept().unwrap();
+            for i in 0..50 {
+                writeln!(s, "{:.3} 0 0 9.81", round as f64 * 10.0 + i as f64 * 0.01).unwrap();
+            }
+            s.flush().unwrap();
+            std::thread::sleep(Duration::from_millis(100));
+            // Dropping `s` closes the connection; the source must come back.
+        }
+    });
+    let src = open(&SourceSpec::Tcp { connect: addr }, LineConfig::default()).unwrap();
+    let got = collect(&src, 100, Duration::from_secs(10));
+    server.join().unwrap();
+    assert_eq!(got.len(), 100, "samples from both connections");
+    assert!(got.iter().any(|s| s.t_s >= 10.0));
+    let st = src.status();
+    assert!(st.reconnects >= 1, "{st:?}");
+}
+
+#[test]
+fn serial_through_a_pseudo_terminal_with_garbage_and_a_writer_that_pauses() {
+    let (mut master, slave) = serialport::TTYPort::pair().unwrap();
+    let path = serialport::SerialPort::name(&slave).unwrap();
+    drop(slave);
+    let src = open(&SourceSpec::Serial { path, baud: 115_200 }, LineConfig::default()).unwrap();
+    let mut send = |text: &str| {
+        master.write_all(text.as_bytes()).unwrap();
+        master.flush().unwrap();
+    };
+    send("ax,ay,az\n");
+    for i in 0..40 {
+        send(if i == 7 { "%%%% not data %%%%\n" } else { "0.5,0.25,9.7\n" });
+    }
+    let first = collect(&src, 39, Duration::from_secs(5));
+    assert_eq!(first.len(), 39);
+    std::thread::sleep(Duration::from_millis(300)); // the writer pauses; nothing breaks
+    for _ in 0..10 {
+        send("1,2,3\n");
+    }
+    let more = collect(&src, 10, Duration::from_secs(5));
+    assert_eq!(more.len(), 10);
+    assert_eq!(more[0].acc_mps2, [1.0, 2.0, 3.0]);
+}
+
+#[test]
+fn record_binary_through_socat() {
+    if Command::new("socat").arg("-V").output().is_err() {
+        assert!(std::env::var_os("CI").is_none(), "CI must have socat for this test");
+        eprintln!("socat not installed: skipped");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("ttyA"), dir.path().join("ttyB"));
+    let mut socat = Command::new("socat")
+        .args([format!("pty,raw,echo=0,link={}", a.display()), format!("pty,raw,echo=0,link={}", b.display())])
+        .spawn()
+        .unwrap();
+    let end = Instant::now() + Duration::from_secs(5);
+    while !(a.exists() && b.exists()) && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = dir.path().join("rec.csv");
+    let rec = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .args(["record", &format!("serial:{}@115200", b.display()), "--duration", "1.5", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let mut w = std::fs::OpenOptions::new().write(true).open(&a).unwrap();
+    for i in 0..100 {
+        writeln!(w, "{},0.01,0.02,9.80", i as f64 * 0.01).unwrap();
+        if i == 50 {
+            writeln!(w, "bad,line").unwrap();
+        }
+    }
+    w.flush().unwrap();
+    let res = rec.wait_with_output().unwrap();
+    let _ = socat.kill();
+    let _ = socat.wait();
+    assert!(res.status.success());
+    let text = String::from_utf8_lossy(&res.stdout);
+    assert!(text.contains("Recorded 100 samples") && text.contains("1 bad lines"), "{text}");
+    let file = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(file.lines().filter(|l| l.ends_with(",9.8")).count(), 100, "{file}");
+}
+
+#[test]
+fn a_port_that_does_not_exist_is_an_error_in_words() {
+    let e = open(&SourceSpec::Serial { path: "/dev/ttyPLUMB-none".into(), baud: 9600 }, LineConfig::default())
+        .err()
+        .unwrap();
+    assert!(e.to_string().contains("no such serial port /dev/ttyPLUMB-none"), "{e}");
+    let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .args(["record", "serial:/dev/ttyPLUMB-none@9600", "--duration", "1", "--out", "/dev/null"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(4));
+    let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .args(["record", "udp:nowhere", "--duration", "1", "--out", "/dev/null"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
