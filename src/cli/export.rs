@@ -10,29 +10,12 @@ use crate::calib::recording::Units;
 use crate::io::export::{ExportOptions, Format, export, read_imutk};
 use crate::io::result_file::{ResultFile, write_atomically};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum FormatArg {
-    Json,
-    Yaml,
-    Csv,
-    Imutk,
-    Ardupilot,
-    Px4,
-    CHeader,
-}
-
-impl From<FormatArg> for Format {
-    fn from(f: FormatArg) -> Self {
-        match f {
-            FormatArg::Json => Format::Json,
-            FormatArg::Yaml => Format::Yaml,
-            FormatArg::Csv => Format::Csv,
-            FormatArg::Imutk => Format::Imutk,
-            FormatArg::Ardupilot => Format::Ardupilot,
-            FormatArg::Px4 => Format::Px4,
-            FormatArg::CHeader => Format::CHeader,
-        }
-    }
+/// A format name from [`Format::ALL`].
+fn parse_format(name: &str) -> Result<Format, String> {
+    Format::parse(name).ok_or_else(|| {
+        let names: Vec<&str> = Format::ALL.iter().map(|(_, n)| *n).collect();
+        format!("unknown format '{name}': one of {}", names.join(", "))
+    })
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -47,9 +30,9 @@ pub enum FromArg {
 pub struct ExportArgs {
     /// The result file (or an imu_tk .calib with --from imutk).
     pub input: PathBuf,
-    /// Target format.
-    #[arg(long, value_enum)]
-    pub to: FormatArg,
+    /// Target format: json, yaml, csv, imutk, ardupilot, px4, c-header.
+    #[arg(long, value_parser = parse_format)]
+    pub to: Format,
     /// Input format.
     #[arg(long, value_enum, default_value = "plumb")]
     pub from: FromArg,
@@ -106,8 +89,8 @@ fn write_out(out: &Option<PathBuf>, text: &str) -> Result<(), Failure> {
 
 pub fn run(a: ExportArgs) -> Result<(), Failure> {
     let r = load(&a.input, a.from, a.units)?;
-    let e = export(&r, a.to.into(), &ExportOptions { imu: a.imu, counts_per_g: a.counts_per_g })
-        .map_err(Failure::bad_input)?;
+    let e =
+        export(&r, a.to, &ExportOptions { imu: a.imu, counts_per_g: a.counts_per_g }).map_err(Failure::bad_input)?;
     for w in &e.warnings {
         eprintln!("plumb: warning: {w}");
     }
