@@ -15,9 +15,16 @@ fn capture_screen() -> Harness<'static, PlumbApp> {
     // 60 frames per second of virtual time: about 17 new samples per frame at 1 kHz.
     let app = PlumbApp::new(settings, Clock::virtual_steps(1.0 / 60.0), Box::new(ScriptedDialogs::default()), None);
     let mut h = Harness::builder().with_size(egui::vec2(1400.0, 880.0)).build_ui_state(
-        |ui, app: &mut PlumbApp| {
-            theme::apply(ui.ctx());
-            app.ui_contents(ui)
+        {
+            // Once, as the real window does at start-up.
+            let mut themed = false;
+            move |ui, app: &mut PlumbApp| {
+                if !themed {
+                    theme::apply(ui.ctx());
+                    themed = true;
+                }
+                app.ui_contents(ui)
+            }
         },
         app,
     );

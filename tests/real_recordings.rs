@@ -73,6 +73,7 @@ fn imucal_recording_calibrates_although_it_does_not_start_still() {
     assert_eq!(rec.units(), Units::Mps2);
     let cal = calibrate_recording(&rec, 9.80665, &CalibrateOptions::default(), &|_| {}).expect("calibrate");
     assert!(matches!(cal.noise.source, plumb::calib::detect::NoiseSource::QuietestWindows { .. }), "{:?}", cal.noise);
+    assert!(cal.notices.iter().any(|n| n.contains("quietest windows")), "{:?}", cal.notices);
     assert!(cal.intervals.len() >= 9);
     assert!(cal.fit.rms_mps2() < 0.01 && cal.rms_before_mps2 > 0.1);
     // A six-position session cannot determine the misalignments: they are held and named.

@@ -114,6 +114,10 @@ pub fn calibrate_recording(
         return Err(CalibrateError::TooShort(rec.len()));
     }
     let noise = detect::noise_level(&rec.acc, rec.rate_hz, &options.detect);
+    let mut notices = Vec::new();
+    if let detect::NoiseSource::QuietestWindows { reason } = &noise.source {
+        notices.push(format!("noise level from the quietest windows: {reason}"));
+    }
     let var = detect::window_variance_norm(&rec.acc, w);
     let min_samples = (options.detect.min_still_s * rec.rate_hz).ceil() as usize;
     progress(0.1);
@@ -172,7 +176,6 @@ pub fn calibrate_recording(
             .min_by(|a, b| rv(a.1).total_cmp(&rv(b.1)))
             .map(|(i, _)| i)
     };
-    let mut notices = Vec::new();
     let chosen = if let Some(i) = best_by(&|c| complete(c) && scales_biases_ok(c)) {
         i
     } else if let Some(i) = best_by(&complete) {

@@ -80,11 +80,6 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         notices.push("no local gravity given: using standard gravity 9.80665 m/s² (give --gravity or --latitude for a better absolute scale)".into());
     }
     let detect = DetectOptions { window_s: a.window, min_still_s: a.min_still, init_static_s: a.init_static };
-    if let NoiseSource::QuietestWindows { reason } =
-        &crate::calib::detect::noise_level(&rec.acc, rec.rate_hz, &detect).source
-    {
-        notices.push(format!("noise level from the quietest windows: {reason}"));
-    }
     let residual = match a.residual {
         ResidualArg::Squared => Residual::Squared,
         ResidualArg::Norm => Residual::Norm,

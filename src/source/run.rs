@@ -77,7 +77,7 @@ enum Conn {
 
 const POLL: Duration = Duration::from_millis(100);
 
-/// Samples held for a consumer that is behind (≈ 65 s at 1 kHz, 1.6 MB).
+/// Samples held for a consumer that is behind (≈ 65 s at 1 kHz, 2 MB).
 pub const MAX_PENDING: usize = 65_536;
 
 fn describe_serial(path: &str, e: &serialport::Error) -> String {

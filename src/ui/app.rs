@@ -220,7 +220,6 @@ pub enum FitState {
 #[derive(Debug, Clone, PartialEq)]
 pub struct StillCheck {
     pub started_s: f64,
-    pub samples: Vec<[f64; 3]>,
 }
 
 /// Everything a user can do, handled in [`PlumbApp::handle`].
@@ -411,10 +410,22 @@ impl PlumbApp {
 
     /// Pose means used by the fit (excluded poses left out), and their poses.
     pub fn fit_poses(&self) -> Vec<&Pose> {
-        match (&self.analysis, self.settings.source) {
-            (Some(_), SourceKind::Recording) => self.poses.iter().filter(|p| !p.excluded).collect(),
-            _ => self.poses.iter().filter(|p| !p.excluded).collect(),
-        }
+        self.poses.iter().filter(|p| !p.excluded).collect()
+    }
+
+    /// The target nearest to a direction, if one lies within `within_deg`.
+    pub fn nearest_target(&self, d: [f64; 3], within_deg: f64) -> Option<usize> {
+        (0..self.targets.len())
+            .map(|i| (i, angle_deg(self.targets[i], d)))
+            .filter(|(_, a)| *a <= within_deg)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(i, _)| i)
+    }
+
+    /// The raw samples of the last `seconds`, with the time span they cover.
+    pub fn recent_samples(&self, seconds: f64) -> Option<(f64, f64, Vec<[f64; 3]>)> {
+        let end = self.buffer.last_time()?;
+        Some((end - seconds, end, self.buffer.since(end - seconds).map(|s| s.1).collect()))
     }
 
     /// Target states.

@@ -28,9 +28,15 @@ pub fn harness(app: PlumbApp) -> Harness<'static, PlumbApp> {
 
 pub fn harness_sized(app: PlumbApp, size: egui::Vec2) -> Harness<'static, PlumbApp> {
     Harness::builder().with_size(size).build_ui_state(
-        |ui, app: &mut PlumbApp| {
-            theme::apply(ui.ctx());
-            app.ui_contents(ui)
+        {
+            let mut themed = false;
+            move |ui, app: &mut PlumbApp| {
+                if !themed {
+                    theme::apply(ui.ctx());
+                    themed = true;
+                }
+                app.ui_contents(ui)
+            }
         },
         app,
     )

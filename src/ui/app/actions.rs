@@ -39,13 +39,7 @@ impl PlumbApp {
                 let g = self.gravity().value;
                 let Some(w) = self.worker() else { return };
                 let job = w.job_id();
-                if w.send(Command::Analyse {
-                    job,
-                    path: path.clone(),
-                    read: read.clone(),
-                    g,
-                    options: Default::default(),
-                }) {
+                if w.send(Command::Analyse { job, path: path.clone(), read, g, options: Default::default() }) {
                     self.analysing = Some((job, 0.0, "reading"));
                     self.poses.clear();
                     self.fit = None;
@@ -54,7 +48,6 @@ impl PlumbApp {
                 } else {
                     self.notify(Level::Warning, "the worker is busy: try again in a moment");
                 }
-                let _ = read;
             }
             Action::StartStillCheck => {
                 if !self.is_live() {
@@ -65,8 +58,7 @@ impl PlumbApp {
                     return;
                 }
                 self.step = Step::StillCheck;
-                self.still_check =
-                    Some(StillCheck { started_s: self.buffer.last_time().unwrap_or(0.0), samples: Vec::new() });
+                self.still_check = Some(StillCheck { started_s: self.buffer.last_time().unwrap_or(0.0) });
             }
             Action::CaptureNow => {
                 let t = self.next.as_ref().map(|n| n.index).filter(|i| {
@@ -99,12 +91,7 @@ impl PlumbApp {
             Action::Recapture(i) => {
                 if i < self.poses.len() {
                     let p = self.poses.remove(i);
-                    let t = p.target.unwrap_or_else(|| {
-                        let d = p.direction();
-                        (0..self.targets.len())
-                            .min_by(|a, b| angle_deg(self.targets[*a], d).total_cmp(&angle_deg(self.targets[*b], d)))
-                            .unwrap_or(0)
-                    });
+                    let t = p.target.or_else(|| self.nearest_target(p.direction(), 180.0)).unwrap_or(0);
                     self.skipped[t] = false;
                     self.next = Some(NextTarget {
                         index: t,

@@ -91,12 +91,18 @@ impl PlumbApp {
                     .intervals
                     .iter()
                     .map(|iv| {
+                        // The interval already has its mean and std: no second pass over the samples.
                         let raw =
                             a.recording.acc.get(iv.start_index..=iv.end_index).map(|s| s.to_vec()).unwrap_or_default();
-                        let mut p = Pose::from_samples(iv.t_start, iv.t_end, raw, None);
-                        p.mean = iv.mean;
-                        p.std = iv.std;
-                        p
+                        Pose {
+                            t_start: iv.t_start,
+                            t_end: iv.t_end,
+                            mean: iv.mean,
+                            std: iv.std,
+                            target: None,
+                            raw,
+                            excluded: false,
+                        }
                     })
                     .collect();
                 for n in a.recording.notices.iter().chain(&a.calibration.notices) {
@@ -105,8 +111,7 @@ impl PlumbApp {
                 let fit = a.calibration.fit.clone();
                 self.settings.last_recording = Some(a.path.clone());
                 self.analysis = Some(a);
-                let job = self.worker().map(|w| w.job_id()).unwrap_or(0);
-                self.fit_state = FitState::Running { job, iteration: 0, cost: 0.0 };
+                // The analysis already fitted the poses: take its result as it is.
                 self.fit_finished(Ok(Box::new(fit)));
             }
             Err(e) => {

@@ -128,59 +128,56 @@ impl PlumbApp {
                 (kind @ (DialogKind::SaveExport(_) | DialogKind::SaveReport), Some(p)) => {
                     let text = match (&self.result, kind) {
                         (None, _) => Err("no result to export yet: run the fit first".to_string()),
-                        (Some(r), DialogKind::SaveExport(f)) => crate::io::export::export(r, f, &Default::default())
-                            .map(|e| {
+                        (Some(r), DialogKind::SaveExport(f)) => {
+                            crate::io::export::export(r, f, &Default::default()).map_err(|e| e.to_string()).map(|e| {
                                 for w in e.warnings {
                                     self.notices.push(Notice { level: Level::Warning, text: w });
                                 }
                                 e.text
                             })
-                            .map_err(|e| e.to_string()),
+                        }
                         (Some(r), _) => Ok(crate::io::report::html(r)),
                     };
-                    match text.map(|t| crate::io::result_file::write_atomically(&p, t.as_bytes())) {
-                        Ok(Ok(())) => self.notify(Level::Info, format!("written to {}", p.display())),
-                        Ok(Err(e)) => self
-                            .notify(Level::Error, format!("{}: cannot write: {e}; choose another folder", p.display())),
-                        Err(e) => self.notify(Level::Warning, e),
-                    }
+                    self.write_and_tell(&p, text);
                 }
                 (kind @ (DialogKind::SaveCompareCsv | DialogKind::SaveCompareMarkdown), Some(p)) => {
-                    let text = self.compare.as_ref().and_then(|c| c.comparison().ok()).map(|(c, units)| {
-                        let alpha = self.compare.as_ref().map(|s| s.alpha).unwrap_or(0.05);
-                        if kind == DialogKind::SaveCompareCsv {
-                            crate::io::comparison::csv(&c, alpha, units)
-                        } else {
-                            crate::io::comparison::markdown(&c, alpha, units)
+                    let text = match self.compare.as_ref().map(|c| (c.comparison(), c.alpha)) {
+                        Some((Ok((c, units)), alpha)) if kind == DialogKind::SaveCompareCsv => {
+                            Ok(crate::io::comparison::csv(&c, alpha, units))
                         }
-                    });
-                    match text.map(|t| crate::io::result_file::write_atomically(&p, t.as_bytes())) {
-                        Some(Ok(())) => self.notify(Level::Info, format!("comparison written to {}", p.display())),
-                        Some(Err(e)) => self.notify(Level::Error, format!("{}: cannot write: {e}", p.display())),
-                        None => self.notify(Level::Warning, "nothing to export: put sessions into two groups first"),
-                    }
+                        Some((Ok((c, units)), alpha)) => Ok(crate::io::comparison::markdown(&c, alpha, units)),
+                        _ => Err("nothing to export: put sessions into two groups first".to_string()),
+                    };
+                    self.write_and_tell(&p, text);
                 }
                 (DialogKind::SaveSession, Some(p)) => {
                     self.sync_session();
-                    let text = serde_json::to_string_pretty(&self.session).unwrap_or_default();
-                    match crate::io::result_file::write_atomically(&p, text.as_bytes()) {
-                        Ok(()) => self.notify(Level::Info, format!("session saved to {}", p.display())),
-                        Err(e) => self.notify(Level::Error, format!("{}: cannot save the session: {e}", p.display())),
-                    }
+                    let text = serde_json::to_string_pretty(&self.session).map_err(|e| e.to_string());
+                    self.write_and_tell(&p, text);
                 }
             }
         }
     }
 
+    /// Write a file the user asked for (atomically) and say how it went, once.
+    pub(super) fn write_and_tell(&mut self, path: &std::path::Path, text: Result<String, String>) {
+        match text.map(|t| crate::io::result_file::write_atomically(path, t.as_bytes())) {
+            Ok(Ok(())) => self.notify(Level::Info, format!("written to {}", path.display())),
+            Ok(Err(e)) => {
+                self.notify(Level::Error, format!("{}: cannot write: {e}; choose another folder", path.display()))
+            }
+            Err(why) => self.notify(Level::Warning, why),
+        }
+    }
+
     pub(super) fn update_still_check(&mut self) {
-        let Some(check) = self.still_check.as_mut() else { return };
+        let Some(check) = &self.still_check else { return };
         let since = check.started_s;
-        check.samples = self.buffer.since(since).map(|s| s.1).collect();
-        let elapsed = self.clock.now_s() - since;
-        if elapsed < self.settings.still_check_s {
+        if self.clock.now_s() - since < self.settings.still_check_s {
             return;
         }
-        let samples = std::mem::take(&mut check.samples);
+        // Collected once, at the end: the live buffer holds more than the longest check.
+        let samples: Vec<[f64; 3]> = self.buffer.since(since).map(|s| s.1).collect();
         self.still_check = None;
         match NoiseFloor::measure(&samples) {
             Some(n) => {
@@ -252,8 +249,7 @@ impl PlumbApp {
     }
 
     pub(super) fn last_still_mean(&self) -> Option<[f64; 3]> {
-        let end = self.buffer.last_time()?;
-        let raw: Vec<[f64; 3]> = self.buffer.since(end - self.settings.capture.capture_s).map(|s| s.1).collect();
+        let (_, _, raw) = self.recent_samples(self.settings.capture.capture_s)?;
         (raw.len() >= 3).then(|| crate::calib::detect::mean_std(&raw).0)
     }
 
@@ -270,12 +266,14 @@ impl PlumbApp {
         let s = self.settings.capture;
         let still = self.buffer.still_for_s();
         let result = (|| {
-            let end = self.buffer.last_time().ok_or(Refusal::NoData)?;
+            if self.buffer.is_empty() {
+                return Err(Refusal::NoData);
+            }
             if still < s.capture_s {
                 return Err(Refusal::NotStill { still_s: still, needed_s: s.capture_s });
             }
-            let raw: Vec<[f64; 3]> = self.buffer.since(end - s.capture_s).map(|x| x.1).collect();
-            let pose = Pose::from_samples(end - s.capture_s, end, raw, target);
+            let (start, end, raw) = self.recent_samples(s.capture_s).ok_or(Refusal::NoData)?;
+            let pose = Pose::from_samples(start, end, raw, target);
             check_separation(&self.poses, pose.direction(), s.min_separation_deg)?;
             Ok(pose)
         })();
@@ -283,10 +281,7 @@ impl PlumbApp {
             Ok(mut pose) => {
                 if manual && pose.target.is_none() {
                     // A manual pose counts for the nearest target within tolerance.
-                    let d = pose.direction();
-                    pose.target = (0..self.targets.len())
-                        .filter(|i| angle_deg(self.targets[*i], d) <= s.tolerance_deg)
-                        .min_by(|a, b| angle_deg(self.targets[*a], d).total_cmp(&angle_deg(self.targets[*b], d)));
+                    pose.target = self.nearest_target(pose.direction(), s.tolerance_deg);
                 }
                 self.poses.push(pose);
                 self.last_refusal = None;

@@ -59,6 +59,15 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                         }
                         ui.label(RichText::new("or drop a file onto the window").color(theme::GREY));
                     });
+                    if let Some(last) = app.settings.last_recording.clone()
+                        && app.analysis.is_none()
+                        && app.analysing.is_none()
+                    {
+                        let name = last.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                        if ui.button(format!("Reopen {name}")).on_hover_text(last.display().to_string()).clicked() {
+                            actions.push(Action::LoadRecording(last));
+                        }
+                    }
                     ui.horizontal(|ui| {
                         let l = ui.label("Units");
                         egui::ComboBox::from_id_salt("units")
@@ -109,7 +118,14 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     ui.end_row();
                     number_field(ui, "Stillness threshold", &mut c.still_k, 1.5..=50.0, 0.1, " × noise");
                     ui.end_row();
-                    number_field(ui, "Still check", &mut app.settings.still_check_s, 2.0..=60.0, 0.5, " s");
+                    number_field(
+                        ui,
+                        "Still check",
+                        &mut app.settings.still_check_s,
+                        2.0..=crate::ui::app::KEEP_S - 1.0,
+                        0.5,
+                        " s",
+                    );
                     ui.end_row();
                 });
                 ui.checkbox(&mut c.auto_capture, "Auto-capture when on target and still");
