@@ -36,7 +36,8 @@ fn simulator_thirty_poses_fit_and_results_within_3_sigma() {
         );
     }
     assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
-    // Every pose was autosaved.
+    // Every pose was autosaved (the saves run on the worker: wait for the last one).
+    assert!(step_until(&mut h, 500, |a| a.saves_in_flight == 0));
     let saved = plumb::io::session::list_sessions(dir.path()).0;
     assert_eq!(saved.len(), 1);
     assert_eq!(saved[0].1.poses.len(), 30);

@@ -18,6 +18,8 @@ fn options() -> SnapshotOptions {
 
 /// Make the text that depends on the wall clock stable.
 fn freeze(h: &mut egui_kittest::Harness<'static, plumb::ui::PlumbApp>) {
+    // Let the worker confirm the saves first, or a late confirmation would stamp the header.
+    assert!(step_until(h, 500, |a| a.saves_in_flight == 0));
     h.set_render_cursor(false);
     let app = h.state_mut();
     app.session.id = "20261213-101500".into();

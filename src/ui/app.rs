@@ -280,6 +280,8 @@ pub struct PlumbApp {
     pub notices: Vec<Notice>,
     pub session: SessionFile,
     pub resume_offer: Option<(PathBuf, SessionFile)>,
+    /// Session saves sent to the worker and not yet confirmed.
+    pub saves_in_flight: usize,
     /// The Compare screen, when open.
     pub compare: Option<super::compare::CompareScreen>,
     pub last_refusal: Option<String>,
@@ -322,6 +324,7 @@ impl PlumbApp {
             session: new_session(&settings),
             resume_offer,
             compare: None,
+            saves_in_flight: 0,
             last_refusal: None,
             last_autosave: None,
             view: Default::default(),

@@ -28,6 +28,8 @@ pub enum Command {
     Analyse { job: u64, path: PathBuf, read: ReadOptions, g: f64, options: CalibrateOptions },
     /// Read every session file in a folder.
     LoadSessions { job: u64, dir: PathBuf },
+    /// Save a session atomically into a folder (saves run in the order they were sent).
+    SaveSession { dir: PathBuf, session: Box<crate::io::session::SessionFile> },
 }
 
 /// A recording read and calibrated.
@@ -59,6 +61,10 @@ pub enum Event {
     AnalyseDone {
         job: u64,
         result: Result<Box<Analysis>, String>,
+    },
+    /// A session save finished: its `updated` time, or what went wrong (naming the folder).
+    SessionSaved {
+        result: Result<String, String>,
     },
     /// The sessions of a folder, newest first, and the files that could not be read.
     SessionsLoaded {
@@ -106,7 +112,19 @@ impl Worker {
 
     /// Queue work; `false` when the queue is full or the thread is gone.
     pub fn send(&self, cmd: Command) -> bool {
-        self.commands.try_send(Message::Work(Box::new(cmd))).is_ok()
+        self.try_send(cmd).is_ok()
+    }
+
+    /// Queue work, or get it back when the queue is full or the thread is gone.
+    pub fn try_send(&self, cmd: Command) -> Result<(), Box<Command>> {
+        match self.commands.try_send(Message::Work(Box::new(cmd))) {
+            Ok(()) => Ok(()),
+            Err(e) => match e.into_inner() {
+                Message::Work(c) => Err(c),
+                // Only work goes through here; a shutdown has nothing to give back.
+                Message::Shutdown => Ok(()),
+            },
+        }
     }
 
     /// Ask the running job to stop.
@@ -146,6 +164,12 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
             };
             let result = fit(&means, g, &FitOptions { residual, initial_guess, progress: Some(&progress) });
             let _ = events.send(Event::FitDone { job, result: result.map(Box::new) });
+            wake();
+        }
+        Command::SaveSession { dir, mut session } => {
+            let result =
+                session.save(&dir).map(|_| session.updated.clone()).map_err(|e| format!("{}: {e}", dir.display()));
+            let _ = events.send(Event::SessionSaved { result });
             wake();
         }
         Command::LoadSessions { job, dir } => {

@@ -169,7 +169,7 @@ impl PlumbApp {
             Action::DiscardResume => {
                 if let Some((_, mut s)) = self.resume_offer.take() {
                     s.status = SessionStatus::Closed;
-                    let _ = s.save(&self.settings.sessions_dir());
+                    self.save_session(s);
                 }
             }
             Action::NewSession => {

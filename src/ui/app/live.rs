@@ -98,6 +98,10 @@ impl PlumbApp {
                         self.analysing = Some((job, fraction, stage));
                     }
                 }
+                Event::SessionSaved { result } => {
+                    self.saves_in_flight = self.saves_in_flight.saturating_sub(1);
+                    self.session_saved(result);
+                }
                 Event::SessionsLoaded { job, sessions, errors } => {
                     if let Some(c) = self.compare.as_mut()
                         && c.loading == Some(job)

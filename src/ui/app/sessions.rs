@@ -20,15 +20,37 @@ impl PlumbApp {
             return;
         }
         self.sync_session();
+        let session = self.session.clone();
+        self.save_session(session);
+    }
+
+    /// Save a session file on the worker (atomically, in order); if the worker cannot take
+    /// it, save here rather than lose anything.
+    pub(super) fn save_session(&mut self, session: SessionFile) {
         let dir = self.settings.sessions_dir();
-        match self.session.save(&dir) {
-            Ok(_) => self.last_autosave = Some(self.session.updated.clone()),
+        let cmd = Command::SaveSession { dir: dir.clone(), session: Box::new(session) };
+        let back = match self.worker() {
+            Some(w) => w.try_send(cmd).err().map(|c| *c),
+            None => Some(cmd),
+        };
+        match back {
+            None => self.saves_in_flight += 1,
+            Some(Command::SaveSession { mut session, .. }) => {
+                let result =
+                    session.save(&dir).map(|_| session.updated.clone()).map_err(|e| format!("{}: {e}", dir.display()));
+                self.session_saved(result);
+            }
+            Some(_) => {}
+        }
+    }
+
+    /// A save finished.
+    pub(super) fn session_saved(&mut self, result: Result<String, String>) {
+        match result {
+            Ok(updated) => self.last_autosave = Some(updated),
             Err(e) => self.notify(
                 Level::Error,
-                format!(
-                    "{}: cannot autosave the session: {e}. Set another sessions folder on the Source step",
-                    dir.display()
-                ),
+                format!("cannot autosave the session: {e}. Set another sessions folder on the Source step"),
             ),
         }
     }
