@@ -137,7 +137,7 @@ impl Worker {
         self.events.try_iter().collect()
     }
 
-    /// Wait for the next event (tests).
+    /// Wait for the next event, up to `timeout`.
     pub fn wait(&self, timeout: std::time::Duration) -> Option<Event> {
         self.events.recv_timeout(timeout).ok()
     }

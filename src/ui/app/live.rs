@@ -80,45 +80,62 @@ impl PlumbApp {
     pub(super) fn poll_worker(&mut self) {
         let Some(w) = self.worker.as_ref() else { return };
         for e in w.poll() {
-            match e {
-                Event::FitProgress { job, iteration, cost } => {
-                    if let FitState::Running { job: j, .. } = self.fit_state
-                        && j == job
-                    {
-                        self.fit_state = FitState::Running { job, iteration, cost };
-                    }
+            self.worker_event(e);
+        }
+    }
+
+    /// Block (without drawing a frame or advancing the clock) until every queued session save
+    /// has been confirmed by the worker, or `timeout` passes; returns whether all were confirmed.
+    /// Headless tests use it to reach a state that does not depend on thread timing.
+    pub fn wait_for_saves(&mut self, timeout: std::time::Duration) -> bool {
+        let deadline = std::time::Instant::now() + timeout;
+        while self.saves_in_flight > 0 {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            let Some(e) = self.worker.as_ref().and_then(|w| w.wait(left)) else { break };
+            self.worker_event(e);
+        }
+        self.saves_in_flight == 0
+    }
+
+    fn worker_event(&mut self, e: Event) {
+        match e {
+            Event::FitProgress { job, iteration, cost } => {
+                if let FitState::Running { job: j, .. } = self.fit_state
+                    && j == job
+                {
+                    self.fit_state = FitState::Running { job, iteration, cost };
                 }
-                Event::FitDone { job, result } => {
-                    if matches!(self.fit_state, FitState::Running { job: j, .. } if j == job) {
-                        self.fit_finished(result);
-                    }
+            }
+            Event::FitDone { job, result } => {
+                if matches!(self.fit_state, FitState::Running { job: j, .. } if j == job) {
+                    self.fit_finished(result);
                 }
-                Event::AnalyseProgress { job, fraction, stage } => {
-                    if self.analysing.is_some_and(|a| a.0 == job) {
-                        self.analysing = Some((job, fraction, stage));
-                    }
+            }
+            Event::AnalyseProgress { job, fraction, stage } => {
+                if self.analysing.is_some_and(|a| a.0 == job) {
+                    self.analysing = Some((job, fraction, stage));
                 }
-                Event::SessionSaved { result } => {
-                    self.saves_in_flight = self.saves_in_flight.saturating_sub(1);
-                    self.session_saved(result);
+            }
+            Event::SessionSaved { result } => {
+                self.saves_in_flight = self.saves_in_flight.saturating_sub(1);
+                self.session_saved(result);
+            }
+            Event::SessionsLoaded { job, sessions, errors } => {
+                if let Some(c) = self.compare.as_mut()
+                    && c.loading == Some(job)
+                {
+                    c.loading = None;
+                    c.rows = sessions
+                        .iter()
+                        .filter_map(|(p, s)| super::super::compare::Row::from_session(p.clone(), s))
+                        .collect();
+                    c.errors = errors;
                 }
-                Event::SessionsLoaded { job, sessions, errors } => {
-                    if let Some(c) = self.compare.as_mut()
-                        && c.loading == Some(job)
-                    {
-                        c.loading = None;
-                        c.rows = sessions
-                            .iter()
-                            .filter_map(|(p, s)| super::super::compare::Row::from_session(p.clone(), s))
-                            .collect();
-                        c.errors = errors;
-                    }
-                }
-                Event::AnalyseDone { job, result } => {
-                    if self.analysing.is_some_and(|a| a.0 == job) {
-                        self.analysing = None;
-                        self.analysis_finished(result);
-                    }
+            }
+            Event::AnalyseDone { job, result } => {
+                if self.analysing.is_some_and(|a| a.0 == job) {
+                    self.analysing = None;
+                    self.analysis_finished(result);
                 }
             }
         }
