@@ -7,17 +7,19 @@ use std::net::{TcpListener, UdpSocket};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-use plumb::source::line::LineConfig;
-use plumb::source::run::{SourceHandle, TimedSample, open};
+use plumb::source::line::{LineConfig, LiveUnits};
+use plumb::source::run::{SourceHandle, SourceOptions, TimedSample, open};
 use plumb::source::spec::SourceSpec;
 
-/// Collect samples until `n` arrived or `timeout` passed.
+/// Collect samples until `n` arrived, the source ended or `timeout` passed.
 fn collect(src: &SourceHandle, n: usize, timeout: Duration) -> Vec<TimedSample> {
     let end = Instant::now() + timeout;
     let mut out = Vec::new();
     while out.len() < n && Instant::now() < end {
-        if let Ok(b) = src.samples.recv_timeout(Duration::from_millis(50)) {
-            out.extend(b);
+        match src.samples.recv_timeout(Duration::from_millis(50)) {
+            Ok(b) => out.extend(b),
+            Err(crossbeam_channel::RecvTimeoutError::Disconnected) => break, // a replay ended
+            Err(crossbeam_channel::RecvTimeoutError::Timeout) => {}
         }
     }
     out
@@ -30,7 +32,7 @@ fn free_udp() -> std::net::SocketAddr {
 #[test]
 fn udp_clean_lines_and_garbage() {
     let addr = free_udp();
-    let src = open(&SourceSpec::Udp { bind: addr }, LineConfig::default()).unwrap();
+    let src = open(&SourceSpec::Udp { bind: addr }, LineConfig::default().into()).unwrap();
     let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
     for i in 0..200 {
         let line = match i % 20 {
@@ -64,7 +66,7 @@ fn tcp_server_that_drops_the_connection_is_reconnected() {
             // Dropping `s` closes the connection; the source must come back.
         }
     });
-    let src = open(&SourceSpec::Tcp { connect: addr }, LineConfig::default()).unwrap();
+    let src = open(&SourceSpec::Tcp { connect: addr }, LineConfig::default().into()).unwrap();
     let got = collect(&src, 100, Duration::from_secs(10));
     server.join().unwrap();
     assert_eq!(got.len(), 100, "samples from both connections");
@@ -78,7 +80,7 @@ fn serial_through_a_pseudo_terminal_with_garbage_and_a_writer_that_pauses() {
     let (mut master, slave) = serialport::TTYPort::pair().unwrap();
     let path = serialport::SerialPort::name(&slave).unwrap();
     drop(slave);
-    let src = open(&SourceSpec::Serial { path, baud: 115_200 }, LineConfig::default()).unwrap();
+    let src = open(&SourceSpec::Serial { path, baud: 115_200 }, LineConfig::default().into()).unwrap();
     let mut send = |text: &str| {
         master.write_all(text.as_bytes()).unwrap();
         master.flush().unwrap();
@@ -143,7 +145,7 @@ fn record_binary_through_socat() {
 
 #[test]
 fn a_port_that_does_not_exist_is_an_error_in_words() {
-    let e = open(&SourceSpec::Serial { path: "/dev/ttyPLUMB-none".into(), baud: 9600 }, LineConfig::default())
+    let e = open(&SourceSpec::Serial { path: "/dev/ttyPLUMB-none".into(), baud: 9600 }, LineConfig::default().into())
         .err()
         .unwrap();
     assert!(e.to_string().contains("no such serial port /dev/ttyPLUMB-none"), "{e}");
@@ -157,4 +159,105 @@ fn a_port_that_does_not_exist_is_an_error_in_words() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
+}
+
+fn xsens() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat")
+}
+
+/// The Xsens recording as live counts: about 415 counts per m/s², zero at 32768.
+fn xsens_counts() -> LineConfig {
+    LineConfig { units: LiveUnits::Counts { per_g: 4070.0, zero: 32768.0 }, ..Default::default() }
+}
+
+#[test]
+fn replay_plays_a_real_recording_at_its_pace_and_records_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("rec.csv");
+    let spec: SourceSpec = format!("replay:{}@400", xsens().display()).parse().unwrap();
+    let started = Instant::now();
+    let src = open(&spec, SourceOptions { line: xsens_counts(), record_to: Some(copy.clone()) }).unwrap();
+    let got = collect(&src, usize::MAX, Duration::from_secs(20));
+    let took = started.elapsed().as_secs_f64();
+    let original = plumb::io::text::read_recording(&xsens(), &Default::default()).unwrap();
+    assert_eq!(got.len(), original.len());
+    // 511.7 s of recording at 400× takes 1.28 s; not faster.
+    assert!(took > 0.9 * original.duration_s() / 400.0, "{took} s");
+    for i in [0, 1000, got.len() - 1] {
+        assert_eq!(got[i].t_s, original.times[i]);
+        for a in 0..3 {
+            let want = (original.acc[i][a] - 32768.0) * plumb::calib::gravity::STANDARD_GRAVITY_MPS2 / 4070.0;
+            assert!((got[i].acc_mps2[a] - want).abs() < 1e-9);
+        }
+    }
+    let st = src.status();
+    assert!(st.finished && !st.connected, "{st:?}");
+    drop(src);
+    // The recorded copy reads back as a recording in m/s² with every sample.
+    let back = plumb::io::text::read_recording(&copy, &Default::default()).unwrap();
+    assert_eq!(back.len(), original.len());
+    assert!((back.acc[1000][2] - got[1000].acc_mps2[2]).abs() < 1e-9);
+}
+
+#[test]
+fn the_simulator_source_streams_a_calibratable_session_in_real_time() {
+    let src = open(&SourceSpec::Sim, LineConfig::default().into()).unwrap();
+    let got = collect(&src, 50, Duration::from_secs(5));
+    assert!(got.len() >= 50);
+    let dt = got[49].t_s - got[0].t_s;
+    assert!((dt - 0.49).abs() < 1e-6, "100 Hz sample times: {dt}");
+    let norm = got[10].acc_mps2.iter().map(|v| v * v).sum::<f64>().sqrt();
+    assert!((norm - 9.8).abs() < 0.5, "{norm}");
+}
+
+#[test]
+fn record_replays_a_file_headless_and_calibrate_reads_the_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("rec.csv");
+    let res = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .arg("record")
+        .arg(format!("replay:{}@1000", xsens().display()))
+        .args(["--units", "counts", "--counts-per-g", "4070", "--zero", "32768", "--duration", "30", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&res.stdout);
+    assert!(res.status.success(), "{text}{}", String::from_utf8_lossy(&res.stderr));
+    assert!(text.contains("Recorded 51175 samples at 100.0 Hz"), "{text}");
+    let calibrate = |file: &std::path::Path| -> serde_json::Value {
+        let cal = Command::new(env!("CARGO_BIN_EXE_plumb"))
+            .args(["calibrate", "--gravity", "9.81744", "--json"])
+            .arg(file)
+            .output()
+            .unwrap();
+        assert!(cal.status.success(), "{}", String::from_utf8_lossy(&cal.stderr));
+        serde_json::from_slice(&cal.stdout).unwrap()
+    };
+    let (live, raw) = (calibrate(&out), calibrate(&xsens()));
+    // The conversion is affine, so the same intervals give the same fit in other units:
+    // scales times k, biases (b − 32768)·k, the same residuals.
+    assert_eq!(live["poses"].as_array().unwrap().len(), raw["poses"].as_array().unwrap().len());
+    let k = plumb::calib::gravity::STANDARD_GRAVITY_MPS2 / 4070.0;
+    let (pl, pr) = (&live["accelerometer"]["params"], &raw["accelerometer"]["params"]);
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * b.abs().max(1e-3);
+    for key in ["sx", "sy", "sz"] {
+        assert!(close(pl[key].as_f64().unwrap(), k * pr[key].as_f64().unwrap()), "{key}: {} vs {}", pl[key], pr[key]);
+    }
+    for key in ["bx", "by", "bz"] {
+        let want = k * (pr[key].as_f64().unwrap() - 32768.0);
+        assert!(close(pl[key].as_f64().unwrap(), want), "{key}: {} vs {want}", pl[key]);
+    }
+    let rms = |v: &serde_json::Value| v["fit"]["rms_after_mg"].as_f64().unwrap();
+    assert!(close(rms(&live), rms(&raw)), "{} vs {}", rms(&live), rms(&raw));
+}
+
+#[test]
+fn bad_record_options_are_usage_errors() {
+    let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_plumb")).args(args).output().unwrap();
+    let out = run(&["record", "sim", "--duration", "1", "--out", "/dev/null", "--remap", "x,x,z"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("each of x, y and z must appear once"));
+    let out = run(&["record", "replay:/nonexistent/rec.csv", "--duration", "1", "--out", "/dev/null"]);
+    assert_eq!(out.status.code(), Some(4));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot open /nonexistent/rec.csv"));
 }

@@ -2,15 +2,14 @@
 //! file that `plumb calibrate` reads. Exit codes: 0 success, 2 bad source description,
 //! 4 source could not be opened.
 
-use std::io::Write;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use clap::{Args, ValueEnum};
 
 use super::Failure;
-use crate::source::line::{LineConfig, LiveUnits};
-use crate::source::run::{TimedSample, open};
+use crate::source::line::{LineConfig, LiveUnits, parse_remap};
+use crate::source::run::{SourceOptions, open};
 use crate::source::spec::SourceSpec;
 
 /// Exit code for a source that could not be opened.
@@ -25,9 +24,9 @@ pub enum LiveUnitsArg {
 
 #[derive(Debug, Args)]
 pub struct RecordArgs {
-    /// serial:PORT@BAUD, udp:ADDR:PORT, tcp:HOST:PORT
+    /// serial:PORT@BAUD, udp:ADDR:PORT, tcp:HOST:PORT, sim or replay:FILE[@SPEED]
     pub source: String,
-    /// How long to record, s.
+    /// How long to record, s (a replay or the simulator may end sooner).
     #[arg(long, value_name = "S")]
     pub duration: f64,
     /// The recording to write (CSV t,ax,ay,az in m/s²).
@@ -39,61 +38,89 @@ pub struct RecordArgs {
     /// Counts per g for --units counts.
     #[arg(long, value_name = "N", default_value_t = 16384.0)]
     pub counts_per_g: f64,
+    /// The count at 0 g for --units counts (32768 for unsigned 16-bit converters).
+    #[arg(long, value_name = "N", default_value_t = 0.0)]
+    pub zero: f64,
+    /// Columns of x, y, z (0-based), when the header or column count does not tell.
+    #[arg(long, value_name = "X,Y,Z")]
+    pub acc_columns: Option<String>,
+    /// Column of the device time, s (0-based).
+    #[arg(long, value_name = "N")]
+    pub time_column: Option<usize>,
+    /// Sensor x, y, z from the device's axes, e.g. `y,-x,z` for a board turned 90° about z.
+    #[arg(long, value_name = "AXES", allow_hyphen_values = true)]
+    pub remap: Option<String>,
+}
+
+/// The line configuration these options give.
+pub fn line_config(a: &RecordArgs) -> anyhow::Result<LineConfig> {
+    let units = match a.units {
+        LiveUnitsArg::Mps2 => LiveUnits::Mps2,
+        LiveUnitsArg::G => LiveUnits::G,
+        LiveUnitsArg::Counts => {
+            if !(a.counts_per_g.is_finite() && a.counts_per_g > 0.0) {
+                anyhow::bail!("--counts-per-g must be a positive number, got {}", a.counts_per_g);
+            }
+            LiveUnits::Counts { per_g: a.counts_per_g, zero: a.zero }
+        }
+    };
+    let acc_cols = match &a.acc_columns {
+        None => None,
+        Some(t) => {
+            let v: Vec<usize> = t
+                .split(',')
+                .map(|c| c.trim().parse::<usize>())
+                .collect::<Result<_, _>>()
+                .map_err(|_| anyhow::anyhow!("--acc-columns '{t}': expected three column numbers like 4,5,6"))?;
+            let [x, y, z] = v[..] else {
+                anyhow::bail!("--acc-columns '{t}': expected three column numbers like 4,5,6")
+            };
+            Some([x, y, z])
+        }
+    };
+    let remap = match &a.remap {
+        None => LineConfig::default().remap,
+        Some(t) => parse_remap(t).map_err(|why| anyhow::anyhow!("--remap '{t}': {why}"))?,
+    };
+    Ok(LineConfig { time_col: a.time_column, acc_cols, units, remap })
 }
 
 pub fn run(a: RecordArgs) -> Result<(), Failure> {
     let spec: SourceSpec = a.source.parse().map_err(Failure::bad_input)?;
-    if matches!(spec, SourceSpec::Sim | SourceSpec::Replay { .. }) {
-        return Err(Failure::bad_input(anyhow::anyhow!(
-            "record takes a device source (serial, udp, tcp); use plumb simulate for the simulator"
-        )));
-    }
     if !(a.duration.is_finite() && a.duration > 0.0) {
         return Err(Failure::bad_input(anyhow::anyhow!(
             "--duration must be a positive number of seconds, got {}",
             a.duration
         )));
     }
-    let units = match a.units {
-        LiveUnitsArg::Mps2 => LiveUnits::Mps2,
-        LiveUnitsArg::G => LiveUnits::G,
-        LiveUnitsArg::Counts => LiveUnits::Counts { per_g: a.counts_per_g },
-    };
-    let src = open(&spec, LineConfig { units, ..Default::default() })
+    let line = line_config(&a).map_err(Failure::bad_input)?;
+    // The source thread writes the file as samples arrive, so an interrupted run keeps them.
+    let src = open(&spec, SourceOptions { line, record_to: Some(a.out.clone()) })
         .map_err(|e| Failure { code: EXIT_SOURCE, error: e.into() })?;
-    let file = std::fs::File::create(&a.out)
-        .map_err(|e| Failure::bad_input(anyhow::anyhow!("{}: cannot write: {e}", a.out.display())))?;
-    let mut w = std::io::BufWriter::new(file);
-    let io = |e: std::io::Error| Failure::bad_input(anyhow::anyhow!("{}: cannot write: {e}", a.out.display()));
-    writeln!(w, "# plumb record; source: {spec}; acceleration in m/s^2 (device units: {:?}); time in s", a.units)
-        .map_err(io)?;
-    writeln!(w, "t,ax,ay,az").map_err(io)?;
     let end = Instant::now() + Duration::from_secs_f64(a.duration);
-    let mut n = 0u64;
-    let (mut first, mut last) = (None, 0.0);
-    let mut write = |batch: Vec<TimedSample>, w: &mut std::io::BufWriter<std::fs::File>| -> Result<(), Failure> {
-        for s in batch {
-            first.get_or_insert(s.t_s);
-            last = s.t_s;
-            n += 1;
-            writeln!(w, "{:.6},{},{},{}", s.t_s, s.acc_mps2[0], s.acc_mps2[1], s.acc_mps2[2]).map_err(io)?;
-        }
-        Ok(())
-    };
+    let (mut n, mut first, mut last) = (0u64, None, 0.0);
     while Instant::now() < end {
-        if let Ok(batch) = src.samples.recv_timeout(Duration::from_millis(50)) {
-            write(batch, &mut w)?;
+        match src.samples.recv_timeout(Duration::from_millis(50)) {
+            Ok(batch) => {
+                for s in &batch {
+                    first.get_or_insert(s.t_s);
+                    last = s.t_s;
+                }
+                n += batch.len() as u64;
+            }
+            Err(crossbeam_channel::RecvTimeoutError::Timeout) => {}
+            Err(crossbeam_channel::RecvTimeoutError::Disconnected) => break, // a replay ended
         }
     }
-    // Stopping the source joins its thread, which leaves its final counts in the status.
+    // Stopping the source joins its thread, which flushes the file and leaves its final counts.
     let status_cell = src.status.clone();
     drop(src);
     let status = status_cell.lock().map(|s| s.clone()).unwrap_or_default();
-    w.flush().map_err(io)?;
     let span = last - first.unwrap_or(last);
     let rate = if span > 0.0 && n > 1 { (n - 1) as f64 / span } else { 0.0 };
     super::out(&format!(
-        "Recorded {n} samples at {rate:.1} Hz to {}; {} bad lines, {} over-long lines, {} dropped samples, {} reconnects{}\n",
+        "Recorded {} samples at {rate:.1} Hz to {}; {} bad lines, {} over-long lines, {} dropped samples, {} reconnects{}\n",
+        status.recorded,
         a.out.display(),
         status.line.bad,
         status.line.too_long,

@@ -22,18 +22,32 @@ pub const PREVIEW_LINES: usize = 8;
 pub enum LiveUnits {
     Mps2,
     G,
-    /// Raw counts converted with this many counts per g.
+    /// Raw counts converted with this many counts per g, after subtracting `zero` (the
+    /// count at 0 g: 0 for signed converters, 32768 for unsigned 16-bit ones).
     Counts {
         per_g: f64,
+        #[serde(default)]
+        zero: f64,
     },
 }
 
 impl LiveUnits {
-    fn factor(self) -> f64 {
+    /// (zero, factor): m/s² = (value − zero) · factor.
+    fn conversion(self) -> (f64, f64) {
         match self {
-            LiveUnits::Mps2 => 1.0,
-            LiveUnits::G => STANDARD_GRAVITY_MPS2,
-            LiveUnits::Counts { per_g } => STANDARD_GRAVITY_MPS2 / per_g,
+            LiveUnits::Mps2 => (0.0, 1.0),
+            LiveUnits::G => (0.0, STANDARD_GRAVITY_MPS2),
+            LiveUnits::Counts { per_g, zero } => (zero, STANDARD_GRAVITY_MPS2 / per_g),
+        }
+    }
+}
+
+impl std::fmt::Display for LiveUnits {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LiveUnits::Mps2 => write!(f, "m/s^2"),
+            LiveUnits::G => write!(f, "g (1 g = {STANDARD_GRAVITY_MPS2} m/s^2)"),
+            LiveUnits::Counts { per_g, zero } => write!(f, "raw counts, {per_g} counts per g, zero at {zero}"),
         }
     }
 }
@@ -52,6 +66,38 @@ impl Default for LineConfig {
     fn default() -> Self {
         Self { time_col: None, acc_cols: None, units: LiveUnits::Mps2, remap: [(0, 1.0), (1, 1.0), (2, 1.0)] }
     }
+}
+
+/// Parse an axis remap like `y,-x,z`: sensor x, y, z in turn, each a device axis with an
+/// optional sign. Every device axis must be used once.
+pub fn parse_remap(text: &str) -> Result<[(usize, f64); 3], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let [a, b, c] = parts[..] else { return Err("expected three axes like y,-x,z".into()) };
+    let one = |p: &str| -> Result<(usize, f64), String> {
+        let (sign, axis) = match p.strip_prefix('-') {
+            Some(r) => (-1.0, r),
+            None => (1.0, p.strip_prefix('+').unwrap_or(p)),
+        };
+        match axis {
+            "x" | "X" => Ok((0, sign)),
+            "y" | "Y" => Ok((1, sign)),
+            "z" | "Z" => Ok((2, sign)),
+            _ => Err(format!("'{p}' is not an axis: use x, y or z with an optional -")),
+        }
+    };
+    let r = [one(a)?, one(b)?, one(c)?];
+    if r[0].0 == r[1].0 || r[0].0 == r[2].0 || r[1].0 == r[2].0 {
+        return Err("each of x, y and z must appear once".into());
+    }
+    Ok(r)
+}
+
+/// The remap as text, the form [`parse_remap`] reads.
+pub fn remap_text(r: &[(usize, f64); 3]) -> String {
+    r.iter()
+        .map(|(i, s)| format!("{}{}", if *s < 0.0 { "-" } else { "" }, ["x", "y", "z"].get(*i).unwrap_or(&"?")))
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 /// One sample: the device's time if it sends one (s), and the acceleration in m/s².
@@ -193,8 +239,8 @@ impl LineParser {
             return self.bad(format!("{n} numbers, but the acceleration columns are {:?}", layout.acc));
         };
         let v = [x, y, z];
-        let k = self.config.units.factor();
-        let acc = self.config.remap.map(|(i, s)| s * v.get(i).copied().unwrap_or(f64::NAN) * k);
+        let (zero, k) = self.config.units.conversion();
+        let acc = self.config.remap.map(|(i, s)| s * (v.get(i).copied().unwrap_or(f64::NAN) - zero) * k);
         if acc.iter().any(|a| !a.is_finite()) {
             return self.bad("the axis remap names a column that does not exist".into());
         }
@@ -264,12 +310,20 @@ mod tests {
     #[test]
     fn units_and_remap() {
         let cfg = LineConfig {
-            units: LiveUnits::Counts { per_g: 16384.0 },
+            units: LiveUnits::Counts { per_g: 16384.0, zero: 0.0 },
             remap: [(1, 1.0), (0, -1.0), (2, 1.0)],
             ..Default::default()
         };
         let (s, _) = parse(cfg, &[b"16384 0 -16384\n"]);
         let g = STANDARD_GRAVITY_MPS2;
+        let zeroed = LineConfig { units: LiveUnits::Counts { per_g: 4000.0, zero: 32768.0 }, ..Default::default() };
+        let (z, _) = parse(zeroed, &[b"32768 36768 28768\n"]);
+        assert_eq!(z[0].acc_mps2, [0.0, g, -g]);
+        assert_eq!(parse_remap("y,-x,z").unwrap(), [(1, 1.0), (0, -1.0), (2, 1.0)]);
+        assert_eq!(remap_text(&parse_remap("-Z,+x,y").unwrap()), "-z,x,y");
+        assert!(parse_remap("x,x,z").unwrap_err().contains("once"));
+        assert!(parse_remap("x,y").unwrap_err().contains("three"));
+        assert!(parse_remap("x,y,w").unwrap_err().contains("'w'"));
         assert!(
             (s[0].acc_mps2[0] - 0.0).abs() < 1e-12
                 && (s[0].acc_mps2[1] + g).abs() < 1e-12

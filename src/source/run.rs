@@ -1,11 +1,13 @@
-//! A live source on its own named thread: it reads bytes (serial port, UDP, TCP) or
-//! replays a recording, turns them into samples with the line protocol, and hands them
-//! over a bounded channel. A lost connection is retried with backoff (0.2 s doubling to
-//! 5 s) and reported; while the consumer is behind, samples wait up to [`MAX_PENDING`]
-//! and the oldest beyond that are dropped and counted, so memory never grows without limit.
+//! A live source on its own named thread: it reads bytes (serial port, UDP, TCP), replays
+//! a recording or plays a simulated session, turns them into samples with the line
+//! protocol, optionally records them to a file as they arrive, and hands them over a
+//! bounded channel. A lost connection is retried with backoff (0.2 s doubling to 5 s) and
+//! reported; while the consumer is behind, samples wait up to [`MAX_PENDING`] and the
+//! oldest beyond that are dropped and counted, so memory never grows without limit.
 
-use std::io::Read;
+use std::io::{BufRead, Read, Write};
 use std::net::{TcpStream, UdpSocket};
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -13,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use crossbeam_channel::{Receiver, Sender, bounded};
 
-use super::line::{LineConfig, LineParser, LineStats, LiveSample};
+use super::line::{LineConfig, LineParser, LineStats, LiveSample, LiveUnits, MAX_LIVE_LINE};
 use super::spec::SourceSpec;
 
 /// A sample with its time: the device's when it sends one, else the arrival time (s).
@@ -33,8 +35,26 @@ pub struct Status {
     pub dropped_samples: u64,
     pub reconnects: u64,
     pub last_error: Option<String>,
-    /// Samples per second over the last second.
+    /// Samples per second over the last second (wall clock).
     pub rate_hz: f64,
+    /// Samples written to the recording file.
+    pub recorded: u64,
+    /// A replay or simulated session reached its end (no reconnection follows).
+    pub finished: bool,
+}
+
+/// How to run a source.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SourceOptions {
+    pub line: LineConfig,
+    /// Record every sample (time and m/s²) to this CSV file as it arrives.
+    pub record_to: Option<PathBuf>,
+}
+
+impl From<LineConfig> for SourceOptions {
+    fn from(line: LineConfig) -> Self {
+        Self { line, record_to: None }
+    }
 }
 
 /// A source that could not be opened, in words.
@@ -137,43 +157,195 @@ fn read(conn: &mut Conn, buf: &mut [u8]) -> Result<Option<usize>, String> {
     }
 }
 
-/// Open a byte-stream source (serial, UDP, TCP) and start its thread `plumb-source`.
-pub fn open(spec: &SourceSpec, config: LineConfig) -> Result<SourceHandle, OpenError> {
+/// Sample rate assumed for a replayed file without a time column, Hz.
+pub const REPLAY_RATE_WITHOUT_TIME_HZ: f64 = 100.0;
+
+/// Writes samples to a CSV file that `plumb calibrate` reads: a comment line with the
+/// source and units, `t,ax,ay,az`, then one line per sample (s, m/s²). Flushed at least
+/// twice a second, so a crash loses at most the last half second.
+pub struct Recorder {
+    path: PathBuf,
+    out: std::io::BufWriter<std::fs::File>,
+    last_flush: Instant,
+    pub written: u64,
+}
+
+impl Recorder {
+    /// Create (or replace) the file and write its header.
+    pub fn create(path: &Path, spec: &SourceSpec, units: LiveUnits) -> Result<Self, String> {
+        let fail = |e: std::io::Error| format!("{}: cannot write the recording: {e}", path.display());
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(fail)?;
+        }
+        let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(fail)?);
+        writeln!(out, "# plumb record; source: {spec}; acceleration in m/s^2 (device units: {units}); time in s")
+            .and_then(|_| writeln!(out, "t,ax,ay,az"))
+            .map_err(fail)?;
+        Ok(Self { path: path.to_path_buf(), out, last_flush: Instant::now(), written: 0 })
+    }
+
+    /// Append samples.
+    pub fn write(&mut self, samples: &[TimedSample]) -> Result<(), String> {
+        for s in samples {
+            writeln!(self.out, "{:.6},{},{},{}", s.t_s, s.acc_mps2[0], s.acc_mps2[1], s.acc_mps2[2])
+                .map_err(|e| self.error(e))?;
+        }
+        self.written += samples.len() as u64;
+        if self.last_flush.elapsed() >= Duration::from_millis(500) {
+            self.flush()?;
+        }
+        Ok(())
+    }
+
+    /// Push everything to the file.
+    pub fn flush(&mut self) -> Result<(), String> {
+        self.last_flush = Instant::now();
+        self.out.flush().map_err(|e| self.error(e))
+    }
+
+    fn error(&self, e: std::io::Error) -> String {
+        format!("{}: recording stopped: {e}", self.path.display())
+    }
+}
+
+/// Where a running source's samples go: the recorder, the pending queue, the channel,
+/// and the once-a-second status figures.
+struct Outlet {
+    tx: Sender<Vec<TimedSample>>,
+    status: Arc<Mutex<Status>>,
+    pending: Vec<TimedSample>,
+    recorder: Option<Recorder>,
+    window: (Instant, u64),
+}
+
+impl Outlet {
+    fn update(&self, f: impl FnOnce(&mut Status)) {
+        if let Ok(mut s) = self.status.lock() {
+            f(&mut s);
+        }
+    }
+
+    fn push(&mut self, samples: impl IntoIterator<Item = TimedSample>) {
+        let from = self.pending.len();
+        self.pending.extend(samples);
+        let new = &self.pending[from..];
+        self.window.1 += new.len() as u64;
+        if let Some(r) = self.recorder.as_mut()
+            && let Err(e) = r.write(new)
+        {
+            self.recorder = None;
+            self.update(|s| s.last_error = Some(e));
+        }
+    }
+
+    /// Hand over what is pending; while the consumer is behind keep at most MAX_PENDING
+    /// samples (the oldest are dropped and counted). `false` once the consumer is gone.
+    fn hand_over(&mut self) -> bool {
+        if self.pending.is_empty() {
+            return true;
+        }
+        match self.tx.try_send(std::mem::take(&mut self.pending)) {
+            Ok(()) => true,
+            Err(crossbeam_channel::TrySendError::Full(back)) => {
+                self.pending = back;
+                if self.pending.len() > MAX_PENDING {
+                    let excess = self.pending.len() - MAX_PENDING;
+                    self.pending.drain(..excess);
+                    self.update(|s| s.dropped_samples += excess as u64);
+                }
+                true
+            }
+            Err(crossbeam_channel::TrySendError::Disconnected(_)) => false,
+        }
+    }
+
+    /// Once a second: the rate and the parser's figures.
+    fn figures(&mut self, parser: &LineParser, force: bool) {
+        let elapsed = self.window.0.elapsed().as_secs_f64();
+        if elapsed < 1.0 && !force {
+            return;
+        }
+        let rate = if elapsed > 0.0 { self.window.1 as f64 / elapsed } else { 0.0 };
+        if elapsed >= 1.0 {
+            self.window = (Instant::now(), 0);
+        }
+        let (line, preview) = (parser.stats.clone(), parser.preview());
+        let recorded = self.recorder.as_ref().map(|r| r.written);
+        self.update(|s| {
+            if elapsed >= 1.0 {
+                s.rate_hz = rate;
+            }
+            if line.last_error.is_some() && s.connected {
+                s.last_error = line.last_error.clone();
+            }
+            s.line = line;
+            s.preview = preview;
+            if let Some(n) = recorded {
+                s.recorded = n;
+            }
+        });
+    }
+
+    fn finish(&mut self, parser: &LineParser) {
+        if let Some(r) = self.recorder.as_mut()
+            && let Err(e) = r.flush()
+        {
+            self.update(|s| s.last_error = Some(e));
+        }
+        self.figures(parser, true);
+    }
+}
+
+/// Open a source and start its thread `plumb-source`: a byte stream (serial, UDP, TCP),
+/// a recording replayed at its own pace times `speed`, or a simulated 30-pose session.
+pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, OpenError> {
     let text = spec.to_string();
-    let first = connect(spec).map_err(|why| OpenError { source_text: text.clone(), why })?;
+    let fail = |why: String| OpenError { source_text: text.clone(), why };
+    let input = match spec {
+        SourceSpec::Replay { path, .. } => {
+            let f = std::fs::File::open(path).map_err(|e| fail(format!("cannot open {}: {e}", path.display())))?;
+            Input::Replay(std::io::BufReader::new(f))
+        }
+        SourceSpec::Sim => Input::Sim,
+        _ => Input::Bytes(connect(spec).map_err(fail)?),
+    };
+    let recorder = match &options.record_to {
+        Some(p) => Some(Recorder::create(p, spec, options.line.units).map_err(fail)?),
+        None => None,
+    };
     let (tx, rx) = bounded::<Vec<TimedSample>>(64);
     let status = Arc::new(Mutex::new(Status { connected: true, ..Default::default() }));
     let stop = Arc::new(AtomicBool::new(false));
-    let (st, sp, spec2) = (status.clone(), stop.clone(), spec.clone());
+    let outlet = Outlet { tx, status: status.clone(), pending: Vec::new(), recorder, window: (Instant::now(), 0) };
+    let (sp, spec2, line) = (stop.clone(), spec.clone(), options.line);
     let thread = std::thread::Builder::new()
         .name("plumb-source".into())
-        .spawn(move || run(spec2, first, config, tx, st, sp))
-        .map_err(|e| OpenError { source_text: text, why: format!("cannot start the source thread: {e}") })?;
+        .spawn(move || match input {
+            Input::Bytes(first) => run_bytes(spec2, first, line, outlet, sp),
+            Input::Replay(reader) => {
+                let speed = if let SourceSpec::Replay { speed, .. } = spec2 { speed } else { 1.0 };
+                run_replay(reader, speed, line, outlet, sp)
+            }
+            Input::Sim => run_sim(outlet, sp),
+        })
+        .map_err(|e| fail(format!("cannot start the source thread: {e}")))?;
     Ok(SourceHandle { samples: rx, status, stop, thread: Some(thread) })
 }
 
-fn run(
-    spec: SourceSpec,
-    first: Conn,
-    config: LineConfig,
-    tx: Sender<Vec<TimedSample>>,
-    status: Arc<Mutex<Status>>,
-    stop: Arc<AtomicBool>,
-) {
+enum Input {
+    Bytes(Conn),
+    Replay(std::io::BufReader<std::fs::File>),
+    Sim,
+}
+
+fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet, stop: Arc<AtomicBool>) {
     let start = Instant::now();
     let mut parser = LineParser::new(config);
     let mut conn = Some(first);
     let mut buf = vec![0u8; 8192];
     let mut batch: Vec<LiveSample> = Vec::new();
-    let mut pending: Vec<TimedSample> = Vec::new();
     let mut backoff = Duration::from_millis(200);
     let mut next_attempt = Instant::now();
-    let mut window = (Instant::now(), 0u64);
-    let update = |f: &mut dyn FnMut(&mut Status)| {
-        if let Ok(mut s) = status.lock() {
-            f(&mut s);
-        }
-    };
     while !stop.load(Ordering::SeqCst) {
         let Some(c) = conn.as_mut() else {
             if Instant::now() >= next_attempt {
@@ -181,7 +353,7 @@ fn run(
                     Ok(c) => {
                         conn = Some(c);
                         backoff = Duration::from_millis(200);
-                        update(&mut |s| {
+                        out.update(|s| {
                             s.connected = true;
                             s.reconnects += 1;
                         });
@@ -189,12 +361,13 @@ fn run(
                     Err(e) => {
                         next_attempt = Instant::now() + backoff;
                         backoff = (backoff * 2).min(Duration::from_secs(5));
-                        update(&mut |s| s.last_error = Some(e.clone()));
+                        out.update(|s| s.last_error = Some(e));
                     }
                 }
             } else {
                 std::thread::sleep(POLL);
             }
+            out.figures(&parser, false);
             continue;
         };
         match read(c, &mut buf) {
@@ -202,8 +375,7 @@ fn run(
                 parser.feed(&buf[..n], &mut batch);
                 if !batch.is_empty() {
                     let now = start.elapsed().as_secs_f64();
-                    window.1 += batch.len() as u64;
-                    pending.extend(
+                    out.push(
                         batch
                             .drain(..)
                             .map(|s| TimedSample { t_s: s.device_time_s.unwrap_or(now), acc_mps2: s.acc_mps2 }),
@@ -214,46 +386,144 @@ fn run(
             Err(e) => {
                 conn = None;
                 next_attempt = Instant::now() + backoff;
-                update(&mut |s| {
+                out.update(|s| {
                     s.connected = false;
-                    s.last_error = Some(e.clone());
+                    s.last_error = Some(e);
                 });
             }
         }
-        // Hand over what is pending; while the consumer is behind keep at most MAX_PENDING
-        // samples (the oldest are dropped and counted).
-        if !pending.is_empty() {
-            match tx.try_send(std::mem::take(&mut pending)) {
-                Ok(()) => {}
-                Err(crossbeam_channel::TrySendError::Full(back)) => {
-                    pending = back;
-                    if pending.len() > MAX_PENDING {
-                        let excess = pending.len() - MAX_PENDING;
-                        pending.drain(..excess);
-                        update(&mut |s| s.dropped_samples += excess as u64);
-                    }
+        if !out.hand_over() {
+            break;
+        }
+        out.figures(&parser, false);
+    }
+    out.finish(&parser);
+}
+
+/// Samples produced at their own pace: a replayed file or a simulated session.
+trait Paced {
+    /// Append the next samples (about 10 ms of stream time); `false` at the end.
+    fn next(&mut self, batch: &mut Vec<TimedSample>) -> bool;
+    fn parser(&self) -> &LineParser;
+}
+
+/// Play paced samples `speed` times faster than their own times, then mark the source
+/// finished and keep handing over until the consumer has everything or stops.
+fn play(mut src: impl Paced, speed: f64, mut out: Outlet, stop: Arc<AtomicBool>) {
+    let start = Instant::now();
+    let mut t0 = None;
+    let mut batch = Vec::new();
+    let mut more = true;
+    while more && !stop.load(Ordering::SeqCst) {
+        more = src.next(&mut batch);
+        if let Some(last) = batch.last() {
+            let due = (last.t_s - *t0.get_or_insert(batch[0].t_s)) / speed;
+            // Sleep in short steps, so that stopping is quick even at slow speeds.
+            loop {
+                let wait = due - start.elapsed().as_secs_f64();
+                if wait <= 0.0 || stop.load(Ordering::SeqCst) {
+                    break;
                 }
-                Err(crossbeam_channel::TrySendError::Disconnected(_)) => break,
+                if !out.hand_over() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_secs_f64(wait.min(0.02)));
             }
         }
-        let elapsed = window.0.elapsed().as_secs_f64();
-        if elapsed >= 1.0 {
-            let rate = window.1 as f64 / elapsed;
-            window = (Instant::now(), 0);
-            let (line, preview) = (parser.stats.clone(), parser.preview());
-            update(&mut |s| {
-                s.rate_hz = rate;
-                s.line = line.clone();
-                s.preview = preview.clone();
-                if line.last_error.is_some() && s.connected {
-                    s.last_error = line.last_error.clone();
+        out.push(batch.drain(..));
+        if !out.hand_over() {
+            return;
+        }
+        out.figures(src.parser(), false);
+    }
+    out.update(|s| {
+        s.connected = false;
+        s.finished = true;
+        s.last_error = Some("end of the stream".into());
+    });
+    out.finish(src.parser());
+    while !out.pending.is_empty() && !stop.load(Ordering::SeqCst) {
+        if !out.hand_over() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+/// A recording read line by line through the live line protocol (so units, columns and
+/// remap apply as for a device); its time column paces it, else [`REPLAY_RATE_WITHOUT_TIME_HZ`].
+struct ReplayFile {
+    reader: std::io::BufReader<std::fs::File>,
+    parser: LineParser,
+    line: Vec<u8>,
+    samples: Vec<LiveSample>,
+    count: u64,
+}
+
+impl Paced for ReplayFile {
+    fn next(&mut self, batch: &mut Vec<TimedSample>) -> bool {
+        let from = batch.len();
+        loop {
+            self.line.clear();
+            // A line longer than the protocol's limit is read in pieces and dropped by the parser.
+            match self.reader.by_ref().take(MAX_LIVE_LINE as u64 + 1).read_until(b'\n', &mut self.line) {
+                Ok(0) | Err(_) => {
+                    self.parser.feed(b"\n", &mut self.samples);
+                    return false;
                 }
-            });
+                Ok(_) => {}
+            }
+            self.parser.feed(&self.line, &mut self.samples);
+            for s in self.samples.drain(..) {
+                let t = s.device_time_s.unwrap_or(self.count as f64 / REPLAY_RATE_WITHOUT_TIME_HZ);
+                self.count += 1;
+                batch.push(TimedSample { t_s: t, acc_mps2: s.acc_mps2 });
+            }
+            if batch.len() > from && batch[batch.len() - 1].t_s - batch[from].t_s >= 0.01 {
+                return true;
+            }
         }
     }
-    let (line, preview) = (parser.stats.clone(), parser.preview());
-    update(&mut |s| {
-        s.line = line.clone();
-        s.preview = preview.clone();
-    });
+
+    fn parser(&self) -> &LineParser {
+        &self.parser
+    }
+}
+
+fn run_replay(
+    reader: std::io::BufReader<std::fs::File>,
+    speed: f64,
+    config: LineConfig,
+    out: Outlet,
+    stop: Arc<AtomicBool>,
+) {
+    let src = ReplayFile { reader, parser: LineParser::new(config), line: Vec::new(), samples: Vec::new(), count: 0 };
+    play(src, speed, out, stop);
+}
+
+/// The simulator's scripted 30-pose session (seed 1, 100 Hz, m/s²), in real time.
+struct SimSession {
+    rec: crate::calib::recording::Recording,
+    at: usize,
+    parser: LineParser,
+}
+
+impl Paced for SimSession {
+    fn next(&mut self, batch: &mut Vec<TimedSample>) -> bool {
+        let end = (self.at + 1).max(self.at + (0.01 * self.rec.rate_hz).ceil() as usize).min(self.rec.len());
+        batch.extend((self.at..end).map(|i| TimedSample { t_s: self.rec.times[i], acc_mps2: self.rec.acc[i] }));
+        self.at = end;
+        self.at < self.rec.len()
+    }
+
+    fn parser(&self) -> &LineParser {
+        &self.parser
+    }
+}
+
+fn run_sim(out: Outlet, stop: Arc<AtomicBool>) {
+    use crate::calib::simulate::{Script, SimConfig, random_truth, simulate_session};
+    let config = SimConfig::default();
+    let rec = simulate_session(config, random_truth(config.seed), Script::default(), None);
+    play(SimSession { rec, at: 0, parser: LineParser::new(LineConfig::default()) }, 1.0, out, stop);
 }
