@@ -101,6 +101,9 @@ impl NoiseFloor {
 pub struct LiveBuffer {
     samples: VecDeque<(f64, [f64; 3])>,
     capacity: usize,
+    rate_hz: f64,
+    keep_s: f64,
+    window_s: f64,
     window: usize,
     shift: [f64; 3],
     sum: [f64; 3],
@@ -120,6 +123,9 @@ impl LiveBuffer {
         Self {
             samples: VecDeque::with_capacity(capacity),
             capacity,
+            rate_hz,
+            keep_s,
+            window_s,
             window,
             shift: [0.0; 3],
             sum: [0.0; 3],
@@ -238,6 +244,29 @@ impl LiveBuffer {
     pub fn since(&self, since: f64) -> impl Iterator<Item = &(f64, [f64; 3])> {
         let start = self.samples.partition_point(|s| s.0 < since);
         self.samples.range(start..)
+    }
+
+    /// The sample rate the buffer is sized for, Hz.
+    pub fn rate_hz(&self) -> f64 {
+        self.rate_hz
+    }
+
+    /// The same buffer sized for another sample rate (a live device's measured one), with
+    /// the samples it holds and its threshold.
+    pub fn resized(&self, rate_hz: f64) -> LiveBuffer {
+        let mut b = LiveBuffer::new(rate_hz, self.keep_s, self.window_s);
+        b.threshold = self.threshold;
+        for (t, v) in &self.samples {
+            b.push(*t, *v);
+        }
+        b
+    }
+
+    /// An empty buffer with the same size and threshold.
+    pub fn emptied(&self) -> LiveBuffer {
+        let mut b = LiveBuffer::new(self.rate_hz, self.keep_s, self.window_s);
+        b.threshold = self.threshold;
+        b
     }
 
     /// Time of the newest sample.

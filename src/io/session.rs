@@ -55,6 +55,18 @@ pub struct SessionFile {
     pub result: Option<ResultFile>,
     #[serde(default)]
     pub verify: Vec<VerifyPose>,
+    /// The live source and the file its raw stream was recorded to, when it came from a device.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stream: Option<StreamRecord>,
+}
+
+/// Where a session's samples came from and where they were recorded.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StreamRecord {
+    /// The source description, e.g. `serial:/dev/ttyUSB0@115200`.
+    pub source: String,
+    /// The CSV recording (t, ax, ay, az in m/s²) that `plumb calibrate` re-fits offline.
+    pub file: Option<std::path::PathBuf>,
 }
 
 impl SessionFile {
@@ -141,6 +153,7 @@ mod tests {
             skipped: vec![false; 30],
             result: None,
             verify: vec![],
+            stream: None,
         };
         let p = s.save(dir.path()).unwrap();
         assert_eq!(SessionFile::load(&p).unwrap().poses, s.poses);

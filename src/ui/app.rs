@@ -20,11 +20,14 @@ use crate::calib::plan::{angle_deg, icosidodecahedron, normalize};
 use crate::calib::recording::Units;
 use crate::calib::simulate::{SimConfig, Simulator, random_truth};
 use crate::io::result_file::{Metadata, RecordingContext, ResultFile, ResultInputs, mg};
-use crate::io::session::{SESSION_FORMAT, SessionFile, SessionStatus, VerifyPose, new_session_id, unfinished_session};
+use crate::io::session::{
+    SESSION_FORMAT, SessionFile, SessionStatus, StreamRecord, VerifyPose, new_session_id, unfinished_session,
+};
 use crate::io::text::ReadOptions;
 use crate::worker::{Analysis, Command, Event, Worker};
 
 mod actions;
+mod connection;
 mod fitting;
 mod live;
 mod sessions;
@@ -72,6 +75,8 @@ pub enum SourceKind {
     Simulator,
     /// A recording file.
     Recording,
+    /// A live device: serial port, UDP, TCP, or a file replayed as a live stream.
+    Device,
 }
 
 /// How local gravity is given.
@@ -115,6 +120,8 @@ pub struct Settings {
     pub show_help: bool,
     /// The export format last chosen on the Results step (a name from `Format::ALL`).
     pub export_format: String,
+    /// The live device last set up.
+    pub device: super::device::DeviceSettings,
 }
 
 impl Default for Settings {
@@ -138,6 +145,7 @@ impl Default for Settings {
             last_recording: None,
             show_help: false,
             export_format: "json".into(),
+            device: Default::default(),
         }
     }
 }
@@ -255,6 +263,13 @@ pub enum Action {
     ExportAs(DialogKind),
     ToggleHelp,
     SetSimDirection([f64; 3]),
+    /// Open the live device set up in the settings.
+    ConnectDevice,
+    DisconnectDevice,
+    /// List the serial ports again.
+    RefreshPorts,
+    /// Choose a file to replay.
+    BrowseReplay,
 }
 
 /// The wizard.
@@ -263,6 +278,10 @@ pub struct PlumbApp {
     pub step: Step,
     pub clock: Clock,
     pub sim: Option<Simulator>,
+    /// The live device, while one is open.
+    pub device: Option<super::device::Device>,
+    /// Serial ports found: (path, description).
+    pub ports: Vec<(String, String)>,
     pub buffer: LiveBuffer,
     pub targets: Vec<[f64; 3]>,
     pub skipped: Vec<bool>,
@@ -306,6 +325,8 @@ impl PlumbApp {
             step: Step::Source,
             clock,
             sim: None,
+            device: None,
+            ports: Vec::new(),
             buffer: LiveBuffer::new(100.0, KEEP_S, settings.capture.window_s),
             targets: icosidodecahedron(),
             skipped: vec![false; 30],
@@ -387,7 +408,30 @@ impl PlumbApp {
 
     /// Whether samples arrive live.
     pub fn is_live(&self) -> bool {
-        self.sim.is_some()
+        self.sim.is_some() || self.device.is_some()
+    }
+
+    /// The rate of the live samples, Hz: the device's measured rate, else the simulator's.
+    pub fn sample_rate_hz(&self) -> f64 {
+        match &self.device {
+            Some(d) => d.rate_hz().unwrap_or(self.buffer.rate_hz()),
+            None => self.settings.sim_rate_hz,
+        }
+    }
+
+    /// Now on the time line of the samples: a device's (its own clock, or arrival times)
+    /// when one is open, so that holding still 2 s means 2 s of its samples; else the clock.
+    pub fn stream_now(&self) -> f64 {
+        match (&self.device, self.buffer.last_time()) {
+            (Some(_), Some(t)) => t,
+            _ => self.clock.now_s(),
+        }
+    }
+
+    /// The live device is open but sends nothing (unplugged, stream lost, replay ended).
+    pub fn device_down(&self) -> Option<String> {
+        let d = self.device.as_ref()?;
+        (!d.status.connected).then(|| d.status.last_error.clone().unwrap_or_else(|| "no data".into()))
     }
 
     fn start_simulator(&mut self) {
@@ -407,7 +451,7 @@ impl PlumbApp {
 
     /// The newest smoothed reading's up-direction (unit vector in the sensor frame).
     pub fn live_up(&self) -> Option<[f64; 3]> {
-        let n = (0.2 * self.settings.sim_rate_hz).round() as usize;
+        let n = (0.2 * self.sample_rate_hz()).round() as usize;
         self.buffer.smoothed(n.max(1)).map(normalize)
     }
 
@@ -510,6 +554,7 @@ fn new_session(settings: &Settings) -> SessionFile {
         skipped: vec![false; 30],
         result: None,
         verify: Vec::new(),
+        stream: None,
     }
 }
 

@@ -10,6 +10,8 @@ use crossbeam_channel::{Receiver, Sender, bounded};
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum DialogKind {
     OpenRecording,
+    /// A recording to replay as a live stream.
+    OpenReplay,
     SaveSession,
     SaveCompareCsv,
     SaveCompareMarkdown,
@@ -51,8 +53,12 @@ impl Dialogs for NativeDialogs {
         let spawned = std::thread::Builder::new().name("plumb-dialog".into()).spawn(move || {
             let d = rfd::FileDialog::new();
             let path = match kind {
-                DialogKind::OpenRecording => d
-                    .set_title("Open a recording")
+                DialogKind::OpenRecording | DialogKind::OpenReplay => d
+                    .set_title(if kind == DialogKind::OpenRecording {
+                        "Open a recording"
+                    } else {
+                        "Replay a recording"
+                    })
                     .add_filter("recordings", &["csv", "tsv", "txt", "mat", "dat", "log"])
                     .add_filter("all files", &["*"])
                     .pick_file(),

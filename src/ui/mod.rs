@@ -1,12 +1,13 @@
 //! The egui wizard. The only module of Plumb that uses egui.
 //!
 //! `app` holds the state and the logic of a frame; each wizard step is a view in
-//! `steps/`, the 3D sphere is `sphere`, the plots are `plots`, colours are `theme`.
+//! `steps/`, live devices are `device`, the 3D sphere is `sphere`, the plots are `plots`, colours are `theme`.
 //! Dialogs and the clock are abstracted so that tests drive the real app headless on
 //! virtual time ([`app::Clock::Virtual`]) with scripted dialog answers.
 
 pub mod app;
 pub mod compare;
+pub mod device;
 pub mod dialogs;
 pub mod plots;
 pub mod sphere;

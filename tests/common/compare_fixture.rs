@@ -63,6 +63,7 @@ pub fn saved_session(dir: &std::path::Path, id: &str, procedure: &str, bx: f64, 
         skipped: vec![],
         result: Some(result),
         verify: vec![],
+        stream: None,
     };
     s.save(dir).unwrap();
     // A fixed date (from the id), so that screens showing it are reproducible.

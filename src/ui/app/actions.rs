@@ -15,18 +15,30 @@ impl PlumbApp {
                 self.settings.source = kind;
                 match kind {
                     SourceKind::Simulator => {
+                        self.disconnect_device();
                         self.analysis = None;
                         if self.sim.is_none() {
                             self.start_simulator();
                         }
                     }
-                    SourceKind::Recording => self.sim = None,
+                    SourceKind::Recording => {
+                        self.disconnect_device();
+                        self.sim = None;
+                    }
+                    SourceKind::Device => {
+                        self.sim = None;
+                        self.analysis = None;
+                        if self.ports.is_empty() && self.settings.device.kind == crate::ui::device::DeviceKind::Serial {
+                            self.refresh_ports();
+                        }
+                    }
                 }
             }
             Action::OpenRecording => self.dialogs.request(DialogKind::OpenRecording, ""),
             Action::LoadRecording(path) => {
                 self.settings.source = SourceKind::Recording;
                 self.sim = None;
+                self.disconnect_device();
                 let read = ReadOptions {
                     units: match self.settings.units {
                         UnitsChoice::Auto => None,
@@ -56,6 +68,15 @@ impl PlumbApp {
                         "the still check needs a live source: choose the simulator (or a device)",
                     );
                     return;
+                }
+                if let Some(why) = self.device_down() {
+                    return self.notify(Level::Warning, format!("the device sends nothing ({why}): check the cable"));
+                }
+                if self.device.is_some() && self.buffer.is_empty() {
+                    return self.notify(
+                        Level::Warning,
+                        "no samples from the device yet: check the port, the baud rate and the preview",
+                    );
                 }
                 self.step = Step::StillCheck;
                 self.still_check = Some(StillCheck { started_s: self.buffer.last_time().unwrap_or(0.0) });
@@ -234,6 +255,10 @@ impl PlumbApp {
                     sim.set_direction(d);
                 }
             }
+            Action::ConnectDevice => self.connect_device(),
+            Action::DisconnectDevice => self.disconnect_device(),
+            Action::RefreshPorts => self.refresh_ports(),
+            Action::BrowseReplay => self.dialogs.request(DialogKind::OpenReplay, ""),
         }
     }
 
@@ -254,7 +279,9 @@ impl PlumbApp {
         match step {
             Step::Source => (
                 self.is_live() || self.analysis.is_some(),
-                if self.is_live() {
+                if let Some(d) = &self.device {
+                    if d.status.connected { d.spec.to_string() } else { "disconnected".into() }
+                } else if self.is_live() {
                     "simulator".into()
                 } else if self.analysis.is_some() {
                     "recording loaded".into()

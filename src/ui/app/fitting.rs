@@ -80,6 +80,11 @@ impl PlumbApp {
             (SourceKind::Recording, Some(a)) => a.path.display().to_string(),
             (SourceKind::Recording, None) => "recording".into(),
             (SourceKind::Simulator, _) => format!("simulator (seed {})", self.settings.sim_seed),
+            (SourceKind::Device, _) => match &self.session.stream {
+                Some(StreamRecord { source, file: Some(f) }) => format!("{source}, recorded to {}", f.display()),
+                Some(StreamRecord { source, file: None }) => source.clone(),
+                None => "live device".into(),
+            },
         }
     }
 

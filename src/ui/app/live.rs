@@ -27,6 +27,7 @@ impl PlumbApp {
     }
 
     pub(super) fn pump_sources(&mut self) {
+        self.pump_device();
         let now = self.clock.now_s();
         let Some(sim) = self.sim.as_mut() else { return };
         // Never more than 2 s of samples per frame, so a stalled UI cannot spiral.
@@ -145,6 +146,7 @@ impl PlumbApp {
         while let Some((kind, path)) = self.dialogs.poll() {
             match (kind, path) {
                 (_, None) => self.notify(Level::Info, "no file chosen"),
+                (DialogKind::OpenReplay, Some(p)) => self.settings.device.replay_path = p.display().to_string(),
                 (DialogKind::OpenRecording, Some(p)) => self.handle(Action::LoadRecording(p)),
                 (kind @ (DialogKind::SaveExport(_) | DialogKind::SaveReport), Some(p)) => {
                     let text = match (&self.result, kind) {
@@ -194,7 +196,14 @@ impl PlumbApp {
     pub(super) fn update_still_check(&mut self) {
         let Some(check) = &self.still_check else { return };
         let since = check.started_s;
-        if self.clock.now_s() - since < self.settings.still_check_s {
+        if since.is_nan() {
+            // Restarted after the device came back: from its first new sample.
+            if let Some(t) = self.buffer.last_time() {
+                self.still_check = Some(StillCheck { started_s: t });
+            }
+            return;
+        }
+        if self.stream_now() - since < self.settings.still_check_s {
             return;
         }
         // Collected once, at the end: the live buffer holds more than the longest check.
@@ -326,7 +335,7 @@ impl PlumbApp {
         let up = self.live_up().unwrap_or([0.0, 0.0, 1.0]);
         let params = self.fit.as_ref().map(|f| f.params).unwrap_or_default();
         let means: Vec<[f64; 3]> = self.poses.iter().map(|p| p.mean).collect();
-        let n = (self.settings.capture.capture_s * self.settings.sim_rate_hz).max(1.0);
+        let n = (self.settings.capture.capture_s * self.sample_rate_hz()).max(1.0);
         let sigma = self.noise.map(|n| n.rms()).unwrap_or(0.01) / n.sqrt();
         self.next = next_target(
             &self.targets,

@@ -65,9 +65,15 @@ impl PlumbApp {
         self.verify = s.verify.clone();
         self.session = s;
         self.session.status = SessionStatus::Capturing;
-        self.settings.source = SourceKind::Simulator;
-        if self.sim.is_none() {
-            self.start_simulator();
+        if self.session.stream.is_some() {
+            // Carry on with the same device: the user connects it on the Source step.
+            self.settings.source = SourceKind::Device;
+            self.sim = None;
+        } else {
+            self.settings.source = SourceKind::Simulator;
+            if self.sim.is_none() {
+                self.start_simulator();
+            }
         }
         if let Some(n) = self.noise {
             self.buffer.set_threshold(self.settings.capture.still_k * n.variance_norm);

@@ -79,6 +79,20 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
             .desired_width(ui.available_width()),
     );
     ui.add_space(8.0);
+    if let Some(why) = app.device_down() {
+        egui::Frame::new().fill(theme::BAD.gamma_multiply(0.25)).inner_margin(8.0).corner_radius(4.0).show(ui, |ui| {
+            ui.set_width(ui.available_width());
+            let ended = app.device.as_ref().is_some_and(|d| d.status.finished);
+            ui.label(RichText::new(if ended { "Stream ended" } else { "Disconnected" }).size(17.0).strong());
+            ui.label(format!("{why}."));
+            ui.label(if ended {
+                format!("The {n} captured poses are kept: fit them, or connect another source.")
+            } else {
+                format!("Reconnecting by itself; the {n} captured poses are kept.")
+            });
+        });
+        ui.add_space(6.0);
+    }
     let up = app.live_up();
     match (&app.next, up) {
         (Some(next), Some(up)) => {

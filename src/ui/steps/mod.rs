@@ -4,6 +4,7 @@
 
 mod capture;
 mod compare;
+mod device;
 mod fit;
 mod results;
 mod source;

@@ -27,6 +27,9 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 if ui.selectable_label(app.settings.source == SourceKind::Recording, "Recording file").clicked() {
                     actions.push(Action::ChooseSource(SourceKind::Recording));
                 }
+                if ui.selectable_label(app.settings.source == SourceKind::Device, "Live device").clicked() {
+                    actions.push(Action::ChooseSource(SourceKind::Device));
+                }
             });
             ui.add_space(6.0);
             match app.settings.source {
@@ -49,6 +52,19 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                         )
                         .clicked()
                     {
+                        actions.push(Action::StartStillCheck);
+                    }
+                }
+                SourceKind::Device => {
+                    super::device::setup(ui, app, actions);
+                    ui.add_space(8.0);
+                    let ready = app.device.as_ref().is_some_and(|d| d.status.connected) && !app.buffer.is_empty();
+                    let next = ui.add_enabled(
+                        ready,
+                        egui::Button::new(RichText::new("Next: still check  ▶").strong())
+                            .min_size(egui::vec2(200.0, 34.0)),
+                    );
+                    if next.clicked() {
                         actions.push(Action::StartStillCheck);
                     }
                 }
@@ -184,6 +200,13 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     .small()
                     .color(theme::GREY),
             );
+            if app.device.is_some() {
+                ui.add_space(10.0);
+                ui.label(RichText::new("The device").strong());
+                super::device::status(ui, app);
+                ui.add_space(6.0);
+                plots::live(ui, &app.buffer, 10.0, &[], "m/s²", 220.0);
+            }
             if app.settings.source == SourceKind::Simulator && !app.settings.sim_follows {
                 let up = app.live_up();
                 let mut view = app.view;

@@ -15,8 +15,11 @@ pub fn show(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
     );
     ui.add_space(10.0);
     match (&app.still_check, &app.noise) {
+        (Some(c), _) if c.started_s.is_nan() => {
+            ui.label(RichText::new("Waiting for the device to send again…").color(theme::WARN));
+        }
         (Some(c), _) => {
-            let elapsed = (app.clock.now_s() - c.started_s).max(0.0);
+            let elapsed = (app.stream_now() - c.started_s).max(0.0);
             let f = (elapsed / app.settings.still_check_s).clamp(0.0, 1.0) as f32;
             ui.add(
                 egui::ProgressBar::new(f)

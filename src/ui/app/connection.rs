@@ -1,0 +1,109 @@
+//! The live device in the wizard: opening and closing it, its samples each frame, and
+//! what the user is told when it is lost, comes back or ends.
+
+use super::*;
+use crate::ui::device::{Change, Device};
+
+/// The measured rate may differ this much (relative) from the buffer's before it is resized.
+const RATE_SLACK: f64 = 0.15;
+
+impl PlumbApp {
+    /// Open the device set up in the settings; its stream is recorded beside the session.
+    pub(super) fn connect_device(&mut self) {
+        self.disconnect_device();
+        let d = &self.settings.device;
+        let (spec, line) = match (d.spec(), d.line_config()) {
+            (Ok(s), Ok(l)) => (s, l),
+            (Err(e), _) | (_, Err(e)) => return self.notify(Level::Error, e),
+        };
+        let record_to = d.record.then(|| self.stream_path());
+        match Device::open(spec.clone(), line, record_to.clone()) {
+            Ok(dev) => {
+                self.sim = None;
+                self.analysis = None;
+                self.settings.source = SourceKind::Device;
+                self.buffer = self.buffer.emptied();
+                self.session.stream = Some(StreamRecord { source: spec.to_string(), file: record_to });
+                self.device = Some(dev);
+                self.notify(Level::Info, format!("connected to {spec}"));
+            }
+            Err(e) => self.notify(Level::Error, e.to_string()),
+        }
+    }
+
+    /// Close the device (its thread stops and the recording is flushed).
+    pub(super) fn disconnect_device(&mut self) {
+        if let Some(d) = self.device.take() {
+            let recorded = d.record_path.as_ref().map(|p| format!("; its stream is in {}", p.display()));
+            drop(d);
+            self.notify(Level::Info, format!("disconnected{}", recorded.unwrap_or_default()));
+        }
+    }
+
+    /// The file the live stream of this session is recorded to.
+    pub fn stream_path(&self) -> PathBuf {
+        self.settings.sessions_dir().join(format!("{}.stream.csv", self.session.id))
+    }
+
+    /// List the serial ports, with the names the system gives them.
+    pub(super) fn refresh_ports(&mut self) {
+        match serialport::available_ports() {
+            Ok(ports) => {
+                self.ports = ports
+                    .into_iter()
+                    .map(|p| {
+                        let name = match p.port_type {
+                            serialport::SerialPortType::UsbPort(u) => {
+                                let words: Vec<String> = [u.manufacturer, u.product].into_iter().flatten().collect();
+                                if words.is_empty() {
+                                    format!("USB {:04x}:{:04x}", u.vid, u.pid)
+                                } else {
+                                    words.join(" ")
+                                }
+                            }
+                            serialport::SerialPortType::BluetoothPort => "Bluetooth".into(),
+                            serialport::SerialPortType::PciPort => "PCI".into(),
+                            serialport::SerialPortType::Unknown => String::new(),
+                        };
+                        (p.port_name, name)
+                    })
+                    .collect();
+                if self.ports.is_empty() {
+                    self.notify(Level::Info, "no serial ports found: plug the board in, or type the port's path");
+                }
+            }
+            Err(e) => self.notify(Level::Warning, format!("cannot list the serial ports: {e}; type the port's path")),
+        }
+    }
+
+    /// Take the device's samples into the live buffer and react to its connection.
+    pub(super) fn pump_device(&mut self) {
+        let Some(dev) = self.device.as_mut() else { return };
+        let buffer = &mut self.buffer;
+        dev.drain(|t, v| buffer.push(t, v));
+        if let Some(rate) = dev.rate_hz()
+            && (rate / self.buffer.rate_hz() - 1.0).abs() > RATE_SLACK
+        {
+            self.buffer = self.buffer.resized(rate);
+        }
+        let Some(change) = dev.refresh() else { return };
+        let poses = self.poses.len();
+        match change {
+            Change::Lost(why) => {
+                // Nothing captured is touched; the stillness starts afresh when data returns.
+                self.buffer = self.buffer.emptied();
+                if self.still_check.is_some() {
+                    self.still_check = Some(StillCheck { started_s: f64::NAN });
+                }
+                self.notify(
+                    Level::Warning,
+                    format!("disconnected: {why}. Reconnecting by itself; the {poses} captured poses are kept"),
+                );
+            }
+            Change::Back => self.notify(Level::Info, "the device is back: carry on"),
+            Change::Finished => {
+                self.notify(Level::Info, format!("the stream ended; the {poses} captured poses are kept"))
+            }
+        }
+    }
+}

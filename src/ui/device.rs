@@ -1,0 +1,222 @@
+//! A live device in the wizard: a serial port, a UDP or TCP stream, or a recording replayed
+//! as one. The source runs on its own thread (`source::run`); here its samples are put on
+//! one monotonic time line, its sample rate is estimated, and changes of its connection
+//! are turned into events the wizard can tell the user about.
+
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+use crate::source::line::{LineConfig, LiveUnits, parse_remap};
+use crate::source::run::{OpenError, SourceHandle, SourceOptions, Status, open};
+use crate::source::spec::SourceSpec;
+
+/// The kinds of live device.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DeviceKind {
+    Serial,
+    Udp,
+    Tcp,
+    Replay,
+}
+
+impl DeviceKind {
+    pub const ALL: [DeviceKind; 4] = [DeviceKind::Serial, DeviceKind::Udp, DeviceKind::Tcp, DeviceKind::Replay];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            DeviceKind::Serial => "Serial port",
+            DeviceKind::Udp => "UDP",
+            DeviceKind::Tcp => "TCP",
+            DeviceKind::Replay => "Replay a file",
+        }
+    }
+}
+
+/// Units a device sends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DeviceUnits {
+    Mps2,
+    G,
+    Counts,
+}
+
+/// How to reach a device and read its lines (remembered between runs).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct DeviceSettings {
+    pub kind: DeviceKind,
+    pub serial_port: String,
+    pub baud: u32,
+    /// UDP port to listen on.
+    pub udp_port: u16,
+    /// Listen on every interface instead of loopback only (the user's explicit choice).
+    pub udp_all_interfaces: bool,
+    /// TCP server to connect to, `address:port`.
+    pub tcp_addr: String,
+    pub replay_path: String,
+    pub replay_speed: f64,
+    pub units: DeviceUnits,
+    pub counts_per_g: f64,
+    pub counts_zero: f64,
+    /// Columns from the header or the column count; otherwise the ones below.
+    pub auto_columns: bool,
+    pub time_col: Option<usize>,
+    pub acc_cols: [usize; 3],
+    /// Sensor x, y, z from the device's axes, e.g. `y,-x,z`.
+    pub remap: String,
+    /// Record the stream beside the session file.
+    pub record: bool,
+}
+
+impl Default for DeviceSettings {
+    fn default() -> Self {
+        Self {
+            kind: DeviceKind::Serial,
+            serial_port: String::new(),
+            baud: 115_200,
+            udp_port: 5555,
+            udp_all_interfaces: false,
+            tcp_addr: "127.0.0.1:5555".into(),
+            replay_path: String::new(),
+            replay_speed: 1.0,
+            units: DeviceUnits::Mps2,
+            counts_per_g: 16384.0,
+            counts_zero: 0.0,
+            auto_columns: true,
+            time_col: Some(0),
+            acc_cols: [1, 2, 3],
+            remap: "x,y,z".into(),
+            record: true,
+        }
+    }
+}
+
+impl DeviceSettings {
+    /// The source description, e.g. `serial:/dev/ttyUSB0@115200`, or why there is none.
+    pub fn spec(&self) -> Result<SourceSpec, String> {
+        let text = match self.kind {
+            DeviceKind::Serial if self.serial_port.trim().is_empty() => {
+                return Err("choose a serial port (plug the board in and press Refresh)".into());
+            }
+            DeviceKind::Serial => format!("serial:{}@{}", self.serial_port.trim(), self.baud),
+            DeviceKind::Udp => {
+                let ip = if self.udp_all_interfaces { "0.0.0.0" } else { "127.0.0.1" };
+                format!("udp:{ip}:{}", self.udp_port)
+            }
+            DeviceKind::Tcp => format!("tcp:{}", self.tcp_addr.trim()),
+            DeviceKind::Replay if self.replay_path.trim().is_empty() => return Err("choose a file to replay".into()),
+            DeviceKind::Replay => format!("replay:{}@{}", self.replay_path.trim(), self.replay_speed),
+        };
+        text.parse::<SourceSpec>().map_err(|e| e.to_string())
+    }
+
+    /// The line protocol settings, or what is wrong with them.
+    pub fn line_config(&self) -> Result<LineConfig, String> {
+        let units = match self.units {
+            DeviceUnits::Mps2 => LiveUnits::Mps2,
+            DeviceUnits::G => LiveUnits::G,
+            DeviceUnits::Counts if !(self.counts_per_g.is_finite() && self.counts_per_g > 0.0) => {
+                return Err("counts per g must be positive".into());
+            }
+            DeviceUnits::Counts => LiveUnits::Counts { per_g: self.counts_per_g, zero: self.counts_zero },
+        };
+        let remap = parse_remap(&self.remap).map_err(|e| format!("axis remap '{}': {e}", self.remap))?;
+        let (time_col, acc_cols) = if self.auto_columns { (None, None) } else { (self.time_col, Some(self.acc_cols)) };
+        Ok(LineConfig { time_col, acc_cols, units, remap })
+    }
+}
+
+/// A change of the connection worth telling the user about.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Change {
+    Lost(String),
+    Back,
+    Finished,
+}
+
+/// A running device.
+pub struct Device {
+    pub spec: SourceSpec,
+    handle: SourceHandle,
+    pub status: Status,
+    /// Where the stream is being recorded.
+    pub record_path: Option<PathBuf>,
+    offset: f64,
+    last_t: Option<f64>,
+    /// (first time, samples) since the last discontinuity, for the rate estimate.
+    span: Option<(f64, u64)>,
+    rate_hz: Option<f64>,
+    pub samples: u64,
+}
+
+/// A jump in the device's time larger than this (s) starts a new time line.
+const MAX_GAP_S: f64 = 5.0;
+
+impl Device {
+    /// Open the source; `record_to` receives every sample as it arrives.
+    pub fn open(spec: SourceSpec, line: LineConfig, record_to: Option<PathBuf>) -> Result<Self, OpenError> {
+        let handle = open(&spec, SourceOptions { line, record_to: record_to.clone() })?;
+        let status = handle.status();
+        Ok(Self {
+            spec,
+            handle,
+            status,
+            record_path: record_to,
+            offset: 0.0,
+            last_t: None,
+            span: None,
+            rate_hz: None,
+            samples: 0,
+        })
+    }
+
+    /// The sample rate measured from the samples' times, once a second of them has arrived.
+    pub fn rate_hz(&self) -> Option<f64> {
+        self.rate_hz
+    }
+
+    /// Hand every sample that has arrived to `push`, on a time line that never runs
+    /// backwards: a device that restarts its clock, or a gap over [`MAX_GAP_S`], continues
+    /// from the last time.
+    pub fn drain(&mut self, mut push: impl FnMut(f64, [f64; 3])) {
+        while let Ok(batch) = self.handle.samples.try_recv() {
+            for s in batch {
+                let mut t = s.t_s + self.offset;
+                if let Some(last) = self.last_t
+                    && (t <= last || t > last + MAX_GAP_S)
+                {
+                    let dt = self.rate_hz.map(|r| 1.0 / r).unwrap_or(0.01);
+                    self.offset = last + dt - s.t_s;
+                    t = last + dt;
+                    self.span = None;
+                }
+                self.last_t = Some(t);
+                self.samples += 1;
+                let (first, n) = *self.span.get_or_insert((t, 0));
+                self.span = Some((first, n + 1));
+                if t - first >= 1.0 && n >= 10 {
+                    self.rate_hz = Some(n as f64 / (t - first));
+                }
+                push(t, s.acc_mps2);
+            }
+        }
+    }
+
+    /// Read the source's status; say what changed since the last call.
+    pub fn refresh(&mut self) -> Option<Change> {
+        let now = self.handle.status();
+        let change = match (self.status.connected, now.connected) {
+            (true, false) if now.finished => Some(Change::Finished),
+            (true, false) => Some(Change::Lost(now.last_error.clone().unwrap_or_else(|| "no data".into()))),
+            (false, true) => Some(Change::Back),
+            _ => None,
+        };
+        if change.is_some() {
+            // The IMU may have moved while nothing arrived: the time line starts afresh.
+            self.span = None;
+        }
+        self.status = now;
+        change
+    }
+}

@@ -1,0 +1,222 @@
+//! The live device on the Source step: where it is, how its lines read, and how it is doing
+//! (rate, bad and dropped lines, the last error, the last lines as they arrived).
+
+use egui::{Color32, RichText, Ui};
+
+use crate::source::spec::BAUD_RATES;
+use crate::ui::app::{Action, PlumbApp};
+use crate::ui::device::{DeviceKind, DeviceUnits};
+use crate::ui::theme;
+
+/// Where the device is and how to read it.
+pub fn setup(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
+    let open = app.device.is_some();
+    ui.horizontal_wrapped(|ui| {
+        for k in DeviceKind::ALL {
+            ui.add_enabled_ui(!open, |ui| ui.radio_value(&mut app.settings.device.kind, k, k.label()));
+        }
+    });
+    ui.add_space(4.0);
+    let ports = app.ports.clone();
+    let d = &mut app.settings.device;
+    ui.add_enabled_ui(!open, |ui| {
+        egui::Grid::new("device_where").num_columns(2).spacing([10.0, 6.0]).show(ui, |ui| {
+            match d.kind {
+                DeviceKind::Serial => {
+                    let l = ui.label("Port");
+                    ui.horizontal(|ui| {
+                        let shown =
+                            if d.serial_port.is_empty() { "choose…".to_string() } else { d.serial_port.clone() };
+                        egui::ComboBox::from_id_salt("serial_port")
+                            .selected_text(shown)
+                            .width(220.0)
+                            .show_ui(ui, |ui| {
+                                for (path, name) in &ports {
+                                    let text =
+                                        if name.is_empty() { path.clone() } else { format!("{path} — {name}") };
+                                    ui.selectable_value(&mut d.serial_port, path.clone(), text);
+                                }
+                                if ports.is_empty() {
+                                    ui.label(RichText::new("no ports found").color(theme::GREY));
+                                }
+                            })
+                            .response
+                            .labelled_by(l.id);
+                        if ui.button("⟳ Refresh").on_hover_text("List the serial ports again").clicked() {
+                            actions.push(Action::RefreshPorts);
+                        }
+                    });
+                    ui.end_row();
+                    let l = ui.label("Path");
+                    ui.add(
+                        egui::TextEdit::singleline(&mut d.serial_port).hint_text("/dev/ttyUSB0").desired_width(220.0),
+                    )
+                    .labelled_by(l.id);
+                    ui.end_row();
+                    let l = ui.label("Baud rate");
+                    egui::ComboBox::from_id_salt("baud")
+                        .selected_text(d.baud.to_string())
+                        .show_ui(ui, |ui| {
+                            for b in BAUD_RATES {
+                                ui.selectable_value(&mut d.baud, b, b.to_string());
+                            }
+                        })
+                        .response
+                        .labelled_by(l.id);
+                    ui.end_row();
+                }
+                DeviceKind::Udp => {
+                    let l = ui.label("Listen on port");
+                    ui.add(egui::DragValue::new(&mut d.udp_port).range(1..=65535)).labelled_by(l.id);
+                    ui.end_row();
+                    ui.label("");
+                    ui.checkbox(&mut d.udp_all_interfaces, "all network interfaces (else this computer only)");
+                    ui.end_row();
+                }
+                DeviceKind::Tcp => {
+                    let l = ui.label("Server");
+                    ui.add(
+                        egui::TextEdit::singleline(&mut d.tcp_addr).hint_text("192.168.1.20:5555").desired_width(220.0),
+                    )
+                    .labelled_by(l.id);
+                    ui.end_row();
+                }
+                DeviceKind::Replay => {
+                    let l = ui.label("File");
+                    ui.horizontal(|ui| {
+                        ui.add(egui::TextEdit::singleline(&mut d.replay_path).desired_width(220.0)).labelled_by(l.id);
+                        if ui.button("Browse…").clicked() {
+                            actions.push(Action::BrowseReplay);
+                        }
+                    });
+                    ui.end_row();
+                    let l = ui.label("Speed");
+                    ui.add(egui::DragValue::new(&mut d.replay_speed).range(0.1..=1000.0).speed(0.5).suffix(" ×"))
+                        .labelled_by(l.id);
+                    ui.end_row();
+                }
+            }
+            let l = ui.label("Units sent");
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut d.units, DeviceUnits::Mps2, "m/s²").labelled_by(l.id);
+                ui.radio_value(&mut d.units, DeviceUnits::G, "g");
+                ui.radio_value(&mut d.units, DeviceUnits::Counts, "raw counts");
+            });
+            ui.end_row();
+            if d.units == DeviceUnits::Counts {
+                let l = ui.label("Counts per g");
+                ui.horizontal(|ui| {
+                    ui.add(egui::DragValue::new(&mut d.counts_per_g).range(1.0..=1.0e7).speed(1.0)).labelled_by(l.id);
+                    let z = ui.label("zero at");
+                    ui.add(egui::DragValue::new(&mut d.counts_zero).speed(1.0)).labelled_by(z.id);
+                });
+                ui.end_row();
+            }
+            let l = ui.label("Columns");
+            ui.horizontal(|ui| {
+                ui.radio_value(&mut d.auto_columns, true, "from the header or count").labelled_by(l.id);
+                ui.radio_value(&mut d.auto_columns, false, "set:");
+                if !d.auto_columns {
+                    let mut has_time = d.time_col.is_some();
+                    ui.checkbox(&mut has_time, "time");
+                    match (has_time, d.time_col) {
+                        (true, None) => d.time_col = Some(0),
+                        (false, Some(_)) => d.time_col = None,
+                        _ => {}
+                    }
+                    if let Some(t) = d.time_col.as_mut() {
+                        ui.add(egui::DragValue::new(t).range(0..=63));
+                    }
+                    for (name, c) in ["x", "y", "z"].iter().zip(d.acc_cols.iter_mut()) {
+                        let l = ui.label(*name);
+                        ui.add(egui::DragValue::new(c).range(0..=63)).labelled_by(l.id);
+                    }
+                }
+            });
+            ui.end_row();
+            let l = ui.label("Axis remap");
+            ui.horizontal(|ui| {
+                ui.add(egui::TextEdit::singleline(&mut d.remap).desired_width(90.0)).labelled_by(l.id);
+                ui.label(RichText::new("sensor x,y,z from the device's axes, e.g. y,-x,z").small().color(theme::GREY));
+            });
+            ui.end_row();
+            ui.label("");
+            ui.checkbox(&mut d.record, "Record the stream beside the session");
+            ui.end_row();
+        });
+    });
+    if let Err(e) = d.line_config() {
+        ui.colored_label(theme::BAD, e);
+    }
+    ui.add_space(6.0);
+    ui.horizontal(|ui| {
+        if open {
+            if ui.button("Disconnect").clicked() {
+                actions.push(Action::DisconnectDevice);
+            }
+        } else if ui
+            .add(egui::Button::new(RichText::new("Connect").strong()).min_size(egui::vec2(120.0, 30.0)))
+            .clicked()
+        {
+            actions.push(Action::ConnectDevice);
+        }
+        if let Some(dev) = &app.device {
+            ui.label(RichText::new(dev.spec.to_string()).monospace());
+        }
+    });
+}
+
+/// How the open device is doing, in one block.
+pub fn status(ui: &mut Ui, app: &PlumbApp) {
+    let Some(dev) = &app.device else { return };
+    let st = &dev.status;
+    let (dot, colour, words) = match (st.connected, st.finished) {
+        (true, _) => ("●", theme::OK, "connected"),
+        (false, true) => ("■", theme::GREY, "ended"),
+        (false, false) => ("●", theme::BAD, "disconnected — reconnecting"),
+    };
+    egui::Frame::group(ui.style()).show(ui, |ui| {
+        ui.set_width(ui.available_width());
+        ui.horizontal(|ui| {
+            ui.label(RichText::new(dot).color(colour));
+            ui.label(RichText::new(words).strong().color(colour));
+            ui.label(RichText::new(format!("{:.1} Hz", st.rate_hz)).strong());
+            if let Some(r) = dev.rate_hz() {
+                ui.label(RichText::new(format!("(sample times: {r:.1} Hz)")).color(theme::GREY));
+            }
+        });
+        let bad = st.line.bad + st.line.too_long;
+        let warn = |n: u64| if n > 0 { theme::ORANGE } else { Color32::PLACEHOLDER };
+        ui.horizontal_wrapped(|ui| {
+            ui.label(format!("{} lines, {} samples", st.line.lines, dev.samples));
+            ui.label(RichText::new(format!("{bad} bad")).color(warn(bad)));
+            ui.label(RichText::new(format!("{} dropped", st.dropped_samples)).color(warn(st.dropped_samples)));
+            ui.label(format!("{} reconnects", st.reconnects));
+        });
+        if let Some(e) = &st.last_error {
+            ui.label(RichText::new(format!("last error: {e}")).color(if st.connected {
+                theme::ORANGE
+            } else {
+                theme::BAD
+            }));
+        }
+        if let Some(p) = &dev.record_path {
+            ui.label(
+                RichText::new(format!("recording to {} ({} samples)", p.display(), st.recorded))
+                    .small()
+                    .color(theme::GREY),
+            );
+        }
+        ui.add_space(4.0);
+        ui.label(RichText::new("Last lines received").small().color(theme::GREY));
+        egui::Frame::new().fill(ui.visuals().extreme_bg_color).inner_margin(6.0).show(ui, |ui| {
+            ui.set_width(ui.available_width());
+            if st.preview.is_empty() {
+                ui.label(RichText::new("nothing yet").monospace().color(theme::GREY));
+            }
+            for l in &st.preview {
+                ui.label(RichText::new(l).monospace().size(12.0));
+            }
+        });
+    });
+}

@@ -1,0 +1,199 @@
+//! The wizard driven headless from live sources: a real recording replayed as a live
+//! stream through to a fit, and a TCP device that drops the connection mid-capture.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::io::Write;
+use std::net::TcpListener;
+use std::time::{Duration, Instant};
+
+use common::*;
+use egui_kittest::kittest::Queryable;
+use plumb::calib::gravity::STANDARD_GRAVITY_MPS2;
+use plumb::ui::app::{Action, FitState, GravityMode, PlumbApp, SourceKind, Step};
+use plumb::ui::device::{DeviceKind, DeviceUnits};
+
+const COUNTS_PER_G: f64 = 4070.0;
+
+/// Step frames (real time passes between them) until `done` or `timeout`.
+fn run_until(
+    h: &mut egui_kittest::Harness<'static, PlumbApp>,
+    timeout: Duration,
+    mut each: impl FnMut(&mut egui_kittest::Harness<'static, PlumbApp>),
+    done: impl Fn(&PlumbApp) -> bool,
+) -> bool {
+    let end = Instant::now() + timeout;
+    while Instant::now() < end {
+        if done(h.state()) {
+            return true;
+        }
+        h.step();
+        each(h);
+        std::thread::sleep(Duration::from_millis(4));
+    }
+    done(h.state())
+}
+
+#[test]
+fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let xsens = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat");
+    let mut s = settings(dir.path());
+    s.source = SourceKind::Device;
+    s.gravity_mode = GravityMode::Value;
+    s.gravity_mps2 = 9.81744;
+    s.still_check_s = 5.0;
+    s.capture.auto_capture = false;
+    // This recording returns to some orientations (within 2°): every one is kept, as the CLI does.
+    s.capture.min_separation_deg = 0.0;
+    s.device.kind = DeviceKind::Replay;
+    s.device.replay_path = xsens.display().to_string();
+    s.device.replay_speed = 40.0;
+    s.device.units = DeviceUnits::Counts;
+    s.device.counts_per_g = COUNTS_PER_G;
+    s.device.counts_zero = 32768.0;
+    let mut h = harness(app(s, vec![]));
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    assert!(h.state().device.is_some(), "{:?}", h.state().notices);
+    assert!(run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 50));
+    h.get_by_label("Next: still check  ▶").click();
+    h.step();
+    assert_eq!(h.state().step, Step::StillCheck);
+    // The recording starts with 50 s on the table.
+    assert!(run_until(&mut h, Duration::from_secs(10), |_| {}, |a| a.step == Step::Capture), "{:?}", h.state().notices);
+    // A technician presses Space once in each new orientation, when it has been held long enough.
+    let capture_s = h.state().settings.capture.capture_s;
+    run_until(
+        &mut h,
+        Duration::from_secs(40),
+        |h| {
+            let a = h.state();
+            let turned = match (a.poses.last(), a.live_up()) {
+                (Some(p), Some(u)) => plumb::calib::plan::angle_deg(p.direction(), u) > 1.0,
+                _ => true,
+            };
+            if a.buffer.still_for_s() >= capture_s + 0.2 && turned {
+                h.key_press(egui::Key::Space);
+            }
+        },
+        |a| a.device.as_ref().is_some_and(|d| d.status.finished) && a.device_down().is_some(),
+    );
+    h.step();
+    let poses = h.state().poses.len();
+    assert!((30..=40).contains(&poses), "{poses} poses captured; {:?}", h.state().notices);
+    assert!(h.state().notices.iter().any(|n| n.text.contains("the stream ended")), "{:?}", h.state().notices);
+    h.key_press(egui::Key::F);
+    assert!(step_until(&mut h, 3000, |a| a.fit_state == FitState::Done));
+    assert_eq!(h.state().step, Step::Results);
+
+    // The same file through the engine as the CLI reads it, in its raw counts: the 2 s
+    // windows captured by hand agree with the detector's intervals to within 0.1 σ.
+    let rec = plumb::io::text::read_recording(&xsens, &Default::default()).unwrap();
+    let cli = plumb::calib::pipeline::calibrate_recording(&rec, 9.81744, &Default::default(), &|_| {}).unwrap();
+    let k = STANDARD_GRAVITY_MPS2 / COUNTS_PER_G;
+    let (gui, raw) = (h.state().fit.as_ref().unwrap().params.to_array(), cli.fit.params.to_array());
+    for a in 0..3 {
+        let want = k * raw[a];
+        assert!((gui[a] / want - 1.0).abs() < 2e-4, "scale {a}: {} vs {want}", gui[a]);
+        let want = k * (raw[6 + a] - 32768.0);
+        assert!((gui[6 + a] - want).abs() < 5e-4, "bias {a}: {} vs {want} m/s²", gui[6 + a]);
+    }
+    let result = h.state().result.clone().unwrap();
+    assert!(result.fit.rms_after_mg < 0.3, "{} mg", result.fit.rms_after_mg);
+    assert!(result.metadata.source.starts_with("replay:"), "{}", result.metadata.source);
+
+    // The stream was recorded beside the session, and the session says where.
+    let stream = h.state().session.stream.clone().unwrap();
+    let file = stream.file.unwrap();
+    assert!(file.starts_with(dir.path()));
+    h.state_mut().handle(Action::Goto(Step::Source));
+    h.step();
+    h.get_by_label("Disconnect").click();
+    h.step();
+    let copy = plumb::io::text::read_recording(&file, &Default::default()).unwrap();
+    assert_eq!(copy.len(), rec.len());
+    assert!(h.state_mut().wait_for_saves(Duration::from_secs(10)));
+    let saved = std::fs::read_to_string(h.state().session.path_in(dir.path())).unwrap();
+    assert!(saved.contains("\"stream\"") && saved.contains("replay:"), "{saved}");
+}
+
+/// A board on TCP: still, noisy samples at 200 Hz until told to drop the connection.
+fn serve(listener: &TcpListener, lines: usize, seed: &mut u64) {
+    let (mut s, _) = listener.accept().unwrap();
+    let start = Instant::now();
+    for i in 0..lines {
+        let mut n = || {
+            *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((*seed >> 33) as f64 / (1u64 << 31) as f64 - 0.5) * 0.02
+        };
+        let line = format!("{:.4},{:.5},{:.5},{:.5}\n", i as f64 / 200.0, 0.05 + n(), -0.03 + n(), 9.79 + n());
+        if s.write_all(line.as_bytes()).is_err() {
+            return;
+        }
+        // Paced at twenty times real time: 200 Hz of device time in 1/4000 s steps.
+        let due = start + Duration::from_secs_f64(i as f64 / 4000.0);
+        if let Some(w) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(w);
+        }
+    }
+}
+
+#[test]
+fn a_device_that_drops_mid_capture_keeps_the_poses_and_carries_on_when_it_returns() {
+    let dir = tempfile::tempdir().unwrap();
+    let listener = TcpListener::bind("127.0.0.1:0").unwrap();
+    let addr = listener.local_addr().unwrap();
+    let (go_tx, go_rx) = std::sync::mpsc::channel::<()>();
+    let server = std::thread::spawn(move || {
+        let mut seed = 7;
+        // 30 s of device time (still check and a pose), then the cable is pulled.
+        serve(&listener, 6000, &mut seed);
+        go_rx.recv().unwrap();
+        serve(&listener, 2000, &mut seed);
+    });
+    let mut s = settings(dir.path());
+    s.source = SourceKind::Device;
+    s.still_check_s = 3.0;
+    s.capture.auto_capture = false;
+    s.device.kind = DeviceKind::Tcp;
+    s.device.tcp_addr = addr.to_string();
+    let mut h = harness(app(s, vec![]));
+    h.step();
+    h.get_by_label("Connect").click();
+    assert!(run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 50), "{:?}", h.state().notices);
+    h.get_by_label("Next: still check  ▶").click();
+    assert!(run_until(&mut h, Duration::from_secs(10), |_| {}, |a| a.step == Step::Capture), "{:?}", h.state().notices);
+    assert!(run_until(
+        &mut h,
+        Duration::from_secs(10),
+        |h| {
+            if h.state().buffer.still_for_s() > 2.2 {
+                h.key_press(egui::Key::Space);
+            }
+        },
+        |a| a.poses.len() == 1
+    ));
+    // The server closes the connection after its lines: the wizard says so and keeps the pose.
+    assert!(run_until(&mut h, Duration::from_secs(10), |_| {}, |a| a.device_down().is_some()));
+    h.step();
+    assert_eq!(h.state().poses.len(), 1);
+    assert!(h.state().notices.iter().any(|n| n.text.starts_with("disconnected:")), "{:?}", h.state().notices);
+    h.get_by_label("Disconnected");
+    assert_eq!(h.state().step, Step::Capture);
+    // The board comes back: the source reconnects by itself and samples flow again.
+    go_tx.send(()).unwrap();
+    assert!(run_until(&mut h, Duration::from_secs(10), |_| {}, |a| a.device_down().is_none() && !a.buffer.is_empty()));
+    assert!(h.state().notices.iter().any(|n| n.text.contains("the device is back")));
+    assert_eq!(h.state().device.as_ref().unwrap().status.reconnects, 1);
+    assert_eq!(h.state().poses.len(), 1);
+    h.state_mut().handle(Action::Goto(Step::Source));
+    h.step();
+    h.get_by_label("Disconnect").click();
+    h.step();
+    assert!(h.state().device.is_none());
+    server.join().unwrap();
+}
