@@ -4,15 +4,25 @@ fn main() {
     let cli = plumb::cli::parse();
     let code = match cli.command {
         Some(command) => plumb::cli::run(command),
-        None => match plumb::ui::run() {
-            Ok(()) => 0,
+        None => match cli.source.as_deref().map(str::parse::<plumb::source::spec::SourceSpec>).transpose() {
             Err(e) => {
-                eprintln!(
-                    "plumb: error: cannot open the window: {e}. Is a display available? The command line works without one: plumb --help"
-                );
-                1
+                eprintln!("plumb: error: {e}");
+                plumb::cli::EXIT_BAD_INPUT
             }
+            Ok(source) => open_window(source),
         },
     };
     std::process::exit(code);
+}
+
+fn open_window(source: Option<plumb::source::spec::SourceSpec>) -> i32 {
+    match plumb::ui::run(source) {
+        Ok(()) => 0,
+        Err(e) => {
+            eprintln!(
+                "plumb: error: cannot open the window: {e}. Is a display available? The command line works without one: plumb --help"
+            );
+            1
+        }
+    }
 }

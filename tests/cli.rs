@@ -126,3 +126,17 @@ fn unknown_command_is_a_usage_error() {
     let out = plumb().arg("frobnicate").output().expect("run");
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn refit_says_what_is_wrong_with_a_session_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.plumb-session.json");
+    std::fs::write(&bad, "{\n  \"format\": \"plumb.session/1\",\n  \"id\": 7\n}\n").unwrap();
+    let out = plumb().arg("refit").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(&format!("{}:3:", bad.display())) && err.contains("not a Plumb session"), "{err}");
+    let out = plumb().args(["refit", "/nonexistent/s.plumb-session.json"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
+}

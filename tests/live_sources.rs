@@ -257,7 +257,30 @@ fn bad_record_options_are_usage_errors() {
     let out = run(&["record", "sim", "--duration", "1", "--out", "/dev/null", "--remap", "x,x,z"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("each of x, y and z must appear once"));
+    // The wizard's --source is checked before any window opens.
+    let out = run(&["--source", "bluetooth:imu"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown kind 'bluetooth'"));
     let out = run(&["record", "replay:/nonexistent/rec.csv", "--duration", "1", "--out", "/dev/null"]);
     assert_eq!(out.status.code(), Some(4));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot open /nonexistent/rec.csv"));
+}
+
+#[test]
+fn a_udp_stream_that_goes_quiet_counts_as_lost_until_data_returns() {
+    let addr = free_udp();
+    let src = open(&SourceSpec::Udp { bind: addr }, LineConfig::default().into()).unwrap();
+    let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
+    tx.send_to(b"0.00,0,0,9.8\n", addr).unwrap();
+    assert_eq!(collect(&src, 1, Duration::from_secs(2)).len(), 1);
+    assert!(src.status().connected);
+    let quiet = Instant::now() + Duration::from_secs(5);
+    while src.status().connected && Instant::now() < quiet {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let st = src.status();
+    assert!(!st.connected && st.last_error.as_deref() == Some("no data for 2 s"), "{st:?}");
+    tx.send_to(b"0.01,0,0,9.8\n", addr).unwrap();
+    assert_eq!(collect(&src, 1, Duration::from_secs(2)).len(), 1);
+    assert!(src.status().connected);
 }

@@ -8,6 +8,7 @@ mod calibrate;
 mod compare;
 mod export;
 mod record;
+mod refit;
 mod simulate;
 
 use clap::{Parser, Subcommand};
@@ -25,6 +26,10 @@ pub const EXIT_NO_CALIBRATION: i32 = 3;
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// Open the wizard connected to this source: serial:PORT@BAUD, udp:ADDR:PORT,
+    /// tcp:HOST:PORT, sim or replay:FILE[@SPEED] (units and columns as last set in the wizard).
+    #[arg(long, value_name = "SPEC")]
+    pub source: Option<String>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -43,6 +48,8 @@ pub enum Command {
     Report(export::ReportArgs),
     /// Record a live source (serial, UDP, TCP) into a file for `plumb calibrate`.
     Record(record::RecordArgs),
+    /// Fit a session the wizard saved again, headless, with the wizard's exact numbers.
+    Refit(refit::RefitArgs),
 }
 
 /// An error with its exit code, printed once at the edge.
@@ -92,6 +99,7 @@ pub fn run(command: Command) -> i32 {
         Command::Export(a) => export::run(a),
         Command::Report(a) => export::run_report(a),
         Command::Record(a) => record::run(a),
+        Command::Refit(a) => refit::run(a),
     };
     match result {
         Ok(()) => 0,

@@ -171,6 +171,43 @@ pub struct RecordingContext {
 }
 
 impl ResultFile {
+    /// The result of a fit over captured poses (the wizard's, and `plumb refit` of a saved
+    /// session): "before" is the baseline of [`crate::calib::pipeline::baseline_params`].
+    pub fn from_poses(
+        poses: &[&crate::calib::capture::Pose],
+        fit: &FitOutcome,
+        gravity: Gravity,
+        units: Units,
+        metadata: Metadata,
+    ) -> Self {
+        let means: Vec<[f64; 3]> = poses.iter().map(|p| p.mean).collect();
+        let baseline = crate::calib::pipeline::baseline_params(units, &means, gravity.value);
+        let before = crate::calib::fit::norm_errors(&baseline, &means, gravity.value);
+        let intervals: Vec<Interval> = poses
+            .iter()
+            .map(|p| Interval {
+                start_index: 0,
+                end_index: 0,
+                t_start: p.t_start,
+                t_end: p.t_end,
+                samples: p.raw.len().max(1),
+                mean: p.mean,
+                std: p.std,
+            })
+            .collect();
+        ResultFile::new(ResultInputs {
+            fit,
+            intervals: &intervals,
+            before_mps2: &before,
+            gravity,
+            units,
+            residual: Residual::Squared,
+            detector: None,
+            notices: Vec::new(),
+            metadata,
+        })
+    }
+
     /// Build the file content.
     pub fn new(i: ResultInputs) -> Self {
         let rms_before = crate::calib::fit::rms(i.before_mps2);

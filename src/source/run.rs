@@ -96,6 +96,8 @@ enum Conn {
 }
 
 const POLL: Duration = Duration::from_millis(100);
+/// A connection that delivers nothing this long counts as lost until data returns.
+pub const SILENT: Duration = Duration::from_secs(2);
 
 /// Samples held for a consumer that is behind (≈ 65 s at 1 kHz, 2 MB).
 pub const MAX_PENDING: usize = 65_536;
@@ -346,12 +348,15 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
     let mut batch: Vec<LiveSample> = Vec::new();
     let mut backoff = Duration::from_millis(200);
     let mut next_attempt = Instant::now();
+    let mut last_data = Instant::now();
+    let mut silent = false;
     while !stop.load(Ordering::SeqCst) {
         let Some(c) = conn.as_mut() else {
             if Instant::now() >= next_attempt {
                 match connect(&spec) {
                     Ok(c) => {
                         conn = Some(c);
+                        last_data = Instant::now();
                         backoff = Duration::from_millis(200);
                         out.update(|s| {
                             s.connected = true;
@@ -372,6 +377,11 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
         };
         match read(c, &mut buf) {
             Ok(Some(n)) => {
+                last_data = Instant::now();
+                if silent {
+                    silent = false;
+                    out.update(|s| s.connected = true);
+                }
                 parser.feed(&buf[..n], &mut batch);
                 if !batch.is_empty() {
                     let now = start.elapsed().as_secs_f64();
@@ -382,8 +392,20 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
                     );
                 }
             }
-            Ok(None) => {}
+            Ok(None) => {
+                // A stream can go quiet without closing (UDP, a board that hangs): that is
+                // a lost stream too, until data returns.
+                if !silent && last_data.elapsed() >= SILENT {
+                    silent = true;
+                    out.update(|s| {
+                        s.connected = false;
+                        s.last_error = Some(format!("no data for {} s", SILENT.as_secs()));
+                    });
+                }
+            }
             Err(e) => {
+                silent = false;
+                last_data = Instant::now();
                 conn = None;
                 next_attempt = Instant::now() + backoff;
                 out.update(|s| {

@@ -13,13 +13,13 @@ use crate::calib::capture::{
     CaptureSettings, LiveBuffer, NextTarget, NoiseFloor, Pose, Refusal, TargetState, check_separation, next_target,
     target_states,
 };
-use crate::calib::fit::{FitError, FitOutcome, Residual, norm_errors};
+use crate::calib::fit::{FitError, FitOutcome, Residual};
 use crate::calib::gravity::Gravity;
 use crate::calib::model::{Params, norm3};
 use crate::calib::plan::{angle_deg, icosidodecahedron, normalize};
 use crate::calib::recording::Units;
 use crate::calib::simulate::{SimConfig, Simulator, random_truth};
-use crate::io::result_file::{Metadata, RecordingContext, ResultFile, ResultInputs, mg};
+use crate::io::result_file::{Metadata, RecordingContext, ResultFile, mg};
 use crate::io::session::{
     SESSION_FORMAT, SessionFile, SessionStatus, StreamRecord, VerifyPose, new_session_id, unfinished_session,
 };
@@ -536,6 +536,15 @@ impl PlumbApp {
     /// Frames drawn so far.
     pub fn frames(&self) -> u64 {
         self.frame_count
+    }
+}
+
+/// "the 3 captured poses are kept", in words that fit the count.
+pub fn poses_kept(n: usize) -> String {
+    match n {
+        0 => "nothing was captured yet".into(),
+        1 => "the captured pose is kept".into(),
+        n => format!("the {n} captured poses are kept"),
     }
 }
 

@@ -111,6 +111,34 @@ impl DeviceSettings {
         text.parse::<SourceSpec>().map_err(|e| e.to_string())
     }
 
+    /// Point these settings at a source description (units and columns stay as they are);
+    /// `false` for `sim`, which is not a device.
+    pub fn set_spec(&mut self, spec: &SourceSpec) -> bool {
+        match spec {
+            SourceSpec::Serial { path, baud } => {
+                self.kind = DeviceKind::Serial;
+                self.serial_port = path.clone();
+                self.baud = *baud;
+            }
+            SourceSpec::Udp { bind } => {
+                self.kind = DeviceKind::Udp;
+                self.udp_port = bind.port();
+                self.udp_all_interfaces = !bind.ip().is_loopback();
+            }
+            SourceSpec::Tcp { connect } => {
+                self.kind = DeviceKind::Tcp;
+                self.tcp_addr = connect.to_string();
+            }
+            SourceSpec::Replay { path, speed } => {
+                self.kind = DeviceKind::Replay;
+                self.replay_path = path.display().to_string();
+                self.replay_speed = *speed;
+            }
+            SourceSpec::Sim => return false,
+        }
+        true
+    }
+
     /// The line protocol settings, or what is wrong with them.
     pub fn line_config(&self) -> Result<LineConfig, String> {
         let units = match self.units {

@@ -16,8 +16,8 @@ pub mod theme;
 
 pub use app::{Clock, PlumbApp, Settings, Step};
 
-/// Open the wizard window.
-pub fn run() -> eframe::Result {
+/// Open the wizard window, connected to `source` when one is given.
+pub fn run(source: Option<crate::source::spec::SourceSpec>) -> eframe::Result {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("Plumb")
@@ -32,12 +32,15 @@ pub fn run() -> eframe::Result {
             theme::apply(&cc.egui_ctx);
             let settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, eframe::APP_KEY)).unwrap_or_default();
             let ctx = cc.egui_ctx.clone();
-            let app = PlumbApp::new(
+            let mut app = PlumbApp::new(
                 settings,
                 Clock::real(),
                 Box::new(dialogs::NativeDialogs::default()),
                 Some(std::sync::Arc::new(move || ctx.request_repaint())),
             );
+            if let Some(spec) = &source {
+                app.open_source(spec);
+            }
             Ok(Box::new(app))
         }),
     )

@@ -140,10 +140,11 @@ impl PlumbApp {
                     );
                 }
                 let g = self.gravity().value;
-                let initial_guess = self.fit.as_ref().map(|f| f.params);
+                // Always from the data-derived guess, so `plumb refit` of the saved session
+                // reproduces this fit to the last digit.
                 let Some(w) = self.worker() else { return };
                 let job = w.job_id();
-                if w.send(Command::Fit { job, means, g, residual: Residual::Squared, initial_guess }) {
+                if w.send(Command::Fit { job, means, g, residual: Residual::Squared, initial_guess: None }) {
                     self.fit_state = FitState::Running { job, iteration: 0, cost: 0.0 };
                     if self.step != Step::Results {
                         self.step = Step::Fit;

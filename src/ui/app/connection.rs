@@ -31,6 +31,15 @@ impl PlumbApp {
         }
     }
 
+    /// Start on a source given on the command line (`plumb --source SPEC`).
+    pub fn open_source(&mut self, spec: &crate::source::spec::SourceSpec) {
+        if self.settings.device.set_spec(spec) {
+            self.connect_device();
+        } else {
+            self.handle(Action::ChooseSource(SourceKind::Simulator));
+        }
+    }
+
     /// Close the device (its thread stops and the recording is flushed).
     pub(super) fn disconnect_device(&mut self) {
         if let Some(d) = self.device.take() {
@@ -87,7 +96,7 @@ impl PlumbApp {
             self.buffer = self.buffer.resized(rate);
         }
         let Some(change) = dev.refresh() else { return };
-        let poses = self.poses.len();
+        let kept = poses_kept(self.poses.len());
         match change {
             Change::Lost(why) => {
                 // Nothing captured is touched; the stillness starts afresh when data returns.
@@ -95,15 +104,10 @@ impl PlumbApp {
                 if self.still_check.is_some() {
                     self.still_check = Some(StillCheck { started_s: f64::NAN });
                 }
-                self.notify(
-                    Level::Warning,
-                    format!("disconnected: {why}. Reconnecting by itself; the {poses} captured poses are kept"),
-                );
+                self.notify(Level::Warning, format!("disconnected: {why}. Reconnecting by itself; {kept}"));
             }
             Change::Back => self.notify(Level::Info, "the device is back: carry on"),
-            Change::Finished => {
-                self.notify(Level::Info, format!("the stream ended; the {poses} captured poses are kept"))
-            }
+            Change::Finished => self.notify(Level::Info, format!("the stream ended; {kept}")),
         }
     }
 }

@@ -7,24 +7,6 @@ impl PlumbApp {
             Ok(out) => {
                 let g = self.gravity();
                 let poses: Vec<&Pose> = self.fit_poses();
-                let means: Vec<[f64; 3]> = poses.iter().map(|p| p.mean).collect();
-                let before = norm_errors(
-                    &crate::calib::pipeline::baseline_params(self.units(), &means, g.value),
-                    &means,
-                    g.value,
-                );
-                let intervals: Vec<crate::calib::detect::Interval> = poses
-                    .iter()
-                    .map(|p| crate::calib::detect::Interval {
-                        start_index: 0,
-                        end_index: 0,
-                        t_start: p.t_start,
-                        t_end: p.t_end,
-                        samples: p.raw.len().max(1),
-                        mean: p.mean,
-                        std: p.std,
-                    })
-                    .collect();
                 let metadata = Metadata { source: self.source_label(), ..self.settings.metadata.clone() }.stamped();
                 let result = match (&self.analysis, self.settings.source) {
                     (Some(a), SourceKind::Recording)
@@ -41,18 +23,9 @@ impl PlumbApp {
                         };
                         ResultFile::from_recording(&a.calibration, ctx)
                     }
-                    _ => ResultFile::new(ResultInputs {
-                        fit: &out,
-                        intervals: &intervals,
-                        before_mps2: &before,
-                        gravity: g,
-                        units: self.units(),
-                        residual: Residual::Squared,
-                        detector: None,
-                        notices: Vec::new(),
-                        metadata,
-                    }),
+                    _ => ResultFile::from_poses(&poses, &out, g, self.units(), metadata),
                 };
+                let before = result.poses.iter().map(|p| p.residual_before).collect();
                 self.fit_before_mps2 = before;
                 self.result = Some(result);
                 self.fit = Some(*out);

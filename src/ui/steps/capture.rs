@@ -86,9 +86,9 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
             ui.label(RichText::new(if ended { "Stream ended" } else { "Disconnected" }).size(17.0).strong());
             ui.label(format!("{why}."));
             ui.label(if ended {
-                format!("The {n} captured poses are kept: fit them, or connect another source.")
+                format!("{}: fit them, or connect another source.", crate::ui::app::poses_kept(n))
             } else {
-                format!("Reconnecting by itself; the {n} captured poses are kept.")
+                format!("Reconnecting by itself; {}.", crate::ui::app::poses_kept(n))
             });
         });
         ui.add_space(6.0);
@@ -205,7 +205,9 @@ fn stillness_meter(ui: &mut Ui, app: &PlumbApp) {
     let ratio = if var.is_finite() && thr.is_finite() && thr > 0.0 { var / thr } else { f64::INFINITY };
     ui.horizontal(|ui| {
         ui.label("Stillness");
-        let (state, c) = if ratio < 1.0 {
+        let (state, c) = if app.buffer.is_empty() {
+            ("no data".to_string(), theme::GREY)
+        } else if ratio < 1.0 {
             (format!("still {:.1} s", still_s), theme::OK)
         } else {
             ("moving".to_string(), theme::WARN)
@@ -218,7 +220,9 @@ fn stillness_meter(ui: &mut Ui, app: &PlumbApp) {
     let p = ui.painter_at(rect);
     p.rect_filled(rect, 3.0, theme::PANEL_DARK);
     // Log scale: threshold at 60 %; 100× below it at 0 %, 10× above at 100 %.
-    let frac = if ratio.is_finite() {
+    let frac = if app.buffer.is_empty() {
+        0.0
+    } else if ratio.is_finite() {
         ((ratio.max(1e-9).log10() + 2.0) / (10f64.log10() + 2.0)).clamp(0.0, 1.0) as f32
     } else {
         1.0

@@ -188,7 +188,7 @@ pub fn status(ui: &mut Ui, app: &PlumbApp) {
         let bad = st.line.bad + st.line.too_long;
         let warn = |n: u64| if n > 0 { theme::ORANGE } else { Color32::PLACEHOLDER };
         ui.horizontal_wrapped(|ui| {
-            ui.label(format!("{} lines, {} samples", st.line.lines, dev.samples));
+            ui.label(format!("{} lines, {} samples", st.line.lines, st.line.samples));
             ui.label(RichText::new(format!("{bad} bad")).color(warn(bad)));
             ui.label(RichText::new(format!("{} dropped", st.dropped_samples)).color(warn(st.dropped_samples)));
             ui.label(format!("{} reconnects", st.reconnects));

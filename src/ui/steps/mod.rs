@@ -63,7 +63,11 @@ fn header(ui: &mut Ui, app: &PlumbApp) {
                 a.path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
                 a.recording.rate_hz
             ),
-            _ => "source: none".into(),
+            _ => match &app.device {
+                Some(d) if d.status.connected => format!("source: {} · {:.0} Hz", d.spec, d.status.rate_hz),
+                Some(d) => format!("source: {} · disconnected", d.spec),
+                None => "source: none".into(),
+            },
         };
         ui.label(src);
         ui.separator();

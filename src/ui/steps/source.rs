@@ -173,6 +173,11 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 }
             }
             ui.label(RichText::new(app.gravity().describe()).color(theme::GREY));
+            if app.device.is_some() {
+                ui.add_space(10.0);
+                ui.label(RichText::new("Last 10 s from the device").strong());
+                plots::live(ui, &app.buffer, 10.0, &[], "m/s²", 230.0);
+            }
 
             let ui = &mut cols[1];
             ui.label(RichText::new("Device and session").strong());
@@ -204,8 +209,6 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 ui.add_space(10.0);
                 ui.label(RichText::new("The device").strong());
                 super::device::status(ui, app);
-                ui.add_space(6.0);
-                plots::live(ui, &app.buffer, 10.0, &[], "m/s²", 220.0);
             }
             if app.settings.source == SourceKind::Simulator && !app.settings.sim_follows {
                 let up = app.live_up();

@@ -1,0 +1,54 @@
+//! `plumb refit SESSION`: the fit of a saved wizard session again, headless, from its
+//! poses (those the user excluded stay out): the same library call as the wizard, so the
+//! same numbers to the last digit.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use super::Failure;
+use crate::calib::fit::{FitOptions, fit};
+use crate::io::result_file::ResultFile;
+use crate::io::session::SessionFile;
+
+#[derive(Debug, Args)]
+pub struct RefitArgs {
+    /// A session file the wizard saved (`*.plumb-session.json`).
+    pub session: PathBuf,
+    /// Write the result file here.
+    #[arg(long, short, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+    /// Print the result file to stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: RefitArgs) -> Result<(), Failure> {
+    let s = SessionFile::load(&a.session).map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))?;
+    let poses: Vec<_> = s.poses.iter().filter(|p| !p.excluded).collect();
+    let means: Vec<[f64; 3]> = poses.iter().map(|p| p.mean).collect();
+    let out = fit(&means, s.gravity.value, &FitOptions::default())
+        .map_err(|e| Failure::no_calibration(anyhow::anyhow!("{}: {e}", a.session.display())))?;
+    let source = match &s.stream {
+        Some(st) => st.source.clone(),
+        None => format!("session {}", s.id),
+    };
+    let metadata = crate::io::result_file::Metadata { source, ..s.metadata.clone() }.stamped();
+    let file = ResultFile::from_poses(&poses, &out, s.gravity, s.units, metadata);
+    if let Some(path) = &a.out {
+        file.write(path).map_err(|e| {
+            Failure::bad_input(anyhow::anyhow!("{}: cannot write the result file: {e}", path.display()))
+        })?;
+    }
+    if a.json {
+        super::out(&format!("{}\n", file.to_json()));
+    } else {
+        let samples = poses.iter().map(|p| p.raw.len()).sum();
+        let span = poses.iter().map(|p| p.t_end - p.t_start).sum();
+        super::out(&super::calibrate::table(&file, samples, span));
+        if let Some(path) = &a.out {
+            super::out(&format!("\nResult written to {}\n", path.display()));
+        }
+    }
+    Ok(())
+}
