@@ -429,8 +429,8 @@ trait Paced {
     fn parser(&self) -> &LineParser;
 }
 
-/// Play paced samples `speed` times faster than their own times, then mark the source
-/// finished and keep handing over until the consumer has everything or stops.
+/// Play paced samples `speed` times faster than their own times; once the consumer has
+/// been handed everything, mark the source finished.
 fn play(mut src: impl Paced, speed: f64, mut out: Outlet, stop: Arc<AtomicBool>) {
     let start = Instant::now();
     let mut t0 = None;
@@ -458,18 +458,20 @@ fn play(mut src: impl Paced, speed: f64, mut out: Outlet, stop: Arc<AtomicBool>)
         }
         out.figures(src.parser(), false);
     }
-    out.update(|s| {
-        s.connected = false;
-        s.finished = true;
-        s.last_error = Some("end of the stream".into());
-    });
-    out.finish(src.parser());
+    // Everything is handed over before the end is announced, so a consumer that sees
+    // `finished` finds every sample already in the channel.
     while !out.pending.is_empty() && !stop.load(Ordering::SeqCst) {
         if !out.hand_over() {
             return;
         }
         std::thread::sleep(Duration::from_millis(5));
     }
+    out.update(|s| {
+        s.connected = false;
+        s.finished = true;
+        s.last_error = Some("end of the stream".into());
+    });
+    out.finish(src.parser());
 }
 
 /// A recording read line by line through the live line protocol (so units, columns and

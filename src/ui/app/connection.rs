@@ -96,6 +96,11 @@ impl PlumbApp {
             self.buffer = self.buffer.resized(rate);
         }
         let Some(change) = dev.refresh() else { return };
+        if change == Change::Finished {
+            // The source hands everything over before it says it has ended.
+            let buffer = &mut self.buffer;
+            dev.drain(|t, v| buffer.push(t, v));
+        }
         let kept = poses_kept(self.poses.len());
         match change {
             Change::Lost(why) => {
