@@ -7,6 +7,7 @@ cd "$(dirname "$0")/.."
 cargo build --release --quiet
 cargo bench --bench engine
 cargo bench --bench ui_frame
+cargo bench --bench live_device
 bin=target/release/plumb
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT

@@ -46,7 +46,7 @@ pub enum Command {
     Export(export::ExportArgs),
     /// Write a printable HTML report of a result.
     Report(export::ReportArgs),
-    /// Record a live source (serial, UDP, TCP) into a file for `plumb calibrate`.
+    /// Record a live source (serial, UDP, TCP, sim, replay) into a file for `plumb calibrate`.
     Record(record::RecordArgs),
     /// Fit a session the wizard saved again, headless, with the wizard's exact numbers.
     Refit(refit::RefitArgs),
