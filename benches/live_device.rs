@@ -6,9 +6,12 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
 use std::io::Write;
 use std::time::{Duration, Instant};
 
+use common::rss_kib;
 use plumb::calib::simulate::{Script, SimConfig, random_truth, simulate_session};
 use plumb::ui::Clock;
 use plumb::ui::app::{Action, PlumbApp, Settings, SourceKind};
@@ -76,17 +79,6 @@ fn main() {
     );
     drop(app);
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-fn rss_kib() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmRSS:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
-        })
-        .unwrap_or(0)
 }
 
 /// User + system CPU time of this process, s.

@@ -3,6 +3,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
+use common::rss_kib;
 use criterion::{Criterion, criterion_group, criterion_main};
 use egui_kittest::Harness;
 use plumb::ui::app::{PlumbApp, Settings, Step};
@@ -57,17 +60,6 @@ fn bench(c: &mut Criterion) {
         h.state().buffer.len(),
         h.state().buffer.capacity()
     );
-}
-
-fn rss_kib() -> u64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmRSS:"))
-                .and_then(|l| l.split_whitespace().nth(1).and_then(|v| v.parse().ok()))
-        })
-        .unwrap_or(0)
 }
 
 criterion_group! {
