@@ -25,14 +25,16 @@ fn collect(src: &SourceHandle, n: usize, timeout: Duration) -> Vec<TimedSample> 
     out
 }
 
-fn free_udp() -> std::net::SocketAddr {
-    UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap()
+/// A UDP source on a port the system picks (no race with other tests), and its address.
+fn udp_source() -> (SourceHandle, std::net::SocketAddr) {
+    let src = open(&SourceSpec::Udp { bind: "127.0.0.1:0".parse().unwrap() }, LineConfig::default().into()).unwrap();
+    let addr = src.status().listening.unwrap();
+    (src, addr)
 }
 
 #[test]
 fn udp_clean_lines_and_garbage() {
-    let addr = free_udp();
-    let src = open(&SourceSpec::Udp { bind: addr }, LineConfig::default().into()).unwrap();
+    let (src, addr) = udp_source();
     let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
     for i in 0..200 {
         let line = match i % 20 {
@@ -268,8 +270,7 @@ fn bad_record_options_are_usage_errors() {
 
 #[test]
 fn a_udp_stream_that_goes_quiet_counts_as_lost_until_data_returns() {
-    let addr = free_udp();
-    let src = open(&SourceSpec::Udp { bind: addr }, LineConfig::default().into()).unwrap();
+    let (src, addr) = udp_source();
     let tx = UdpSocket::bind("127.0.0.1:0").unwrap();
     tx.send_to(b"0.00,0,0,9.8\n", addr).unwrap();
     assert_eq!(collect(&src, 1, Duration::from_secs(2)).len(), 1);

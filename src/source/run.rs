@@ -41,6 +41,8 @@ pub struct Status {
     pub recorded: u64,
     /// A replay or simulated session reached its end (no reconnection follows).
     pub finished: bool,
+    /// The address a UDP source listens on (its port when it was asked for port 0).
+    pub listening: Option<std::net::SocketAddr>,
 }
 
 /// How to run a source.
@@ -316,7 +318,11 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
         None => None,
     };
     let (tx, rx) = bounded::<Vec<TimedSample>>(64);
-    let status = Arc::new(Mutex::new(Status { connected: true, ..Default::default() }));
+    let listening = match &input {
+        Input::Bytes(Conn::Udp(sock)) => sock.local_addr().ok(),
+        _ => None,
+    };
+    let status = Arc::new(Mutex::new(Status { connected: true, listening, ..Default::default() }));
     let stop = Arc::new(AtomicBool::new(false));
     let outlet = Outlet { tx, status: status.clone(), pending: Vec::new(), recorder, window: (Instant::now(), 0) };
     let (sp, spec2, line) = (stop.clone(), spec.clone(), options.line);

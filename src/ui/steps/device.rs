@@ -185,6 +185,9 @@ pub fn status(ui: &mut Ui, app: &PlumbApp) {
                 ui.label(RichText::new(format!("(sample times: {r:.1} Hz)")).color(theme::GREY));
             }
         });
+        if let Some(a) = st.listening {
+            ui.label(RichText::new(format!("listening on UDP {a}")).small().color(theme::GREY));
+        }
         let bad = st.line.bad + st.line.too_long;
         let warn = |n: u64| if n > 0 { theme::ORANGE } else { Color32::PLACEHOLDER };
         ui.horizontal_wrapped(|ui| {
