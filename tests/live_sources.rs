@@ -111,14 +111,7 @@ fn record_binary_through_socat() {
     }
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("ttyA"), dir.path().join("ttyB"));
-    let mut socat = Command::new("socat")
-        .args([format!("pty,raw,echo=0,link={}", a.display()), format!("pty,raw,echo=0,link={}", b.display())])
-        .spawn()
-        .unwrap();
-    let end = Instant::now() + Duration::from_secs(5);
-    while !(a.exists() && b.exists()) && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(20));
-    }
+    let mut socat = socat_pair(&a, &b);
     let out = dir.path().join("rec.csv");
     let rec = Command::new(env!("CARGO_BIN_EXE_plumb"))
         .args(["record", &format!("serial:{}@115200", b.display()), "--duration", "1.5", "--out"])
@@ -284,4 +277,64 @@ fn a_udp_stream_that_goes_quiet_counts_as_lost_until_data_returns() {
     tx.send_to(b"0.01,0,0,9.8\n", addr).unwrap();
     assert_eq!(collect(&src, 1, Duration::from_secs(2)).len(), 1);
     assert!(src.status().connected);
+}
+
+/// A socat pty pair linked at `a` and `b` (the board's end and the port plumb opens).
+fn socat_pair(a: &std::path::Path, b: &std::path::Path) -> std::process::Child {
+    let child = Command::new("socat")
+        .args([format!("pty,raw,echo=0,link={}", a.display()), format!("pty,raw,echo=0,link={}", b.display())])
+        .spawn()
+        .unwrap();
+    let end = Instant::now() + Duration::from_secs(5);
+    while !(a.exists() && b.exists()) && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child
+}
+
+#[test]
+fn a_serial_board_unplugged_mid_stream_is_reopened_when_it_comes_back() {
+    if Command::new("socat").arg("-V").output().is_err() {
+        assert!(std::env::var_os("CI").is_none(), "CI must have socat for this test");
+        eprintln!("socat not installed: skipped");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("board"), dir.path().join("ttyPLUMB"));
+    let mut socat = socat_pair(&a, &b);
+    let src = open(&SourceSpec::Serial { path: b.display().to_string(), baud: 115_200 }, LineConfig::default().into())
+        .unwrap();
+    let write = |n: usize, z: f64| {
+        let mut w = std::fs::OpenOptions::new().write(true).open(&a).unwrap();
+        for _ in 0..n {
+            writeln!(w, "0.1,0.2,{z}").unwrap();
+        }
+        w.flush().unwrap();
+    };
+    write(20, 9.8);
+    assert_eq!(collect(&src, 20, Duration::from_secs(5)).len(), 20);
+    // Unplugged: the port disappears.
+    socat.kill().unwrap();
+    socat.wait().unwrap();
+    let end = Instant::now() + Duration::from_secs(5);
+    while src.status().connected && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let st = src.status();
+    assert!(!st.connected && st.last_error.is_some(), "{st:?}");
+    // Plugged in again: the same path comes back and the source reopens it by itself.
+    let _ = std::fs::remove_file(&a);
+    let _ = std::fs::remove_file(&b);
+    let mut socat = socat_pair(&a, &b);
+    let end = Instant::now() + Duration::from_secs(10);
+    while src.status().reconnects == 0 && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(src.status().reconnects, 1, "{:?}", src.status());
+    write(20, 9.7);
+    let back = collect(&src, 20, Duration::from_secs(5));
+    let _ = socat.kill();
+    let _ = socat.wait();
+    assert_eq!(back.len(), 20);
+    assert_eq!(back[0].acc_mps2[2], 9.7);
 }
