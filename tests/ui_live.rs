@@ -108,7 +108,8 @@ fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
 
     // The stream was recorded beside the session, and the session says where.
     let stream = h.state().session.stream.clone().unwrap();
-    let file = stream.file.unwrap();
+    assert_eq!(stream.files.len(), 1);
+    let file = stream.files[0].clone();
     assert!(file.starts_with(dir.path()));
     h.state_mut().handle(Action::Goto(Step::Source));
     h.step();
@@ -116,6 +117,17 @@ fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
     h.step();
     let copy = plumb::io::text::read_recording(&file, &Default::default()).unwrap();
     assert_eq!(copy.len(), rec.len());
+    // Connecting again records to a new file; the first is not touched.
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    let files = h.state().session.stream.clone().unwrap().files;
+    assert_eq!(files.len(), 2);
+    assert!(files[1].to_string_lossy().ends_with(".stream-2.csv"), "{files:?}");
+    h.step();
+    h.get_by_label("Disconnect").click();
+    h.step();
+    assert_eq!(plumb::io::text::read_recording(&file, &Default::default()).unwrap().len(), rec.len());
     assert!(h.state_mut().wait_for_saves(Duration::from_secs(10)));
     let saved = std::fs::read_to_string(h.state().session.path_in(dir.path())).unwrap();
     assert!(saved.contains("\"stream\"") && saved.contains("replay:"), "{saved}");

@@ -63,10 +63,12 @@ pub struct SessionFile {
 /// Where a session's samples came from and where they were recorded.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct StreamRecord {
-    /// The source description, e.g. `serial:/dev/ttyUSB0@115200`.
+    /// The source description, e.g. `serial:/dev/ttyUSB0@115200` (the last one connected).
     pub source: String,
-    /// The CSV recording (t, ax, ay, az in m/s²) that `plumb calibrate` re-fits offline.
-    pub file: Option<std::path::PathBuf>,
+    /// Every CSV recording (t, ax, ay, az in m/s²) of this session's streams, one per
+    /// connection, oldest first; `plumb calibrate` re-fits any of them offline.
+    #[serde(default)]
+    pub files: Vec<std::path::PathBuf>,
 }
 
 impl SessionFile {

@@ -23,7 +23,10 @@ impl PlumbApp {
                 self.analysis = None;
                 self.settings.source = SourceKind::Device;
                 self.buffer = self.buffer.emptied();
-                self.session.stream = Some(StreamRecord { source: spec.to_string(), file: record_to });
+                // Earlier connections of this session keep their files (resume, reconnect by hand).
+                let mut files = self.session.stream.take().map(|s| s.files).unwrap_or_default();
+                files.extend(record_to);
+                self.session.stream = Some(StreamRecord { source: spec.to_string(), files });
                 self.device = Some(dev);
                 self.notify(Level::Info, format!("connected to {spec}"));
             }
@@ -49,9 +52,15 @@ impl PlumbApp {
         }
     }
 
-    /// The file the live stream of this session is recorded to.
+    /// A new file for this session's live stream beside the session file: `ID.stream.csv`,
+    /// then `ID.stream-2.csv`, … so that no earlier recording is overwritten.
     pub fn stream_path(&self) -> PathBuf {
-        self.settings.sessions_dir().join(format!("{}.stream.csv", self.session.id))
+        let dir = self.settings.sessions_dir();
+        let id = &self.session.id;
+        std::iter::once(dir.join(format!("{id}.stream.csv")))
+            .chain((2..).map(|n| dir.join(format!("{id}.stream-{n}.csv"))))
+            .find(|p| !p.exists())
+            .unwrap_or_else(|| dir.join(format!("{id}.stream.csv")))
     }
 
     /// List the serial ports, with the names the system gives them.

@@ -54,8 +54,10 @@ impl PlumbApp {
             (SourceKind::Recording, None) => "recording".into(),
             (SourceKind::Simulator, _) => format!("simulator (seed {})", self.settings.sim_seed),
             (SourceKind::Device, _) => match &self.session.stream {
-                Some(StreamRecord { source, file: Some(f) }) => format!("{source}, recorded to {}", f.display()),
-                Some(StreamRecord { source, file: None }) => source.clone(),
+                Some(StreamRecord { source, files }) => match files.last() {
+                    Some(f) => format!("{source}, recorded to {}", f.display()),
+                    None => source.clone(),
+                },
                 None => "live device".into(),
             },
         }
