@@ -37,7 +37,7 @@ fn compare_screen_groups_by_label_tests_and_exports() {
     h.step();
     assert_eq!(h.state().compare.as_ref().unwrap().rows[0].procedure, "hand");
     h.get_by_label("Export CSV…").click();
-    assert!(step_until(&mut h, 20, |_| csv.exists()));
+    assert!(written(&mut h, &csv));
     let text = std::fs::read_to_string(&csv).unwrap();
     assert!(text.starts_with("param,unit,") && text.contains("\nbx,"), "{text}");
 }

@@ -87,7 +87,11 @@ fn undo_recapture_skip_and_refused_close_pose() {
 fn excluding_a_pose_refits_and_exports() {
     let dir = tempfile::tempdir().unwrap();
     let (report, header) = (dir.path().join("r.html"), dir.path().join("cal.h"));
-    let mut h = harness(app(settings(dir.path()), vec![Some(report.clone()), Some(header.clone())]));
+    // A folder that cannot be written (a file stands where the folder should be).
+    std::fs::write(dir.path().join("blocked"), "").unwrap();
+    let unwritable = dir.path().join("blocked").join("cal.json");
+    let answers = vec![Some(report.clone()), Some(header.clone()), Some(unwritable.clone())];
+    let mut h = harness(app(settings(dir.path()), answers));
     to_capture(&mut h);
     assert!(step_until(&mut h, 1500, |a| a.poses.len() == 14));
     h.key_press(egui::Key::F);
@@ -103,13 +107,20 @@ fn excluding_a_pose_refits_and_exports() {
     // Export the report and a C header from the Results screen.
     h.step();
     h.get_by_label("Export report…").click();
-    assert!(step_until(&mut h, 10, |_| report.exists()));
+    assert!(written(&mut h, &report));
     assert!(std::fs::read_to_string(&report).unwrap().contains("<svg"));
     h.state_mut().settings.export_format = "c-header".into();
     h.step();
     h.get_by_label("Export…").click();
-    assert!(step_until(&mut h, 10, |_| header.exists()));
+    assert!(written(&mut h, &header));
     assert!(std::fs::read_to_string(&header).unwrap().contains("plumb_acc_apply"));
+    // A write that fails is a notice that names the file and what to do.
+    h.state_mut().settings.export_format = "json".into();
+    h.step();
+    h.get_by_label("Export…").click();
+    assert!(!written(&mut h, &unwritable));
+    let n = h.state().notices.last().unwrap().text.clone();
+    assert!(n.contains(&unwritable.display().to_string()) && n.contains("choose another folder"), "{n}");
 }
 
 #[test]

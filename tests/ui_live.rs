@@ -128,7 +128,7 @@ fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
     h.get_by_label("Disconnect").click();
     h.step();
     assert_eq!(plumb::io::text::read_recording(&file, &Default::default()).unwrap().len(), rec.len());
-    assert!(h.state_mut().wait_for_saves(Duration::from_secs(10)));
+    assert!(h.state_mut().wait_for_writes(Duration::from_secs(10)));
     let saved = std::fs::read_to_string(h.state().session.path_in(dir.path())).unwrap();
     assert!(saved.contains("\"stream\"") && saved.contains("replay:"), "{saved}");
 

@@ -20,7 +20,7 @@ fn options() -> SnapshotOptions {
 fn freeze(h: &mut egui_kittest::Harness<'static, plumb::ui::PlumbApp>) {
     // Let the worker confirm the saves first, or a late confirmation would stamp the header;
     // waiting draws no frame, so the virtual hand is where the test left it however slow the disk.
-    assert!(h.state_mut().wait_for_saves(std::time::Duration::from_secs(20)));
+    assert!(h.state_mut().wait_for_writes(std::time::Duration::from_secs(20)));
     h.set_render_cursor(false);
     let app = h.state_mut();
     app.session.id = "20261213-101500".into();

@@ -301,6 +301,8 @@ pub struct PlumbApp {
     pub resume_offer: Option<(PathBuf, SessionFile)>,
     /// Session saves sent to the worker and not yet confirmed.
     pub saves_in_flight: usize,
+    /// Files (exports, report, comparisons) sent to the worker and not yet written.
+    pub writes_in_flight: usize,
     /// The Compare screen, when open.
     pub compare: Option<super::compare::CompareScreen>,
     pub last_refusal: Option<String>,
@@ -346,6 +348,7 @@ impl PlumbApp {
             resume_offer,
             compare: None,
             saves_in_flight: 0,
+            writes_in_flight: 0,
             last_refusal: None,
             last_autosave: None,
             view: Default::default(),

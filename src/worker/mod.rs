@@ -30,6 +30,8 @@ pub enum Command {
     LoadSessions { job: u64, dir: PathBuf },
     /// Save a session atomically into a folder (saves run in the order they were sent).
     SaveSession { dir: PathBuf, session: Box<crate::io::session::SessionFile> },
+    /// Write a file the user asked for (an export, the report, a comparison), atomically.
+    WriteFile { path: PathBuf, bytes: Vec<u8> },
 }
 
 /// A recording read and calibrated.
@@ -65,6 +67,11 @@ pub enum Event {
     /// A session save finished: its `updated` time, or what went wrong (naming the folder).
     SessionSaved {
         result: Result<String, String>,
+    },
+    /// A file the user asked for was written, or why not.
+    FileWritten {
+        path: PathBuf,
+        result: Result<(), String>,
     },
     /// The sessions of a folder, newest first, and the files that could not be read.
     SessionsLoaded {
@@ -170,6 +177,11 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
             let result =
                 session.save(&dir).map(|_| session.updated.clone()).map_err(|e| format!("{}: {e}", dir.display()));
             let _ = events.send(Event::SessionSaved { result });
+            wake();
+        }
+        Command::WriteFile { path, bytes } => {
+            let result = crate::io::result_file::write_atomically(&path, &bytes).map_err(|e| e.to_string());
+            let _ = events.send(Event::FileWritten { path, result });
             wake();
         }
         Command::LoadSessions { job, dir } => {

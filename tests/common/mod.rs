@@ -56,6 +56,13 @@ pub fn step_until(h: &mut Harness<'static, PlumbApp>, max: usize, done: impl Fn(
     done(h.state())
 }
 
+/// Step until the app has handed `path` to the worker (or written it), then wait for the
+/// worker to finish writing; whether the file is there.
+pub fn written(h: &mut Harness<'static, PlumbApp>, path: &Path) -> bool {
+    step_until(h, 20, |a| a.writes_in_flight > 0 || path.exists());
+    h.state_mut().wait_for_writes(std::time::Duration::from_secs(10)) && path.exists()
+}
+
 /// Click through source and still check to the capture step.
 pub fn to_capture(h: &mut Harness<'static, PlumbApp>) {
     use egui_kittest::kittest::Queryable;

@@ -86,16 +86,16 @@ impl PlumbApp {
     }
 
     /// Block (without drawing a frame or advancing the clock) until every queued session save
-    /// has been confirmed by the worker, or `timeout` passes; returns whether all were confirmed.
-    /// Headless tests use it to reach a state that does not depend on thread timing.
-    pub fn wait_for_saves(&mut self, timeout: std::time::Duration) -> bool {
+    /// and file write has been confirmed by the worker, or `timeout` passes; returns whether
+    /// all were. Headless tests use it to reach a state that does not depend on thread timing.
+    pub fn wait_for_writes(&mut self, timeout: std::time::Duration) -> bool {
         let deadline = std::time::Instant::now() + timeout;
-        while self.saves_in_flight > 0 {
+        while self.saves_in_flight + self.writes_in_flight > 0 {
             let left = deadline.saturating_duration_since(std::time::Instant::now());
             let Some(e) = self.worker.as_ref().and_then(|w| w.wait(left)) else { break };
             self.worker_event(e);
         }
-        self.saves_in_flight == 0
+        self.saves_in_flight + self.writes_in_flight == 0
     }
 
     fn worker_event(&mut self, e: Event) {
@@ -116,6 +116,10 @@ impl PlumbApp {
                 if self.analysing.is_some_and(|a| a.0 == job) {
                     self.analysing = Some((job, fraction, stage));
                 }
+            }
+            Event::FileWritten { path, result } => {
+                self.writes_in_flight = self.writes_in_flight.saturating_sub(1);
+                self.file_written(&path, result);
             }
             Event::SessionSaved { result } => {
                 self.saves_in_flight = self.saves_in_flight.saturating_sub(1);
@@ -182,14 +186,34 @@ impl PlumbApp {
         }
     }
 
-    /// Write a file the user asked for (atomically) and say how it went, once.
+    /// Write a file the user asked for (atomically, on the worker) and say how it went, once.
     pub(super) fn write_and_tell(&mut self, path: &std::path::Path, text: Result<String, String>) {
-        match text.map(|t| crate::io::result_file::write_atomically(path, t.as_bytes())) {
-            Ok(Ok(())) => self.notify(Level::Info, format!("written to {}", path.display())),
-            Ok(Err(e)) => {
+        let text = match text {
+            Ok(t) => t,
+            Err(why) => return self.notify(Level::Warning, why),
+        };
+        let cmd = Command::WriteFile { path: path.to_path_buf(), bytes: text.into_bytes() };
+        let back = match self.worker() {
+            Some(w) => w.try_send(cmd).err().map(|c| *c),
+            None => Some(cmd),
+        };
+        match back {
+            None => self.writes_in_flight += 1,
+            // The worker cannot take it: write here rather than lose it.
+            Some(Command::WriteFile { path, bytes }) => {
+                let result = crate::io::result_file::write_atomically(&path, &bytes).map_err(|e| e.to_string());
+                self.file_written(&path, result);
+            }
+            Some(_) => {}
+        }
+    }
+
+    fn file_written(&mut self, path: &std::path::Path, result: Result<(), String>) {
+        match result {
+            Ok(()) => self.notify(Level::Info, format!("written to {}", path.display())),
+            Err(e) => {
                 self.notify(Level::Error, format!("{}: cannot write: {e}; choose another folder", path.display()))
             }
-            Err(why) => self.notify(Level::Warning, why),
         }
     }
 
