@@ -222,3 +222,28 @@ fn a_device_that_drops_mid_capture_keeps_the_poses_and_carries_on_when_it_return
     assert!(h.state().device.is_none());
     server.join().unwrap();
 }
+
+#[test]
+fn a_device_that_cannot_be_opened_is_a_notice_in_words() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = settings(dir.path());
+    s.source = SourceKind::Device;
+    s.device.kind = DeviceKind::Serial;
+    s.device.serial_port = "/dev/ttyPLUMB-none".into();
+    let mut h = harness(app(s, vec![]));
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    assert!(h.state().device.is_none());
+    let n = &h.state().notices.last().unwrap().text;
+    assert!(n.contains("no such serial port /dev/ttyPLUMB-none"), "{n}");
+    // A remap that names an axis twice is refused before anything opens.
+    h.state_mut().settings.device.remap = "x,x,z".into();
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    assert!(h.state().notices.last().unwrap().text.contains("each of x, y and z must appear once"));
+    // The still check is refused while no device sends anything.
+    h.get_by_label("Next: still check  ▶");
+    assert!(!h.state().can_go(Step::StillCheck));
+}

@@ -297,7 +297,10 @@ impl PlumbApp {
         let dir = normalize(params.apply(mean));
         let fresh = self.verify.iter().all(|v| angle_deg(normalize(params.apply(v.mean)), dir) > s.min_separation_deg)
             && self.poses.iter().all(|p| angle_deg(p.direction(), normalize(mean)) > 3.0);
-        if fresh && self.verify.len() < 8 && self.settings.sim_follows {
+        // A real hand (a device) or the virtual one that follows by itself; not the simulated
+        // IMU turned by dragging, which rests between drags without meaning a pose.
+        let by_hand = self.device.is_some() || self.settings.sim_follows;
+        if fresh && self.verify.len() < 8 && by_hand {
             self.add_verify(mean, params);
         }
     }
