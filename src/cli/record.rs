@@ -44,9 +44,12 @@ pub struct RecordArgs {
     /// Columns of x, y, z (0-based), when the header or column count does not tell.
     #[arg(long, value_name = "X,Y,Z")]
     pub acc_columns: Option<String>,
-    /// Column of the device time, s (0-based).
+    /// Column of the device time (0-based).
     #[arg(long, value_name = "N")]
     pub time_column: Option<usize>,
+    /// Unit of the device time: s, ms or us (default: from the header's name, else s).
+    #[arg(long, value_name = "UNIT", value_parser = ["s", "ms", "us"])]
+    pub time_unit: Option<String>,
     /// Sensor x, y, z from the device's axes, e.g. `y,-x,z` for a board turned 90° about z.
     #[arg(long, value_name = "AXES", allow_hyphen_values = true)]
     pub remap: Option<String>,
@@ -82,7 +85,12 @@ pub fn line_config(a: &RecordArgs) -> anyhow::Result<LineConfig> {
         None => LineConfig::default().remap,
         Some(t) => parse_remap(t).map_err(|why| anyhow::anyhow!("--remap '{t}': {why}"))?,
     };
-    Ok(LineConfig { time_col: a.time_column, acc_cols, units, remap })
+    let time_scale = a.time_unit.as_deref().map(|u| match u {
+        "ms" => 1e-3,
+        "us" => 1e-6,
+        _ => 1.0,
+    });
+    Ok(LineConfig { time_col: a.time_column, time_scale, acc_cols, units, remap })
 }
 
 pub fn run(a: RecordArgs) -> Result<(), Failure> {

@@ -56,6 +56,10 @@ impl std::fmt::Display for LiveUnits {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct LineConfig {
     pub time_col: Option<usize>,
+    /// Seconds per unit of the time column (0.001 for a board printing milliseconds);
+    /// `None`: from the header's name (`t_ms`, `time_us`, …), else seconds.
+    #[serde(default)]
+    pub time_scale: Option<f64>,
     pub acc_cols: Option<[usize; 3]>,
     pub units: LiveUnits,
     /// Sensor axis i is `sign · column value remap[i].0` (for boards mounted differently).
@@ -64,7 +68,13 @@ pub struct LineConfig {
 
 impl Default for LineConfig {
     fn default() -> Self {
-        Self { time_col: None, acc_cols: None, units: LiveUnits::Mps2, remap: [(0, 1.0), (1, 1.0), (2, 1.0)] }
+        Self {
+            time_col: None,
+            time_scale: None,
+            acc_cols: None,
+            units: LiveUnits::Mps2,
+            remap: [(0, 1.0), (1, 1.0), (2, 1.0)],
+        }
     }
 }
 
@@ -256,6 +266,9 @@ impl LineParser {
         if let Some(t) = self.config.time_col {
             l.time = Some((t, 1.0));
         }
+        if let (Some(scale), Some((t, _))) = (self.config.time_scale, l.time) {
+            l.time = Some((t, scale));
+        }
         l
     }
 }
@@ -305,6 +318,20 @@ mod tests {
         p.feed(b"\n1,2,3\n", &mut out);
         assert_eq!(out.len(), 1);
         assert_eq!(p.stats.too_long, 1);
+    }
+
+    #[test]
+    fn time_in_milliseconds() {
+        // A board printing millis(): no header, four numbers.
+        let ms = LineConfig { time_scale: Some(1e-3), ..Default::default() };
+        let (s, _) = parse(ms, &[b"1500,0,0,9.8\n1501,0,0,9.8\n"]);
+        assert_eq!(s.iter().map(|x| x.device_time_s).collect::<Vec<_>>(), [Some(1500.0 * 1e-3), Some(1501.0 * 1e-3)]);
+        // The header's name says so by itself.
+        let (s, _) = parse(LineConfig::default(), &[b"t_ms,ax,ay,az\n250,0,0,9.8\n"]);
+        assert_eq!(s[0].device_time_s, Some(0.25));
+        // Without either, seconds.
+        let (s, _) = parse(LineConfig::default(), &[b"250,0,0,9.8\n"]);
+        assert_eq!(s[0].device_time_s, Some(250.0));
     }
 
     #[test]

@@ -41,6 +41,38 @@ pub enum DeviceUnits {
     Counts,
 }
 
+/// Unit of a device's time column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TimeUnit {
+    /// From the header's name, else seconds.
+    Auto,
+    S,
+    Ms,
+    Us,
+}
+
+impl TimeUnit {
+    pub const ALL: [TimeUnit; 4] = [TimeUnit::Auto, TimeUnit::S, TimeUnit::Ms, TimeUnit::Us];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            TimeUnit::Auto => "auto",
+            TimeUnit::S => "s",
+            TimeUnit::Ms => "ms",
+            TimeUnit::Us => "µs",
+        }
+    }
+
+    fn scale(self) -> Option<f64> {
+        match self {
+            TimeUnit::Auto => None,
+            TimeUnit::S => Some(1.0),
+            TimeUnit::Ms => Some(1e-3),
+            TimeUnit::Us => Some(1e-6),
+        }
+    }
+}
+
 /// How to reach a device and read its lines (remembered between runs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -62,6 +94,7 @@ pub struct DeviceSettings {
     /// Columns from the header or the column count; otherwise the ones below.
     pub auto_columns: bool,
     pub time_col: Option<usize>,
+    pub time_unit: TimeUnit,
     pub acc_cols: [usize; 3],
     /// Sensor x, y, z from the device's axes, e.g. `y,-x,z`.
     pub remap: String,
@@ -85,6 +118,7 @@ impl Default for DeviceSettings {
             counts_zero: 0.0,
             auto_columns: true,
             time_col: Some(0),
+            time_unit: TimeUnit::Auto,
             acc_cols: [1, 2, 3],
             remap: "x,y,z".into(),
             record: true,
@@ -151,7 +185,7 @@ impl DeviceSettings {
         };
         let remap = parse_remap(&self.remap).map_err(|e| format!("axis remap '{}': {e}", self.remap))?;
         let (time_col, acc_cols) = if self.auto_columns { (None, None) } else { (self.time_col, Some(self.acc_cols)) };
-        Ok(LineConfig { time_col, acc_cols, units, remap })
+        Ok(LineConfig { time_col, time_scale: self.time_unit.scale(), acc_cols, units, remap })
     }
 }
 
@@ -202,6 +236,22 @@ impl Device {
     /// The sample rate measured from the samples' times, once a second of them has arrived.
     pub fn rate_hz(&self) -> Option<f64> {
         self.rate_hz
+    }
+
+    /// When the samples' own times disagree with how fast they arrive (a time column in
+    /// milliseconds read as seconds, say), what to do about it. Not for replays, whose
+    /// speed is meant to differ.
+    pub fn time_warning(&self) -> Option<String> {
+        let (times, arrival) = (self.rate_hz?, self.status.rate_hz);
+        if matches!(self.spec, SourceSpec::Replay { .. }) || arrival < 1.0 || !self.status.connected {
+            return None;
+        }
+        let ratio = arrival / times;
+        (!(1.0 / 3.0..=3.0).contains(&ratio)).then(|| {
+            format!(
+                "the sample times say {times:.3} Hz but samples arrive at {arrival:.0} Hz: set the time unit (is the time column in ms?)"
+            )
+        })
     }
 
     /// Hand every sample that has arrived to `push`, on a time line that never runs

@@ -5,7 +5,7 @@ use egui::{Color32, RichText, Ui};
 
 use crate::source::spec::BAUD_RATES;
 use crate::ui::app::{Action, PlumbApp};
-use crate::ui::device::{DeviceKind, DeviceUnits};
+use crate::ui::device::{DeviceKind, DeviceUnits, TimeUnit};
 use crate::ui::theme;
 
 /// Where the device is and how to read it.
@@ -127,10 +127,18 @@ pub fn setup(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     if let Some(t) = d.time_col.as_mut() {
                         ui.add(egui::DragValue::new(t).range(0..=63));
                     }
+
                     for (name, c) in ["x", "y", "z"].iter().zip(d.acc_cols.iter_mut()) {
                         let l = ui.label(*name);
                         ui.add(egui::DragValue::new(c).range(0..=63)).labelled_by(l.id);
                     }
+                }
+            });
+            ui.end_row();
+            let l = ui.label("Time unit");
+            ui.horizontal(|ui| {
+                for u in TimeUnit::ALL {
+                    ui.radio_value(&mut d.time_unit, u, u.label()).labelled_by(l.id);
                 }
             });
             ui.end_row();
@@ -196,6 +204,9 @@ pub fn status(ui: &mut Ui, app: &PlumbApp) {
             ui.label(RichText::new(format!("{} dropped", st.dropped_samples)).color(warn(st.dropped_samples)));
             ui.label(format!("{} reconnects", st.reconnects));
         });
+        if let Some(w) = dev.time_warning() {
+            ui.label(RichText::new(w).color(theme::WARN));
+        }
         if let Some(e) = &st.last_error {
             ui.label(RichText::new(format!("last error: {e}")).color(if st.connected {
                 theme::ORANGE
