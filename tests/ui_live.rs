@@ -247,3 +247,35 @@ fn a_device_that_cannot_be_opened_is_a_notice_in_words() {
     h.get_by_label("Next: still check  ▶");
     assert!(!h.state().can_go(Step::StillCheck));
 }
+
+/// A board printing millis() at 1 kHz for 1.6 s into a UDP device read with `line`.
+fn millis_board(line: plumb::source::line::LineConfig) -> plumb::ui::device::Device {
+    let spec: plumb::source::spec::SourceSpec = "udp:127.0.0.1:0".parse().unwrap();
+    let mut dev = plumb::ui::device::Device::open(spec, line, None).unwrap();
+    dev.refresh();
+    let addr = dev.status.listening.unwrap();
+    let tx = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let start = Instant::now();
+    let mut i = 0u64;
+    while start.elapsed() < Duration::from_millis(1600) {
+        for _ in 0..10 {
+            tx.send_to(format!("{i},0.1,0.2,9.8\n").as_bytes(), addr).unwrap();
+            i += 1;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+        dev.drain(|_, _| {});
+        dev.refresh();
+    }
+    dev
+}
+
+#[test]
+fn a_time_column_in_milliseconds_read_as_seconds_is_pointed_out() {
+    use plumb::source::line::LineConfig;
+    let w = millis_board(LineConfig::default()).time_warning().expect("a warning");
+    assert!(w.contains("set the time unit"), "{w}");
+    // With the unit set, the times agree with the arrival rate and nothing is said.
+    let dev = millis_board(LineConfig { time_scale: Some(1e-3), ..Default::default() });
+    assert!(dev.rate_hz().is_some_and(|r| r > 300.0), "{:?}", dev.rate_hz());
+    assert_eq!(dev.time_warning(), None);
+}
