@@ -130,7 +130,7 @@ impl PlumbApp {
                     self.notify(Level::Warning, format!("{} poses: the fit needs at least 9", means.len()));
                     return;
                 }
-                if means.len() < 30 && self.settings.source == SourceKind::Simulator {
+                if means.len() < 30 && self.settings.source != SourceKind::Recording {
                     self.notify(
                         Level::Warning,
                         format!(
