@@ -107,6 +107,7 @@ fn missing_file_and_bad_options() {
     let (code, err) = calibrate(Path::new("no/such/file.csv"), &[]);
     assert_eq!(code, 2);
     assert!(err.contains("no/such/file.csv") && err.contains("cannot read"), "{err}");
+    assert_eq!(err.matches("os error 2").count(), 1, "the cause once: {err}");
     let dir = tempfile::tempdir().expect("tempdir");
     let p = write(dir.path(), "ok.csv", b"ax,ay,az\n1,2,3\n");
     let (code, err) = calibrate(&p, &[]);

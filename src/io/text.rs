@@ -43,8 +43,9 @@ pub struct ReadOptions {
 /// A recording that could not be read.
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
-    #[error("{path}: cannot read the file: {source}")]
-    Io { path: String, source: std::io::Error },
+    // Not a `source` field: the message carries the cause once, and `{:#}` would repeat it.
+    #[error("{path}: cannot read the file: {cause}")]
+    Io { path: String, cause: std::io::Error },
     #[error("{path}:{line}:{column}: {message}")]
     At { path: String, line: usize, column: usize, message: String },
     #[error("{path}: {message}")]
@@ -270,7 +271,7 @@ impl<R: BufRead> LineReader<R> {
 /// Read a recording from a file.
 pub fn read_recording(path: &Path, options: &ReadOptions) -> Result<Recording, ReadError> {
     let name = path.display().to_string();
-    let file = File::open(path).map_err(|source| ReadError::Io { path: name.clone(), source })?;
+    let file = File::open(path).map_err(|cause| ReadError::Io { path: name.clone(), cause })?;
     read_recording_from(BufReader::with_capacity(1 << 18, file), &name, options)
 }
 
@@ -296,7 +297,7 @@ pub fn read_recording_from<R: BufRead>(reader: R, name: &str, options: &ReadOpti
     let mut times_raw: Vec<f64> = Vec::new();
 
     loop {
-        let next = lines.next_line().map_err(|source| ReadError::Io { path: name.to_string(), source })?;
+        let next = lines.next_line().map_err(|cause| ReadError::Io { path: name.to_string(), cause })?;
         let Some((line_no, line)) = next else { break };
         total_lines_seen += 1;
         let line = match line {
