@@ -65,6 +65,11 @@ impl PlumbApp {
 
     /// List the serial ports, with the names the system gives them.
     pub(super) fn refresh_ports(&mut self) {
+        // serialport lists Linux ports from sysfs and panics when it is not mounted (some
+        // containers): say so instead.
+        if cfg!(target_os = "linux") && !std::path::Path::new("/sys/class/tty").is_dir() {
+            return self.notify(Level::Warning, "cannot list the serial ports (no /sys/class/tty): type the port's path");
+        }
         match serialport::available_ports() {
             Ok(ports) => {
                 self.ports = ports
