@@ -54,15 +54,21 @@ pub fn setup(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     .labelled_by(l.id);
                     ui.end_row();
                     let l = ui.label("Baud rate");
-                    egui::ComboBox::from_id_salt("baud")
-                        .selected_text(d.baud.to_string())
-                        .show_ui(ui, |ui| {
-                            for b in BAUD_RATES {
-                                ui.selectable_value(&mut d.baud, b, b.to_string());
-                            }
-                        })
-                        .response
-                        .labelled_by(l.id);
+                    ui.horizontal(|ui| {
+                        egui::ComboBox::from_id_salt("baud")
+                            .selected_text(d.baud.to_string())
+                            .show_ui(ui, |ui| {
+                                for b in BAUD_RATES {
+                                    ui.selectable_value(&mut d.baud, b, b.to_string());
+                                }
+                            })
+                            .response
+                            .labelled_by(l.id);
+                        let o = ui.label("or");
+                        ui.add(egui::DragValue::new(&mut d.baud).range(50..=4_000_000).speed(100.0))
+                            .labelled_by(o.id)
+                            .on_hover_text("any rate the board uses, e.g. 250000 or 1000000");
+                    });
                     ui.end_row();
                 }
                 DeviceKind::Udp => {
