@@ -296,12 +296,14 @@ impl PlumbApp {
                     false,
                     if self.is_live() {
                         format!("hold still {:.0} s", self.settings.still_check_s)
+                    } else if self.settings.source == SourceKind::Device {
+                        "connect the device".into()
                     } else {
                         "live sources only".into()
                     },
                 ),
             },
-            Step::Capture if !self.is_live() => {
+            Step::Capture if !self.is_live() && self.settings.source == SourceKind::Recording => {
                 (!self.poses.is_empty(), format!("{} poses from the recording", self.poses.len()))
             }
             Step::Capture => {

@@ -37,6 +37,8 @@ impl PlumbApp {
     /// Start on a source given on the command line (`plumb --source SPEC`).
     pub fn open_source(&mut self, spec: &crate::source::spec::SourceSpec) {
         if self.settings.device.set_spec(spec) {
+            // On the device panel even when it cannot be opened, to put right what is wrong.
+            self.handle(Action::ChooseSource(SourceKind::Device));
             self.connect_device();
         } else {
             self.handle(Action::ChooseSource(SourceKind::Simulator));
