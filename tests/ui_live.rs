@@ -279,3 +279,32 @@ fn a_time_column_in_milliseconds_read_as_seconds_is_pointed_out() {
     assert!(dev.rate_hz().is_some_and(|r| r > 300.0), "{:?}", dev.rate_hz());
     assert_eq!(dev.time_warning(), None);
 }
+
+#[test]
+fn connecting_a_device_after_simulated_poses_starts_its_own_session_and_keeps_the_old_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let xsens = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat");
+    let mut s = settings(dir.path());
+    s.device.kind = DeviceKind::Replay;
+    s.device.replay_path = xsens.display().to_string();
+    let mut h = harness(app(s, vec![]));
+    to_capture(&mut h);
+    assert!(step_until(&mut h, 600, |a| a.poses.len() == 3));
+    let old = h.state().session.id.clone();
+    h.state_mut().handle(Action::Goto(Step::Source));
+    h.step();
+    h.get_by_label("Live device").click();
+    h.step();
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    let a = h.state();
+    assert!(a.device.is_some(), "{:?}", a.notices);
+    assert_ne!(a.session.id, old);
+    assert!(a.poses.is_empty() && a.noise.is_none());
+    assert!(a.notices.iter().any(|n| n.text.contains(&format!("stay in session {old}"))), "{:?}", a.notices);
+    assert!(h.state_mut().wait_for_writes(Duration::from_secs(10)));
+    let saved = plumb::io::session::SessionFile::load(&dir.path().join(format!("{old}.plumb-session.json"))).unwrap();
+    assert_eq!(saved.poses.len(), 3);
+    assert_eq!(saved.status, plumb::io::session::SessionStatus::Closed);
+}

@@ -99,8 +99,16 @@ impl SessionFile {
     }
 }
 
-/// A new session id from the current time, e.g. `20261213-124107`.
-pub fn new_session_id() -> String {
+/// A new session id that is not `taken` and has no file in `dir` yet: the time, then
+/// `-2`, `-3`, … for sessions started within the same second.
+pub fn unique_session_id(dir: &Path, taken: &str) -> String {
+    let base = time_id();
+    let free = |id: &String| id != taken && !dir.join(format!("{id}.plumb-session.json")).exists();
+    std::iter::once(base.clone()).chain((2..).map(|n| format!("{base}-{n}"))).find(free).unwrap_or(base)
+}
+
+/// The current time as a session id, e.g. `20261213-124107`.
+fn time_id() -> String {
     let now = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
     now.chars().filter(|c| c.is_ascii_digit()).take(14).enumerate().fold(String::new(), |mut s, (i, c)| {
         if i == 8 {
@@ -137,6 +145,17 @@ pub fn unfinished_session(dir: &Path) -> Option<(PathBuf, SessionFile)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn session_ids_never_repeat_within_a_second() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = unique_session_id(dir.path(), "");
+        std::fs::write(dir.path().join(format!("{a}.plumb-session.json")), "{}").unwrap();
+        let b = unique_session_id(dir.path(), "");
+        let c = unique_session_id(dir.path(), &b);
+        assert!(a != b && b != c && a != c, "{a} {b} {c}");
+        assert_eq!(a.len(), "20261213-124107".len());
+    }
 
     #[test]
     fn save_load_and_find_unfinished() {

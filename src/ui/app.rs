@@ -20,9 +20,7 @@ use crate::calib::plan::{angle_deg, icosidodecahedron, normalize};
 use crate::calib::recording::Units;
 use crate::calib::simulate::{SimConfig, Simulator, random_truth};
 use crate::io::result_file::{Metadata, RecordingContext, ResultFile, mg};
-use crate::io::session::{
-    SESSION_FORMAT, SessionFile, SessionStatus, StreamRecord, VerifyPose, new_session_id, unfinished_session,
-};
+use crate::io::session::{SESSION_FORMAT, SessionFile, SessionStatus, StreamRecord, VerifyPose, unfinished_session};
 use crate::io::text::ReadOptions;
 use crate::worker::{Analysis, Command, Event, Worker};
 
@@ -344,7 +342,7 @@ impl PlumbApp {
             analysing: None,
             verify: Vec::new(),
             notices: Vec::new(),
-            session: new_session(&settings),
+            session: new_session(&settings, ""),
             resume_offer,
             compare: None,
             saves_in_flight: 0,
@@ -551,10 +549,11 @@ pub fn poses_kept(n: usize) -> String {
     }
 }
 
-fn new_session(settings: &Settings) -> SessionFile {
+/// A new session, its id distinct from the session `current` and from every saved one.
+fn new_session(settings: &Settings, current: &str) -> SessionFile {
     SessionFile {
         format: SESSION_FORMAT.into(),
-        id: new_session_id(),
+        id: crate::io::session::unique_session_id(&settings.sessions_dir(), current),
         status: SessionStatus::Capturing,
         updated: String::new(),
         metadata: settings.metadata.clone(),

@@ -194,19 +194,7 @@ impl PlumbApp {
                     self.save_session(s);
                 }
             }
-            Action::NewSession => {
-                self.session.status = SessionStatus::Closed;
-                self.autosave();
-                self.session = new_session(&self.settings);
-                self.poses.clear();
-                self.skipped = vec![false; self.targets.len()];
-                self.fit = None;
-                self.result = None;
-                self.fit_state = FitState::Idle;
-                self.verify.clear();
-                self.auto_fit_done = false;
-                self.step = Step::Source;
-            }
+            Action::NewSession => self.start_session(new_session(&self.settings, &self.session.id)),
             Action::DismissNotice(i) => {
                 if i < self.notices.len() {
                     self.notices.remove(i);

@@ -16,9 +16,27 @@ impl PlumbApp {
             (Ok(s), Ok(l)) => (s, l),
             (Err(e), _) | (_, Err(e)) => return self.notify(Level::Error, e),
         };
-        let record_to = d.record.then(|| self.stream_path());
+        // Poses of another source do not belong with this device's: it gets a session of its
+        // own (the last one is saved, closed, with everything it holds), and its own noise floor.
+        let same = self.session.stream.as_ref().is_some_and(|s| s.source == spec.to_string());
+        let captured = !self.poses.is_empty() || self.fit.is_some();
+        let next = (!same && captured).then(|| new_session(&self.settings, &self.session.id));
+        let id = next.as_ref().map_or(self.session.id.clone(), |s| s.id.clone());
+        let record_to = d.record.then(|| self.stream_path_for(&id));
         match Device::open(spec.clone(), line, record_to.clone()) {
             Ok(dev) => {
+                if let Some(next) = next {
+                    let old = self.session.id.clone();
+                    self.start_session(next);
+                    self.notify(
+                        Level::Info,
+                        format!("a new session for {spec}; the last source's poses stay in session {old}"),
+                    );
+                }
+                if !same {
+                    self.noise = None;
+                    self.still_check = None;
+                }
                 self.sim = None;
                 self.analysis = None;
                 self.settings.source = SourceKind::Device;
@@ -54,11 +72,10 @@ impl PlumbApp {
         }
     }
 
-    /// A new file for this session's live stream beside the session file: `ID.stream.csv`,
-    /// then `ID.stream-2.csv`, … so that no earlier recording is overwritten.
-    pub fn stream_path(&self) -> PathBuf {
+    /// A new file for the live stream of session `id` beside its session file:
+    /// `ID.stream.csv`, then `ID.stream-2.csv`, … so that no earlier recording is overwritten.
+    fn stream_path_for(&self, id: &str) -> PathBuf {
         let dir = self.settings.sessions_dir();
-        let id = &self.session.id;
         std::iter::once(dir.join(format!("{id}.stream.csv")))
             .chain((2..).map(|n| dir.join(format!("{id}.stream-{n}.csv"))))
             .find(|p| !p.exists())
@@ -70,7 +87,8 @@ impl PlumbApp {
         // serialport lists Linux ports from sysfs and panics when it is not mounted (some
         // containers): say so instead.
         if cfg!(target_os = "linux") && !std::path::Path::new("/sys/class/tty").is_dir() {
-            return self.notify(Level::Warning, "cannot list the serial ports (no /sys/class/tty): type the port's path");
+            return self
+                .notify(Level::Warning, "cannot list the serial ports (no /sys/class/tty): type the port's path");
         }
         match serialport::available_ports() {
             Ok(ports) => {

@@ -55,6 +55,21 @@ impl PlumbApp {
         }
     }
 
+    /// Close the current session (saved as closed, with all it holds) and carry on in `next`.
+    pub(super) fn start_session(&mut self, next: SessionFile) {
+        self.session.status = SessionStatus::Closed;
+        self.autosave();
+        self.session = next;
+        self.poses.clear();
+        self.skipped = vec![false; self.targets.len()];
+        self.fit = None;
+        self.result = None;
+        self.fit_state = FitState::Idle;
+        self.verify.clear();
+        self.auto_fit_done = false;
+        self.step = Step::Source;
+    }
+
     pub(super) fn resume(&mut self, s: SessionFile) {
         self.settings.metadata = s.metadata.clone();
         self.settings.capture = s.capture;
