@@ -4,33 +4,23 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
+/// The UI tests' harness: the real app themed once, as the window does at start-up.
+#[path = "../tests/common/mod.rs"]
+mod ui_tests;
 
 use common::rss_kib;
 use criterion::{Criterion, criterion_group, criterion_main};
 use egui_kittest::Harness;
+use plumb::ui::Clock;
 use plumb::ui::app::{PlumbApp, Settings, Step};
 use plumb::ui::dialogs::ScriptedDialogs;
-use plumb::ui::{Clock, theme};
 
 fn capture_screen() -> Harness<'static, PlumbApp> {
     let dir = std::env::temp_dir().join(format!("plumb-bench-{}", std::process::id()));
     let settings = Settings { sim_rate_hz: 1000.0, sessions_dir: Some(dir), ..Default::default() };
     // 60 frames per second of virtual time: about 17 new samples per frame at 1 kHz.
     let app = PlumbApp::new(settings, Clock::virtual_steps(1.0 / 60.0), Box::new(ScriptedDialogs::default()), None);
-    let mut h = Harness::builder().with_size(egui::vec2(1400.0, 880.0)).build_ui_state(
-        {
-            // Once, as the real window does at start-up.
-            let mut themed = false;
-            move |ui, app: &mut PlumbApp| {
-                if !themed {
-                    theme::apply(ui.ctx());
-                    themed = true;
-                }
-                app.ui_contents(ui)
-            }
-        },
-        app,
-    );
+    let mut h = ui_tests::harness(app);
     h.step();
     h.state_mut().handle(plumb::ui::app::Action::StartStillCheck);
     for _ in 0..1200 {

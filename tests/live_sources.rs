@@ -338,3 +338,21 @@ fn a_serial_board_unplugged_mid_stream_is_reopened_when_it_comes_back() {
     assert_eq!(back.len(), 20);
     assert_eq!(back[0].acc_mps2[2], 9.7);
 }
+
+#[test]
+fn a_replayed_file_without_times_or_a_last_newline_is_played_whole_at_100_hz() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("plain.txt");
+    let mut text: String = (0..50).map(|i| format!("0.{i:02} 0 9.8\n")).collect();
+    text.push_str("0.5 0 9.8"); // no newline at the end
+    std::fs::write(&file, text).unwrap();
+    let spec: SourceSpec = format!("replay:{}@10", file.display()).parse().unwrap();
+    let started = Instant::now();
+    let src = open(&spec, LineConfig::default().into()).unwrap();
+    let got = collect(&src, usize::MAX, Duration::from_secs(5));
+    assert_eq!(got.len(), 51);
+    assert_eq!(got[50].acc_mps2, [0.5, 0.0, 9.8]);
+    assert!((got[50].t_s - 0.5).abs() < 1e-12, "100 Hz: {}", got[50].t_s);
+    // 0.5 s of samples at 10×.
+    assert!(started.elapsed() >= Duration::from_millis(45));
+}

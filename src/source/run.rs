@@ -496,18 +496,19 @@ impl Paced for ReplayFile {
         loop {
             self.line.clear();
             // A line longer than the protocol's limit is read in pieces and dropped by the parser.
-            match self.reader.by_ref().take(MAX_LIVE_LINE as u64 + 1).read_until(b'\n', &mut self.line) {
-                Ok(0) | Err(_) => {
-                    self.parser.feed(b"\n", &mut self.samples);
-                    return false;
-                }
-                Ok(_) => {}
-            }
-            self.parser.feed(&self.line, &mut self.samples);
+            let more = match self.reader.by_ref().take(MAX_LIVE_LINE as u64 + 1).read_until(b'\n', &mut self.line) {
+                Ok(0) | Err(_) => false,
+                Ok(_) => true,
+            };
+            // At the end, a last line without its newline still counts.
+            self.parser.feed(if more { &self.line } else { b"\n" }, &mut self.samples);
             for s in self.samples.drain(..) {
                 let t = s.device_time_s.unwrap_or(self.count as f64 / REPLAY_RATE_WITHOUT_TIME_HZ);
                 self.count += 1;
                 batch.push(TimedSample { t_s: t, acc_mps2: s.acc_mps2 });
+            }
+            if !more {
+                return false;
             }
             if batch.len() > from && batch[batch.len() - 1].t_s - batch[from].t_s >= 0.01 {
                 return true;
