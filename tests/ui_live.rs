@@ -308,3 +308,51 @@ fn connecting_a_device_after_simulated_poses_starts_its_own_session_and_keeps_th
     assert_eq!(saved.poses.len(), 3);
     assert_eq!(saved.status, plumb::io::session::SessionStatus::Closed);
 }
+
+/// A UDP device fed these lines as fast as loopback takes them, then drained.
+fn udp_device_fed(lines: impl Iterator<Item = String>) -> plumb::ui::device::Device {
+    let spec: plumb::source::spec::SourceSpec = "udp:127.0.0.1:0".parse().unwrap();
+    let mut dev = plumb::ui::device::Device::open(spec, Default::default(), None).unwrap();
+    dev.refresh();
+    let addr = dev.status.listening.unwrap();
+    let tx = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut sent = 0u64;
+    for (i, l) in lines.enumerate() {
+        tx.send_to(l.as_bytes(), addr).unwrap();
+        sent += 1;
+        // Small bursts: a loopback socket's buffer holds a few hundred datagrams.
+        if i % 50 == 0 {
+            std::thread::sleep(Duration::from_millis(2));
+            dev.drain(|_, _| {});
+        }
+    }
+    let end = Instant::now() + Duration::from_secs(5);
+    while dev.samples < sent && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(10));
+        dev.drain(|_, _| {});
+    }
+    assert_eq!(dev.samples, sent);
+    dev
+}
+
+#[test]
+fn the_rate_follows_a_device_that_changes_it() {
+    // 3 s at 100 Hz, then 7 s at 1 kHz, by the device's own clock: the rate is measured
+    // over the last 5 s, so it has followed.
+    let slow = (0..300).map(|i| format!("{:.3},0,0,9.8\n", i as f64 * 0.01));
+    let fast = (0..7000).map(|i| format!("{:.3},0,0,9.8\n", 3.0 + i as f64 * 0.001));
+    let dev = udp_device_fed(slow.chain(fast));
+    let r = dev.rate_hz().unwrap();
+    assert!((r / 1000.0 - 1.0).abs() < 0.05, "{r} Hz");
+    assert_eq!(dev.breaks_warning(), None);
+}
+
+#[test]
+fn two_senders_on_one_port_are_pointed_out() {
+    // Two boards at 200 Hz whose clocks are 100 s apart, lines interleaved.
+    let lines =
+        (0..2000).map(|i| format!("{:.3},0,0,9.8\n", (i / 2) as f64 * 0.005 + if i % 2 == 1 { 100.0 } else { 0.0 }));
+    let dev = udp_device_fed(lines);
+    let w = dev.breaks_warning().expect("a warning");
+    assert!(w.contains("two senders"), "{w}");
+}

@@ -206,14 +206,22 @@ pub struct Device {
     pub record_path: Option<PathBuf>,
     offset: f64,
     last_t: Option<f64>,
-    /// (first time, samples) since the last discontinuity, for the rate estimate.
-    span: Option<(f64, u64)>,
+    /// (time, samples so far) about once a second since the last break in the time line,
+    /// the last [`RATE_WINDOW`] of them: the rate follows a device that changes its rate.
+    marks: std::collections::VecDeque<(f64, u64)>,
     rate_hz: Option<f64>,
+    /// Times the time line had to be mended (time running back, or a jump), on the time line.
+    breaks: std::collections::VecDeque<f64>,
     pub samples: u64,
 }
 
 /// A jump in the device's time larger than this (s) starts a new time line.
 const MAX_GAP_S: f64 = 5.0;
+/// Seconds of marks the rate is measured over.
+const RATE_WINDOW: usize = 5;
+/// This many breaks within [`BREAK_WINDOW_S`] mean something is wrong with the stream.
+const MANY_BREAKS: usize = 5;
+const BREAK_WINDOW_S: f64 = 10.0;
 
 impl Device {
     /// Open the source; `record_to` receives every sample as it arrives.
@@ -227,8 +235,9 @@ impl Device {
             record_path: record_to,
             offset: 0.0,
             last_t: None,
-            span: None,
+            marks: Default::default(),
             rate_hz: None,
+            breaks: Default::default(),
             samples: 0,
         })
     }
@@ -267,18 +276,49 @@ impl Device {
                     let dt = self.rate_hz.map(|r| 1.0 / r).unwrap_or(0.01);
                     self.offset = last + dt - s.t_s;
                     t = last + dt;
-                    self.span = None;
+                    self.marks.clear();
+                    self.breaks.push_back(t);
+                    while self.breaks.front().is_some_and(|b| *b < t - BREAK_WINDOW_S) {
+                        self.breaks.pop_front();
+                    }
                 }
                 self.last_t = Some(t);
                 self.samples += 1;
-                let (first, n) = *self.span.get_or_insert((t, 0));
-                self.span = Some((first, n + 1));
-                if t - first >= 1.0 && n >= 10 {
-                    self.rate_hz = Some(n as f64 / (t - first));
-                }
+                self.mark(t);
                 push(t, s.acc_mps2);
             }
         }
+    }
+
+    /// Count a sample at `t` towards the rate.
+    fn mark(&mut self, t: f64) {
+        let n = self.samples;
+        match self.marks.back() {
+            None => self.marks.push_back((t, n)),
+            Some(&(last, _)) if t - last >= 1.0 => {
+                self.marks.push_back((t, n));
+                if self.marks.len() > RATE_WINDOW + 1 {
+                    self.marks.pop_front();
+                }
+                if let (Some(&(t0, n0)), Some(&(t1, n1))) = (self.marks.front(), self.marks.back())
+                    && n1 - n0 >= 3
+                {
+                    self.rate_hz = Some((n1 - n0) as f64 / (t1 - t0));
+                }
+            }
+            Some(_) => {}
+        }
+    }
+
+    /// When the time line keeps breaking (two senders on one port, a time column that is
+    /// not a time), what it looks like.
+    pub fn breaks_warning(&self) -> Option<String> {
+        (self.breaks.len() >= MANY_BREAKS).then(|| {
+            format!(
+                "the samples' times jump back and forth ({} times in {BREAK_WINDOW_S:.0} s): are two senders on this port, or is the time column wrong?",
+                self.breaks.len()
+            )
+        })
     }
 
     /// Read the source's status; say what changed since the last call.
@@ -292,7 +332,7 @@ impl Device {
         };
         if change.is_some() {
             // The IMU may have moved while nothing arrived: the time line starts afresh.
-            self.span = None;
+            self.marks.clear();
         }
         self.status = now;
         change
