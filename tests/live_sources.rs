@@ -252,6 +252,10 @@ fn bad_record_options_are_usage_errors() {
     let out = run(&["record", "sim", "--duration", "1", "--out", "/dev/null", "--remap", "x,x,z"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("each of x, y and z must appear once"));
+    let out =
+        run(&["record", "sim", "--duration", "1", "--out", "/dev/null", "--units", "counts", "--counts-per-g", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("counts per g must be a positive number"));
     // The wizard's --source is checked before any window opens.
     let out = run(&["--source", "bluetooth:imu"]);
     assert_eq!(out.status.code(), Some(2));

@@ -12,8 +12,9 @@ use std::time::{Duration, Instant};
 use common::*;
 use egui_kittest::kittest::Queryable;
 use plumb::calib::gravity::STANDARD_GRAVITY_MPS2;
+use plumb::source::line::UnitsKind;
 use plumb::ui::app::{Action, FitState, GravityMode, PlumbApp, SourceKind, Step};
-use plumb::ui::device::{DeviceKind, DeviceUnits};
+use plumb::ui::device::DeviceKind;
 
 const COUNTS_PER_G: f64 = 4070.0;
 
@@ -51,7 +52,7 @@ fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
     s.device.kind = DeviceKind::Replay;
     s.device.replay_path = xsens.display().to_string();
     s.device.replay_speed = 40.0;
-    s.device.units = DeviceUnits::Counts;
+    s.device.units = UnitsKind::Counts;
     s.device.counts_per_g = COUNTS_PER_G;
     s.device.counts_zero = 32768.0;
     let mut h = harness(app(s, vec![]));

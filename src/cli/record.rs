@@ -5,22 +5,15 @@
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use clap::{Args, ValueEnum};
+use clap::Args;
 
 use super::Failure;
-use crate::source::line::{LineConfig, LiveUnits, parse_remap};
+use crate::source::line::{LineConfig, LiveUnits, TimeUnit, UnitsKind, parse_remap};
 use crate::source::run::{SourceOptions, open};
 use crate::source::spec::SourceSpec;
 
 /// Exit code for a source that could not be opened.
 pub const EXIT_SOURCE: i32 = 4;
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum LiveUnitsArg {
-    Mps2,
-    G,
-    Counts,
-}
 
 #[derive(Debug, Args)]
 pub struct RecordArgs {
@@ -34,7 +27,7 @@ pub struct RecordArgs {
     pub out: PathBuf,
     /// Units the device sends.
     #[arg(long, value_enum, default_value = "mps2")]
-    pub units: LiveUnitsArg,
+    pub units: UnitsKind,
     /// Counts per g for --units counts.
     #[arg(long, value_name = "N", default_value_t = 16384.0)]
     pub counts_per_g: f64,
@@ -47,9 +40,9 @@ pub struct RecordArgs {
     /// Column of the device time (0-based).
     #[arg(long, value_name = "N")]
     pub time_column: Option<usize>,
-    /// Unit of the device time: s, ms or us (default: from the header's name, else s).
-    #[arg(long, value_name = "UNIT", value_parser = ["s", "ms", "us"])]
-    pub time_unit: Option<String>,
+    /// Unit of the device time (auto: from the header's name, else s).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub time_unit: TimeUnit,
     /// Sensor x, y, z from the device's axes, e.g. `y,-x,z` for a board turned 90° about z.
     #[arg(long, value_name = "AXES", allow_hyphen_values = true)]
     pub remap: Option<String>,
@@ -57,16 +50,7 @@ pub struct RecordArgs {
 
 /// The line configuration these options give.
 pub fn line_config(a: &RecordArgs) -> anyhow::Result<LineConfig> {
-    let units = match a.units {
-        LiveUnitsArg::Mps2 => LiveUnits::Mps2,
-        LiveUnitsArg::G => LiveUnits::G,
-        LiveUnitsArg::Counts => {
-            if !(a.counts_per_g.is_finite() && a.counts_per_g > 0.0) {
-                anyhow::bail!("--counts-per-g must be a positive number, got {}", a.counts_per_g);
-            }
-            LiveUnits::Counts { per_g: a.counts_per_g, zero: a.zero }
-        }
-    };
+    let units = LiveUnits::of(a.units, a.counts_per_g, a.zero).map_err(|e| anyhow::anyhow!("--counts-per-g: {e}"))?;
     let acc_cols = match &a.acc_columns {
         None => None,
         Some(t) => {
@@ -85,12 +69,7 @@ pub fn line_config(a: &RecordArgs) -> anyhow::Result<LineConfig> {
         None => LineConfig::default().remap,
         Some(t) => parse_remap(t).map_err(|why| anyhow::anyhow!("--remap '{t}': {why}"))?,
     };
-    let time_scale = a.time_unit.as_deref().map(|u| match u {
-        "ms" => 1e-3,
-        "us" => 1e-6,
-        _ => 1.0,
-    });
-    Ok(LineConfig { time_col: a.time_column, time_scale, acc_cols, units, remap })
+    Ok(LineConfig { time_col: a.time_column, time_scale: a.time_unit.scale(), acc_cols, units, remap })
 }
 
 pub fn run(a: RecordArgs) -> Result<(), Failure> {

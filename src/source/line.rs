@@ -31,7 +31,61 @@ pub enum LiveUnits {
     },
 }
 
+/// Which units a stream is sent in, before the numbers of raw counts are known (the wizard's
+/// choice and `plumb record --units`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+pub enum UnitsKind {
+    Mps2,
+    G,
+    Counts,
+}
+
+/// Unit of a stream's time column.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+pub enum TimeUnit {
+    // From the header's name (`t_ms`, `time_us`, …), else seconds.
+    Auto,
+    S,
+    Ms,
+    Us,
+}
+
+impl TimeUnit {
+    pub const ALL: [TimeUnit; 4] = [TimeUnit::Auto, TimeUnit::S, TimeUnit::Ms, TimeUnit::Us];
+
+    pub fn label(self) -> &'static str {
+        match self {
+            TimeUnit::Auto => "auto",
+            TimeUnit::S => "s",
+            TimeUnit::Ms => "ms",
+            TimeUnit::Us => "µs",
+        }
+    }
+
+    /// Seconds per unit ([`LineConfig::time_scale`]); `None` for auto.
+    pub fn scale(self) -> Option<f64> {
+        match self {
+            TimeUnit::Auto => None,
+            TimeUnit::S => Some(1.0),
+            TimeUnit::Ms => Some(1e-3),
+            TimeUnit::Us => Some(1e-6),
+        }
+    }
+}
+
 impl LiveUnits {
+    /// The units of this kind; raw counts need a positive number of counts per g.
+    pub fn of(kind: UnitsKind, counts_per_g: f64, zero: f64) -> Result<LiveUnits, String> {
+        Ok(match kind {
+            UnitsKind::Mps2 => LiveUnits::Mps2,
+            UnitsKind::G => LiveUnits::G,
+            UnitsKind::Counts if !(counts_per_g.is_finite() && counts_per_g > 0.0) => {
+                return Err(format!("counts per g must be a positive number, got {counts_per_g}"));
+            }
+            UnitsKind::Counts => LiveUnits::Counts { per_g: counts_per_g, zero },
+        })
+    }
+
     /// (zero, factor): m/s² = (value − zero) · factor.
     fn conversion(self) -> (f64, f64) {
         match self {

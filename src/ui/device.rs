@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use crate::source::line::{LineConfig, LiveUnits, parse_remap};
+use crate::source::line::{LineConfig, LiveUnits, TimeUnit, UnitsKind, parse_remap};
 use crate::source::run::{OpenError, SourceHandle, SourceOptions, Status, open};
 use crate::source::spec::SourceSpec;
 
@@ -33,46 +33,6 @@ impl DeviceKind {
     }
 }
 
-/// Units a device sends.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum DeviceUnits {
-    Mps2,
-    G,
-    Counts,
-}
-
-/// Unit of a device's time column.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum TimeUnit {
-    /// From the header's name, else seconds.
-    Auto,
-    S,
-    Ms,
-    Us,
-}
-
-impl TimeUnit {
-    pub const ALL: [TimeUnit; 4] = [TimeUnit::Auto, TimeUnit::S, TimeUnit::Ms, TimeUnit::Us];
-
-    pub fn label(self) -> &'static str {
-        match self {
-            TimeUnit::Auto => "auto",
-            TimeUnit::S => "s",
-            TimeUnit::Ms => "ms",
-            TimeUnit::Us => "µs",
-        }
-    }
-
-    fn scale(self) -> Option<f64> {
-        match self {
-            TimeUnit::Auto => None,
-            TimeUnit::S => Some(1.0),
-            TimeUnit::Ms => Some(1e-3),
-            TimeUnit::Us => Some(1e-6),
-        }
-    }
-}
-
 /// How to reach a device and read its lines (remembered between runs).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -88,7 +48,7 @@ pub struct DeviceSettings {
     pub tcp_addr: String,
     pub replay_path: String,
     pub replay_speed: f64,
-    pub units: DeviceUnits,
+    pub units: UnitsKind,
     pub counts_per_g: f64,
     pub counts_zero: f64,
     /// Columns from the header or the column count; otherwise the ones below.
@@ -113,7 +73,7 @@ impl Default for DeviceSettings {
             tcp_addr: "127.0.0.1:5555".into(),
             replay_path: String::new(),
             replay_speed: 1.0,
-            units: DeviceUnits::Mps2,
+            units: UnitsKind::Mps2,
             counts_per_g: 16384.0,
             counts_zero: 0.0,
             auto_columns: true,
@@ -175,14 +135,7 @@ impl DeviceSettings {
 
     /// The line protocol settings, or what is wrong with them.
     pub fn line_config(&self) -> Result<LineConfig, String> {
-        let units = match self.units {
-            DeviceUnits::Mps2 => LiveUnits::Mps2,
-            DeviceUnits::G => LiveUnits::G,
-            DeviceUnits::Counts if !(self.counts_per_g.is_finite() && self.counts_per_g > 0.0) => {
-                return Err("counts per g must be positive".into());
-            }
-            DeviceUnits::Counts => LiveUnits::Counts { per_g: self.counts_per_g, zero: self.counts_zero },
-        };
+        let units = LiveUnits::of(self.units, self.counts_per_g, self.counts_zero)?;
         let remap = parse_remap(&self.remap).map_err(|e| format!("axis remap '{}': {e}", self.remap))?;
         let (time_col, acc_cols) = if self.auto_columns { (None, None) } else { (self.time_col, Some(self.acc_cols)) };
         Ok(LineConfig { time_col, time_scale: self.time_unit.scale(), acc_cols, units, remap })

@@ -3,9 +3,10 @@
 
 use egui::{Color32, RichText, Ui};
 
+use crate::source::line::{TimeUnit, UnitsKind};
 use crate::source::spec::BAUD_RATES;
 use crate::ui::app::{Action, PlumbApp};
-use crate::ui::device::{DeviceKind, DeviceUnits, TimeUnit};
+use crate::ui::device::DeviceKind;
 use crate::ui::theme;
 
 /// Where the device is and how to read it.
@@ -104,12 +105,12 @@ pub fn setup(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             }
             let l = ui.label("Units sent");
             ui.horizontal(|ui| {
-                ui.radio_value(&mut d.units, DeviceUnits::Mps2, "m/s²").labelled_by(l.id);
-                ui.radio_value(&mut d.units, DeviceUnits::G, "g");
-                ui.radio_value(&mut d.units, DeviceUnits::Counts, "raw counts");
+                ui.radio_value(&mut d.units, UnitsKind::Mps2, "m/s²").labelled_by(l.id);
+                ui.radio_value(&mut d.units, UnitsKind::G, "g");
+                ui.radio_value(&mut d.units, UnitsKind::Counts, "raw counts");
             });
             ui.end_row();
-            if d.units == DeviceUnits::Counts {
+            if d.units == UnitsKind::Counts {
                 let l = ui.label("Counts per g");
                 ui.horizontal(|ui| {
                     ui.add(egui::DragValue::new(&mut d.counts_per_g).range(1.0..=1.0e7).speed(1.0)).labelled_by(l.id);
