@@ -102,9 +102,16 @@ impl SessionFile {
 /// A new session id that is not `taken` and has no file in `dir` yet: the time, then
 /// `-2`, `-3`, … for sessions started within the same second.
 pub fn unique_session_id(dir: &Path, taken: &str) -> String {
-    let base = time_id();
-    let free = |id: &String| id != taken && !dir.join(format!("{id}.plumb-session.json")).exists();
-    std::iter::once(base.clone()).chain((2..).map(|n| format!("{base}-{n}"))).find(free).unwrap_or(base)
+    first_free(&time_id(), |id| id == taken || dir.join(format!("{id}.plumb-session.json")).exists())
+}
+
+/// `base`, else `base-2`, `base-3`, … : the first name not `taken` (session ids, and the
+/// stream files of a session, which are never written over).
+pub fn first_free(base: &str, taken: impl Fn(&str) -> bool) -> String {
+    std::iter::once(base.to_string())
+        .chain((2u32..).map(|n| format!("{base}-{n}")))
+        .find(|name| !taken(name))
+        .unwrap_or_else(|| base.to_string())
 }
 
 /// The current time as a session id, e.g. `20261213-124107`.

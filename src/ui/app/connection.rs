@@ -76,10 +76,8 @@ impl PlumbApp {
     /// `ID.stream.csv`, then `ID.stream-2.csv`, … so that no earlier recording is overwritten.
     fn stream_path_for(&self, id: &str) -> PathBuf {
         let dir = self.settings.sessions_dir();
-        std::iter::once(dir.join(format!("{id}.stream.csv")))
-            .chain((2..).map(|n| dir.join(format!("{id}.stream-{n}.csv"))))
-            .find(|p| !p.exists())
-            .unwrap_or_else(|| dir.join(format!("{id}.stream.csv")))
+        let stem = crate::io::session::first_free(&format!("{id}.stream"), |s| dir.join(format!("{s}.csv")).exists());
+        dir.join(format!("{stem}.csv"))
     }
 
     /// List the serial ports, with the names the system gives them.
