@@ -256,6 +256,17 @@ fn bad_record_options_are_usage_errors() {
         run(&["record", "sim", "--duration", "1", "--out", "/dev/null", "--units", "counts", "--counts-per-g", "0"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("counts per g must be a positive number"));
+    // An output that cannot be written is bad input (2), not a source that failed (4).
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("file"), "").unwrap();
+    let blocked = dir.path().join("file").join("rec.csv");
+    let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .args(["record", "sim", "--duration", "1", "--out"])
+        .arg(&blocked)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot write the recording"));
     // The wizard's --source is checked before any window opens.
     let out = run(&["--source", "bluetooth:imu"]);
     assert_eq!(out.status.code(), Some(2));

@@ -1,6 +1,6 @@
 //! `plumb record SOURCE --duration S --out FILE`: a live source recorded headless into a
-//! file that `plumb calibrate` reads. Exit codes: 0 success, 2 bad source description,
-//! 4 source could not be opened.
+//! file that `plumb calibrate` reads. Exit codes: 0 success, 2 bad source description, option
+//! or output file, 4 source could not be opened.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -82,8 +82,10 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
     }
     let line = line_config(&a).map_err(Failure::bad_input)?;
     // The source thread writes the file as samples arrive, so an interrupted run keeps them.
-    let src = open(&spec, SourceOptions { line, record_to: Some(a.out.clone()) })
-        .map_err(|e| Failure { code: EXIT_SOURCE, error: e.into() })?;
+    let src = open(&spec, SourceOptions { line, record_to: Some(a.out.clone()) }).map_err(|e| Failure {
+        code: if e.recording { super::EXIT_BAD_INPUT } else { EXIT_SOURCE },
+        error: e.into(),
+    })?;
     let end = Instant::now() + Duration::from_secs_f64(a.duration);
     let (mut n, mut first, mut last) = (0u64, None, 0.0);
     while Instant::now() < end {

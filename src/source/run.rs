@@ -59,12 +59,14 @@ impl From<LineConfig> for SourceOptions {
     }
 }
 
-/// A source that could not be opened, in words.
+/// A source that could not be opened, or its recording file not created, in words.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{source_text}: {why}")]
 pub struct OpenError {
     pub source_text: String,
     pub why: String,
+    /// The source was fine; the recording file could not be created.
+    pub recording: bool,
 }
 
 /// A running source; dropping it stops and joins the thread.
@@ -264,7 +266,7 @@ impl Outlet {
     }
 
     /// Once a second: the rate and the parser's figures.
-    fn figures(&mut self, parser: &LineParser, force: bool) {
+    fn figures(&mut self, parser: Option<&LineParser>, force: bool) {
         let elapsed = self.window.0.elapsed().as_secs_f64();
         if elapsed < 1.0 && !force {
             return;
@@ -273,24 +275,26 @@ impl Outlet {
         if elapsed >= 1.0 {
             self.window = (Instant::now(), 0);
         }
-        let (line, preview) = (parser.stats.clone(), parser.preview());
+        let lines = parser.map(|p| (p.stats.clone(), p.preview()));
         let recorded = self.recorder.as_ref().map(|r| r.written);
         self.update(|s| {
             if elapsed >= 1.0 {
                 s.rate_hz = rate;
             }
-            if line.last_error.is_some() && s.connected {
-                s.last_error = line.last_error.clone();
+            if let Some((line, preview)) = lines {
+                if line.last_error.is_some() && s.connected {
+                    s.last_error = line.last_error.clone();
+                }
+                s.line = line;
+                s.preview = preview;
             }
-            s.line = line;
-            s.preview = preview;
             if let Some(n) = recorded {
                 s.recorded = n;
             }
         });
     }
 
-    fn finish(&mut self, parser: &LineParser) {
+    fn finish(&mut self, parser: Option<&LineParser>) {
         if let Some(r) = self.recorder.as_mut()
             && let Err(e) = r.flush()
         {
@@ -304,17 +308,21 @@ impl Outlet {
 /// a recording replayed at its own pace times `speed`, or a simulated 30-pose session.
 pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, OpenError> {
     let text = spec.to_string();
-    let fail = |why: String| OpenError { source_text: text.clone(), why };
+    let fail = |why: String| OpenError { source_text: text.clone(), why, recording: false };
     let input = match spec {
-        SourceSpec::Replay { path, .. } => {
+        SourceSpec::Replay { path, speed } => {
             let f = std::fs::File::open(path).map_err(|e| fail(format!("cannot open {}: {e}", path.display())))?;
-            Input::Replay(std::io::BufReader::new(f))
+            Input::Replay(std::io::BufReader::new(f), *speed)
         }
         SourceSpec::Sim => Input::Sim,
         _ => Input::Bytes(connect(spec).map_err(fail)?),
     };
     let recorder = match &options.record_to {
-        Some(p) => Some(Recorder::create(p, spec, options.line.units).map_err(fail)?),
+        Some(p) => Some(Recorder::create(p, spec, options.line.units).map_err(|why| OpenError {
+            source_text: text.clone(),
+            why,
+            recording: true,
+        })?),
         None => None,
     };
     let (tx, rx) = bounded::<Vec<TimedSample>>(64);
@@ -330,10 +338,7 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
         .name("plumb-source".into())
         .spawn(move || match input {
             Input::Bytes(first) => run_bytes(spec2, first, line, outlet, sp),
-            Input::Replay(reader) => {
-                let speed = if let SourceSpec::Replay { speed, .. } = spec2 { speed } else { 1.0 };
-                run_replay(reader, speed, line, outlet, sp)
-            }
+            Input::Replay(reader, speed) => run_replay(reader, speed, line, outlet, sp),
             Input::Sim => run_sim(outlet, sp),
         })
         .map_err(|e| fail(format!("cannot start the source thread: {e}")))?;
@@ -342,7 +347,7 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
 
 enum Input {
     Bytes(Conn),
-    Replay(std::io::BufReader<std::fs::File>),
+    Replay(std::io::BufReader<std::fs::File>, f64),
     Sim,
 }
 
@@ -378,7 +383,7 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
             } else {
                 std::thread::sleep(POLL);
             }
-            out.figures(&parser, false);
+            out.figures(Some(&parser), false);
             continue;
         };
         match read(c, &mut buf) {
@@ -423,16 +428,17 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
         if !out.hand_over() {
             break;
         }
-        out.figures(&parser, false);
+        out.figures(Some(&parser), false);
     }
-    out.finish(&parser);
+    out.finish(Some(&parser));
 }
 
 /// Samples produced at their own pace: a replayed file or a simulated session.
 trait Paced {
     /// Append the next samples (about 10 ms of stream time); `false` at the end.
     fn next(&mut self, batch: &mut Vec<TimedSample>) -> bool;
-    fn parser(&self) -> &LineParser;
+    /// The line parser, for sources that read lines.
+    fn parser(&self) -> Option<&LineParser>;
 }
 
 /// Play paced samples `speed` times faster than their own times; once the consumer has
@@ -516,8 +522,8 @@ impl Paced for ReplayFile {
         }
     }
 
-    fn parser(&self) -> &LineParser {
-        &self.parser
+    fn parser(&self) -> Option<&LineParser> {
+        Some(&self.parser)
     }
 }
 
@@ -536,7 +542,6 @@ fn run_replay(
 struct SimSession {
     rec: crate::calib::recording::Recording,
     at: usize,
-    parser: LineParser,
 }
 
 impl Paced for SimSession {
@@ -547,8 +552,8 @@ impl Paced for SimSession {
         self.at < self.rec.len()
     }
 
-    fn parser(&self) -> &LineParser {
-        &self.parser
+    fn parser(&self) -> Option<&LineParser> {
+        None
     }
 }
 
@@ -556,5 +561,5 @@ fn run_sim(out: Outlet, stop: Arc<AtomicBool>) {
     use crate::calib::simulate::{Script, SimConfig, random_truth, simulate_session};
     let config = SimConfig::default();
     let rec = simulate_session(config, random_truth(config.seed), Script::default(), None);
-    play(SimSession { rec, at: 0, parser: LineParser::new(LineConfig::default()) }, 1.0, out, stop);
+    play(SimSession { rec, at: 0 }, 1.0, out, stop);
 }
