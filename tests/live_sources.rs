@@ -104,9 +104,7 @@ fn serial_through_a_pseudo_terminal_with_garbage_and_a_writer_that_pauses() {
 
 #[test]
 fn record_binary_through_socat() {
-    if Command::new("socat").arg("-V").output().is_err() {
-        assert!(std::env::var_os("CI").is_none(), "CI must have socat for this test");
-        eprintln!("socat not installed: skipped");
+    if !have_socat() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();
@@ -294,6 +292,16 @@ fn a_udp_stream_that_goes_quiet_counts_as_lost_until_data_returns() {
     assert!(src.status().connected);
 }
 
+/// Whether socat is installed (CI must have it; elsewhere its tests are skipped, saying so).
+fn have_socat() -> bool {
+    let ok = Command::new("socat").arg("-V").output().is_ok();
+    if !ok {
+        assert!(std::env::var_os("CI").is_none(), "CI must have socat for this test");
+        eprintln!("socat not installed: skipped");
+    }
+    ok
+}
+
 /// A socat pty pair linked at `a` and `b` (the board's end and the port plumb opens).
 fn socat_pair(a: &std::path::Path, b: &std::path::Path) -> std::process::Child {
     let child = Command::new("socat")
@@ -309,9 +317,7 @@ fn socat_pair(a: &std::path::Path, b: &std::path::Path) -> std::process::Child {
 
 #[test]
 fn a_serial_board_unplugged_mid_stream_is_reopened_when_it_comes_back() {
-    if Command::new("socat").arg("-V").output().is_err() {
-        assert!(std::env::var_os("CI").is_none(), "CI must have socat for this test");
-        eprintln!("socat not installed: skipped");
+    if !have_socat() {
         return;
     }
     let dir = tempfile::tempdir().unwrap();

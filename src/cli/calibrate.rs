@@ -99,15 +99,26 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     let context =
         RecordingContext { rate_hz: rec.rate_hz, detect, gravity, units: rec.units(), residual, metadata, notices };
     let file = ResultFile::from_recording(&cal, context);
-    if let Some(out) = &a.out {
+    emit(&file, a.out.as_deref(), a.json, rec.len(), rec.duration_s())
+}
+
+/// Write the result file where asked, then print it (`json`) or the table.
+pub fn emit(
+    file: &ResultFile,
+    out: Option<&std::path::Path>,
+    json: bool,
+    samples: usize,
+    duration_s: f64,
+) -> Result<(), Failure> {
+    if let Some(out) = out {
         file.write(out)
             .map_err(|e| Failure::bad_input(anyhow::anyhow!("{}: cannot write the result file: {e}", out.display())))?;
     }
-    if a.json {
+    if json {
         super::out(&format!("{}\n", file.to_json()));
     } else {
-        super::out(&table(&file, rec.len(), rec.duration_s()));
-        if let Some(out) = &a.out {
+        super::out(&table(file, samples, duration_s));
+        if let Some(out) = out {
             super::out(&format!("\nResult written to {}\n", out.display()));
         }
     }

@@ -35,20 +35,7 @@ pub fn run(a: RefitArgs) -> Result<(), Failure> {
     };
     let metadata = crate::io::result_file::Metadata { source, ..s.metadata.clone() }.stamped();
     let file = ResultFile::from_poses(&poses, &out, s.gravity, s.units, metadata);
-    if let Some(path) = &a.out {
-        file.write(path).map_err(|e| {
-            Failure::bad_input(anyhow::anyhow!("{}: cannot write the result file: {e}", path.display()))
-        })?;
-    }
-    if a.json {
-        super::out(&format!("{}\n", file.to_json()));
-    } else {
-        let samples = poses.iter().map(|p| p.raw.len()).sum();
-        let span = poses.iter().map(|p| p.t_end - p.t_start).sum();
-        super::out(&super::calibrate::table(&file, samples, span));
-        if let Some(path) = &a.out {
-            super::out(&format!("\nResult written to {}\n", path.display()));
-        }
-    }
-    Ok(())
+    let samples = poses.iter().map(|p| p.raw.len()).sum();
+    let span = poses.iter().map(|p| p.t_end - p.t_start).sum();
+    super::calibrate::emit(&file, a.out.as_deref(), a.json, samples, span)
 }
