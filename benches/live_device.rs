@@ -8,7 +8,6 @@
 
 mod common;
 
-use std::io::Write;
 use std::time::{Duration, Instant};
 
 use common::rss_kib;
@@ -26,13 +25,7 @@ fn main() {
     let file = dir.join("hour.csv");
     let config = SimConfig { rate_hz: 1000.0, ..Default::default() };
     let rec = simulate_session(config, random_truth(1), Script { pose_s: 116.0, ..Default::default() }, None);
-    let mut w = std::io::BufWriter::new(std::fs::File::create(&file).unwrap());
-    writeln!(w, "t,ax,ay,az").unwrap();
-    for (t, a) in rec.times.iter().zip(&rec.acc) {
-        writeln!(w, "{t:.3},{:.5},{:.5},{:.5}", a[0], a[1], a[2]).unwrap();
-    }
-    w.flush().unwrap();
-    drop(w);
+    plumb::io::text::write_recording(&file, &rec, "plumb live_device bench", "m/s^2").unwrap();
     let stream_s = rec.duration_s();
     eprintln!("{} samples, {:.0} s of stream, replayed at {SPEED}×", rec.len(), stream_s);
     drop(rec);

@@ -1,6 +1,5 @@
 //! `plumb simulate`: a recording of a virtual IMU and its truth.
 
-use std::io::Write;
 use std::path::PathBuf;
 
 use clap::Args;
@@ -9,7 +8,6 @@ use super::Failure;
 use super::args::{UnitsArg, parse_params};
 use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
 use crate::calib::model::Params;
-use crate::calib::recording::Recording;
 use crate::calib::simulate::{Script, SimConfig, random_truth, simulate_session, truth_in_counts};
 use crate::io::result_file::write_atomically;
 
@@ -85,7 +83,7 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
     };
     let script = Script { poses: a.poses, pose_s: a.pose_seconds, initial_still_s: a.initial_still };
     let rec = simulate_session(config, truth, script, raw.then_some(a.counts_per_g));
-    write_recording(&a.out, &rec, if raw { "raw counts" } else { "m/s^2" })
+    crate::io::text::write_recording(&a.out, &rec, "plumb simulate", if raw { "raw counts" } else { "m/s^2" })
         .map_err(|e| bad(format!("{}: cannot write: {e}", a.out.display())))?;
     let truth_out = if raw { truth_in_counts(&truth, a.counts_per_g) } else { truth };
     if let Some(p) = &a.truth {
@@ -110,13 +108,3 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Write `t,ax,ay,az` CSV with a comment line naming the units.
-pub fn write_recording(path: &std::path::Path, rec: &Recording, units: &str) -> std::io::Result<()> {
-    let mut w = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(path)?);
-    writeln!(w, "# plumb simulate; acceleration in {units}; time in s")?;
-    writeln!(w, "t,ax,ay,az")?;
-    for (t, a) in rec.times.iter().zip(&rec.acc) {
-        writeln!(w, "{t:.5},{},{},{}", a[0], a[1], a[2])?;
-    }
-    w.flush()
-}

@@ -567,6 +567,19 @@ fn finish_units(rec: &mut Recording, options: &ReadOptions, name: &str) -> Resul
     Ok(())
 }
 
+/// Write a recording as `t,ax,ay,az` CSV (the form [`read_recording`] reads with no options),
+/// after a comment line naming what wrote it and its units.
+pub fn write_recording(path: &Path, rec: &Recording, by: &str, units: &str) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut w = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(path)?);
+    writeln!(w, "# {by}; acceleration in {units}; time in s")?;
+    writeln!(w, "t,ax,ay,az")?;
+    for (t, a) in rec.times.iter().zip(&rec.acc) {
+        writeln!(w, "{t:.5},{},{},{}", a[0], a[1], a[2])?;
+    }
+    w.flush()
+}
+
 /// Default output path beside an input, e.g. `rec.csv` → `rec.calibrated.csv`.
 pub fn sibling(path: &Path, suffix: &str) -> PathBuf {
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
