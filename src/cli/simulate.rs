@@ -107,4 +107,3 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
     ));
     Ok(())
 }
-
