@@ -1,4 +1,5 @@
-//! A recording of accelerometer samples in memory, and its units.
+//! A recording in memory as typed channels: time, accelerometer, and where the source
+//! has them gyroscope and temperature; whatever it was read from.
 
 use serde::{Deserialize, Serialize};
 
@@ -58,14 +59,78 @@ impl Units {
     }
 }
 
-/// Accelerometer samples with their times. Values are in `units`, which is either
-/// m/s² or raw counts (g and counts-per-g inputs are converted to m/s² when read).
+/// Units of gyroscope values. They are kept as read (never converted): the gyroscope's
+/// scale factors are input units per rad/s (1 for rad/s, 57.2958 for °/s, counts per
+/// rad/s for raw counts) and its biases are in input units.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GyroUnits {
+    /// Radians per second.
+    Rad,
+    /// Degrees per second.
+    Deg,
+    /// Raw sensor counts.
+    Raw,
+}
+
+impl GyroUnits {
+    /// Short name as used on the command line and in files.
+    pub fn name(self) -> &'static str {
+        match self {
+            GyroUnits::Rad => "rad",
+            GyroUnits::Deg => "deg",
+            GyroUnits::Raw => "raw",
+        }
+    }
+
+    /// Human label of a value in these units.
+    pub fn label(self) -> &'static str {
+        match self {
+            GyroUnits::Rad => "rad/s",
+            GyroUnits::Deg => "°/s",
+            GyroUnits::Raw => "counts",
+        }
+    }
+
+    /// Input units per rad/s of a perfect sensor, when the units say it (`None` for raw).
+    pub fn per_rad_s(self) -> Option<f64> {
+        match self {
+            GyroUnits::Rad => Some(1.0),
+            GyroUnits::Deg => Some(180.0 / std::f64::consts::PI),
+            GyroUnits::Raw => None,
+        }
+    }
+
+    /// Unit of gyroscope parameter `i` (order `sx sy sz a_yz a_zy a_zx a_xz a_xy a_yx bx by bz`).
+    pub fn param_unit(self, i: usize) -> &'static str {
+        match (i, self) {
+            (0..=2, GyroUnits::Raw) => "counts per rad/s",
+            (0..=2, GyroUnits::Deg) => "(°/s)/(rad/s)",
+            (0..=2, GyroUnits::Rad) => "(rad/s)/(rad/s)",
+            (3..=8, _) => "rad",
+            (_, u) => u.label(),
+        }
+    }
+}
+
+/// Samples with their times, as typed channels. Accelerometer values are in `units`,
+/// which is either m/s² or raw counts (g and counts-per-g inputs are converted to m/s²
+/// when read); gyroscope values are kept in their input units.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Recording {
     /// Sample times, seconds.
     pub times: Vec<f64>,
     /// Accelerometer readings [x, y, z].
     pub acc: Vec<[f64; 3]>,
+    /// Gyroscope readings [x, y, z], when the source has them.
+    pub gyro: Option<Vec<[f64; 3]>>,
+    /// Times of `gyro`, s, when it has a time line of its own (a second file);
+    /// `None`: the same times as `acc`.
+    pub gyro_times: Option<Vec<f64>>,
+    /// Units of `gyro` when stated (`None`: not said; guessed where it is used).
+    pub gyro_units: Option<GyroUnits>,
+    /// Temperature, °C, at the same times, when the source has it.
+    pub temp_c: Option<Vec<f64>>,
     /// Sample rate, Hz (from the overall time span, a metadata line or given).
     pub rate_hz: f64,
     /// Units of `acc`: `Mps2` or `Raw`.
@@ -91,6 +156,12 @@ impl Recording {
             (Some(a), Some(b)) => b - a,
             _ => 0.0,
         }
+    }
+
+    /// The gyroscope's samples with their times, when there is a gyroscope.
+    pub fn gyro_channel(&self) -> Option<(&[f64], &[[f64; 3]])> {
+        let g = self.gyro.as_deref()?;
+        Some((self.gyro_times.as_deref().unwrap_or(&self.times), g))
     }
 
     /// The units of `acc`, m/s² unless known to be raw.

@@ -6,8 +6,9 @@ use clap::{Args, ValueEnum};
 
 use crate::calib::gravity::Gravity;
 use crate::calib::model::{N_PARAMS, Params};
-use crate::calib::recording::Units;
-use crate::io::text::ReadOptions;
+use crate::calib::recording::Recording;
+use crate::calib::recording::{GyroUnits, Units};
+use crate::io::text::{ReadError, ReadOptions, attach_gyro, read_recording};
 
 /// Units on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -17,7 +18,30 @@ pub enum UnitsArg {
     /// multiples of 9.80665 m/s²
     G,
     /// raw sensor counts
+    #[value(alias = "counts")]
     Raw,
+}
+
+/// Gyroscope units on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum GyroUnitsArg {
+    /// rad/s
+    Rad,
+    /// °/s
+    Deg,
+    /// raw sensor counts
+    #[value(alias = "counts")]
+    Raw,
+}
+
+impl From<GyroUnitsArg> for GyroUnits {
+    fn from(u: GyroUnitsArg) -> Self {
+        match u {
+            GyroUnitsArg::Rad => GyroUnits::Rad,
+            GyroUnitsArg::Deg => GyroUnits::Deg,
+            GyroUnitsArg::Raw => GyroUnits::Raw,
+        }
+    }
 }
 
 impl From<UnitsArg> for Units {
@@ -42,11 +66,23 @@ pub struct ReadArgs {
     #[arg(long, value_name = "N")]
     pub counts_per_g: Option<f64>,
     /// 0-based time column (default: detected from the header).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", alias = "time-column")]
     pub time_col: Option<usize>,
     /// 0-based x,y,z acceleration columns (default: detected from the header).
-    #[arg(long, value_name = "X,Y,Z", value_parser = parse_cols)]
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_cols, alias = "acc-columns")]
     pub acc_cols: Option<Cols>,
+    /// The gyroscope in a file of its own (`t x y z`, imu_tk's layout), matched by time.
+    #[arg(long, value_name = "FILE")]
+    pub gyro: Option<PathBuf>,
+    /// Units of the gyroscope values (default: guessed from the turns between poses, with a notice).
+    #[arg(long, value_enum)]
+    pub gyro_units: Option<GyroUnitsArg>,
+    /// 0-based x,y,z gyroscope columns (default: detected from the header).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_cols, alias = "gyro-columns")]
+    pub gyro_cols: Option<Cols>,
+    /// Ignore a gyroscope in the file: calibrate the accelerometer only.
+    #[arg(long, conflicts_with = "gyro")]
+    pub no_gyro: bool,
     /// Sample rate in Hz, when there is no time column or the timestamps go backwards.
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
@@ -77,7 +113,27 @@ impl ReadArgs {
             units: self.units.map(Units::from).or(default_units),
             counts_per_g: self.counts_per_g,
             skip_bad_lines: self.skip_bad_lines,
+            gyro_cols: self.gyro_cols.map(|c| c.0),
+            no_gyro: self.no_gyro,
+            gyro_units: self.gyro_units.map(GyroUnits::from),
         }
+    }
+
+    /// Read the recording, and the gyroscope file when one is given.
+    pub fn read(&self, default_units: Option<Units>) -> Result<Recording, ReadError> {
+        let options = self.options(default_units);
+        let mut rec = read_recording(&self.file, &options)?;
+        if let Some(g) = &self.gyro {
+            let gyro_options = ReadOptions {
+                units: Some(Units::Raw),
+                rate_hz: self.rate,
+                skip_bad_lines: self.skip_bad_lines,
+                ..Default::default()
+            };
+            let gyro = read_recording(g, &gyro_options)?;
+            attach_gyro(&mut rec, gyro, &g.display().to_string(), options.gyro_units)?;
+        }
+        Ok(rec)
     }
 }
 

@@ -1,24 +1,42 @@
 //! Reading recordings from delimited text: CSV, TSV, semicolon-separated or
-//! whitespace-separated (the imu_tk `t x y z` format), streamed line by line.
+//! whitespace-separated (the imu_tk `t x y z` format), into typed channels (time,
+//! accelerometer, gyroscope, temperature).
 //!
 //! One tokenizer serves every variant (and the live line protocol): the delimiter
-//! is taken from the first header or data line (`,` then `;` then tab; otherwise runs
-//! of spaces). With a single-character delimiter empty fields count, so column
-//! numbers stay true; surrounding spaces and quotes are trimmed.
+//! is taken from the first header or data line (`;` when a line has both `;` and `,`,
+//! then `,`, then tab; otherwise runs of spaces). With a single-character delimiter
+//! empty fields count, so column numbers stay true; surrounding spaces and quotes are
+//! trimmed. With `;` as the delimiter a decimal comma (`9,81`) is read as a decimal point.
 //!
-//! Lines before the data may be `#` comments, metadata (`Fs,100`, `rate: 200`) or a
-//! header. Header names are matched case-insensitively ignoring `_ - . [ ] ( )` and
+//! Lines before the data may be `#` or `//` comments, metadata (`Fs,100`, `rate: 200`)
+//! or a header. Header names are matched case-insensitively ignoring `_ - . [ ] ( )` and
 //! spaces: time `t`, `time`, `timestamp`, `time_s`, `sec`…; acceleration `ax`, `acc_x`,
-//! `accel_x`, `acceleration_x`, `accelerometer_x`, `x`… A header-less file of 3
-//! columns is read as `x y z`, of 4 or more as `t x y z …` (with a notice).
+//! `accel_x`, `acceleration_x`, `accelerometer_x`, `x`…; gyroscope `gx`, `gyr_x`,
+//! `gyro_x`, `Gyr_X`, `wx`, `omega_x`, `rot_x`, `angular_velocity_x`…; temperature
+//! `temp`, `temperature`. A header-less file of 3 columns is read as `x y z`, of 4 to 6
+//! as `t x y z …`, of 7 or more as `t ax ay az gx gy gz …` (with a notice). When a header
+//! is there but its axis names are not recognised, the axes are taken by position from
+//! the columns that are not time, temperature or a counter, and a notice names them.
+//!
+//! # How it reads fast
+//! The file is read in blocks of [`Engine::block_bytes`] into one reused buffer (never
+//! whole, so memory does not grow with the file; a pipe or a gzip stream reads the same
+//! way). Line boundaries come from `memchr`; the complete lines of a block are split at
+//! line boundaries into one chunk per core and parsed in parallel, each field with
+//! `fast-float2`. A row the fast path does not take as it stands (quotes, a decimal
+//! comma, a missing field, anything not a plain finite number) is parsed again by the
+//! plain tokenizer, which gives exactly the message and column it always gave, so the
+//! two paths agree on every value and every error (tests compare them on every
+//! recording and on mutated inputs). No memory map is used: a file that changes while it
+//! is read is read as the bytes `read(2)` returned, which is never undefined behaviour.
 
 use std::fs::File;
-use std::io::{BufRead, BufReader, Read};
+use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
 use crate::calib::model::norm3;
-use crate::calib::recording::{Recording, Units};
+use crate::calib::recording::{GyroUnits, Recording, Units};
 
 /// Longest accepted line, bytes.
 pub const MAX_LINE_BYTES: usize = 64 * 1024;
@@ -30,6 +48,12 @@ pub struct ReadOptions {
     pub time_col: Option<usize>,
     /// 0-based x, y, z acceleration columns (override detection).
     pub acc_cols: Option<[usize; 3]>,
+    /// 0-based x, y, z gyroscope columns (override detection).
+    pub gyro_cols: Option<[usize; 3]>,
+    /// Do not read a gyroscope even when the file has one.
+    pub no_gyro: bool,
+    /// Units of the gyroscope values, when known.
+    pub gyro_units: Option<GyroUnits>,
     /// Sample rate, Hz: used when there is no time column or the timestamps go backwards.
     pub rate_hz: Option<f64>,
     /// Units of the values; `None` guesses from the magnitude of the readings.
@@ -62,19 +86,31 @@ pub enum Delimiter {
 impl Delimiter {
     /// The delimiter of a header or data line.
     pub fn detect(line: &[u8]) -> Delimiter {
-        for d in [b',', b';', b'\t'] {
+        // `9,81;0,12;…` is semicolon-separated with decimal commas.
+        if line.contains(&b';') {
+            return Delimiter::Char(b';');
+        }
+        for d in [b',', b'\t'] {
             if line.contains(&d) {
                 return Delimiter::Char(d);
             }
         }
         Delimiter::Whitespace
     }
+
+    /// Whether a comma inside a field is a decimal comma.
+    fn decimal_comma(self) -> bool {
+        self == Delimiter::Char(b';')
+    }
+}
+
+fn is_space(b: u8) -> bool {
+    b == b' ' || b == b'\t' || b == b'\r'
 }
 
 /// Split a line into fields; calls `f(start, end)` with the byte range of each trimmed
 /// field (the 1-based column of a field is `start + 1`).
 pub fn split_fields(line: &[u8], delim: Delimiter, mut f: impl FnMut(usize, usize)) {
-    let is_space = |b: u8| b == b' ' || b == b'\t' || b == b'\r';
     match delim {
         Delimiter::Whitespace => {
             let mut i = 0;
@@ -119,12 +155,24 @@ pub fn parse_number(field: &[u8]) -> Result<f64, &'static str> {
     }
 }
 
+/// [`parse_number`], reading one decimal comma as a decimal point when `decimal_comma`.
+fn parse_field(field: &[u8], decimal_comma: bool) -> Result<f64, &'static str> {
+    if decimal_comma && field.contains(&b',') {
+        let swapped: Vec<u8> = field.iter().map(|&b| if b == b',' { b'.' } else { b }).collect();
+        return parse_number(&swapped);
+    }
+    parse_number(field)
+}
+
 /// What a header name means.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Role {
     Time(f64),
     Acc(usize),
+    Gyro(usize),
     Axis(usize),
+    Temp,
+    Counter,
     Other,
 }
 
@@ -151,6 +199,15 @@ fn role_of(name: &[u8]) -> Role {
     if matches!(n.as_str(), "sec" | "secs" | "seconds") {
         return Role::Time(1.0);
     }
+    if matches!(n.as_str(), "temp" | "temperature" | "tempc" | "temperaturec" | "degc" | "imutemp" | "tc") {
+        return Role::Temp;
+    }
+    if matches!(
+        n.as_str(),
+        "n" | "i" | "idx" | "index" | "nsamples" | "sample" | "samples" | "count" | "counter" | "packetcounter" | "seq"
+    ) {
+        return Role::Counter;
+    }
     let axis_of = |c: char| match c {
         'x' => Some(0),
         'y' => Some(1),
@@ -163,48 +220,115 @@ fn role_of(name: &[u8]) -> Role {
         }
         return Role::Other;
     }
-    const PREFIXES: [&str; 8] =
+    const ACC: [&str; 8] =
         ["a", "acc", "accl", "accel", "acceleration", "accelerometer", "linearacceleration", "imuacc"];
+    const GYRO: [&str; 12] = [
+        "g",
+        "gyr",
+        "gyro",
+        "gyroscope",
+        "w",
+        "omega",
+        "rot",
+        "rate",
+        "angularvelocity",
+        "angvel",
+        "rateofturn",
+        "imugyro",
+    ];
     if let Some(last) = n.chars().last()
         && let Some(axis) = axis_of(last)
     {
         let stem = &n[..n.len() - 1];
-        if PREFIXES.contains(&stem) {
+        if ACC.contains(&stem) {
             return Role::Acc(axis);
+        }
+        if GYRO.contains(&stem) {
+            return Role::Gyro(axis);
         }
     }
     if let Some(first) = n.chars().next()
         && let Some(axis) = axis_of(first)
-        && ["acc", "accel", "a"].contains(&&n[1..])
     {
-        return Role::Acc(axis);
+        if ["acc", "accel", "a"].contains(&&n[1..]) {
+            return Role::Acc(axis);
+        }
+        if ["gyro", "gyr", "g"].contains(&&n[1..]) {
+            return Role::Gyro(axis);
+        }
     }
     Role::Other
 }
 
-/// Column layout of the data rows.
+/// Column layout of the data rows (0-based columns).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Layout {
-    pub(crate) time: Option<(usize, f64)>,
-    pub(crate) acc: [usize; 3],
+pub struct Layout {
+    /// Time column and the factor to seconds.
+    pub time: Option<(usize, f64)>,
+    pub acc: [usize; 3],
+    pub gyro: Option<[usize; 3]>,
+    pub temp: Option<usize>,
 }
 
-pub(crate) fn layout_from_header(fields: &[&[u8]]) -> Option<Layout> {
+impl Layout {
+    /// Acceleration columns only, with an optional time column.
+    pub fn acc_only(time: Option<(usize, f64)>, acc: [usize; 3]) -> Self {
+        Self { time, acc, gyro: None, temp: None }
+    }
+
+    /// (column, slot) of every channel, sorted by column; slots are
+    /// 0 time, 1–3 acc, 4–6 gyro, 7 temperature.
+    fn wanted(&self) -> Vec<(usize, usize)> {
+        let mut w: Vec<(usize, usize)> = Vec::with_capacity(N_SLOTS);
+        if let Some((t, _)) = self.time {
+            w.push((t, 0));
+        }
+        w.extend(self.acc.iter().enumerate().map(|(i, &c)| (c, 1 + i)));
+        if let Some(g) = self.gyro {
+            w.extend(g.iter().enumerate().map(|(i, &c)| (c, 4 + i)));
+        }
+        if let Some(t) = self.temp {
+            w.push((t, 7));
+        }
+        w.sort_unstable();
+        w
+    }
+}
+
+/// A header's roles, as far as they go.
+struct HeaderRoles {
+    roles: Vec<Role>,
+    time: Option<(usize, f64)>,
+    acc: Option<[usize; 3]>,
+    gyro: Option<[usize; 3]>,
+    temp: Option<usize>,
+}
+
+fn header_roles(fields: &[&[u8]]) -> HeaderRoles {
     let roles: Vec<Role> = fields.iter().map(|f| role_of(f)).collect();
     let mut acc = [None; 3];
+    let mut gyro = [None; 3];
     let mut axis = [None; 3];
     let mut time = None;
+    let mut temp = None;
     for (i, r) in roles.iter().enumerate() {
         match *r {
             Role::Time(s) if time.is_none() => time = Some((i, s)),
             Role::Acc(a) if acc[a].is_none() => acc[a] = Some(i),
+            Role::Gyro(a) if gyro[a].is_none() => gyro[a] = Some(i),
             Role::Axis(a) if axis[a].is_none() => axis[a] = Some(i),
+            Role::Temp if temp.is_none() => temp = Some(i),
             _ => {}
         }
     }
     let pick = |v: [Option<usize>; 3]| -> Option<[usize; 3]> { Some([v[0]?, v[1]?, v[2]?]) };
-    let acc = pick(acc).or_else(|| pick(axis))?;
-    Some(Layout { time, acc })
+    HeaderRoles { acc: pick(acc).or_else(|| pick(axis)), gyro: pick(gyro), time, temp, roles }
+}
+
+/// The layout a header names, when it names the three acceleration columns.
+pub fn layout_from_header(fields: &[&[u8]]) -> Option<Layout> {
+    let h = header_roles(fields);
+    Some(Layout { time: h.time, acc: h.acc?, gyro: h.gyro, temp: h.temp })
 }
 
 fn metadata_rate(fields: &[&[u8]]) -> Option<f64> {
@@ -216,229 +340,725 @@ fn metadata_rate(fields: &[&[u8]]) -> Option<f64> {
     (is_rate && v > 0.0).then_some(v)
 }
 
-/// A line with its 1-based number; `Err(number)` for a line over [`MAX_LINE_BYTES`].
-pub type NumberedLine<'a> = (usize, Result<&'a [u8], usize>);
-
-/// Streams lines of at most [`MAX_LINE_BYTES`], counting them.
-pub struct LineReader<R> {
-    inner: R,
-    buf: Vec<u8>,
-    line_no: usize,
+/// How the reader runs: the defaults are the fast path; [`Engine::reference`] is the
+/// plain one-line-at-a-time tokenizer on one thread, kept to check the fast path against.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Engine {
+    /// Parse fields with `fast-float2` first (the plain tokenizer still decides every row it does not take).
+    pub fast_fields: bool,
+    /// Threads that parse the chunks of a block.
+    pub threads: usize,
+    /// Bytes read per block (at least twice [`MAX_LINE_BYTES`]).
+    pub block_bytes: usize,
 }
 
-impl<R: BufRead> LineReader<R> {
-    pub fn new(inner: R) -> Self {
-        Self { inner, buf: Vec::with_capacity(256), line_no: 0 }
-    }
-
-    /// The next line without its newline, `Ok(None)` at the end; `Err(line number)` for a
-    /// line over the limit (the rest of it is skipped).
-    pub fn next_line(&mut self) -> std::io::Result<Option<NumberedLine<'_>>> {
-        self.buf.clear();
-        let n = (&mut self.inner).take(MAX_LINE_BYTES as u64 + 1).read_until(b'\n', &mut self.buf)?;
-        if n == 0 {
-            return Ok(None);
-        }
-        self.line_no += 1;
-        if self.buf.last() != Some(&b'\n') && self.buf.len() > MAX_LINE_BYTES {
-            // Skip to the end of this overlong line.
-            loop {
-                let chunk = self.inner.fill_buf()?;
-                if chunk.is_empty() {
-                    break;
-                }
-                if let Some(p) = chunk.iter().position(|b| *b == b'\n') {
-                    self.inner.consume(p + 1);
-                    break;
-                }
-                let l = chunk.len();
-                self.inner.consume(l);
-            }
-            return Ok(Some((self.line_no, Err(self.line_no))));
-        }
-        while matches!(self.buf.last(), Some(b'\n' | b'\r')) {
-            self.buf.pop();
-        }
-        Ok(Some((self.line_no, Ok(&self.buf))))
-    }
-
-    /// 1-based number of the last line returned.
-    pub fn line_no(&self) -> usize {
-        self.line_no
+impl Default for Engine {
+    fn default() -> Self {
+        let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(8);
+        Self { fast_fields: true, threads, block_bytes: 8 << 20 }
     }
 }
 
-/// Read a recording from a file.
+impl Engine {
+    /// The plain path: every field through [`parse_number`], one thread, small blocks.
+    pub fn reference() -> Self {
+        Self { fast_fields: false, threads: 1, block_bytes: 4 * MAX_LINE_BYTES }
+    }
+}
+
+/// Read a recording from a file (gzip-compressed files are read through).
 pub fn read_recording(path: &Path, options: &ReadOptions) -> Result<Recording, ReadError> {
+    read_recording_engine(path, options, &Engine::default())
+}
+
+/// [`read_recording`] with a chosen [`Engine`].
+pub fn read_recording_engine(path: &Path, options: &ReadOptions, engine: &Engine) -> Result<Recording, ReadError> {
     let name = path.display().to_string();
-    let file = File::open(path).map_err(|cause| ReadError::Io { path: name.clone(), cause })?;
-    read_recording_from(BufReader::with_capacity(1 << 18, file), &name, options)
+    let io = |cause| ReadError::Io { path: name.clone(), cause };
+    let mut file = File::open(path).map_err(io)?;
+    let mut magic = [0u8; 16];
+    let n = read_full(&mut file, &mut magic).map_err(io)?;
+    let magic = &magic[..n];
+    if let Some(what) = binary_kind(magic) {
+        return Err(ReadError::File { path: name, message: what });
+    }
+    let size = file.metadata().ok().map(|m| m.len());
+    let head = std::io::Cursor::new(magic.to_vec());
+    if magic.starts_with(&[0x1f, 0x8b]) {
+        let plain = flate2::read::MultiGzDecoder::new(head.chain(file));
+        let mut rec = read_with(plain, &name, options, engine, None)?;
+        rec.notices.insert(0, format!("{name}: gzip-compressed; read through"));
+        return Ok(rec);
+    }
+    read_with(head.chain(file), &name, options, engine, size)
 }
 
-struct BadLines {
-    count: usize,
-    first: Option<String>,
+/// What a binary file is, from its first bytes, when it is one we can name.
+fn binary_kind(magic: &[u8]) -> Option<String> {
+    let known: [(&[u8], &str); 5] = [
+        (b"#ROSBAG", "this is a ROS 1 bag, not a text recording"),
+        (b"\x89MCAP", "this is an MCAP file (ROS 2 bag), not a text recording"),
+        (b"PK\x03\x04", "this is a zip archive: unpack it and give the recording inside"),
+        (b"\x89HDF", "this is an HDF5 file (MATLAB v7.3?): export it as text"),
+        (b"MATLAB 5.0", "this is a binary MATLAB file: save it with -ascii or export CSV"),
+    ];
+    known.iter().find(|(m, _)| magic.starts_with(m)).map(|(_, what)| what.to_string())
 }
 
-/// Read a recording from any buffered reader; `name` is used in messages.
-pub fn read_recording_from<R: BufRead>(reader: R, name: &str, options: &ReadOptions) -> Result<Recording, ReadError> {
-    let at =
-        |line: usize, column: usize, message: String| ReadError::At { path: name.to_string(), line, column, message };
-    let mut lines = LineReader::new(reader);
-    let mut rec = Recording::default();
-    let mut delim: Option<Delimiter> = None;
-    let mut layout: Option<Layout> = None;
-    let mut header_seen = false;
-    let mut meta_rate = None;
-    let mut bad = BadLines { count: 0, first: None };
-    let mut total_lines_seen = 0usize;
-    let mut ranges: Vec<(usize, usize)> = Vec::with_capacity(16);
-    let mut values: Vec<f64> = Vec::with_capacity(16);
-    let mut times_raw: Vec<f64> = Vec::new();
+fn read_full(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(n)
+}
 
-    loop {
-        let next = lines.next_line().map_err(|cause| ReadError::Io { path: name.to_string(), cause })?;
-        let Some((line_no, line)) = next else { break };
-        total_lines_seen += 1;
-        let line = match line {
-            Ok(l) => l,
-            Err(n) => {
-                let msg = format!("line is longer than {} KiB: is this a text recording?", MAX_LINE_BYTES / 1024);
-                if options.skip_bad_lines && layout.is_some() {
-                    note_bad(&mut bad, n, &msg);
-                    continue;
-                }
-                return Err(at(n, 1, msg));
+/// Read a recording from any reader; `name` is used in messages.
+pub fn read_recording_from<R: Read>(reader: R, name: &str, options: &ReadOptions) -> Result<Recording, ReadError> {
+    read_with(reader, name, options, &Engine::default(), None)
+}
+
+/// [`read_recording_from`] with a chosen [`Engine`].
+pub fn read_recording_from_engine<R: Read>(
+    reader: R,
+    name: &str,
+    options: &ReadOptions,
+    engine: &Engine,
+) -> Result<Recording, ReadError> {
+    read_with(reader, name, options, engine, None)
+}
+
+/// Number of channel slots in a row: time, acc x y z, gyro x y z, temperature.
+const N_SLOTS: usize = 8;
+
+/// The channels being filled.
+#[derive(Default)]
+struct Columns {
+    times: Vec<f64>,
+    acc: Vec<[f64; 3]>,
+    gyro: Vec<[f64; 3]>,
+    temp: Vec<f64>,
+}
+
+impl Columns {
+    fn push(&mut self, layout: &Layout, row: &[f64; N_SLOTS]) {
+        if layout.time.is_some() {
+            self.times.push(row[0]);
+        }
+        self.acc.push([row[1], row[2], row[3]]);
+        if layout.gyro.is_some() {
+            self.gyro.push([row[4], row[5], row[6]]);
+        }
+        if layout.temp.is_some() {
+            self.temp.push(row[7]);
+        }
+    }
+
+    fn append(&mut self, mut other: Columns) {
+        self.times.append(&mut other.times);
+        self.acc.append(&mut other.acc);
+        self.gyro.append(&mut other.gyro);
+        self.temp.append(&mut other.temp);
+    }
+
+    fn reserve(&mut self, layout: &Layout, rows: usize) {
+        if layout.time.is_some() {
+            self.times.reserve(rows);
+        }
+        self.acc.reserve(rows);
+        if layout.gyro.is_some() {
+            self.gyro.reserve(rows);
+        }
+        if layout.temp.is_some() {
+            self.temp.reserve(rows);
+        }
+    }
+}
+
+/// A bad data line: its 1-based number, 1-based column and message.
+struct Bad {
+    line: usize,
+    column: usize,
+    message: String,
+}
+
+/// The data rows' plan: layout, delimiter and the (column, slot) pairs.
+struct Plan {
+    layout: Layout,
+    delim: Delimiter,
+    wanted: Vec<(usize, usize)>,
+    fast: bool,
+    time_scale: f64,
+}
+
+/// The fast path of one data row: every wanted field a plain finite number where it
+/// stands; `false` sends the row to [`slow_row`].
+fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
+    let n = line.len();
+    let mut pos = 0;
+    let mut field = 0;
+    let mut w = 0;
+    let Some(&(mut want_col, mut slot)) = plan.wanted.first() else { return true };
+    match plan.delim {
+        Delimiter::Whitespace => loop {
+            while pos < n && is_space(line[pos]) {
+                pos += 1;
             }
-        };
-        let trimmed = line.trim_ascii();
-        if trimmed.is_empty() || trimmed[0] == b'#' || trimmed.starts_with(b"//") {
+            if pos >= n {
+                return false;
+            }
+            if field == want_col {
+                let Ok((v, used)) = fast_float2::parse_partial::<f64, _>(&line[pos..]) else { return false };
+                pos += used;
+                if (pos < n && !is_space(line[pos])) || !v.is_finite() {
+                    return false;
+                }
+                row[slot] = v;
+                w += 1;
+                match plan.wanted.get(w) {
+                    Some(&(c, s)) => (want_col, slot) = (c, s),
+                    None => return true,
+                }
+            } else {
+                while pos < n && !is_space(line[pos]) {
+                    pos += 1;
+                }
+            }
+            field += 1;
+        },
+        Delimiter::Char(d) => loop {
+            if pos > n {
+                return false;
+            }
+            if field == want_col {
+                while pos < n && (line[pos] == b' ' || line[pos] == b'\t') {
+                    pos += 1;
+                }
+                let Ok((v, used)) = fast_float2::parse_partial::<f64, _>(&line[pos..]) else { return false };
+                pos += used;
+                while pos < n && is_space(line[pos]) {
+                    pos += 1;
+                }
+                if (pos < n && line[pos] != d) || !v.is_finite() {
+                    return false;
+                }
+                row[slot] = v;
+                w += 1;
+                match plan.wanted.get(w) {
+                    Some(&(c, s)) => (want_col, slot) = (c, s),
+                    None => return true,
+                }
+                pos += 1; // past the delimiter (or past the end: no more fields)
+            } else {
+                match memchr::memchr(d, &line[pos.min(n)..]) {
+                    Some(i) => pos += i + 1,
+                    None => return false,
+                }
+            }
+            field += 1;
+        },
+    }
+}
+
+/// One data row through the plain tokenizer: the values, or (1-based column, message).
+fn slow_row(line: &[u8], plan: &Plan, ranges: &mut Vec<(usize, usize)>) -> Result<[f64; N_SLOTS], (usize, String)> {
+    ranges.clear();
+    split_fields(line, plan.delim, |a, b| ranges.push((a, b)));
+    let mut row = [0.0; N_SLOTS];
+    let mut by_slot = plan.wanted.clone();
+    by_slot.sort_unstable_by_key(|&(_, s)| s);
+    for (col, slot) in by_slot {
+        match ranges.get(col) {
+            Some(&(a, b)) => match parse_field(&line[a..b], plan.delim.decimal_comma()) {
+                Ok(v) => row[slot] = v,
+                Err(why) => return Err((a + 1, format!("field {} '{}' {why}", col + 1, show(&line[a..b])))),
+            },
+            None => {
+                return Err((
+                    line.len() + 1,
+                    format!("row has {} fields, column {} is missing", ranges.len(), col + 1),
+                ));
+            }
+        }
+    }
+    Ok(row)
+}
+
+/// The result of parsing one chunk of complete lines.
+struct Chunk {
+    cols: Columns,
+    /// Lines in the chunk (all of them, also after a stop).
+    lines: usize,
+    bad_count: usize,
+    /// First bad line, its number relative to the chunk (1-based).
+    first_bad: Option<Bad>,
+}
+
+fn too_long_message() -> String {
+    format!("line is longer than {} KiB: is this a text recording?", MAX_LINE_BYTES / 1024)
+}
+
+/// Parse complete data lines; stops at the first bad one unless `skip_bad`.
+fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, rows_hint: usize) -> Chunk {
+    let mut cols = Columns::default();
+    cols.reserve(&plan.layout, rows_hint);
+    let mut ranges = Vec::with_capacity(16);
+    let mut lines = 0;
+    let mut bad_count = 0;
+    let mut first_bad: Option<Bad> = None;
+    let mut start = 0;
+    let mut stopped = false;
+    while start < bytes.len() {
+        let end = memchr::memchr(b'\n', &bytes[start..]).map(|i| start + i).unwrap_or(bytes.len());
+        let mut line = &bytes[start..end];
+        start = end + 1;
+        lines += 1;
+        if stopped {
             continue;
         }
-        let d = *delim.get_or_insert_with(|| Delimiter::detect(trimmed));
-        ranges.clear();
-        split_fields(line, d, |a, b| ranges.push((a, b)));
-        let fields = ranges.iter().map(|&(a, b)| (a + 1, &line[a..b]));
-        if let Some(lay) = layout {
-            // A data row: parse the needed columns only.
-            let mut row = [0.0; 4];
-            let cols = [lay.time.map(|t| t.0), Some(lay.acc[0]), Some(lay.acc[1]), Some(lay.acc[2])];
-            let mut err = None;
-            for (slot, col) in cols.iter().enumerate() {
-                let Some(col) = col else { continue };
-                match ranges.get(*col) {
-                    Some(&(a, b)) => match parse_number(&line[a..b]) {
-                        Ok(v) => row[slot] = v,
-                        Err(why) => {
-                            err = Some((a + 1, format!("field {} '{}' {why}", col + 1, show(&line[a..b]))));
-                            break;
-                        }
-                    },
-                    None => {
-                        err = Some((
-                            line.len() + 1,
-                            format!("row has {} fields, column {} is missing", ranges.len(), col + 1),
-                        ));
-                        break;
-                    }
-                }
-            }
-            match err {
-                None => {
-                    if let Some((_, scale)) = lay.time {
-                        times_raw.push(row[0] * scale);
-                    }
-                    rec.acc.push([row[1], row[2], row[3]]);
-                }
-                Some((c, msg)) if options.skip_bad_lines => note_bad(&mut bad, line_no, &format!("column {c}: {msg}")),
-                Some((c, msg)) => return Err(at(line_no, c, msg)),
-            }
-            continue;
+        while let [rest @ .., b'\r'] = line {
+            line = rest;
         }
-        // Before the data: header, metadata or the first data row.
-        values.clear();
-        let all_numeric = fields.clone().all(|(_, f)| match parse_number(f) {
-            Ok(v) => {
-                values.push(v);
-                true
-            }
-            Err(_) => false,
-        });
-        if !all_numeric {
-            let names: Vec<&[u8]> = fields.map(|(_, f)| f).collect();
-            if !header_seen && let Some(l) = layout_from_header(&names) {
-                header_seen = true;
-                layout = Some(apply_overrides(l, options, names.len()).map_err(|m| at(line_no, 1, m))?);
-                // The delimiter of the header decides; metadata lines may differ.
-                delim = Some(Delimiter::detect(trimmed));
+        let verdict = if line.len() > MAX_LINE_BYTES {
+            Err((1, too_long_message()))
+        } else {
+            let trimmed = line.trim_ascii();
+            if trimmed.is_empty() || trimmed[0] == b'#' || trimmed.starts_with(b"//") {
                 continue;
             }
-            if let Some(r) = metadata_rate(&names) {
-                meta_rate = Some(r);
-            }
-            if options.time_col.is_some() || options.acc_cols.is_some() {
-                // With explicit columns any non-numeric line before the data is a header or metadata.
-                header_seen = header_seen || names.len() >= 3;
-            }
-            delim = None; // metadata lines may use another delimiter than the data
-            continue;
-        }
-        // First data row without a recognised header.
-        let n = values.len();
-        let guessed = match (options.time_col, options.acc_cols) {
-            (_, Some(_)) => Layout { time: None, acc: [0, 1, 2] },
-            _ if n == 3 => Layout { time: None, acc: [0, 1, 2] },
-            _ if n >= 4 => {
-                rec.notices.push(format!("{name}: no header; reading column 1 as time (s) and columns 2–4 as x, y, z (use --time-col/--acc-cols otherwise)"));
-                Layout { time: Some((0, 1.0)), acc: [1, 2, 3] }
-            }
-            _ => {
-                return Err(at(line_no, 1, format!("a data row needs at least 3 numbers (x, y, z), this one has {n}")));
-            }
+            let mut row = [0.0; N_SLOTS];
+            if plan.fast && fast_row(line, plan, &mut row) { Ok(row) } else { slow_row(line, plan, &mut ranges) }
         };
-        let lay = apply_overrides(guessed, options, n).map_err(|m| at(line_no, 1, m))?;
-        layout = Some(lay);
-        if let Some((t, scale)) = lay.time {
-            times_raw.push(values.get(t).copied().unwrap_or(0.0) * scale);
+        match verdict {
+            Ok(mut row) => {
+                row[0] *= plan.time_scale;
+                cols.push(&plan.layout, &row);
+            }
+            Err((column, message)) => {
+                bad_count += 1;
+                if first_bad.is_none() {
+                    first_bad = Some(Bad { line: lines, column, message });
+                }
+                stopped = !skip_bad;
+            }
         }
-        let get = |i: usize| {
-            values
-                .get(i)
-                .copied()
-                .ok_or_else(|| at(line_no, line.len() + 1, format!("row has {n} fields, column {} is missing", i + 1)))
+    }
+    Chunk { cols, lines, bad_count, first_bad }
+}
+
+/// Split `bytes` (complete lines) into at most `parts` pieces at line boundaries.
+fn split_at_lines(bytes: &[u8], parts: usize) -> Vec<&[u8]> {
+    let mut out = Vec::with_capacity(parts);
+    let mut start = 0;
+    for k in 1..parts {
+        let target = (bytes.len() * k / parts).max(start);
+        if target >= bytes.len() {
+            break;
+        }
+        let cut = match memchr::memchr(b'\n', &bytes[target..]) {
+            Some(i) => target + i + 1,
+            None => break,
         };
-        rec.acc.push([get(lay.acc[0])?, get(lay.acc[1])?, get(lay.acc[2])?]);
+        out.push(&bytes[start..cut]);
+        start = cut;
+    }
+    out.push(&bytes[start..]);
+    out
+}
+
+/// Where the header phase is.
+struct HeaderState<'o> {
+    options: &'o ReadOptions,
+    name: String,
+    delim: Option<Delimiter>,
+    header: Option<Vec<String>>,
+    header_seen: bool,
+    meta_rate: Option<f64>,
+    notices: Vec<String>,
+    values: Vec<f64>,
+    ranges: Vec<(usize, usize)>,
+}
+
+/// What a line before the data decided.
+enum HeaderStep {
+    /// Not yet: a comment, metadata or a header.
+    More,
+    /// The layout is known; `data` says the line itself is the first data row.
+    Layout { layout: Layout, delim: Delimiter, data: bool },
+}
+
+impl HeaderState<'_> {
+    fn at(&self, line: usize, column: usize, message: String) -> ReadError {
+        ReadError::At { path: self.name.clone(), line, column, message }
     }
 
-    if total_lines_seen == 0 {
+    fn line(&mut self, line_no: usize, line: &[u8]) -> Result<HeaderStep, ReadError> {
+        if line.len() > MAX_LINE_BYTES {
+            return Err(self.at(line_no, 1, too_long_message()));
+        }
+        let trimmed = line.trim_ascii();
+        if trimmed.is_empty() || trimmed[0] == b'#' || trimmed.starts_with(b"//") {
+            return Ok(HeaderStep::More);
+        }
+        let d = *self.delim.get_or_insert_with(|| Delimiter::detect(trimmed));
+        let mut ranges = std::mem::take(&mut self.ranges);
+        ranges.clear();
+        split_fields(line, d, |a, b| ranges.push((a, b)));
+        let result = self.fields(line_no, line, trimmed, d, &ranges);
+        self.ranges = ranges;
+        result
+    }
+
+    fn fields(
+        &mut self,
+        line_no: usize,
+        line: &[u8],
+        trimmed: &[u8],
+        d: Delimiter,
+        ranges: &[(usize, usize)],
+    ) -> Result<HeaderStep, ReadError> {
+        let o = self.options;
+        self.values.clear();
+        let mut all_numeric = true;
+        for &(a, b) in ranges {
+            match parse_field(&line[a..b], d.decimal_comma()) {
+                Ok(v) => self.values.push(v),
+                Err(_) => {
+                    all_numeric = false;
+                    break;
+                }
+            }
+        }
+        if !all_numeric {
+            let names: Vec<&[u8]> = ranges.iter().map(|&(a, b)| &line[a..b]).collect();
+            let header_delim = Delimiter::detect(trimmed);
+            if !self.header_seen {
+                let h = header_roles(&names);
+                // Explicit columns make any line wide enough a header; otherwise it must name x, y, z.
+                let acc = match o.acc_cols {
+                    Some(a) => (names.len() > a.iter().copied().max().unwrap_or(0)).then_some(a),
+                    None => h.acc,
+                };
+                if let Some(acc) = acc {
+                    self.header_seen = true;
+                    let gyro = if o.no_gyro { None } else { o.gyro_cols.or(h.gyro) };
+                    let layout = Layout { time: h.time, acc, gyro, temp: h.temp };
+                    let layout = apply_overrides(layout, o, names.len()).map_err(|m| self.at(line_no, 1, m))?;
+                    return Ok(HeaderStep::Layout { layout, delim: header_delim, data: false });
+                }
+                if names.len() >= 3 && h.roles.iter().any(|r| !matches!(r, Role::Other)) {
+                    // A header whose axis names we do not know: remember it to choose by position.
+                    self.header_seen = true;
+                    self.header = Some(names.iter().map(|n| String::from_utf8_lossy(n).into_owned()).collect());
+                    self.delim = Some(header_delim);
+                    return Ok(HeaderStep::More);
+                }
+            }
+            if let Some(r) = metadata_rate(&names) {
+                self.meta_rate = Some(r);
+            }
+            if o.time_col.is_some() || o.acc_cols.is_some() {
+                // With explicit columns any non-numeric line before the data is a header or metadata.
+                self.header_seen = self.header_seen || names.len() >= 3;
+            }
+            if self.header.is_none() {
+                self.delim = None; // metadata lines may use another delimiter than the data
+            }
+            return Ok(HeaderStep::More);
+        }
+        // First data row without a recognised header.
+        let n = self.values.len();
+        let layout = self.positional(line_no, n)?;
+        let layout = apply_overrides(layout, o, n).map_err(|m| self.at(line_no, 1, m))?;
+        Ok(HeaderStep::Layout { layout, delim: d, data: true })
+    }
+
+    /// Columns by position, for a first data row of `n` numbers with no recognised header.
+    fn positional(&mut self, line_no: usize, n: usize) -> Result<Layout, ReadError> {
+        let o = self.options;
+        let name = &self.name;
+        if let Some(acc) = o.acc_cols {
+            let time = o.time_col.map(|t| (t, 1.0));
+            let gyro = if o.no_gyro { None } else { o.gyro_cols };
+            return Ok(Layout { time, acc, gyro, temp: None });
+        }
+        if let Some(header) = self.header.clone() {
+            // Skip the columns the header names as time, temperature or a counter.
+            let names: Vec<&[u8]> = header.iter().map(|s| s.as_bytes()).collect();
+            let h = header_roles(&names);
+            let free: Vec<usize> = (0..n.min(h.roles.len()))
+                .filter(|&i| !matches!(h.roles[i], Role::Time(_) | Role::Temp | Role::Counter))
+                .collect();
+            let [x, y, z, ..] = free[..] else {
+                return Err(self.at(
+                    line_no,
+                    1,
+                    format!(
+                        "the header names no x, y, z acceleration columns and leaves fewer than 3 others ({}): give --acc-cols X,Y,Z",
+                        header.join(", ")
+                    ),
+                ));
+            };
+            let mut layout = Layout { time: h.time, acc: [x, y, z], gyro: None, temp: h.temp };
+            if !o.no_gyro
+                && let [_, _, _, gx, gy, gz, ..] = free[..]
+            {
+                layout.gyro = o.gyro_cols.or(Some([gx, gy, gz]));
+            }
+            let col = |i: usize| format!("'{}' (column {})", header.get(i).map(String::as_str).unwrap_or("?"), i + 1);
+            let mut said = format!(
+                "{name}: the header's axis names are not recognised; columns chosen by position: x = {}, y = {}, z = {}",
+                col(x),
+                col(y),
+                col(z)
+            );
+            if let Some(g) = layout.gyro {
+                said += &format!(", gyroscope x, y, z = {}, {}, {}", col(g[0]), col(g[1]), col(g[2]));
+            }
+            if let Some((t, _)) = layout.time {
+                said += &format!(", time = {}", col(t));
+            }
+            said += " (use --acc-cols/--gyro-cols/--time-col otherwise)";
+            self.notices.push(said);
+            return Ok(layout);
+        }
+        match n {
+            3 => Ok(Layout::acc_only(None, [0, 1, 2])),
+            4..=6 => {
+                self.notices.push(format!("{name}: no header; reading column 1 as time (s) and columns 2–4 as x, y, z (use --time-col/--acc-cols otherwise)"));
+                Ok(Layout::acc_only(Some((0, 1.0)), [1, 2, 3]))
+            }
+            n if n >= 7 => {
+                let gyro = if o.no_gyro { None } else { Some(o.gyro_cols.unwrap_or([4, 5, 6])) };
+                self.notices.push(format!(
+                    "{name}: no header; reading column 1 as time (s), columns 2–4 as acceleration x, y, z{} (use --time-col/--acc-cols/--gyro-cols otherwise)",
+                    if gyro.is_some() { " and columns 5–7 as gyroscope x, y, z" } else { "" }
+                ));
+                Ok(Layout { time: Some((0, 1.0)), acc: [1, 2, 3], gyro, temp: None })
+            }
+            _ => Err(self.at(line_no, 1, format!("a data row needs at least 3 numbers (x, y, z), this one has {n}"))),
+        }
+    }
+}
+
+/// Gathers the data of every block.
+struct DataState {
+    plan: Plan,
+    cols: Columns,
+    bad_count: usize,
+    first_bad: Option<Bad>,
+    reserved: bool,
+}
+
+/// The block-reading driver shared by every entry point.
+fn read_with<R: Read>(
+    mut reader: R,
+    name: &str,
+    options: &ReadOptions,
+    engine: &Engine,
+    size_hint: Option<u64>,
+) -> Result<Recording, ReadError> {
+    let io = |cause| ReadError::Io { path: name.to_string(), cause };
+    let block = engine.block_bytes.max(2 * MAX_LINE_BYTES + 2);
+    let mut buf = vec![0u8; block];
+    let mut filled = 0usize;
+    let mut eof = false;
+    let mut line_no = 0usize;
+    let mut any_line = false;
+    // Skipping the rest of an overlong line that did not fit the buffer.
+    let mut skipping = false;
+    let mut header = HeaderState {
+        options,
+        name: name.to_string(),
+        delim: None,
+        header: None,
+        header_seen: false,
+        meta_rate: None,
+        notices: Vec::new(),
+        values: Vec::with_capacity(16),
+        ranges: Vec::with_capacity(16),
+    };
+    let mut data: Option<DataState> = None;
+    loop {
+        while filled < block && !eof {
+            match reader.read(&mut buf[filled..]) {
+                Ok(0) => eof = true,
+                Ok(k) => filled += k,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+                Err(e) => return Err(io(e)),
+            }
+        }
+        if filled > 0 {
+            any_line = true;
+        }
+        let mut pos = 0;
+        if skipping {
+            match memchr::memchr(b'\n', &buf[..filled]) {
+                Some(i) => {
+                    pos = i + 1;
+                    skipping = false;
+                }
+                None => {
+                    filled = 0;
+                    if eof {
+                        break;
+                    }
+                    continue;
+                }
+            }
+        }
+        let region_end = if eof {
+            filled
+        } else {
+            match memchr::memrchr(b'\n', &buf[pos..filled]) {
+                Some(i) => pos + i + 1,
+                None => {
+                    // A full block without a newline: one overlong line.
+                    line_no += 1;
+                    match data.as_mut() {
+                        Some(d) if options.skip_bad_lines => {
+                            d.bad_count += 1;
+                            if d.first_bad.is_none() {
+                                d.first_bad = Some(Bad { line: line_no, column: 1, message: too_long_message() });
+                            }
+                            skipping = true;
+                            filled = 0;
+                            continue;
+                        }
+                        _ => return Err(header.at(line_no, 1, too_long_message())),
+                    }
+                }
+            }
+        };
+        // Lines before the data.
+        while data.is_none() && pos < region_end {
+            let end = memchr::memchr(b'\n', &buf[pos..region_end]).map(|i| pos + i).unwrap_or(region_end);
+            let mut line = &buf[pos..end];
+            while let [rest @ .., b'\r'] = line {
+                line = rest;
+            }
+            line_no += 1;
+            match header.line(line_no, line)? {
+                HeaderStep::More => pos = end + 1,
+                HeaderStep::Layout { layout, delim, data: is_data } => {
+                    if is_data {
+                        line_no -= 1;
+                    } else {
+                        pos = end + 1;
+                    }
+                    let time_scale = layout.time.map(|t| t.1).unwrap_or(1.0);
+                    let plan = Plan { wanted: layout.wanted(), layout, delim, fast: engine.fast_fields, time_scale };
+                    data = Some(DataState {
+                        plan,
+                        cols: Columns::default(),
+                        bad_count: 0,
+                        first_bad: None,
+                        reserved: false,
+                    });
+                }
+            }
+        }
+        let pos = pos.min(region_end);
+        if let Some(d) = data.as_mut()
+            && pos < region_end
+        {
+            let region = &buf[pos..region_end];
+            if !d.reserved {
+                // Size the columns once from the first block's density of lines.
+                d.reserved = true;
+                if let Some(size) = size_hint {
+                    let per_line = region.len() as f64 / (memchr::memchr_iter(b'\n', region).count().max(1)) as f64;
+                    let rows = (size as f64 / per_line.max(1.0) * 1.02) as usize + 16;
+                    d.cols.reserve(&d.plan.layout, rows.min(1 << 28));
+                }
+            }
+            let parts = if region.len() >= (1 << 20) { engine.threads.max(1) } else { 1 };
+            let pieces = split_at_lines(region, parts);
+            let chunks: Vec<Chunk> = if pieces.len() == 1 {
+                vec![parse_chunk(region, &d.plan, options.skip_bad_lines, 0)]
+            } else {
+                let plan = &d.plan;
+                let skip = options.skip_bad_lines;
+                std::thread::scope(|s| {
+                    let handles: Vec<_> = pieces[1..]
+                        .iter()
+                        .map(|p| {
+                            std::thread::Builder::new()
+                                .name("plumb-read".into())
+                                .spawn_scoped(s, move || parse_chunk(p, plan, skip, p.len() / 32))
+                        })
+                        .collect();
+                    let mut out = vec![parse_chunk(pieces[0], plan, skip, 0)];
+                    for (h, p) in handles.into_iter().zip(&pieces[1..]) {
+                        out.push(match h {
+                            Ok(h) => h.join().unwrap_or_else(|_| parse_chunk(p, plan, skip, 0)),
+                            Err(_) => parse_chunk(p, plan, skip, 0),
+                        });
+                    }
+                    out
+                })
+            };
+            for c in chunks {
+                d.bad_count += c.bad_count;
+                if let Some(b) = c.first_bad
+                    && d.first_bad.is_none()
+                {
+                    let line = line_no + b.line;
+                    if !options.skip_bad_lines {
+                        return Err(header.at(line, b.column, b.message));
+                    }
+                    d.first_bad = Some(Bad { line, ..b });
+                }
+                line_no += c.lines;
+                d.cols.append(c.cols);
+            }
+        }
+        buf.copy_within(region_end..filled, 0);
+        filled -= region_end;
+        if eof && filled == 0 {
+            break;
+        }
+    }
+    if !any_line {
         return Err(ReadError::File { path: name.into(), message: "the file is empty".into() });
     }
-    if rec.acc.is_empty() {
-        let message = if header_seen || layout.is_some() {
+    let header_seen = header.header_seen;
+    let Some(d) = data.filter(|d| !d.cols.acc.is_empty()) else {
+        let message = if header_seen {
             "the file has a header but no data rows".to_string()
         } else {
             "no data rows found: expected lines of numbers (t, x, y, z or x, y, z), optionally after a header"
                 .to_string()
         };
         return Err(ReadError::File { path: name.into(), message });
-    }
-    if bad.count > 0 {
+    };
+    let mut rec = Recording { notices: header.notices, ..Default::default() };
+    if d.bad_count > 0
+        && let Some(b) = &d.first_bad
+    {
         rec.notices.push(format!(
-            "{name}: skipped {} bad line(s); first: {}",
-            bad.count,
-            bad.first.unwrap_or_default()
+            "{name}: skipped {} bad line(s); first: line {}: column {}: {}",
+            d.bad_count, b.line, b.column, b.message
         ));
     }
-    finish_times(&mut rec, times_raw, options, meta_rate, name)?;
+    let layout = d.plan.layout;
+    let Columns { times, acc, gyro, temp } = d.cols;
+    rec.acc = acc;
+    if layout.gyro.is_some() {
+        rec.gyro = Some(gyro);
+        rec.gyro_units = options.gyro_units;
+    }
+    if layout.temp.is_some() {
+        rec.temp_c = Some(temp);
+    }
+    finish_times(&mut rec, times, options, header.meta_rate, name)?;
     finish_units(&mut rec, options, name)?;
     Ok(rec)
-}
-
-fn note_bad(bad: &mut BadLines, line: usize, msg: &str) {
-    bad.count += 1;
-    if bad.first.is_none() {
-        bad.first = Some(format!("line {line}: {msg}"));
-    }
 }
 
 fn show(field: &[u8]) -> String {
@@ -450,10 +1070,19 @@ fn apply_overrides(mut l: Layout, options: &ReadOptions, n_fields: usize) -> Res
     if let Some(acc) = options.acc_cols {
         l.acc = acc;
     }
+    if let Some(g) = options.gyro_cols
+        && !options.no_gyro
+    {
+        l.gyro = Some(g);
+    }
+    if options.no_gyro {
+        l.gyro = None;
+    }
     if let Some(t) = options.time_col {
         l.time = Some((t, l.time.map(|x| x.1).unwrap_or(1.0)));
     }
-    for c in l.acc.iter().chain(l.time.iter().map(|t| &t.0)) {
+    let all = l.acc.iter().chain(l.gyro.iter().flatten()).chain(l.time.iter().map(|t| &t.0)).chain(l.temp.iter());
+    for c in all {
         if *c >= n_fields {
             return Err(format!("column {c} (0-based) does not exist: the first row has {n_fields} fields"));
         }
@@ -567,6 +1196,48 @@ fn finish_units(rec: &mut Recording, options: &ReadOptions, name: &str) -> Resul
     Ok(())
 }
 
+/// Attach a gyroscope read from a file of its own (its three value columns read as the
+/// `acc` of `gyro`, unconverted) to `rec`, matched by time. The same time line is shared
+/// when the times agree sample for sample; otherwise the gyroscope keeps its own times.
+/// Files that do not overlap in time are an error; one that covers only part of the other
+/// is said in a notice (transitions outside it are left out by the gyroscope fit).
+pub fn attach_gyro(
+    rec: &mut Recording,
+    gyro: Recording,
+    name: &str,
+    units: Option<GyroUnits>,
+) -> Result<(), ReadError> {
+    let span = |t: &[f64]| (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(0.0));
+    let (a0, a1) = span(&rec.times);
+    let (g0, g1) = span(&gyro.times);
+    if g1 < a0 || g0 > a1 {
+        return Err(ReadError::File {
+            path: name.into(),
+            message: format!(
+                "the gyroscope file ({g0:.3}–{g1:.3} s) and the accelerometer's ({a0:.3}–{a1:.3} s) do not overlap in time: are they of the same recording?"
+            ),
+        });
+    }
+    let tol = 0.25 / rec.rate_hz.max(gyro.rate_hz).max(1e-9);
+    if g0 > a0 + tol || g1 < a1 - tol {
+        rec.notices.push(format!(
+            "{name}: the gyroscope covers {g0:.3}–{g1:.3} s of the accelerometer's {a0:.3}–{a1:.3} s; turns outside it cannot calibrate the gyroscope"
+        ));
+    }
+    let shared =
+        gyro.times.len() == rec.times.len() && gyro.times.iter().zip(&rec.times).all(|(a, b)| (a - b).abs() <= tol);
+    rec.notices.push(format!(
+        "{name}: gyroscope, {} samples at {:.2} Hz{}",
+        gyro.len(),
+        gyro.rate_hz,
+        if shared { " on the accelerometer's time line" } else { ", on its own time line" }
+    ));
+    rec.gyro_times = if shared { None } else { Some(gyro.times) };
+    rec.gyro = Some(gyro.acc);
+    rec.gyro_units = units;
+    Ok(())
+}
+
 /// Write a recording as `t,ax,ay,az` CSV (the form [`read_recording`] reads with no options),
 /// after a comment line naming what wrote it and its units.
 pub fn write_recording(path: &Path, rec: &Recording, by: &str, units: &str) -> std::io::Result<()> {
@@ -602,8 +1273,15 @@ mod tests {
         assert_eq!(role_of(b"timestamp"), Role::Time(1.0));
         assert_eq!(role_of(b"time_ms"), Role::Time(1e-3));
         assert_eq!(role_of(b"t"), Role::Time(1.0));
-        assert_eq!(role_of(b"gyr_x"), Role::Other);
-        assert_eq!(role_of(b"n_samples"), Role::Other);
+        assert_eq!(role_of(b"gyr_x"), Role::Gyro(0));
+        assert_eq!(role_of(b"Gyr_Y"), Role::Gyro(1));
+        assert_eq!(role_of(b"gz"), Role::Gyro(2));
+        assert_eq!(role_of(b"omega_x"), Role::Gyro(0));
+        assert_eq!(role_of(b"wy"), Role::Gyro(1));
+        assert_eq!(role_of(b"rot_z"), Role::Gyro(2));
+        assert_eq!(role_of(b"temp"), Role::Temp);
+        assert_eq!(role_of(b"n_samples"), Role::Counter);
+        assert_eq!(role_of(b"a1"), Role::Other);
     }
 
     #[test]
@@ -613,6 +1291,18 @@ mod tests {
                 .unwrap();
         assert_eq!(r.acc, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]]);
         assert!((r.rate_hz - 2.0).abs() < 1e-12);
+        assert!(r.gyro.is_none());
+    }
+
+    #[test]
+    fn six_axis_header_gives_gyro_and_temperature() {
+        let r =
+            read("t,ax,ay,az,gx,gy,gz,temp\n0,1,2,3,0.1,0.2,0.3,25.5\n1,4,5,6,0.4,0.5,0.6,25.6\n", &Default::default())
+                .unwrap();
+        assert_eq!(r.gyro, Some(vec![[0.1, 0.2, 0.3], [0.4, 0.5, 0.6]]));
+        assert_eq!(r.temp_c, Some(vec![25.5, 25.6]));
+        let o = ReadOptions { no_gyro: true, ..Default::default() };
+        assert!(read("t,ax,ay,az,gx,gy,gz\n0,1,2,3,4,5,6\n1,1,2,3,4,5,6\n", &o).unwrap().gyro.is_none());
     }
 
     #[test]
@@ -628,6 +1318,7 @@ mod tests {
             .unwrap();
         assert_eq!(r.rate_hz, 100.0);
         assert_eq!(r.acc.len(), 2);
+        assert_eq!(r.gyro.as_ref().map(Vec::len), Some(2));
     }
 
     #[test]
@@ -650,5 +1341,64 @@ mod tests {
         let o = ReadOptions { acc_cols: Some([1, 2, 3]), rate_hz: Some(10.0), ..Default::default() };
         let r = read("7,1,2,3\n,4,5,6\n", &o).unwrap();
         assert_eq!(r.acc[1], [4.0, 5.0, 6.0]);
+    }
+
+    #[test]
+    fn semicolons_with_decimal_commas() {
+        let r = read("t;ax;ay;az\n0,00;9,81;0,5;-0,25\n0,01;9,80;0,4;-0,3\n", &Default::default()).unwrap();
+        assert_eq!(r.acc[0], [9.81, 0.5, -0.25]);
+        assert!((r.rate_hz - 100.0).abs() < 1e-9);
+        // Without a header too.
+        let r = read("0,00;9,81;0,5;-0,25\n0,01;9,80;0,4;-0,3\n", &Default::default()).unwrap();
+        assert_eq!(r.acc[1], [9.80, 0.4, -0.3]);
+    }
+
+    #[test]
+    fn unknown_axis_names_are_chosen_by_position_and_said() {
+        let r = read("time,temp,a1,a2,a3\n0,25,1,2,9\n1,25,1,2,9.1\n", &Default::default()).unwrap();
+        assert_eq!(r.acc[0], [1.0, 2.0, 9.0]);
+        assert_eq!(r.temp_c, Some(vec![25.0, 25.0]));
+        let said = r.notices.first().cloned().unwrap_or_default();
+        assert!(said.contains("x = 'a1' (column 3)") && said.contains("time = 'time'"), "{said}");
+    }
+
+    #[test]
+    fn explicit_acc_columns_keep_the_time_column() {
+        let o = ReadOptions { acc_cols: Some([2, 3, 4]), ..Default::default() };
+        let r = read("time,temp,a1,a2,a3\n0,25,1,2,9\n0.5,25,1,2,9.1\n", &o).unwrap();
+        assert_eq!(r.acc[1], [1.0, 2.0, 9.1]);
+        assert!((r.rate_hz - 2.0).abs() < 1e-12, "{}", r.rate_hz);
+    }
+
+    #[test]
+    fn the_fast_path_agrees_with_the_plain_one_on_odd_rows() {
+        let text = "t,ax,ay,az\n0,1,2,3\n0.1,\"4\",5 , 6\r\n0.2, +7,8e0,.9\n0.3,1.,2,3\n# note\n\n0.4,1,2,3,extra\n";
+        let fast = read_recording_from_engine(text.as_bytes(), "m", &Default::default(), &Engine::default()).unwrap();
+        let slow = read_recording_from_engine(text.as_bytes(), "m", &Default::default(), &Engine::reference()).unwrap();
+        assert_eq!(fast, slow);
+        assert_eq!(fast.acc[1], [4.0, 5.0, 6.0]);
+        assert_eq!(fast.acc[2], [7.0, 8.0, 0.9]);
+    }
+
+    #[test]
+    fn binary_files_are_named() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("x.bag");
+        std::fs::write(&p, b"#ROSBAG V2.0\n\0\0\0").unwrap();
+        let e = read_recording(&p, &Default::default()).unwrap_err().to_string();
+        assert!(e.contains("ROS 1 bag"), "{e}");
+    }
+
+    #[test]
+    fn gzip_is_read_through() {
+        use std::io::Write;
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("r.csv.gz");
+        let mut z = flate2::write::GzEncoder::new(std::fs::File::create(&p).unwrap(), flate2::Compression::fast());
+        z.write_all(b"t,ax,ay,az\n0,1,2,3\n1,4,5,6\n").unwrap();
+        z.finish().unwrap();
+        let r = read_recording(&p, &Default::default()).unwrap();
+        assert_eq!(r.acc, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+        assert!(r.notices[0].contains("gzip"), "{:?}", r.notices);
     }
 }

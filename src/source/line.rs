@@ -291,8 +291,8 @@ impl LineParser {
             Some(l) => l,
             None => {
                 let guess = match n {
-                    3 => Layout { time: None, acc: [0, 1, 2] },
-                    n if n >= 4 => Layout { time: Some((0, 1.0)), acc: [1, 2, 3] },
+                    3 => Layout::acc_only(None, [0, 1, 2]),
+                    n if n >= 4 => Layout::acc_only(Some((0, 1.0)), [1, 2, 3]),
                     _ => return self.bad(format!("{n} numbers: a sample needs at least x, y, z")),
                 };
                 *self.layout.insert(self.apply(guess))
