@@ -96,3 +96,50 @@ fn ten_pose_mpu6050_result_warns_about_weak_parameters() {
     assert!(cal.fit.warnings.iter().any(|w| w.contains("10 poses")), "{:?}", cal.fit.warnings);
     assert!(cal.fit.warnings.iter().any(|w| w.contains("a_yz")), "{:?}", cal.fit.warnings);
 }
+
+/// The Xsens pair (raw counts) as imu_tk's test program calibrates it: the bias from the
+/// first 50 s, 37 turns. `reference_gyro.json` holds imu_tk's own result.
+#[test]
+fn xsens_gyroscope_agrees_with_imu_tk() {
+    use plumb::calib::gyro::GyroBiasMode;
+    use plumb::calib::pipeline::calibrate_recording_gyro;
+    use plumb::calib::recording::GyroUnits;
+    let raw = ReadOptions { units: Some(Units::Raw), ..Default::default() };
+    let mut rec = read_recording(&data("imu_tk_xsens/xsens_acc.mat"), &raw).expect("acc");
+    let gyro = read_recording(&data("imu_tk_xsens/xsens_gyro.mat"), &raw).expect("gyro");
+    plumb::io::text::attach_gyro(&mut rec, gyro, "xsens_gyro.mat", Some(GyroUnits::Raw)).expect("attach");
+    assert!(rec.gyro_times.is_none(), "the two files share one time line");
+    let mut options = CalibrateOptions::default();
+    options.detect.init_static_s = 50.0;
+    let cal = calibrate_recording(&rec, 9.81744, &options, &|_| {}).expect("acc calibration");
+    let g =
+        calibrate_recording_gyro(&rec, &cal, GyroBiasMode::Auto, 50.0, None).expect("has a gyro").expect("gyro fit");
+    let text = std::fs::read_to_string(data("imu_tk_xsens/reference_gyro.json")).expect("reference");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let want: Vec<Vec<f64>> = serde_json::from_value(v["matrix"].clone()).expect("matrix");
+    let m = g.params.correction_matrix().expect("invertible");
+    let diag = (want[0][0] + want[1][1] + want[2][2]) / 3.0;
+    for r in 0..3 {
+        for c in 0..3 {
+            let d = (m[(r, c)] - want[r][c]).abs();
+            assert!(
+                d < 1e-3 * diag,
+                "matrix[{r}][{c}] {} vs imu_tk {} ({:.2e} of the diagonal)",
+                m[(r, c)],
+                want[r][c],
+                d / diag
+            );
+        }
+    }
+    let b: Vec<f64> = serde_json::from_value(v["imu_tk"]["bias_B"].clone()).expect("bias");
+    for (got, want) in g.params.bias().iter().zip(&b) {
+        assert!((got - want).abs() < 0.5, "bias {got} vs imu_tk {want}");
+    }
+    assert_eq!(g.transitions.len(), cal.intervals.len() - 1);
+    let (before, after) = g.rms_deg();
+    assert!(after < 0.5 * before && after < 1.0, "direction error RMS before {before:.3}° after {after:.3}°");
+    eprintln!(
+        "{:?}\n{m}\nwarnings {:?}\nnotices {:?} rms {before} {after} it {}",
+        g.params, g.warnings, g.notices, g.iterations
+    );
+}

@@ -289,7 +289,7 @@ pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcom
     let residual_variance = if dof > 0 { cost / dof as f64 } else { f64::NAN };
 
     let (jac, _) = problem.full_jacobian();
-    let (sigma, correlation, condition) = uncertainty(&jac, &problem.active, residual_variance);
+    let (sigma, correlation, condition) = uncertainty::<N_PARAMS>(&jac, &problem.active, residual_variance);
     let norm_errors_mps2 = norm_errors(&params, means, g);
     let mut outcome = FitOutcome {
         params,
@@ -309,7 +309,8 @@ pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcom
     Ok(outcome)
 }
 
-fn describe_termination(t: &TerminationReason) -> String {
+/// The solver's termination reason in words.
+pub(crate) fn describe_termination(t: &TerminationReason) -> String {
     match t {
         TerminationReason::Converged { ftol, xtol } => match (ftol, xtol) {
             (true, true) => "converged (cost and parameters stopped changing)".into(),
@@ -328,15 +329,16 @@ fn describe_termination(t: &TerminationReason) -> String {
     }
 }
 
-/// σ, correlation and condition number from the Jacobian at the solution, over the
-/// active parameters (held ones get NaN).
-fn uncertainty(
+/// σ, correlation and condition number from the Jacobian at the solution (`N` columns),
+/// over the active parameters (held ones get NaN): `cov = σ² (JᵀJ)⁻¹`. Shared by the
+/// accelerometer's and the gyroscope's fits.
+pub(crate) fn uncertainty<const N: usize>(
     j: &DMatrix<f64>,
     active: &[usize],
     residual_variance: f64,
-) -> ([f64; N_PARAMS], [[f64; N_PARAMS]; N_PARAMS], f64) {
-    let mut sigma = [f64::NAN; N_PARAMS];
-    let mut corr = [[f64::NAN; N_PARAMS]; N_PARAMS];
+) -> ([f64; N], [[f64; N]; N], f64) {
+    let mut sigma = [f64::NAN; N];
+    let mut corr = [[f64::NAN; N]; N];
     let ja = j.select_columns(active);
     let jtj = ja.transpose() * &ja;
     let n = active.len();

@@ -2,8 +2,10 @@
 
 pub mod capture;
 pub mod detect;
+pub mod dual;
 pub mod fit;
 pub mod gravity;
+pub mod gyro;
 pub mod model;
 pub mod pipeline;
 pub mod plan;

@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use super::detect::{self, DetectOptions, Interval, NoiseLevel};
 use super::fit::{self, FitError, FitOptions, FitOutcome, Residual};
+use super::gyro::{GyroBiasMode, GyroCalibration, GyroError, GyroOptions, calibrate_gyro};
 use super::model::{N_PARAMS, Params};
 use super::recording::{Recording, Units};
 
@@ -217,4 +218,24 @@ pub fn calibrate_recording(
         sweep,
         notices,
     })
+}
+
+/// Calibrate the gyroscope of `rec` (when it has one) from the turns between the poses of
+/// its accelerometer calibration `cal`: the bias by `bias` (the initial interval of
+/// `init_static_s` when the start was still), the units as the recording states them or
+/// guessed from the turns. `None` when the recording has no gyroscope.
+pub fn calibrate_recording_gyro(
+    rec: &Recording,
+    cal: &RecordingCalibration,
+    bias: GyroBiasMode,
+    init_static_s: f64,
+    progress: Option<&dyn Fn(usize, f64) -> bool>,
+) -> Option<Result<GyroCalibration, GyroError>> {
+    let (times, gyro) = rec.gyro_channel()?;
+    let options = GyroOptions {
+        bias,
+        init_static_s,
+        start_is_still: matches!(cal.noise.source, detect::NoiseSource::InitialInterval { .. }),
+    };
+    Some(calibrate_gyro(&cal.fit.params, &cal.intervals, &rec.times, times, gyro, rec.gyro_units, &options, progress))
 }
