@@ -10,11 +10,12 @@ use std::path::PathBuf;
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use plumb::calib::fit::{FitOptions, fit};
 use plumb::calib::gravity::STANDARD_GRAVITY_MPS2;
-use plumb::calib::pipeline::{CalibrateOptions, calibrate_recording};
+use plumb::calib::gyro::GyroBiasMode;
+use plumb::calib::pipeline::{CalibrateOptions, calibrate_recording, calibrate_recording_gyro};
 use plumb::calib::plan::targets;
 use plumb::calib::recording::Units;
 use plumb::calib::simulate::{SimConfig, pose_means, random_truth};
-use plumb::io::text::{ReadOptions, read_recording, read_recording_from};
+use plumb::io::text::{Engine, ReadOptions, read_recording, read_recording_from_engine};
 use rand::SeedableRng;
 
 fn xsens() -> PathBuf {
@@ -31,30 +32,22 @@ fn benches(c: &mut Criterion) {
         }
     }
     let bytes = text.into_bytes();
-    let mut g = c.benchmark_group("parse");
-    g.throughput(Throughput::Bytes(bytes.len() as u64));
-    g.bench_function("csv_t_ax_ay_az", |b| {
-        b.iter(|| {
-            read_recording_from(
-                black_box(&bytes[..]),
-                "bench.csv",
-                &ReadOptions { units: Some(Units::Mps2), ..Default::default() },
-            )
-            .map(|r| r.len())
-        })
-    });
     let xsens_bytes = std::fs::read(xsens()).unwrap_or_default();
-    g.throughput(Throughput::Bytes(xsens_bytes.len() as u64));
-    g.bench_function("xsens_whitespace", |b| {
-        b.iter(|| {
-            read_recording_from(
-                black_box(&xsens_bytes[..]),
-                "xsens",
-                &ReadOptions { units: Some(Units::Raw), ..Default::default() },
-            )
-            .map(|r| r.len())
-        })
-    });
+    let mut g = c.benchmark_group("parse");
+    let one = Engine { threads: 1, ..Engine::default() };
+    let both = Engine::default();
+    let mps2 = ReadOptions { units: Some(Units::Mps2), ..Default::default() };
+    let raw = ReadOptions { units: Some(Units::Raw), ..Default::default() };
+    for (name, engine) in [("one_core", one), ("all_cores", both), ("plain_reference", Engine::reference())] {
+        g.throughput(Throughput::Bytes(bytes.len() as u64));
+        g.bench_function(format!("csv_t_ax_ay_az/{name}"), |b| {
+            b.iter(|| read_recording_from_engine(black_box(&bytes[..]), "bench.csv", &mps2, &engine).map(|r| r.len()))
+        });
+        g.throughput(Throughput::Bytes(xsens_bytes.len() as u64));
+        g.bench_function(format!("xsens_whitespace/{name}"), |b| {
+            b.iter(|| read_recording_from_engine(black_box(&xsens_bytes[..]), "xsens", &raw, &engine).map(|r| r.len()))
+        });
+    }
     g.finish();
 
     // The live line protocol: lines per second through the parser, one core.
@@ -84,6 +77,26 @@ fn benches(c: &mut Criterion) {
         pose_means(&truth, &targets(30), STANDARD_GRAVITY_MPS2, SimConfig::default().noise_sigma_mps2(), 200, &mut rng);
     c.bench_function("fit_30_poses", |b| {
         b.iter(|| fit(black_box(&means), STANDARD_GRAVITY_MPS2, &FitOptions::default()).map(|o| o.cost))
+    });
+
+    // The Xsens pair: each stage alone, then both triads end to end.
+    let raw = ReadOptions { units: Some(Units::Raw), ..Default::default() };
+    let gyro_path = xsens().with_file_name("xsens_gyro.mat");
+    let mut pair = read_recording(&xsens(), &raw).unwrap();
+    let gyro = read_recording(&gyro_path, &raw).unwrap();
+    plumb::io::text::attach_gyro(&mut pair, gyro, "xsens_gyro.mat", None).unwrap();
+    let acc_cal = calibrate_recording(&pair, 9.81744, &CalibrateOptions::default(), &|_| {}).unwrap();
+    c.bench_function("xsens_read_acc", |b| b.iter(|| read_recording(&xsens(), &raw).map(|r| r.len())));
+    c.bench_function("xsens_acc_sweep", |b| {
+        b.iter(|| calibrate_recording(&pair, 9.81744, &CalibrateOptions::default(), &|_| {}).map(|c| c.fit.cost))
+    });
+    let mut known = pair.clone();
+    known.gyro_units = Some(plumb::calib::recording::GyroUnits::Raw);
+    c.bench_function("xsens_gyro_fit_units_guessed", |b| {
+        b.iter(|| calibrate_recording_gyro(&pair, &acc_cal, GyroBiasMode::Auto, 30.0, None).map(|g| g.map(|g| g.cost)))
+    });
+    c.bench_function("xsens_gyro_fit", |b| {
+        b.iter(|| calibrate_recording_gyro(&known, &acc_cal, GyroBiasMode::Auto, 30.0, None).map(|g| g.map(|g| g.cost)))
     });
 
     c.bench_function("xsens_end_to_end", |b| {

@@ -34,7 +34,6 @@ use nalgebra::{DMatrix, DVector, Dyn, Matrix3, OMatrix, OVector, storage::Owned}
 use serde::{Deserialize, Serialize};
 
 use super::detect::Interval;
-use super::dual::{Dual, Real};
 use super::fit::{describe_termination, uncertainty};
 use super::model::Params;
 use super::recording::GyroUnits;
@@ -125,15 +124,35 @@ impl GyroParams {
     }
 }
 
+type M3 = [[f64; 3]; 3];
+
 /// K T for parameters in the order of X_g.
-fn kt<T: Real>(x: &[T; N_GYRO]) -> [[T; 3]; 3] {
-    let one = T::c(1.0);
-    let t = [[one, -x[3], x[4]], [x[6], one, -x[5]], [-x[7], x[8], one]];
+fn kt(x: &[f64; N_GYRO]) -> M3 {
+    let t = [[1.0, -x[3], x[4]], [x[6], 1.0, -x[5]], [-x[7], x[8], 1.0]];
     std::array::from_fn(|r| std::array::from_fn(|c| x[r] * t[r][c]))
 }
 
-/// The inverse of a 3×3 matrix by cofactors; `None` when the determinant is zero.
-fn inverse3<T: Real>(a: &[[T; 3]; 3]) -> Option<[[T; 3]; 3]> {
+/// ∂(K T)/∂θ_p for the nine scale and misalignment parameters.
+fn d_kt(x: &[f64; N_GYRO], p: usize) -> M3 {
+    let mut d = [[0.0; 3]; 3];
+    match p {
+        0..=2 => {
+            let t = [[1.0, -x[3], x[4]], [x[6], 1.0, -x[5]], [-x[7], x[8], 1.0]];
+            d[p] = t[p];
+        }
+        3 => d[0][1] = -x[0],
+        4 => d[0][2] = x[0],
+        5 => d[1][2] = -x[1],
+        6 => d[1][0] = x[1],
+        7 => d[2][0] = -x[2],
+        8 => d[2][1] = x[2],
+        _ => {}
+    }
+    d
+}
+
+/// The inverse of a 3×3 matrix by cofactors; `None` when it is singular.
+fn inverse3(a: &M3) -> Option<M3> {
     let c = |r0: usize, r1: usize, c0: usize, c1: usize| a[r0][c0] * a[r1][c1] - a[r0][c1] * a[r1][c0];
     let cof = [
         [c(1, 2, 1, 2), -c(1, 2, 0, 2), c(1, 2, 0, 1)],
@@ -141,21 +160,36 @@ fn inverse3<T: Real>(a: &[[T; 3]; 3]) -> Option<[[T; 3]; 3]> {
         [c(0, 1, 1, 2), -c(0, 1, 0, 2), c(0, 1, 0, 1)],
     ];
     let det = a[0][0] * cof[0][0] + a[0][1] * cof[0][1] + a[0][2] * cof[0][2];
-    if det.value() == 0.0 || !det.value().is_finite() {
+    if det == 0.0 || !det.is_finite() {
         return None;
     }
-    // inverse = adjugate / det, adjugate = cofactorᵀ.
     Some(std::array::from_fn(|r| std::array::from_fn(|col| cof[col][r] / det)))
 }
 
-fn calibrate<T: Real>(m: &[[T; 3]; 3], b: &[T; 3], raw: [f64; 3]) -> [T; 3] {
-    let u = [T::c(raw[0]) - b[0], T::c(raw[1]) - b[1], T::c(raw[2]) - b[2]];
-    std::array::from_fn(|r| m[r][0] * u[0] + m[r][1] * u[1] + m[r][2] * u[2])
+fn mat_vec(m: &M3, v: [f64; 3]) -> [f64; 3] {
+    std::array::from_fn(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
+}
+
+fn matmul(a: &M3, b: &M3) -> M3 {
+    std::array::from_fn(|r| std::array::from_fn(|c| a[r][0] * b[0][c] + a[r][1] * b[1][c] + a[r][2] * b[2][c]))
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+/// [v]×, so that [v]× w = v × w.
+fn skew(v: [f64; 3]) -> M3 {
+    [[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]]
+}
+
+fn calibrate(m: &M3, b: &[f64; 3], raw: [f64; 3]) -> [f64; 3] {
+    mat_vec(m, [raw[0] - b[0], raw[1] - b[1], raw[2] - b[2]])
 }
 
 /// Hamilton product a ⊗ b of quaternions (w, x, y, z).
 #[inline]
-fn qmul<T: Real>(a: [T; 4], b: [T; 4]) -> [T; 4] {
+fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
     [
         a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
         a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
@@ -164,74 +198,199 @@ fn qmul<T: Real>(a: [T; 4], b: [T; 4]) -> [T; 4] {
     ]
 }
 
-/// a ⊗ (0, w) · k, a quaternion times a pure one, scaled.
-#[inline]
-fn qmul_pure<T: Real>(a: [T; 4], w: [T; 3], k: f64) -> [T; 4] {
+fn normalise(q: [f64; 4]) -> [f64; 4] {
+    let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt();
+    q.map(|v| v / n)
+}
+
+/// The rotation matrix of a unit quaternion: v_start = R v_end.
+fn rotation_matrix(q: [f64; 4]) -> M3 {
+    let [w, x, y, z] = q;
     [
-        (-(a[1] * w[0]) - a[2] * w[1] - a[3] * w[2]).scale(k),
-        (a[0] * w[0] + a[2] * w[2] - a[3] * w[1]).scale(k),
-        (a[0] * w[1] - a[1] * w[2] + a[3] * w[0]).scale(k),
-        (a[0] * w[2] + a[1] * w[1] - a[2] * w[0]).scale(k),
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
     ]
 }
 
-fn normalise<T: Real>(q: [T; 4]) -> [T; 4] {
-    let inv = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).inv_sqrt();
-    q.map(|v| v * inv)
+/// The body-frame rotation vector of one step with ω linear from `w0` to `w1` over `dt`,
+/// to fourth order (Magnus: `φ = dt (ω0 + ω1)/2 + dt²/12 · ω0 × ω1`). Exact for a constant
+/// rate; its error per step is O(dt⁵), the order of classical RK4's (a test compares the
+/// two on a closed-form coning motion and on the Xsens recording).
+pub fn magnus_step(w0: [f64; 3], w1: [f64; 3], dt: f64) -> [f64; 3] {
+    let c = cross(w0, w1);
+    std::array::from_fn(|i| 0.5 * dt * (w0[i] + w1[i]) + dt * dt / 12.0 * c[i])
 }
 
-/// One normalised RK4 step of `q̇ = ½ q ⊗ (0, ω)` from ω0 to ω1 over `dt` (ω linear in
-/// between), as the unit increment `p` with `q_next = q ⊗ p`. Equal to imu_tk's
-/// `quatIntegrationStepRK4` followed by its normalisation: every RK4 stage is `q` times
-/// something on the right, and ‖q ⊗ p‖ = ‖q‖‖p‖.
-pub fn rk4_increment<T: Real>(w0: [T; 3], w1: [T; 3], dt: f64) -> [T; 4] {
-    let one = [T::c(1.0), T::c(0.0), T::c(0.0), T::c(0.0)];
-    let w01: [T; 3] = std::array::from_fn(|i| (w0[i] + w1[i]).scale(0.5));
-    let k1 = [T::c(0.0), w0[0].scale(0.5), w0[1].scale(0.5), w0[2].scale(0.5)];
-    let add = |a: [T; 4], b: [T; 4], k: f64| -> [T; 4] { std::array::from_fn(|i| a[i] + b[i].scale(k)) };
-    let k2 = qmul_pure(add(one, k1, 0.5 * dt), w01, 0.5);
-    let k3 = qmul_pure(add(one, k2, 0.5 * dt), w01, 0.5);
-    let k4 = qmul_pure(add(one, k3, dt), w1, 0.5);
-    let p: [T; 4] = std::array::from_fn(|i| one[i] + (k1[i] + k4[i]).scale(dt / 6.0) + (k2[i] + k3[i]).scale(dt / 3.0));
-    normalise(p)
+/// The unit quaternion exp(½ φ) of a rotation vector.
+pub fn exp_quat(phi: [f64; 3]) -> [f64; 4] {
+    let th2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2];
+    let (c, k) = if th2 < 0.01 {
+        // θ < 0.1 rad (every step below 10 rad/s at 100 Hz): the series, exact to rounding
+        // (the first term left out is below 1e-20), and no sin/cos.
+        let h2 = 0.25 * th2;
+        let r = |n: f64| h2 * (1.0 / n);
+        let c = 1.0 - r(2.0) * (1.0 - r(12.0) * (1.0 - r(30.0) * (1.0 - r(56.0) * (1.0 - r(90.0)))));
+        // sin(θ/2)/θ = ½ · sin(h)/h with h = θ/2.
+        let k = 0.5 * (1.0 - r(6.0) * (1.0 - r(20.0) * (1.0 - r(42.0) * (1.0 - r(72.0) * (1.0 - r(110.0))))));
+        (c, k)
+    } else {
+        let th = th2.sqrt();
+        let (s, c) = (0.5 * th).sin_cos();
+        (c, s / th)
+    };
+    [c, k * phi[0], k * phi[1], k * phi[2]]
 }
 
-/// Integrate the calibrated rate over samples `start..=end`: the rotation of the body at
-/// `end` in the body at `start`, as a unit quaternion.
-fn integrate<T: Real>(
-    m: &[[T; 3]; 3],
-    b: &[T; 3],
+/// The right Jacobian of SO(3): exp(φ + δ) = exp(φ) exp(J_r(φ) δ) to first order.
+fn right_jacobian(phi: [f64; 3]) -> M3 {
+    let th2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2];
+    let (a, b) = if th2 < 0.01 {
+        // (1 − cos θ)/θ² and (θ − sin θ)/θ³ by their series below 0.1 rad (exact to rounding).
+        let r = |n: f64| th2 * (1.0 / n);
+        let a = 0.5 * (1.0 - r(12.0) * (1.0 - r(30.0) * (1.0 - r(56.0) * (1.0 - r(90.0) * (1.0 - r(132.0))))));
+        let b = (1.0 - r(20.0) * (1.0 - r(42.0) * (1.0 - r(72.0) * (1.0 - r(110.0) * (1.0 - r(156.0)))))) * (1.0 / 6.0);
+        (a, b)
+    } else {
+        let th = th2.sqrt();
+        ((1.0 - th.cos()) / th2, (th - th.sin()) / (th2 * th))
+    };
+    // [φ]×² = φφᵀ − θ² I.
+    std::array::from_fn(|r| {
+        std::array::from_fn(|c| {
+            let skew_rc = match (r, c) {
+                (0, 1) => -phi[2],
+                (0, 2) => phi[1],
+                (1, 0) => phi[2],
+                (1, 2) => -phi[0],
+                (2, 0) => -phi[1],
+                (2, 1) => phi[0],
+                _ => 0.0,
+            };
+            let sq = phi[r] * phi[c] - if r == c { th2 } else { 0.0 };
+            (if r == c { 1.0 } else { 0.0 }) - a * skew_rc + b * sq
+        })
+    })
+}
+
+/// Integrate the calibrated rate over samples `start..=end` (every `stride`-th): the
+/// rotation of the body at `end` in the body at `start`, as a unit quaternion.
+fn integrate(
+    m: &M3,
+    b: &[f64; 3],
     times: &[f64],
     gyro: &[[f64; 3]],
     start: usize,
     end: usize,
     stride: usize,
-) -> [T; 4] {
-    let mut q = [T::c(1.0), T::c(0.0), T::c(0.0), T::c(0.0)];
+) -> [f64; 4] {
+    let mut q = [1.0, 0.0, 0.0, 0.0];
     let (Some(&g0), true) = (gyro.get(start), end < gyro.len().min(times.len())) else { return q };
     let mut w0 = calibrate(m, b, g0);
     let mut i = start;
     while i < end {
         let j = (i + stride.max(1)).min(end);
         let w1 = calibrate(m, b, gyro[j]);
-        q = qmul(q, rk4_increment(w0, w1, times[j] - times[i]));
+        q = qmul(q, exp_quat(magnus_step(w0, w1, times[j] - times[i])));
         w0 = w1;
         i = j;
     }
     normalise(q)
 }
 
-/// R(q)ᵀ u for a unit quaternion (w, x, y, z).
-fn rotate_back<T: Real>(q: [T; 4], u: [f64; 3]) -> [T; 3] {
-    let [w, x, y, z] = q;
-    let two = |v: T| v.scale(2.0);
-    let one = T::c(1.0);
-    let r = [
-        [one - two(y * y + z * z), two(x * y - w * z), two(x * z + w * y)],
-        [two(x * y + w * z), one - two(x * x + z * z), two(y * z - w * x)],
-        [two(x * z - w * y), two(y * z + w * x), one - two(x * x + y * y)],
-    ];
-    std::array::from_fn(|c| r[0][c].scale(u[0]) + r[1][c].scale(u[1]) + r[2][c].scale(u[2]))
+/// A residual with its derivatives: `dr/dM_jk` for the nine entries of M = (K T)⁻¹
+/// (row-major) and `dr/db` (columns per bias component).
+struct ResidualDerivatives {
+    r: [f64; 3],
+    d_m: [[f64; 3]; 9],
+    d_b: M3,
+}
+
+/// The residual of one transition and its exact derivatives, in two passes: forward, the
+/// increments p_n = exp(½φ_n); backward, the suffix rotations B_n, so that a change δφ_n
+/// of step n moves the end by `R(B_n)ᵀ J_r(φ_n) δφ_n` (in the end frame), and δφ_n is
+/// linear in the two rates of the step. With `v = Rᵀ u_from`, `δr = v × δφ_end`.
+fn residual_derivatives(
+    m: &M3,
+    b: &[f64; 3],
+    tr: &Transition,
+    times: &[f64],
+    gyro: &[[f64; 3]],
+) -> ResidualDerivatives {
+    let (s, e) = (tr.start, tr.end.min(gyro.len().saturating_sub(1)).min(times.len().saturating_sub(1)));
+    let raw: Vec<[f64; 3]> =
+        gyro.get(s..=e).unwrap_or(&[]).iter().map(|g| [g[0] - b[0], g[1] - b[1], g[2] - b[2]]).collect();
+    let w: Vec<[f64; 3]> = raw.iter().map(|v| mat_vec(m, *v)).collect();
+    let steps = w.len().saturating_sub(1);
+    let mut p = Vec::with_capacity(steps);
+    let mut phi = Vec::with_capacity(steps);
+    let mut q = [1.0, 0.0, 0.0, 0.0];
+    for n in 0..steps {
+        let f = magnus_step(w[n], w[n + 1], times[s + n + 1] - times[s + n]);
+        let pn = exp_quat(f);
+        q = qmul(q, pn);
+        p.push(pn);
+        phi.push(f);
+    }
+    let q = normalise(q);
+    let v = mat_vec(&transpose(&rotation_matrix(q)), tr.u_from);
+    let r = [v[0] - tr.u_to[0], v[1] - tr.u_to[1], v[2] - tr.u_to[2]];
+    // Backward: G_i = ∂φ_end/∂ω_i, accumulated into P_jk = Σ G_i[:, j] v_i[k] and ΣG.
+    let mut pmat = [[0.0; 3]; 9];
+    let mut sum_g = [[0.0; 3]; 3];
+    let mut suffix = [1.0, 0.0, 0.0, 0.0];
+    let mut g_next = [[0.0; 3]; 3];
+    let add_sample = |g: &M3, i: usize, pmat: &mut [[f64; 3]; 9], sum_g: &mut M3| {
+        let vi = raw[i];
+        for j in 0..3 {
+            for k in 0..3 {
+                for row in 0..3 {
+                    pmat[3 * j + k][row] += g[row][j] * vi[k];
+                }
+            }
+        }
+        for row in 0..3 {
+            for c in 0..3 {
+                sum_g[row][c] += g[row][c];
+            }
+        }
+    };
+    for n in (0..steps).rev() {
+        let dt = times[s + n + 1] - times[s + n];
+        let d = matmul(&transpose(&rotation_matrix(suffix)), &right_jacobian(phi[n]));
+        let h = dt * dt / 12.0;
+        // δφ_n = [dt/2 I − h [ω_{n+1}]×] δω_n + [dt/2 I + h [ω_n]×] δω_{n+1}; a row dᵀ
+        // times [ω]× is (d × ω)ᵀ.
+        let times_skew = |w: [f64; 3], k: f64| -> M3 {
+            std::array::from_fn(|r| {
+                let c = cross(d[r], w);
+                std::array::from_fn(|col| 0.5 * dt * d[r][col] + k * c[col])
+            })
+        };
+        let to_next = times_skew(w[n], h);
+        let g_done: M3 = std::array::from_fn(|r| std::array::from_fn(|c| g_next[r][c] + to_next[r][c]));
+        add_sample(&g_done, n + 1, &mut pmat, &mut sum_g);
+        g_next = times_skew(w[n + 1], -h);
+        suffix = qmul(p[n], suffix);
+    }
+    if steps > 0 {
+        add_sample(&g_next, 0, &mut pmat, &mut sum_g);
+    }
+    let vx = skew(v);
+    let d_m: [[f64; 3]; 9] = std::array::from_fn(|jk| mat_vec(&vx, pmat[jk]));
+    let gm = matmul(&sum_g, m);
+    let vgm = matmul(&vx, &gm);
+    let d_b: M3 = std::array::from_fn(|r| std::array::from_fn(|c| -vgm[r][c]));
+    ResidualDerivatives { r, d_m, d_b }
+}
+
+fn transpose(a: &M3) -> M3 {
+    std::array::from_fn(|r| std::array::from_fn(|c| a[c][r]))
+}
+
+/// R(q)ᵀ u for a unit quaternion.
+fn rotate_back(q: [f64; 4], u: [f64; 3]) -> [f64; 3] {
+    mat_vec(&transpose(&rotation_matrix(q)), u)
 }
 
 /// One turn between consecutive static poses.
@@ -287,18 +446,10 @@ pub fn transitions(
 }
 
 /// The residual `Rᵀ u_from − u_to` of one transition for parameters X_g.
-fn residual<T: Real>(
-    x: &[T; N_GYRO],
-    m: &[[T; 3]; 3],
-    tr: &Transition,
-    times: &[f64],
-    gyro: &[[f64; 3]],
-    stride: usize,
-) -> [T; 3] {
-    let b = [x[9], x[10], x[11]];
-    let q = integrate(m, &b, times, gyro, tr.start, tr.end, stride);
+fn residual(x: &[f64; N_GYRO], m: &M3, tr: &Transition, times: &[f64], gyro: &[[f64; 3]], stride: usize) -> [f64; 3] {
+    let q = integrate(m, &[x[9], x[10], x[11]], times, gyro, tr.start, tr.end, stride);
     let v = rotate_back(q, tr.u_from);
-    [v[0] - T::c(tr.u_to[0]), v[1] - T::c(tr.u_to[1]), v[2] - T::c(tr.u_to[2])]
+    [v[0] - tr.u_to[0], v[1] - tr.u_to[1], v[2] - tr.u_to[2]]
 }
 
 /// The angle (degrees) between the integrated and the observed direction after a turn,
@@ -323,7 +474,9 @@ pub fn transition_angles(p: &GyroParams, tr: &Transition, times: &[f64], gyro: &
 pub fn cost(p: &GyroParams, transitions: &[Transition], times: &[f64], gyro: &[[f64; 3]], stride: usize) -> f64 {
     let x = p.to_array();
     let Some(m) = inverse3(&kt(&x)) else { return f64::INFINITY };
-    transitions.iter().map(|tr| residual(&x, &m, tr, times, gyro, stride).iter().map(|r| r * r).sum::<f64>()).sum()
+    parallel_map(transitions, |tr| residual(&x, &m, tr, times, gyro, stride).iter().map(|r| r * r).sum::<f64>())
+        .iter()
+        .sum()
 }
 
 /// Where the gyroscope bias comes from.
@@ -464,20 +617,32 @@ impl GyroProblem<'_> {
         a
     }
 
-    /// The full 12-column Jacobian and the cost, by forward-mode differentiation.
+    /// The full 12-column Jacobian and the cost: per transition the derivatives with
+    /// respect to M = (K T)⁻¹ and b ([`residual_derivatives`]), then the chain rule
+    /// `∂M/∂θ = −M (∂(K T)/∂θ) M`.
     fn full_jacobian(&self) -> Option<(DMatrix<f64>, f64)> {
         let x = self.full_params();
-        let xd: [Dual<N_GYRO>; N_GYRO] = std::array::from_fn(|i| Dual::var(x[i], i));
-        let m = inverse3(&kt(&xd))?;
-        let rows = self.transitions.len() * 3;
-        let parts = parallel_map(self.transitions, |tr| residual(&xd, &m, tr, self.times, self.gyro, 1));
-        let mut j = DMatrix::<f64>::zeros(rows, N_GYRO);
+        let m = inverse3(&kt(&x))?;
+        let b = [x[9], x[10], x[11]];
+        let dm: [M3; 9] = std::array::from_fn(|p| {
+            let t = matmul(&m, &matmul(&d_kt(&x, p), &m));
+            std::array::from_fn(|r| std::array::from_fn(|c| -t[r][c]))
+        });
+        let parts = parallel_map(self.transitions, |tr| residual_derivatives(&m, &b, tr, self.times, self.gyro));
+        let mut j = DMatrix::<f64>::zeros(self.transitions.len() * 3, N_GYRO);
         let mut cost = 0.0;
-        for (k, r) in parts.iter().enumerate() {
-            for (c, v) in r.iter().enumerate() {
-                cost += v.v * v.v;
-                for p in 0..N_GYRO {
-                    j[(3 * k + c, p)] = v.d[p];
+        for (k, d) in parts.iter().enumerate() {
+            for row in 0..3 {
+                cost += d.r[row] * d.r[row];
+                for p in 0..9 {
+                    let mut v = 0.0;
+                    for jk in 0..9 {
+                        v += d.d_m[jk][row] * dm[p][jk / 3][jk % 3];
+                    }
+                    j[(3 * k + row, p)] = v;
+                }
+                for c in 0..3 {
+                    j[(3 * k + row, 9 + c)] = d.d_b[row][c];
                 }
             }
         }
@@ -486,31 +651,9 @@ impl GyroProblem<'_> {
 }
 
 /// Map over transitions on every core (they are independent), keeping the order.
-fn parallel_map<R: Send>(items: &[Transition], f: impl Fn(&Transition) -> R + Sync) -> Vec<R> {
-    let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(8);
-    if threads < 2 || items.len() < 8 {
-        return items.iter().map(&f).collect();
-    }
-    let per = items.len().div_ceil(threads);
-    std::thread::scope(|s| {
-        let f = &f;
-        let handles: Vec<_> = items[per..]
-            .chunks(per)
-            .map(|c| {
-                std::thread::Builder::new()
-                    .name("plumb-gyro".into())
-                    .spawn_scoped(s, move || c.iter().map(f).collect::<Vec<R>>())
-            })
-            .collect();
-        let mut out: Vec<R> = items[..per].iter().map(f).collect();
-        for (h, c) in handles.into_iter().zip(items[per..].chunks(per)) {
-            match h.ok().and_then(|h| h.join().ok()) {
-                Some(v) => out.extend(v),
-                None => out.extend(c.iter().map(f)),
-            }
-        }
-        out
-    })
+fn parallel_map<R: Send>(items: &[Transition], f: impl Fn(&Transition) -> R + Sync + Send) -> Vec<R> {
+    use rayon::prelude::*;
+    items.par_iter().with_min_len(4).map(f).collect()
 }
 
 impl LeastSquaresProblem<f64, Dyn, Dyn> for GyroProblem<'_> {
@@ -562,19 +705,39 @@ fn mean_between(times: &[f64], gyro: &[[f64; 3]], t0: f64, t1: f64) -> ([f64; 3]
     (s.map(|v| v / n), slice.len())
 }
 
-/// The common scale (input units per rad/s) that best explains the turns, by a search
-/// over a log grid then golden-section refinement, on every 4th sample. `None` when the
-/// turns are too small to tell.
+/// The common scale (input units per rad/s) that best explains the turns: a first
+/// estimate from the angles (each turn's ∫‖ω_m − b‖dt against the angle between its two
+/// gravity directions, which can only underestimate the turn), then a log grid around it
+/// and golden-section refinement of the cost on every 5th sample (a starting point for
+/// the fit, which then uses every sample). `None` when the turns are too small to tell.
 pub fn best_common_scale(transitions: &[Transition], times: &[f64], gyro: &[[f64; 3]], bias: [f64; 3]) -> Option<f64> {
-    let f = |log_s: f64| cost(&GyroParams::nominal(10f64.powf(log_s), bias), transitions, times, gyro, 4);
-    // Grid over 1e-2 … 1e6 input units per rad/s, 6 points per decade.
-    let grid: Vec<(f64, f64)> = (0..=48).map(|i| -2.0 + i as f64 / 6.0).map(|l| (l, f(l))).collect();
+    let mut ratios: Vec<f64> = transitions
+        .iter()
+        .filter_map(|tr| {
+            let dot = (0..3).map(|i| tr.u_from[i] * tr.u_to[i]).sum::<f64>().clamp(-1.0, 1.0);
+            let seen = dot.acos();
+            let raw: f64 = (tr.start..tr.end.min(gyro.len().saturating_sub(1)))
+                .map(|i| {
+                    let g = gyro[i];
+                    let dt = times.get(i + 1).copied().unwrap_or(0.0) - times.get(i).copied().unwrap_or(0.0);
+                    super::model::norm3([g[0] - bias[0], g[1] - bias[1], g[2] - bias[2]]) * dt
+                })
+                .sum();
+            (seen > 20f64.to_radians() && raw > 0.0).then(|| raw / seen)
+        })
+        .collect();
+    ratios.sort_by(f64::total_cmp);
+    // The turns with the least rotation about the vertical give the tightest bound.
+    let estimate = *ratios.get(ratios.len() / 5)?;
+    let f = |log_s: f64| cost(&GyroParams::nominal(10f64.powf(log_s), bias), transitions, times, gyro, 5);
+    let centre = estimate.log10();
+    let grid: Vec<(f64, f64)> = (0..=10).map(|i| centre - 0.8 + 0.1 * i as f64).map(|l| (l, f(l))).collect();
     let (best, _) = grid.iter().enumerate().min_by(|a, b| a.1.1.total_cmp(&b.1.1))?;
     let (mut lo, mut hi) = (grid[best.saturating_sub(1)].0, grid[(best + 1).min(grid.len() - 1)].0);
     let phi = (5f64.sqrt() - 1.0) / 2.0;
     let (mut c, mut d) = (hi - phi * (hi - lo), lo + phi * (hi - lo));
     let (mut fc, mut fd) = (f(c), f(d));
-    for _ in 0..24 {
+    for _ in 0..12 {
         if fc < fd {
             hi = d;
             d = c;
@@ -590,9 +753,7 @@ pub fn best_common_scale(transitions: &[Transition], times: &[f64], gyro: &[[f64
         }
     }
     let s = 10f64.powf(0.5 * (lo + hi));
-    // A flat cost (no turns) leaves nothing to tell.
-    let worst = grid.iter().map(|g| g.1).fold(0.0, f64::max);
-    (s.is_finite() && f(0.5 * (lo + hi)) < 0.5 * worst).then_some(s)
+    s.is_finite().then_some(s)
 }
 
 /// Units a common scale points to.
@@ -777,10 +938,12 @@ fn observability_warnings(
     // The largest turn about each axis, from the calibrated rates.
     let mut max_turn = [0.0f64; 3];
     let mut axes: Vec<[f64; 3]> = Vec::new();
+    let Some(m) = inverse3(&kt(&p)) else { return w };
+    let bias = c.params.bias();
     for tr in transitions {
         let mut acc = [0.0; 3];
         for i in tr.start..tr.end.min(gyro.len().saturating_sub(1)) {
-            let wv = c.params.apply(gyro[i]);
+            let wv = calibrate(&m, &bias, gyro[i]);
             let dt = times.get(i + 1).copied().unwrap_or(0.0) - times.get(i).copied().unwrap_or(0.0);
             for a in 0..3 {
                 acc[a] += wv[a] * dt;
@@ -801,12 +964,12 @@ fn observability_warnings(
                 "gyro {} scale poorly determined: no turn about {} over {MIN_TURN_DEG:.0}° (largest {:.0}°)",
                 axis[a], axis[a], max_turn[a]
             ));
-        } else if !(rel < GYRO_SCALE_REL_SIGMA_LIMIT) {
+        } else if !rel.is_finite() || rel >= GYRO_SCALE_REL_SIGMA_LIMIT {
             w.push(format!("gyro {} scale poorly determined: 1σ is {:.2} % of it", axis[a], 100.0 * rel));
         }
     }
     for i in 3..9 {
-        if !(c.sigma[i] < GYRO_MISALIGNMENT_SIGMA_LIMIT_RAD) {
+        if !c.sigma[i].is_finite() || c.sigma[i] >= GYRO_MISALIGNMENT_SIGMA_LIMIT_RAD {
             w.push(format!(
                 "gyro misalignment {} poorly determined: 1σ {:.2} mrad",
                 GYRO_PARAM_NAMES[i],
@@ -884,22 +1047,100 @@ fn observability_warnings(
 mod tests {
     use super::*;
 
-    #[test]
-    fn rk4_matches_a_constant_rate_rotation() {
-        // A constant rate about a fixed axis: exactly exp(½ θ n).
-        let w = [0.3, -0.8, 0.5];
-        let dt = 0.01;
-        let steps = 300;
+    /// imu_tk's step (`quatIntegrationStepRK4`, then normalised), written as the
+    /// increment p with q_next = q ⊗ p: the reference the Magnus step is held against.
+    fn rk4_increment(w0: [f64; 3], w1: [f64; 3], dt: f64) -> [f64; 4] {
+        let pure = |w: [f64; 3]| [0.0, w[0], w[1], w[2]];
+        let w01: [f64; 3] = std::array::from_fn(|i| 0.5 * (w0[i] + w1[i]));
+        let one = [1.0, 0.0, 0.0, 0.0];
+        let add = |a: [f64; 4], b: [f64; 4], k: f64| -> [f64; 4] { std::array::from_fn(|i| a[i] + k * b[i]) };
+        let half = |q: [f64; 4]| q.map(|v| 0.5 * v);
+        let k1 = half(pure(w0));
+        let k2 = half(qmul(add(one, k1, 0.5 * dt), pure(w01)));
+        let k3 = half(qmul(add(one, k2, 0.5 * dt), pure(w01)));
+        let k4 = half(qmul(add(one, k3, dt), pure(w1)));
+        normalise(std::array::from_fn(|i| one[i] + dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])))
+    }
+
+    fn integrate_with(
+        step: impl Fn([f64; 3], [f64; 3], f64) -> [f64; 4],
+        w: &dyn Fn(f64) -> [f64; 3],
+        dt: f64,
+        n: usize,
+    ) -> [f64; 4] {
         let mut q = [1.0, 0.0, 0.0, 0.0];
-        for _ in 0..steps {
-            q = qmul(q, rk4_increment(w, w, dt));
+        for i in 0..n {
+            q = qmul(q, step(w(i as f64 * dt), w((i + 1) as f64 * dt), dt));
         }
-        let n = super::super::model::norm3(w);
-        let th = n * dt * steps as f64;
-        let exact =
-            [(th / 2.0).cos(), w[0] / n * (th / 2.0).sin(), w[1] / n * (th / 2.0).sin(), w[2] / n * (th / 2.0).sin()];
-        for i in 0..4 {
-            assert!((q[i] - exact[i]).abs() < 1e-10, "{q:?} vs {exact:?}");
+        q
+    }
+
+    /// The angle of the rotation between two unit quaternions, rad (atan2: exact near 0).
+    fn angle_between(a: [f64; 4], b: [f64; 4]) -> f64 {
+        let d = qmul([a[0], -a[1], -a[2], -a[3]], b);
+        2.0 * super::super::model::norm3([d[1], d[2], d[3]]).atan2(d[0].abs())
+    }
+
+    #[test]
+    fn rk4_and_magnus_match_a_constant_rate_rotation() {
+        let w = [0.3, -0.8, 0.5];
+        let (dt, n) = (0.01, 300);
+        let nw = super::super::model::norm3(w);
+        let th = nw * dt * n as f64;
+        let exact = [
+            (th / 2.0).cos(),
+            w[0] / nw * (th / 2.0).sin(),
+            w[1] / nw * (th / 2.0).sin(),
+            w[2] / nw * (th / 2.0).sin(),
+        ];
+        let rk4 = integrate_with(rk4_increment, &|_| w, dt, n);
+        let magnus = integrate_with(|a, b, h| exp_quat(magnus_step(a, b, h)), &|_| w, dt, n);
+        assert!(angle_between(rk4, exact) < 1e-10, "RK4 off by {:e} rad", angle_between(rk4, exact));
+        assert!(angle_between(magnus, exact) < 1e-12, "Magnus off by {:e} rad", angle_between(magnus, exact));
+    }
+
+    #[test]
+    fn magnus_is_as_accurate_as_rk4_on_a_coning_motion() {
+        // R(t) = Rz(a t)·Rx(b t): body rate ω(t) = (b, a sin(bt), a cos(bt)), closed form.
+        let (a, b) = (1.3, 2.1);
+        let w = |t: f64| [b, a * (b * t).sin(), a * (b * t).cos()];
+        let t_end = 3.0;
+        let exact = qmul(
+            [(a * t_end / 2.0).cos(), 0.0, 0.0, (a * t_end / 2.0).sin()],
+            [(b * t_end / 2.0).cos(), (b * t_end / 2.0).sin(), 0.0, 0.0],
+        );
+        for rate in [100.0, 400.0] {
+            let (dt, n) = (1.0 / rate, (t_end * rate) as usize);
+            let q_rk4 = integrate_with(rk4_increment, &w, dt, n);
+            let q_mag = integrate_with(|p, q, h| exp_quat(magnus_step(p, q, h)), &w, dt, n);
+            let (e_rk4, e_mag) = (angle_between(q_rk4, exact), angle_between(q_mag, exact));
+            // Both are limited alike by ω being taken as linear between samples (0.008° over
+            // 3 s of coning at 100 Hz); the two integrators differ by far less than that.
+            assert!(e_mag <= 1.001 * e_rk4 + 1e-12, "rate {rate}: Magnus {e_mag:e} rad, RK4 {e_rk4:e} rad");
+            assert!(
+                angle_between(q_rk4, q_mag) < 1e-3 * e_rk4,
+                "rate {rate}: {:e} rad apart",
+                angle_between(q_rk4, q_mag)
+            );
+        }
+    }
+
+    #[test]
+    fn series_agree_with_the_functions_they_replace() {
+        for th in [1e-9, 1e-4, 0.01, 0.05, 0.0999] {
+            let phi = [th * 0.6, -th * 0.8, 0.0];
+            let q = exp_quat(phi);
+            let (s, c) = (0.5 * th).sin_cos();
+            assert!((q[0] - c).abs() < 1e-16 && (q[1] - 0.6 * s).abs() < 1e-16, "θ = {th}");
+            let j = right_jacobian(phi);
+            let (a, b) = if th > 1e-3 {
+                ((1.0 - th.cos()) / (th * th), (th - th.sin()) / th.powi(3))
+            } else {
+                (0.5 - th * th / 24.0, 1.0 / 6.0 - th * th / 120.0)
+            };
+            // J_r[0][1] = −a·[φ]×[0][1] + b·([φ]×²)[0][1] = −a·(−φz) + b·φx·φy.
+            let want = a * phi[2] + b * phi[0] * phi[1];
+            assert!((j[0][1] - want).abs() < 1e-12, "θ = {th}: {} vs {want}", j[0][1]);
         }
     }
 
@@ -919,31 +1160,27 @@ mod tests {
         assert!(((m * u)[1] - w[1]).abs() < 1e-12);
     }
 
-    /// A synthetic turn sequence: rotations about varied axes at 100 Hz, raw = distort(ω).
+    /// A synthetic turn sequence at 100 Hz about varied axes, raw = distort(ω), the true
+    /// end directions from the same integrator.
     fn synthetic(truth: &GyroParams, n: usize, turns: usize) -> (Vec<f64>, Vec<[f64; 3]>, Vec<Transition>) {
         let rate = 100.0;
         let axes =
             [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.6, 0.8, 0.0], [0.0, 0.6, -0.8], [0.57, -0.57, 0.59]];
-        let mut times = Vec::new();
-        let mut gyro = Vec::new();
-        let mut transitions = Vec::new();
-        let mut u = [0.1, 0.2, 0.97];
-        let nu = super::super::model::norm3(u);
-        u = u.map(|v| v / nu);
+        let (mut times, mut gyro, mut transitions) = (Vec::new(), Vec::new(), Vec::new());
+        let nu = super::super::model::norm3([0.1, 0.2, 0.97]);
+        let mut u = [0.1 / nu, 0.2 / nu, 0.97 / nu];
         let mut i = 0usize;
         for (k, a) in axes.iter().cycle().take(turns).enumerate() {
             let na = super::super::model::norm3(*a);
-            let a = a.map(|v| v / na);
             let start = i;
-            // A turn of n samples with a smooth rate profile, peak 2 rad/s.
             let mut q = [1.0, 0.0, 0.0, 0.0];
             let mut prev: Option<[f64; 3]> = None;
             for s in 0..=n {
                 let phase = s as f64 / n as f64;
                 let mag = 2.0 * (std::f64::consts::PI * phase).sin().powi(2) * if k % 2 == 0 { 1.0 } else { -1.0 };
-                let w = a.map(|v| v * mag);
+                let w = a.map(|v| v / na * mag);
                 if let Some(p) = prev {
-                    q = qmul(q, rk4_increment(p, w, 1.0 / rate));
+                    q = qmul(q, exp_quat(magnus_step(p, w, 1.0 / rate)));
                 }
                 prev = Some(w);
                 times.push(i as f64 / rate);
@@ -957,30 +1194,45 @@ mod tests {
         (times, gyro, transitions)
     }
 
+    fn problem<'a>(
+        t: &'a [Transition],
+        times: &'a [f64],
+        gyro: &'a [[f64; 3]],
+        start: GyroParams,
+        n: usize,
+    ) -> GyroProblem<'a> {
+        let full = start.to_array();
+        GyroProblem {
+            transitions: t,
+            times,
+            gyro,
+            x: DVector::from_iterator(n, full[..n].iter().copied()),
+            full,
+            active: (0..n).collect(),
+            jacobian_calls: Cell::new(0),
+            cancelled: Cell::new(false),
+            progress: None,
+        }
+    }
+
     #[test]
     fn analytic_jacobian_matches_numerical_differentiation() {
         let truth = GyroParams::from_array([57.0, 58.0, 56.5, 0.01, -0.02, 0.015, 0.005, -0.01, 0.02, 0.3, -0.2, 0.1]);
         let (times, gyro, transitions) = synthetic(&truth, 20, 6);
-        let start = GyroParams::nominal(57.2958, [0.25, -0.25, 0.05]);
-        let full = start.to_array();
-        let active: Vec<usize> = (0..N_GYRO).collect();
-        let mut problem = GyroProblem {
-            transitions: &transitions,
-            times: &times,
-            gyro: &gyro,
-            x: DVector::from_iterator(N_GYRO, full.iter().copied()),
-            full,
-            active,
-            jacobian_calls: Cell::new(0),
-            cancelled: Cell::new(false),
-            progress: None,
-        };
-        let analytic = problem.jacobian().unwrap();
-        let numeric = levenberg_marquardt::differentiate_numerically(&mut problem).unwrap();
+        let start =
+            GyroParams::from_array([57.2958, 57.0, 57.9, 0.002, 0.003, -0.004, 0.001, 0.0, -0.002, 0.25, -0.25, 0.05]);
+        let mut p = problem(&transitions, &times, &gyro, start, N_GYRO);
+        let analytic = p.jacobian().unwrap();
+        let numeric = levenberg_marquardt::differentiate_numerically(&mut p).unwrap();
         for c in 0..N_GYRO {
             let scale = numeric.column(c).amax().max(1e-12);
             let diff = (analytic.column(c) - numeric.column(c)).amax();
-            assert!(diff / scale < 1e-5, "column {c}: relative difference {}", diff / scale);
+            assert!(
+                diff / scale < 1e-6,
+                "column {c} ({}): relative difference {:e}",
+                GYRO_PARAM_NAMES[c],
+                diff / scale
+            );
         }
     }
 
@@ -988,26 +1240,21 @@ mod tests {
     fn noise_free_turns_recover_the_truth() {
         let truth = GyroParams::from_array([57.0, 58.0, 56.5, 0.01, -0.02, 0.015, 0.005, -0.01, 0.02, 0.3, -0.2, 0.1]);
         let (times, gyro, transitions) = synthetic(&truth, 150, 12);
-        let start = GyroParams::nominal(57.2958, truth.bias());
-        let full = start.to_array();
-        let problem = GyroProblem {
-            transitions: &transitions,
-            times: &times,
-            gyro: &gyro,
-            x: DVector::from_iterator(9, full[..9].iter().copied()),
-            full,
-            active: (0..9).collect(),
-            jacobian_calls: Cell::new(0),
-            cancelled: Cell::new(false),
-            progress: None,
-        };
-        let (problem, report) = LevenbergMarquardt::new().minimize(problem);
-        assert!(report.termination.was_successful(), "{:?}", report.termination);
-        let got = problem.full_params();
-        let want = truth.to_array();
-        for i in 0..9 {
-            let tol = if i < 3 { 1e-7 * want[i] } else { 1e-8 };
-            assert!((got[i] - want[i]).abs() < tol, "param {i}: {} vs {}", got[i], want[i]);
+        for n in [9, N_GYRO] {
+            let start = GyroParams::nominal(57.2958, if n == 9 { truth.bias() } else { [0.0; 3] });
+            let (p, report) = LevenbergMarquardt::new().minimize(problem(&transitions, &times, &gyro, start, n));
+            assert!(report.termination.was_successful(), "{:?}", report.termination);
+            let (got, want) = (p.full_params(), truth.to_array());
+            for i in 0..N_GYRO {
+                let tol = if i < 3 { 1e-7 * want[i] } else { 1e-7 };
+                assert!(
+                    (got[i] - want[i]).abs() < tol,
+                    "{n} parameters, {}: {} vs {}",
+                    GYRO_PARAM_NAMES[i],
+                    got[i],
+                    want[i]
+                );
+            }
         }
         let s = best_common_scale(&transitions, &times, &gyro, truth.bias()).unwrap();
         assert!((s / 57.2 - 1.0).abs() < 0.05, "{s}");

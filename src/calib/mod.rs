@@ -2,7 +2,6 @@
 
 pub mod capture;
 pub mod detect;
-pub mod dual;
 pub mod fit;
 pub mod gravity;
 pub mod gyro;

@@ -135,6 +135,9 @@ pub struct Recording {
     pub rate_hz: f64,
     /// Units of `acc`: `Mps2` or `Raw`.
     pub units: Option<Units>,
+    /// Units the accelerometer values were read in, before any conversion (g, raw with a
+    /// counts-per-g conversion, …); `None` for a recording that was not read from a file.
+    pub read_units: Option<Units>,
     /// Things worth telling the user about how the file was read.
     pub notices: Vec<String>,
 }

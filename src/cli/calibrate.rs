@@ -10,10 +10,34 @@ use super::args::{GravityArgs, ReadArgs, parse_params};
 use crate::calib::detect::{DetectOptions, NoiseSource};
 use crate::calib::fit::Residual;
 use crate::calib::gravity::GravitySource;
+use crate::calib::gyro::{GYRO_PARAM_NAMES, GyroBiasMode};
 use crate::calib::model::{PARAM_NAMES, Params};
-use crate::calib::pipeline::{CalibrateOptions, calibrate_recording};
-use crate::io::result_file::{Metadata, RecordingContext, ResultFile};
-use crate::io::text::read_recording;
+use crate::calib::pipeline::{CalibrateOptions, calibrate_recording, calibrate_recording_gyro};
+use crate::io::result_file::{Gyroscope, InputRecord, Metadata, RecordingContext, ResultFile};
+
+/// Where the gyroscope bias comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum GyroBiasArg {
+    /// the initial still interval (--init-static) when the start is still, else the static poses
+    Auto,
+    /// the initial interval, still or not
+    Initial,
+    /// the mean over the static poses
+    Poses,
+    /// estimated in the fit (12 parameters)
+    Fit,
+}
+
+impl From<GyroBiasArg> for GyroBiasMode {
+    fn from(a: GyroBiasArg) -> Self {
+        match a {
+            GyroBiasArg::Auto => GyroBiasMode::Auto,
+            GyroBiasArg::Initial => GyroBiasMode::Initial,
+            GyroBiasArg::Poses => GyroBiasMode::Poses,
+            GyroBiasArg::Fit => GyroBiasMode::Fit,
+        }
+    }
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum ResidualArg {
@@ -44,6 +68,9 @@ pub struct CalibrateArgs {
     /// Minimum still run for a pose, s.
     #[arg(long, value_name = "S", default_value_t = 2.0)]
     pub min_still: f64,
+    /// Gyroscope bias: from the still start, the static poses, or fitted.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub gyro_bias: GyroBiasArg,
     /// Write the result file here.
     #[arg(long, short, value_name = "FILE")]
     pub out: Option<PathBuf>,
@@ -74,7 +101,7 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
             return Err(Failure::bad_input(anyhow::anyhow!("{name} must be a number of seconds ≥ 0, got {v}")));
         }
     }
-    let rec = read_recording(&a.read.file, &a.read.options(None)).map_err(Failure::bad_input)?;
+    let rec = a.read.read(None).map_err(Failure::bad_input)?;
     let mut notices = rec.notices.clone();
     if gravity.source == GravitySource::Standard {
         notices.push("no local gravity given: using standard gravity 9.80665 m/s² (give --gravity or --latitude for a better absolute scale)".into());
@@ -98,7 +125,24 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     .stamped();
     let context =
         RecordingContext { rate_hz: rec.rate_hz, detect, gravity, units: rec.units(), residual, metadata, notices };
-    let file = ResultFile::from_recording(&cal, context);
+    let mut file = ResultFile::from_recording(&cal, context);
+    file.input = Some(InputRecord {
+        units: rec.read_units,
+        counts_per_g: a.read.counts_per_g,
+        time_col: a.read.time_col,
+        acc_cols: a.read.acc_cols.map(|c| c.0),
+        gyro_cols: a.read.gyro_cols.map(|c| c.0),
+        rate_hz: a.read.rate,
+        gyro_file: a.read.gyro.as_ref().map(|g| g.display().to_string()),
+        gyro_units: rec.gyro_units,
+    });
+    match calibrate_recording_gyro(&rec, &cal, a.gyro_bias.into(), a.init_static, None) {
+        None => {}
+        Some(Ok(g)) => file.gyroscope = Some(Gyroscope::from_calibration(&g)),
+        // A gyroscope asked for by name must calibrate; one that came with the file is reported.
+        Some(Err(e)) if a.read.gyro.is_some() => return Err(Failure::no_calibration(e)),
+        Some(Err(e)) => file.warnings.push(format!("gyroscope not calibrated: {e} (--no-gyro leaves it out)")),
+    }
     emit(&file, a.out.as_deref(), a.json, rec.len(), rec.duration_s())
 }
 
@@ -204,16 +248,59 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
             crate::io::result_file::mg(pose.residual, f.gravity.value)
         );
     }
-    for n in &f.notices {
+    if let Some(g) = &f.gyroscope {
+        gyro_table(&mut s, g);
+    }
+    for n in f.notices.iter().chain(f.gyroscope.iter().flat_map(|g| &g.notices)) {
         let _ = writeln!(s, "notice: {n}");
     }
-    if f.warnings.is_empty() {
+    let warnings: Vec<&String> = f.warnings.iter().chain(f.gyroscope.iter().flat_map(|g| &g.warnings)).collect();
+    if warnings.is_empty() {
         let _ = writeln!(s, "\nNo observability warnings.");
     } else {
         let _ = writeln!(s, "\nWarnings:");
-        for w in &f.warnings {
+        for w in warnings {
             let _ = writeln!(s, "  - {w}");
         }
     }
     s
+}
+
+/// The gyroscope's parameters and its turns.
+fn gyro_table(s: &mut String, g: &Gyroscope) {
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "Gyroscope   w = (K T)^-1 (w_m − b), w in rad/s, units {}; bias {}",
+        g.input_units.label(),
+        g.bias_source.describe()
+    );
+    let _ = writeln!(s, "{:<6} {:>18} {:>14}  unit", "param", "value", "1σ");
+    let p = g.params.to_array();
+    let sg = g.sigma.to_array();
+    for i in 0..GYRO_PARAM_NAMES.len() {
+        let sigma = if sg[i].is_finite() { format!("{:.3e}", sg[i]) } else { "held".to_string() };
+        let _ = writeln!(s, "{:<6} {:>18.9} {:>14}  {}", GYRO_PARAM_NAMES[i], p[i], sigma, g.param_unit(i));
+    }
+    let _ = writeln!(
+        s,
+        "Direction after each turn, RMS  before {:.3}°   after {:.4}°  ({} turns; fit: {} iterations, {})",
+        g.fit.rms_before_deg,
+        g.fit.rms_after_deg,
+        g.transitions.len(),
+        g.fit.iterations,
+        g.fit.termination
+    );
+    let _ = writeln!(s, "{:>10} {:>8} {:>10} {:>11} {:>11}", "turn", "samples", "angle °", "before °", "after °");
+    for t in &g.transitions {
+        let _ = writeln!(
+            s,
+            "{:>10} {:>8} {:>10.1} {:>11.3} {:>11.4}",
+            format!("{} → {}", t.from, t.to),
+            t.samples,
+            t.angle_deg,
+            t.residual_before_deg,
+            t.residual_deg
+        );
+    }
 }

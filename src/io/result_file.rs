@@ -1,4 +1,5 @@
-//! The result file, `"format": "plumb.calibration/1"` (JSON). See the README for every field.
+//! The result file, `"format": "plumb.calibration/2"` (JSON; version 1 files, which have
+//! no gyroscope section, read too). See the README for every field.
 
 use std::path::Path;
 
@@ -7,12 +8,18 @@ use serde::{Deserialize, Serialize};
 use crate::calib::detect::{DetectOptions, Interval, NoiseLevel};
 use crate::calib::fit::{FitOutcome, Residual};
 use crate::calib::gravity::Gravity;
+use crate::calib::gyro::{GYRO_PARAM_NAMES, GyroBiasSource, GyroCalibration, GyroParams, N_GYRO, TransitionRecord};
 use crate::calib::model::{N_PARAMS, Params};
 use crate::calib::pipeline::{RecordingCalibration, SweepEntry};
-use crate::calib::recording::Units;
+use crate::calib::recording::{GyroUnits, Units};
 
 /// Format tag of result files.
-pub const FORMAT: &str = "plumb.calibration/1";
+pub const FORMAT: &str = "plumb.calibration/2";
+/// Earlier format tags that still read.
+pub const FORMATS_READ: [&str; 2] = ["plumb.calibration/1", FORMAT];
+
+/// The gyroscope's model, written into result files that have one.
+pub const GYRO_MODEL: &str = "w = (K T)^-1 (w_m - b); K = diag(sx, sy, sz); T = [[1, -a_yz, a_zy], [a_xz, 1, -a_zx], [-a_xy, a_yx, 1]]; w in rad/s; misalignments in rad; b in input units";
 
 /// The model, written into every result file.
 pub const MODEL: &str = "f = (K T)^-1 (f_m - b); K = diag(sx, sy, sz); T = [[1, -a_yz, a_zy], [0, 1, -a_zx], [0, 0, 1]]; f in m/s^2; misalignments in rad; b in input units";
@@ -28,6 +35,12 @@ pub struct ResultFile {
     pub poses: Vec<PoseRecord>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub detector: Option<DetectorSummary>,
+    /// The gyroscope triad, when the recording had one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gyroscope: Option<Gyroscope>,
+    /// How the recording was read, so that `apply`, `refit` and `export` read it the same way.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input: Option<InputRecord>,
     pub warnings: Vec<String>,
     #[serde(default)]
     pub notices: Vec<String>,
@@ -44,6 +57,143 @@ pub struct Accelerometer {
     pub input_units: Units,
     /// Units of scale, misalignment and bias values.
     pub param_units: ParamUnits,
+    /// (K T)⁻¹, row-major: what a firmware applies to (raw − b) to get m/s².
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub matrix: Option<[[f64; 3]; 3]>,
+}
+
+/// The gyroscope section, shaped like the accelerometer's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Gyroscope {
+    pub model: String,
+    pub params: GyroParams,
+    pub sigma: GyroParams,
+    /// 12×12, order of X_g; `null` where not computable.
+    pub correlation: Vec<Vec<Option<f64>>>,
+    pub input_units: GyroUnits,
+    pub param_units: ParamUnits,
+    /// (K T)⁻¹, row-major: what a firmware applies to (raw − b) to get rad/s.
+    pub matrix: [[f64; 3]; 3],
+    pub bias_source: GyroBiasSource,
+    pub fit: GyroFitSummary,
+    pub transitions: Vec<TransitionRecord>,
+    pub warnings: Vec<String>,
+    #[serde(default)]
+    pub notices: Vec<String>,
+}
+
+/// How the gyroscope fit went.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GyroFitSummary {
+    /// Σ‖R_kᵀ u_k − u_{k+1}‖² at the solution (dimensionless).
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub cost: f64,
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub residual_variance: f64,
+    pub iterations: usize,
+    pub evaluations: usize,
+    pub termination: String,
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub condition: f64,
+    /// RMS over the turns of the direction error after each turn, degrees.
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub rms_before_deg: f64,
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub rms_after_deg: f64,
+}
+
+impl Gyroscope {
+    /// The section for a gyroscope calibration.
+    pub fn from_calibration(c: &GyroCalibration) -> Self {
+        let (rms_before_deg, rms_after_deg) = c.rms_deg();
+        let matrix = c.params.correction_matrix().map(|m| rows3(&m));
+        Self {
+            model: GYRO_MODEL.into(),
+            params: c.params,
+            sigma: GyroParams::from_array(c.sigma),
+            correlation: correlation_rows::<N_GYRO>(&c.correlation),
+            input_units: c.units,
+            param_units: ParamUnits::for_gyro(c.units),
+            matrix: matrix.unwrap_or([[f64::NAN; 3]; 3]),
+            bias_source: c.bias_source.clone(),
+            fit: GyroFitSummary {
+                cost: c.cost,
+                residual_variance: c.residual_variance,
+                iterations: c.iterations,
+                evaluations: c.evaluations,
+                termination: c.termination.clone(),
+                condition: c.condition,
+                rms_before_deg,
+                rms_after_deg,
+            },
+            transitions: c.transitions.clone(),
+            warnings: c.warnings.clone(),
+            notices: c.notices.clone(),
+        }
+    }
+
+    /// Parameter names with their units, for tables.
+    pub fn param_unit(&self, i: usize) -> &'static str {
+        self.input_units.param_unit(i)
+    }
+
+    /// Names of the parameters in order.
+    pub fn names() -> [&'static str; N_GYRO] {
+        GYRO_PARAM_NAMES
+    }
+}
+
+/// How a recording was read.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct InputRecord {
+    /// Units the values were read in (before any conversion): mps2, g or raw.
+    pub units: Option<Units>,
+    /// Counts per g of a conversion of raw counts to m/s² at read time.
+    pub counts_per_g: Option<f64>,
+    pub time_col: Option<usize>,
+    pub acc_cols: Option<[usize; 3]>,
+    pub gyro_cols: Option<[usize; 3]>,
+    pub rate_hz: Option<f64>,
+    /// The gyroscope's own file, when it came in one.
+    pub gyro_file: Option<String>,
+    pub gyro_units: Option<GyroUnits>,
+}
+
+impl InputRecord {
+    /// Reader options that read a file exactly as this one was read.
+    pub fn read_options(&self) -> crate::io::text::ReadOptions {
+        crate::io::text::ReadOptions {
+            time_col: self.time_col,
+            acc_cols: self.acc_cols,
+            gyro_cols: self.gyro_cols,
+            rate_hz: self.rate_hz,
+            units: self.units,
+            counts_per_g: self.counts_per_g,
+            gyro_units: self.gyro_units,
+            ..Default::default()
+        }
+    }
+
+    /// In words, e.g. "raw counts converted with 4060 counts per g".
+    pub fn describe(&self) -> String {
+        let units = self.units.map(|u| u.label()).unwrap_or("m/s²");
+        match self.counts_per_g {
+            Some(c) => format!("{units} converted to m/s² with {c} counts per g"),
+            None if self.units == Some(Units::G) => "g converted to m/s² with 9.80665".into(),
+            None => units.to_string(),
+        }
+    }
+}
+
+/// A matrix as rows.
+fn rows3(m: &nalgebra::Matrix3<f64>) -> [[f64; 3]; 3] {
+    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
+}
+
+/// A correlation matrix with `null` where not finite.
+fn correlation_rows<const N: usize>(c: &[[f64; N]; N]) -> Vec<Vec<Option<f64>>> {
+    c.iter().map(|row| row.iter().map(|v| Some(*v).filter(|v| v.is_finite())).collect()).collect()
 }
 
 /// Units of each kind of parameter.
@@ -60,6 +210,16 @@ impl ParamUnits {
         let (scale, bias) = match units {
             Units::Raw => ("counts per m/s^2", "counts"),
             _ => ("1 (m/s^2 per m/s^2)", "m/s^2"),
+        };
+        Self { scale: scale.into(), misalignment: "rad".into(), bias: bias.into() }
+    }
+
+    /// The parameter units of a gyroscope read in `units`.
+    pub fn for_gyro(units: GyroUnits) -> Self {
+        let (scale, bias) = match units {
+            GyroUnits::Raw => ("counts per rad/s", "counts"),
+            GyroUnits::Deg => ("(deg/s) per rad/s", "deg/s"),
+            GyroUnits::Rad => ("1 (rad/s per rad/s)", "rad/s"),
         };
         Self { scale: scale.into(), misalignment: "rad".into(), bias: bias.into() }
     }
@@ -227,9 +387,8 @@ impl ResultFile {
                 residual_before: i.before_mps2.get(k).copied().unwrap_or(f64::NAN),
             })
             .collect();
-        let correlation = (0..N_PARAMS)
-            .map(|r| (0..N_PARAMS).map(|c| Some(i.fit.correlation[r][c]).filter(|v| v.is_finite())).collect())
-            .collect();
+        let correlation = correlation_rows::<N_PARAMS>(&i.fit.correlation);
+        let matrix = i.fit.params.correction_matrix().map(|m| rows3(&m));
         Self {
             format: FORMAT.into(),
             model: MODEL.into(),
@@ -239,6 +398,7 @@ impl ResultFile {
                 correlation,
                 input_units: i.units,
                 param_units: ParamUnits::for_units(i.units),
+                matrix,
             },
             gravity: i.gravity,
             fit: FitSummary {
@@ -256,6 +416,8 @@ impl ResultFile {
             },
             poses,
             detector: i.detector,
+            gyroscope: None,
+            input: None,
             warnings: i.fit.warnings.clone(),
             notices: i.notices,
             metadata: i.metadata,
@@ -297,6 +459,7 @@ impl ResultFile {
                 correlation: vec![vec![None; N_PARAMS]; N_PARAMS],
                 input_units: units,
                 param_units: ParamUnits::for_units(units),
+                matrix: params.correction_matrix().map(|m| rows3(&m)),
             },
             gravity: Gravity::standard(),
             fit: FitSummary {
@@ -314,6 +477,8 @@ impl ResultFile {
             },
             poses: Vec::new(),
             detector: None,
+            gyroscope: None,
+            input: None,
             warnings: Vec::new(),
             notices: vec![how.into()],
             metadata: Metadata { source: source.into(), ..Default::default() }.stamped(),
@@ -336,8 +501,12 @@ impl ResultFile {
             std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
         let file: ResultFile = serde_json::from_str(&text)
             .map_err(|e| format!("{}:{}:{}: not a Plumb result file: {e}", path.display(), e.line(), e.column()))?;
-        if file.format != FORMAT {
-            return Err(format!("{}: format '{}' is not '{FORMAT}'", path.display(), file.format));
+        if !FORMATS_READ.contains(&file.format.as_str()) {
+            return Err(format!(
+                "{}: format '{}' is not '{FORMAT}' (nor an earlier version)",
+                path.display(),
+                file.format
+            ));
         }
         Ok(file)
     }

@@ -1187,6 +1187,7 @@ fn finish_units(rec: &mut Recording, options: &ReadOptions, name: &str) -> Resul
         }
         _ => None,
     };
+    rec.read_units = Some(units);
     if let Some(f) = factor {
         rec.acc.iter_mut().for_each(|v| v.iter_mut().for_each(|x| *x *= f));
         rec.units = Some(Units::Mps2);
