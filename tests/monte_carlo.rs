@@ -68,3 +68,46 @@ fn full_simulated_sessions_recover_the_truth() {
     }
     assert!(inside as f64 >= 0.95 * total as f64, "{inside}/{total} within 3σ");
 }
+
+/// Whole simulated sessions with a gyroscope: the same gyroscope truth, 40 seeds of
+/// noise, hand and bias drift; detector, accelerometer sweep, then the gyroscope fit.
+#[test]
+fn gyroscope_truth_within_3_sigma_and_sigma_matches_the_spread() {
+    use plumb::calib::gyro::{GYRO_PARAM_NAMES, GyroBiasMode, N_GYRO};
+    use plumb::calib::pipeline::calibrate_recording_gyro;
+    use plumb::calib::simulate::{random_gyro_truth, simulate_imu_session};
+    let truth = random_truth(5);
+    let gyro_truth = random_gyro_truth(5);
+    let runs = 40;
+    let mut estimates = Vec::new();
+    let mut sigmas = Vec::new();
+    let mut inside = 0;
+    for seed in 100..100 + runs {
+        let config = SimConfig { seed, ..Default::default() };
+        let rec = simulate_imu_session(config, truth, gyro_truth, Script::default(), None);
+        let cal = calibrate_recording(&rec, config.gravity_mps2, &CalibrateOptions::default(), &|_| {}).expect("acc");
+        let g = calibrate_recording_gyro(&rec, &cal, GyroBiasMode::Auto, 30.0, None).expect("gyro").expect("fit");
+        assert!(g.warnings.is_empty(), "seed {seed}: {:?}", g.warnings);
+        let (p, t) = (g.params.to_array(), gyro_truth.to_array());
+        inside += (0..9).filter(|&i| (p[i] - t[i]).abs() <= 3.0 * g.sigma[i]).count();
+        estimates.push(p);
+        sigmas.push(g.sigma);
+    }
+    let fraction = inside as f64 / (runs as usize * 9) as f64;
+    eprintln!("gyro: {:.1} % within 3σ", 100.0 * fraction);
+    assert!(fraction >= 0.95, "gyro truth within 3σ for only {:.1} % of estimates", 100.0 * fraction);
+    for i in 0..9 {
+        let n = estimates.len() as f64;
+        let mean = estimates.iter().map(|e| e[i]).sum::<f64>() / n;
+        let spread = (estimates.iter().map(|e| (e[i] - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let reported = sigmas.iter().map(|s| s[i]).sum::<f64>() / n;
+        let ratio = reported / spread;
+        eprintln!("gyro {}: σ/spread {ratio:.2}", GYRO_PARAM_NAMES[i]);
+        assert!(
+            (0.7..=1.3).contains(&ratio),
+            "gyro {}: reported σ {reported:.3e} vs spread {spread:.3e} (ratio {ratio:.2})",
+            GYRO_PARAM_NAMES[i]
+        );
+    }
+    assert_eq!(N_GYRO, 12);
+}

@@ -124,7 +124,7 @@ impl GyroParams {
     }
 }
 
-type M3 = [[f64; 3]; 3];
+pub(crate) type M3 = [[f64; 3]; 3];
 
 /// K T for parameters in the order of X_g.
 fn kt(x: &[f64; N_GYRO]) -> M3 {
@@ -166,7 +166,7 @@ fn inverse3(a: &M3) -> Option<M3> {
     Some(std::array::from_fn(|r| std::array::from_fn(|col| cof[col][r] / det)))
 }
 
-fn mat_vec(m: &M3, v: [f64; 3]) -> [f64; 3] {
+pub(crate) fn mat_vec(m: &M3, v: [f64; 3]) -> [f64; 3] {
     std::array::from_fn(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
 }
 
@@ -204,7 +204,7 @@ fn normalise(q: [f64; 4]) -> [f64; 4] {
 }
 
 /// The rotation matrix of a unit quaternion: v_start = R v_end.
-fn rotation_matrix(q: [f64; 4]) -> M3 {
+pub(crate) fn rotation_matrix(q: [f64; 4]) -> M3 {
     let [w, x, y, z] = q;
     [
         [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
@@ -243,7 +243,7 @@ pub fn exp_quat(phi: [f64; 3]) -> [f64; 4] {
 }
 
 /// The right Jacobian of SO(3): exp(φ + δ) = exp(φ) exp(J_r(φ) δ) to first order.
-fn right_jacobian(phi: [f64; 3]) -> M3 {
+pub(crate) fn right_jacobian(phi: [f64; 3]) -> M3 {
     let th2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2];
     let (a, b) = if th2 < 0.01 {
         // (1 − cos θ)/θ² and (θ − sin θ)/θ³ by their series below 0.1 rad (exact to rounding).
@@ -384,7 +384,7 @@ fn residual_derivatives(
     ResidualDerivatives { r, d_m, d_b }
 }
 
-fn transpose(a: &M3) -> M3 {
+pub(crate) fn transpose(a: &M3) -> M3 {
     std::array::from_fn(|r| std::array::from_fn(|c| a[c][r]))
 }
 
@@ -992,7 +992,9 @@ fn observability_warnings(
             transitions.len()
         ));
     }
-    // Saturation: a turn where some axis sits at its largest raw value seen for 3 samples or more.
+    // Saturation: a flat top at the extreme, i.e. 3 or more consecutive samples that are
+    // within 1 % of the largest (or smallest) raw value seen on the axis and equal to each
+    // other, where a clipped converter sits; a smooth peak has no such run.
     let mut hi = [f64::NEG_INFINITY; 3];
     let mut lo = [f64::INFINITY; 3];
     for v in gyro {
@@ -1005,19 +1007,25 @@ fn observability_warnings(
     for tr in transitions {
         for a in 0..3 {
             let near = |x: f64| {
-                let top = hi[a] - b[a];
-                let bottom = b[a] - lo[a];
+                let (top, bottom) = (hi[a] - b[a], b[a] - lo[a]);
                 (top > 0.0 && x - b[a] >= 0.99 * top) || (bottom > 0.0 && b[a] - x >= 0.99 * bottom)
             };
-            let mut run = 0;
-            let mut longest = 0;
+            let flat = 1e-9 * (hi[a] - lo[a]).abs();
+            let (mut run, mut longest, mut last) = (0, 0, f64::NAN);
             for v in gyro.get(tr.start..=tr.end).unwrap_or(&[]) {
-                run = if near(v[a]) { run + 1 } else { 0 };
+                run = if near(v[a]) && (v[a] - last).abs() <= flat {
+                    run + 1
+                } else if near(v[a]) {
+                    1
+                } else {
+                    0
+                };
+                last = v[a];
                 longest = longest.max(run);
             }
             if longest >= 3 {
                 w.push(format!(
-                    "gyro {} may saturate in the turn from pose {} to {} ({longest} samples at its extreme): turn more slowly",
+                    "gyro {} saturates in the turn from pose {} to {} ({longest} samples stuck at its extreme): turn more slowly or use a wider range",
                     axis[a],
                     tr.from + 1,
                     tr.to + 1

@@ -8,11 +8,21 @@
 //! white noise `n` of density `D` µg/√Hz, i.e. a per-sample 1σ of `D·√(f_s/2)`.
 //!
 //! Moves between orientations take `move_s` seconds along the great circle with a
-//! smooth-step profile and a sine-shaped linear-acceleration bump; while holding, a
-//! slow hand tremor (an Ornstein–Uhlenbeck wobble of `tremor_deg`) tilts the IMU a
+//! smooth-step profile, a turn about the vertical of up to `yaw_deg` (as hands do) and a
+//! sine-shaped linear-acceleration bump; all the time a slow hand tremor (a smooth tilt
+//! of `tremor_deg` RMS, three sines per axis between 0.2 and 1.5 Hz) tilts the IMU a
 //! little, which changes the direction of a reading but not its magnitude.
 //!
-//! Everything is driven by a seeded RNG and a sample counter: the same seed gives the
+//! # The gyroscope
+//! The hand's orientation is a smooth path, and the simulated gyroscope reads its exact
+//! body-frame rate: during a move from up-direction `a` to `b` (rotation about the
+//! body-fixed axis `n = a × b/|a × b|` by θ(t), and a turn ψ(t) about the vertical)
+//! `ω_hand = −n θ̇ + ψ̇ u(t)` with `u` the up-direction; with the tremor tilt τ(t) on top,
+//! `ω = Exp(−τ) ω_hand + J_r(τ) τ̇` and the up-direction is `Exp(−τ) u`. The reading is
+//! `ω_m = K T ω + b + drift + n` ([`GyroParams::distort`]) with white noise of density
+//! `D` (°/s)/√Hz (per-sample 1σ `D·√f_s`, Kalibr's convention) and a bias random walk.
+//!
+//! Everything is driven by seeded RNGs and a sample counter: the same seed gives the
 //! same samples, with no clock involved.
 
 use rand::{Rng, SeedableRng, rngs::StdRng};
@@ -20,12 +30,14 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use super::gravity::STANDARD_GRAVITY_MPS2;
+use super::gyro::{GyroParams, M3, exp_quat, mat_vec, right_jacobian, rotation_matrix, transpose};
 use super::model::Params;
 use super::plan::{normalize, targets};
-use super::recording::{Recording, Units};
+use super::recording::{GyroUnits, Recording, Units};
 
 /// Settings of the virtual IMU and hand.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct SimConfig {
     /// RNG seed.
     pub seed: u64,
@@ -39,8 +51,16 @@ pub struct SimConfig {
     pub move_s: f64,
     /// Peak linear acceleration of the hand during a move, m/s².
     pub move_accel_mps2: f64,
-    /// RMS tremor tilt while holding, degrees.
+    /// RMS tremor tilt, degrees.
     pub tremor_deg: f64,
+    /// Largest turn about the vertical during a move, degrees (each move draws ± this).
+    pub yaw_deg: f64,
+    /// Gyroscope white-noise density, (°/s)/√Hz.
+    pub gyro_noise_dps_per_rt_hz: f64,
+    /// Gyroscope bias random walk, (°/s)/√s.
+    pub gyro_bias_walk_dps_per_rt_s: f64,
+    /// Counts per °/s of a raw-count gyroscope (with raw accelerometer output).
+    pub gyro_counts_per_dps: f64,
 }
 
 impl Default for SimConfig {
@@ -53,6 +73,10 @@ impl Default for SimConfig {
             move_s: 1.5,
             move_accel_mps2: 1.5,
             tremor_deg: 0.05,
+            yaw_deg: 45.0,
+            gyro_noise_dps_per_rt_hz: 0.01,
+            gyro_bias_walk_dps_per_rt_s: 2e-4,
+            gyro_counts_per_dps: 16.4,
         }
     }
 }
@@ -72,6 +96,38 @@ pub fn random_truth(seed: u64) -> Params {
     Params::from_array([1.0 + u(0.02), 1.0 + u(0.02), 1.0 + u(0.02), u(0.01), u(0.01), u(0.01), u(0.3), u(0.3), u(0.3)])
 }
 
+/// Random gyroscope truth: scales 1 ± 2 % (rad/s per rad/s), misalignments ± 10 mrad,
+/// biases ± 0.5 °/s (in rad/s).
+pub fn random_gyro_truth(seed: u64) -> GyroParams {
+    let mut rng = StdRng::seed_from_u64(seed ^ 0x6779_726f);
+    let mut u = |a: f64| rng.random_range(-a..=a);
+    let b = 0.5f64.to_radians();
+    GyroParams::from_array([
+        1.0 + u(0.02),
+        1.0 + u(0.02),
+        1.0 + u(0.02),
+        u(0.01),
+        u(0.01),
+        u(0.01),
+        u(0.01),
+        u(0.01),
+        u(0.01),
+        u(b),
+        u(b),
+        u(b),
+    ])
+}
+
+/// A rad/s gyroscope truth expressed for a raw-count device with `counts_per_dps`.
+pub fn gyro_truth_in_counts(truth: &GyroParams, counts_per_dps: f64) -> GyroParams {
+    let c = counts_per_dps * 180.0 / std::f64::consts::PI;
+    let mut x = truth.to_array();
+    for i in [0, 1, 2, 9, 10, 11] {
+        x[i] *= c;
+    }
+    GyroParams::from_array(x)
+}
+
 /// The truth of a m/s² simulation expressed for a raw-count device with `counts_per_g`.
 pub fn truth_in_counts(truth: &Params, counts_per_g: f64) -> Params {
     let c = counts_per_g / STANDARD_GRAVITY_MPS2;
@@ -85,41 +141,105 @@ pub fn truth_in_counts(truth: &Params, counts_per_g: f64) -> Params {
 #[derive(Debug, Clone, Copy)]
 enum Hand {
     Holding,
-    Moving { from: [f64; 3], to: [f64; 3], start: u64, samples: u64 },
+    /// A move: rotation about the body axis `axis` by `angle` (rad) and a turn `yaw` (rad)
+    /// about the vertical, over `samples` samples from `start`.
+    Moving {
+        from: [f64; 3],
+        to: [f64; 3],
+        axis: [f64; 3],
+        angle: f64,
+        yaw: f64,
+        start: u64,
+        samples: u64,
+    },
+}
+
+/// The tremor: per axis three sines (amplitude, angular frequency, phase).
+#[derive(Debug, Clone, Copy)]
+struct Tremor {
+    sines: [[(f64, f64, f64); 3]; 3],
+}
+
+impl Tremor {
+    fn new(rms_deg: f64, rng: &mut StdRng) -> Self {
+        // Per axis RMS tremor/√3 from three sines: amplitude tremor·√2/3 each.
+        let a = rms_deg.to_radians() * 2f64.sqrt() / 3.0;
+        Self {
+            sines: std::array::from_fn(|_| {
+                std::array::from_fn(|_| {
+                    let f = rng.random_range(0.2..1.5) * 2.0 * std::f64::consts::PI;
+                    (a, f, rng.random_range(0.0..2.0 * std::f64::consts::PI))
+                })
+            }),
+        }
+    }
+
+    /// The tilt rotation vector τ(t) (rad) and its derivative (rad/s).
+    fn at(&self, t: f64) -> ([f64; 3], [f64; 3]) {
+        let mut tau = [0.0; 3];
+        let mut rate = [0.0; 3];
+        for (axis, sines) in self.sines.iter().enumerate() {
+            for &(a, w, p) in sines {
+                let (s, c) = (w * t + p).sin_cos();
+                tau[axis] += a * s;
+                rate[axis] += a * w * c;
+            }
+        }
+        (tau, rate)
+    }
 }
 
 /// The virtual IMU, one sample at a time.
 pub struct Simulator {
     config: SimConfig,
     truth: Params,
+    gyro_truth: GyroParams,
     rng: StdRng,
+    gyro_rng: StdRng,
     noise_sigma: f64,
     index: u64,
     dir: [f64; 3],
     hand: Hand,
-    wobble: [f64; 2],
-    move_axis: [f64; 3],
+    tremor: Tremor,
+    gyro_drift: [f64; 3],
+    /// A rotation (body rotation vector, rad) the user dragged since the last sample.
+    dragged: Option<[f64; 3]>,
 }
 
 impl Simulator {
-    /// A simulator resting with `+z` up.
+    /// A simulator resting with `+z` up, with the gyroscope truth of [`random_gyro_truth`].
     pub fn new(config: SimConfig, truth: Params) -> Self {
+        Self::with_gyro(config, truth, random_gyro_truth(config.seed))
+    }
+
+    /// A simulator with a given gyroscope truth (rad/s form).
+    pub fn with_gyro(config: SimConfig, truth: Params, gyro_truth: GyroParams) -> Self {
+        let mut gyro_rng = StdRng::seed_from_u64(config.seed ^ 0x6779_726f_0001);
+        let tremor = Tremor::new(config.tremor_deg, &mut gyro_rng);
         Self {
             config,
             truth,
+            gyro_truth,
             rng: StdRng::seed_from_u64(config.seed),
+            gyro_rng,
             noise_sigma: config.noise_sigma_mps2().max(0.0),
             index: 0,
             dir: [0.0, 0.0, 1.0],
             hand: Hand::Holding,
-            wobble: [0.0; 2],
-            move_axis: [1.0, 0.0, 0.0],
+            tremor,
+            gyro_drift: [0.0; 3],
+            dragged: None,
         }
     }
 
     /// The true parameters.
     pub fn truth(&self) -> &Params {
         &self.truth
+    }
+
+    /// The true gyroscope parameters (rad/s form).
+    pub fn gyro_truth(&self) -> &GyroParams {
+        &self.gyro_truth
     }
 
     /// The configuration.
@@ -142,59 +262,104 @@ impl Simulator {
         matches!(self.hand, Hand::Holding)
     }
 
-    /// Start a move to a new up-direction (the hand then holds there).
+    /// Start a move to a new up-direction (the hand then holds there), with a turn about
+    /// the vertical drawn from ± `yaw_deg`.
     pub fn move_to(&mut self, to: [f64; 3]) {
         let to = normalize(to);
         let samples = (self.config.move_s * self.config.rate_hz).round().max(1.0) as u64;
-        self.hand = Hand::Moving { from: self.dir, to, start: self.index, samples };
-        self.move_axis = normalize(cross(self.dir, to));
+        let (axis, angle) = great_circle(self.dir, to);
+        let y = self.config.yaw_deg.to_radians().abs();
+        let yaw = if y > 0.0 { self.gyro_rng.random_range(-y..=y) } else { 0.0 };
+        self.hand = Hand::Moving { from: self.dir, to, axis, angle, yaw, start: self.index, samples };
     }
 
-    /// Turn the IMU instantly to an up-direction (used when the user drags the simulated IMU).
+    /// Turn the IMU at once to an up-direction (the user dragging the simulated IMU); the
+    /// gyroscope sees the turn within the next sample.
     pub fn set_direction(&mut self, dir: [f64; 3]) {
-        self.dir = normalize(dir);
+        let dir = normalize(dir);
+        let (axis, angle) = great_circle(self.dir, dir);
+        let before = self.dragged.unwrap_or([0.0; 3]);
+        self.dragged = Some(std::array::from_fn(|i| before[i] - axis[i] * angle));
+        self.dir = dir;
         self.hand = Hand::Holding;
     }
 
-    /// The next sample: (time s, reading in m/s² with the truth's distortion and noise).
+    /// The next sample: (time s, accelerometer reading in m/s² with the truth's distortion
+    /// and noise).
     pub fn next_sample(&mut self) -> (f64, [f64; 3]) {
+        let (t, acc, _) = self.next_imu_sample();
+        (t, acc)
+    }
+
+    /// The next sample of both triads: (time s, accelerometer m/s², gyroscope in rad/s
+    /// form with the gyroscope truth's distortion, drift and noise).
+    pub fn next_imu_sample(&mut self) -> (f64, [f64; 3], [f64; 3]) {
         let t = self.time_s();
+        let dt = 1.0 / self.config.rate_hz;
         let g = self.config.gravity_mps2;
         let mut lin = [0.0; 3];
-        if let Hand::Moving { from, to, start, samples } = self.hand {
+        let mut w_hand = [0.0; 3];
+        if let Hand::Moving { from, to, axis, angle, yaw, start, samples } = self.hand {
             let s = ((self.index - start) as f64 / samples as f64).min(1.0);
             let eased = s * s * (3.0 - 2.0 * s);
             self.dir = slerp(from, to, eased);
+            // d(eased)/dt = 6 s (1 − s) / move duration.
+            let rate = 6.0 * s * (1.0 - s) / (samples as f64 * dt);
+            w_hand = std::array::from_fn(|i| -axis[i] * angle * rate + yaw * rate * self.dir[i]);
             let bump = self.config.move_accel_mps2 * (2.0 * std::f64::consts::PI * s).sin();
-            // Push roughly along the direction of travel, perpendicular to the move axis.
-            let along = normalize(cross(self.move_axis, self.dir));
+            // Push along the direction of travel, perpendicular to the move axis.
+            let along = normalize(cross(axis, self.dir));
             lin = [bump * along[0], bump * along[1], bump * along[2]];
             if s >= 1.0 {
                 self.hand = Hand::Holding;
+                self.dir = to;
             }
         }
-        // Tremor: an OU process on two tilt angles (radians), time constant 0.5 s.
-        let dt = 1.0 / self.config.rate_hz;
-        let tau = 0.5;
-        let amp = self.config.tremor_deg.to_radians();
-        for w in self.wobble.iter_mut() {
-            let z: f64 = StandardNormal.sample(&mut self.rng);
-            *w += -*w * dt / tau + amp * (2.0 * dt / tau).sqrt() * z;
+        if let Some(r) = self.dragged.take() {
+            w_hand = std::array::from_fn(|i| w_hand[i] + r[i] / dt);
         }
-        let (e1, e2) = perpendiculars(self.dir);
-        let d = normalize([
-            self.dir[0] + self.wobble[0] * e1[0] + self.wobble[1] * e2[0],
-            self.dir[1] + self.wobble[0] * e1[1] + self.wobble[1] * e2[1],
-            self.dir[2] + self.wobble[0] * e1[2] + self.wobble[1] * e2[2],
-        ]);
-        let f = [g * d[0] + lin[0], g * d[1] + lin[1], g * d[2] + lin[2]];
+        // The tremor tilt τ on top of the hand: sensor = hand · Exp(τ).
+        let (tau, tau_rate) = self.tremor.at(t);
+        let r_tau: M3 = rotation_matrix(exp_quat(tau));
+        let back = transpose(&r_tau);
+        let d = mat_vec(&back, self.dir);
+        let lin_s = mat_vec(&back, lin);
+        let f = [g * d[0] + lin_s[0], g * d[1] + lin_s[1], g * d[2] + lin_s[2]];
         let mut m = self.truth.distort(f);
         for v in m.iter_mut() {
             let z: f64 = StandardNormal.sample(&mut self.rng);
             *v += self.noise_sigma * z;
         }
+        let w_body = mat_vec(&back, w_hand);
+        let w_tremor = mat_vec(&right_jacobian(tau), tau_rate);
+        let w: [f64; 3] = std::array::from_fn(|i| w_body[i] + w_tremor[i]);
+        let noise = self.config.gyro_noise_dps_per_rt_hz.to_radians() * self.config.rate_hz.sqrt();
+        let walk = self.config.gyro_bias_walk_dps_per_rt_s.to_radians() * dt.sqrt();
+        let mut gm = self.gyro_truth.distort(w);
+        for i in 0..3 {
+            let z: f64 = StandardNormal.sample(&mut self.gyro_rng);
+            let zw: f64 = StandardNormal.sample(&mut self.gyro_rng);
+            self.gyro_drift[i] += walk * zw;
+            gm[i] += self.gyro_drift[i] + noise * z;
+        }
         self.index += 1;
-        (t, m)
+        (t, m, gm)
+    }
+}
+
+/// The body-fixed axis and angle (rad) of the great-circle rotation that takes the
+/// up-direction `a` to `b` (as [`slerp`] goes: through a perpendicular for antipodes).
+fn great_circle(a: [f64; 3], b: [f64; 3]) -> ([f64; 3], f64) {
+    let dot = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).clamp(-1.0, 1.0);
+    let angle = dot.acos();
+    let c = cross(a, b);
+    if super::model::norm3(c) > 1e-6 {
+        (normalize(c), angle)
+    } else if dot > 0.0 {
+        ([1.0, 0.0, 0.0], 0.0)
+    } else {
+        let (e1, _) = perpendiculars(a);
+        (normalize(cross(a, e1)), angle)
     }
 }
 
@@ -269,7 +434,19 @@ pub fn visiting_order(dirs: &[[f64; 3]]) -> Vec<[f64; 3]> {
 /// `pose_s + 1.5` s with moves between. Values in m/s², or rounded raw counts when
 /// `counts_per_g` is given.
 pub fn simulate_session(config: SimConfig, truth: Params, script: Script, counts_per_g: Option<f64>) -> Recording {
-    let mut sim = Simulator::new(config, truth);
+    simulate_imu_session(config, truth, random_gyro_truth(config.seed), script, counts_per_g)
+}
+
+/// [`simulate_session`] with a given gyroscope truth (rad/s form); gyroscope values in
+/// rad/s, or raw counts at `gyro_counts_per_dps` when `counts_per_g` is given.
+pub fn simulate_imu_session(
+    config: SimConfig,
+    truth: Params,
+    gyro_truth: GyroParams,
+    script: Script,
+    counts_per_g: Option<f64>,
+) -> Recording {
+    let mut sim = Simulator::with_gyro(config, truth, gyro_truth);
     let hold = ((script.pose_s + 1.5) * config.rate_hz).round() as usize;
     let mv = (config.move_s * config.rate_hz).round() as usize;
     let initial = (script.initial_still_s * config.rate_hz).round() as usize;
@@ -278,18 +455,27 @@ pub fn simulate_session(config: SimConfig, truth: Params, script: Script, counts
     let mut rec = Recording {
         rate_hz: config.rate_hz,
         units: Some(if counts_per_g.is_some() { Units::Raw } else { Units::Mps2 }),
+        gyro: Some(Vec::with_capacity(total)),
+        gyro_units: Some(if counts_per_g.is_some() { GyroUnits::Raw } else { GyroUnits::Rad }),
         ..Default::default()
     };
     rec.times.reserve(total);
     rec.acc.reserve(total);
     let c = counts_per_g.map(|c| c / STANDARD_GRAVITY_MPS2);
+    let cg = counts_per_g.map(|_| config.gyro_counts_per_dps * 180.0 / std::f64::consts::PI);
     let push = |sim: &mut Simulator, rec: &mut Recording| {
-        let (t, m) = sim.next_sample();
+        let (t, m, w) = sim.next_imu_sample();
         rec.times.push(t);
         rec.acc.push(match c {
             Some(c) => m.map(|v| (v * c).round()),
             None => m,
         });
+        if let Some(g) = rec.gyro.as_mut() {
+            g.push(match cg {
+                Some(c) => w.map(|v| (v * c).round()),
+                None => w,
+            });
+        }
     };
     for _ in 0..initial {
         push(&mut sim, &mut rec);

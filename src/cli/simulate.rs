@@ -8,12 +8,14 @@ use super::Failure;
 use super::args::{UnitsArg, parse_params};
 use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
 use crate::calib::model::Params;
-use crate::calib::simulate::{Script, SimConfig, random_truth, simulate_session, truth_in_counts};
+use crate::calib::simulate::{
+    Script, SimConfig, gyro_truth_in_counts, random_gyro_truth, random_truth, simulate_imu_session, truth_in_counts,
+};
 use crate::io::result_file::write_atomically;
 
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Where to write the recording (CSV: t,ax,ay,az).
+    /// Where to write the recording (CSV: t,ax,ay,az,gx,gy,gz; gyroscope in rad/s, or counts with --units raw).
     #[arg(long, short, value_name = "FILE")]
     pub out: PathBuf,
     /// Where to write the true parameters (JSON, same keys as the result file).
@@ -40,7 +42,7 @@ pub struct SimulateArgs {
     /// Gravity magnitude, m/s².
     #[arg(long, default_value_t = STANDARD_GRAVITY_MPS2)]
     pub gravity: f64,
-    /// Output units: m/s² (default) or raw counts.
+    /// Accelerometer output units: m/s² (default), g, or raw counts (then the gyroscope is raw too).
     #[arg(long, value_enum, default_value = "mps2")]
     pub units: UnitsArg,
     /// Counts per g for --units raw.
@@ -49,6 +51,18 @@ pub struct SimulateArgs {
     /// Nine true parameters in m/s² form sx,…,bz (default: random from the seed).
     #[arg(long, value_name = "X", value_parser = parse_params, allow_hyphen_values = true)]
     pub params: Option<Params>,
+    /// Gyroscope white-noise density, (°/s)/√Hz.
+    #[arg(long, value_name = "D", default_value_t = 0.01)]
+    pub gyro_noise: f64,
+    /// Gyroscope bias random walk, (°/s)/√s.
+    #[arg(long, value_name = "K", default_value_t = 2e-4)]
+    pub gyro_bias_walk: f64,
+    /// Counts per °/s of the gyroscope for --units raw.
+    #[arg(long, value_name = "N", default_value_t = 16.4)]
+    pub gyro_counts_per_dps: f64,
+    /// Largest turn about the vertical in a move between poses, degrees.
+    #[arg(long, value_name = "DEG", default_value_t = 45.0)]
+    pub yaw: f64,
 }
 
 pub fn run(a: SimulateArgs) -> Result<(), Failure> {
@@ -64,14 +78,17 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
         ("--initial-still", a.initial_still),
         ("--noise", a.noise),
         ("--gravity", a.gravity),
+        ("--gyro-noise", a.gyro_noise),
+        ("--gyro-bias-walk", a.gyro_bias_walk),
+        ("--yaw", a.yaw),
     ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(bad(format!("{n} must be a non-negative number, got {v}")));
         }
     }
     let raw = matches!(a.units, UnitsArg::Raw);
-    if matches!(a.units, UnitsArg::G) {
-        return Err(bad("--units g is not offered for output: use mps2 or raw".into()));
+    if !(a.gyro_counts_per_dps.is_finite() && a.gyro_counts_per_dps > 0.0) {
+        return Err(bad(format!("--gyro-counts-per-dps must be positive, got {}", a.gyro_counts_per_dps)));
     }
     let truth = a.params.unwrap_or_else(|| random_truth(a.seed));
     let config = SimConfig {
@@ -79,17 +96,37 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
         rate_hz: a.rate,
         noise_ug_per_rt_hz: a.noise,
         gravity_mps2: a.gravity,
+        gyro_noise_dps_per_rt_hz: a.gyro_noise,
+        gyro_bias_walk_dps_per_rt_s: a.gyro_bias_walk,
+        gyro_counts_per_dps: a.gyro_counts_per_dps,
+        yaw_deg: a.yaw,
         ..Default::default()
     };
     let script = Script { poses: a.poses, pose_s: a.pose_seconds, initial_still_s: a.initial_still };
-    let rec = simulate_session(config, truth, script, raw.then_some(a.counts_per_g));
-    crate::io::text::write_recording(&a.out, &rec, "plumb simulate", if raw { "raw counts" } else { "m/s^2" })
+    let gyro_truth = random_gyro_truth(a.seed);
+    let mut rec = simulate_imu_session(config, truth, gyro_truth, script, raw.then_some(a.counts_per_g));
+    if matches!(a.units, UnitsArg::G) {
+        rec.acc.iter_mut().for_each(|v| v.iter_mut().for_each(|x| *x /= STANDARD_GRAVITY_MPS2));
+    }
+    let label = match a.units {
+        UnitsArg::Raw => "raw counts",
+        UnitsArg::G => "g",
+        UnitsArg::Mps2 => "m/s^2",
+    };
+    crate::io::text::write_recording(&a.out, &rec, "plumb simulate", label)
         .map_err(|e| bad(format!("{}: cannot write: {e}", a.out.display())))?;
     let truth_out = if raw { truth_in_counts(&truth, a.counts_per_g) } else { truth };
+    let gyro_out = if raw { gyro_truth_in_counts(&gyro_truth, a.gyro_counts_per_dps) } else { gyro_truth };
     if let Some(p) = &a.truth {
         let json = serde_json::json!({
             "format": "plumb.truth/1",
             "accelerometer": { "params": truth_out, "input_units": if raw { "raw" } else { "mps2" } },
+            "gyroscope": {
+                "params": gyro_out,
+                "input_units": if raw { "raw" } else { "rad" },
+                "noise_dps_per_rt_hz": a.gyro_noise,
+                "bias_walk_dps_per_rt_s": a.gyro_bias_walk,
+            },
             "gravity": a.gravity,
             "seed": a.seed,
             "noise_ug_per_rt_hz": a.noise,

@@ -1239,15 +1239,33 @@ pub fn attach_gyro(
     Ok(())
 }
 
-/// Write a recording as `t,ax,ay,az` CSV (the form [`read_recording`] reads with no options),
-/// after a comment line naming what wrote it and its units.
+/// Write a recording as `t,ax,ay,az` CSV, with `gx,gy,gz` when it has a gyroscope on its
+/// time line (the form [`read_recording`] reads with no options), after a comment line
+/// naming what wrote it and its units.
 pub fn write_recording(path: &Path, rec: &Recording, by: &str, units: &str) -> std::io::Result<()> {
     use std::io::Write;
     let mut w = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(path)?);
-    writeln!(w, "# {by}; acceleration in {units}; time in s")?;
-    writeln!(w, "t,ax,ay,az")?;
-    for (t, a) in rec.times.iter().zip(&rec.acc) {
-        writeln!(w, "{t:.5},{},{},{}", a[0], a[1], a[2])?;
+    let gyro = rec.gyro.as_ref().filter(|g| g.len() == rec.acc.len() && rec.gyro_times.is_none());
+    match (gyro, rec.gyro_units) {
+        (Some(_), u) => {
+            let gu = u.map(|u| u.label()).unwrap_or("unstated units");
+            writeln!(w, "# {by}; acceleration in {units}; angular rate in {gu}; time in s")?;
+            writeln!(w, "t,ax,ay,az,gx,gy,gz")?;
+        }
+        (None, _) => {
+            writeln!(w, "# {by}; acceleration in {units}; time in s")?;
+            writeln!(w, "t,ax,ay,az")?;
+        }
+    }
+    let mut line = String::with_capacity(128);
+    for (i, (t, a)) in rec.times.iter().zip(&rec.acc).enumerate() {
+        use std::fmt::Write as _;
+        line.clear();
+        let _ = write!(line, "{t:.5},{},{},{}", a[0], a[1], a[2]);
+        if let Some(g) = gyro.and_then(|g| g.get(i)) {
+            let _ = write!(line, ",{},{},{}", g[0], g[1], g[2]);
+        }
+        writeln!(w, "{line}")?;
     }
     w.flush()
 }
