@@ -143,3 +143,54 @@ fn xsens_gyroscope_agrees_with_imu_tk() {
         g.params, g.warnings, g.notices, g.iterations
     );
 }
+
+/// imucal's Ferraris session: °/s, not still at the start. The units are found from the
+/// turns, the bias comes from the static poses (or the fit), and the result says so.
+#[test]
+fn imucal_gyroscope_in_degrees_per_second_with_a_moving_start() {
+    use plumb::calib::gyro::{GyroBiasMode, GyroBiasSource};
+    use plumb::calib::pipeline::calibrate_recording_gyro;
+    use plumb::calib::recording::GyroUnits;
+    let rec = read_recording(
+        &data("imucal/example_ferraris_session.csv"),
+        &ReadOptions { rate_hz: Some(102.4), ..Default::default() },
+    )
+    .expect("read");
+    assert!(rec.gyro.is_some(), "gyr_x, gyr_y, gyr_z are read");
+    let cal = calibrate_recording(&rec, 9.80665, &CalibrateOptions::default(), &|_| {}).expect("calibrate");
+    let g = calibrate_recording_gyro(&rec, &cal, GyroBiasMode::Auto, 30.0, None).expect("gyro").expect("fit");
+    assert_eq!(g.units, GyroUnits::Deg);
+    assert!(matches!(g.bias_source, GyroBiasSource::StaticPoses { .. }), "{:?}", g.bias_source);
+    assert!(g.notices.iter().any(|n| n.contains("does not start still")), "{:?}", g.notices);
+    assert!(g.notices.iter().any(|n| n.contains("units taken as °/s")), "{:?}", g.notices);
+    for s in [g.params.sx, g.params.sy, g.params.sz] {
+        assert!((s / 57.2958 - 1.0).abs() < 0.05, "scale {s} (°/s)/(rad/s)");
+    }
+    let (before, after) = g.rms_deg();
+    assert!(after < 0.5 * before, "before {before}° after {after}°");
+    // Twelve parameters: the bias fitted too, and said so.
+    let f = calibrate_recording_gyro(&rec, &cal, GyroBiasMode::Fit, 30.0, None).expect("gyro").expect("fit");
+    assert_eq!(f.bias_source, GyroBiasSource::Fitted);
+    assert!(f.sigma[9].is_finite() && f.sigma[9] > 0.0);
+    assert!((f.params.bx - g.params.bx).abs() < 0.2, "fitted bias {} vs poses' {} °/s", f.params.bx, g.params.bx);
+}
+
+/// The MPU-6050 set: raw counts, 10 poses, a ±250 °/s range that clips in two turns.
+#[test]
+fn mpu6050_gyroscope_warns_about_clipping_and_weak_parameters() {
+    use plumb::calib::gyro::GyroBiasMode;
+    use plumb::calib::pipeline::calibrate_recording_gyro;
+    use plumb::calib::recording::GyroUnits;
+    let rec = read_recording(&data("tomisuarez2_mpu6050/example_data_calibration.csv"), &ReadOptions::default())
+        .expect("read");
+    let cal = calibrate_recording(&rec, 9.80665, &CalibrateOptions::default(), &|_| {}).expect("calibrate");
+    let g = calibrate_recording_gyro(&rec, &cal, GyroBiasMode::Auto, 30.0, None).expect("gyro").expect("fit");
+    assert_eq!(g.units, GyroUnits::Raw);
+    // 131 counts per °/s on its ±250 °/s range: 7506 counts per rad/s.
+    for s in [g.params.sx, g.params.sy, g.params.sz] {
+        assert!((s / 7506.0 - 1.0).abs() < 0.05, "scale {s} counts per rad/s");
+    }
+    assert!(g.warnings.iter().any(|w| w.contains("saturates")), "{:?}", g.warnings);
+    assert!(g.warnings.iter().any(|w| w.contains("only 7 turns for the gyroscope's 9 parameters")), "{:?}", g.warnings);
+    assert_eq!(g.transitions.len(), 7, "the two clipped turns are left out");
+}

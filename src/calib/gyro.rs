@@ -853,6 +853,31 @@ pub fn calibrate_gyro(
         }
     };
     let units = units.unwrap_or_else(|| units_of_scale(scale));
+    // A turn the gyroscope clipped in says nothing true about its scale: leave it out,
+    // while enough remain.
+    let saturated = saturated_turns(&transitions, gyro, bias);
+    let mut clipped: Vec<usize> = saturated.iter().map(|s| s.0).collect();
+    clipped.dedup();
+    let keep_clipped = transitions.len() - clipped.len() < need;
+    for &(k, a, n) in &saturated {
+        let tr = &transitions[k];
+        warnings.push(format!(
+            "gyro {} saturates in the turn from pose {} to {} ({n} samples stuck at its extreme): {}",
+            ['x', 'y', 'z'][a],
+            tr.from + 1,
+            tr.to + 1,
+            if keep_clipped {
+                "kept, since too few turns would remain; turn more slowly or use a wider range"
+            } else {
+                "left out of the fit; turn more slowly or use a wider range"
+            }
+        ));
+    }
+    let transitions: Vec<Transition> = if keep_clipped {
+        transitions
+    } else {
+        transitions.into_iter().enumerate().filter(|(k, _)| !clipped.contains(k)).map(|(_, t)| t).collect()
+    };
     let start = GyroParams::nominal(scale, bias);
     let active: Vec<usize> = (0..n_params).collect();
     let full = start.to_array();
@@ -918,6 +943,44 @@ pub fn calibrate_gyro(
     Ok(out)
 }
 
+/// Turns in which the gyroscope saturates: a flat top at the extreme, 3 or more
+/// consecutive samples within 1 % of the largest (or smallest) raw value seen on the axis
+/// (measured from the bias) and equal to each other, where a clipped converter sits; a
+/// smooth peak has no such run. Returns (transition index, axis, samples stuck).
+pub fn saturated_turns(transitions: &[Transition], gyro: &[[f64; 3]], bias: [f64; 3]) -> Vec<(usize, usize, usize)> {
+    let mut hi = [f64::NEG_INFINITY; 3];
+    let mut lo = [f64::INFINITY; 3];
+    for v in gyro {
+        for a in 0..3 {
+            hi[a] = hi[a].max(v[a]);
+            lo[a] = lo[a].min(v[a]);
+        }
+    }
+    let mut out = Vec::new();
+    for (k, tr) in transitions.iter().enumerate() {
+        for a in 0..3 {
+            let (top, bottom) = (hi[a] - bias[a], bias[a] - lo[a]);
+            let near =
+                |x: f64| (top > 0.0 && x - bias[a] >= 0.99 * top) || (bottom > 0.0 && bias[a] - x >= 0.99 * bottom);
+            let flat = 1e-9 * (hi[a] - lo[a]).abs();
+            let (mut run, mut longest, mut last) = (0, 0, f64::NAN);
+            for v in gyro.get(tr.start..=tr.end).unwrap_or(&[]) {
+                run = match (near(v[a]), (v[a] - last).abs() <= flat) {
+                    (true, true) => run + 1,
+                    (true, false) => 1,
+                    _ => 0,
+                };
+                last = v[a];
+                longest = longest.max(run);
+            }
+            if longest >= 3 {
+                out.push((k, a, longest));
+            }
+        }
+    }
+    out
+}
+
 /// Relative 1σ above which a gyroscope scale counts as poorly determined.
 pub const GYRO_SCALE_REL_SIGMA_LIMIT: f64 = 5e-3;
 /// 1σ (rad) above which a gyroscope misalignment counts as poorly determined (≈ 0.3°).
@@ -935,6 +998,14 @@ fn observability_warnings(
     let mut w = Vec::new();
     let axis = ['x', 'y', 'z'];
     let p = c.params.to_array();
+    // Each turn gives two independent residuals (a direction on the unit sphere).
+    let dof = (2 * transitions.len()).saturating_sub(n_params);
+    if dof < 12 {
+        w.push(format!(
+            "only {} turns for the gyroscope's {n_params} parameters ({dof} degrees of freedom): its uncertainties themselves are uncertain; 30 poses are recommended",
+            transitions.len()
+        ));
+    }
     // The largest turn about each axis, from the calibrated rates.
     let mut max_turn = [0.0f64; 3];
     let mut axes: Vec<[f64; 3]> = Vec::new();
@@ -991,47 +1062,6 @@ fn observability_warnings(
             "the {} turns do not span three independent rotation axes: the gyroscope's {n_params} parameters are not all determined; turn about x, y and z",
             transitions.len()
         ));
-    }
-    // Saturation: a flat top at the extreme, i.e. 3 or more consecutive samples that are
-    // within 1 % of the largest (or smallest) raw value seen on the axis and equal to each
-    // other, where a clipped converter sits; a smooth peak has no such run.
-    let mut hi = [f64::NEG_INFINITY; 3];
-    let mut lo = [f64::INFINITY; 3];
-    for v in gyro {
-        for a in 0..3 {
-            hi[a] = hi[a].max(v[a]);
-            lo[a] = lo[a].min(v[a]);
-        }
-    }
-    let b = c.params.bias();
-    for tr in transitions {
-        for a in 0..3 {
-            let near = |x: f64| {
-                let (top, bottom) = (hi[a] - b[a], b[a] - lo[a]);
-                (top > 0.0 && x - b[a] >= 0.99 * top) || (bottom > 0.0 && b[a] - x >= 0.99 * bottom)
-            };
-            let flat = 1e-9 * (hi[a] - lo[a]).abs();
-            let (mut run, mut longest, mut last) = (0, 0, f64::NAN);
-            for v in gyro.get(tr.start..=tr.end).unwrap_or(&[]) {
-                run = if near(v[a]) && (v[a] - last).abs() <= flat {
-                    run + 1
-                } else if near(v[a]) {
-                    1
-                } else {
-                    0
-                };
-                last = v[a];
-                longest = longest.max(run);
-            }
-            if longest >= 3 {
-                w.push(format!(
-                    "gyro {} saturates in the turn from pose {} to {} ({longest} samples stuck at its extreme): turn more slowly or use a wider range",
-                    axis[a],
-                    tr.from + 1,
-                    tr.to + 1
-                ));
-            }
-        }
     }
     if let Some(s) = c.units.per_rad_s() {
         for a in 0..3 {
