@@ -63,8 +63,9 @@ fn simulate_then_calibrate_recovers_the_truth_within_3_sigma() {
     let out = plumb().arg("apply").arg(&result).arg(&rec).arg("--out").arg(&cal).output().expect("apply");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = std::fs::read_to_string(&cal).expect("calibrated file");
+    assert!(text.lines().nth(1) == Some("t,fx,fy,fz,norm,wx,wy,wz"), "{}", &text[..200]);
     let first = text.lines().nth(2).expect("a data row");
-    let norm: f64 = first.rsplit(',').next().and_then(|v| v.parse().ok()).expect("norm column");
+    let norm: f64 = first.split(',').nth(4).and_then(|v| v.parse().ok()).expect("norm column");
     assert!((norm - 9.80665).abs() < 0.05, "{first}");
 }
 
@@ -139,4 +140,70 @@ fn refit_says_what_is_wrong_with_a_session_file() {
     let out = plumb().args(["refit", "/nonexistent/s.plumb-session.json"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
+}
+
+/// The median of a column of a CSV `plumb apply` wrote.
+fn median_column(path: &std::path::Path, col: usize) -> f64 {
+    let text = std::fs::read_to_string(path).expect("apply output");
+    let mut v: Vec<f64> = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
+        .filter_map(|l| l.split(',').nth(col).and_then(|x| x.parse().ok()))
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// A file converted at read time (counts per g, or g) is applied the same way: the
+/// result records how it was read, and `apply` reads it so.
+#[test]
+fn apply_reads_a_file_the_way_calibrate_read_it() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let xsens = data("imu_tk_xsens/xsens_acc.mat");
+    let result = dir.path().join("rx.json");
+    let out =
+        plumb().arg("calibrate").arg(&xsens).args(["--counts-per-g", "4060", "--out"]).arg(&result).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let cal = dir.path().join("cal.csv");
+    let out = plumb().arg("apply").arg(&result).arg(&xsens).arg("--out").arg(&cal).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        String::from_utf8_lossy(&out.stdout).contains("4060 counts per g"),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let norm = median_column(&cal, 4);
+    assert!((norm / 9.80665 - 1.0).abs() < 0.01, "median norm {norm} m/s²");
+    assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+
+    // A simulated file in g, with its gyroscope: both triads corrected.
+    let g_file = dir.path().join("g.csv");
+    assert!(plumb().args(["simulate", "--units", "g", "--out"]).arg(&g_file).status().unwrap().success());
+    let rg = dir.path().join("rg.json");
+    assert!(plumb().arg("calibrate").arg(&g_file).arg("--out").arg(&rg).status().unwrap().success());
+    let cal = dir.path().join("calg.csv");
+    let out = plumb().arg("apply").arg(&rg).arg(&g_file).arg("--out").arg(&cal).output().unwrap();
+    assert!(out.status.success() && out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!((median_column(&cal, 4) / 9.80665 - 1.0).abs() < 0.01);
+    assert!(std::fs::read_to_string(&cal).unwrap().contains("t,fx,fy,fz,norm,wx,wy,wz"));
+
+    // Told otherwise, the same file gives norms far from g, and that is said.
+    let out = plumb().arg("apply").arg(&rg).arg(&g_file).args(["--units", "mps2", "--out"]).arg(&cal).output().unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("does not look like the recording"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// m/s² data calibrated as g gives scales near 9.8: said, with the likely units.
+#[test]
+fn scales_far_from_the_units_are_warned_about() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let rec = simulated(dir.path());
+    let v = calibrate_json(&rec, &["--units", "g"]);
+    let warnings = v["warnings"].to_string();
+    assert!(warnings.contains("look like m/s²"), "{warnings}");
+    let v = calibrate_json(&rec, &[]);
+    assert!(!v["warnings"].to_string().contains("look like"), "{}", v["warnings"]);
 }

@@ -90,6 +90,34 @@ pub fn baseline_params(units: Units, means: &[[f64; 3]], g: f64) -> Params {
     }
 }
 
+/// A warning when the fitted scales sit far from what the units imply: ≈ 1 for m/s² (and
+/// g, converted at read time), a plausible count per m/s² (above 1) for raw counts.
+pub fn units_warning(p: &Params, units: Units, read_as: Option<Units>) -> Option<String> {
+    let mean = (p.sx.abs() + p.sy.abs() + p.sz.abs()) / 3.0;
+    let read = read_as.unwrap_or(units);
+    match units {
+        Units::Raw if mean < 1.0 => Some(format!(
+            "the scale factors ({mean:.4} counts per m/s² on average) are too small for raw counts: the values look like {} read as raw counts; set --units",
+            if mean < 0.5 { "g" } else { "m/s²" }
+        )),
+        Units::Raw => None,
+        _ if (0.8..=1.25).contains(&mean) => None,
+        _ => {
+            let likely = if (8.0..=12.0).contains(&mean) {
+                "m/s²"
+            } else if (0.08..=0.125).contains(&mean) {
+                "g"
+            } else {
+                "raw counts"
+            };
+            Some(format!(
+                "the scale factors ({mean:.4} on average) are far from the 1 that {} values imply: the data look like {likely}; set --units (or --counts-per-g)",
+                read.label()
+            ))
+        }
+    }
+}
+
 /// Which of the six half-axes (+x, −x, +y, −y, +z, −z) some calibrated pose points within 60° of.
 pub fn half_axes_covered(params: &Params, means: &[[f64; 3]]) -> [bool; 6] {
     let mut c = [false; 6];
@@ -205,6 +233,10 @@ pub fn calibrate_recording(
             error: FitError::Failed("lost the chosen fit".into()),
         });
     };
+    let mut fit = fit;
+    if let Some(w) = units_warning(&fit.params, rec.units(), rec.read_units) {
+        fit.warnings.insert(0, w);
+    }
     let means: Vec<[f64; 3]> = c.intervals.iter().map(|iv| iv.mean).collect();
     let base = baseline_params(rec.units(), &means, g);
     let before = fit::norm_errors(&base, &means, g);

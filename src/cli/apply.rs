@@ -9,7 +9,7 @@ use super::Failure;
 use super::args::ReadArgs;
 use crate::calib::model::norm3;
 use crate::io::result_file::ResultFile;
-use crate::io::text::{read_recording, sibling};
+use crate::io::text::sibling;
 
 #[derive(Debug, Args)]
 pub struct ApplyArgs {
@@ -25,29 +25,87 @@ pub struct ApplyArgs {
 pub fn run(a: ApplyArgs) -> Result<(), Failure> {
     let result = ResultFile::read(&a.result).map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))?;
     let units = result.accelerometer.input_units;
-    let rec = read_recording(&a.read.file, &a.read.options(Some(units))).map_err(Failure::bad_input)?;
+    // Read the file the way the calibration's input was read, unless told otherwise.
+    let (options, how) = match &result.input {
+        Some(input) => (
+            a.read.options_over(&input.read_options()),
+            format!("as the calibration's input was read ({})", input.describe()),
+        ),
+        None => (a.read.options(Some(units)), format!("in the calibration's units ({})", units.label())),
+    };
+    let rec = a.read.read_with(options).map_err(Failure::bad_input)?;
     if rec.units() != units {
         return Err(Failure::bad_input(anyhow::anyhow!(
-            "{} is read as {} but the calibration expects {}: give --units {}",
+            "{} is read as {} but the calibration expects {}: give --units {} (and --counts-per-g if it was converted)",
             a.read.file.display(),
             rec.units().label(),
             units.label(),
             units.name()
         )));
     }
+    let gyro = match (&result.gyroscope, rec.gyro_channel()) {
+        (Some(g), Some((times, values))) => Some((g.params, times, values)),
+        (Some(_), None) => {
+            eprintln!(
+                "plumb: warning: the calibration has a gyroscope but {} has none{}: only the accelerometer is corrected",
+                a.read.file.display(),
+                result
+                    .input
+                    .as_ref()
+                    .and_then(|i| i.gyro_file.as_ref())
+                    .map(|f| format!(" (it came from {f}: give --gyro)"))
+                    .unwrap_or_default()
+            );
+            None
+        }
+        _ => None,
+    };
     let out = a.out.unwrap_or_else(|| sibling(&a.read.file, "calibrated.csv"));
     let p = result.accelerometer.params;
-    let write = || -> std::io::Result<()> {
+    let mut norms: Vec<f64> = Vec::with_capacity(rec.len());
+    let mut write = || -> std::io::Result<()> {
         let mut w = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(&out)?);
-        writeln!(w, "# plumb apply {}; calibrated specific force in m/s^2", a.result.display())?;
-        writeln!(w, "t,fx,fy,fz,norm")?;
+        writeln!(
+            w,
+            "# plumb apply {}; calibrated specific force in m/s^2{}",
+            a.result.display(),
+            if gyro.is_some() { "; calibrated angular rate in rad/s" } else { "" }
+        )?;
+        writeln!(w, "{}", if gyro.is_some() { "t,fx,fy,fz,norm,wx,wy,wz" } else { "t,fx,fy,fz,norm" })?;
+        let mut gi = 0;
         for (t, m) in rec.times.iter().zip(&rec.acc) {
             let f = p.apply(*m);
-            writeln!(w, "{t:.6},{:.6},{:.6},{:.6},{:.6}", f[0], f[1], f[2], norm3(f))?;
+            let n = norm3(f);
+            norms.push(n);
+            write!(w, "{t:.6},{:.6},{:.6},{:.6},{:.6}", f[0], f[1], f[2], n)?;
+            if let Some((g, times, values)) = &gyro {
+                // The gyroscope sample at (or just before) this time.
+                while gi + 1 < times.len() && times[gi + 1] <= *t {
+                    gi += 1;
+                }
+                let v = values.get(gi).map(|v| g.apply(*v)).unwrap_or([f64::NAN; 3]);
+                write!(w, ",{:.8},{:.8},{:.8}", v[0], v[1], v[2])?;
+            }
+            writeln!(w)?;
         }
         w.flush()
     };
     write().map_err(|e| Failure::bad_input(anyhow::anyhow!("{}: cannot write: {e}", out.display())))?;
-    super::out(&format!("Wrote {} calibrated samples to {}\n", rec.len(), out.display()));
+    super::out(&format!(
+        "Read {} {how}\nWrote {} calibrated samples to {}\n",
+        a.read.file.display(),
+        rec.len(),
+        out.display()
+    ));
+    // A file read unlike the one the result was fitted on gives norms far from gravity.
+    norms.sort_by(f64::total_cmp);
+    let median = norms.get(norms.len() / 2).copied().unwrap_or(f64::NAN);
+    let g = result.gravity.value;
+    if !(median.is_finite() && (median / g - 1.0).abs() < 0.1) {
+        eprintln!(
+            "plumb: warning: the calibrated norms have a median of {median:.4} m/s², not the {g:.4} m/s² of gravity: {} does not look like the recording this calibration was fitted on, or is not read the same way (units, --counts-per-g, columns)",
+            a.read.file.display()
+        );
+    }
     Ok(())
 }

@@ -119,9 +119,29 @@ impl ReadArgs {
         }
     }
 
+    /// Reader options as `base` (how a result's input was read) with every option given
+    /// on this command line on top.
+    pub fn options_over(&self, base: &ReadOptions) -> ReadOptions {
+        ReadOptions {
+            time_col: self.time_col.or(base.time_col),
+            acc_cols: self.acc_cols.map(|c| c.0).or(base.acc_cols),
+            rate_hz: self.rate.or(base.rate_hz),
+            units: self.units.map(Units::from).or(base.units),
+            counts_per_g: self.counts_per_g.or(base.counts_per_g),
+            skip_bad_lines: self.skip_bad_lines,
+            gyro_cols: self.gyro_cols.map(|c| c.0).or(base.gyro_cols),
+            no_gyro: self.no_gyro,
+            gyro_units: self.gyro_units.map(GyroUnits::from).or(base.gyro_units),
+        }
+    }
+
     /// Read the recording, and the gyroscope file when one is given.
     pub fn read(&self, default_units: Option<Units>) -> Result<Recording, ReadError> {
-        let options = self.options(default_units);
+        self.read_with(self.options(default_units))
+    }
+
+    /// [`ReadArgs::read`] with the given options for the main file.
+    pub fn read_with(&self, options: ReadOptions) -> Result<Recording, ReadError> {
         let mut rec = read_recording(&self.file, &options)?;
         if let Some(g) = &self.gyro {
             let gyro_options = ReadOptions {
