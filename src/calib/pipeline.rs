@@ -156,9 +156,8 @@ pub fn calibrate_recording(
         fit: Result<FitOutcome, FitError>,
         covered: [bool; 6],
     }
-    let mut candidates = Vec::new();
-    let total = options.k_values.len().max(1);
-    for (i, &k) in options.k_values.iter().enumerate() {
+    // One variance pass (above) serves every k; the fits of the sweep run in parallel.
+    let candidate = |k: f64| {
         let intervals = detect::static_intervals(&rec.acc, &rec.times, &var, k * noise.value, min_samples);
         let means: Vec<[f64; 3]> = intervals.iter().map(|iv| iv.mean).collect();
         let fit = fit::fit(
@@ -167,9 +166,13 @@ pub fn calibrate_recording(
             &FitOptions { residual: options.residual, initial_guess: options.initial_guess, progress: None },
         );
         let covered = fit.as_ref().map(|f| half_axes_covered(&f.params, &means)).unwrap_or([false; 6]);
-        candidates.push(Candidate { k, intervals, fit, covered });
-        progress(0.1 + 0.9 * (i + 1) as f32 / total as f32);
-    }
+        Candidate { k, intervals, fit, covered }
+    };
+    let mut candidates: Vec<Candidate> = {
+        use rayon::prelude::*;
+        options.k_values.par_iter().map(|&k| candidate(k)).collect()
+    };
+    progress(1.0);
     let mut union = [false; 6];
     for c in candidates.iter().filter(|c| c.fit.is_ok()) {
         for a in 0..6 {

@@ -350,19 +350,21 @@ pub struct Engine {
     pub threads: usize,
     /// Bytes read per block (at least twice [`MAX_LINE_BYTES`]).
     pub block_bytes: usize,
+    /// A block at least this long is split over the threads.
+    pub parallel_min_bytes: usize,
 }
 
 impl Default for Engine {
     fn default() -> Self {
         let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(8);
-        Self { fast_fields: true, threads, block_bytes: 8 << 20 }
+        Self { fast_fields: true, threads, block_bytes: 8 << 20, parallel_min_bytes: 1 << 20 }
     }
 }
 
 impl Engine {
     /// The plain path: every field through [`parse_number`], one thread, small blocks.
     pub fn reference() -> Self {
-        Self { fast_fields: false, threads: 1, block_bytes: 4 * MAX_LINE_BYTES }
+        Self { fast_fields: false, threads: 1, block_bytes: 4 * MAX_LINE_BYTES, parallel_min_bytes: usize::MAX }
     }
 }
 
@@ -496,6 +498,90 @@ struct Plan {
     time_scale: f64,
 }
 
+/// Powers of ten exactly representable as f64.
+const POW10: [f64; 23] = [
+    1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16, 1e17, 1e18, 1e19, 1e20,
+    1e21, 1e22,
+];
+
+/// A number at the start of `b`, and the bytes it took. Plain decimals of at most 15
+/// digits with a small exponent (what sensors print) take Clinger's exact path: the
+/// digits as an integer below 2⁵³ and one multiplication or division by an exact power
+/// of ten, which IEEE rounds correctly, so the value is the one `str::parse` gives.
+/// Anything else goes to `fast-float2`.
+#[inline]
+fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
+    let n = b.len();
+    let mut i = 0;
+    let neg = match b.first() {
+        Some(b'-') => {
+            i = 1;
+            true
+        }
+        Some(b'+') => {
+            i = 1;
+            false
+        }
+        _ => false,
+    };
+    let mut mantissa: u64 = 0;
+    let mut digits = 0u32;
+    let mut exp: i32 = 0;
+    let start_digits = i;
+    while i < n && b[i].is_ascii_digit() {
+        mantissa = mantissa.wrapping_mul(10).wrapping_add((b[i] - b'0') as u64);
+        digits += 1;
+        i += 1;
+    }
+    let int_digits = i - start_digits;
+    let mut frac_digits = 0;
+    if i < n && b[i] == b'.' {
+        i += 1;
+        while i < n && b[i].is_ascii_digit() {
+            mantissa = mantissa.wrapping_mul(10).wrapping_add((b[i] - b'0') as u64);
+            digits += 1;
+            frac_digits += 1;
+            i += 1;
+        }
+        exp -= frac_digits as i32;
+    }
+    if int_digits + frac_digits == 0 {
+        return fast_float2::parse_partial::<f64, _>(b).ok();
+    }
+    if i < n && (b[i] == b'e' || b[i] == b'E') {
+        let mut j = i + 1;
+        let eneg = match b.get(j) {
+            Some(b'-') => {
+                j += 1;
+                true
+            }
+            Some(b'+') => {
+                j += 1;
+                false
+            }
+            _ => false,
+        };
+        let e_start = j;
+        let mut e: i32 = 0;
+        while j < n && b[j].is_ascii_digit() && j - e_start < 4 {
+            e = e * 10 + (b[j] - b'0') as i32;
+            j += 1;
+        }
+        if j == e_start || (j < n && b[j].is_ascii_digit()) {
+            return fast_float2::parse_partial::<f64, _>(b).ok();
+        }
+        exp += if eneg { -e } else { e };
+        i = j;
+    }
+    // Leading zeros count as digits above, which only makes this test stricter.
+    if digits > 15 || mantissa >= (1u64 << 53) || !(-22..=22).contains(&exp) {
+        return fast_float2::parse_partial::<f64, _>(b).ok();
+    }
+    let m = mantissa as f64;
+    let v = if exp >= 0 { m * POW10[exp as usize] } else { m / POW10[(-exp) as usize] };
+    Some((if neg { -v } else { v }, i))
+}
+
 /// The fast path of one data row: every wanted field a plain finite number where it
 /// stands; `false` sends the row to [`slow_row`].
 fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
@@ -513,7 +599,7 @@ fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
                 return false;
             }
             if field == want_col {
-                let Ok((v, used)) = fast_float2::parse_partial::<f64, _>(&line[pos..]) else { return false };
+                let Some((v, used)) = parse_prefix(&line[pos..]) else { return false };
                 pos += used;
                 if (pos < n && !is_space(line[pos])) || !v.is_finite() {
                     return false;
@@ -539,7 +625,7 @@ fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
                 while pos < n && (line[pos] == b' ' || line[pos] == b'\t') {
                     pos += 1;
                 }
-                let Ok((v, used)) = fast_float2::parse_partial::<f64, _>(&line[pos..]) else { return false };
+                let Some((v, used)) = parse_prefix(&line[pos..]) else { return false };
                 pos += used;
                 while pos < n && is_space(line[pos]) {
                     pos += 1;
@@ -603,10 +689,9 @@ fn too_long_message() -> String {
     format!("line is longer than {} KiB: is this a text recording?", MAX_LINE_BYTES / 1024)
 }
 
-/// Parse complete data lines; stops at the first bad one unless `skip_bad`.
-fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, rows_hint: usize) -> Chunk {
-    let mut cols = Columns::default();
-    cols.reserve(&plan.layout, rows_hint);
+/// Parse complete data lines onto the end of `cols`; stops at the first bad one unless
+/// `skip_bad`.
+fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: Columns) -> Chunk {
     let mut ranges = Vec::with_capacity(16);
     let mut lines = 0;
     let mut bad_count = 0;
@@ -852,7 +937,8 @@ struct DataState {
     cols: Columns,
     bad_count: usize,
     first_bad: Option<Bad>,
-    reserved: bool,
+    /// Average bytes per line of the first block (0 until then).
+    bytes_per_line: f64,
 }
 
 /// The block-reading driver shared by every entry point.
@@ -864,7 +950,12 @@ fn read_with<R: Read>(
     size_hint: Option<u64>,
 ) -> Result<Recording, ReadError> {
     let io = |cause| ReadError::Io { path: name.to_string(), cause };
-    let block = engine.block_bytes.max(2 * MAX_LINE_BYTES + 2);
+    // A file smaller than a block gets a buffer of its own size (fresh pages cost time).
+    let wanted = match size_hint {
+        Some(n) => (n as usize).saturating_add(1).min(engine.block_bytes),
+        None => engine.block_bytes,
+    };
+    let block = wanted.max(2 * MAX_LINE_BYTES + 2);
     let mut buf = vec![0u8; block];
     let mut filled = 0usize;
     let mut eof = false;
@@ -958,7 +1049,7 @@ fn read_with<R: Read>(
                         cols: Columns::default(),
                         bad_count: 0,
                         first_bad: None,
-                        reserved: false,
+                        bytes_per_line: 0.0,
                     });
                 }
             }
@@ -968,19 +1059,30 @@ fn read_with<R: Read>(
             && pos < region_end
         {
             let region = &buf[pos..region_end];
-            if !d.reserved {
-                // Size the columns once from the first block's density of lines.
-                d.reserved = true;
+            if d.bytes_per_line == 0.0 {
+                // The first block's density of lines sizes the columns: for the whole file
+                // when its size is known, else block by block.
+                let lines = memchr::memchr_iter(b'\n', region).count().max(1);
+                d.bytes_per_line = (region.len() as f64 / lines as f64).max(1.0);
                 if let Some(size) = size_hint {
-                    let per_line = region.len() as f64 / (memchr::memchr_iter(b'\n', region).count().max(1)) as f64;
-                    let rows = (size as f64 / per_line.max(1.0) * 1.02) as usize + 16;
+                    let rows = (size as f64 / d.bytes_per_line * 1.02) as usize + 16;
                     d.cols.reserve(&d.plan.layout, rows.min(1 << 28));
                 }
             }
-            let parts = if region.len() >= (1 << 20) { engine.threads.max(1) } else { 1 };
+            if size_hint.is_none() {
+                d.cols.reserve(&d.plan.layout, (region.len() as f64 / d.bytes_per_line * 1.05) as usize + 16);
+            }
+            let parts = if region.len() >= engine.parallel_min_bytes { engine.threads.max(1) } else { 1 };
             let pieces = split_at_lines(region, parts);
+            // The first piece parses straight onto the columns so far; the others into their own.
+            let base = std::mem::take(&mut d.cols);
+            let fresh = |p: &[u8], layout: &Layout| {
+                let mut c = Columns::default();
+                c.reserve(layout, p.len() / 32);
+                c
+            };
             let chunks: Vec<Chunk> = if pieces.len() == 1 {
-                vec![parse_chunk(region, &d.plan, options.skip_bad_lines, 0)]
+                vec![parse_chunk(region, &d.plan, options.skip_bad_lines, base)]
             } else {
                 let plan = &d.plan;
                 let skip = options.skip_bad_lines;
@@ -990,19 +1092,20 @@ fn read_with<R: Read>(
                         .map(|p| {
                             std::thread::Builder::new()
                                 .name("plumb-read".into())
-                                .spawn_scoped(s, move || parse_chunk(p, plan, skip, p.len() / 32))
+                                .spawn_scoped(s, move || parse_chunk(p, plan, skip, fresh(p, &plan.layout)))
                         })
                         .collect();
-                    let mut out = vec![parse_chunk(pieces[0], plan, skip, 0)];
+                    let mut out = vec![parse_chunk(pieces[0], plan, skip, base)];
                     for (h, p) in handles.into_iter().zip(&pieces[1..]) {
                         out.push(match h {
-                            Ok(h) => h.join().unwrap_or_else(|_| parse_chunk(p, plan, skip, 0)),
-                            Err(_) => parse_chunk(p, plan, skip, 0),
+                            Ok(h) => h.join().unwrap_or_else(|_| parse_chunk(p, plan, skip, fresh(p, &plan.layout))),
+                            Err(_) => parse_chunk(p, plan, skip, fresh(p, &plan.layout)),
                         });
                     }
                     out
                 })
             };
+            let mut first = true;
             for c in chunks {
                 d.bad_count += c.bad_count;
                 if let Some(b) = c.first_bad
@@ -1015,7 +1118,12 @@ fn read_with<R: Read>(
                     d.first_bad = Some(Bad { line, ..b });
                 }
                 line_no += c.lines;
-                d.cols.append(c.cols);
+                if first {
+                    d.cols = c.cols;
+                    first = false;
+                } else {
+                    d.cols.append(c.cols);
+                }
             }
         }
         buf.copy_within(region_end..filled, 0);
