@@ -461,7 +461,8 @@ impl Columns {
         }
     }
 
-    fn append(&mut self, mut other: Columns) {
+    /// Move `other`'s rows onto the end (it keeps its capacity, for reuse).
+    fn append(&mut self, other: &mut Columns) {
         self.times.append(&mut other.times);
         self.acc.append(&mut other.acc);
         self.gyro.append(&mut other.gyro);
@@ -939,6 +940,8 @@ struct DataState {
     first_bad: Option<Bad>,
     /// Average bytes per line of the first block (0 until then).
     bytes_per_line: f64,
+    /// Emptied columns of the last block's pieces, to parse the next ones into.
+    spare: Vec<Columns>,
 }
 
 /// The block-reading driver shared by every entry point.
@@ -1050,6 +1053,7 @@ fn read_with<R: Read>(
                         bad_count: 0,
                         first_bad: None,
                         bytes_per_line: 0.0,
+                        spare: Vec::new(),
                     });
                 }
             }
@@ -1076,6 +1080,13 @@ fn read_with<R: Read>(
             let pieces = split_at_lines(region, parts);
             // The first piece parses straight onto the columns so far; the others into their own.
             let base = std::mem::take(&mut d.cols);
+            // The other pieces reuse the columns of the last block's (fresh pages cost time).
+            let mut spares = std::mem::take(&mut d.spare).into_iter();
+            let mut spare_for = |p: &[u8], layout: &Layout| {
+                let mut c = spares.next().unwrap_or_default();
+                c.reserve(layout, p.len() / 32);
+                c
+            };
             let fresh = |p: &[u8], layout: &Layout| {
                 let mut c = Columns::default();
                 c.reserve(layout, p.len() / 32);
@@ -1090,9 +1101,10 @@ fn read_with<R: Read>(
                     let handles: Vec<_> = pieces[1..]
                         .iter()
                         .map(|p| {
+                            let cols = spare_for(p, &plan.layout);
                             std::thread::Builder::new()
                                 .name("plumb-read".into())
-                                .spawn_scoped(s, move || parse_chunk(p, plan, skip, fresh(p, &plan.layout)))
+                                .spawn_scoped(s, move || parse_chunk(p, plan, skip, cols))
                         })
                         .collect();
                     let mut out = vec![parse_chunk(pieces[0], plan, skip, base)];
@@ -1106,7 +1118,7 @@ fn read_with<R: Read>(
                 })
             };
             let mut first = true;
-            for c in chunks {
+            for mut c in chunks {
                 d.bad_count += c.bad_count;
                 if let Some(b) = c.first_bad
                     && d.first_bad.is_none()
@@ -1122,7 +1134,8 @@ fn read_with<R: Read>(
                     d.cols = c.cols;
                     first = false;
                 } else {
-                    d.cols.append(c.cols);
+                    d.cols.append(&mut c.cols);
+                    d.spare.push(c.cols);
                 }
             }
         }
