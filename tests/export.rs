@@ -61,10 +61,16 @@ fn json_yaml_and_csv_carry_the_parameters() {
         lines.next().unwrap().split(',').take(9).collect::<Vec<_>>(),
         ["sx", "sy", "sz", "a_yz", "a_zy", "a_zx", "bx", "by", "bz"]
     );
-    let values: Vec<f64> = lines.next().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
-    assert_eq!(values.len(), 18);
+    // Held parameters (the gyroscope's bias) have an empty σ.
+    let values: Vec<f64> =
+        lines.next().unwrap().split(',').map(|v| if v.is_empty() { f64::NAN } else { v.parse().unwrap() }).collect();
+    assert_eq!(values.len(), 18 + 24);
     assert_eq!(values[..9], r.accelerometer.params.to_array());
-    assert_eq!(values[9..], r.accelerometer.sigma.to_array());
+    assert_eq!(values[9..18], r.accelerometer.sigma.to_array());
+    let g = r.gyroscope.as_ref().expect("the simulated session has a gyroscope");
+    assert_eq!(values[18..30], g.params.to_array());
+    assert!(values[39].is_nan() && values[30] == g.sigma.sx, "{:?}", &values[30..]);
+    assert!(csv.lines().next().unwrap().contains(",gyro_sx,") && csv.contains("sigma_gyro_bz"));
 }
 
 #[test]
@@ -166,8 +172,10 @@ fn c_header_compiles_and_matches_plumb_apply() {
         applied.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
+    let gyro_raw = [0.31, -0.52, 0.07];
     let src = format!(
-        "#include <stdio.h>\n#include <math.h>\n#include \"plumb_cal.h\"\nstatic const double M[][3] = {{\n{c_rows}}};\nint main(void) {{ for (unsigned i = 0; i < sizeof M / sizeof M[0]; ++i) {{ double f[3]; plumb_acc_apply(M[i], f); printf(\"%.9f\\n\", sqrt(f[0]*f[0] + f[1]*f[1] + f[2]*f[2])); }} return 0; }}\n"
+        "#include <stdio.h>\n#include <math.h>\n#include \"plumb_cal.h\"\nstatic const double M[][3] = {{\n{c_rows}}};\nint main(void) {{ for (unsigned i = 0; i < sizeof M / sizeof M[0]; ++i) {{ double f[3]; plumb_acc_apply(M[i], f); printf(\"%.9f\\n\", sqrt(f[0]*f[0] + f[1]*f[1] + f[2]*f[2])); }} const double g[3] = {{ {}, {}, {} }}; double w[3]; plumb_gyro_apply(g, w); printf(\"gyro %.15e %.15e %.15e\\n\", w[0], w[1], w[2]); return 0; }}\n",
+        gyro_raw[0], gyro_raw[1], gyro_raw[2]
     );
     std::fs::write(dir.path().join("main.c"), src).unwrap();
     let exe = dir.path().join("apply_c");
@@ -178,16 +186,25 @@ fn c_header_compiles_and_matches_plumb_apply() {
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let c_norms: Vec<f64> = String::from_utf8(Command::new(&exe).output().unwrap().stdout)
-        .unwrap()
+    let printed = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
+    let c_norms: Vec<f64> = printed.lines().filter(|l| !l.starts_with("gyro")).map(|l| l.parse().unwrap()).collect();
+    // The gyroscope's function gives the library's calibrated rate.
+    let c_gyro: Vec<f64> = printed
         .lines()
-        .map(|l| l.parse().unwrap())
+        .find_map(|l| l.strip_prefix("gyro "))
+        .expect("the gyro line")
+        .split(' ')
+        .map(|v| v.parse().unwrap())
         .collect();
+    let want = r.gyroscope.as_ref().expect("a gyroscope section").params.apply(gyro_raw);
+    for (a, b) in c_gyro.iter().zip(want) {
+        assert!((a - b).abs() < 1e-12, "C gyro {a} vs library {b}");
+    }
     let ours: Vec<f64> = std::fs::read_to_string(&applied)
         .unwrap()
         .lines()
         .skip(2)
-        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .map(|l| l.split(',').nth(4).unwrap().parse().unwrap())
         .collect();
     assert_eq!(c_norms.len(), r.poses.len());
     for (a, b) in c_norms.iter().zip(&ours) {
@@ -250,4 +267,55 @@ fn report_has_the_figures_and_fits_an_a4_page_in_chromium() {
     );
     let w: u32 = title.trim_start_matches('W').split(' ').next().and_then(|v| v.parse().ok()).unwrap_or(9999);
     assert!(w <= 794, "page is {w} px wide");
+}
+
+/// The README's `--counts-per-g 4060` export of the Xsens recording: refused without the
+/// converter's zero (its offsets would be 80 m/s²), right with `--zero 32768`; the raw
+/// gyroscope likewise needs its sensitivity and zero.
+#[test]
+fn raw_exports_need_the_zero_and_say_why() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens");
+    let res = dir.path().join("xsens.json");
+    let (acc, gyro) = (data.join("xsens_acc.mat"), data.join("xsens_gyro.mat"));
+    let (code, _, err) = run(&[
+        "calibrate",
+        acc.to_str().unwrap(),
+        "--gyro",
+        gyro.to_str().unwrap(),
+        "--units",
+        "raw",
+        "--gyro-units",
+        "raw",
+        "--gravity",
+        "9.81744",
+        "--out",
+        res.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let r = ResultFile::read(&res).unwrap();
+    let (code, _, err) = run(&["export", res.to_str().unwrap(), "--to", "ardupilot", "--counts-per-g", "4060"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("exceed 1 g") && err.contains("--zero 32768"), "{err}");
+    let base = ["export", res.to_str().unwrap(), "--to", "ardupilot", "--counts-per-g", "4060", "--zero", "32768"];
+    let (code, out, err) = run(&base);
+    assert_eq!(code, 0);
+    assert!(err.contains("gyroscope offsets not written") && !out.contains("GYROFFS"), "{err}");
+    let mut full = base.to_vec();
+    full.extend(["--gyro-counts-per-dps", "83.4", "--gyro-zero", "32768"]);
+    let (out, err) = export(&res, "ardupilot", &full[4..]);
+    let k = 9.80665 / 4060.0;
+    for (name, b) in [("INS_ACCOFFS_X", r.accelerometer.params.bx), ("INS_ACCOFFS_Z", r.accelerometer.params.bz)] {
+        assert!((param_value(&out, name) - (b - 32768.0) * k).abs() < 1e-8, "{name}: {out}");
+    }
+    let g = r.gyroscope.as_ref().unwrap();
+    let s_nom = 83.4 * 180.0 / std::f64::consts::PI;
+    assert!((param_value(&out, "INS_GYROFFS_Y") - (g.params.by - 32768.0) / s_nom).abs() < 1e-8, "{out}");
+    assert!(err.contains("gyroscope offsets only") && err.contains("90° turn"), "{err}");
+    // The gyroscope's own imu_tk file reads back to the same parameters.
+    let (calib, _) = export(&res, "imutk-gyro", &[]);
+    let back = plumb::io::export::read_imutk_gyro(&calib, "g.calib").unwrap();
+    for (a, b) in back.to_array().iter().zip(g.params.to_array()) {
+        assert!((a - b).abs() <= 1e-9 * b.abs().max(1e-6), "{a} vs {b}");
+    }
 }

@@ -5,9 +5,9 @@ use std::path::PathBuf;
 use clap::{Args, ValueEnum};
 
 use super::Failure;
-use super::args::UnitsArg;
-use crate::calib::recording::Units;
-use crate::io::export::{ExportOptions, Format, export, read_imutk};
+use super::args::{GyroUnitsArg, UnitsArg};
+use crate::calib::recording::{GyroUnits, Units};
+use crate::io::export::{ExportOptions, Format, export, read_imutk, read_imutk_gyro};
 use crate::io::result_file::{ResultFile, write_atomically};
 
 /// A format name from [`Format::ALL`].
@@ -30,7 +30,7 @@ pub enum FromArg {
 pub struct ExportArgs {
     /// The result file (or an imu_tk .calib with --from imutk).
     pub input: PathBuf,
-    /// Target format: json, yaml, csv, imutk, ardupilot, px4, c-header.
+    /// Target format: json, yaml, csv, imutk, imutk-gyro, ardupilot, px4, c-header.
     #[arg(long, value_parser = parse_format)]
     pub to: Format,
     /// Input format.
@@ -48,6 +48,21 @@ pub struct ExportArgs {
     /// Convert a raw-count result to m/s² for ardupilot and px4.
     #[arg(long, value_name = "N")]
     pub counts_per_g: Option<f64>,
+    /// The raw reading of zero acceleration, with --counts-per-g (32768 for unsigned 16-bit converters).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub zero: Option<f64>,
+    /// Counts per °/s of a raw-count gyroscope, for ardupilot and px4 (rad/s offsets).
+    #[arg(long, value_name = "N")]
+    pub gyro_counts_per_dps: Option<f64>,
+    /// The raw reading of zero rate of a raw-count gyroscope (32768 for unsigned converters).
+    #[arg(long, value_name = "N", allow_hyphen_values = true)]
+    pub gyro_zero: Option<f64>,
+    /// With --from imutk: the gyroscope's imu_tk .calib too.
+    #[arg(long, value_name = "FILE")]
+    pub imutk_gyro: Option<PathBuf>,
+    /// Units of the imported gyroscope's raw readings.
+    #[arg(long, value_enum, default_value = "raw")]
+    pub gyro_units: GyroUnitsArg,
 }
 
 #[derive(Debug, Args)]
@@ -59,19 +74,40 @@ pub struct ReportArgs {
     pub out: PathBuf,
 }
 
-fn load(input: &PathBuf, from: FromArg, units: UnitsArg) -> Result<ResultFile, Failure> {
+fn load(a: &ExportArgs) -> Result<ResultFile, Failure> {
     let bad = |m: String| Failure::bad_input(anyhow::anyhow!(m));
-    match from {
-        FromArg::Plumb => ResultFile::read(input).map_err(bad),
+    let read = |p: &PathBuf| {
+        let name = p.display().to_string();
+        std::fs::read_to_string(p)
+            .map(|t| (t, name.clone()))
+            .map_err(|e| bad(format!("{name}: cannot read the file: {e}")))
+    };
+    match a.from {
+        FromArg::Plumb => ResultFile::read(&a.input).map_err(bad),
         FromArg::Imutk => {
-            let name = input.display().to_string();
-            let text = std::fs::read_to_string(input).map_err(|e| bad(format!("{name}: cannot read the file: {e}")))?;
+            let (text, name) = read(&a.input)?;
             let params = read_imutk(&text, &name).map_err(bad)?;
-            let units = match Units::from(units) {
+            let units = match Units::from(a.units) {
                 Units::G => Units::Mps2,
                 u => u,
             };
-            Ok(ResultFile::imported(params, units, &name, "imported from an imu_tk .calib file (no fit information)"))
+            eprintln!(
+                "plumb: note: {name}: an imu_tk .calib does not say its units; its raw readings are taken as {} (--units to change)",
+                units.label()
+            );
+            let mut r =
+                ResultFile::imported(params, units, &name, "imported from an imu_tk .calib file (no fit information)");
+            if let Some(g) = &a.imutk_gyro {
+                let (text, gname) = read(g)?;
+                let gp = read_imutk_gyro(&text, &gname).map_err(bad)?;
+                let gu = GyroUnits::from(a.gyro_units);
+                eprintln!(
+                    "plumb: note: {gname}: the gyroscope's raw readings are taken as {} (--gyro-units to change)",
+                    gu.label()
+                );
+                r.gyroscope = Some(crate::io::result_file::Gyroscope::imported(gp, gu, &gname));
+            }
+            Ok(r)
         }
     }
 }
@@ -88,9 +124,15 @@ fn write_out(out: &Option<PathBuf>, text: &str) -> Result<(), Failure> {
 }
 
 pub fn run(a: ExportArgs) -> Result<(), Failure> {
-    let r = load(&a.input, a.from, a.units)?;
-    let e =
-        export(&r, a.to, &ExportOptions { imu: a.imu, counts_per_g: a.counts_per_g }).map_err(Failure::bad_input)?;
+    let r = load(&a)?;
+    let options = ExportOptions {
+        imu: a.imu,
+        counts_per_g: a.counts_per_g,
+        zero: a.zero,
+        gyro_counts_per_dps: a.gyro_counts_per_dps,
+        gyro_zero: a.gyro_zero,
+    };
+    let e = export(&r, a.to, &options).map_err(Failure::bad_input)?;
     for w in &e.warnings {
         eprintln!("plumb: warning: {w}");
     }

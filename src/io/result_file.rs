@@ -132,6 +132,34 @@ impl Gyroscope {
         }
     }
 
+    /// A section for parameters that came from elsewhere (an imu_tk `.calib`): no σ, no fit.
+    pub fn imported(params: GyroParams, units: GyroUnits, source: &str) -> Self {
+        let matrix = params.correction_matrix().map(|m| rows3(&m)).unwrap_or([[f64::NAN; 3]; 3]);
+        Self {
+            model: GYRO_MODEL.into(),
+            params,
+            sigma: GyroParams::from_array([f64::NAN; N_GYRO]),
+            correlation: vec![vec![None; N_GYRO]; N_GYRO],
+            input_units: units,
+            param_units: ParamUnits::for_gyro(units),
+            matrix,
+            bias_source: GyroBiasSource::Fitted,
+            fit: GyroFitSummary {
+                cost: f64::NAN,
+                residual_variance: f64::NAN,
+                iterations: 0,
+                evaluations: 0,
+                termination: format!("imported from {source}"),
+                condition: f64::NAN,
+                rms_before_deg: f64::NAN,
+                rms_after_deg: f64::NAN,
+            },
+            transitions: Vec::new(),
+            warnings: Vec::new(),
+            notices: vec![format!("imported from {source} (no fit information)")],
+        }
+    }
+
     /// Parameter names with their units, for tables.
     pub fn param_unit(&self, i: usize) -> &'static str {
         self.input_units.param_unit(i)
