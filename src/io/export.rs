@@ -336,7 +336,7 @@ fn c_number(v: f64) -> String {
 pub fn imutk_gyro_text(p: &GyroParams) -> Option<String> {
     let m = p.correction_matrix()?;
     let k: [f64; 3] = std::array::from_fn(|i| m[(i, i)]);
-    if k.iter().any(|v| *v == 0.0) {
+    if k.contains(&0.0) {
         return None;
     }
     let mut s = String::new();
