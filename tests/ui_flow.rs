@@ -196,3 +196,46 @@ fn resume_after_a_restart_keeps_every_pose() {
     assert_eq!(h2.state().step, Step::Capture);
     assert!(step_until(&mut h2, 600, |a| a.poses.len() == 6));
 }
+
+/// A simulated six-axis recording opened in the wizard: both triads calibrated, the
+/// gyroscope within 3σ of its truth and on the Results screen, with the CLI's numbers.
+#[test]
+fn six_axis_recording_calibrates_both_triads() {
+    use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("imu.csv");
+    let truth = random_gyro_truth(3);
+    let rec = simulate_imu_session(
+        SimConfig { seed: 3, ..Default::default() },
+        random_truth(3),
+        truth,
+        Default::default(),
+        None,
+    );
+    plumb::io::text::write_recording(&file, &rec, "test", "m/s^2").unwrap();
+    let mut h = harness(app(settings(dir.path()), vec![Some(file.clone())]));
+    h.step();
+    h.get_by_label("Recording file").click();
+    h.step();
+    h.step();
+    h.get_by_label("Open recording…").click();
+    assert!(step_until(&mut h, 3000, |a| a.fit.is_some()), "analysis did not finish: {:?}", h.state().notices);
+    h.step();
+    let g = h.state().result.as_ref().unwrap().gyroscope.clone().expect("a gyroscope section");
+    let (p, s, t) = (g.params.to_array(), g.sigma.to_array(), truth.to_array());
+    for i in 0..9 {
+        assert!((p[i] - t[i]).abs() <= 3.0 * s[i], "gyro param {i}: {} vs truth {} (σ {})", p[i], t[i], s[i]);
+    }
+    assert!(g.warnings.is_empty(), "{:?}", g.warnings);
+    h.get_by_label("Gyroscope  (ω = (K T)⁻¹ (ω_m − b), ω in rad/s)");
+    // The same numbers as the command line.
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .arg("calibrate")
+        .arg(&file)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let cli: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cli_sx = cli["gyroscope"]["params"]["sx"].as_f64().unwrap();
+    assert_eq!(cli_sx, g.params.sx, "wizard and CLI differ");
+}

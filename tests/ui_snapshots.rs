@@ -91,6 +91,37 @@ fn recording_view() {
 }
 
 #[test]
+fn results_with_both_triads() {
+    use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
+    let dir = std::path::Path::new("target/snapshot-imu");
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir).unwrap();
+    let file = dir.join("mti-session.csv");
+    let rec = simulate_imu_session(
+        SimConfig { seed: 3, ..Default::default() },
+        random_truth(3),
+        random_gyro_truth(3),
+        Default::default(),
+        None,
+    );
+    plumb::io::text::write_recording(&file, &rec, "plumb simulate", "m/s^2").unwrap();
+    let mut s = fixed_settings();
+    s.sessions_dir = Some(dir.join("sessions"));
+    let mut h = harness_sized(app(s, vec![Some(file)]), egui::vec2(1280.0, 1500.0));
+    h.step();
+    h.get_by_label("Recording file").click();
+    h.step();
+    h.step();
+    h.get_by_label("Open recording…").click();
+    assert!(step_until(&mut h, 3000, |a| a.fit.is_some()));
+    assert!(h.state().result.as_ref().is_some_and(|r| r.gyroscope.is_some()));
+    freeze(&mut h);
+    h.step();
+    h.step();
+    h.snapshot_options("results_imu", &options());
+}
+
+#[test]
 fn compare_screen() {
     // Six saved sessions made by the CLI path: three "hand", three "robot" with bx 2 mg higher.
     let dir = std::path::Path::new("target/snapshot-sessions-c");

@@ -81,13 +81,18 @@ pub fn recording(ui: &mut Ui, rec: &Recording, intervals: &[(f64, f64)], height:
 
 /// Per-pose ‖f‖ − g in mg as bars, one chart per series so that each has its own scale.
 pub fn residuals(ui: &mut Ui, id: &str, name: &str, values_mg: &[f64], colour: Color32, height: f32) {
+    bars(ui, id, name, values_mg, colour, height, ("pose", "mg"));
+}
+
+/// One bar per item (numbered from 1), with the axes named `(x, y)`.
+pub fn bars(ui: &mut Ui, id: &str, name: &str, values: &[f64], colour: Color32, height: f32, axes: (&str, &str)) {
     let bars: Vec<Bar> =
-        values_mg.iter().enumerate().map(|(i, r)| Bar::new(i as f64 + 1.0, *r).width(0.7).fill(colour)).collect();
+        values.iter().enumerate().map(|(i, r)| Bar::new(i as f64 + 1.0, *r).width(0.7).fill(colour)).collect();
     Plot::new(id)
         .height(height)
         .legend(Legend::default().position(Corner::RightTop))
-        .x_axis_label("pose")
-        .y_axis_label("mg")
+        .x_axis_label(axes.0)
+        .y_axis_label(axes.1)
         .allow_drag(false)
         .allow_scroll(false)
         .show(ui, |p| p.add(BarChart::new(name, bars).color(colour)));

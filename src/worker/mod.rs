@@ -40,6 +40,8 @@ pub struct Analysis {
     pub path: PathBuf,
     pub recording: Recording,
     pub calibration: RecordingCalibration,
+    /// The gyroscope from the turns between the poses, when the recording has one.
+    pub gyro: Option<Result<crate::calib::gyro::GyroCalibration, String>>,
 }
 
 /// What the background thread reports.
@@ -205,7 +207,17 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
                     }
                 };
                 calibrate_recording(&recording, g, &options, &progress)
-                    .map(|calibration| Box::new(Analysis { path: path.clone(), recording, calibration }))
+                    .map(|calibration| {
+                        let gyro = crate::calib::pipeline::calibrate_recording_gyro(
+                            &recording,
+                            &calibration,
+                            crate::calib::gyro::GyroBiasMode::Auto,
+                            options.detect.init_static_s,
+                            None,
+                        )
+                        .map(|r| r.map_err(|e| format!("gyroscope not calibrated: {e}")));
+                        Box::new(Analysis { path: path.clone(), recording, calibration, gyro })
+                    })
                     .map_err(|e| format!("{}: {e}", path.display()))
             });
             let _ = events.send(Event::AnalyseDone { job, result });

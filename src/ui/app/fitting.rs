@@ -21,7 +21,13 @@ impl PlumbApp {
                             metadata,
                             notices: a.recording.notices.clone(),
                         };
-                        ResultFile::from_recording(&a.calibration, ctx)
+                        let mut r = ResultFile::from_recording(&a.calibration, ctx);
+                        match &a.gyro {
+                            Some(Ok(g)) => r.gyroscope = Some(crate::io::result_file::Gyroscope::from_calibration(g)),
+                            Some(Err(e)) => r.warnings.push(e.clone()),
+                            None => {}
+                        }
+                        r
                     }
                     _ => ResultFile::from_poses(&poses, &out, g, self.units(), metadata),
                 };

@@ -6,6 +6,7 @@ mod capture;
 mod compare;
 mod device;
 mod fit;
+mod gyro;
 mod results;
 mod source;
 mod still;
@@ -54,7 +55,7 @@ fn header(ui: &mut Ui, app: &PlumbApp) {
     ui.horizontal(|ui| {
         ui.add_space(6.0);
         ui.label(RichText::new("Plumb").heading().strong());
-        ui.label(RichText::new("accelerometer calibration").color(theme::GREY));
+        ui.label(RichText::new("IMU calibration").color(theme::GREY));
         ui.separator();
         let src = match (&app.sim, &app.analysis) {
             (Some(s), _) => format!("source: simulator (virtual hand) · {:.0} Hz", s.config().rate_hz),

@@ -120,6 +120,10 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             let after: Vec<f64> = fit.norm_errors_mps2.iter().map(|v| mg(*v, g)).collect();
             plots::residuals(ui, "residuals_before", "before", &before, theme::GREY, 140.0);
             plots::residuals(ui, "residuals_after", "after", &after, theme::ORANGE, 140.0);
+            if let Some(g) = &result.gyroscope {
+                ui.add_space(10.0);
+                super::gyro::show(ui, g);
+            }
 
             let ui = &mut cols[1];
             let max_mg = after.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-6);

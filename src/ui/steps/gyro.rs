@@ -1,0 +1,73 @@
+//! The gyroscope's part of the Results step: its parameters ± 1σ with units, how its
+//! bias was found, its warnings in words, and the direction error after each turn
+//! between poses, before and after calibration (degrees).
+
+use egui::{RichText, Ui};
+
+use crate::calib::gyro::GYRO_PARAM_NAMES;
+use crate::calib::recording::GyroUnits;
+use crate::io::result_file::Gyroscope;
+use crate::ui::{plots, theme};
+
+/// Display factor and unit of gyroscope parameter `i`: misalignments in mrad, biases of
+/// a rad/s or °/s sensor in °/s.
+fn shown(i: usize, units: GyroUnits) -> (f64, &'static str) {
+    match (i, units) {
+        (0..=2, GyroUnits::Raw) => (1.0, "counts/(rad/s)"),
+        (0..=2, GyroUnits::Deg) => (1.0, "(°/s)/(rad/s)"),
+        (0..=2, GyroUnits::Rad) => (1.0, "—"),
+        (3..=8, _) => (1000.0, "mrad"),
+        (_, GyroUnits::Rad) => (180.0 / std::f64::consts::PI, "°/s"),
+        (_, GyroUnits::Deg) => (1.0, "°/s"),
+        (_, GyroUnits::Raw) => (1.0, "counts"),
+    }
+}
+
+pub fn show(ui: &mut Ui, g: &Gyroscope) {
+    ui.label(RichText::new("Gyroscope  (ω = (K T)⁻¹ (ω_m − b), ω in rad/s)").strong());
+    egui::Grid::new("gyro_params").num_columns(4).striped(true).spacing([18.0, 4.0]).show(ui, |ui| {
+        for h in ["", "value", "± 1σ", "unit"] {
+            ui.label(RichText::new(h).color(theme::GREY));
+        }
+        ui.end_row();
+        let (p, s) = (g.params.to_array(), g.sigma.to_array());
+        for i in 0..GYRO_PARAM_NAMES.len() {
+            let (k, unit) = shown(i, g.input_units);
+            ui.label(RichText::new(GYRO_PARAM_NAMES[i]).monospace());
+            ui.label(RichText::new(format!("{:.6}", p[i] * k)).monospace());
+            let sigma = if s[i].is_finite() { format!("{:.2e}", s[i] * k) } else { "held".into() };
+            ui.label(RichText::new(sigma).monospace());
+            ui.label(unit);
+            ui.end_row();
+        }
+    });
+    ui.label(
+        RichText::new(format!(
+            "Bias: {}. Input in {}; misalignment signs as in T = [[1, −a_yz, a_zy], [a_xz, 1, −a_zx], [−a_xy, a_yx, 1]].",
+            g.bias_source.describe(),
+            g.input_units.label()
+        ))
+        .small()
+        .color(theme::GREY),
+    );
+    if g.warnings.is_empty() {
+        ui.label(RichText::new("✓ every gyroscope parameter is well determined by these turns").color(theme::OK));
+    }
+    for w in &g.warnings {
+        ui.label(RichText::new(format!("⚠ {w}")).color(theme::WARN));
+    }
+    ui.add_space(6.0);
+    ui.label(
+        RichText::new(format!(
+            "Direction after each of the {} turns, RMS {:.3}° before → {:.4}° after",
+            g.transitions.len(),
+            g.fit.rms_before_deg,
+            g.fit.rms_after_deg
+        ))
+        .strong(),
+    );
+    let before: Vec<f64> = g.transitions.iter().map(|t| t.residual_before_deg).collect();
+    let after: Vec<f64> = g.transitions.iter().map(|t| t.residual_deg).collect();
+    plots::bars(ui, "gyro_turns_before", "before", &before, theme::GREY, 120.0, ("turn", "degrees"));
+    plots::bars(ui, "gyro_turns_after", "after", &after, theme::ORANGE, 120.0, ("turn", "degrees"));
+}
