@@ -1,5 +1,6 @@
 //! Pure numerics: no egui, no threads, no I/O.
 
+pub mod allan;
 pub mod capture;
 pub mod detect;
 pub mod fit;

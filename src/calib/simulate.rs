@@ -5,13 +5,15 @@
 //! unit vector `d` in the sensor frame; the true specific force is `g·d` plus the
 //! linear acceleration of the hand while it moves. The sensor reports
 //! `f_m = K T f + b + n` (the forward form of the model, see [`Params::distort`]) with
-//! white noise `n` of density `D` µg/√Hz, i.e. a per-sample 1σ of `D·√(f_s/2)`.
+//! white noise `n` of density `D` µg/√Hz, i.e. a per-sample 1σ of `D·√f_s` (Kalibr's and the
+//! Allan deviation's convention: the curve then reads N = D at τ = 1 s).
 //!
 //! Moves between orientations take `move_s` seconds along the great circle with a
 //! smooth-step profile, a turn about the vertical of up to `yaw_deg` (as hands do) and a
-//! sine-shaped linear-acceleration bump; all the time a slow hand tremor (a smooth tilt
-//! of `tremor_deg` RMS, three sines per axis between 0.2 and 1.5 Hz) tilts the IMU a
-//! little, which changes the direction of a reading but not its magnitude.
+//! sine-shaped linear-acceleration bump; once the hand has picked the IMU up off the
+//! table, a slow hand tremor (a smooth tilt of `tremor_deg` RMS, three sines per axis
+//! between 0.2 and 1.5 Hz, fading in over a second) tilts it a little, which changes the
+//! direction of a reading but not its magnitude.
 //!
 //! # The gyroscope
 //! The hand's orientation is a smooth path, and the simulated gyroscope reads its exact
@@ -84,7 +86,7 @@ impl Default for SimConfig {
 impl SimConfig {
     /// Per-sample noise 1σ, m/s².
     pub fn noise_sigma_mps2(&self) -> f64 {
-        self.noise_ug_per_rt_hz * 1e-6 * STANDARD_GRAVITY_MPS2 * (self.rate_hz / 2.0).sqrt()
+        self.noise_ug_per_rt_hz * 1e-6 * STANDARD_GRAVITY_MPS2 * self.rate_hz.sqrt()
     }
 }
 
@@ -204,6 +206,8 @@ pub struct Simulator {
     gyro_drift: [f64; 3],
     /// A rotation (body rotation vector, rad) the user dragged since the last sample.
     dragged: Option<[f64; 3]>,
+    /// When the hand first picked the IMU up off the table (sample index): no tremor before.
+    picked_up: Option<u64>,
 }
 
 impl Simulator {
@@ -229,6 +233,7 @@ impl Simulator {
             tremor,
             gyro_drift: [0.0; 3],
             dragged: None,
+            picked_up: None,
         }
     }
 
@@ -268,9 +273,17 @@ impl Simulator {
         let to = normalize(to);
         let samples = (self.config.move_s * self.config.rate_hz).round().max(1.0) as u64;
         let (axis, angle) = great_circle(self.dir, to);
+        self.picked_up.get_or_insert(self.index);
         let y = self.config.yaw_deg.to_radians().abs();
         let yaw = if y > 0.0 { self.gyro_rng.random_range(-y..=y) } else { 0.0 };
         self.hand = Hand::Moving { from: self.dir, to, axis, angle, yaw, start: self.index, samples };
+    }
+
+    /// Put the IMU down in an up-direction before any sample (no turn is seen).
+    pub fn place(&mut self, dir: [f64; 3]) {
+        self.dir = normalize(dir);
+        self.hand = Hand::Holding;
+        self.dragged = None;
     }
 
     /// Turn the IMU at once to an up-direction (the user dragging the simulated IMU); the
@@ -278,6 +291,7 @@ impl Simulator {
     pub fn set_direction(&mut self, dir: [f64; 3]) {
         let dir = normalize(dir);
         let (axis, angle) = great_circle(self.dir, dir);
+        self.picked_up.get_or_insert(self.index);
         let before = self.dragged.unwrap_or([0.0; 3]);
         self.dragged = Some(std::array::from_fn(|i| before[i] - axis[i] * angle));
         self.dir = dir;
@@ -318,8 +332,16 @@ impl Simulator {
         if let Some(r) = self.dragged.take() {
             w_hand = std::array::from_fn(|i| w_hand[i] + r[i] / dt);
         }
-        // The tremor tilt τ on top of the hand: sensor = hand · Exp(τ).
-        let (tau, tau_rate) = self.tremor.at(t);
+        // The tremor tilt τ on top of the hand: sensor = hand · Exp(τ). On the table there
+        // is none; it fades in over the first second in the hand (a smooth step r(t)).
+        let (mut tau, mut tau_rate) = self.tremor.at(t);
+        let held_s = self.picked_up.map(|i| (self.index.saturating_sub(i)) as f64 * dt).unwrap_or(-1.0);
+        if held_s < 1.0 {
+            let s = held_s.clamp(0.0, 1.0);
+            let (r, dr) = (s * s * (3.0 - 2.0 * s), if held_s > 0.0 { 6.0 * s * (1.0 - s) } else { 0.0 });
+            tau_rate = std::array::from_fn(|i| r * tau_rate[i] + dr * tau[i]);
+            tau = tau.map(|v| r * v);
+        }
         let r_tau: M3 = rotation_matrix(exp_quat(tau));
         let back = transpose(&r_tau);
         let d = mat_vec(&back, self.dir);
@@ -477,15 +499,18 @@ pub fn simulate_imu_session(
             });
         }
     };
+    // The IMU lies on the table in the first orientation (for the default targets, +z up).
+    if initial > 0
+        && let Some(first) = order.first()
+    {
+        sim.place(*first);
+    }
     for _ in 0..initial {
         push(&mut sim, &mut rec);
     }
     for (i, d) in order.iter().enumerate() {
         if i > 0 || initial == 0 {
             sim.move_to(*d);
-        }
-        if i == 0 && initial > 0 {
-            sim.set_direction(*d);
         }
         for _ in 0..(if i > 0 || initial == 0 { mv } else { 0 }) {
             push(&mut sim, &mut rec);

@@ -7,6 +7,7 @@ mod args;
 mod calibrate;
 mod compare;
 mod export;
+mod noise;
 mod record;
 mod refit;
 mod simulate;
@@ -20,7 +21,7 @@ pub const EXIT_BAD_INPUT: i32 = 2;
 /// Exit code when no calibration is possible.
 pub const EXIT_NO_CALIBRATION: i32 = 3;
 
-/// Plumb — multi-position calibration of MEMS accelerometers. With no command it opens the wizard.
+/// Plumb — multi-position calibration of MEMS IMUs (accelerometer and gyroscope). With no command it opens the wizard.
 #[derive(Debug, Parser)]
 #[command(name = "plumb", version, about, long_about = None)]
 pub struct Cli {
@@ -34,7 +35,7 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Find the static poses in a recording and fit the nine parameters.
+    /// Find the static poses in a recording and fit the accelerometer (and the gyroscope from the turns between them).
     Calibrate(Box<calibrate::CalibrateArgs>),
     /// Write a recording of a virtual IMU with known truth.
     Simulate(simulate::SimulateArgs),
@@ -50,6 +51,8 @@ pub enum Command {
     Record(record::RecordArgs),
     /// Fit a session the wizard saved again, headless, with the wizard's exact numbers.
     Refit(refit::RefitArgs),
+    /// The noise of a still recording: Allan deviation, N, K, B per axis, Kalibr's imu.yaml.
+    Noise(Box<noise::NoiseArgs>),
 }
 
 /// An error with its exit code, printed once at the edge.
@@ -100,6 +103,7 @@ pub fn run(command: Command) -> i32 {
         Command::Report(a) => export::run_report(a),
         Command::Record(a) => record::run(a),
         Command::Refit(a) => refit::run(a),
+        Command::Noise(a) => noise::run(*a),
     };
     match result {
         Ok(()) => 0,

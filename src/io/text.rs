@@ -768,6 +768,8 @@ struct HeaderState<'o> {
     notices: Vec<String>,
     values: Vec<f64>,
     ranges: Vec<(usize, usize)>,
+    /// Gyroscope units a comment line of the file states.
+    declared_gyro_units: Option<GyroUnits>,
 }
 
 /// What a line before the data decided.
@@ -788,6 +790,20 @@ impl HeaderState<'_> {
             return Err(self.at(line_no, 1, too_long_message()));
         }
         let trimmed = line.trim_ascii();
+        if trimmed.first() == Some(&b'#') {
+            // Plumb's own files say their gyroscope's units in the comment line.
+            let text = String::from_utf8_lossy(trimmed);
+            for (said, units) in [
+                ("angular rate in rad/s", GyroUnits::Rad),
+                ("angular rate in °/s", GyroUnits::Deg),
+                ("angular rate in deg/s", GyroUnits::Deg),
+                ("angular rate in counts", GyroUnits::Raw),
+            ] {
+                if text.contains(said) {
+                    self.declared_gyro_units = Some(units);
+                }
+            }
+        }
         if trimmed.is_empty() || trimmed[0] == b'#' || trimmed.starts_with(b"//") {
             return Ok(HeaderStep::More);
         }
@@ -976,6 +992,7 @@ fn read_with<R: Read>(
         notices: Vec::new(),
         values: Vec::with_capacity(16),
         ranges: Vec::with_capacity(16),
+        declared_gyro_units: None,
     };
     let mut data: Option<DataState> = None;
     loop {
@@ -1172,7 +1189,10 @@ fn read_with<R: Read>(
     rec.acc = acc;
     if layout.gyro.is_some() {
         rec.gyro = Some(gyro);
-        rec.gyro_units = options.gyro_units;
+        rec.gyro_units = options.gyro_units.or(header.declared_gyro_units);
+        if let (None, Some(u)) = (options.gyro_units, header.declared_gyro_units) {
+            rec.notices.push(format!("{name}: gyroscope in {}, as the file's comment line says", u.label()));
+        }
     }
     if layout.temp.is_some() {
         rec.temp_c = Some(temp);

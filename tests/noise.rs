@@ -1,0 +1,149 @@
+//! `plumb noise` end to end: a simulated still IMU of known noise densities, Kalibr's
+//! imu.yaml, the real Xsens start, and the bad cases.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn plumb() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_plumb"))
+}
+
+fn data(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel)
+}
+
+/// A still IMU on the table for 10 min at 200 Hz with the given densities.
+fn still(dir: &std::path::Path, seed: u64, acc_ug: f64, gyro_dps: f64) -> PathBuf {
+    let f = dir.join(format!("still{seed}.csv"));
+    let s = |v: f64| v.to_string();
+    let out = plumb()
+        .args(["simulate", "--poses", "1", "--initial-still", "600", "--pose-seconds", "0", "--rate", "200"])
+        .args([
+            "--seed",
+            &seed.to_string(),
+            "--noise",
+            &s(acc_ug),
+            "--gyro-noise",
+            &s(gyro_dps),
+            "--gyro-bias-walk",
+            "0",
+        ])
+        .arg("--out")
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    f
+}
+
+#[test]
+fn simulated_densities_are_recovered_in_si_units() {
+    let dir = tempfile::tempdir().unwrap();
+    for (seed, acc_ug, gyro_dps) in [(1, 80.0, 0.007), (2, 150.0, 0.02), (3, 40.0, 0.004)] {
+        let f = still(dir.path(), seed, acc_ug, gyro_dps);
+        let out = plumb().arg("noise").arg(&f).arg("--json").output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["rate_hz"].as_f64().unwrap(), 200.0);
+        for axis in ["x", "y", "z"] {
+            let n_acc = v["accelerometer"]["axes"][axis]["N"].as_f64().expect("acc N seen");
+            let want = acc_ug * 1e-6 * 9.80665;
+            assert!((n_acc / want - 1.0).abs() < 0.05, "seed {seed} acc {axis}: N {n_acc} vs {want} m/s²/√Hz");
+            let n_gyro = v["gyroscope"]["axes"][axis]["N"].as_f64().expect("gyro N seen");
+            let want = gyro_dps.to_radians();
+            assert!((n_gyro / want - 1.0).abs() < 0.05, "seed {seed} gyro {axis}: N {n_gyro} vs {want} rad/s/√Hz");
+            // Ten minutes of white noise show no random walk and no minimum: null, not made up.
+            assert!(v["gyroscope"]["axes"][axis]["K"].is_null() && v["accelerometer"]["axes"][axis]["B"].is_null());
+            let tau = v["gyroscope"]["axes"][axis]["tau"].as_array().unwrap();
+            assert!(tau.len() > 30 && (tau.last().unwrap().as_f64().unwrap() - 60.0).abs() < 5.0);
+        }
+    }
+}
+
+#[test]
+fn kalibr_yaml_never_writes_zero_and_says_what_is_a_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = still(dir.path(), 4, 100.0, 0.01);
+    let yaml = dir.path().join("imu.yaml");
+    let csv = dir.path().join("curve.csv");
+    let out = plumb()
+        .arg("noise")
+        .arg(&f)
+        .arg("--kalibr")
+        .arg(&yaml)
+        .arg("--csv")
+        .arg(&csv)
+        .args(["--rostopic", "/mti/imu"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("upper bound"), "{stdout}");
+    let text = std::fs::read_to_string(&yaml).unwrap();
+    let value = |key: &str| -> f64 {
+        text.lines()
+            .find_map(|l| l.strip_prefix(&format!("{key}: ")))
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{key} in {text}"))
+    };
+    assert!((value("accelerometer_noise_density") / 9.80665e-4 - 1.0).abs() < 0.06, "{text}");
+    assert!((value("gyroscope_noise_density") / 0.01f64.to_radians() - 1.0).abs() < 0.06, "{text}");
+    for key in ["accelerometer_random_walk", "gyroscope_random_walk"] {
+        assert!(value(key) > 0.0, "{key} must not be 0: {text}");
+        assert!(text.contains(&format!("# {key}: NOT SEEN")), "{text}");
+    }
+    assert!(text.contains("rostopic: /mti/imu") && text.contains("update_rate: 200.000"), "{text}");
+    let curve = std::fs::read_to_string(&csv).unwrap();
+    assert!(curve.starts_with("sensor,axis,tau_s,adev,lo,hi\n") && curve.contains("gyroscope,z,"), "{}", &curve[..200]);
+}
+
+/// The Xsens recording's first 50 s on the table: densities of the order of the MTi's
+/// datasheet (about 0.1 mg/√Hz and a few hundredths of °/s/√Hz).
+#[test]
+fn xsens_still_start_gives_plausible_densities() {
+    let out = plumb()
+        .arg("noise")
+        .arg(data("imu_tk_xsens/xsens_acc.mat"))
+        .arg("--gyro")
+        .arg(data("imu_tk_xsens/xsens_gyro.mat"))
+        .args(["--counts-per-g", "4060", "--gyro-units", "raw", "--between", "0,50", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for axis in ["x", "y", "z"] {
+        let n = v["accelerometer"]["axes"][axis]["N"].as_f64().unwrap() / 9.80665e-6;
+        assert!((40.0..250.0).contains(&n), "acc {axis}: {n} µg/√Hz");
+        // Raw gyro counts: about 4778 counts per rad/s.
+        let g = (v["gyroscope"]["axes"][axis]["N"].as_f64().unwrap() / 4778.0).to_degrees();
+        assert!((0.005..0.1).contains(&g), "gyro {axis}: {g} °/s/√Hz");
+    }
+    assert_eq!(v["gyroscope"]["units"], "counts");
+}
+
+#[test]
+fn too_short_unknown_units_and_a_missing_gyro_are_clear() {
+    let dir = tempfile::tempdir().unwrap();
+    let short = dir.path().join("short.csv");
+    std::fs::write(&short, "t,ax,ay,az\n0,0,0,9.8\n0.01,0,0,9.81\n0.02,0,0,9.79\n").unwrap();
+    let out = plumb().arg("noise").arg(&short).output().unwrap();
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("too short"), "{}", String::from_utf8_lossy(&out.stderr));
+    // Kalibr needs a gyroscope.
+    let f = still(dir.path(), 5, 100.0, 0.01);
+    let acc_only = dir.path().join("acc.csv");
+    let text = std::fs::read_to_string(&f).unwrap();
+    let cut: String = text.lines().skip(1).map(|l| l.split(',').take(4).collect::<Vec<_>>().join(",") + "\n").collect();
+    std::fs::write(&acc_only, cut).unwrap();
+    let out = plumb().arg("noise").arg(&acc_only).arg("--kalibr").arg(dir.path().join("k.yaml")).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("needs both"), "{}", String::from_utf8_lossy(&out.stderr));
+    // A gyroscope whose file does not state its units.
+    let unstated = dir.path().join("unstated.csv");
+    std::fs::write(&unstated, text.lines().skip(1).collect::<Vec<_>>().join("\n")).unwrap();
+    let out = plumb().arg("noise").arg(&unstated).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--gyro-units"), "{}", String::from_utf8_lossy(&out.stderr));
+}
