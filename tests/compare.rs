@@ -74,6 +74,17 @@ fn compare_finds_the_bias_that_differs_and_only_that() {
     assert!(text.contains("Table 1") && text.contains("Table 2") && text.contains("Welch"), "{text}");
     let bx_row = text.lines().filter(|l| l.starts_with("bx ")).nth(1).unwrap();
     assert!(bx_row.contains('*'), "{bx_row}");
+    // Each group's files are listed with their device, and the numbers read as numbers.
+    assert!(text.contains("Group hand:") && text.contains("device 'sim-1'"), "{text}");
+    assert!(text.lines().any(|l| l.starts_with("bx ") && l.contains(" mg ")), "{text}");
+    assert!(!text.contains("e0 "), "{text}");
+    // Every session has a gyroscope: its twelve parameters are compared too.
+    assert!(
+        v["groups"]["hand"]["params"]["gyro sx"]["mean"].as_f64().is_some_and(|m| (m - 1.0).abs() < 0.05),
+        "{}",
+        v["groups"]["hand"]
+    );
+    assert!(text.lines().any(|l| l.starts_with("gyro a_xy ")), "{text}");
 }
 
 #[test]

@@ -25,7 +25,7 @@ fn compare_screen_groups_by_label_tests_and_exports() {
     h.get_by_label("Group by procedure label").click();
     h.step();
     h.step();
-    let (cmp, _) = h.state().compare.as_ref().unwrap().comparison().unwrap();
+    let cmp = h.state().compare.as_ref().unwrap().comparison().unwrap();
     assert_eq!(cmp.names, vec!["robot".to_string(), "hand".to_string()], "newest first");
     let bx_t = &cmp.tests[0].1[6].1;
     assert!(bx_t.significant(0.05), "bx differs by 0.02 m/s²: {bx_t:?}");

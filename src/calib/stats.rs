@@ -232,15 +232,28 @@ mod tests {
 /// Per pair of groups (a, b): per parameter (F-test, t-test).
 pub type PairTests = ((usize, usize), Vec<(TestResult, TestResult)>);
 
-/// The whole comparison of named groups of parameter vectors (order of X).
+/// A compared parameter: its name and the unit its values are in (for tables, a scaled
+/// unit such as mrad or mg); `scale` × the result file's value gives that value, and
+/// `file_unit` names the file's unit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamLabel {
+    pub name: String,
+    pub unit: String,
+    pub scale: f64,
+    pub file_unit: String,
+}
+
+/// The whole comparison of named groups of parameter vectors (each in the order of `params`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Comparison {
     /// Group names, in the given order.
     pub names: Vec<String>,
+    /// The parameters compared (the accelerometer's nine, then the gyroscope's twelve when every session has one).
+    pub params: Vec<ParamLabel>,
     /// Per group, the parameter vectors of its sessions.
-    pub values: Vec<Vec<[f64; N]>>,
+    pub values: Vec<Vec<Vec<f64>>>,
     /// Per group, per parameter.
-    pub summaries: Vec<[Summary; N]>,
+    pub summaries: Vec<Vec<Summary>>,
     /// Per pair of groups (a, b) with a < b: per parameter (F-test, t-test).
     pub tests: Vec<PairTests>,
     /// One-way ANOVA per parameter when there are more than two groups.
@@ -248,16 +261,20 @@ pub struct Comparison {
     pub welch: bool,
 }
 
-const N: usize = crate::calib::model::N_PARAMS;
-
 impl Comparison {
-    /// Compare groups; each needs at least two sessions.
-    pub fn new(groups: Vec<(String, Vec<[f64; N]>)>, welch: bool) -> Result<Self, (String, StatsError)> {
+    /// Compare groups; each needs at least two sessions, each vector one value per parameter.
+    pub fn new(
+        params: Vec<ParamLabel>,
+        groups: Vec<(String, Vec<Vec<f64>>)>,
+        welch: bool,
+    ) -> Result<Self, (String, StatsError)> {
+        let n = params.len();
         let mut summaries = Vec::new();
         for (name, v) in &groups {
-            let mut s = [Summary { n: 0, mean: 0.0, sd: 0.0, repeatability: 0.0 }; N];
-            for (i, slot) in s.iter_mut().enumerate() {
-                *slot = summarise(&v.iter().map(|x| x[i]).collect::<Vec<_>>()).map_err(|e| (name.clone(), e))?;
+            let mut s = Vec::with_capacity(n);
+            for i in 0..n {
+                let column: Vec<f64> = v.iter().map(|x| x.get(i).copied().unwrap_or(f64::NAN)).collect();
+                s.push(summarise(&column).map_err(|e| (name.clone(), e))?);
             }
             summaries.push(s);
         }
@@ -267,7 +284,7 @@ impl Comparison {
             .map(|(a, b)| {
                 (
                     (a, b),
-                    (0..N)
+                    (0..n)
                         .map(|p| {
                             (
                                 f_test(&summaries[a][p], &summaries[b][p]),
@@ -279,14 +296,17 @@ impl Comparison {
             })
             .collect();
         let anova = (k > 2).then(|| {
-            (0..N)
+            (0..n)
                 .map(|p| {
-                    let cols: Vec<Vec<f64>> = groups.iter().map(|(_, v)| v.iter().map(|x| x[p]).collect()).collect();
+                    let cols: Vec<Vec<f64>> = groups
+                        .iter()
+                        .map(|(_, v)| v.iter().map(|x| x.get(p).copied().unwrap_or(f64::NAN)).collect())
+                        .collect();
                     anova(&cols.iter().map(|c| c.as_slice()).collect::<Vec<_>>())
                 })
                 .collect()
         });
         let (names, values) = groups.into_iter().unzip();
-        Ok(Self { names, values, summaries, tests, anova, welch })
+        Ok(Self { names, params, values, summaries, tests, anova, welch })
     }
 }

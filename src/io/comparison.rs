@@ -5,9 +5,73 @@ use std::fmt::Write as _;
 
 use serde_json::{Map, Value, json};
 
-use crate::calib::model::{N_PARAMS, PARAM_NAMES};
-use crate::calib::recording::Units;
-use crate::calib::stats::{Comparison, TestResult};
+use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
+use crate::calib::gyro::GYRO_PARAM_NAMES;
+use crate::calib::model::PARAM_NAMES;
+use crate::calib::recording::{GyroUnits, Units};
+use crate::calib::stats::{Comparison, ParamLabel, TestResult};
+use crate::io::result_file::ResultFile;
+
+/// The compared parameters with the units the tables show them in (misalignments in
+/// mrad, m/s² biases in mg, rad/s or °/s gyroscope biases in °/s; raw counts as they
+/// are) and the factor from the file's units to those: the accelerometer's nine, then
+/// the gyroscope's twelve (`gyro: Some(units)`).
+pub fn labels(acc: Units, gyro: Option<GyroUnits>) -> Vec<(ParamLabel, f64)> {
+    let label = |name: String, unit: &str, scale: f64, file_unit: &str| {
+        (ParamLabel { name, unit: unit.into(), scale, file_unit: file_unit.into() }, scale)
+    };
+    let mut out: Vec<(ParamLabel, f64)> = (0..PARAM_NAMES.len())
+        .map(|i| {
+            let (unit, k) = match (i, acc) {
+                (0..=2, Units::Raw) => ("counts/(m/s²)", 1.0),
+                (0..=2, _) => ("(m/s²)/(m/s²)", 1.0),
+                (3..=5, _) => ("mrad", 1000.0),
+                (_, Units::Raw) => ("counts", 1.0),
+                _ => ("mg", 1000.0 / STANDARD_GRAVITY_MPS2),
+            };
+            label(PARAM_NAMES[i].into(), unit, k, acc.param_unit(i))
+        })
+        .collect();
+    if let Some(g) = gyro {
+        out.extend((0..GYRO_PARAM_NAMES.len()).map(|i| {
+            let (unit, k) = match (i, g) {
+                (3..=8, _) => ("mrad", 1000.0),
+                (9.., GyroUnits::Rad) => ("°/s", 180.0 / std::f64::consts::PI),
+                _ => (g.param_unit(i), 1.0),
+            };
+            label(format!("gyro {}", GYRO_PARAM_NAMES[i]), unit, k, g.param_unit(i))
+        }));
+    }
+    out
+}
+
+/// A result's parameters in the order of [`labels`], scaled to the units shown.
+pub fn values(r: &ResultFile, labels: &[(ParamLabel, f64)]) -> Vec<f64> {
+    scaled(&r.accelerometer.params.to_array(), r.gyroscope.as_ref().map(|g| g.params.to_array()).as_ref(), labels)
+}
+
+/// The accelerometer's (and the gyroscope's) parameters in the order of [`labels`], scaled.
+pub fn scaled(acc: &[f64], gyro: Option<&[f64; 12]>, labels: &[(ParamLabel, f64)]) -> Vec<f64> {
+    let mut v: Vec<f64> = acc.to_vec();
+    if labels.len() > PARAM_NAMES.len()
+        && let Some(g) = gyro
+    {
+        v.extend(g);
+    }
+    v.iter().zip(labels).map(|(x, (_, k))| x * k).collect()
+}
+
+/// A value as people read it: six significant digits, fixed-point from 10⁻⁴ to 10⁶.
+pub fn readable(v: f64) -> String {
+    if !v.is_finite() {
+        return "—".into();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let e = v.abs().log10().floor() as i32;
+    if (-4..6).contains(&e) { format!("{v:.*}", (5 - e).max(0) as usize) } else { format!("{v:.5e}") }
+}
 
 fn num(v: Option<f64>) -> Value {
     v.filter(|x| x.is_finite()).map(Value::from).unwrap_or(Value::Null)
@@ -17,13 +81,18 @@ fn notes(f: &TestResult, t: &TestResult) -> String {
     [f.note.clone(), t.note.clone()].into_iter().flatten().collect::<Vec<_>>().join("; ")
 }
 
-/// `{"groups": {NAME: {"n", "params": {P: {"mean", "sd", "repeatability"}}}}, "tests": [{"a", "b", "params": {P: {"f", "f_p", "t", "t_df", "t_p", "note"}}}], "anova"?, "alpha", "t_test"}`.
+/// In the result files' own units: `{"groups": {NAME: {"n", "params": {P: {"mean", "sd", "repeatability", "unit"}}}}, "tests": [{"a", "b", "params": {P: {"f", "f_p", "t", "t_df", "t_p", "note"}}}], "anova"?, "alpha", "t_test"}`.
 pub fn to_json(c: &Comparison, alpha: f64) -> Value {
     let mut gs = Map::new();
     for (g, name) in c.names.iter().enumerate() {
         let mut ps = Map::new();
         for (i, s) in c.summaries[g].iter().enumerate() {
-            ps.insert(PARAM_NAMES[i].into(), json!({"mean": s.mean, "sd": s.sd, "repeatability": s.repeatability}));
+            // In the result files' own units.
+            let p = &c.params[i];
+            ps.insert(
+                p.name.clone(),
+                json!({"mean": s.mean / p.scale, "sd": s.sd / p.scale, "repeatability": s.repeatability / p.scale, "unit": p.file_unit}),
+            );
         }
         gs.insert(name.clone(), json!({"n": c.values[g].len(), "params": ps}));
     }
@@ -35,7 +104,7 @@ pub fn to_json(c: &Comparison, alpha: f64) -> Value {
             for (k, (f, t)) in row.iter().enumerate() {
                 let note = notes(f, t);
                 ps.insert(
-                    PARAM_NAMES[k].into(),
+                    c.params[k].name.clone(),
                     json!({"f": num(f.statistic), "f_p": num(f.p), "t": num(t.statistic), "t_df": num(Some(t.df.0)), "t_p": num(t.p), "note": if note.is_empty() { Value::Null } else { Value::from(note) }}),
                 );
             }
@@ -48,7 +117,7 @@ pub fn to_json(c: &Comparison, alpha: f64) -> Value {
         let mut ps = Map::new();
         for (k, r) in an.iter().enumerate() {
             ps.insert(
-                PARAM_NAMES[k].into(),
+                c.params[k].name.clone(),
                 json!({"f": num(r.statistic), "df": [r.df.0, r.df.1], "p": num(r.p), "note": r.note}),
             );
         }
@@ -77,7 +146,7 @@ struct Tables {
     t2: Vec<(String, Vec<String>, Vec<Vec<String>>)>,
 }
 
-fn tables(c: &Comparison, alpha: f64, units: Units) -> Tables {
+fn tables(c: &Comparison, alpha: f64) -> Tables {
     let mut t1_header = vec!["param".to_string(), "unit".to_string()];
     for (g, name) in c.names.iter().enumerate() {
         let n = c.values[g].len();
@@ -87,15 +156,11 @@ fn tables(c: &Comparison, alpha: f64, units: Units) -> Tables {
             format!("{name} repeatability (95 %)"),
         ]);
     }
-    let t1_rows = (0..N_PARAMS)
+    let t1_rows = (0..c.params.len())
         .map(|i| {
-            let mut row = vec![PARAM_NAMES[i].to_string(), units.param_unit(i).to_string()];
+            let mut row = vec![c.params[i].name.clone(), c.params[i].unit.clone()];
             for s in &c.summaries {
-                row.extend([
-                    format!("{:.6e}", s[i].mean),
-                    format!("{:.3e}", s[i].sd),
-                    format!("{:.3e}", s[i].repeatability),
-                ]);
+                row.extend([readable(s[i].mean), readable(s[i].sd), readable(s[i].repeatability)]);
             }
             row
         })
@@ -113,7 +178,7 @@ fn tables(c: &Comparison, alpha: f64, units: Units) -> Tables {
             let rows = row
                 .iter()
                 .enumerate()
-                .map(|(k, (f, t))| vec![PARAM_NAMES[k].to_string(), stat_text(f.statistic), p_text(f, alpha), stat_text(t.statistic), format!("{:.2}", t.df.0), p_text(t, alpha), notes(f, t)])
+                .map(|(k, (f, t))| vec![c.params[k].name.clone(), stat_text(f.statistic), p_text(f, alpha), stat_text(t.statistic), format!("{:.2}", t.df.0), p_text(t, alpha), notes(f, t)])
                 .collect();
             (title, header, rows)
         })
@@ -122,8 +187,8 @@ fn tables(c: &Comparison, alpha: f64, units: Units) -> Tables {
 }
 
 /// The readable tables of `plumb compare`.
-pub fn text_tables(c: &Comparison, alpha: f64, units: Units) -> String {
-    let t = tables(c, alpha, units);
+pub fn text_tables(c: &Comparison, alpha: f64) -> String {
+    let t = tables(c, alpha);
     let mut s = String::new();
     let _ =
         writeln!(s, "Table 1 — per group: mean, standard deviation (n − 1), repeatability (95 %) = t(0.975, n − 1)·s");
@@ -147,11 +212,11 @@ pub fn text_tables(c: &Comparison, alpha: f64, units: Units) -> String {
         let _ = writeln!(s, "\nTable 2 — {title}");
         let _ = writeln!(
             s,
-            "{:<6} {:>10} {:>9} {:>10} {:>7} {:>9}  {}",
+            "{:<11} {:>10} {:>9} {:>10} {:>7} {:>9}  {}",
             header[0], header[1], header[2], header[3], header[4], header[5], header[6]
         );
         for r in rows {
-            let _ = writeln!(s, "{:<6} {:>10} {:>9} {:>10} {:>7} {:>9}  {}", r[0], r[1], r[2], r[3], r[4], r[5], r[6]);
+            let _ = writeln!(s, "{:<11} {:>10} {:>9} {:>10} {:>7} {:>9}  {}", r[0], r[1], r[2], r[3], r[4], r[5], r[6]);
         }
     }
     if let Some(an) = &c.anova {
@@ -159,8 +224,8 @@ pub fn text_tables(c: &Comparison, alpha: f64, units: Units) -> String {
         for (k, r) in an.iter().enumerate() {
             let _ = writeln!(
                 s,
-                "{:<6} F = {:>10}  df = ({}, {})  p = {}  {}",
-                PARAM_NAMES[k],
+                "{:<11} F = {:>10}  df = ({}, {})  p = {}  {}",
+                c.params[k].name,
                 stat_text(r.statistic),
                 r.df.0,
                 r.df.1,
@@ -177,8 +242,8 @@ fn csv_field(v: &str) -> String {
 }
 
 /// Both tables as CSV (a blank line between tables).
-pub fn csv(c: &Comparison, alpha: f64, units: Units) -> String {
-    let t = tables(c, alpha, units);
+pub fn csv(c: &Comparison, alpha: f64) -> String {
+    let t = tables(c, alpha);
     let row = |r: &[String]| r.iter().map(|v| csv_field(v)).collect::<Vec<_>>().join(",");
     let mut s = format!("{}\n", row(&t.t1_header));
     for r in &t.t1_rows {
@@ -194,8 +259,8 @@ pub fn csv(c: &Comparison, alpha: f64, units: Units) -> String {
 }
 
 /// Both tables as Markdown.
-pub fn markdown(c: &Comparison, alpha: f64, units: Units) -> String {
-    let t = tables(c, alpha, units);
+pub fn markdown(c: &Comparison, alpha: f64) -> String {
+    let t = tables(c, alpha);
     let row =
         |r: &[String]| format!("| {} |\n", r.iter().map(|v| v.replace('|', "\\|")).collect::<Vec<_>>().join(" | "));
     let rule = |n: usize| format!("|{}\n", "---|".repeat(n));
@@ -222,23 +287,38 @@ mod tests {
 
     fn sample() -> Comparison {
         let base = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.1, 0.2, 0.3];
-        let g = |d: f64| -> Vec<[f64; N_PARAMS]> {
-            (0..3).map(|k| std::array::from_fn(|i| base[i] + d + 1e-3 * (k as f64 - 1.0) * (1.0 + i as f64))).collect()
+        let g = |d: f64| -> Vec<Vec<f64>> {
+            (0..3).map(|k| (0..9).map(|i| base[i] + d + 1e-3 * (k as f64 - 1.0) * (1.0 + i as f64)).collect()).collect()
         };
-        Comparison::new(vec![("hand".into(), g(0.0)), ("robot".into(), g(0.01))], false).unwrap()
+        let params = labels(Units::Mps2, None).into_iter().map(|l| l.0).collect();
+        Comparison::new(params, vec![("hand".into(), g(0.0)), ("robot".into(), g(0.01))], false).unwrap()
     }
 
     #[test]
     fn csv_and_markdown_carry_both_tables() {
         let c = sample();
-        let text = csv(&c, 0.05, Units::Mps2);
+        let text = csv(&c, 0.05);
         assert!(text.starts_with("param,unit,hand mean (n = 3),hand sd,"));
         assert_eq!(text.lines().filter(|l| l.starts_with("bx,")).count(), 2, "{text}");
         assert!(text.contains("\"hand vs robot: F-test"));
-        let md = markdown(&c, 0.05, Units::Mps2);
+        let md = markdown(&c, 0.05);
         assert!(md.contains("### Table 2 — hand vs robot") && md.contains("| bx | "));
         let v = to_json(&c, 0.05);
         assert_eq!(v["groups"]["robot"]["n"], 3);
         assert!(v["tests"][0]["params"]["sx"]["t_p"].as_f64().unwrap() < 0.05);
+        // Numbers as people read them, not 1.009999e0.
+        assert!(text.lines().nth(1).unwrap().starts_with("sx,(m/s²)/(m/s²),1.00000,0.00100"), "{text}");
+        assert!(!text.contains("e0"), "{text}");
+    }
+
+    #[test]
+    fn readable_numbers() {
+        assert_eq!(readable(1.009999), "1.01000");
+        assert_eq!(readable(1.0123456), "1.01235");
+        assert_eq!(readable(-0.0123456789), "-0.0123457");
+        assert_eq!(readable(414.4216), "414.422");
+        assert_eq!(readable(33123.83), "33123.8");
+        assert_eq!(readable(2.5e-7), "2.50000e-7");
+        assert_eq!(readable(0.0), "0");
     }
 }

@@ -20,6 +20,8 @@ pub struct Row {
     pub rms_after_mg: f64,
     pub units: Units,
     pub params: [f64; N_PARAMS],
+    /// The gyroscope's units and parameters, when the session calibrated one.
+    pub gyro: Option<(crate::calib::recording::GyroUnits, [f64; 12])>,
     /// The group this session is in, if any.
     pub group: Option<String>,
 }
@@ -38,6 +40,7 @@ impl Row {
             rms_after_mg: r.fit.rms_after_mg,
             units: r.accelerometer.input_units,
             params: r.accelerometer.params.to_array(),
+            gyro: r.gyroscope.as_ref().map(|g| (g.input_units, g.params.to_array())),
             group: None,
         })
     }
@@ -143,7 +146,7 @@ impl CompareScreen {
     }
 
     /// The comparison of the current groups, or why there is none.
-    pub fn comparison(&self) -> Result<(Comparison, Units), NotReady> {
+    pub fn comparison(&self) -> Result<Comparison, NotReady> {
         let names = self.group_names();
         if names.len() < 2 {
             return Err(NotReady::FewerThanTwoGroups);
@@ -163,10 +166,24 @@ impl CompareScreen {
                 )));
             }
         }
+        // The gyroscope's parameters join when every grouped session has them, in one unit.
+        let gyro = match grouped.first().and_then(|r| r.gyro.map(|g| g.0)) {
+            Some(u) if grouped.iter().all(|r| r.gyro.map(|g| g.0) == Some(u)) => Some(u),
+            _ => None,
+        };
+        let labels = crate::io::comparison::labels(units, gyro);
         let groups = names
             .iter()
-            .map(|n| (n.clone(), grouped.iter().filter(|r| r.group.as_deref() == Some(n)).map(|r| r.params).collect()))
+            .map(|n| {
+                let rows = grouped.iter().filter(|r| r.group.as_deref() == Some(n));
+                (
+                    n.clone(),
+                    rows.map(|r| crate::io::comparison::scaled(&r.params, r.gyro.as_ref().map(|g| &g.1), &labels))
+                        .collect(),
+                )
+            })
             .collect();
-        Comparison::new(groups, self.welch).map(|c| (c, units)).map_err(|(g, e)| NotReady::Group(g, e))
+        let params = labels.into_iter().map(|l| l.0).collect();
+        Comparison::new(params, groups, self.welch).map_err(|(g, e)| NotReady::Group(g, e))
     }
 }

@@ -169,10 +169,10 @@ impl PlumbApp {
                 }
                 (kind @ (DialogKind::SaveCompareCsv | DialogKind::SaveCompareMarkdown), Some(p)) => {
                     let text = match self.compare.as_ref().map(|c| (c.comparison(), c.alpha)) {
-                        Some((Ok((c, units)), alpha)) if kind == DialogKind::SaveCompareCsv => {
-                            Ok(crate::io::comparison::csv(&c, alpha, units))
+                        Some((Ok(c), alpha)) if kind == DialogKind::SaveCompareCsv => {
+                            Ok(crate::io::comparison::csv(&c, alpha))
                         }
-                        Some((Ok((c, units)), alpha)) => Ok(crate::io::comparison::markdown(&c, alpha, units)),
+                        Some((Ok(c), alpha)) => Ok(crate::io::comparison::markdown(&c, alpha)),
                         _ => Err("nothing to export: put sessions into two groups first".to_string()),
                     };
                     self.write_and_tell(&p, text);

@@ -5,9 +5,9 @@
 use egui::{RichText, Ui};
 use egui_plot::{Line, Plot, PlotPoints, Points};
 
-use crate::calib::model::{N_PARAMS, PARAM_NAMES};
 use crate::calib::stats::Comparison;
 use crate::io::comparison::p_text;
+use crate::io::comparison::readable;
 use crate::ui::app::{Action, PlumbApp};
 use crate::ui::compare::{CompareScreen, SortKey};
 use crate::ui::dialogs::DialogKind;
@@ -51,7 +51,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
         session_list(ui, c, actions);
         ui.add_space(10.0);
         match c.comparison() {
-            Ok((cmp, units)) => {
+            Ok(cmp) => {
                 ui.horizontal(|ui| {
                     if ui.button("Export CSV…").clicked() {
                         actions.push(Action::ExportCompare(DialogKind::SaveCompareCsv));
@@ -60,9 +60,9 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                         actions.push(Action::ExportCompare(DialogKind::SaveCompareMarkdown));
                     }
                 });
-                table1(ui, &cmp, units);
+                table1(ui, &cmp);
                 table2(ui, &cmp, c.alpha);
-                plots(ui, &cmp, units);
+                plots(ui, &cmp);
             }
             Err(why) => {
                 ui.label(RichText::new(why.to_string()).color(theme::WARN));
@@ -120,7 +120,7 @@ fn session_list(ui: &mut Ui, c: &CompareScreen, actions: &mut Vec<Action>) {
     }
 }
 
-fn table1(ui: &mut Ui, c: &Comparison, units: crate::calib::recording::Units) {
+fn table1(ui: &mut Ui, c: &Comparison) {
     ui.label(
         RichText::new("Table 1 — mean, standard deviation (n − 1), repeatability (95 %) = t(0.975, n − 1)·s").strong(),
     );
@@ -135,13 +135,13 @@ fn table1(ui: &mut Ui, c: &Comparison, units: crate::calib::recording::Units) {
                 }
             }
             ui.end_row();
-            for i in 0..N_PARAMS {
-                ui.label(RichText::new(PARAM_NAMES[i]).monospace());
-                ui.label(units.param_unit(i));
+            for (i, p) in c.params.iter().enumerate() {
+                ui.label(RichText::new(&p.name).monospace());
+                ui.label(&p.unit);
                 for s in &c.summaries {
-                    ui.label(RichText::new(format!("{:.6e}", s[i].mean)).monospace());
-                    ui.label(RichText::new(format!("{:.2e}", s[i].sd)).monospace());
-                    ui.label(RichText::new(format!("{:.2e}", s[i].repeatability)).monospace());
+                    ui.label(RichText::new(readable(s[i].mean)).monospace());
+                    ui.label(RichText::new(readable(s[i].sd)).monospace());
+                    ui.label(RichText::new(readable(s[i].repeatability)).monospace());
                 }
                 ui.end_row();
             }
@@ -171,7 +171,7 @@ fn table2(ui: &mut Ui, c: &Comparison, alpha: f64) {
                     let text = RichText::new(p_text(r, alpha)).monospace();
                     ui.label(if r.significant(alpha) { text.color(theme::ORANGE).strong() } else { text });
                 };
-                ui.label(RichText::new(PARAM_NAMES[k]).monospace());
+                ui.label(RichText::new(&c.params[k].name).monospace());
                 ui.label(
                     RichText::new(f.statistic.map(|v| format!("{v:.3}")).unwrap_or_else(|| "—".into())).monospace(),
                 );
@@ -189,17 +189,18 @@ fn table2(ui: &mut Ui, c: &Comparison, alpha: f64) {
     }
 }
 
-fn plots(ui: &mut Ui, c: &Comparison, units: crate::calib::recording::Units) {
+fn plots(ui: &mut Ui, c: &Comparison) {
     ui.add_space(8.0);
     ui.label(RichText::new("Each session a point; each group's mean ± repeatability (95 %) a bar").strong());
     let colours = [theme::SKY, theme::ORANGE, theme::GREEN, theme::PURPLE, theme::YELLOW];
     let w = (ui.available_width() / 3.0 - 10.0).max(180.0);
-    for row in 0..3 {
+    for row in 0..c.params.len().div_ceil(3) {
         ui.horizontal(|ui| {
             for col in 0..3 {
                 let i = row * 3 + col;
+                let Some(label) = c.params.get(i) else { continue };
                 ui.vertical(|ui| {
-                    ui.label(RichText::new(format!("{} ({})", PARAM_NAMES[i], units.param_unit(i))).small());
+                    ui.label(RichText::new(format!("{} ({})", label.name, label.unit)).small());
                     Plot::new(("compare_plot", i))
                         .width(w)
                         .height(130.0)
@@ -215,7 +216,12 @@ fn plots(ui: &mut Ui, c: &Comparison, units: crate::calib::recording::Units) {
                                 let pts: PlotPoints = values
                                     .iter()
                                     .enumerate()
-                                    .map(|(k, v)| [x + 0.25 * (k as f64 - (n - 1.0) / 2.0) / n, v[i]])
+                                    .map(|(k, v)| {
+                                        [
+                                            x + 0.25 * (k as f64 - (n - 1.0) / 2.0) / n,
+                                            v.get(i).copied().unwrap_or(f64::NAN),
+                                        ]
+                                    })
                                     .collect();
                                 p.points(Points::new(c.names[g].clone(), pts).radius(3.0).color(colour));
                                 let s = c.summaries[g][i];
