@@ -173,10 +173,15 @@ pub fn emit(
 pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
     let mut s = String::new();
     let units = f.accelerometer.input_units;
-    let rate = f.detector.as_ref().map(|d| d.rate_hz).unwrap_or(0.0);
+    // A refitted session has poses, not a recording with one rate.
+    let rate = match f.detector.as_ref() {
+        Some(d) => format!(" at {:.2} Hz", d.rate_hz),
+        None => String::new(),
+    };
+    let what = if f.detector.is_some() { " s" } else { " s of poses" };
     let _ = writeln!(
         s,
-        "Recording   {} — {samples} samples at {rate:.2} Hz ({duration_s:.1} s), units {}",
+        "Recording   {} — {samples} samples{rate} ({duration_s:.1}{what}), units {}",
         f.metadata.source,
         units.label()
     );

@@ -478,10 +478,10 @@ fn play(mut src: impl Paced, speed: f64, mut out: Outlet, stop: Arc<AtomicBool>)
         }
         std::thread::sleep(Duration::from_millis(5));
     }
+    // A replay that reaches its end finished normally: `finished` says so, and it is no error.
     out.update(|s| {
         s.connected = false;
         s.finished = true;
-        s.last_error = Some("end of the stream".into());
     });
     out.finish(src.parser());
 }
