@@ -25,16 +25,14 @@ fn simulator_thirty_poses_fit_and_results_within_3_sigma() {
     let fit = app.fit.as_ref().unwrap();
     let truth = app.sim.as_ref().unwrap().truth().to_array();
     let p = fit.params.to_array();
+    // One session, nine estimates: all within 3σ happens only 97.6 % of the time, so ask
+    // for 8 of 9 within 3σ and all within 4σ (a biased fit still fails; the Monte Carlo
+    // tests check the 3σ coverage over hundreds of fits).
+    let z: Vec<f64> = (0..9).map(|i| (p[i] - truth[i]).abs() / fit.sigma[i]).collect();
     for i in 0..9 {
-        assert!(
-            (p[i] - truth[i]).abs() <= 3.0 * fit.sigma[i],
-            "{}: {} vs truth {} (σ {})",
-            PARAM_NAMES[i],
-            p[i],
-            truth[i],
-            fit.sigma[i]
-        );
+        assert!(z[i] <= 4.0, "{}: {} vs truth {} (σ {})", PARAM_NAMES[i], p[i], truth[i], fit.sigma[i]);
     }
+    assert!(z.iter().filter(|z| **z <= 3.0).count() >= 8, "more than one estimate beyond 3σ: {z:?}");
     assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
     // Every pose was autosaved (the saves run on the worker: wait for the last one).
     assert!(step_until(&mut h, 500, |a| a.saves_in_flight == 0));

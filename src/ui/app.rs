@@ -412,6 +412,14 @@ impl PlumbApp {
         self.sim.is_some() || self.device.is_some()
     }
 
+    /// Whether the screen on show draws live samples (the arrow, the stillness meter, the
+    /// last seconds, the device panel).
+    pub fn shows_live_samples(&self) -> bool {
+        self.compare.is_none()
+            && (matches!(self.step, Step::StillCheck | Step::Capture | Step::Verify)
+                || (self.step == Step::Source && self.device.is_some()))
+    }
+
     /// The rate of the live samples, Hz: the device's measured rate, else the simulator's.
     pub fn sample_rate_hz(&self) -> f64 {
         match &self.device {
@@ -491,8 +499,17 @@ impl PlumbApp {
         for a in actions {
             self.handle(a);
         }
-        if self.is_live() || self.analysing.is_some() || matches!(self.fit_state, FitState::Running { .. }) {
-            ui.ctx().request_repaint();
+        // Repaint when something changes, not all the time: worker events and dialogs wake
+        // the UI themselves; live samples are drawn 15 times a second on the screens that
+        // show them (enough for an arrow and a 10 s plot to move smoothly to the eye, and a
+        // frame costs ~20 ms under a software renderer), and drained twice a second elsewhere.
+        let ctx = ui.ctx();
+        if self.analysing.is_some() || matches!(self.fit_state, FitState::Running { .. }) {
+            ctx.request_repaint_after(std::time::Duration::from_millis(100));
+        } else if self.is_live() && self.shows_live_samples() {
+            ctx.request_repaint_after(std::time::Duration::from_millis(66));
+        } else if self.is_live() {
+            ctx.request_repaint_after(std::time::Duration::from_millis(500));
         }
     }
 

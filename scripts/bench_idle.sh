@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# CPU the real window costs under Xvfb with software rendering: the Source screen left
+# idle (the simulator behind it), and the device panel drawing a 1 kHz stream (a recording
+# replayed in real time). Needs Xvfb. Prints the share of one core over 15 s for each.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+bin=$PWD/target/release/plumb
+tmp=$(mktemp -d)
+export HOME=$tmp XDG_DATA_HOME=$tmp/.local/share XDG_CONFIG_HOME=$tmp/.config
+trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$tmp"' EXIT
+Xvfb :78 -screen 0 1400x880x24 >/dev/null 2>&1 &
+sleep 1
+export DISPLAY=:78
+"$bin" simulate --rate 1000 --pose-seconds 20 --out "$tmp/khz.csv" >/dev/null
+tck=$(getconf CLK_TCK)
+cpu() { awk '{print $14 + $15}' "/proc/$1/stat"; }
+measure() { # label, then the command
+  local label=$1; shift
+  "$@" >/dev/null 2>&1 & local pid=$!
+  sleep 4
+  local a; a=$(cpu $pid); sleep 15; local b; b=$(cpu $pid)
+  awk -v a="$a" -v b="$b" -v t="$tck" -v l="$label" 'BEGIN { printf "%-46s %5.1f %% of one core\n", l, (b - a) / t / 15 * 100 }'
+  kill $pid; wait $pid 2>/dev/null || true
+}
+measure "Source screen, idle (simulator behind it)" "$bin"
+measure "device panel, 1 kHz replayed stream" "$bin" --source "replay:$tmp/khz.csv@1"
