@@ -1,4 +1,5 @@
-//! Plumb: multi-position calibration of a MEMS accelerometer triad.
+//! Plumb: multi-position calibration of a MEMS IMU — the accelerometer triad from static
+//! poses, the gyroscope triad from the turns between them — and its noise.
 //!
 //! # Model (Tedaldi et al. 2014; paper eq. 2–8)
 //! A raw reading `f_m` is corrected to specific force `f = (K T)^-1 (f_m − b)` with
@@ -6,6 +7,15 @@
 //! bias `b` subtracted from the raw reading (paper eq. 7; its eq. 1 writes the bias
 //! inside, `f + b`, which differs by `K T`). Parameters always come in the order
 //! `X = [sx, sy, sz, a_yz, a_zy, a_zx, bx, by, bz]`.
+//!
+//! # Gyroscope (Tedaldi et al. 2014, the method of imu_tk)
+//! `ω = (K_g T_g)^-1 (ω_m − b_g)` with `K_g = diag(sx, sy, sz)` (input units per rad/s),
+//! `T_g = [[1, −a_yz, a_zy], [a_xz, 1, −a_zx], [−a_xy, a_yx, 1]]` (six small angles, rad:
+//! the gyroscope is aligned to the accelerometer's frame, the body frame) and `b_g` in input
+//! units; parameters in the order `[sx, sy, sz, a_yz, a_zy, a_zx, a_xz, a_xy, a_yx, bx, by, bz]`.
+//! For consecutive poses the calibrated rate is integrated between them (4th-order Magnus
+//! steps on the unit quaternion) into `R_k`, and the residual is `R_kᵀ u_k − u_{k+1}` with
+//! `u` the calibrated accelerometer's unit up-directions ([`calib::gyro`]).
 //!
 //! # Units and frames
 //! - Calibrated output is m/s². Scales are input units per m/s² (1 for a perfect
@@ -15,7 +25,8 @@
 //!   sensor frame (opposite to gravity): +1 g on an axis that points up.
 //!
 //! # Layers
-//! - [`calib`]: pure numerics (model, fit, detector, gravity, plan, simulator, pipeline);
+//! - [`calib`]: pure numerics (model, fit, detector, gravity, plan, simulator, pipeline,
+//!   gyroscope, Allan deviation);
 //! - [`io`]: files (recordings, result files);
 //! - [`cli`]: the command line, thin over the library;
 //! - `ui`: the egui wizard (the only module that uses egui).

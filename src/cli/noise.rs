@@ -146,7 +146,10 @@ pub fn run(a: NoiseArgs) -> Result<(), Failure> {
     let acc_units = rec.units();
     let mut sensors = Vec::new();
     let column = |v: &[[f64; 3]], i: usize, k: f64| v.iter().map(|s| s[i] * k).collect::<Vec<f64>>();
-    let acc_axes: Vec<AxisNoise> = (0..3).map(|i| allan::axis(&column(&rec.acc, i, 1.0), rate, &ms)).collect();
+    // The axes are independent: one per core.
+    use rayon::prelude::*;
+    let acc_axes: Vec<AxisNoise> =
+        (0..3).into_par_iter().map(|i| allan::axis(&column(&rec.acc, i, 1.0), rate, &ms)).collect();
     sensors.push(Sensor {
         name: "accelerometer",
         units: if acc_units == Units::Raw { "counts" } else { "m/s²" },
@@ -173,7 +176,7 @@ pub fn run(a: NoiseArgs) -> Result<(), Failure> {
             Some(taus) => taus.iter().map(|t| (t * grate).round().max(1.0) as usize).collect(),
             None => allan::log_sizes(gyro.len(), 10),
         };
-        let axes = (0..3).map(|i| allan::axis(&column(gyro, i, k), grate, &gms)).collect();
+        let axes = (0..3).into_par_iter().map(|i| allan::axis(&column(gyro, i, k), grate, &gms)).collect();
         sensors.push(Sensor { name: "gyroscope", units, axes });
     }
     // An Allan deviation describes a still sensor.
