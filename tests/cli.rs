@@ -207,3 +207,38 @@ fn scales_far_from_the_units_are_warned_about() {
     let v = calibrate_json(&rec, &[]);
     assert!(!v["warnings"].to_string().contains("look like"), "{}", v["warnings"]);
 }
+
+/// One vocabulary: `record`'s spellings work for `calibrate` and the other way round, with
+/// the same numbers.
+#[test]
+fn both_spellings_of_units_and_columns_are_accepted() {
+    let xsens = data("imu_tk_xsens/xsens_acc.mat");
+    let a = calibrate_json(&xsens, &["--units", "raw", "--acc-cols", "1,2,3", "--time-col", "0"]);
+    let b = calibrate_json(&xsens, &["--units", "counts", "--acc-columns", "1,2,3", "--time-column", "0"]);
+    assert_eq!(a["accelerometer"]["params"], b["accelerometer"]["params"]);
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("tiny.csv");
+    std::fs::write(&src, "t,ax,ay,az\n0,100,200,16384\n0.01,101,199,16385\n0.02,99,201,16383\n").unwrap();
+    let out = plumb()
+        .arg("record")
+        .arg(format!("replay:{}@100", src.display()))
+        .args([
+            "--duration",
+            "5",
+            "--units",
+            "raw",
+            "--counts-per-g",
+            "16384",
+            "--acc-cols",
+            "1,2,3",
+            "--time-col",
+            "0",
+            "--out",
+        ])
+        .arg(dir.path().join("rec.csv"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("Recorded 3 samples") && !stdout.contains("last error"), "{stdout}");
+}

@@ -35,10 +35,10 @@ pub struct RecordArgs {
     #[arg(long, value_name = "N", default_value_t = 0.0)]
     pub zero: f64,
     /// Columns of x, y, z (0-based), when the header or column count does not tell.
-    #[arg(long, value_name = "X,Y,Z")]
+    #[arg(long, value_name = "X,Y,Z", alias = "acc-cols")]
     pub acc_columns: Option<String>,
     /// Column of the device time (0-based).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", alias = "time-col")]
     pub time_column: Option<usize>,
     /// Unit of the device time (auto: from the header's name, else s).
     #[arg(long, value_enum, default_value = "auto")]

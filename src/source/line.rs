@@ -37,6 +37,7 @@ pub enum LiveUnits {
 pub enum UnitsKind {
     Mps2,
     G,
+    #[value(alias = "raw")]
     Counts,
 }
 
