@@ -57,7 +57,7 @@ impl From<UnitsArg> for Units {
 /// How to read a recording.
 #[derive(Debug, Clone, Args)]
 pub struct ReadArgs {
-    /// The recording: CSV, TSV, semicolon- or whitespace-separated text.
+    /// The recording: CSV, TSV, semicolon- or whitespace-separated text (gzip too), or a ROS 2 MCAP bag.
     pub file: PathBuf,
     /// Units of the values (default: guessed from their magnitude).
     #[arg(long, value_enum)]
@@ -89,6 +89,9 @@ pub struct ReadArgs {
     /// Skip and count bad lines instead of stopping at the first.
     #[arg(long)]
     pub skip_bad_lines: bool,
+    /// The sensor_msgs/Imu topic of a ROS 2 (MCAP) bag, when it has more than one.
+    #[arg(long, value_name = "TOPIC")]
+    pub topic: Option<String>,
 }
 
 /// Three column indices.
@@ -116,6 +119,7 @@ impl ReadArgs {
             gyro_cols: self.gyro_cols.map(|c| c.0),
             no_gyro: self.no_gyro,
             gyro_units: self.gyro_units.map(GyroUnits::from),
+            topic: self.topic.clone(),
         }
     }
 
@@ -132,6 +136,7 @@ impl ReadArgs {
             gyro_cols: self.gyro_cols.map(|c| c.0).or(base.gyro_cols),
             no_gyro: self.no_gyro,
             gyro_units: self.gyro_units.map(GyroUnits::from).or(base.gyro_units),
+            topic: self.topic.clone().or_else(|| base.topic.clone()),
         }
     }
 

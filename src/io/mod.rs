@@ -1,5 +1,6 @@
 //! Readers and writers of files.
 
+pub mod bag;
 pub mod comparison;
 pub mod export;
 pub mod report;

@@ -62,6 +62,8 @@ pub struct ReadOptions {
     pub counts_per_g: Option<f64>,
     /// Skip and count bad data lines instead of stopping at the first.
     pub skip_bad_lines: bool,
+    /// The IMU topic of a ROS bag (`None`: the only one there is).
+    pub topic: Option<String>,
 }
 
 /// A recording that could not be read.
@@ -381,6 +383,9 @@ pub fn read_recording_engine(path: &Path, options: &ReadOptions, engine: &Engine
     let mut magic = [0u8; 16];
     let n = read_full(&mut file, &mut magic).map_err(io)?;
     let magic = &magic[..n];
+    if magic.starts_with(b"\x89MCAP") {
+        return super::bag::read_mcap(path, options.topic.as_deref());
+    }
     if let Some(what) = binary_kind(magic) {
         return Err(ReadError::File { path: name, message: what });
     }
@@ -397,9 +402,11 @@ pub fn read_recording_engine(path: &Path, options: &ReadOptions, engine: &Engine
 
 /// What a binary file is, from its first bytes, when it is one we can name.
 fn binary_kind(magic: &[u8]) -> Option<String> {
-    let known: [(&[u8], &str); 5] = [
-        (b"#ROSBAG", "this is a ROS 1 bag, not a text recording"),
-        (b"\x89MCAP", "this is an MCAP file (ROS 2 bag), not a text recording"),
+    let known: [(&[u8], &str); 4] = [
+        (
+            b"#ROSBAG",
+            "this is a ROS 1 bag, which Plumb does not read yet: convert it to a ROS 2 MCAP bag (rosbags-convert), which it reads",
+        ),
         (b"PK\x03\x04", "this is a zip archive: unpack it and give the recording inside"),
         (b"\x89HDF", "this is an HDF5 file (MATLAB v7.3?): export it as text"),
         (b"MATLAB 5.0", "this is a binary MATLAB file: save it with -ascii or export CSV"),

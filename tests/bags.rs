@@ -1,0 +1,121 @@
+//! ROS 2 bags (MCAP, sensor_msgs/msg/Imu in CDR) read as recordings: written here with the
+//! mcap crate's writer from the simulator, then calibrated and characterised by the CLI.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
+use plumb::io::bag::encode_imu;
+
+fn plumb() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_plumb"))
+}
+
+/// Write `rec` as a bag: its samples on each of `imu_topics`, plus an unrelated topic.
+fn write_bag(path: &Path, rec: &plumb::calib::recording::Recording, imu_topics: &[&str]) {
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(path).unwrap())).unwrap();
+    let schema = w.add_schema("sensor_msgs/msg/Imu", "ros2msg", b"# sensor_msgs/msg/Imu").unwrap();
+    let other = w.add_schema("nav_msgs/msg/Odometry", "ros2msg", b"").unwrap();
+    let odom = w.add_channel(other, "/odom", "cdr", &BTreeMap::new()).unwrap();
+    let channels: Vec<u16> =
+        imu_topics.iter().map(|t| w.add_channel(schema, t, "cdr", &BTreeMap::new()).unwrap()).collect();
+    let gyro = rec.gyro.as_ref().unwrap();
+    let t0 = 1_700_000_000.0;
+    for (i, (t, a)) in rec.times.iter().zip(&rec.acc).enumerate() {
+        let stamp = t0 + t;
+        let ns = (stamp * 1e9) as u64;
+        for &ch in &channels {
+            let header =
+                mcap::records::MessageHeader { channel_id: ch, sequence: i as u32, log_time: ns, publish_time: ns };
+            w.write_to_known_channel(&header, &encode_imu(stamp, "imu_link", gyro[i], *a)).unwrap();
+        }
+        if i % 10 == 0 {
+            let header =
+                mcap::records::MessageHeader { channel_id: odom, sequence: i as u32, log_time: ns, publish_time: ns };
+            w.write_to_known_channel(&header, &[0, 1, 0, 0, 1, 2, 3]).unwrap();
+        }
+    }
+    w.finish().unwrap();
+}
+
+fn session() -> plumb::calib::recording::Recording {
+    simulate_imu_session(
+        SimConfig { seed: 8, ..Default::default() },
+        random_truth(8),
+        random_gyro_truth(8),
+        Default::default(),
+        None,
+    )
+}
+
+fn calibrate(file: &Path, extra: &[&str]) -> serde_json::Value {
+    let out = plumb().arg("calibrate").arg(file).args(extra).arg("--json").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn a_bag_calibrates_both_triads_like_the_same_samples_as_text() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = session();
+    let bag: PathBuf = dir.path().join("imu.mcap");
+    write_bag(&bag, &rec, &["/imu"]);
+    let csv = dir.path().join("imu.csv");
+    plumb::io::text::write_recording(&csv, &rec, "test", "m/s^2").unwrap();
+    let from_bag = calibrate(&bag, &[]);
+    let from_csv = calibrate(&csv, &[]);
+    for section in ["accelerometer", "gyroscope"] {
+        for (k, v) in from_bag[section]["params"].as_object().unwrap() {
+            let (a, b) = (v.as_f64().unwrap(), from_csv[section]["params"][k].as_f64().unwrap());
+            assert!((a - b).abs() <= 1e-6 * b.abs().max(1e-3), "{section} {k}: bag {a} vs text {b}");
+        }
+    }
+    let notices = from_bag["notices"].to_string();
+    assert!(notices.contains("topic /imu") && notices.contains("sensor_msgs/Imu"), "{notices}");
+}
+
+#[test]
+fn several_imu_topics_need_a_choice_and_a_damaged_bag_is_said() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = session();
+    let bag = dir.path().join("two.mcap");
+    write_bag(&bag, &rec, &["/imu/front", "/imu/rear"]);
+    let out = plumb().arg("calibrate").arg(&bag).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("several IMU topics") && err.contains("/imu/rear"), "{err}");
+    let v = calibrate(&bag, &["--topic", "/imu/rear"]);
+    assert!(v["gyroscope"]["params"]["sx"].as_f64().is_some());
+    let out = plumb().arg("calibrate").arg(&bag).args(["--topic", "/nope"]).output().unwrap();
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("/odom (nav_msgs/msg/Odometry"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    // Cut in the middle.
+    let bytes = std::fs::read(&bag).unwrap();
+    let cut = dir.path().join("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let out = plumb().arg("calibrate").arg(&cut).args(["--topic", "/imu/front"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cut.mcap") && (err.contains("truncated") || err.contains("not a readable")), "{err}");
+}
+
+#[test]
+fn noise_of_a_still_bag() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = SimConfig { seed: 2, rate_hz: 200.0, ..Default::default() };
+    let script = plumb::calib::simulate::Script { poses: 1, pose_s: 0.0, initial_still_s: 300.0 };
+    let rec = simulate_imu_session(config, random_truth(2), random_gyro_truth(2), script, None);
+    let bag = dir.path().join("still.mcap");
+    write_bag(&bag, &rec, &["/imu"]);
+    let out = plumb().arg("noise").arg(&bag).arg("--json").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let n = v["gyroscope"]["axes"]["x"]["N"].as_f64().unwrap();
+    assert!((n / 0.01f64.to_radians() - 1.0).abs() < 0.06, "gyro N {n}");
+}
