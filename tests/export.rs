@@ -223,8 +223,9 @@ fn report_has_the_figures_and_fits_an_a4_page_in_chromium() {
     let (code, _, err) = run(&["report", res.to_str().unwrap(), "--out", html.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let text = std::fs::read_to_string(&html).unwrap();
-    assert_eq!(text.matches("<svg").count(), 3, "coverage + two residual charts");
+    assert_eq!(text.matches("<svg").count(), 5, "coverage, two residual charts, two gyroscope turn charts");
     assert!(text.contains("bench-IMU") && text.contains("RMS of ‖f‖ − g") && text.contains("a_zx"));
+    assert!(text.contains("<h2>Gyroscope</h2>") && text.contains("a_yx") && text.contains("turns between poses"));
     assert!(
         !text.contains("<script") && !text.contains("<link") && !text.contains("src="),
         "self-contained: no scripts, links or external sources"
@@ -261,7 +262,7 @@ fn report_has_the_figures_and_fits_an_a4_page_in_chromium() {
     let dom = String::from_utf8_lossy(&out.stdout);
     let title = dom.split("<title>").nth(1).and_then(|t| t.split("</title>").next()).unwrap_or("");
     assert!(
-        title.contains("BAD0") && title.contains("SVG3"),
+        title.contains("BAD0") && title.contains("SVG5"),
         "title {title:?}; stderr {}",
         String::from_utf8_lossy(&out.stderr)
     );

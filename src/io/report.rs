@@ -24,7 +24,7 @@ pub fn html(r: &ResultFile) -> String {
         s,
         r#"<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8">
-<title>Accelerometer calibration — {device}</title>
+<title>IMU calibration — {device}</title>
 <style>
 @page {{ size: A4; margin: 14mm; }}
 body {{ font-family: "DejaVu Sans", Arial, sans-serif; font-size: 10pt; color: #1b1f26; max-width: 182mm; margin: 0 auto; }}
@@ -36,7 +36,7 @@ tr:nth-child(even) td {{ background: #f7f8fa; }} .mono {{ font-family: "DejaVu S
 .figs {{ display: flex; gap: 4mm; flex-wrap: wrap; }} .fig {{ flex: 1 1 80mm; }} .fig svg {{ width: 100%; height: auto; }}
 .small {{ font-size: 8.5pt; color: #555; }} .poses td, .poses th {{ font-size: 8pt; white-space: nowrap; }}
 </style></head><body>
-<h1>Accelerometer calibration report</h1>
+<h1>IMU calibration report</h1>
 <table class="meta"><tr><td>Device</td><td>{device} · {serial}</td><td>Operator</td><td>{operator}</td></tr>
 <tr><td>Procedure</td><td>{procedure}</td><td>Created</td><td>{created}</td></tr>
 <tr><td>Source</td><td colspan="3">{source}</td></tr>
@@ -88,6 +88,9 @@ RMS of ‖f‖ − g over the poses: <b>{before:.3} mg before</b>, <b class="ok"
         }
         s.push_str("</ul>");
     }
+    if let Some(gy) = &r.gyroscope {
+        gyro_section(&mut s, gy);
+    }
     let _ = write!(
         s,
         r#"<h2>Figures</h2><div class="figs"><div class="fig">{}<p class="small">Coverage: each pose's reading direction (up in the sensor frame), upper (z ≥ 0) and lower hemisphere seen from above and from below.</p></div>
@@ -119,6 +122,53 @@ RMS of ‖f‖ − g over the poses: <b>{before:.3} mg before</b>, <b class="ok"
     }
     s.push_str("</body></html>\n");
     s
+}
+
+/// The gyroscope: model, parameters ± 1σ, bias source, warnings, the error after each turn.
+fn gyro_section(s: &mut String, g: &super::result_file::Gyroscope) {
+    use crate::calib::gyro::GYRO_PARAM_NAMES;
+    let _ = write!(
+        s,
+        r#"<h2>Gyroscope</h2>
+<p>Model <span class="mono">ω = (K T)<sup>−1</sup> (ω<sub>m</sub> − b)</span>, T = [[1, −a_yz, a_zy], [a_xz, 1, −a_zx], [−a_xy, a_yx, 1]]; ω in rad/s, raw readings and biases in {u}, misalignments in rad. Bias: {b}. Direction after each of the {n} turns between poses, RMS: <b>{before:.3}° before</b>, <b class="ok">{after:.4}° after</b>.</p>
+<table><tr><th>parameter</th><th>value</th><th>± 1σ</th><th>unit</th></tr>
+"#,
+        u = g.input_units.label(),
+        b = esc(&g.bias_source.describe()),
+        n = g.transitions.len(),
+        before = g.fit.rms_before_deg,
+        after = g.fit.rms_after_deg
+    );
+    let (p, sg) = (g.params.to_array(), g.sigma.to_array());
+    for i in 0..GYRO_PARAM_NAMES.len() {
+        let sigma = if sg[i].is_finite() { format!("{:.3e}", sg[i]) } else { "held (not estimated)".into() };
+        let _ = writeln!(
+            s,
+            r#"<tr><td class="mono">{}</td><td class="mono">{:.9}</td><td class="mono">{sigma}</td><td>{}</td></tr>"#,
+            GYRO_PARAM_NAMES[i],
+            p[i],
+            g.input_units.param_unit(i)
+        );
+    }
+    s.push_str("</table>\n");
+    if g.warnings.is_empty() {
+        s.push_str(r#"<p class="ok">Every gyroscope parameter is well determined by these turns.</p>"#);
+    } else {
+        s.push_str("<ul>");
+        for w in &g.warnings {
+            let _ = write!(s, r#"<li class="warn">{}</li>"#, esc(w));
+        }
+        s.push_str("</ul>");
+    }
+    let before: Vec<f64> = g.transitions.iter().map(|t| t.residual_before_deg).collect();
+    let after: Vec<f64> = g.transitions.iter().map(|t| t.residual_deg).collect();
+    let _ = write!(
+        s,
+        r#"<div class="figs"><div class="fig" style="max-width: 90mm">{}{}<p class="small">Direction error after each turn, degrees, before and after calibration (each on its own scale).</p></div></div>
+"#,
+        bars_svg("before", &before, "#8a909c"),
+        bars_svg("after", &after, "#d98c00")
+    );
 }
 
 fn coverage_svg(r: &ResultFile) -> String {
@@ -170,22 +220,28 @@ fn coverage_svg(r: &ResultFile) -> String {
 }
 
 fn bars_svg(name: &str, v: &[f64], colour: &str) -> String {
-    let (w, h, left) = (300.0, 80.0, 34.0);
+    // A title band above the bars (so the name never sits on one), the scale in the left
+    // margin inside the plot band, and a gap below (so stacked charts' labels never meet).
+    let (w, h, left, top, bottom) = (300.0, 90.0, 38.0, 13.0, 84.0);
     let max = v.iter().fold(0.0f64, |a, b| a.max(b.abs())).max(1e-9);
     let n = v.len().max(1) as f64;
     let bw = (w - left - 4.0) / n;
     let mut s = format!(
         r#"<svg viewBox="0 0 {w} {h}" xmlns="http://www.w3.org/2000/svg" role="img" aria-label="residuals {name}">"#
     );
-    let mid = h / 2.0;
+    // Values that are never negative (angles) stand on the bottom line; others on the middle.
+    let signed = v.iter().any(|x| *x < 0.0);
+    let (mid, half) = if signed { ((top + bottom) / 2.0, (bottom - top) / 2.0) } else { (bottom, bottom - top) };
+    let low = if signed { format!("−{max:.3}") } else { "0".into() };
     let _ = write!(
         s,
-        r##"<line x1="{left}" y1="{mid}" x2="{w}" y2="{mid}" stroke="#8a909c" stroke-width="0.6"/><text x="2" y="10" font-size="8">{max:.3}</text><text x="2" y="{}" font-size="8">−{max:.3}</text><text x="{}" y="10" font-size="9" text-anchor="end">{name}</text>"##,
-        h - 2.0,
-        w - 2.0
+        r##"<text x="{left}" y="10" font-size="9" font-weight="bold">{name}</text><line x1="{left}" y1="{mid}" x2="{w}" y2="{mid}" stroke="#8a909c" stroke-width="0.6"/><text x="{}" y="{}" font-size="8" text-anchor="end">{max:.3}</text><text x="{}" y="{bottom}" font-size="8" text-anchor="end">{low}</text>"##,
+        left - 3.0,
+        top + 7.0,
+        left - 3.0
     );
     for (i, r) in v.iter().enumerate() {
-        let bh = (r.abs() / max) * (mid - 4.0);
+        let bh = (r.abs() / max) * half;
         let y = if *r >= 0.0 { mid - bh } else { mid };
         let _ = write!(
             s,
