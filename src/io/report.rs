@@ -162,10 +162,9 @@ fn gyro_section(s: &mut String, g: &super::result_file::Gyroscope) {
     }
     let before: Vec<f64> = g.transitions.iter().map(|t| t.residual_before_deg).collect();
     let after: Vec<f64> = g.transitions.iter().map(|t| t.residual_deg).collect();
-    let _ = write!(
+    let _ = writeln!(
         s,
-        r#"<div class="figs"><div class="fig" style="max-width: 90mm">{}{}<p class="small">Direction error after each turn, degrees, before and after calibration (each on its own scale).</p></div></div>
-"#,
+        r#"<div class="figs"><div class="fig" style="max-width: 90mm">{}{}<p class="small">Direction error after each turn, degrees, before and after calibration (each on its own scale).</p></div></div>"#,
         bars_svg("before", &before, "#8a909c"),
         bars_svg("after", &after, "#d98c00")
     );
