@@ -212,12 +212,7 @@ fn six_axis_recording_calibrates_both_triads() {
     );
     plumb::io::text::write_recording(&file, &rec, "test", "m/s^2").unwrap();
     let mut h = harness(app(settings(dir.path()), vec![Some(file.clone())]));
-    h.step();
-    h.get_by_label("Recording file").click();
-    h.step();
-    h.step();
-    h.get_by_label("Open recording…").click();
-    assert!(step_until(&mut h, 3000, |a| a.fit.is_some()), "analysis did not finish: {:?}", h.state().notices);
+    assert!(open_recording(&mut h), "analysis did not finish: {:?}", h.state().notices);
     h.step();
     let g = h.state().result.as_ref().unwrap().gyroscope.clone().expect("a gyroscope section");
     let (p, s, t) = (g.params.to_array(), g.sigma.to_array(), truth.to_array());

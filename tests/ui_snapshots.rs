@@ -8,7 +8,6 @@ mod common;
 
 use common::*;
 use egui_kittest::SnapshotOptions;
-use egui_kittest::kittest::Queryable;
 use plumb::ui::app::{FitState, Step, UnitsChoice};
 
 fn options() -> SnapshotOptions {
@@ -77,12 +76,7 @@ fn recording_view() {
     s.gravity_mode = plumb::ui::app::GravityMode::Value;
     s.gravity_mps2 = 9.81744;
     let mut h = harness(app(s, vec![Some(xsens)]));
-    h.step();
-    h.get_by_label("Recording file").click();
-    h.step();
-    h.step();
-    h.get_by_label("Open recording…").click();
-    assert!(step_until(&mut h, 3000, |a| a.fit.is_some()));
+    assert!(open_recording(&mut h));
     h.state_mut().step = Step::Source;
     freeze(&mut h);
     h.step();
@@ -108,12 +102,7 @@ fn results_with_both_triads() {
     let mut s = fixed_settings();
     s.sessions_dir = Some(dir.join("sessions"));
     let mut h = harness_sized(app(s, vec![Some(file)]), egui::vec2(1280.0, 1500.0));
-    h.step();
-    h.get_by_label("Recording file").click();
-    h.step();
-    h.step();
-    h.get_by_label("Open recording…").click();
-    assert!(step_until(&mut h, 3000, |a| a.fit.is_some()));
+    assert!(open_recording(&mut h));
     assert!(h.state().result.as_ref().is_some_and(|r| r.gyroscope.is_some()));
     freeze(&mut h);
     h.step();

@@ -66,28 +66,9 @@ RMS of ‖f‖ − g over the poses: <b>{before:.3} mg before</b>, <b class="ok"
         before = r.fit.rms_before_mg,
         after = r.fit.rms_after_mg
     );
-    let p = r.accelerometer.params.to_array();
-    let sg = r.accelerometer.sigma.to_array();
-    for i in 0..9 {
-        let sigma = if sg[i].is_finite() { format!("{:.3e}", sg[i]) } else { "held (not estimated)".into() };
-        let _ = writeln!(
-            s,
-            r#"<tr><td class="mono">{}</td><td class="mono">{:.9}</td><td class="mono">{sigma}</td><td>{}</td></tr>"#,
-            PARAM_NAMES[i],
-            p[i],
-            units.param_unit(i)
-        );
-    }
-    s.push_str("</table>\n");
-    if r.warnings.is_empty() {
-        s.push_str(r#"<p class="ok">Every parameter is well determined by these poses.</p>"#);
-    } else {
-        s.push_str("<ul>");
-        for w in &r.warnings {
-            let _ = write!(s, r#"<li class="warn">{}</li>"#, esc(w));
-        }
-        s.push_str("</ul>");
-    }
+    let (p, sg) = (r.accelerometer.params.to_array(), r.accelerometer.sigma.to_array());
+    param_rows(&mut s, &PARAM_NAMES, &p, &sg, |i| units.param_unit(i));
+    warning_list(&mut s, &r.warnings, "Every parameter is well determined by these poses.");
     if let Some(gy) = &r.gyroscope {
         gyro_section(&mut s, gy);
     }
@@ -124,6 +105,33 @@ RMS of ‖f‖ − g over the poses: <b>{before:.3} mg before</b>, <b class="ok"
     s
 }
 
+/// The rows of a parameter table (value, ± 1σ or "held", unit), and its end.
+fn param_rows(s: &mut String, names: &[&str], p: &[f64], sigma: &[f64], unit: impl Fn(usize) -> &'static str) {
+    for (i, name) in names.iter().enumerate() {
+        let sg = if sigma[i].is_finite() { format!("{:.3e}", sigma[i]) } else { "held (not estimated)".into() };
+        let _ = writeln!(
+            s,
+            r#"<tr><td class="mono">{name}</td><td class="mono">{:.9}</td><td class="mono">{sg}</td><td>{}</td></tr>"#,
+            p[i],
+            unit(i)
+        );
+    }
+    s.push_str("</table>\n");
+}
+
+/// Warnings as a list, or the sentence that says there are none.
+fn warning_list(s: &mut String, warnings: &[String], none: &str) {
+    if warnings.is_empty() {
+        let _ = write!(s, r#"<p class="ok">{none}</p>"#);
+    } else {
+        s.push_str("<ul>");
+        for w in warnings {
+            let _ = write!(s, r#"<li class="warn">{}</li>"#, esc(w));
+        }
+        s.push_str("</ul>");
+    }
+}
+
 /// The gyroscope: model, parameters ± 1σ, bias source, warnings, the error after each turn.
 fn gyro_section(s: &mut String, g: &super::result_file::Gyroscope) {
     use crate::calib::gyro::GYRO_PARAM_NAMES;
@@ -140,26 +148,8 @@ fn gyro_section(s: &mut String, g: &super::result_file::Gyroscope) {
         after = g.fit.rms_after_deg
     );
     let (p, sg) = (g.params.to_array(), g.sigma.to_array());
-    for i in 0..GYRO_PARAM_NAMES.len() {
-        let sigma = if sg[i].is_finite() { format!("{:.3e}", sg[i]) } else { "held (not estimated)".into() };
-        let _ = writeln!(
-            s,
-            r#"<tr><td class="mono">{}</td><td class="mono">{:.9}</td><td class="mono">{sigma}</td><td>{}</td></tr>"#,
-            GYRO_PARAM_NAMES[i],
-            p[i],
-            g.input_units.param_unit(i)
-        );
-    }
-    s.push_str("</table>\n");
-    if g.warnings.is_empty() {
-        s.push_str(r#"<p class="ok">Every gyroscope parameter is well determined by these turns.</p>"#);
-    } else {
-        s.push_str("<ul>");
-        for w in &g.warnings {
-            let _ = write!(s, r#"<li class="warn">{}</li>"#, esc(w));
-        }
-        s.push_str("</ul>");
-    }
+    param_rows(s, &GYRO_PARAM_NAMES, &p, &sg, |i| g.input_units.param_unit(i));
+    warning_list(s, &g.warnings, "Every gyroscope parameter is well determined by these turns.");
     let before: Vec<f64> = g.transitions.iter().map(|t| t.residual_before_deg).collect();
     let after: Vec<f64> = g.transitions.iter().map(|t| t.residual_deg).collect();
     let _ = writeln!(

@@ -73,3 +73,15 @@ pub fn to_capture(h: &mut Harness<'static, PlumbApp>) {
     assert!(step_until(h, 200, |a| a.step == Step::Capture), "still check did not finish");
     assert!(h.state().noise.is_some());
 }
+
+/// Choose "Recording file" on the Source step and open the file the dialog answers with;
+/// whether the analysis finished with a fit.
+pub fn open_recording(h: &mut Harness<'static, PlumbApp>) -> bool {
+    use egui_kittest::kittest::Queryable;
+    h.step();
+    h.get_by_label("Recording file").click();
+    h.step();
+    h.step();
+    h.get_by_label("Open recording…").click();
+    step_until(h, 3000, |a| a.fit.is_some())
+}
