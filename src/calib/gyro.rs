@@ -17,15 +17,22 @@
 //! # Residual
 //! For consecutive static poses k, k+1 with unit "up" directions `u_k`, `u_{k+1}` from
 //! the **calibrated** accelerometer means, the calibrated rate is integrated from the
-//! last sample of pose k to the first of pose k+1 (fourth-order Runge–Kutta on the unit
-//! quaternion, `q̇ = ½ q ⊗ (0, ω)`, ω linear between samples, `dt` from the time
-//! stamps, renormalised every step) into the rotation `R_k` of body k+1 in body k; the
-//! residual is `R_kᵀ u_k − u_{k+1}` (three components, dimensionless). Because each
-//! step is `q ← q ⊗ p(ω_i, ω_{i+1}, dt)` with a unit increment `p`, the normalised RK4
-//! step is written as that product (see [`rk4_increment`]).
+//! last sample of pose k to the first of pose k+1 on the unit quaternion
+//! (`q̇ = ½ q ⊗ (0, ω)`, Hamilton; ω linear between samples, `dt` from the time stamps)
+//! into the rotation `R_k` of body k+1 in body k; the residual is `R_kᵀ u_k − u_{k+1}`
+//! (three components, dimensionless; two of them independent).
 //!
-//! The Jacobian is forward-mode automatic differentiation ([`super::dual`]), exact to
-//! rounding; it is checked against numerical differentiation in the tests.
+//! # Integrator
+//! Each step is `q ← q ⊗ exp(½ φ)` with the fourth-order Magnus rotation vector
+//! `φ = dt (ω_i + ω_{i+1})/2 + dt²/12 · ω_i × ω_{i+1}` ([`magnus_step`]): exact for a
+//! constant rate, a unit quaternion by construction, and of the order of imu_tk's RK4
+//! (the tests hold it against that RK4 and against closed-form motions).
+//!
+//! # Jacobian
+//! Closed form (`residual_derivatives`): a change δφ_n of step n moves the end by
+//! `R(B_n)ᵀ J_r(φ_n) δφ_n` (B_n the rest of the turn, J_r the right Jacobian of SO(3)),
+//! and δφ_n is linear in the step's two rates, which are linear in `(K T)⁻¹` and `b`.
+//! It is exact for this integrator and checked against numerical differentiation.
 
 use std::cell::Cell;
 
