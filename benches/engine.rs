@@ -76,7 +76,7 @@ fn benches(c: &mut Criterion) {
     let means =
         pose_means(&truth, &targets(30), STANDARD_GRAVITY_MPS2, SimConfig::default().noise_sigma_mps2(), 200, &mut rng);
     c.bench_function("fit_30_poses", |b| {
-        b.iter(|| fit(black_box(&means), STANDARD_GRAVITY_MPS2, &FitOptions::default()).map(|o| o.cost))
+        b.iter(|| fit(black_box(&means), STANDARD_GRAVITY_MPS2, &FitOptions::default()).map(|o| o.solve.cost))
     });
 
     // The Xsens pair: each stage alone, then both triads end to end.
@@ -88,21 +88,25 @@ fn benches(c: &mut Criterion) {
     let acc_cal = calibrate_recording(&pair, 9.81744, &CalibrateOptions::default(), &|_| {}).unwrap();
     c.bench_function("xsens_read_acc", |b| b.iter(|| read_recording(&xsens(), &raw).map(|r| r.len())));
     c.bench_function("xsens_acc_sweep", |b| {
-        b.iter(|| calibrate_recording(&pair, 9.81744, &CalibrateOptions::default(), &|_| {}).map(|c| c.fit.cost))
+        b.iter(|| calibrate_recording(&pair, 9.81744, &CalibrateOptions::default(), &|_| {}).map(|c| c.fit.solve.cost))
     });
     let mut known = pair.clone();
     known.gyro_units = Some(plumb::calib::recording::GyroUnits::Raw);
     c.bench_function("xsens_gyro_fit_units_guessed", |b| {
-        b.iter(|| calibrate_recording_gyro(&pair, &acc_cal, GyroBiasMode::Auto, 30.0, None).map(|g| g.map(|g| g.cost)))
+        b.iter(|| {
+            calibrate_recording_gyro(&pair, &acc_cal, GyroBiasMode::Auto, 30.0, None).map(|g| g.map(|g| g.solve.cost))
+        })
     });
     c.bench_function("xsens_gyro_fit", |b| {
-        b.iter(|| calibrate_recording_gyro(&known, &acc_cal, GyroBiasMode::Auto, 30.0, None).map(|g| g.map(|g| g.cost)))
+        b.iter(|| {
+            calibrate_recording_gyro(&known, &acc_cal, GyroBiasMode::Auto, 30.0, None).map(|g| g.map(|g| g.solve.cost))
+        })
     });
 
     c.bench_function("xsens_end_to_end", |b| {
         b.iter(|| {
             let rec = read_recording(&xsens(), &ReadOptions { units: Some(Units::Raw), ..Default::default() }).ok()?;
-            calibrate_recording(&rec, 9.81744, &CalibrateOptions::default(), &|_| {}).ok().map(|c| c.fit.cost)
+            calibrate_recording(&rec, 9.81744, &CalibrateOptions::default(), &|_| {}).ok().map(|c| c.fit.solve.cost)
         })
     });
 }

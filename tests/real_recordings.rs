@@ -138,10 +138,6 @@ fn xsens_gyroscope_agrees_with_imu_tk() {
     assert_eq!(g.transitions.len(), cal.intervals.len() - 1);
     let (before, after) = g.rms_deg();
     assert!(after < 0.5 * before && after < 1.0, "direction error RMS before {before:.3}° after {after:.3}°");
-    eprintln!(
-        "{:?}\n{m}\nwarnings {:?}\nnotices {:?} rms {before} {after} it {}",
-        g.params, g.warnings, g.notices, g.iterations
-    );
 }
 
 /// imucal's Ferraris session: °/s, not still at the start. The units are found from the

@@ -74,6 +74,41 @@ pub enum FitError {
     Failed(String),
 }
 
+/// How a Levenberg–Marquardt solve went; the accelerometer's and the gyroscope's fits and
+/// their result-file sections share it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolveReport {
+    /// The cost at the solution (accelerometer: G = Σ r²; gyroscope: Σ‖r‖², dimensionless).
+    #[serde(with = "super::model::nan_as_null")]
+    pub cost: f64,
+    /// The cost per degree of freedom.
+    #[serde(with = "super::model::nan_as_null")]
+    pub residual_variance: f64,
+    /// LM iterations (Jacobian evaluations).
+    pub iterations: usize,
+    /// Residual evaluations.
+    pub evaluations: usize,
+    /// The solver's termination reason in words.
+    pub termination: String,
+    /// Condition number of the column-normalised JᵀJ.
+    #[serde(with = "super::model::nan_as_null")]
+    pub condition: f64,
+}
+
+impl SolveReport {
+    /// For parameters that were not fitted here (imported): no figures, `how` in words.
+    pub fn not_fitted(how: &str) -> Self {
+        Self {
+            cost: f64::NAN,
+            residual_variance: f64::NAN,
+            iterations: 0,
+            evaluations: 0,
+            termination: how.into(),
+            condition: f64::NAN,
+        }
+    }
+}
+
 /// The result of a fit.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitOutcome {
@@ -83,18 +118,9 @@ pub struct FitOutcome {
     pub sigma: [f64; N_PARAMS],
     /// Correlation matrix of the estimates, order of X.
     pub correlation: [[f64; N_PARAMS]; N_PARAMS],
-    /// The cost G = Σ r² at the solution (m⁴/s⁴ for `squared`, m²/s⁴ for `norm`).
-    pub cost: f64,
-    /// Residual variance G / (N − 9).
-    pub residual_variance: f64,
-    /// LM iterations (Jacobian evaluations).
-    pub iterations: usize,
-    /// Residual evaluations.
-    pub evaluations: usize,
-    /// The solver's termination reason in words.
-    pub termination: String,
-    /// Condition number of the column-normalised JᵀJ.
-    pub condition: f64,
+    /// Cost (G = Σ r², m⁴/s⁴ for `squared`, m²/s⁴ for `norm`), G/(N − p), iterations, …
+    #[serde(flatten)]
+    pub solve: SolveReport,
     /// Per pose: ‖h(f̄_k)‖ − g in m/s² at the solution.
     pub norm_errors_mps2: Vec<f64>,
     /// Indices of parameters held at their initial value because the poses cannot determine them.
@@ -295,13 +321,15 @@ pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcom
         params,
         sigma,
         correlation,
-        cost,
-        residual_variance,
-        iterations: problem.jacobian_calls.get(),
+        solve: SolveReport {
+            cost,
+            residual_variance,
+            iterations: problem.jacobian_calls.get(),
+            evaluations: report.number_of_evaluations,
+            termination,
+            condition,
+        },
         held: held.clone(),
-        evaluations: report.number_of_evaluations,
-        termination,
-        condition,
         norm_errors_mps2,
         warnings: Vec::new(),
     };
@@ -403,10 +431,10 @@ fn observability_warnings(outcome: &FitOutcome, means: &[[f64; 3]], g: f64, held
             n.saturating_sub(p_active)
         ));
     }
-    if outcome.condition > CONDITION_LIMIT {
+    if outcome.solve.condition > CONDITION_LIMIT {
         w.push(format!(
             "the fit is ill-conditioned (condition number {:.1e}): the poses do not separate all nine parameters",
-            outcome.condition
+            outcome.solve.condition
         ));
     }
     // Pose directions after calibration, unit vectors in the sensor frame.
@@ -543,7 +571,7 @@ mod tests {
             fit(&means, 9.81, &FitOptions { initial_guess: Some(paper), ..Default::default() }).expect("paper guess");
         let pos = fit(&means, 9.81, &FitOptions { initial_guess: Some(positive), ..Default::default() })
             .expect("positive guess");
-        assert!((neg.cost - pos.cost).abs() < 1e-12, "costs {} vs {}", neg.cost, pos.cost);
+        assert!((neg.solve.cost - pos.solve.cost).abs() < 1e-12, "costs {} vs {}", neg.solve.cost, pos.solve.cost);
         let (n, p) = (neg.params.to_array(), pos.params.to_array());
         for i in 0..3 {
             assert!(n[i] < 0.0 && p[i] > 0.0);

@@ -41,7 +41,7 @@ use nalgebra::{DMatrix, DVector, Dyn, Matrix3, OMatrix, OVector, storage::Owned}
 use serde::{Deserialize, Serialize};
 
 use super::detect::Interval;
-use super::fit::{describe_termination, uncertainty};
+use super::fit::{SolveReport, describe_termination, uncertainty};
 use super::model::Params;
 use super::recording::GyroUnits;
 
@@ -579,13 +579,8 @@ pub struct GyroCalibration {
     pub correlation: [[f64; N_GYRO]; N_GYRO],
     pub units: GyroUnits,
     pub bias_source: GyroBiasSource,
-    /// Σ‖r‖² at the solution (dimensionless) and its variance per residual component.
-    pub cost: f64,
-    pub residual_variance: f64,
-    pub iterations: usize,
-    pub evaluations: usize,
-    pub termination: String,
-    pub condition: f64,
+    /// Σ‖r‖² at the solution (dimensionless), its variance per independent component, …
+    pub solve: SolveReport,
     pub transitions: Vec<TransitionRecord>,
     /// Plain-word observability and quality warnings.
     pub warnings: Vec<String>,
@@ -936,12 +931,14 @@ pub fn calibrate_gyro(
         correlation,
         units,
         bias_source,
-        cost,
-        residual_variance,
-        iterations: problem.jacobian_calls.get(),
-        evaluations: report.number_of_evaluations,
-        termination,
-        condition,
+        solve: SolveReport {
+            cost,
+            residual_variance,
+            iterations: problem.jacobian_calls.get(),
+            evaluations: report.number_of_evaluations,
+            termination,
+            condition,
+        },
         transitions: records,
         warnings,
         notices,

@@ -193,13 +193,13 @@ pub fn calibrate_recording(
             k: c.k,
             threshold: c.k * noise.value,
             poses: c.intervals.len(),
-            residual_variance: c.fit.as_ref().ok().map(|f| f.residual_variance),
+            residual_variance: c.fit.as_ref().ok().map(|f| f.solve.residual_variance),
             well_determined: scales_biases_ok(c),
             directions_complete: c.fit.is_ok() && complete(c),
             error: c.fit.as_ref().err().map(|e| e.to_string()),
         })
         .collect();
-    let rv = |c: &Candidate| c.fit.as_ref().map(|f| f.residual_variance).unwrap_or(f64::INFINITY);
+    let rv = |c: &Candidate| c.fit.as_ref().map(|f| f.solve.residual_variance).unwrap_or(f64::INFINITY);
     let best_by = |pred: &dyn Fn(&Candidate) -> bool| {
         candidates
             .iter()

@@ -228,7 +228,7 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
     let _ = writeln!(
         s,
         "Fit         {} iterations, {}; cost {:.6e}, residual variance {:.4e}",
-        f.fit.iterations, f.fit.termination, f.fit.cost, f.fit.residual_variance
+        f.fit.solve.iterations, f.fit.solve.termination, f.fit.solve.cost, f.fit.solve.residual_variance
     );
     let _ = writeln!(s);
     let _ = writeln!(
@@ -293,8 +293,8 @@ fn gyro_table(s: &mut String, g: &Gyroscope) {
         g.fit.rms_before_deg,
         g.fit.rms_after_deg,
         g.transitions.len(),
-        g.fit.iterations,
-        g.fit.termination
+        g.fit.solve.iterations,
+        g.fit.solve.termination
     );
     let _ = writeln!(s, "{:>10} {:>8} {:>10} {:>11} {:>11}", "turn", "samples", "angle °", "before °", "after °");
     for t in &g.transitions {

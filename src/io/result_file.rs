@@ -6,7 +6,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::calib::detect::{DetectOptions, Interval, NoiseLevel};
-use crate::calib::fit::{FitOutcome, Residual};
+use crate::calib::fit::{FitOutcome, Residual, SolveReport};
 use crate::calib::gravity::Gravity;
 use crate::calib::gyro::{GYRO_PARAM_NAMES, GyroBiasSource, GyroCalibration, GyroParams, N_GYRO, TransitionRecord};
 use crate::calib::model::{N_PARAMS, Params};
@@ -85,16 +85,9 @@ pub struct Gyroscope {
 /// How the gyroscope fit went.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GyroFitSummary {
-    /// Σ‖R_kᵀ u_k − u_{k+1}‖² at the solution (dimensionless).
-    #[serde(with = "crate::calib::model::nan_as_null")]
-    pub cost: f64,
-    #[serde(with = "crate::calib::model::nan_as_null")]
-    pub residual_variance: f64,
-    pub iterations: usize,
-    pub evaluations: usize,
-    pub termination: String,
-    #[serde(with = "crate::calib::model::nan_as_null")]
-    pub condition: f64,
+    /// Cost Σ‖R_kᵀ u_k − u_{k+1}‖² (dimensionless), residual variance, iterations, …
+    #[serde(flatten)]
+    pub solve: SolveReport,
     /// RMS over the turns of the direction error after each turn, degrees.
     #[serde(with = "crate::calib::model::nan_as_null")]
     pub rms_before_deg: f64,
@@ -116,16 +109,7 @@ impl Gyroscope {
             param_units: ParamUnits::for_gyro(c.units),
             matrix: matrix.unwrap_or([[f64::NAN; 3]; 3]),
             bias_source: c.bias_source.clone(),
-            fit: GyroFitSummary {
-                cost: c.cost,
-                residual_variance: c.residual_variance,
-                iterations: c.iterations,
-                evaluations: c.evaluations,
-                termination: c.termination.clone(),
-                condition: c.condition,
-                rms_before_deg,
-                rms_after_deg,
-            },
+            fit: GyroFitSummary { solve: c.solve.clone(), rms_before_deg, rms_after_deg },
             transitions: c.transitions.clone(),
             warnings: c.warnings.clone(),
             notices: c.notices.clone(),
@@ -145,12 +129,7 @@ impl Gyroscope {
             matrix,
             bias_source: GyroBiasSource::Fitted,
             fit: GyroFitSummary {
-                cost: f64::NAN,
-                residual_variance: f64::NAN,
-                iterations: 0,
-                evaluations: 0,
-                termination: format!("imported from {source}"),
-                condition: f64::NAN,
+                solve: SolveReport::not_fitted(&format!("imported from {source}")),
                 rms_before_deg: f64::NAN,
                 rms_after_deg: f64::NAN,
             },
@@ -257,18 +236,9 @@ impl ParamUnits {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FitSummary {
     pub residual: Residual,
-    /// G = Σ r² at the solution.
-    #[serde(with = "crate::calib::model::nan_as_null")]
-    pub cost: f64,
-    /// G / (N − 9).
-    #[serde(with = "crate::calib::model::nan_as_null")]
-    pub residual_variance: f64,
-    pub iterations: usize,
-    pub evaluations: usize,
-    pub termination: String,
-    /// Condition number of the column-normalised JᵀJ.
-    #[serde(with = "crate::calib::model::nan_as_null")]
-    pub condition: f64,
+    /// G = Σ r² at the solution, G / (N − p), iterations, evaluations, termination, condition.
+    #[serde(flatten)]
+    pub solve: SolveReport,
     /// RMS of ‖f‖ − g over the poses before calibration, m/s².
     #[serde(with = "crate::calib::model::nan_as_null")]
     pub rms_before: f64,
@@ -431,12 +401,7 @@ impl ResultFile {
             gravity: i.gravity,
             fit: FitSummary {
                 residual: i.residual,
-                cost: i.fit.cost,
-                residual_variance: i.fit.residual_variance,
-                iterations: i.fit.iterations,
-                evaluations: i.fit.evaluations,
-                termination: i.fit.termination.clone(),
-                condition: i.fit.condition,
+                solve: i.fit.solve.clone(),
                 rms_before,
                 rms_after,
                 rms_before_mg: mg(rms_before, g),
@@ -492,12 +457,7 @@ impl ResultFile {
             gravity: Gravity::standard(),
             fit: FitSummary {
                 residual: Residual::Squared,
-                cost: f64::NAN,
-                residual_variance: f64::NAN,
-                iterations: 0,
-                evaluations: 0,
-                termination: how.into(),
-                condition: f64::NAN,
+                solve: SolveReport::not_fitted(how),
                 rms_before: f64::NAN,
                 rms_after: f64::NAN,
                 rms_before_mg: f64::NAN,

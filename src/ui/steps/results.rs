@@ -45,7 +45,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             ui.add_space(24.0);
             figure(ui, "poses", format!("{}", result.poses.len()), ui.visuals().strong_text_color());
             ui.add_space(24.0);
-            figure(ui, "fit", format!("{} iterations", fit.iterations), ui.visuals().strong_text_color());
+            figure(ui, "fit", format!("{} iterations", fit.solve.iterations), ui.visuals().strong_text_color());
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                 if ui.button("Verify  ▶").clicked() {
                     actions.push(Action::Goto(crate::ui::app::Step::Verify));
