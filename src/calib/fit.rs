@@ -12,10 +12,8 @@
 //! Sign: the cost depends only on norms, so the sign of each scale factor is not
 //! observable; LM keeps the signs of the initial guess.
 
-use std::cell::Cell;
-
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
-use nalgebra::{DMatrix, DVector, Dyn, OMatrix, OVector, storage::Owned};
+use levenberg_marquardt::{LevenbergMarquardt, TerminationReason};
+use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::model::{N_PARAMS, PARAM_NAMES, Params, norm3};
@@ -178,32 +176,30 @@ pub fn residual_and_gradient(p: &Params, mean: [f64; 3], g: f64, residual: Resid
     (residual.of(f, g), d.map(|dcol| factor * (f[0] * dcol[0] + f[1] * dcol[1] + f[2] * dcol[2])))
 }
 
-struct PoseProblem<'a> {
+/// The poses' least-squares model over the nine parameters.
+struct PoseModel<'a> {
     means: &'a [[f64; 3]],
     g: f64,
     residual: Residual,
-    /// All nine values; the active ones are overwritten from `x`.
-    full: [f64; N_PARAMS],
-    /// Indices (into X) of the parameters being estimated.
-    active: Vec<usize>,
-    x: DVector<f64>,
-    jacobian_calls: Cell<usize>,
-    cancelled: Cell<bool>,
-    progress: Option<&'a dyn Fn(usize, f64) -> bool>,
 }
 
-impl PoseProblem<'_> {
-    fn params(&self) -> Params {
-        let mut a = self.full;
-        for (k, &i) in self.active.iter().enumerate() {
-            a[i] = self.x[k];
-        }
-        Params::from_array(a)
+fn params_of(full: &[f64]) -> Params {
+    let mut a = [0.0; N_PARAMS];
+    for (slot, v) in a.iter_mut().zip(full) {
+        *slot = *v;
+    }
+    Params::from_array(a)
+}
+
+impl super::lm::Model for PoseModel<'_> {
+    fn residuals(&self, full: &[f64]) -> Option<DVector<f64>> {
+        let p = params_of(full);
+        Some(DVector::from_iterator(self.means.len(), self.means.iter().map(|m| self.residual.of(p.apply(*m), self.g))))
     }
 
-    /// The full 9-column Jacobian at the current parameters, and the cost.
-    fn full_jacobian(&self) -> (DMatrix<f64>, f64) {
-        let p = self.params();
+    /// The 9-column Jacobian, analytic, and the cost.
+    fn jacobian(&self, full: &[f64]) -> Option<(DMatrix<f64>, f64)> {
+        let p = params_of(full);
         let mut j = DMatrix::<f64>::zeros(self.means.len(), N_PARAMS);
         let mut cost = 0.0;
         for (k, m) in self.means.iter().enumerate() {
@@ -213,42 +209,7 @@ impl PoseProblem<'_> {
                 j[(k, col)] = *v;
             }
         }
-        (j, cost)
-    }
-}
-
-impl LeastSquaresProblem<f64, Dyn, Dyn> for PoseProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.x.copy_from(x);
-    }
-
-    fn params(&self) -> DVector<f64> {
-        self.x.clone()
-    }
-
-    fn residuals(&self) -> Option<OVector<f64, Dyn>> {
-        let p = self.params();
-        Some(OVector::<f64, Dyn>::from_iterator(
-            self.means.len(),
-            self.means.iter().map(|m| self.residual.of(p.apply(*m), self.g)),
-        ))
-    }
-
-    fn jacobian(&self) -> Option<OMatrix<f64, Dyn, Dyn>> {
-        let n = self.jacobian_calls.get() + 1;
-        self.jacobian_calls.set(n);
-        let (full, cost) = self.full_jacobian();
-        if let Some(progress) = self.progress
-            && !progress(n, cost)
-        {
-            self.cancelled.set(true);
-            return None;
-        }
-        Some(full.select_columns(&self.active))
+        Some((j, cost))
     }
 }
 
@@ -285,27 +246,17 @@ pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcom
     };
     let held = unobservable_misalignments(&start, means);
     let active: Vec<usize> = (0..N_PARAMS).filter(|i| !held.contains(i)).collect();
-    let full = start.to_array();
-    let problem = PoseProblem {
-        means,
-        g,
-        residual: options.residual,
-        x: DVector::from_iterator(active.len(), active.iter().map(|&i| full[i])),
-        full,
-        active,
-        jacobian_calls: Cell::new(0),
-        cancelled: Cell::new(false),
-        progress: options.progress,
-    };
+    let model = PoseModel { means, g, residual: options.residual };
+    let problem = super::lm::Problem::new(model, &start.to_array(), active, options.progress);
     let (problem, report) = LevenbergMarquardt::new().with_patience(200).minimize(problem);
-    if problem.cancelled.get() {
+    if problem.was_cancelled() {
         return Err(FitError::Cancelled);
     }
     let termination = describe_termination(&report.termination);
     if !report.termination.was_successful() {
         return Err(FitError::Failed(termination));
     }
-    let params = problem.params();
+    let params = params_of(&problem.full());
     if params.to_array().iter().any(|v| !v.is_finite()) || params.correction_matrix().is_none() {
         return Err(FitError::Failed("the solution is not finite".into()));
     }
@@ -314,7 +265,7 @@ pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcom
     let dof = means.len().saturating_sub(problem.active.len());
     let residual_variance = if dof > 0 { cost / dof as f64 } else { f64::NAN };
 
-    let (jac, _) = problem.full_jacobian();
+    let (jac, _) = problem.full_jacobian().ok_or_else(|| FitError::Failed("the Jacobian is not finite".into()))?;
     let (sigma, correlation, condition) = uncertainty::<N_PARAMS>(&jac, &problem.active, residual_variance);
     let norm_errors_mps2 = norm_errors(&params, means, g);
     let mut outcome = FitOutcome {
@@ -324,7 +275,7 @@ pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcom
         solve: SolveReport {
             cost,
             residual_variance,
-            iterations: problem.jacobian_calls.get(),
+            iterations: problem.iterations(),
             evaluations: report.number_of_evaluations,
             termination,
             condition,
@@ -512,6 +463,7 @@ fn observability_warnings(outcome: &FitOutcome, means: &[[f64; 3]], g: f64, held
 mod tests {
     use super::*;
     use crate::calib::plan::targets;
+    use levenberg_marquardt::LeastSquaresProblem;
     use levenberg_marquardt::differentiate_numerically;
 
     fn truth() -> Params {
@@ -522,18 +474,13 @@ mod tests {
         targets(n).iter().map(|d| p.distort([g * d[0], g * d[1], g * d[2]])).collect()
     }
 
-    fn problem<'a>(means: &'a [[f64; 3]], residual: Residual, at: Params) -> PoseProblem<'a> {
-        PoseProblem {
-            means,
-            g: 9.81,
-            residual,
-            full: at.to_array(),
-            active: (0..N_PARAMS).collect(),
-            x: DVector::from_column_slice(&at.to_array()),
-            jacobian_calls: Cell::new(0),
-            cancelled: Cell::new(false),
-            progress: None,
-        }
+    fn problem<'a>(
+        means: &'a [[f64; 3]],
+        residual: Residual,
+        at: Params,
+    ) -> crate::calib::lm::Problem<'a, PoseModel<'a>> {
+        let model = PoseModel { means, g: 9.81, residual };
+        crate::calib::lm::Problem::new(model, &at.to_array(), (0..N_PARAMS).collect(), None)
     }
 
     #[test]

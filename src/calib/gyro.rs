@@ -34,10 +34,8 @@
 //! and δφ_n is linear in the step's two rates, which are linear in `(K T)⁻¹` and `b`.
 //! It is exact for this integrator and checked against numerical differentiation.
 
-use std::cell::Cell;
-
-use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
-use nalgebra::{DMatrix, DVector, Dyn, Matrix3, OMatrix, OVector, storage::Owned};
+use levenberg_marquardt::LevenbergMarquardt;
+use nalgebra::{DMatrix, DVector, Matrix3};
 use serde::{Deserialize, Serialize};
 
 use super::detect::Interval;
@@ -597,33 +595,34 @@ impl GyroCalibration {
     }
 }
 
-/// The LM problem over the active parameters.
-struct GyroProblem<'a> {
+/// The turns' least-squares model over the twelve parameters.
+struct GyroModel<'a> {
     transitions: &'a [Transition],
     times: &'a [f64],
     gyro: &'a [[f64; 3]],
-    full: [f64; N_GYRO],
-    active: Vec<usize>,
-    x: DVector<f64>,
-    jacobian_calls: Cell<usize>,
-    cancelled: Cell<bool>,
-    progress: Option<&'a dyn Fn(usize, f64) -> bool>,
 }
 
-impl GyroProblem<'_> {
-    fn full_params(&self) -> [f64; N_GYRO] {
-        let mut a = self.full;
-        for (k, &i) in self.active.iter().enumerate() {
-            a[i] = self.x[k];
-        }
-        a
+fn gyro_params_of(full: &[f64]) -> [f64; N_GYRO] {
+    let mut a = [0.0; N_GYRO];
+    for (slot, v) in a.iter_mut().zip(full) {
+        *slot = *v;
+    }
+    a
+}
+
+impl super::lm::Model for GyroModel<'_> {
+    fn residuals(&self, full: &[f64]) -> Option<DVector<f64>> {
+        let x = gyro_params_of(full);
+        let m = inverse3(&kt(&x))?;
+        let parts = parallel_map(self.transitions, |tr| residual(&x, &m, tr, self.times, self.gyro, 1));
+        Some(DVector::from_iterator(parts.len() * 3, parts.into_iter().flatten()))
     }
 
     /// The full 12-column Jacobian and the cost: per transition the derivatives with
-    /// respect to M = (K T)⁻¹ and b ([`residual_derivatives`]), then the chain rule
+    /// respect to M = (K T)⁻¹ and b (`residual_derivatives`), then the chain rule
     /// `∂M/∂θ = −M (∂(K T)/∂θ) M`.
-    fn full_jacobian(&self) -> Option<(DMatrix<f64>, f64)> {
-        let x = self.full_params();
+    fn jacobian(&self, full: &[f64]) -> Option<(DMatrix<f64>, f64)> {
+        let x = gyro_params_of(full);
         let m = inverse3(&kt(&x))?;
         let b = [x[9], x[10], x[11]];
         let dm: [M3; 9] = std::array::from_fn(|p| {
@@ -656,40 +655,6 @@ impl GyroProblem<'_> {
 fn parallel_map<R: Send>(items: &[Transition], f: impl Fn(&Transition) -> R + Sync + Send) -> Vec<R> {
     use rayon::prelude::*;
     items.par_iter().with_min_len(4).map(f).collect()
-}
-
-impl LeastSquaresProblem<f64, Dyn, Dyn> for GyroProblem<'_> {
-    type ResidualStorage = Owned<f64, Dyn>;
-    type JacobianStorage = Owned<f64, Dyn, Dyn>;
-    type ParameterStorage = Owned<f64, Dyn>;
-
-    fn set_params(&mut self, x: &DVector<f64>) {
-        self.x.copy_from(x);
-    }
-
-    fn params(&self) -> DVector<f64> {
-        self.x.clone()
-    }
-
-    fn residuals(&self) -> Option<OVector<f64, Dyn>> {
-        let x = self.full_params();
-        let m = inverse3(&kt(&x))?;
-        let parts = parallel_map(self.transitions, |tr| residual(&x, &m, tr, self.times, self.gyro, 1));
-        Some(OVector::<f64, Dyn>::from_iterator(parts.len() * 3, parts.into_iter().flatten()))
-    }
-
-    fn jacobian(&self) -> Option<OMatrix<f64, Dyn, Dyn>> {
-        let n = self.jacobian_calls.get() + 1;
-        self.jacobian_calls.set(n);
-        let (full, cost) = self.full_jacobian()?;
-        if let Some(progress) = self.progress
-            && !progress(n, cost)
-        {
-            self.cancelled.set(true);
-            return None;
-        }
-        Some(full.select_columns(&self.active))
-    }
 }
 
 /// Mean of `gyro` over samples whose time lies in `[t0, t1]`.
@@ -881,28 +846,17 @@ pub fn calibrate_gyro(
         transitions.into_iter().enumerate().filter(|(k, _)| !clipped.contains(k)).map(|(_, t)| t).collect()
     };
     let start = GyroParams::nominal(scale, bias);
-    let active: Vec<usize> = (0..n_params).collect();
-    let full = start.to_array();
-    let problem = GyroProblem {
-        transitions: &transitions,
-        times: gyro_times,
-        gyro,
-        x: DVector::from_iterator(active.len(), active.iter().map(|&i| full[i])),
-        full,
-        active,
-        jacobian_calls: Cell::new(0),
-        cancelled: Cell::new(false),
-        progress,
-    };
+    let model = GyroModel { transitions: &transitions, times: gyro_times, gyro };
+    let problem = super::lm::Problem::new(model, &start.to_array(), (0..n_params).collect(), progress);
     let (problem, report) = LevenbergMarquardt::new().with_patience(200).minimize(problem);
-    if problem.cancelled.get() {
+    if problem.was_cancelled() {
         return Err(GyroError::Cancelled);
     }
     let termination = describe_termination(&report.termination);
     if !report.termination.was_successful() {
         return Err(GyroError::Failed(termination));
     }
-    let params = GyroParams::from_array(problem.full_params());
+    let params = GyroParams::from_array(gyro_params_of(&problem.full()));
     if params.to_array().iter().any(|v| !v.is_finite()) || params.correction_matrix().is_none() {
         return Err(GyroError::Failed("the solution is not finite".into()));
     }
@@ -934,7 +888,7 @@ pub fn calibrate_gyro(
         solve: SolveReport {
             cost,
             residual_variance,
-            iterations: problem.jacobian_calls.get(),
+            iterations: problem.iterations(),
             evaluations: report.number_of_evaluations,
             termination,
             condition,
@@ -1088,6 +1042,7 @@ fn observability_warnings(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use levenberg_marquardt::LeastSquaresProblem;
 
     /// imu_tk's step (`quatIntegrationStepRK4`, then normalised), written as the
     /// increment p with q_next = q ⊗ p: the reference the Magnus step is held against.
@@ -1242,19 +1197,9 @@ mod tests {
         gyro: &'a [[f64; 3]],
         start: GyroParams,
         n: usize,
-    ) -> GyroProblem<'a> {
-        let full = start.to_array();
-        GyroProblem {
-            transitions: t,
-            times,
-            gyro,
-            x: DVector::from_iterator(n, full[..n].iter().copied()),
-            full,
-            active: (0..n).collect(),
-            jacobian_calls: Cell::new(0),
-            cancelled: Cell::new(false),
-            progress: None,
-        }
+    ) -> crate::calib::lm::Problem<'a, GyroModel<'a>> {
+        let model = GyroModel { transitions: t, times, gyro };
+        crate::calib::lm::Problem::new(model, &start.to_array(), (0..n).collect(), None)
     }
 
     #[test]
@@ -1286,7 +1231,7 @@ mod tests {
             let start = GyroParams::nominal(57.2958, if n == 9 { truth.bias() } else { [0.0; 3] });
             let (p, report) = LevenbergMarquardt::new().minimize(problem(&transitions, &times, &gyro, start, n));
             assert!(report.termination.was_successful(), "{:?}", report.termination);
-            let (got, want) = (p.full_params(), truth.to_array());
+            let (got, want) = (gyro_params_of(&p.full()), truth.to_array());
             for i in 0..N_GYRO {
                 let tol = if i < 3 { 1e-7 * want[i] } else { 1e-7 };
                 assert!(

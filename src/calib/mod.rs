@@ -6,6 +6,7 @@ pub mod detect;
 pub mod fit;
 pub mod gravity;
 pub mod gyro;
+pub(crate) mod lm;
 pub mod model;
 pub mod pipeline;
 pub mod plan;

@@ -1,0 +1,107 @@
+//! The Levenberg–Marquardt plumbing both fits share. A [`Model`] gives residuals and its
+//! Jacobian over the whole parameter vector; a [`Problem`] estimates some of those
+//! parameters (the others held at their starting values) for the `levenberg-marquardt`
+//! crate, counts Jacobian evaluations (the iterations), reports progress with the cost, and
+//! stops when the progress callback asks it to.
+
+use std::cell::Cell;
+
+use levenberg_marquardt::LeastSquaresProblem;
+use nalgebra::{DMatrix, DVector, Dyn, OMatrix, OVector, storage::Owned};
+
+/// Residuals and Jacobian of a least-squares model.
+pub(crate) trait Model {
+    /// The residuals at the full parameter vector (`None`: not computable there).
+    fn residuals(&self, full: &[f64]) -> Option<DVector<f64>>;
+    /// The Jacobian over every parameter (one column each) and the cost Σ r².
+    fn jacobian(&self, full: &[f64]) -> Option<(DMatrix<f64>, f64)>;
+}
+
+/// A model with some parameters estimated and the rest held.
+pub(crate) struct Problem<'a, M> {
+    pub(crate) model: M,
+    /// All values; the active ones are overwritten from `x`.
+    start: Vec<f64>,
+    /// Indices of the parameters being estimated.
+    pub(crate) active: Vec<usize>,
+    x: DVector<f64>,
+    jacobian_calls: Cell<usize>,
+    cancelled: Cell<bool>,
+    progress: Option<&'a dyn Fn(usize, f64) -> bool>,
+}
+
+impl<'a, M: Model> Problem<'a, M> {
+    /// Estimate `active` of `start`; `progress(iteration, cost)` returning `false` cancels.
+    pub(crate) fn new(
+        model: M,
+        start: &[f64],
+        active: Vec<usize>,
+        progress: Option<&'a dyn Fn(usize, f64) -> bool>,
+    ) -> Self {
+        let x = DVector::from_iterator(active.len(), active.iter().map(|&i| start[i]));
+        Self {
+            model,
+            start: start.to_vec(),
+            active,
+            x,
+            jacobian_calls: Cell::new(0),
+            cancelled: Cell::new(false),
+            progress,
+        }
+    }
+
+    /// The full parameter vector now.
+    pub(crate) fn full(&self) -> Vec<f64> {
+        let mut a = self.start.clone();
+        for (k, &i) in self.active.iter().enumerate() {
+            a[i] = self.x[k];
+        }
+        a
+    }
+
+    /// The full Jacobian and the cost now.
+    pub(crate) fn full_jacobian(&self) -> Option<(DMatrix<f64>, f64)> {
+        self.model.jacobian(&self.full())
+    }
+
+    /// Jacobian evaluations so far.
+    pub(crate) fn iterations(&self) -> usize {
+        self.jacobian_calls.get()
+    }
+
+    /// Whether the progress callback stopped the solve.
+    pub(crate) fn was_cancelled(&self) -> bool {
+        self.cancelled.get()
+    }
+}
+
+impl<M: Model> LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, M> {
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, x: &DVector<f64>) {
+        self.x.copy_from(x);
+    }
+
+    fn params(&self) -> DVector<f64> {
+        self.x.clone()
+    }
+
+    fn residuals(&self) -> Option<OVector<f64, Dyn>> {
+        self.model.residuals(&self.full())
+    }
+
+    fn jacobian(&self) -> Option<OMatrix<f64, Dyn, Dyn>> {
+        let n = self.jacobian_calls.get() + 1;
+        self.jacobian_calls.set(n);
+        let (full, cost) = self.full_jacobian()?;
+        if let Some(progress) = self.progress
+            && !progress(n, cost)
+        {
+            self.cancelled.set(true);
+            return None;
+        }
+        Some(full.select_columns(&self.active))
+    }
+}
