@@ -69,6 +69,26 @@ impl<'a, M: Model> Problem<'a, M> {
         self.jacobian_calls.get()
     }
 
+    /// The solve's figures at the solution: its `cost` and `residual_variance`, the
+    /// solver's iterations and evaluations and its termination in words, and the
+    /// `condition` of the normalised JᵀJ.
+    pub(crate) fn report(
+        &self,
+        lm: &levenberg_marquardt::MinimizationReport<f64>,
+        cost: f64,
+        residual_variance: f64,
+        condition: f64,
+    ) -> super::fit::SolveReport {
+        super::fit::SolveReport {
+            cost,
+            residual_variance,
+            iterations: self.iterations(),
+            evaluations: lm.number_of_evaluations,
+            termination: super::fit::describe_termination(&lm.termination),
+            condition,
+        }
+    }
+
     /// Whether the progress callback stopped the solve.
     pub(crate) fn was_cancelled(&self) -> bool {
         self.cancelled.get()
