@@ -242,3 +242,23 @@ fn both_spellings_of_units_and_columns_are_accepted() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("Recorded 3 samples") && !stdout.contains("last error"), "{stdout}");
 }
+
+/// `--gyro-params` fixes the simulated gyroscope's truth, which `truth.json` then holds.
+#[test]
+fn simulate_takes_a_gyroscope_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, truth) = (dir.path().join("g.csv"), dir.path().join("t.json"));
+    let g = "1.01,0.99,1.02,0.004,-0.003,0.002,0.001,-0.002,0.003,0.005,-0.004,0.002";
+    let out =
+        plumb().args(["simulate", "--gyro-params", g, "--out"]).arg(&rec).arg("--truth").arg(&truth).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let t: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&truth).unwrap()).unwrap();
+    assert_eq!(t["gyroscope"]["params"]["sx"].as_f64(), Some(1.01));
+    assert_eq!(t["gyroscope"]["params"]["bz"].as_f64(), Some(0.002));
+    let v = calibrate_json(&rec, &[]);
+    let sx = v["gyroscope"]["params"]["sx"].as_f64().unwrap();
+    let sigma = v["gyroscope"]["sigma"]["sx"].as_f64().unwrap();
+    assert!((sx - 1.01).abs() < 4.0 * sigma, "gyro sx {sx} ± {sigma} vs 1.01");
+    let out = plumb().args(["simulate", "--gyro-params", "1,2,3", "--out"]).arg(&rec).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}

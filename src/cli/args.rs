@@ -210,3 +210,19 @@ pub fn parse_params(s: &str) -> Result<Params, String> {
         _ => Err(format!("expected 9 comma-separated numbers sx,sy,sz,a_yz,a_zy,a_zx,bx,by,bz, got '{s}'")),
     }
 }
+
+/// Parse twelve comma-separated gyroscope values in the order of X_g (rad/s form).
+pub fn parse_gyro_params(s: &str) -> Result<crate::calib::gyro::GyroParams, String> {
+    use crate::calib::gyro::{GyroParams, N_GYRO};
+    let v: Result<Vec<f64>, _> = s.split(',').map(|p| p.trim().parse::<f64>()).collect();
+    match v {
+        Ok(v) if v.len() == N_GYRO && v.iter().all(|x| x.is_finite()) && v[..3].iter().all(|x| *x != 0.0) => {
+            let mut a = [0.0; N_GYRO];
+            a.copy_from_slice(&v);
+            Ok(GyroParams::from_array(a))
+        }
+        _ => Err(format!(
+            "expected 12 comma-separated numbers sx,sy,sz,a_yz,a_zy,a_zx,a_xz,a_xy,a_yx,bx,by,bz (scales not zero, biases in rad/s), got '{s}'"
+        )),
+    }
+}

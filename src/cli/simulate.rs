@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::Failure;
-use super::args::{UnitsArg, parse_params};
+use super::args::{UnitsArg, parse_gyro_params, parse_params};
 use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
 use crate::calib::model::Params;
 use crate::calib::simulate::{
@@ -51,6 +51,9 @@ pub struct SimulateArgs {
     /// Nine true parameters in m/s² form sx,…,bz (default: random from the seed).
     #[arg(long, value_name = "X", value_parser = parse_params, allow_hyphen_values = true)]
     pub params: Option<Params>,
+    /// Twelve true gyroscope parameters in rad/s form sx,…,a_yx,bx,by,bz (default: random from the seed).
+    #[arg(long, value_name = "X_G", value_parser = parse_gyro_params, allow_hyphen_values = true)]
+    pub gyro_params: Option<crate::calib::gyro::GyroParams>,
     /// Gyroscope white-noise density, (°/s)/√Hz.
     #[arg(long, value_name = "D", default_value_t = 0.01)]
     pub gyro_noise: f64,
@@ -103,7 +106,7 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
         ..Default::default()
     };
     let script = Script { poses: a.poses, pose_s: a.pose_seconds, initial_still_s: a.initial_still };
-    let gyro_truth = random_gyro_truth(a.seed);
+    let gyro_truth = a.gyro_params.unwrap_or_else(|| random_gyro_truth(a.seed));
     let mut rec = simulate_imu_session(config, truth, gyro_truth, script, raw.then_some(a.counts_per_g));
     if matches!(a.units, UnitsArg::G) {
         rec.acc.iter_mut().for_each(|v| v.iter_mut().for_each(|x| *x /= STANDARD_GRAVITY_MPS2));
