@@ -242,11 +242,6 @@ impl Simulator {
         &self.truth
     }
 
-    /// The true gyroscope parameters (rad/s form).
-    pub fn gyro_truth(&self) -> &GyroParams {
-        &self.gyro_truth
-    }
-
     /// The configuration.
     pub fn config(&self) -> &SimConfig {
         &self.config

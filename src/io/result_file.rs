@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::calib::detect::{DetectOptions, Interval, NoiseLevel};
 use crate::calib::fit::{FitOutcome, Residual, SolveReport};
 use crate::calib::gravity::Gravity;
-use crate::calib::gyro::{GYRO_PARAM_NAMES, GyroBiasSource, GyroCalibration, GyroParams, N_GYRO, TransitionRecord};
+use crate::calib::gyro::{GyroBiasSource, GyroCalibration, GyroParams, N_GYRO, TransitionRecord};
 use crate::calib::model::{N_PARAMS, Params};
 use crate::calib::pipeline::{RecordingCalibration, SweepEntry};
 use crate::calib::recording::{GyroUnits, Units};
@@ -142,11 +142,6 @@ impl Gyroscope {
     /// Parameter names with their units, for tables.
     pub fn param_unit(&self, i: usize) -> &'static str {
         self.input_units.param_unit(i)
-    }
-
-    /// Names of the parameters in order.
-    pub fn names() -> [&'static str; N_GYRO] {
-        GYRO_PARAM_NAMES
     }
 }
 

@@ -596,67 +596,53 @@ fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
     let n = line.len();
     let mut pos = 0;
     let mut field = 0;
-    let mut w = 0;
-    let Some(&(mut want_col, mut slot)) = plan.wanted.first() else { return true };
-    match plan.delim {
-        Delimiter::Whitespace => loop {
-            while pos < n && is_space(line[pos]) {
-                pos += 1;
-            }
-            if pos >= n {
-                return false;
-            }
-            if field == want_col {
-                let Some((v, used)) = parse_prefix(&line[pos..]) else { return false };
-                pos += used;
-                if (pos < n && !is_space(line[pos])) || !v.is_finite() {
-                    return false;
+    for &(col, slot) in &plan.wanted {
+        // Move to the start of field `col` (one past the end: no such field).
+        while field < col {
+            match plan.delim {
+                Delimiter::Whitespace => {
+                    while pos < n && is_space(line[pos]) {
+                        pos += 1;
+                    }
+                    if pos >= n {
+                        return false;
+                    }
+                    while pos < n && !is_space(line[pos]) {
+                        pos += 1;
+                    }
                 }
-                row[slot] = v;
-                w += 1;
-                match plan.wanted.get(w) {
-                    Some(&(c, s)) => (want_col, slot) = (c, s),
-                    None => return true,
-                }
-            } else {
-                while pos < n && !is_space(line[pos]) {
-                    pos += 1;
-                }
+                Delimiter::Char(d) => match line.get(pos..).and_then(|rest| memchr::memchr(d, rest)) {
+                    Some(i) => pos += i + 1,
+                    None => return false,
+                },
             }
             field += 1;
-        },
-        Delimiter::Char(d) => loop {
-            if pos > n {
-                return false;
-            }
-            if field == want_col {
-                while pos < n && (line[pos] == b' ' || line[pos] == b'\t') {
-                    pos += 1;
-                }
-                let Some((v, used)) = parse_prefix(&line[pos..]) else { return false };
-                pos += used;
+        }
+        // The field itself: a plain finite number, then only spaces up to its end.
+        let lead = |b: u8| if plan.delim == Delimiter::Whitespace { is_space(b) } else { b == b' ' || b == b'\t' };
+        while pos < n && lead(line[pos]) {
+            pos += 1;
+        }
+        let Some((v, used)) = line.get(pos..).filter(|r| !r.is_empty()).and_then(parse_prefix) else { return false };
+        pos += used;
+        let ends_here = match plan.delim {
+            Delimiter::Whitespace => pos >= n || is_space(line[pos]),
+            Delimiter::Char(d) => {
                 while pos < n && is_space(line[pos]) {
                     pos += 1;
                 }
-                if (pos < n && line[pos] != d) || !v.is_finite() {
-                    return false;
-                }
-                row[slot] = v;
-                w += 1;
-                match plan.wanted.get(w) {
-                    Some(&(c, s)) => (want_col, slot) = (c, s),
-                    None => return true,
-                }
+                let at_end = pos >= n || line[pos] == d;
                 pos += 1; // past the delimiter (or past the end: no more fields)
-            } else {
-                match memchr::memchr(d, &line[pos.min(n)..]) {
-                    Some(i) => pos += i + 1,
-                    None => return false,
-                }
+                at_end
             }
-            field += 1;
-        },
+        };
+        if !ends_here || !v.is_finite() {
+            return false;
+        }
+        row[slot] = v;
+        field += 1;
     }
+    true
 }
 
 /// One data row through the plain tokenizer: the values, or (1-based column, message).
