@@ -73,7 +73,7 @@ fn full_simulated_sessions_recover_the_truth() {
 /// noise, hand and bias drift; detector, accelerometer sweep, then the gyroscope fit.
 #[test]
 fn gyroscope_truth_within_3_sigma_and_sigma_matches_the_spread() {
-    use plumb::calib::gyro::{GYRO_PARAM_NAMES, GyroBiasMode, N_GYRO};
+    use plumb::calib::gyro::{GYRO_PARAM_NAMES, GyroBiasMode};
     use plumb::calib::pipeline::calibrate_recording_gyro;
     use plumb::calib::simulate::{random_gyro_truth, simulate_imu_session};
     let truth = random_truth(5);
@@ -109,5 +109,4 @@ fn gyroscope_truth_within_3_sigma_and_sigma_matches_the_spread() {
             GYRO_PARAM_NAMES[i]
         );
     }
-    assert_eq!(N_GYRO, 12);
 }

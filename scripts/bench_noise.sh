@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# plumb noise on 3 h of a still IMU at 200 Hz, 6 axes (2.16 M rows of text): wall time and
+# peak memory of the whole process (GNU time); then, when Python's allantools is installed
+# (pip install allantools), its overlapping ADEV on as many samples, 6 axes and the same
+# cluster times, computing only (the text is not read), as a yardstick.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+bin=$PWD/target/release/plumb
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+"$bin" simulate --rate 200 --initial-still 10800 --poses 1 --pose-seconds 0 --out "$tmp/three_h.csv" >/dev/null
+ls -l "$tmp/three_h.csv"
+/usr/bin/time -f "plumb noise: wall %e s, peak RSS %M KiB" "$bin" noise "$tmp/three_h.csv" --kalibr "$tmp/imu.yaml" >/dev/null
+if python3 -c "import allantools" 2>/dev/null; then
+  python3 - <<'PY'
+import time, numpy as np, allantools
+n = 2160300
+rng = np.random.default_rng(1)
+taus = np.unique(np.round(10 ** (np.arange(0, 41) / 10)).astype(int))
+taus = taus[taus <= n // 10] / 200.0
+t0 = time.time()
+for axis in range(6):
+    allantools.oadev(rng.normal(size=n), rate=200.0, data_type="freq", taus=taus)
+print(f"allantools oadev, 6 axes x {n} samples, {len(taus)} taus: {time.time() - t0:.2f} s")
+PY
+fi
