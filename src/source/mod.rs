@@ -4,3 +4,4 @@
 pub mod line;
 pub mod run;
 pub mod spec;
+pub mod xbus;
