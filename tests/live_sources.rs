@@ -169,7 +169,8 @@ fn replay_plays_a_real_recording_at_its_pace_and_records_it() {
     let copy = dir.path().join("rec.csv");
     let spec: SourceSpec = format!("replay:{}@400", xsens().display()).parse().unwrap();
     let started = Instant::now();
-    let src = open(&spec, SourceOptions { line: xsens_counts(), record_to: Some(copy.clone()) }).unwrap();
+    let src = open(&spec, SourceOptions { line: xsens_counts(), record_to: Some(copy.clone()), ..Default::default() })
+        .unwrap();
     let got = collect(&src, usize::MAX, Duration::from_secs(20));
     let took = started.elapsed().as_secs_f64();
     let original = plumb::io::text::read_recording(&xsens(), &Default::default()).unwrap();

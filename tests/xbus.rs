@@ -4,6 +4,8 @@
 //! three it marks as wrong upstream are refused; the configuration messages Plumb sends
 //! are byte for byte the recorded ones.
 
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
 use std::path::PathBuf;
 
 use plumb::source::xbus::{self, Decoder, Frame, Mtdata2, did, mid};
@@ -17,14 +19,16 @@ fn hex(text: &str) -> Vec<u8> {
     text.split_whitespace().map(|h| u8::from_str_radix(h, 16).unwrap_or_else(|_| panic!("not hex: {h}"))).collect()
 }
 
+/// (data id, size, numbers as printed with the decimals printed of each)
+type Row = (u16, usize, Vec<(f64, usize)>);
+
 /// The ```hex blocks after each `### Pn`/`### Sn` heading, with the item tables that follow.
 struct Packet {
     name: String,
     /// The payload (P1–P6) or the whole frame (S1–S6).
     bytes: Vec<u8>,
     whole_frame: bool,
-    /// (data id, size, numbers as printed, decimals printed per number)
-    rows: Vec<(u16, usize, Vec<(f64, usize)>)>,
+    rows: Vec<Row>,
 }
 
 fn numbers(cell: &str) -> Vec<(f64, usize)> {

@@ -112,6 +112,8 @@ pub struct LiveBuffer {
     pushes: u64,
     still_since: Option<f64>,
     threshold: f64,
+    /// Time of the last sample the device flagged as clipped: no still window holds it.
+    last_clip: Option<f64>,
 }
 
 impl LiveBuffer {
@@ -134,7 +136,15 @@ impl LiveBuffer {
             pushes: 0,
             still_since: None,
             threshold: f64::INFINITY,
+            last_clip: None,
         }
+    }
+
+    /// Add a sample the device flagged as clipped: the stillness starts again after it, so
+    /// it is never averaged into a pose.
+    pub fn push_clipped(&mut self, t: f64, v: [f64; 3]) {
+        self.last_clip = Some(t);
+        self.push(t, v);
     }
 
     /// Set the stillness threshold on the window variance norm.
@@ -168,7 +178,9 @@ impl LiveBuffer {
         if self.pushes % 4096 == 0 {
             self.reanchor();
         }
-        let still = self.in_window >= self.window && self.variance_norm() < self.threshold;
+        let still = self.in_window >= self.window
+            && self.variance_norm() < self.threshold
+            && self.last_clip.is_none_or(|c| self.window_start_time() > c);
         self.still_since = match (still, self.still_since) {
             (true, Some(s)) => Some(s),
             (true, None) => Some(self.window_start_time()),
@@ -256,6 +268,7 @@ impl LiveBuffer {
     pub fn resized(&self, rate_hz: f64) -> LiveBuffer {
         let mut b = LiveBuffer::new(rate_hz, self.keep_s, self.window_s);
         b.threshold = self.threshold;
+        b.last_clip = self.last_clip;
         for (t, v) in &self.samples {
             b.push(*t, *v);
         }
@@ -306,13 +319,16 @@ pub struct Pose {
     /// Left out of the fit by the user.
     #[serde(default)]
     pub excluded: bool,
+    /// Mean sensor temperature over the pose, °C, when the device reports one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub temp_c: Option<f64>,
 }
 
 impl Pose {
     /// Build from raw samples with their time span.
     pub fn from_samples(t_start: f64, t_end: f64, raw: Vec<[f64; 3]>, target: Option<usize>) -> Self {
         let (mean, std) = mean_std(&raw);
-        Self { t_start, t_end, mean, std, target, raw, excluded: false }
+        Self { t_start, t_end, mean, std, target, raw, excluded: false, temp_c: None }
     }
 
     /// Unit direction of the mean reading ("up" in the sensor frame).

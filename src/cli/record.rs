@@ -11,13 +11,14 @@ use super::Failure;
 use crate::source::line::{LineConfig, LiveUnits, TimeUnit, UnitsKind, parse_remap};
 use crate::source::run::{SourceOptions, open};
 use crate::source::spec::SourceSpec;
+use crate::source::xsens::{XsensOptions, XsensOutput};
 
 /// Exit code for a source that could not be opened.
 pub const EXIT_SOURCE: i32 = 4;
 
 #[derive(Debug, Args)]
 pub struct RecordArgs {
-    /// serial:PORT@BAUD, udp:ADDR:PORT, tcp:HOST:PORT, sim or replay:FILE[@SPEED]
+    /// serial:PORT@BAUD, udp:ADDR:PORT, tcp:HOST:PORT, sim, replay:FILE[@SPEED] or xsens:PORT[@BAUD]
     pub source: String,
     /// How long to record, s (a replay or the simulator may end sooner).
     #[arg(long, value_name = "S")]
@@ -46,6 +47,17 @@ pub struct RecordArgs {
     /// Sensor x, y, z from the device's axes, e.g. `y,-x,z` for a board turned 90° about z.
     #[arg(long, value_name = "AXES", allow_hyphen_values = true)]
     pub remap: Option<String>,
+    /// What an Xsens MTi is set to send: its calibrated output, its raw counts, or what it sends already.
+    #[arg(long, value_enum, default_value = "calibrated")]
+    pub xsens_output: XsensOutput,
+    /// Output rate asked of an Xsens MTi, Hz (it answers with the rate it really set).
+    #[arg(long, value_name = "HZ", default_value_t = 100)]
+    pub rate: u16,
+}
+
+/// How an Xsens MTi is set up from these options.
+pub fn xsens_options(a: &RecordArgs) -> XsensOptions {
+    XsensOptions { output: a.xsens_output, rate_hz: a.rate, raw_counts_per_g: a.counts_per_g, ..Default::default() }
 }
 
 /// The line configuration these options give.
@@ -82,10 +94,10 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
     }
     let line = line_config(&a).map_err(Failure::bad_input)?;
     // The source thread writes the file as samples arrive, so an interrupted run keeps them.
-    let src = open(&spec, SourceOptions { line, record_to: Some(a.out.clone()) }).map_err(|e| Failure {
-        code: if e.recording { super::EXIT_BAD_INPUT } else { EXIT_SOURCE },
-        error: e.into(),
-    })?;
+    let src =
+        open(&spec, SourceOptions { line, record_to: Some(a.out.clone()), xsens: xsens_options(&a) }).map_err(|e| {
+            Failure { code: if e.recording { super::EXIT_BAD_INPUT } else { EXIT_SOURCE }, error: e.into() }
+        })?;
     let end = Instant::now() + Duration::from_secs_f64(a.duration);
     let (mut n, mut first, mut last) = (0u64, None, 0.0);
     while Instant::now() < end {
@@ -117,5 +129,34 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
         status.reconnects,
         status.last_error.map(|e| format!("; last error: {e}")).unwrap_or_default()
     ));
+    if let Some(x) = &status.xsens {
+        super::out(&xsens_summary(x));
+    }
     Ok(())
+}
+
+/// What an MTi recording went through, in a few lines.
+pub fn xsens_summary(x: &crate::source::xsens::XsensInfo) -> String {
+    let or = |v: &Option<String>| v.clone().unwrap_or_else(|| "?".into());
+    let mut s = format!(
+        "Xsens {} (device id {}, firmware {}); output: {}\n",
+        or(&x.product_code),
+        or(&x.device_id),
+        or(&x.firmware),
+        or(&x.output)
+    );
+    s += &format!(
+        "{} frames, {} bad frames, {} bytes skipped, {} samples dropped (packet counter), {} clipped (never averaged into a pose)\n",
+        x.frames, x.bad_frames, x.skipped_bytes, x.dropped_samples, x.clipped_samples
+    );
+    if let (Some(a), Some(b)) = (x.temp_start_c, x.temp_c) {
+        s += &format!("temperature {a:.2} °C at the start, {b:.2} °C at the end ({:+.2} °C)\n", b - a);
+    }
+    for w in &x.warnings {
+        s += &format!("warning: {w}\n");
+    }
+    if let Some(r) = &x.restored {
+        s += &format!("{r}\n");
+    }
+    s
 }

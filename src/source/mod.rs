@@ -4,4 +4,6 @@
 pub mod line;
 pub mod run;
 pub mod spec;
+pub mod virtual_mti;
 pub mod xbus;
+pub mod xsens;

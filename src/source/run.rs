@@ -23,6 +23,27 @@ use super::spec::SourceSpec;
 pub struct TimedSample {
     pub t_s: f64,
     pub acc_mps2: [f64; 3],
+    /// Angular rate, in the units the source states ([`Channels::gyro`]), when it has a gyroscope.
+    pub gyro: Option<[f64; 3]>,
+    /// Sensor temperature, °C.
+    pub temp_c: Option<f64>,
+    /// The device flagged this sample as clipped (a sensor at the end of its range).
+    pub clipped: bool,
+}
+
+impl TimedSample {
+    /// An accelerometer-only sample.
+    pub fn acc(t_s: f64, acc_mps2: [f64; 3]) -> Self {
+        Self { t_s, acc_mps2, gyro: None, temp_c: None, clipped: false }
+    }
+}
+
+/// The channels a source delivers besides acceleration, known when it opens.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Channels {
+    /// The gyroscope's units, when there is one.
+    pub gyro: Option<crate::calib::recording::GyroUnits>,
+    pub temp: bool,
 }
 
 /// What the source reports besides samples.
@@ -43,6 +64,8 @@ pub struct Status {
     pub finished: bool,
     /// The address a UDP source listens on (its port when it was asked for port 0).
     pub listening: Option<std::net::SocketAddr>,
+    /// An Xsens MTi's identity, output and counts.
+    pub xsens: Option<super::xsens::XsensInfo>,
 }
 
 /// How to run a source.
@@ -51,11 +74,13 @@ pub struct SourceOptions {
     pub line: LineConfig,
     /// Record every sample (time and m/s²) to this CSV file as it arrives.
     pub record_to: Option<PathBuf>,
+    /// How to set up an Xsens MTi (`xsens:` sources only).
+    pub xsens: super::xsens::XsensOptions,
 }
 
 impl From<LineConfig> for SourceOptions {
     fn from(line: LineConfig) -> Self {
-        Self { line, record_to: None }
+        Self { line, ..Default::default() }
     }
 }
 
@@ -123,7 +148,7 @@ fn describe_serial(path: &str, e: &serialport::Error) -> String {
 
 fn connect(spec: &SourceSpec) -> Result<Conn, String> {
     match spec {
-        SourceSpec::Serial { path, baud } => {
+        SourceSpec::Serial { path, baud } | SourceSpec::Xsens { path, baud } => {
             serialport::new(path, *baud).timeout(POLL).open().map(Conn::Serial).map_err(|e| describe_serial(path, &e))
         }
         SourceSpec::Udp { bind } => {
@@ -167,34 +192,62 @@ fn read(conn: &mut Conn, buf: &mut [u8]) -> Result<Option<usize>, String> {
 pub const REPLAY_RATE_WITHOUT_TIME_HZ: f64 = 100.0;
 
 /// Writes samples to a CSV file that `plumb calibrate` reads: a comment line with the
-/// source and units, `t,ax,ay,az`, then one line per sample (s, m/s²). Flushed at least
-/// twice a second, so a crash loses at most the last half second.
+/// source and units, `t,ax,ay,az` (and `gx,gy,gz`, `temp` when the source has them), then
+/// one line per sample (s, m/s², the gyroscope's stated units, °C; a missing value is an
+/// empty field). Flushed at least twice a second, so a crash loses at most the last half
+/// second.
 pub struct Recorder {
     path: PathBuf,
     out: std::io::BufWriter<std::fs::File>,
     last_flush: Instant,
+    channels: Channels,
     pub written: u64,
 }
 
 impl Recorder {
     /// Create (or replace) the file and write its header.
-    pub fn create(path: &Path, spec: &SourceSpec, units: LiveUnits) -> Result<Self, String> {
+    pub fn create(path: &Path, spec: &SourceSpec, units: LiveUnits, channels: Channels) -> Result<Self, String> {
         let fail = |e: std::io::Error| format!("{}: cannot write the recording: {e}", path.display());
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(fail)?;
         }
         let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(fail)?);
-        writeln!(out, "# plumb record; source: {spec}; acceleration in m/s^2 (device units: {units}); time in s")
-            .and_then(|_| writeln!(out, "t,ax,ay,az"))
-            .map_err(fail)?;
-        Ok(Self { path: path.to_path_buf(), out, last_flush: Instant::now(), written: 0 })
+        let mut said = format!("# plumb record; source: {spec}; acceleration in m/s^2 (device units: {units})");
+        let mut columns = String::from("t,ax,ay,az");
+        if let Some(g) = channels.gyro {
+            // The words the reader looks for to know the gyroscope's units.
+            said += &format!("; angular rate in {}", g.label());
+            columns += ",gx,gy,gz";
+        }
+        if channels.temp {
+            said += "; temperature in °C";
+            columns += ",temp";
+        }
+        said += "; time in s";
+        writeln!(out, "{said}").and_then(|_| writeln!(out, "{columns}")).map_err(fail)?;
+        Ok(Self { path: path.to_path_buf(), out, last_flush: Instant::now(), channels, written: 0 })
     }
 
     /// Append samples.
     pub fn write(&mut self, samples: &[TimedSample]) -> Result<(), String> {
         for s in samples {
-            writeln!(self.out, "{:.6},{},{},{}", s.t_s, s.acc_mps2[0], s.acc_mps2[1], s.acc_mps2[2])
+            let [x, y, z] = s.acc_mps2;
+            write!(self.out, "{:.6},{x},{y},{z}", s.t_s).map_err(|e| self.error(e))?;
+            if self.channels.gyro.is_some() {
+                match s.gyro {
+                    Some([a, b, c]) => write!(self.out, ",{a},{b},{c}"),
+                    None => write!(self.out, ",,,"),
+                }
                 .map_err(|e| self.error(e))?;
+            }
+            if self.channels.temp {
+                match s.temp_c {
+                    Some(t) => write!(self.out, ",{t}"),
+                    None => write!(self.out, ","),
+                }
+                .map_err(|e| self.error(e))?;
+            }
+            writeln!(self.out).map_err(|e| self.error(e))?;
         }
         self.written += samples.len() as u64;
         if self.last_flush.elapsed() >= Duration::from_millis(500) {
@@ -317,8 +370,19 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
         SourceSpec::Sim => Input::Sim,
         _ => Input::Bytes(connect(spec).map_err(fail)?),
     };
+    let channels = match spec {
+        SourceSpec::Xsens { .. } => Channels { gyro: Some(options.xsens.gyro_units()), temp: true },
+        _ => Channels::default(),
+    };
+    let units = match (spec, options.xsens.output) {
+        (SourceSpec::Xsens { .. }, super::xsens::XsensOutput::Raw) => {
+            LiveUnits::Counts { per_g: options.xsens.raw_counts_per_g, zero: 32768.0 }
+        }
+        (SourceSpec::Xsens { .. }, _) => LiveUnits::Mps2,
+        _ => options.line.units,
+    };
     let recorder = match &options.record_to {
-        Some(p) => Some(Recorder::create(p, spec, options.line.units).map_err(|why| OpenError {
+        Some(p) => Some(Recorder::create(p, spec, units, channels).map_err(|why| OpenError {
             source_text: text.clone(),
             why,
             recording: true,
@@ -333,10 +397,13 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
     let status = Arc::new(Mutex::new(Status { connected: true, listening, ..Default::default() }));
     let stop = Arc::new(AtomicBool::new(false));
     let outlet = Outlet { tx, status: status.clone(), pending: Vec::new(), recorder, window: (Instant::now(), 0) };
-    let (sp, spec2, line) = (stop.clone(), spec.clone(), options.line);
+    let (sp, spec2, line, xsens) = (stop.clone(), spec.clone(), options.line, options.xsens);
     let thread = std::thread::Builder::new()
         .name("plumb-source".into())
         .spawn(move || match input {
+            Input::Bytes(Conn::Serial(port)) if matches!(spec2, SourceSpec::Xsens { .. }) => {
+                run_xsens(spec2, port, xsens, outlet, sp)
+            }
             Input::Bytes(first) => run_bytes(spec2, first, line, outlet, sp),
             Input::Replay(reader, speed) => run_replay(reader, speed, line, outlet, sp),
             Input::Sim => run_sim(outlet, sp),
@@ -396,11 +463,7 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
                 parser.feed(&buf[..n], &mut batch);
                 if !batch.is_empty() {
                     let now = start.elapsed().as_secs_f64();
-                    out.push(
-                        batch
-                            .drain(..)
-                            .map(|s| TimedSample { t_s: s.device_time_s.unwrap_or(now), acc_mps2: s.acc_mps2 }),
-                    );
+                    out.push(batch.drain(..).map(|s| TimedSample::acc(s.device_time_s.unwrap_or(now), s.acc_mps2)));
                 }
             }
             Ok(None) => {
@@ -431,6 +494,136 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
         out.figures(Some(&parser), false);
     }
     out.finish(Some(&parser));
+}
+
+/// An Xsens MTi: configured on every (re)connection, its frames decoded into samples,
+/// put back as it was found when the source stops.
+fn run_xsens(
+    spec: SourceSpec,
+    first: Box<dyn serialport::SerialPort>,
+    options: super::xsens::XsensOptions,
+    mut out: Outlet,
+    stop: Arc<AtomicBool>,
+) {
+    use super::xsens::XsensSession;
+    let baud = match &spec {
+        SourceSpec::Xsens { baud, .. } => *baud,
+        _ => 115_200,
+    };
+    let mut session = XsensSession::new(options);
+    let mut port = Some(first);
+    let mut configured = false;
+    let mut buf = vec![0u8; 8192];
+    let mut batch: Vec<TimedSample> = Vec::new();
+    let mut backoff = Duration::from_millis(200);
+    let mut next_attempt = Instant::now();
+    let mut last_data = Instant::now();
+    let mut silent = false;
+    let mut last_info = Instant::now();
+    let lost = |out: &Outlet, why: String| {
+        out.update(|s| {
+            s.connected = false;
+            s.last_error = Some(why);
+        })
+    };
+    while !stop.load(Ordering::SeqCst) {
+        let Some(p) = port.as_mut() else {
+            if Instant::now() >= next_attempt {
+                match connect(&spec) {
+                    Ok(Conn::Serial(p)) => {
+                        port = Some(p);
+                        configured = false;
+                        backoff = Duration::from_millis(200);
+                        out.update(|s| s.reconnects += 1);
+                    }
+                    Ok(_) => {}
+                    Err(e) => {
+                        next_attempt = Instant::now() + backoff;
+                        backoff = (backoff * 2).min(Duration::from_secs(5));
+                        out.update(|s| s.last_error = Some(e));
+                    }
+                }
+            } else {
+                std::thread::sleep(POLL);
+            }
+            out.figures(None, false);
+            continue;
+        };
+        if !configured {
+            match session.configure(p, baud) {
+                Ok(()) => {
+                    configured = true;
+                    last_data = Instant::now();
+                    silent = false;
+                    let info = session.info.clone();
+                    out.update(|s| {
+                        s.connected = true;
+                        s.last_error = None;
+                        s.xsens = Some(info);
+                    });
+                }
+                Err(e) => {
+                    // A port that answers nothing (or refuses) is tried again after a pause.
+                    lost(&out, e);
+                    port = None;
+                    next_attempt = Instant::now() + backoff;
+                    backoff = (backoff * 2).min(Duration::from_secs(5));
+                }
+            }
+            continue;
+        }
+        match super::xsens::read_some(p, &mut buf) {
+            Ok(0) => {
+                if !silent && last_data.elapsed() >= SILENT {
+                    silent = true;
+                    lost(&out, format!("no data for {} s", SILENT.as_secs()));
+                }
+            }
+            Ok(n) => {
+                last_data = Instant::now();
+                if silent {
+                    silent = false;
+                    out.update(|s| s.connected = true);
+                }
+                // Frames are handled in place, as the decoder finds them.
+                let mut decoder = std::mem::take(&mut session.decoder);
+                decoder.feed(&buf[..n], |f| {
+                    if let Some(s) = session.frame(f, p) {
+                        batch.push(s);
+                    }
+                });
+                session.decoder = decoder;
+                out.push(batch.drain(..));
+            }
+            Err(e) => {
+                // Unplugged: the port is reopened (and the device configured again) when it returns.
+                silent = false;
+                port = None;
+                configured = false;
+                next_attempt = Instant::now() + backoff;
+                lost(&out, e);
+            }
+        }
+        if !out.hand_over() {
+            break;
+        }
+        if last_info.elapsed() >= Duration::from_millis(250) {
+            last_info = Instant::now();
+            session.sync_counts();
+            let info = session.info.clone();
+            out.update(|s| s.xsens = Some(info));
+        }
+        out.figures(None, false);
+    }
+    if let Some(p) = port.as_mut()
+        && configured
+    {
+        session.restore(p);
+    }
+    session.sync_counts();
+    let info = session.info.clone();
+    out.update(|s| s.xsens = Some(info));
+    out.finish(None);
 }
 
 /// Samples produced at their own pace: a replayed file or a simulated session.
@@ -511,7 +704,7 @@ impl Paced for ReplayFile {
             for s in self.samples.drain(..) {
                 let t = s.device_time_s.unwrap_or(self.count as f64 / REPLAY_RATE_WITHOUT_TIME_HZ);
                 self.count += 1;
-                batch.push(TimedSample { t_s: t, acc_mps2: s.acc_mps2 });
+                batch.push(TimedSample::acc(t, s.acc_mps2));
             }
             if !more {
                 return false;
@@ -547,7 +740,7 @@ struct SimSession {
 impl Paced for SimSession {
     fn next(&mut self, batch: &mut Vec<TimedSample>) -> bool {
         let end = (self.at + 1).max(self.at + (0.01 * self.rec.rate_hz).ceil() as usize).min(self.rec.len());
-        batch.extend((self.at..end).map(|i| TimedSample { t_s: self.rec.times[i], acc_mps2: self.rec.acc[i] }));
+        batch.extend((self.at..end).map(|i| TimedSample::acc(self.rec.times[i], self.rec.acc[i])));
         self.at = end;
         self.at < self.rec.len()
     }

@@ -1,7 +1,8 @@
 //! Where live data comes from, as one text both the GUI and the CLI use:
 //! `serial:/dev/ttyUSB0@115200`, `udp:127.0.0.1:5555` (bind address and port),
 //! `tcp:192.168.1.20:5555` (connect as a client), `sim` (the simulator),
-//! `replay:FILE[@SPEED]` (a recording played as a live stream, real time or faster).
+//! `replay:FILE[@SPEED]` (a recording played as a live stream, real time or faster),
+//! `xsens:/dev/ttyUSB0[@BAUD]` (an Xsens MTi speaking its binary protocol, 115200 baud by default).
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
@@ -14,14 +15,20 @@ pub enum SourceSpec {
     Tcp { connect: SocketAddr },
     Sim,
     Replay { path: PathBuf, speed: f64 },
+    Xsens { path: String, baud: u32 },
 }
+
+/// An Xsens MTi's baud rate when the description gives none.
+pub const XSENS_DEFAULT_BAUD: u32 = 115_200;
 
 /// Baud rates offered in the GUI.
 pub const BAUD_RATES: [u32; 8] = [9600, 19200, 38400, 57600, 115200, 230400, 460800, 921600];
 
 /// A description that cannot be used, with what to write instead.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("source '{text}': {why} (expected serial:PORT@BAUD, udp:ADDR:PORT, tcp:HOST:PORT, sim or replay:FILE[@SPEED])")]
+#[error(
+    "source '{text}': {why} (expected serial:PORT@BAUD, udp:ADDR:PORT, tcp:HOST:PORT, sim, replay:FILE[@SPEED] or xsens:PORT[@BAUD])"
+)]
 pub struct SpecError {
     pub text: String,
     pub why: String,
@@ -56,6 +63,19 @@ impl std::str::FromStr for SourceSpec {
                 }
                 Ok(SourceSpec::Serial { path: path.to_string(), baud })
             }
+            "xsens" => {
+                let (path, baud) = match rest.rsplit_once('@') {
+                    Some((p, b)) => (p, b.parse::<u32>().map_err(|_| err(format!("'{b}' is not a baud rate")))?),
+                    None => (rest, XSENS_DEFAULT_BAUD),
+                };
+                if path.is_empty() {
+                    return Err(err("the serial port is missing".into()));
+                }
+                if baud == 0 {
+                    return Err(err("the baud rate must be positive".into()));
+                }
+                Ok(SourceSpec::Xsens { path: path.to_string(), baud })
+            }
             "udp" => Ok(SourceSpec::Udp { bind: addr(rest)? }),
             "tcp" => Ok(SourceSpec::Tcp { connect: addr(rest)? }),
             "replay" => {
@@ -84,6 +104,7 @@ impl std::fmt::Display for SourceSpec {
             SourceSpec::Tcp { connect } => write!(f, "tcp:{connect}"),
             SourceSpec::Sim => write!(f, "sim"),
             SourceSpec::Replay { path, speed } => write!(f, "replay:{}@{speed}", path.display()),
+            SourceSpec::Xsens { path, baud } => write!(f, "xsens:{path}@{baud}"),
         }
     }
 }
@@ -94,9 +115,14 @@ mod tests {
 
     #[test]
     fn parses_and_prints_every_kind() {
-        for t in
-            ["serial:/dev/ttyUSB0@115200", "udp:127.0.0.1:5555", "tcp:192.168.1.20:5555", "sim", "replay:rec.csv@4"]
-        {
+        for t in [
+            "serial:/dev/ttyUSB0@115200",
+            "udp:127.0.0.1:5555",
+            "tcp:192.168.1.20:5555",
+            "sim",
+            "replay:rec.csv@4",
+            "xsens:/dev/ttyUSB0@921600",
+        ] {
             let s: SourceSpec = t.parse().unwrap();
             assert_eq!(s.to_string(), t);
         }
@@ -114,6 +140,11 @@ mod tests {
         assert!(e("udp:localhost").contains("not an address:port"));
         assert!(e("bluetooth:x").contains("unknown kind 'bluetooth'"));
         assert!(e("replay:f.csv@-1").contains("positive"));
+        assert_eq!(
+            "xsens:/dev/ttyUSB0".parse::<SourceSpec>().unwrap(),
+            SourceSpec::Xsens { path: "/dev/ttyUSB0".into(), baud: 115_200 }
+        );
+        assert!(e("xsens:@115200").contains("port is missing"));
         assert!(e("nonsense").contains("expected serial:PORT@BAUD"));
     }
 }

@@ -281,6 +281,10 @@ pub struct PlumbApp {
     /// Serial ports found: (path, description).
     pub ports: Vec<(String, String)>,
     pub buffer: LiveBuffer,
+    /// The device's temperature over the buffer's time span: (time s, °C).
+    pub temps: std::collections::VecDeque<(f64, f64)>,
+    /// The first temperature of this device connection, °C (the drift is shown against it).
+    pub temp_start_c: Option<f64>,
     pub targets: Vec<[f64; 3]>,
     pub skipped: Vec<bool>,
     pub poses: Vec<Pose>,
@@ -328,6 +332,8 @@ impl PlumbApp {
             device: None,
             ports: Vec::new(),
             buffer: LiveBuffer::new(100.0, KEEP_S, settings.capture.window_s),
+            temps: Default::default(),
+            temp_start_c: None,
             targets: icosidodecahedron(),
             skipped: vec![false; 30],
             poses: Vec::new(),

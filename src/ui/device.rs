@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use crate::source::line::{LineConfig, LiveUnits, TimeUnit, UnitsKind, parse_remap};
 use crate::source::run::{OpenError, SourceHandle, SourceOptions, Status, open};
 use crate::source::spec::SourceSpec;
+use crate::source::xsens::{XsensOptions, XsensOutput};
 
 /// The kinds of live device.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -18,10 +19,13 @@ pub enum DeviceKind {
     Udp,
     Tcp,
     Replay,
+    /// An Xsens MTi on a serial port, speaking its binary protocol.
+    Xsens,
 }
 
 impl DeviceKind {
-    pub const ALL: [DeviceKind; 4] = [DeviceKind::Serial, DeviceKind::Udp, DeviceKind::Tcp, DeviceKind::Replay];
+    pub const ALL: [DeviceKind; 5] =
+        [DeviceKind::Serial, DeviceKind::Xsens, DeviceKind::Udp, DeviceKind::Tcp, DeviceKind::Replay];
 
     pub fn label(self) -> &'static str {
         match self {
@@ -29,6 +33,7 @@ impl DeviceKind {
             DeviceKind::Udp => "UDP",
             DeviceKind::Tcp => "TCP",
             DeviceKind::Replay => "Replay a file",
+            DeviceKind::Xsens => "Xsens MTi",
         }
     }
 }
@@ -60,6 +65,10 @@ pub struct DeviceSettings {
     pub remap: String,
     /// Record the stream beside the session file.
     pub record: bool,
+    /// An Xsens MTi's output, rate and baud rate (the port is `serial_port`).
+    pub xsens_output: XsensOutput,
+    pub xsens_rate_hz: u16,
+    pub xsens_baud: u32,
 }
 
 impl Default for DeviceSettings {
@@ -82,6 +91,9 @@ impl Default for DeviceSettings {
             acc_cols: [1, 2, 3],
             remap: "x,y,z".into(),
             record: true,
+            xsens_output: XsensOutput::Calibrated,
+            xsens_rate_hz: 100,
+            xsens_baud: crate::source::spec::XSENS_DEFAULT_BAUD,
         }
     }
 }
@@ -94,6 +106,10 @@ impl DeviceSettings {
                 return Err("choose a serial port (plug the board in and press Refresh)".into());
             }
             DeviceKind::Serial => format!("serial:{}@{}", self.serial_port.trim(), self.baud),
+            DeviceKind::Xsens if self.serial_port.trim().is_empty() => {
+                return Err("choose the MTi's serial port (plug it in and press Refresh)".into());
+            }
+            DeviceKind::Xsens => format!("xsens:{}@{}", self.serial_port.trim(), self.xsens_baud),
             DeviceKind::Udp => {
                 let ip = if self.udp_all_interfaces { "0.0.0.0" } else { "127.0.0.1" };
                 format!("udp:{ip}:{}", self.udp_port)
@@ -128,9 +144,24 @@ impl DeviceSettings {
                 self.replay_path = path.display().to_string();
                 self.replay_speed = *speed;
             }
+            SourceSpec::Xsens { path, baud } => {
+                self.kind = DeviceKind::Xsens;
+                self.serial_port = path.clone();
+                self.xsens_baud = *baud;
+            }
             SourceSpec::Sim => return false,
         }
         true
+    }
+
+    /// How an Xsens MTi is set up.
+    pub fn xsens_options(&self) -> XsensOptions {
+        XsensOptions {
+            output: self.xsens_output,
+            rate_hz: self.xsens_rate_hz,
+            raw_counts_per_g: self.counts_per_g,
+            ..Default::default()
+        }
     }
 
     /// The line protocol settings, or what is wrong with them.
@@ -179,7 +210,17 @@ const BREAK_WINDOW_S: f64 = 10.0;
 impl Device {
     /// Open the source; `record_to` receives every sample as it arrives.
     pub fn open(spec: SourceSpec, line: LineConfig, record_to: Option<PathBuf>) -> Result<Self, OpenError> {
-        let handle = open(&spec, SourceOptions { line, record_to: record_to.clone() })?;
+        Self::open_with(spec, line, XsensOptions::default(), record_to)
+    }
+
+    /// [`Device::open`] with the set-up of an Xsens MTi.
+    pub fn open_with(
+        spec: SourceSpec,
+        line: LineConfig,
+        xsens: XsensOptions,
+        record_to: Option<PathBuf>,
+    ) -> Result<Self, OpenError> {
+        let handle = open(&spec, SourceOptions { line, record_to: record_to.clone(), xsens })?;
         let status = handle.status();
         Ok(Self {
             spec,
@@ -193,6 +234,11 @@ impl Device {
             breaks: Default::default(),
             samples: 0,
         })
+    }
+
+    /// The source's status, shared: it stays readable after the device is dropped.
+    pub fn status_cell(&self) -> std::sync::Arc<std::sync::Mutex<Status>> {
+        self.handle.status.clone()
     }
 
     /// The sample rate measured from the samples' times, once a second of them has arrived.
@@ -219,7 +265,7 @@ impl Device {
     /// Hand every sample that has arrived to `push`, on a time line that never runs
     /// backwards: a device that restarts its clock, or a gap over [`MAX_GAP_S`], continues
     /// from the last time.
-    pub fn drain(&mut self, mut push: impl FnMut(f64, [f64; 3])) {
+    pub fn drain(&mut self, mut push: impl FnMut(f64, &crate::source::run::TimedSample)) {
         while let Ok(batch) = self.handle.samples.try_recv() {
             for s in batch {
                 let mut t = s.t_s + self.offset;
@@ -238,7 +284,7 @@ impl Device {
                 self.last_t = Some(t);
                 self.samples += 1;
                 self.mark(t);
-                push(t, s.acc_mps2);
+                push(t, &s);
             }
         }
     }

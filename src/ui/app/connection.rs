@@ -23,7 +23,7 @@ impl PlumbApp {
         let next = (!same && captured).then(|| new_session(&self.settings, &self.session.id));
         let id = next.as_ref().map_or(self.session.id.clone(), |s| s.id.clone());
         let record_to = d.record.then(|| self.stream_path_for(&id));
-        match Device::open(spec.clone(), line, record_to.clone()) {
+        match Device::open_with(spec.clone(), line, d.xsens_options(), record_to.clone()) {
             Ok(dev) => {
                 if let Some(next) = next {
                     let old = self.session.id.clone();
@@ -41,6 +41,8 @@ impl PlumbApp {
                 self.analysis = None;
                 self.settings.source = SourceKind::Device;
                 self.buffer = self.buffer.emptied();
+                self.temps.clear();
+                self.temp_start_c = None;
                 // Earlier connections of this session keep their files (resume, reconnect by hand).
                 let mut files = self.session.stream.take().map(|s| s.files).unwrap_or_default();
                 files.extend(record_to);
@@ -67,8 +69,18 @@ impl PlumbApp {
     pub(super) fn disconnect_device(&mut self) {
         if let Some(d) = self.device.take() {
             let recorded = d.record_path.as_ref().map(|p| format!("; its stream is in {}", p.display()));
+            // Stopping the source puts an MTi back as it was found; its status says how that went.
+            let status = d.status_cell();
             drop(d);
-            self.notify(Level::Info, format!("disconnected{}", recorded.unwrap_or_default()));
+            let restored = status.lock().ok().and_then(|s| s.xsens.as_ref().and_then(|x| x.restored.clone()));
+            self.notify(
+                Level::Info,
+                format!(
+                    "disconnected{}{}",
+                    recorded.unwrap_or_default(),
+                    restored.map(|r| format!("; {r}")).unwrap_or_default()
+                ),
+            );
         }
     }
 
@@ -120,8 +132,8 @@ impl PlumbApp {
     /// Take the device's samples into the live buffer and react to its connection.
     pub(super) fn pump_device(&mut self) {
         let Some(dev) = self.device.as_mut() else { return };
-        let buffer = &mut self.buffer;
-        dev.drain(|t, v| buffer.push(t, v));
+        let (buffer, temps, temp0) = (&mut self.buffer, &mut self.temps, &mut self.temp_start_c);
+        dev.drain(|t, s| take_sample(buffer, temps, temp0, t, s));
         if let Some(rate) = dev.rate_hz()
             && (rate / self.buffer.rate_hz() - 1.0).abs() > RATE_SLACK
         {
@@ -130,8 +142,8 @@ impl PlumbApp {
         let Some(change) = dev.refresh() else { return };
         if change == Change::Finished {
             // The source hands everything over before it says it has ended.
-            let buffer = &mut self.buffer;
-            dev.drain(|t, v| buffer.push(t, v));
+            let (buffer, temps, temp0) = (&mut self.buffer, &mut self.temps, &mut self.temp_start_c);
+            dev.drain(|t, s| take_sample(buffer, temps, temp0, t, s));
         }
         let kept = poses_kept(self.poses.len());
         match change {
@@ -145,6 +157,29 @@ impl PlumbApp {
             }
             Change::Back => self.notify(Level::Info, "the device is back: carry on"),
             Change::Finished => self.notify(Level::Info, format!("the stream ended; {kept}")),
+        }
+    }
+}
+
+/// One device sample into the live buffer (a clipped one breaks the stillness) and its
+/// temperature into the temperature line, which keeps the buffer's span.
+fn take_sample(
+    buffer: &mut LiveBuffer,
+    temps: &mut std::collections::VecDeque<(f64, f64)>,
+    temp0: &mut Option<f64>,
+    t: f64,
+    s: &crate::source::run::TimedSample,
+) {
+    if s.clipped {
+        buffer.push_clipped(t, s.acc_mps2);
+    } else {
+        buffer.push(t, s.acc_mps2);
+    }
+    if let Some(c) = s.temp_c {
+        temp0.get_or_insert(c);
+        temps.push_back((t, c));
+        while temps.front().is_some_and(|f| f.0 < t - KEEP_S) {
+            temps.pop_front();
         }
     }
 }

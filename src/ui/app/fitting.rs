@@ -88,6 +88,10 @@ impl PlumbApp {
                             target: None,
                             raw,
                             excluded: false,
+                            temp_c: a.recording.temp_c.as_ref().and_then(|t| {
+                                let v = t.get(iv.start_index..=iv.end_index)?;
+                                (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+                            }),
                         }
                     })
                     .collect();

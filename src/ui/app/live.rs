@@ -330,7 +330,8 @@ impl PlumbApp {
                 return Err(Refusal::NotStill { still_s: still, needed_s: s.capture_s });
             }
             let (start, end, raw) = self.recent_samples(s.capture_s).ok_or(Refusal::NoData)?;
-            let pose = Pose::from_samples(start, end, raw, target);
+            let mut pose = Pose::from_samples(start, end, raw, target);
+            pose.temp_c = self.mean_temp(start, end);
             check_separation(&self.poses, pose.direction(), s.min_separation_deg)?;
             Ok(pose)
         })();
@@ -354,6 +355,18 @@ impl PlumbApp {
                 Err(r)
             }
         }
+    }
+
+    /// Mean device temperature between two times, °C (`None` without a temperature channel).
+    pub fn mean_temp(&self, start: f64, end: f64) -> Option<f64> {
+        let v: Vec<f64> = self.temps.iter().filter(|(t, _)| *t >= start && *t <= end).map(|(_, c)| *c).collect();
+        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+    }
+
+    /// The latest device temperature and its drift since the device was connected, °C.
+    pub fn temperature(&self) -> Option<(f64, f64)> {
+        let now = self.temps.back()?.1;
+        Some((now, now - self.temp_start_c?))
     }
 
     pub(super) fn choose_next(&mut self) {

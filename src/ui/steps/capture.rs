@@ -134,6 +134,21 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
     if let Some(r) = &app.last_refusal {
         ui.label(RichText::new(r).color(theme::WARN));
     }
+    if let Some((now, drift)) = app.temperature() {
+        // A MEMS bias moves with temperature: a warm-up still under way shows here.
+        let colour = if drift.abs() > 2.0 { theme::WARN } else { theme::GREY };
+        ui.label(RichText::new(format!("IMU temperature {now:.2} °C ({drift:+.2} °C since connecting)")).color(colour));
+    }
+    if let Some(x) = app.device.as_ref().and_then(|d| d.status.xsens.as_ref()).filter(|x| x.clipped_samples > 0) {
+        ui.label(
+            RichText::new(format!(
+                "{} samples flagged as clipped by the MTi: none is averaged into a pose",
+                x.clipped_samples
+            ))
+            .small()
+            .color(theme::ORANGE),
+        );
+    }
     ui.add_space(6.0);
     ui.horizontal(|ui| {
         let b = |t: &str, k: &str| egui::Button::new(RichText::new(format!("{t}\n{k}"))).min_size(vec2(118.0, 44.0));
@@ -180,6 +195,9 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
                     ))
                     .monospace(),
                 );
+                if let Some(c) = p.temp_c {
+                    ui.label(RichText::new(format!("{c:.1} °C")).small().color(theme::GREY));
+                }
                 if ui.small_button("redo").on_hover_text(format!("re-capture pose {}", i + 1)).clicked() {
                     actions.push(Action::Recapture(i));
                 }

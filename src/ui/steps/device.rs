@@ -5,6 +5,7 @@ use egui::{Color32, RichText, Ui};
 
 use crate::source::line::{TimeUnit, UnitsKind};
 use crate::source::spec::BAUD_RATES;
+use crate::source::xsens::XsensOutput;
 use crate::ui::app::{Action, PlumbApp};
 use crate::ui::device::DeviceKind;
 use crate::ui::theme;
@@ -24,36 +25,7 @@ pub fn setup(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
         egui::Grid::new("device_where").num_columns(2).spacing([10.0, 6.0]).show(ui, |ui| {
             match d.kind {
                 DeviceKind::Serial => {
-                    let l = ui.label("Port");
-                    ui.horizontal(|ui| {
-                        let shown =
-                            if d.serial_port.is_empty() { "choose…".to_string() } else { d.serial_port.clone() };
-                        egui::ComboBox::from_id_salt("serial_port")
-                            .selected_text(shown)
-                            .width(220.0)
-                            .show_ui(ui, |ui| {
-                                for (path, name) in &ports {
-                                    let text =
-                                        if name.is_empty() { path.clone() } else { format!("{path} — {name}") };
-                                    ui.selectable_value(&mut d.serial_port, path.clone(), text);
-                                }
-                                if ports.is_empty() {
-                                    ui.label(RichText::new("no ports found").color(theme::GREY));
-                                }
-                            })
-                            .response
-                            .labelled_by(l.id);
-                        if ui.button("⟳ Refresh").on_hover_text("List the serial ports again").clicked() {
-                            actions.push(Action::RefreshPorts);
-                        }
-                    });
-                    ui.end_row();
-                    let l = ui.label("Path");
-                    ui.add(
-                        egui::TextEdit::singleline(&mut d.serial_port).hint_text("/dev/ttyUSB0").desired_width(220.0),
-                    )
-                    .labelled_by(l.id);
-                    ui.end_row();
+                    port_rows(ui, &mut d.serial_port, &ports, actions);
                     let l = ui.label("Baud rate");
                     ui.horizontal(|ui| {
                         egui::ComboBox::from_id_salt("baud")
@@ -80,6 +52,41 @@ pub fn setup(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     ui.checkbox(&mut d.udp_all_interfaces, "all network interfaces (else this computer only)");
                     ui.end_row();
                 }
+                DeviceKind::Xsens => {
+                    port_rows(ui, &mut d.serial_port, &ports, actions);
+                    let l = ui.label("Baud rate");
+                    egui::ComboBox::from_id_salt("xsens_baud")
+                        .selected_text(d.xsens_baud.to_string())
+                        .show_ui(ui, |ui| {
+                            for b in BAUD_RATES.iter().filter(|b| **b >= 115_200) {
+                                ui.selectable_value(&mut d.xsens_baud, *b, b.to_string());
+                            }
+                        })
+                        .response
+                        .labelled_by(l.id);
+                    ui.end_row();
+                    let l = ui.label("Output");
+                    ui.horizontal(|ui| {
+                        for o in XsensOutput::ALL {
+                            ui.radio_value(&mut d.xsens_output, o, o.label()).labelled_by(l.id);
+                        }
+                    });
+                    ui.end_row();
+                    if d.xsens_output != XsensOutput::Keep {
+                        let l = ui.label("Rate");
+                        ui.add(egui::DragValue::new(&mut d.xsens_rate_hz).range(1..=2000).suffix(" Hz"))
+                            .labelled_by(l.id)
+                            .on_hover_text("asked for; the device answers with the rate it really set");
+                        ui.end_row();
+                    }
+                    if d.xsens_output == XsensOutput::Raw {
+                        let l = ui.label("Counts per g");
+                        ui.add(egui::DragValue::new(&mut d.counts_per_g).range(1.0..=1.0e7).speed(1.0))
+                            .labelled_by(l.id)
+                            .on_hover_text("nominal, for the live view: the fit finds the real scale and bias");
+                        ui.end_row();
+                    }
+                }
                 DeviceKind::Tcp => {
                     let l = ui.label("Server");
                     ui.add(
@@ -102,6 +109,13 @@ pub fn setup(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                         .labelled_by(l.id);
                     ui.end_row();
                 }
+            }
+            if d.kind == DeviceKind::Xsens {
+                // The MTi's binary protocol says its own units and fields.
+                ui.label("");
+                ui.checkbox(&mut d.record, "Record the stream beside the session");
+                ui.end_row();
+                return;
             }
             let l = ui.label("Units sent");
             ui.horizontal(|ui| {
@@ -181,6 +195,35 @@ pub fn setup(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     });
 }
 
+/// The serial port's rows: the ports found, and the path typed by hand.
+fn port_rows(ui: &mut Ui, port: &mut String, ports: &[(String, String)], actions: &mut Vec<Action>) {
+    let l = ui.label("Port");
+    ui.horizontal(|ui| {
+        let shown = if port.is_empty() { "choose…".to_string() } else { port.clone() };
+        egui::ComboBox::from_id_salt("serial_port")
+            .selected_text(shown)
+            .width(220.0)
+            .show_ui(ui, |ui| {
+                for (path, name) in ports {
+                    let text = if name.is_empty() { path.clone() } else { format!("{path} — {name}") };
+                    ui.selectable_value(port, path.clone(), text);
+                }
+                if ports.is_empty() {
+                    ui.label(RichText::new("no ports found").color(theme::GREY));
+                }
+            })
+            .response
+            .labelled_by(l.id);
+        if ui.button("⟳ Refresh").on_hover_text("List the serial ports again").clicked() {
+            actions.push(Action::RefreshPorts);
+        }
+    });
+    ui.end_row();
+    let l = ui.label("Path");
+    ui.add(egui::TextEdit::singleline(port).hint_text("/dev/ttyUSB0").desired_width(220.0)).labelled_by(l.id);
+    ui.end_row();
+}
+
 /// How the open device is doing, in one block.
 pub fn status(ui: &mut Ui, app: &PlumbApp) {
     let Some(dev) = &app.device else { return };
@@ -203,8 +246,29 @@ pub fn status(ui: &mut Ui, app: &PlumbApp) {
         if let Some(a) = st.listening {
             ui.label(RichText::new(format!("listening on UDP {a}")).small().color(theme::GREY));
         }
-        let bad = st.line.bad + st.line.too_long;
         let warn = |n: u64| if n > 0 { theme::ORANGE } else { Color32::PLACEHOLDER };
+        if let Some(x) = &st.xsens {
+            xsens_status(ui, x, st);
+            if let Some(e) = &st.last_error {
+                ui.label(RichText::new(format!("last error: {e}")).color(if st.connected {
+                    theme::ORANGE
+                } else {
+                    theme::BAD
+                }));
+            }
+            if let Some(p) = &dev.record_path {
+                ui.label(
+                    RichText::new(format!("recording to {} ({} samples)", p.display(), st.recorded))
+                        .small()
+                        .color(theme::GREY),
+                );
+            }
+            return;
+        }
+        if matches!(dev.spec, crate::source::spec::SourceSpec::Xsens { .. }) {
+            ui.label(RichText::new("configuring the MTi…").color(theme::GREY));
+        }
+        let bad = st.line.bad + st.line.too_long;
         ui.horizontal_wrapped(|ui| {
             ui.label(format!("{} lines, {} samples", st.line.lines, st.line.samples));
             ui.label(RichText::new(format!("{bad} bad")).color(warn(bad)));
@@ -240,4 +304,40 @@ pub fn status(ui: &mut Ui, app: &PlumbApp) {
             }
         });
     });
+}
+
+/// An MTi's identity, output and counts.
+fn xsens_status(ui: &mut Ui, x: &crate::source::xsens::XsensInfo, st: &crate::source::run::Status) {
+    let warn = |n: u64| if n > 0 { theme::ORANGE } else { Color32::PLACEHOLDER };
+    let or = |v: &Option<String>| v.clone().unwrap_or_else(|| "?".into());
+    ui.label(
+        RichText::new(format!(
+            "{}   device id {}   firmware {}",
+            or(&x.product_code),
+            or(&x.device_id),
+            or(&x.firmware)
+        ))
+        .strong(),
+    );
+    ui.label(RichText::new(format!("output in force: {}", or(&x.output))).small());
+    ui.horizontal_wrapped(|ui| {
+        ui.label(format!("{} frames", x.frames));
+        ui.label(RichText::new(format!("{} bad frames", x.bad_frames)).color(warn(x.bad_frames)));
+        ui.label(
+            RichText::new(format!("{} dropped", x.dropped_samples + st.dropped_samples))
+                .color(warn(x.dropped_samples + st.dropped_samples)),
+        );
+        ui.label(RichText::new(format!("{} clipped", x.clipped_samples)).color(warn(x.clipped_samples)))
+            .on_hover_text("samples the MTi flags as clipped are never averaged into a pose");
+        ui.label(format!("{} reconnects", st.reconnects));
+    });
+    if let (Some(t0), Some(t)) = (x.temp_start_c, x.temp_c) {
+        ui.label(format!("temperature {t:.2} °C ({:+.2} °C since connecting)", t - t0));
+    }
+    if x.clipped_samples > 0 {
+        ui.label(RichText::new("clipped samples break the stillness: no pose contains one").small().color(theme::GREY));
+    }
+    for w in &x.warnings {
+        ui.label(RichText::new(w).color(theme::WARN));
+    }
 }
