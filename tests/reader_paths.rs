@@ -67,10 +67,15 @@ fn mutated_inputs_read_the_same_on_both_paths() {
     for i in 0..3000 {
         semicolons.extend(format!("{},{:02};0,{i};-9,81;0,5\n", i / 100, i % 100).bytes());
     }
+    // Tab-separated, as MT Manager writes, with short fields a mutation empties.
+    let mut tabs = b"t\tax\tay\taz\tother\n".to_vec();
+    for i in 0..3000 {
+        tabs.extend(format!("{i}\t{}\t-{}\t9\t{}\n", i % 7, i % 3, i % 10).bytes());
+    }
     let alphabet = b"0123456789.-+eE, ;\t\r\n\"x#/\0";
     let mut rng = StdRng::seed_from_u64(42);
     let mut compared = 0;
-    for (name, base) in [("xsens", &xsens[..200_000]), ("csv", &csv[..]), ("semicolons", &semicolons[..])] {
+    for (name, base) in [("xsens", &xsens[..200_000]), ("csv", &csv[..]), ("semicolons", &semicolons[..]), ("tabs", &tabs[..])] {
         for round in 0..60 {
             let mut m = base.to_vec();
             for _ in 0..rng.random_range(1..12) {
@@ -100,7 +105,7 @@ fn mutated_inputs_read_the_same_on_both_paths() {
             }
         }
     }
-    assert_eq!(compared, 3 * 60 * 2 * 3);
+    assert_eq!(compared, 4 * 60 * 2 * 3);
 }
 
 #[test]

@@ -618,8 +618,13 @@ fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
             }
             field += 1;
         }
-        // The field itself: a plain finite number, then only spaces up to its end.
-        let lead = |b: u8| if plan.delim == Delimiter::Whitespace { is_space(b) } else { b == b' ' || b == b'\t' };
+        // The field itself: a plain finite number, then only spaces up to its end. A tab
+        // that delimits is never padding: skipping it would read the next field's number
+        // for an empty one.
+        let lead = |b: u8| match plan.delim {
+            Delimiter::Whitespace => is_space(b),
+            Delimiter::Char(d) => b == b' ' || (b == b'\t' && d != b'\t'),
+        };
         while pos < n && lead(line[pos]) {
             pos += 1;
         }
@@ -628,7 +633,7 @@ fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
         let ends_here = match plan.delim {
             Delimiter::Whitespace => pos >= n || is_space(line[pos]),
             Delimiter::Char(d) => {
-                while pos < n && is_space(line[pos]) {
+                while pos < n && is_space(line[pos]) && line[pos] != d {
                     pos += 1;
                 }
                 let at_end = pos >= n || line[pos] == d;
@@ -1487,6 +1492,19 @@ mod tests {
         let r = read("t,ax,ay,az\n0,1,2,3\n1,nan,2,3\n2,1,2\n3,1,2,3\n", &o).unwrap();
         assert_eq!(r.acc.len(), 2);
         assert!(r.notices.iter().any(|n| n.contains("skipped 2 bad line")), "{:?}", r.notices);
+    }
+
+    #[test]
+    fn an_empty_tab_separated_field_is_never_read_as_the_next_one() {
+        let o = ReadOptions { rate_hz: Some(10.0), skip_bad_lines: true, ..Default::default() };
+        // z is empty on the second row; the next column's 4 must not become z.
+        let r = read("t\tax\tay\taz\tother\n0\t1\t2\t3\t9\n1\t1\t2\t\t4\n2\t1\t2\t3\t9\n", &o).unwrap();
+        assert_eq!(r.acc, vec![[1.0, 2.0, 3.0], [1.0, 2.0, 3.0]]);
+        let r = read("t\tax\tay\taz\n0\t1\t2\t3\n1\t1\t\t3\n", &o).unwrap();
+        assert_eq!(r.acc.len(), 1);
+        // Spaces around tab-separated numbers are still padding.
+        let r = read("t\tax\tay\taz\n0\t 1 \t2\t3\n", &o).unwrap();
+        assert_eq!(r.acc, vec![[1.0, 2.0, 3.0]]);
     }
 
     #[test]
