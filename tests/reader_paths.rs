@@ -75,7 +75,9 @@ fn mutated_inputs_read_the_same_on_both_paths() {
     let alphabet = b"0123456789.-+eE, ;\t\r\n\"x#/\0";
     let mut rng = StdRng::seed_from_u64(42);
     let mut compared = 0;
-    for (name, base) in [("xsens", &xsens[..200_000]), ("csv", &csv[..]), ("semicolons", &semicolons[..]), ("tabs", &tabs[..])] {
+    for (name, base) in
+        [("xsens", &xsens[..200_000]), ("csv", &csv[..]), ("semicolons", &semicolons[..]), ("tabs", &tabs[..])]
+    {
         for round in 0..60 {
             let mut m = base.to_vec();
             for _ in 0..rng.random_range(1..12) {

@@ -198,8 +198,12 @@ fn role_of(name: &[u8]) -> Role {
             return Role::Time(scale);
         }
     }
-    if matches!(n.as_str(), "sec" | "secs" | "seconds") {
+    if matches!(n.as_str(), "sec" | "secs" | "seconds" | "sampletimecoarse") {
         return Role::Time(1.0);
+    }
+    if n == "sampletimefine" {
+        // Xsens: 10 kHz ticks, wrapping at 2³².
+        return Role::Time(1e-4);
     }
     if matches!(n.as_str(), "temp" | "temperature" | "tempc" | "temperaturec" | "degc" | "imutemp" | "tc") {
         return Role::Temp;
@@ -300,6 +304,10 @@ impl Layout {
 /// A header's roles, as far as they go.
 struct HeaderRoles {
     roles: Vec<Role>,
+    /// The time column is Xsens' SampleTimeFine (it wraps at 2³² ticks).
+    stf: bool,
+    /// Names that only an Xsens MT Manager export has.
+    xsens: bool,
     time: Option<(usize, f64)>,
     acc: Option<[usize; 3]>,
     gyro: Option<[usize; 3]>,
@@ -324,7 +332,9 @@ fn header_roles(fields: &[&[u8]]) -> HeaderRoles {
         }
     }
     let pick = |v: [Option<usize>; 3]| -> Option<[usize; 3]> { Some([v[0]?, v[1]?, v[2]?]) };
-    HeaderRoles { acc: pick(acc).or_else(|| pick(axis)), gyro: pick(gyro), time, temp, roles }
+    let stf = time.is_some_and(|(i, _)| normalise(fields[i]) == "sampletimefine");
+    let xsens = fields.iter().any(|f| matches!(normalise(f).as_str(), "sampletimefine" | "packetcounter"));
+    HeaderRoles { acc: pick(acc).or_else(|| pick(axis)), gyro: pick(gyro), time, temp, roles, stf, xsens }
 }
 
 /// The layout a header names, when it names the three acceleration columns.
@@ -504,6 +514,8 @@ struct Plan {
     wanted: Vec<(usize, usize)>,
     fast: bool,
     time_scale: f64,
+    /// An empty or NaN field is a missing value (MT Manager exports), not a bad line.
+    missing_ok: bool,
 }
 
 /// Powers of ten exactly representable as f64.
@@ -659,6 +671,10 @@ fn slow_row(line: &[u8], plan: &Plan, ranges: &mut Vec<(usize, usize)>) -> Resul
     by_slot.sort_unstable_by_key(|&(_, s)| s);
     for (col, slot) in by_slot {
         match ranges.get(col) {
+            Some(&(a, b)) if plan.missing_ok && (a == b || line[a..b].eq_ignore_ascii_case(b"nan")) => {
+                row[slot] = f64::NAN;
+            }
+            None if plan.missing_ok => row[slot] = f64::NAN,
             Some(&(a, b)) => match parse_field(&line[a..b], plan.delim.decimal_comma()) {
                 Ok(v) => row[slot] = v,
                 Err(why) => return Err((a + 1, format!("field {} '{}' {why}", col + 1, show(&line[a..b])))),
@@ -682,6 +698,8 @@ struct Chunk {
     bad_count: usize,
     /// First bad line, its number relative to the chunk (1-based).
     first_bad: Option<Bad>,
+    /// Rows left out for a missing value.
+    missing: usize,
 }
 
 fn too_long_message() -> String {
@@ -697,6 +715,7 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: Columns) -> 
     let mut first_bad: Option<Bad> = None;
     let mut start = 0;
     let mut stopped = false;
+    let mut missing = 0;
     while start < bytes.len() {
         let end = memchr::memchr(b'\n', &bytes[start..]).map(|i| start + i).unwrap_or(bytes.len());
         let mut line = &bytes[start..end];
@@ -719,6 +738,7 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: Columns) -> 
             if plan.fast && fast_row(line, plan, &mut row) { Ok(row) } else { slow_row(line, plan, &mut ranges) }
         };
         match verdict {
+            Ok(_) if plan.missing_ok && missing_required(&plan.layout, &verdict) => missing += 1,
             Ok(mut row) => {
                 row[0] *= plan.time_scale;
                 cols.push(&plan.layout, &row);
@@ -732,7 +752,16 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: Columns) -> 
             }
         }
     }
-    Chunk { cols, lines, bad_count, first_bad }
+    Chunk { cols, lines, bad_count, first_bad, missing }
+}
+
+/// A row without one of the values a sample needs: time (when there is a time column),
+/// acceleration, rate of turn (when there is a gyroscope). A missing temperature is held.
+fn missing_required(layout: &Layout, row: &Result<[f64; N_SLOTS], (usize, String)>) -> bool {
+    let Ok(row) = row else { return false };
+    (layout.time.is_some() && row[0].is_nan())
+        || row[1..4].iter().any(|v| v.is_nan())
+        || (layout.gyro.is_some() && row[4..7].iter().any(|v| v.is_nan()))
 }
 
 /// Split `bytes` (complete lines) into at most `parts` pieces at line boundaries.
@@ -768,6 +797,10 @@ struct HeaderState<'o> {
     ranges: Vec<(usize, usize)>,
     /// Gyroscope units a comment line of the file states.
     declared_gyro_units: Option<GyroUnits>,
+    /// An Xsens MT Manager export (its `//` header or its column names say so).
+    xsens: bool,
+    /// The time column is SampleTimeFine.
+    stf: bool,
 }
 
 /// What a line before the data decided.
@@ -802,6 +835,9 @@ impl HeaderState<'_> {
                 }
             }
         }
+        if let Some(comment) = trimmed.strip_prefix(b"//") {
+            self.mt_manager_comment(&String::from_utf8_lossy(comment));
+        }
         if trimmed.is_empty() || trimmed[0] == b'#' || trimmed.starts_with(b"//") {
             return Ok(HeaderStep::More);
         }
@@ -812,6 +848,31 @@ impl HeaderState<'_> {
         let result = self.fields(line_no, line, trimmed, d, &ranges);
         self.ranges = ranges;
         result
+    }
+
+    /// A `//` line of an MT Manager export: `// Update Rate: 100.0Hz` (older exports) or the
+    /// `// Device information:` block of newer ones, whose rate lines are read the same way.
+    fn mt_manager_comment(&mut self, text: &str) {
+        let t = text.trim();
+        let lower = t.to_ascii_lowercase();
+        if ["mt manager", "update rate", "device information", "deviceid", "filter profile", "xda version"]
+            .iter()
+            .any(|m| lower.contains(m))
+        {
+            self.xsens = true;
+        }
+        if let Some((key, value)) = t.split_once(':') {
+            let key = key.to_ascii_lowercase();
+            let number: String =
+                value.trim().chars().take_while(|c| c.is_ascii_digit() || *c == '.').collect::<String>();
+            if (key.contains("update rate") || key.contains("output rate") || key.contains("sample rate"))
+                && value.to_ascii_lowercase().contains("hz")
+                && let Ok(hz) = number.parse::<f64>()
+                && hz > 0.0
+            {
+                self.meta_rate = Some(hz);
+            }
+        }
     }
 
     fn fields(
@@ -846,6 +907,8 @@ impl HeaderState<'_> {
                 };
                 if let Some(acc) = acc {
                     self.header_seen = true;
+                    self.xsens |= h.xsens;
+                    self.stf = h.stf;
                     let gyro = if o.no_gyro { None } else { o.gyro_cols.or(h.gyro) };
                     let layout = Layout { time: h.time, acc, gyro, temp: h.temp };
                     let layout = apply_overrides(layout, o, names.len()).map_err(|m| self.at(line_no, 1, m))?;
@@ -951,6 +1014,8 @@ struct DataState {
     plan: Plan,
     cols: Columns,
     bad_count: usize,
+    /// Rows left out for a missing value.
+    missing: usize,
     first_bad: Option<Bad>,
     /// Average bytes per line of the first block (0 until then).
     bytes_per_line: f64,
@@ -991,6 +1056,8 @@ fn read_with<R: Read>(
         values: Vec::with_capacity(16),
         ranges: Vec::with_capacity(16),
         declared_gyro_units: None,
+        xsens: false,
+        stf: false,
     };
     let mut data: Option<DataState> = None;
     loop {
@@ -1061,11 +1128,19 @@ fn read_with<R: Read>(
                         pos = end + 1;
                     }
                     let time_scale = layout.time.map(|t| t.1).unwrap_or(1.0);
-                    let plan = Plan { wanted: layout.wanted(), layout, delim, fast: engine.fast_fields, time_scale };
+                    let plan = Plan {
+                        wanted: layout.wanted(),
+                        layout,
+                        delim,
+                        fast: engine.fast_fields,
+                        time_scale,
+                        missing_ok: header.xsens,
+                    };
                     data = Some(DataState {
                         plan,
                         cols: Columns::default(),
                         bad_count: 0,
+                        missing: 0,
                         first_bad: None,
                         bytes_per_line: 0.0,
                         spare: Vec::new(),
@@ -1135,6 +1210,7 @@ fn read_with<R: Read>(
             let mut first = true;
             for mut c in chunks {
                 d.bad_count += c.bad_count;
+                d.missing += c.missing;
                 if let Some(b) = c.first_bad
                     && d.first_bad.is_none()
                 {
@@ -1183,7 +1259,16 @@ fn read_with<R: Read>(
         ));
     }
     let layout = d.plan.layout;
-    let Columns { times, acc, gyro, temp } = d.cols;
+    if header.xsens {
+        rec.notices.insert(0, format!("{name}: an Xsens MT Manager export"));
+    }
+    if d.missing > 0 {
+        rec.notices.push(format!(
+            "{name}: {} row(s) with an empty or NaN time, acceleration or rate-of-turn value left out (missing values)",
+            d.missing
+        ));
+    }
+    let Columns { mut times, acc, gyro, mut temp } = d.cols;
     rec.acc = acc;
     if layout.gyro.is_some() {
         rec.gyro = Some(gyro);
@@ -1192,12 +1277,100 @@ fn read_with<R: Read>(
             rec.notices.push(format!("{name}: gyroscope in {}, as the file's comment line says", u.label()));
         }
     }
+    if layout.gyro.is_some() && header.xsens && rec.gyro_units.is_none() {
+        rec.gyro_units = Some(GyroUnits::Rad);
+        rec.notices.push(format!(
+            "{name}: rate of turn taken in rad/s, the unit MT Manager exports (give --gyro-units deg if it was exported in °/s)"
+        ));
+    }
     if layout.temp.is_some() {
-        rec.temp_c = Some(temp);
+        let held = hold_missing(&mut temp);
+        if held == temp.len() {
+            rec.notices.push(format!("{name}: the temperature column is empty: no temperature"));
+        } else {
+            if held > 0 {
+                rec.notices
+                    .push(format!("{name}: temperature missing in {held} row(s): the nearest earlier value held"));
+            }
+            rec.temp_c = Some(temp);
+        }
+    }
+    if header.stf {
+        unwrap_sample_time_fine(&mut times);
+    }
+    if header.xsens && times.len() != rec.acc.len() && options.rate_hz.is_none() && header.meta_rate.is_none() {
+        return Err(ReadError::File {
+            path: name.into(),
+            message: "this MT Manager export has no SampleTimeFine column and its header states no update rate: give the sample rate with --rate HZ".into(),
+        });
     }
     finish_times(&mut rec, times, options, header.meta_rate, name)?;
+    if header.stf && options.rate_hz.is_none() {
+        // A device clock: its step is the rate, whatever samples the export lacks.
+        let mut steps: Vec<f64> = rec.times.windows(2).map(|w| w[1] - w[0]).collect();
+        if !steps.is_empty() {
+            let mid = steps.len() / 2;
+            let (_, median, _) = steps.select_nth_unstable_by(mid, f64::total_cmp);
+            if *median > 0.0 {
+                rec.rate_hz = 1.0 / *median;
+            }
+        }
+    }
+    if header.stf {
+        gaps_notice(&mut rec, name);
+    }
     finish_units(&mut rec, options, name)?;
     Ok(rec)
+}
+
+/// Fill NaNs with the nearest earlier value (the first valid one before it); returns how
+/// many were missing (all of them when there is no value at all).
+fn hold_missing(v: &mut [f64]) -> usize {
+    let missing = v.iter().filter(|x| x.is_nan()).count();
+    let Some(first) = v.iter().copied().find(|x| !x.is_nan()) else { return v.len() };
+    let mut last = first;
+    for x in v.iter_mut() {
+        if x.is_nan() {
+            *x = last;
+        } else {
+            last = *x;
+        }
+    }
+    missing
+}
+
+/// SampleTimeFine counts 10 kHz ticks modulo 2³²: undo each wrap (a step back of more than
+/// half the range).
+fn unwrap_sample_time_fine(times: &mut [f64]) {
+    const WRAP_S: f64 = 4_294_967_296.0 * 1e-4;
+    let mut offset = 0.0;
+    let mut last = f64::NEG_INFINITY;
+    for t in times.iter_mut() {
+        let raw = *t;
+        if raw < last - WRAP_S / 2.0 {
+            offset += WRAP_S;
+        }
+        last = raw;
+        *t = raw + offset;
+    }
+}
+
+/// Gaps in a device's own time line (samples the export does not have), said once.
+fn gaps_notice(rec: &mut Recording, name: &str) {
+    let dt = 1.0 / rec.rate_hz;
+    let (mut gaps, mut lost) = (0usize, 0.0);
+    for w in rec.times.windows(2) {
+        let step = w[1] - w[0];
+        if step > 1.5 * dt {
+            gaps += 1;
+            lost += (step / dt).round() - 1.0;
+        }
+    }
+    if gaps > 0 {
+        rec.notices.push(format!(
+            "{name}: {gaps} gap(s) in SampleTimeFine, about {lost:.0} sample(s) missing; the times are kept as the device gave them"
+        ));
+    }
 }
 
 fn show(field: &[u8]) -> String {

@@ -1,0 +1,160 @@
+//! Xsens MT Manager `.txt` exports, written here from the simulator in both header styles
+//! (the older `// Update Rate:` lines and the 2022 `// Device information:` block): tab
+//! separated, empty and NaN fields for missing values, time from SampleTimeFine (across its
+//! 2³² wrap), else the header's rate, else a request for `--rate` — never a guess.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::fmt::Write as _;
+use std::path::Path;
+use std::process::Command;
+
+use plumb::calib::recording::{GyroUnits, Recording};
+use plumb::calib::simulate::{Script, SimConfig, random_truth, simulate_session};
+use plumb::io::text::{ReadOptions, read_recording};
+
+#[derive(Clone, Copy, PartialEq)]
+enum Style {
+    Old,
+    New2022,
+}
+
+fn session() -> Recording {
+    let c = SimConfig::default();
+    simulate_session(c, random_truth(c.seed), Script { initial_still_s: 10.0, ..Default::default() }, None)
+}
+
+/// An export of `rec`: SampleTimeFine (starting 40 s before its wrap) when `stf`, temperature
+/// at a tenth of the rate (empty fields between), a NaN acceleration every 500 rows.
+fn export(rec: &Recording, style: Style, stf: bool) -> String {
+    let mut s = String::new();
+    match style {
+        Style::Old => s.push_str(
+            "// Start Time: Unknown\n// Update Rate: 100.0Hz\n// Filter Profile: General (39.15)\n// Option Flags: AHS Disabled, ICC Disabled\n// Firmware Version: 1.8.2\n",
+        ),
+        Style::New2022 => s.push_str(
+            "// General information:\n//  MT Manager version: 2022.0.0\n//  XDA version: 2022.0.0 build 1401 rev 117153\n// Device information:\n//  DeviceId: 037003F8\n//  ProductCode: MTi-300-2A5G4\n//  Firmware Version: 1.8.2\n//  Hardware Version: 2.0.0\n// Device settings:\n//  Filter Profile: general(39.15)\n//  Option Flags: None\n// Post processing settings:\n//  Filter Profile: general(39.15)\n",
+        ),
+    }
+    s.push_str("PacketCounter\t");
+    if stf {
+        s.push_str("SampleTimeFine\t");
+    }
+    s.push_str("Acc_X\tAcc_Y\tAcc_Z\tGyr_X\tGyr_Y\tGyr_Z\tTemperature\tQuat_q0\tQuat_q1\tQuat_q2\tQuat_q3\n");
+    let start = (u32::MAX - 400_000) as u64;
+    for i in 0..rec.len() {
+        let (a, g) = (rec.acc[i], rec.gyro.as_ref().unwrap()[i]);
+        write!(s, "{}\t", i % 65536).unwrap();
+        if stf {
+            write!(s, "{}\t", ((start + i as u64 * 100) % (1u64 << 32))).unwrap();
+        }
+        if i % 500 == 250 {
+            s.push_str("NaN\tNaN\tNaN\t");
+        } else {
+            write!(s, "{:.6}\t{:.6}\t{:.6}\t", a[0], a[1], a[2]).unwrap();
+        }
+        write!(s, "{:.6}\t{:.6}\t{:.6}\t", g[0], g[1], g[2]).unwrap();
+        if i % 10 == 3 {
+            write!(s, "{:.2}\t", 31.0 + i as f64 * 1e-4).unwrap();
+        } else {
+            s.push('\t');
+        }
+        s.push_str("0.999\t0.01\t0.02\t0.03\n");
+    }
+    s
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn an_older_export_reads_with_its_time_line_missing_values_and_units_said() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = session();
+    let file = write(dir.path(), "MT_old.txt", &export(&rec, Style::Old, true));
+    let r = read_recording(&file, &ReadOptions::default()).unwrap();
+    let missing = (0..rec.len()).filter(|i| i % 500 == 250).count();
+    assert_eq!(r.len(), rec.len() - missing);
+    // SampleTimeFine across its wrap: 100 ticks a sample, so 10 ms steps (one gap per NaN row).
+    let steps: Vec<f64> = r.times.windows(2).map(|w| w[1] - w[0]).collect();
+    assert!(steps.iter().all(|d| (d - 0.01).abs() < 1e-9 || (d - 0.02).abs() < 1e-9), "{steps:?}");
+    assert!((r.rate_hz - 100.0).abs() < 0.1, "{}", r.rate_hz);
+    // The values as printed (6 decimals); the row after a NaN row is the next sample.
+    let mut k = 0;
+    for i in 0..rec.len() {
+        if i % 500 == 250 {
+            continue;
+        }
+        for a in 0..3 {
+            assert!((r.acc[k][a] - rec.acc[i][a]).abs() <= 5.1e-7, "row {i}");
+            assert!((r.gyro.as_ref().unwrap()[k][a] - rec.gyro.as_ref().unwrap()[i][a]).abs() <= 5.1e-7);
+        }
+        k += 1;
+    }
+    assert_eq!(r.gyro_units, Some(GyroUnits::Rad));
+    let temps = r.temp_c.as_ref().unwrap();
+    assert_eq!(temps[0], 31.0, "before the first value, the first value");
+    assert!(temps.iter().all(|t| (31.0..33.0).contains(t)));
+    let said = r.notices.join("\n");
+    for words in [
+        "MT Manager export",
+        "left out (missing values)",
+        "rad/s",
+        "nearest earlier value held",
+        "gap(s) in SampleTimeFine",
+    ] {
+        assert!(said.contains(words), "'{words}' not in:\n{said}");
+    }
+}
+
+#[test]
+fn a_2022_export_takes_its_time_from_sample_time_fine_and_calibrates_both_triads() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = session();
+    let file = write(dir.path(), "MT_2022.txt", &export(&rec, Style::New2022, true));
+    let r = read_recording(&file, &ReadOptions::default()).unwrap();
+    assert!((r.rate_hz - 100.0).abs() < 0.1);
+    assert!(r.times.windows(2).all(|w| w[1] > w[0]));
+    let out = Command::new(env!("CARGO_BIN_EXE_plumb")).args(["calibrate", "--json"]).arg(&file).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The same session straight from the simulator gives the same accelerometer result, to
+    // a small part of its uncertainty (the export prints 6 decimals and lacks its NaN rows).
+    let direct = plumb::calib::pipeline::calibrate_recording(
+        &rec,
+        plumb::calib::gravity::STANDARD_GRAVITY_MPS2,
+        &Default::default(),
+        &|_| {},
+    )
+    .unwrap();
+    let want = direct.fit.params.to_array();
+    for (i, k) in ["sx", "sy", "sz", "a_yz", "a_zy", "a_zx", "bx", "by", "bz"].iter().enumerate() {
+        let got = j["accelerometer"]["params"][k].as_f64().unwrap();
+        let sigma = direct.fit.sigma[i];
+        assert!((got - want[i]).abs() < 0.3 * sigma, "{k}: {got} vs {} (σ {sigma})", want[i]);
+    }
+    assert_eq!(j["gyroscope"]["input_units"], "rad", "{}", j["gyroscope"]);
+}
+
+#[test]
+fn without_sample_time_fine_the_header_rate_is_used_or_asked_for() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = session();
+    // The older header states the rate: it is used, and said.
+    let old = write(dir.path(), "old_nostf.txt", &export(&rec, Style::Old, false));
+    let r = read_recording(&old, &ReadOptions::default()).unwrap();
+    assert_eq!(r.rate_hz, 100.0);
+    assert!(r.notices.iter().any(|n| n.contains("sample rate 100 Hz from the file's metadata")), "{:?}", r.notices);
+    // The 2022 header does not: a clear request, exit code 2, never a silent guess.
+    let new = write(dir.path(), "new_nostf.txt", &export(&rec, Style::New2022, false));
+    let e = read_recording(&new, &ReadOptions::default()).unwrap_err().to_string();
+    assert!(e.contains("no SampleTimeFine") && e.contains("--rate"), "{e}");
+    let out = Command::new(env!("CARGO_BIN_EXE_plumb")).arg("calibrate").arg(&new).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("new_nostf.txt"));
+    let r = read_recording(&new, &ReadOptions { rate_hz: Some(100.0), ..Default::default() }).unwrap();
+    assert_eq!(r.rate_hz, 100.0);
+}
