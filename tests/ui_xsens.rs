@@ -1,0 +1,150 @@
+//! The wizard driven headless from an "Xsens": the virtual MTi on a socat pty pair, chosen
+//! in the device list, configured, captured pose by pose (a clipped stretch never enters a
+//! pose, each pose keeps its temperature), fitted, and left as it was found; its stream
+//! file re-fits both triads on the command line.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod common;
+
+use std::path::Path;
+use std::process::{Child, Command};
+use std::time::{Duration, Instant};
+
+use common::*;
+use egui_kittest::kittest::Queryable;
+use plumb::calib::simulate::{Script, SimConfig, random_truth, simulate_session};
+use plumb::source::virtual_mti::{Faults, VirtualMti, VirtualMtiOptions};
+use plumb::ui::app::{Action, FitState, SourceKind, Step};
+use plumb::ui::device::DeviceKind;
+
+fn socat_pair(a: &Path, b: &Path) -> Option<Child> {
+    if Command::new("socat").arg("-V").output().is_err() {
+        assert!(std::env::var_os("CI").is_none(), "CI must have socat for this test");
+        eprintln!("socat not installed: skipped");
+        return None;
+    }
+    let child = Command::new("socat")
+        .args([format!("pty,raw,echo=0,link={}", a.display()), format!("pty,raw,echo=0,link={}", b.display())])
+        .spawn()
+        .unwrap();
+    let end = Instant::now() + Duration::from_secs(5);
+    while !(a.exists() && b.exists()) && Instant::now() < end {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    Some(child)
+}
+
+fn run_until(
+    h: &mut egui_kittest::Harness<'static, plumb::ui::app::PlumbApp>,
+    timeout: Duration,
+    mut each: impl FnMut(&mut egui_kittest::Harness<'static, plumb::ui::app::PlumbApp>),
+    done: impl Fn(&plumb::ui::app::PlumbApp) -> bool,
+) -> bool {
+    let end = Instant::now() + timeout;
+    while Instant::now() < end {
+        if done(h.state()) {
+            return true;
+        }
+        h.step();
+        each(h);
+        std::thread::sleep(Duration::from_millis(4));
+    }
+    done(h.state())
+}
+
+#[test]
+fn a_whole_calibration_from_an_xsens_mti() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("mti"), dir.path().join("ttyMTi"));
+    let Some(mut socat) = socat_pair(&a, &b) else { return };
+    let c = SimConfig::default();
+    let script = Script { initial_still_s: 12.0, ..Default::default() };
+    let rec = simulate_session(c, random_truth(c.seed), script, None);
+    let mut o = VirtualMtiOptions::new(rec.clone());
+    o.speed = 12.0;
+    // Four seconds of clipping flags over one of the held orientations.
+    let clip = (40.0, 44.0);
+    o.faults = Faults { clip_between_s: Some(clip), ..Default::default() };
+    let initial = o.initial_config.clone();
+    let mti = VirtualMti::spawn(&a, o).unwrap();
+
+    let sessions = dir.path().join("sessions");
+    let mut s = settings(&sessions);
+    s.source = SourceKind::Device;
+    s.still_check_s = 4.0;
+    s.capture.auto_capture = false;
+    s.device.kind = DeviceKind::Xsens;
+    s.device.serial_port = b.display().to_string();
+    s.device.xsens_baud = 921_600;
+    let mut h = harness(app(s, vec![]));
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    assert!(h.state().device.is_some(), "{:?}", h.state().notices);
+    assert!(
+        run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 50),
+        "{:?}",
+        h.state().device.as_ref().map(|d| d.status.clone())
+    );
+    // The device panel names the MTi.
+    h.step();
+    assert!(h.query_by_label_contains("MTi-300-2A5G4").is_some(), "the panel names the device");
+    h.get_by_label("Next: still check  ▶").click();
+    h.step();
+    assert!(run_until(&mut h, Duration::from_secs(10), |_| {}, |a| a.step == Step::Capture), "{:?}", h.state().notices);
+    let capture_s = h.state().settings.capture.capture_s;
+    run_until(
+        &mut h,
+        Duration::from_secs(40),
+        |h| {
+            let a = h.state();
+            let turned = match (a.poses.last(), a.live_up()) {
+                (Some(p), Some(u)) => plumb::calib::plan::angle_deg(p.direction(), u) > 1.0,
+                _ => true,
+            };
+            if a.buffer.still_for_s() >= capture_s + 0.2 && turned {
+                h.key_press(egui::Key::Space);
+            }
+        },
+        |_| mti.state().finished,
+    );
+    for _ in 0..20 {
+        h.step();
+    }
+    let app = h.state();
+    let poses = app.poses.len();
+    assert!((27..=30).contains(&poses), "{poses} poses; {:?}", app.notices);
+    let x = app.device.as_ref().unwrap().status.xsens.clone().unwrap();
+    assert!(x.clipped_samples >= 300, "{x:?}");
+    for p in &app.poses {
+        assert!(p.t_end < clip.0 || p.t_start > clip.1, "a pose holds clipped samples: {} – {}", p.t_start, p.t_end);
+        let t = p.temp_c.expect("each pose keeps the MTi's temperature");
+        assert!((31.0..33.0).contains(&t), "{t}");
+    }
+    assert!(app.temperature().is_some_and(|(_, drift)| drift > 0.5), "the warm-up shows");
+    h.key_press(egui::Key::F);
+    assert!(step_until(&mut h, 3000, |a| a.fit_state == FitState::Done));
+    let result = h.state().result.clone().unwrap();
+    assert!(result.fit.rms_after_mg < 2.0, "{} mg", result.fit.rms_after_mg);
+
+    // Leaving: the MTi is put back as it was found, and the user is told.
+    h.state_mut().handle(Action::Goto(Step::Source));
+    h.step();
+    h.get_by_label("Disconnect").click();
+    h.step();
+    assert!(h.state().notices.iter().any(|n| n.text.contains("put back as found")), "{:?}", h.state().notices);
+    assert_eq!(mti.state().config, initial);
+
+    // The stream went to the session's CSV with both triads and the temperature.
+    let file = h.state().session.stream.clone().unwrap().files[0].clone();
+    drop(mti);
+    let _ = socat.kill();
+    let _ = socat.wait();
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.lines().nth(1) == Some("t,ax,ay,az,gx,gy,gz,temp"), "{}", &text[..300]);
+    let out = Command::new(env!("CARGO_BIN_EXE_plumb")).args(["calibrate", "--json"]).arg(&file).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(j["gyroscope"]["params"]["sx"].as_f64().is_some_and(|s| (s - 1.0).abs() < 0.05), "{}", j["gyroscope"]);
+}
