@@ -103,6 +103,44 @@ fn benches(c: &mut Criterion) {
         })
     });
 
+    // XBus: 100 000 MTData2 frames as an MTi sends them (counter, time, acceleration, rate
+    // of turn, temperature, status; 61 bytes each) fed in 4 KiB reads, each decoded to a
+    // sample on the time line.
+    let frames: Vec<u8> = (0..100_000u32)
+        .flat_map(|k| {
+            let m = plumb::source::xbus::Mtdata2Out {
+                packet_counter: Some(k as u16),
+                sample_time_fine: Some(k * 25),
+                acc: Some([0.1, -0.2, 9.8]),
+                gyro: Some([0.01, 0.02, -0.03]),
+                temp_c: Some(31.5),
+                status: Some(3),
+                raw: None,
+            };
+            plumb::source::xbus::frame(0x36, &m.payload())
+        })
+        .collect();
+    let mut g = c.benchmark_group("xbus");
+    g.throughput(Throughput::Elements(100_000));
+    g.bench_function("decode_100k_mtdata2_frames", |b| {
+        b.iter(|| {
+            let mut session = plumb::source::xsens::XsensSession::new(Default::default());
+            let mut decoder = plumb::source::xbus::Decoder::new();
+            let mut n = 0usize;
+            for chunk in frames.chunks(4096) {
+                decoder.feed(chunk, |f| {
+                    if let Ok(m) = plumb::source::xbus::Mtdata2::parse(f.data)
+                        && session.sample(&m).is_some()
+                    {
+                        n += 1;
+                    }
+                });
+            }
+            n
+        })
+    });
+    g.finish();
+
     c.bench_function("xsens_end_to_end", |b| {
         b.iter(|| {
             let rec = read_recording(&xsens(), &ReadOptions { units: Some(Units::Raw), ..Default::default() }).ok()?;

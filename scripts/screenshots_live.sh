@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
-# The two live-device screenshots, from the real window under Xvfb with a UDP sender on
+# The live-device screenshots, from the real window under Xvfb with a UDP sender on
 # loopback: screenshots/device.png (the device panel) and screenshots/disconnected.png (the
-# sender stops in the middle of a capture). Needs Xvfb, xdotool, ImageMagick's import, python3.
+# sender stops in the middle of a capture); and with the virtual MTi on a socat pty pair:
+# screenshots/device_xsens.png and screenshots/capture_xsens.png. Needs Xvfb, xdotool,
+# ImageMagick's import, python3, socat. ONLY=xsens takes the Xsens pair alone.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -35,6 +37,20 @@ PY
 }
 shot() { import -window "$(xdotool search --name Plumb | head -1)" "$1"; }
 
+xsens() {
+  rm -rf "$HOME/.local"
+  socat pty,raw,echo=0,link="$tmp/mti" pty,raw,echo=0,link="$tmp/ttyMTi" & so=$!
+  sleep 0.5
+  "$bin" virtual-mti "$tmp/mti" --initial-still 40 >/dev/null & vm=$!
+  sleep 0.3
+  "$bin" --source "xsens:$tmp/ttyMTi@921600" & app=$!
+  sleep 6; shot screenshots/device_xsens.png
+  xdotool mousemove --window "$(xdotool search --name Plumb | head -1)" 524 452 click 1   # Next: still check
+  sleep 16; shot screenshots/capture_xsens.png
+  kill $app $vm $so; wait $app $vm $so 2>/dev/null || true
+}
+if [ "${ONLY:-}" = xsens ]; then xsens; echo "written: screenshots/device_xsens.png, screenshots/capture_xsens.png"; exit 0; fi
+
 sender 30 tilt & send=$!
 "$bin" --source udp:127.0.0.1:5555 & app=$!
 sleep 9; shot screenshots/device.png; kill $app $send; wait $app $send 2>/dev/null || true
@@ -43,4 +59,5 @@ sender 19 still & "$bin" --source udp:127.0.0.1:5555 & app=$!
 sleep 3
 xdotool mousemove --window "$(xdotool search --name Plumb | head -1)" 524 434 click 1   # Next: still check
 sleep 19; shot screenshots/disconnected.png; kill $app
-echo "written: screenshots/device.png, screenshots/disconnected.png"
+xsens
+echo "written: screenshots/device.png, screenshots/disconnected.png, screenshots/device_xsens.png, screenshots/capture_xsens.png"

@@ -53,6 +53,10 @@ pub enum Command {
     Refit(refit::RefitArgs),
     /// The noise of a still recording: Allan deviation, N, K, B per axis, Kalibr's imu.yaml.
     Noise(Box<noise::NoiseArgs>),
+    /// Play a virtual Xsens MTi on one end of a serial line (a socat pty pair), streaming a
+    /// simulated session: try the Xsens path, or measure it, without hardware.
+    #[command(name = "virtual-mti")]
+    VirtualMti(record::VirtualMtiArgs),
 }
 
 /// An error with its exit code, printed once at the edge.
@@ -104,6 +108,7 @@ pub fn run(command: Command) -> i32 {
         Command::Record(a) => record::run(a),
         Command::Refit(a) => refit::run(a),
         Command::Noise(a) => noise::run(*a),
+        Command::VirtualMti(a) => record::run_virtual_mti(a),
     };
     match result {
         Ok(()) => 0,

@@ -119,15 +119,19 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
     let status = status_cell.lock().map(|s| s.clone()).unwrap_or_default();
     let span = last - first.unwrap_or(last);
     let rate = if span > 0.0 && n > 1 { (n - 1) as f64 / span } else { 0.0 };
+    let last_error = status.last_error.clone().map(|e| format!("; last error: {e}")).unwrap_or_default();
+    let counts = if status.xsens.is_some() {
+        // An MTi's own counts follow on the next lines; lines of text do not apply.
+        String::new()
+    } else {
+        format!("; {} bad lines, {} over-long lines", status.line.bad, status.line.too_long)
+    };
     super::out(&format!(
-        "Recorded {} samples at {rate:.1} Hz to {}; {} bad lines, {} over-long lines, {} dropped samples, {} reconnects{}\n",
+        "Recorded {} samples at {rate:.1} Hz to {}{counts}, {} dropped samples, {} reconnects{last_error}\n",
         status.recorded,
         a.out.display(),
-        status.line.bad,
-        status.line.too_long,
         status.dropped_samples,
         status.reconnects,
-        status.last_error.map(|e| format!("; last error: {e}")).unwrap_or_default()
     ));
     if let Some(x) = &status.xsens {
         super::out(&xsens_summary(x));
@@ -159,4 +163,43 @@ pub fn xsens_summary(x: &crate::source::xsens::XsensInfo) -> String {
         s += &format!("{r}\n");
     }
     s
+}
+
+#[derive(Debug, Args)]
+pub struct VirtualMtiArgs {
+    /// The device's end of the line (the other end is what `xsens:` opens).
+    pub port: PathBuf,
+    /// Device time runs this many times faster than the wall clock.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Still time on the table before the 30 poses, s.
+    #[arg(long, value_name = "S", default_value_t = 30.0)]
+    pub initial_still: f64,
+    /// Simulator seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+/// Run the virtual MTi until its session has been streamed (or the line closes).
+pub fn run_virtual_mti(a: VirtualMtiArgs) -> Result<(), Failure> {
+    use crate::calib::simulate::{Script, SimConfig, random_truth, simulate_session};
+    use crate::source::virtual_mti::{VirtualMti, VirtualMtiOptions};
+    let config = SimConfig { seed: a.seed, ..Default::default() };
+    let script = Script { initial_still_s: a.initial_still, ..Default::default() };
+    let rec = simulate_session(config, random_truth(a.seed), script, None);
+    let span = rec.times.last().copied().unwrap_or(0.0);
+    let mut o = VirtualMtiOptions::new(rec);
+    o.speed = a.speed;
+    let mti = VirtualMti::spawn(&a.port, o).map_err(|e| Failure { code: EXIT_SOURCE, error: anyhow::anyhow!(e) })?;
+    super::out(&format!(
+        "virtual MTi-300 on {}: {span:.0} s of simulated session at {}× speed\n",
+        a.port.display(),
+        a.speed
+    ));
+    while !mti.state().finished && !mti.is_stopped() {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let s = mti.state();
+    super::out(&format!("sent {} frames\n", s.sent));
+    Ok(())
 }

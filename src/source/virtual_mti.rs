@@ -120,6 +120,11 @@ impl VirtualMti {
         Ok(Self { state, stop, thread: Some(thread) })
     }
 
+    /// The line closed (the thread has ended).
+    pub fn is_stopped(&self) -> bool {
+        self.thread.as_ref().is_none_or(|t| t.is_finished())
+    }
+
     pub fn state(&self) -> VirtualState {
         self.state.lock().map(|s| s.clone()).unwrap_or_default()
     }

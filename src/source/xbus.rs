@@ -513,6 +513,22 @@ pub fn describe_output_config(config: &[(u16, u16)]) -> String {
         .join(", ")
 }
 
+/// An output configuration as one line per rate: `100 Hz: Acceleration, RateOfTurn`,
+/// `every sample: PacketCounter, StatusWord` (short lines for the device panel).
+pub fn output_config_by_rate(config: &[(u16, u16)]) -> Vec<String> {
+    let mut rates: Vec<u16> = config.iter().map(|(_, hz)| *hz).collect();
+    rates.sort_unstable_by(|a, b| b.cmp(a));
+    rates.dedup();
+    rates
+        .into_iter()
+        .map(|r| {
+            let names: Vec<String> = config.iter().filter(|(_, hz)| *hz == r).map(|(id, _)| did_name(*id)).collect();
+            let when = if r == 0xFFFF { "every sample".to_string() } else { format!("{r} Hz") };
+            format!("{when}: {}", names.join(", "))
+        })
+        .collect()
+}
+
 /// The firmware revision as `1.8.2 build 37 rev 70964`.
 pub fn describe_firmware(data: &[u8]) -> Option<String> {
     match data {

@@ -102,8 +102,9 @@ pub struct XsensInfo {
     pub device_id: Option<String>,
     pub product_code: Option<String>,
     pub firmware: Option<String>,
-    /// The output configuration in force, in words.
+    /// The output configuration in force, in words, and as one line per rate.
     pub output: Option<String>,
+    pub output_by_rate: Vec<String>,
     /// The rate of the acceleration (or raw) output in force, Hz.
     pub rate_hz: Option<f64>,
     pub frames: u64,
@@ -274,6 +275,7 @@ impl XsensSession {
 
     fn set_in_force(&mut self, config: &[(u16, u16)], baud: u32) {
         self.info.output = Some(xbus::describe_output_config(config));
+        self.info.output_by_rate = xbus::output_config_by_rate(config);
         let rate = config
             .iter()
             .find(|(id, _)| matches!(id & 0xFFF0, did::ACCELERATION | did::RAW_ACC_GYR_MAG_TEMP))

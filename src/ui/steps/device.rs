@@ -319,7 +319,10 @@ fn xsens_status(ui: &mut Ui, x: &crate::source::xsens::XsensInfo, st: &crate::so
         ))
         .strong(),
     );
-    ui.label(RichText::new(format!("output in force: {}", or(&x.output))).small());
+    ui.label(RichText::new("output in force").small().color(theme::GREY));
+    for line in &x.output_by_rate {
+        ui.label(RichText::new(format!("  {line}")).small());
+    }
     ui.horizontal_wrapped(|ui| {
         ui.label(format!("{} frames", x.frames));
         ui.label(RichText::new(format!("{} bad frames", x.bad_frames)).color(warn(x.bad_frames)));
