@@ -65,7 +65,8 @@ fn a_whole_calibration_from_an_xsens_mti() {
     o.speed = 12.0;
     // Four seconds of clipping flags over one of the held orientations.
     let clip = (40.0, 44.0);
-    o.faults = Faults { clip_between_s: Some(clip), ..Default::default() };
+    // And damage: one frame in 97 garbled, flipped or cut.
+    o.faults = Faults { clip_between_s: Some(clip), every: 97, ..Default::default() };
     let initial = o.initial_config.clone();
     let mti = VirtualMti::spawn(&a, o).unwrap();
 
@@ -117,6 +118,7 @@ fn a_whole_calibration_from_an_xsens_mti() {
     assert!((27..=30).contains(&poses), "{poses} poses; {:?}", app.notices);
     let x = app.device.as_ref().unwrap().status.xsens.clone().unwrap();
     assert!(x.clipped_samples >= 300, "{x:?}");
+    assert!(x.bad_frames >= 20 && x.dropped_samples >= 20, "the damage is counted: {x:?}");
     for p in &app.poses {
         assert!(p.t_end < clip.0 || p.t_start > clip.1, "a pose holds clipped samples: {} – {}", p.t_start, p.t_end);
         let t = p.temp_c.expect("each pose keeps the MTi's temperature");

@@ -140,6 +140,7 @@ fn an_mti_is_configured_streams_on_its_own_time_line_and_is_put_back_as_found() 
     let v = mti.state();
     assert_eq!(v.config, initial);
     assert!(v.measuring, "back to measuring");
+    assert!(v.received.contains(&0x3F), "the WakeUp at power-up is answered: {:?}", v.received);
     let sets = v.received.iter().filter(|m| **m == 0xC0).count();
     assert_eq!(sets, 3, "read, set, restore: {:?}", v.received);
 }
@@ -329,4 +330,24 @@ fn plumb_record_from_an_mti_writes_a_file_calibrate_fits_both_triads_from() {
         let s = gyro["params"][k].as_f64().unwrap();
         assert!((s - 1.0).abs() < 0.05, "{k} = {s}");
     }
+}
+
+#[test]
+fn an_mti_that_restarts_mid_stream_is_configured_again() {
+    if !have_socat() {
+        return;
+    }
+    let line = Line::new();
+    let mut o = VirtualMtiOptions::new(session(5.0));
+    o.speed = 4.0;
+    o.restart_after_s = Some(3.0);
+    let mti = VirtualMti::spawn(&line.a, o).unwrap();
+    let src = open(&line.spec(), xsens(XsensOutput::Calibrated, 100)).unwrap();
+    let got = collect_until(&src, Duration::from_secs(10), |s, _| s.len() >= 700);
+    assert!(got.len() >= 700, "samples carry on after the restart: {}", got.len());
+    assert!(got.windows(2).all(|w| w[1].t_s > w[0].t_s), "the time line never runs back");
+    let v = mti.state();
+    // Read, set; after the WakeUp: read, set again.
+    assert_eq!(v.received.iter().filter(|m| **m == 0xC0).count(), 4, "{:?}", v.received);
+    assert!(v.config.iter().any(|(id, _)| *id == did::ACCELERATION));
 }

@@ -594,6 +594,11 @@ fn run_xsens(
                 });
                 session.decoder = decoder;
                 out.push(batch.drain(..));
+                if std::mem::take(&mut session.woke) {
+                    // Restarted (power dip, reset): its configuration is its default again.
+                    configured = false;
+                    out.update(|s| s.last_error = Some("the device restarted (WakeUp): configuring it again".into()));
+                }
             }
             Err(e) => {
                 // Unplugged: the port is reopened (and the device configured again) when it returns.

@@ -45,6 +45,8 @@ pub struct VirtualMtiOptions {
     pub refuse_output_config: Option<u8>,
     /// Never answer anything.
     pub mute: bool,
+    /// Restart after this much device time: back to `initial_config`, a WakeUp, measuring.
+    pub restart_after_s: Option<f64>,
 }
 
 impl VirtualMtiOptions {
@@ -64,6 +66,7 @@ impl VirtualMtiOptions {
             ],
             refuse_output_config: None,
             mute: false,
+            restart_after_s: None,
         }
     }
 }
@@ -174,6 +177,7 @@ fn run(
     });
     let mut config = o.initial_config.clone();
     let rec = &o.recording;
+    let mut restarted = false;
     while !stop.load(Ordering::SeqCst) {
         match port.read(&mut buf) {
             Ok(0) => return,
@@ -226,6 +230,21 @@ fn run(
             }
             Err(e) if matches!(e.kind(), std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock) => {}
             Err(_) => return,
+        }
+        if !restarted
+            && let (Some(after), Some(s)) = (o.restart_after_s, stream.as_ref())
+            && s.k as f64 / s.rate >= after
+        {
+            restarted = true;
+            config = o.initial_config.clone();
+            out.extend(xbus::frame(mid::WAKE_UP, &[]));
+            stream = Some(Stream {
+                rate: rate_of(&config),
+                started: Instant::now(),
+                k: 0,
+                pause_until: None,
+                paused: false,
+            });
         }
         if let Some(s) = stream.as_mut() {
             let due = (s.started.elapsed().as_secs_f64() * s.rate * o.speed) as u64;

@@ -147,6 +147,8 @@ pub struct XsensSession {
     base_t: f64,
     /// Samples since this connection's first (for the count-timed raw output).
     n: u64,
+    /// The device sent WakeUp mid-stream (it restarted): it must be configured again.
+    pub woke: bool,
 }
 
 pub(crate) fn read_some(port: &mut dyn Port, buf: &mut [u8]) -> Result<usize, String> {
@@ -191,6 +193,7 @@ impl XsensSession {
             last_t: None,
             base_t: 0.0,
             n: 0,
+            woke: false,
         }
     }
 
@@ -320,6 +323,7 @@ impl XsensSession {
             }
             mid::WAKE_UP => {
                 let _ = port.write_all(&xbus::frame(mid::WAKE_UP_ACK, &[]));
+                self.woke = true;
                 None
             }
             mid::ERROR => {
