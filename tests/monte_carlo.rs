@@ -110,3 +110,34 @@ fn gyroscope_truth_within_3_sigma_and_sigma_matches_the_spread() {
         );
     }
 }
+
+/// Samples lost in the middle of a turn cannot be integrated: that turn is left out and
+/// named, the others still calibrate the gyroscope.
+#[test]
+fn a_turn_across_lost_gyroscope_samples_is_left_out_and_named() {
+    use plumb::calib::gyro::GyroBiasMode;
+    use plumb::calib::pipeline::calibrate_recording_gyro;
+    let c = SimConfig::default();
+    let mut rec = simulate_session(c, random_truth(c.seed), Script::default(), None);
+    let cal = calibrate_recording(&rec, STANDARD_GRAVITY_MPS2, &CalibrateOptions::default(), &|_| {}).unwrap();
+    let clean = calibrate_recording_gyro(&rec, &cal, GyroBiasMode::Auto, 30.0, None).unwrap().unwrap();
+    assert!(!clean.notices.iter().any(|n| n.contains("gap")), "{:?}", clean.notices);
+    // Half a second missing from the middle of the turn from pose 6 to pose 7.
+    let (a, b) = (&cal.intervals[5], &cal.intervals[6]);
+    let mid = 0.5 * (a.t_end + b.t_start);
+    let keep: Vec<bool> = rec.times.iter().map(|t| (t - mid).abs() > 0.25).collect();
+    let pick = |v: &mut Vec<[f64; 3]>| {
+        let mut k = keep.iter();
+        v.retain(|_| *k.next().unwrap());
+    };
+    pick(&mut rec.acc);
+    pick(rec.gyro.as_mut().unwrap());
+    let mut k = keep.iter();
+    rec.times.retain(|_| *k.next().unwrap());
+    let cal = calibrate_recording(&rec, STANDARD_GRAVITY_MPS2, &CalibrateOptions::default(), &|_| {}).unwrap();
+    let g = calibrate_recording_gyro(&rec, &cal, GyroBiasMode::Auto, 30.0, None).unwrap().unwrap();
+    let said = g.notices.join("\n");
+    assert!(said.contains("1 turn(s) span a gap") && said.contains("6→7"), "{said}");
+    assert_eq!(g.transitions.len(), clean.transitions.len() - 1);
+    assert!((g.params.sx - clean.params.sx).abs() < 3.0 * clean.sigma[0]);
+}

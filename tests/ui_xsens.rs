@@ -129,6 +129,16 @@ fn a_whole_calibration_from_an_xsens_mti() {
     assert!(step_until(&mut h, 3000, |a| a.fit_state == FitState::Done));
     let result = h.state().result.clone().unwrap();
     assert!(result.fit.rms_after_mg < 2.0, "{} mg", result.fit.rms_after_mg);
+    // Both triads: the gyroscope from the turns between the poses captured by hand.
+    let gyro = result.gyroscope.clone().unwrap_or_else(|| panic!("no gyroscope: {:?}", result.warnings));
+    let truth = plumb::calib::simulate::random_gyro_truth(c.seed);
+    let (got, sigma) = (gyro.params, gyro.sigma);
+    for (k, v, s, want) in
+        [("sx", got.sx, sigma.sx, truth.sx), ("sy", got.sy, sigma.sy, truth.sy), ("sz", got.sz, sigma.sz, truth.sz)]
+    {
+        assert!((v - want).abs() < 4.0 * s, "{k}: {v} ± {s}, truth {want}");
+    }
+    assert!(h.query_by_label_contains("Gyroscope").is_some(), "the Results step shows the gyroscope");
 
     // Leaving: the MTi is put back as it was found, and the user is told.
     h.state_mut().handle(Action::Goto(Step::Source));

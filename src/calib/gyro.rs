@@ -450,6 +450,34 @@ pub fn transitions(
     (out, left_out)
 }
 
+/// Leave out the turns whose gyroscope samples have a gap (a step over ten times the
+/// median sample interval, and over 50 ms): the rotation through a gap is unknown.
+/// Returns the kept turns and the (from, to) pose numbers of those left out.
+pub fn drop_gapped(transitions: Vec<Transition>, gyro_times: &[f64]) -> (Vec<Transition>, Vec<(usize, usize)>) {
+    let n = gyro_times.len();
+    if n < 3 {
+        return (transitions, Vec::new());
+    }
+    // The median step of a sample of steps across the recording.
+    let stride = (n / 2000).max(1);
+    let mut steps: Vec<f64> = (0..n - 1).step_by(stride).map(|i| gyro_times[i + 1] - gyro_times[i]).collect();
+    let mid = steps.len() / 2;
+    let (_, median, _) = steps.select_nth_unstable_by(mid, f64::total_cmp);
+    let limit = (10.0 * *median).max(0.05);
+    let mut gapped = Vec::new();
+    let kept = transitions
+        .into_iter()
+        .filter(|tr| {
+            let gap = gyro_times[tr.start..=tr.end.min(n - 1)].windows(2).any(|w| w[1] - w[0] > limit);
+            if gap {
+                gapped.push((tr.from, tr.to));
+            }
+            !gap
+        })
+        .collect();
+    (kept, gapped)
+}
+
 /// The residual `Rᵀ u_from − u_to` of one transition for parameters X_g.
 fn residual(x: &[f64; N_GYRO], m: &M3, tr: &Transition, times: &[f64], gyro: &[[f64; 3]], stride: usize) -> [f64; 3] {
     let q = integrate(m, &[x[9], x[10], x[11]], times, gyro, tr.start, tr.end, stride);
@@ -753,12 +781,21 @@ pub fn calibrate_gyro(
     }
     let shared = std::ptr::eq(acc_times, gyro_times) || acc_times == gyro_times;
     let (transitions, left_out) = transitions(acc, intervals, acc_times, gyro_times, shared);
+    let (transitions, gapped) = drop_gapped(transitions, gyro_times);
     let mut notices = Vec::new();
     if transitions.is_empty() && left_out > 0 {
         return Err(GyroError::NoOverlap);
     }
     if left_out > 0 {
         notices.push(format!("{left_out} turn(s) lie outside the gyroscope's time line and are left out"));
+    }
+    if !gapped.is_empty() {
+        let which: Vec<String> = gapped.iter().map(|(a, b)| format!("{}→{}", a + 1, b + 1)).collect();
+        notices.push(format!(
+            "{} turn(s) span a gap in the gyroscope's samples (lost samples cannot be integrated) and are left out: {}",
+            gapped.len(),
+            which.join(", ")
+        ));
     }
     let fit_bias = options.bias == GyroBiasMode::Fit;
     let n_params: usize = if fit_bias { 12 } else { 9 };

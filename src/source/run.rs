@@ -66,6 +66,8 @@ pub struct Status {
     pub listening: Option<std::net::SocketAddr>,
     /// An Xsens MTi's identity, output and counts.
     pub xsens: Option<super::xsens::XsensInfo>,
+    /// The units of the samples' angular rate, when the source has a gyroscope.
+    pub gyro_units: Option<crate::calib::recording::GyroUnits>,
 }
 
 /// How to run a source.
@@ -394,7 +396,8 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
         Input::Bytes(Conn::Udp(sock)) => sock.local_addr().ok(),
         _ => None,
     };
-    let status = Arc::new(Mutex::new(Status { connected: true, listening, ..Default::default() }));
+    let status =
+        Arc::new(Mutex::new(Status { connected: true, listening, gyro_units: channels.gyro, ..Default::default() }));
     let stop = Arc::new(AtomicBool::new(false));
     let outlet = Outlet { tx, status: status.clone(), pending: Vec::new(), recorder, window: (Instant::now(), 0) };
     let (sp, spec2, line, xsens) = (stop.clone(), spec.clone(), options.line, options.xsens);

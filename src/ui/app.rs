@@ -285,6 +285,8 @@ pub struct PlumbApp {
     pub temps: std::collections::VecDeque<(f64, f64)>,
     /// The first temperature of this device connection, °C (the drift is shown against it).
     pub temp_start_c: Option<f64>,
+    /// A live device's angular rate over the session, for its gyroscope's calibration.
+    pub gyro_log: GyroLog,
     pub targets: Vec<[f64; 3]>,
     pub skipped: Vec<bool>,
     pub poses: Vec<Pose>,
@@ -334,6 +336,7 @@ impl PlumbApp {
             buffer: LiveBuffer::new(100.0, KEEP_S, settings.capture.window_s),
             temps: Default::default(),
             temp_start_c: None,
+            gyro_log: GyroLog::default(),
             targets: icosidodecahedron(),
             skipped: vec![false; 30],
             poses: Vec::new(),
@@ -471,6 +474,21 @@ impl PlumbApp {
     }
 
     /// Pose means used by the fit (excluded poses left out), and their poses.
+    /// The gyroscope's part of a live fit: the angular rate logged over the session and the
+    /// fitted poses' spans; `None` without a gyroscope (or for a recording, analysed whole).
+    pub fn gyro_job(&self) -> Option<Box<crate::worker::GyroJob>> {
+        if self.settings.source != SourceKind::Device || self.gyro_log.times.is_empty() {
+            return None;
+        }
+        let poses = self.fit_poses().iter().map(|p| (p.t_start, p.t_end, p.mean)).collect();
+        Some(Box::new(crate::worker::GyroJob {
+            times: self.gyro_log.times.clone(),
+            rates: self.gyro_log.rates.iter().map(|r| r.map(f64::from)).collect(),
+            units: self.gyro_log.units,
+            poses,
+        }))
+    }
+
     pub fn fit_poses(&self) -> Vec<&Pose> {
         self.poses.iter().filter(|p| !p.excluded).collect()
     }
@@ -599,5 +617,36 @@ impl eframe::App for PlumbApp {
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, eframe::APP_KEY, &self.settings);
+    }
+}
+
+/// Samples of angular rate the wizard keeps for a live session (20 bytes each: 80 MB, an
+/// hour at 1 kHz); beyond, the oldest go and the turns they held cannot be fitted.
+pub const MAX_GYRO_LOG: usize = 4_000_000;
+
+/// A live device's angular rate on the wizard's time line, in the units the source states.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct GyroLog {
+    pub times: Vec<f64>,
+    pub rates: Vec<[f32; 3]>,
+    pub units: Option<crate::calib::recording::GyroUnits>,
+    /// Samples let go at the front to keep within [`MAX_GYRO_LOG`].
+    pub dropped: u64,
+}
+
+impl GyroLog {
+    pub fn push(&mut self, t: f64, rate: [f64; 3]) {
+        self.times.push(t);
+        self.rates.push(rate.map(|v| v as f32));
+        if self.times.len() > MAX_GYRO_LOG + MAX_GYRO_LOG / 8 {
+            let k = self.times.len() - MAX_GYRO_LOG;
+            self.times.drain(..k);
+            self.rates.drain(..k);
+            self.dropped += k as u64;
+        }
+    }
+
+    pub fn clear(&mut self) {
+        *self = GyroLog::default();
     }
 }

@@ -236,6 +236,11 @@ impl Device {
         })
     }
 
+    /// Continue the time line after `t` (s): a first sample at or before it starts just after.
+    pub fn continue_after(&mut self, t: f64) {
+        self.last_t = Some(t);
+    }
+
     /// The source's status, shared: it stays readable after the device is dropped.
     pub fn status_cell(&self) -> std::sync::Arc<std::sync::Mutex<Status>> {
         self.handle.status.clone()

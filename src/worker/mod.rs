@@ -23,7 +23,16 @@ use crate::io::text::{ReadOptions, read_recording};
 #[derive(Debug, Clone)]
 pub enum Command {
     /// Fit pose means (input units) for gravity `g` (m/s²).
-    Fit { job: u64, means: Vec<[f64; 3]>, g: f64, residual: Residual, initial_guess: Option<Params> },
+    Fit {
+        job: u64,
+        means: Vec<[f64; 3]>,
+        g: f64,
+        residual: Residual,
+        initial_guess: Option<Params>,
+        /// A live session's gyroscope, calibrated from the turns between its poses once the
+        /// accelerometer is fitted.
+        gyro: Option<Box<GyroJob>>,
+    },
     /// Read a recording and calibrate it.
     Analyse { job: u64, path: PathBuf, read: ReadOptions, g: f64, options: CalibrateOptions },
     /// Read every session file in a folder.
@@ -32,6 +41,49 @@ pub enum Command {
     SaveSession { dir: PathBuf, session: Box<crate::io::session::SessionFile> },
     /// Write a file the user asked for (an export, the report, a comparison), atomically.
     WriteFile { path: PathBuf, bytes: Vec<u8> },
+}
+
+/// The gyroscope of a live session: its samples on the wizard's time line and each fitted
+/// pose's span and mean reading (in capture order or not: they are put in time order).
+#[derive(Debug, Clone, Default)]
+pub struct GyroJob {
+    pub times: Vec<f64>,
+    pub rates: Vec<[f64; 3]>,
+    pub units: Option<crate::calib::recording::GyroUnits>,
+    /// (start s, end s, mean accelerometer reading) of each pose.
+    pub poses: Vec<(f64, f64, [f64; 3])>,
+}
+
+impl GyroJob {
+    /// Calibrate the gyroscope with the fitted accelerometer `acc`.
+    pub fn run(&self, acc: &Params) -> Result<crate::calib::gyro::GyroCalibration, String> {
+        let mut poses = self.poses.clone();
+        poses.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let t = &self.times;
+        let intervals: Vec<crate::calib::detect::Interval> = poses
+            .iter()
+            .filter_map(|&(t_start, t_end, mean)| {
+                let start_index = t.partition_point(|x| *x < t_start);
+                let end_index = t.partition_point(|x| *x <= t_end).checked_sub(1)?;
+                (end_index >= start_index).then_some(crate::calib::detect::Interval {
+                    start_index,
+                    end_index,
+                    t_start,
+                    t_end,
+                    samples: end_index - start_index + 1,
+                    mean,
+                    std: [0.0; 3],
+                })
+            })
+            .collect();
+        let options = crate::calib::gyro::GyroOptions {
+            bias: crate::calib::gyro::GyroBiasMode::Auto,
+            init_static_s: 0.0,
+            start_is_still: false,
+        };
+        crate::calib::gyro::calibrate_gyro(acc, &intervals, t, t, &self.rates, self.units, &options, None)
+            .map_err(|e| format!("gyroscope not calibrated: {e}"))
+    }
 }
 
 /// A recording read and calibrated.
@@ -55,6 +107,8 @@ pub enum Event {
     FitDone {
         job: u64,
         result: Result<Box<FitOutcome>, FitError>,
+        /// The gyroscope, when the fit carried one.
+        gyro: Option<Result<Box<crate::calib::gyro::GyroCalibration>, String>>,
     },
     AnalyseProgress {
         job: u64,
@@ -164,7 +218,7 @@ impl Drop for Worker {
 
 fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn()) {
     match cmd {
-        Command::Fit { job, means, g, residual, initial_guess } => {
+        Command::Fit { job, means, g, residual, initial_guess, gyro } => {
             let progress = |iteration: usize, cost: f64| {
                 if events.try_send(Event::FitProgress { job, iteration, cost }).is_ok() {
                     wake();
@@ -172,7 +226,11 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
                 !cancel.load(Ordering::SeqCst)
             };
             let result = fit(&means, g, &FitOptions { residual, initial_guess, progress: Some(&progress) });
-            let _ = events.send(Event::FitDone { job, result: result.map(Box::new) });
+            let gyro = match (&result, gyro) {
+                (Ok(out), Some(job)) => Some(job.run(&out.params).map(Box::new)),
+                _ => None,
+            };
+            let _ = events.send(Event::FitDone { job, result: result.map(Box::new), gyro });
             wake();
         }
         Command::SaveSession { dir, mut session } => {
@@ -245,10 +303,17 @@ mod tests {
         let means: Vec<[f64; 3]> =
             targets(30).iter().map(|d| truth.distort([9.8 * d[0], 9.8 * d[1], 9.8 * d[2]])).collect();
         let job = w.job_id();
-        assert!(w.send(Command::Fit { job, means, g: 9.8, residual: Residual::Squared, initial_guess: None }));
+        assert!(w.send(Command::Fit {
+            job,
+            means,
+            g: 9.8,
+            residual: Residual::Squared,
+            initial_guess: None,
+            gyro: None
+        }));
         let mut done = None;
         while let Some(e) = w.wait(Duration::from_secs(10)) {
-            if let Event::FitDone { job: j, result } = e {
+            if let Event::FitDone { job: j, result, .. } = e {
                 done = Some((j, result));
                 break;
             }

@@ -142,9 +142,11 @@ impl PlumbApp {
                 let g = self.gravity().value;
                 // Always from the data-derived guess, so `plumb refit` of the saved session
                 // reproduces this fit to the last digit.
+                // A live device's gyroscope is fitted from the turns between these poses.
+                let gyro = self.gyro_job();
                 let Some(w) = self.worker() else { return };
                 let job = w.job_id();
-                if w.send(Command::Fit { job, means, g, residual: Residual::Squared, initial_guess: None }) {
+                if w.send(Command::Fit { job, means, g, residual: Residual::Squared, initial_guess: None, gyro }) {
                     self.fit_state = FitState::Running { job, iteration: 0, cost: 0.0 };
                     if self.step != Step::Results {
                         self.step = Step::Fit;

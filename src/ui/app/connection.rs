@@ -24,7 +24,20 @@ impl PlumbApp {
         let id = next.as_ref().map_or(self.session.id.clone(), |s| s.id.clone());
         let record_to = d.record.then(|| self.stream_path_for(&id));
         match Device::open_with(spec.clone(), line, d.xsens_options(), record_to.clone()) {
-            Ok(dev) => {
+            Ok(mut dev) => {
+                // One time line for the whole session: a new connection carries on after
+                // everything captured so far (the poses' times and the gyroscope's stay valid).
+                let last = [
+                    self.buffer.last_time(),
+                    self.poses.iter().map(|p| p.t_end).reduce(f64::max),
+                    self.gyro_log.times.last().copied(),
+                ]
+                .into_iter()
+                .flatten()
+                .reduce(f64::max);
+                if let Some(t) = last.filter(|_| next.is_none()) {
+                    dev.continue_after(t);
+                }
                 if let Some(next) = next {
                     let old = self.session.id.clone();
                     self.start_session(next);
@@ -36,6 +49,7 @@ impl PlumbApp {
                 if !same {
                     self.noise = None;
                     self.still_check = None;
+                    self.gyro_log.clear();
                 }
                 self.sim = None;
                 self.analysis = None;
@@ -132,8 +146,10 @@ impl PlumbApp {
     /// Take the device's samples into the live buffer and react to its connection.
     pub(super) fn pump_device(&mut self) {
         let Some(dev) = self.device.as_mut() else { return };
-        let (buffer, temps, temp0) = (&mut self.buffer, &mut self.temps, &mut self.temp_start_c);
-        dev.drain(|t, s| take_sample(buffer, temps, temp0, t, s));
+        self.gyro_log.units = dev.status.gyro_units.or(self.gyro_log.units);
+        let (buffer, temps, temp0, gyro) =
+            (&mut self.buffer, &mut self.temps, &mut self.temp_start_c, &mut self.gyro_log);
+        dev.drain(|t, s| take_sample(buffer, temps, temp0, gyro, t, s));
         if let Some(rate) = dev.rate_hz()
             && (rate / self.buffer.rate_hz() - 1.0).abs() > RATE_SLACK
         {
@@ -142,8 +158,9 @@ impl PlumbApp {
         let Some(change) = dev.refresh() else { return };
         if change == Change::Finished {
             // The source hands everything over before it says it has ended.
-            let (buffer, temps, temp0) = (&mut self.buffer, &mut self.temps, &mut self.temp_start_c);
-            dev.drain(|t, s| take_sample(buffer, temps, temp0, t, s));
+            let (buffer, temps, temp0, gyro) =
+                (&mut self.buffer, &mut self.temps, &mut self.temp_start_c, &mut self.gyro_log);
+            dev.drain(|t, s| take_sample(buffer, temps, temp0, gyro, t, s));
         }
         let kept = poses_kept(self.poses.len());
         match change {
@@ -167,9 +184,13 @@ fn take_sample(
     buffer: &mut LiveBuffer,
     temps: &mut std::collections::VecDeque<(f64, f64)>,
     temp0: &mut Option<f64>,
+    gyro: &mut crate::ui::app::GyroLog,
     t: f64,
     s: &crate::source::run::TimedSample,
 ) {
+    if let Some(g) = s.gyro {
+        gyro.push(t, g);
+    }
     if s.clipped {
         buffer.push_clipped(t, s.acc_mps2);
     } else {

@@ -2,7 +2,11 @@
 
 use super::*;
 impl PlumbApp {
-    pub(super) fn fit_finished(&mut self, result: Result<Box<FitOutcome>, FitError>) {
+    pub(super) fn fit_finished(
+        &mut self,
+        result: Result<Box<FitOutcome>, FitError>,
+        gyro: Option<Result<Box<crate::calib::gyro::GyroCalibration>, String>>,
+    ) {
         match result {
             Ok(out) => {
                 let g = self.gravity();
@@ -29,7 +33,17 @@ impl PlumbApp {
                         }
                         r
                     }
-                    _ => ResultFile::from_poses(&poses, &out, g, self.units(), metadata),
+                    _ => {
+                        let mut r = ResultFile::from_poses(&poses, &out, g, self.units(), metadata);
+                        match &gyro {
+                            Some(Ok(c)) => {
+                                r.gyroscope = Some(crate::io::result_file::Gyroscope::from_calibration(c));
+                            }
+                            Some(Err(e)) => r.warnings.push(e.clone()),
+                            None => {}
+                        }
+                        r
+                    }
                 };
                 let before = result.poses.iter().map(|p| p.residual_before).collect();
                 self.fit_before_mps2 = before;
@@ -102,7 +116,7 @@ impl PlumbApp {
                 self.settings.last_recording = Some(a.path.clone());
                 self.analysis = Some(a);
                 // The analysis already fitted the poses: take its result as it is.
-                self.fit_finished(Ok(Box::new(fit)));
+                self.fit_finished(Ok(Box::new(fit)), None);
             }
             Err(e) => {
                 self.notify(Level::Error, format!("{e}. Check the file, or set its units and rate on the Source step"))

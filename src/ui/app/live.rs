@@ -107,9 +107,9 @@ impl PlumbApp {
                     self.fit_state = FitState::Running { job, iteration, cost };
                 }
             }
-            Event::FitDone { job, result } => {
+            Event::FitDone { job, result, gyro } => {
                 if matches!(self.fit_state, FitState::Running { job: j, .. } if j == job) {
-                    self.fit_finished(result);
+                    self.fit_finished(result, gyro);
                 }
             }
             Event::AnalyseProgress { job, fraction, stage } => {
