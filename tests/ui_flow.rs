@@ -34,6 +34,13 @@ fn simulator_thirty_poses_fit_and_results_within_3_sigma() {
     }
     assert!(z.iter().filter(|z| **z <= 3.0).count() >= 8, "more than one estimate beyond 3σ: {z:?}");
     assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
+    // The simulated IMU's gyroscope, from the turns between the poses the virtual hand held.
+    let gyro = app.result.as_ref().unwrap().gyroscope.clone().expect("both triads");
+    let gt = plumb::calib::simulate::random_gyro_truth(app.settings.sim_seed).to_array();
+    let (gp, gs) = (gyro.params.to_array(), gyro.sigma.to_array());
+    let gz: Vec<f64> = (0..9).map(|i| (gp[i] - gt[i]).abs() / gs[i]).collect();
+    assert!(gz.iter().all(|z| *z <= 4.0), "gyroscope beyond 4σ: {gz:?}");
+    assert!(gz.iter().filter(|z| **z <= 3.0).count() >= 8, "gyroscope: more than one beyond 3σ: {gz:?}");
     // Every pose was autosaved (the saves run on the worker: wait for the last one).
     assert!(step_until(&mut h, 500, |a| a.saves_in_flight == 0));
     let saved = plumb::io::session::list_sessions(dir.path()).0;

@@ -287,6 +287,8 @@ pub struct PlumbApp {
     pub temp_start_c: Option<f64>,
     /// A live device's angular rate over the session, for its gyroscope's calibration.
     pub gyro_log: GyroLog,
+    /// When the gyroscope's log was last trimmed (its time line, s).
+    gyro_trimmed_at: f64,
     pub targets: Vec<[f64; 3]>,
     pub skipped: Vec<bool>,
     pub poses: Vec<Pose>,
@@ -337,6 +339,7 @@ impl PlumbApp {
             temps: Default::default(),
             temp_start_c: None,
             gyro_log: GyroLog::default(),
+            gyro_trimmed_at: f64::NEG_INFINITY,
             targets: icosidodecahedron(),
             skipped: vec![false; 30],
             poses: Vec::new(),
@@ -460,6 +463,7 @@ impl PlumbApp {
             ..Default::default()
         };
         self.sim = Some(Simulator::new(config, random_truth(self.settings.sim_seed)));
+        self.gyro_log.clear();
         self.buffer = LiveBuffer::new(config.rate_hz, KEEP_S, self.settings.capture.window_s);
         if let Some(n) = &self.noise {
             self.buffer.set_threshold(self.settings.capture.still_k * n.variance_norm);
@@ -477,7 +481,7 @@ impl PlumbApp {
     /// The gyroscope's part of a live fit: the angular rate logged over the session and the
     /// fitted poses' spans; `None` without a gyroscope (or for a recording, analysed whole).
     pub fn gyro_job(&self) -> Option<Box<crate::worker::GyroJob>> {
-        if self.settings.source != SourceKind::Device || self.gyro_log.times.is_empty() {
+        if self.settings.source == SourceKind::Recording || self.gyro_log.times.is_empty() {
             return None;
         }
         let poses = self.fit_poses().iter().map(|p| (p.t_start, p.t_end, p.mean)).collect();
@@ -620,6 +624,9 @@ impl eframe::App for PlumbApp {
     }
 }
 
+/// Longest stretch between two poses whose samples the wizard keeps, s.
+pub const MAX_TURN_S: f64 = 60.0;
+
 /// Samples of angular rate the wizard keeps for a live session (20 bytes each: 80 MB, an
 /// hour at 1 kHz); beyond, the oldest go and the turns they held cannot be fitted.
 pub const MAX_GYRO_LOG: usize = 4_000_000;
@@ -648,5 +655,44 @@ impl GyroLog {
 
     pub fn clear(&mut self) {
         *self = GyroLog::default();
+    }
+
+    /// Let go of the samples after `anchor` (the last pose's end) and more than
+    /// [`MAX_TURN_S`] before `now`: a turn that long is no turn the fit can use (the
+    /// integrated drift dwarfs it), so they are never needed, and an idle hour costs nothing.
+    pub fn forget_idle(&mut self, anchor: f64, now: f64) {
+        let until = now - MAX_TURN_S;
+        if until <= anchor {
+            return;
+        }
+        let a = self.times.partition_point(|t| *t <= anchor);
+        let b = self.times.partition_point(|t| *t < until);
+        if b > a {
+            self.times.drain(a..b);
+            self.rates.drain(a..b);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_gyroscope_log_forgets_idle_stretches_and_keeps_poses_and_turns() {
+        let mut log = GyroLog::default();
+        for i in 0..20_000 {
+            log.push(i as f64 * 0.01, [0.0; 3]);
+        }
+        // Last pose ended at 30 s; now 200 s: 30 s … 140 s is no usable turn any more.
+        log.forget_idle(30.0, 200.0);
+        assert!(log.times.iter().all(|t| *t <= 30.0 || *t >= 140.0 - 1e-9));
+        assert_eq!(log.times.len(), log.rates.len());
+        assert!(log.times.windows(2).all(|w| w[1] > w[0]));
+        assert_eq!(log.times.partition_point(|t| *t <= 30.0), 3001);
+        // Within a minute of the last pose nothing goes.
+        let n = log.times.len();
+        log.forget_idle(199.0, 200.0);
+        assert_eq!(log.times.len(), n);
     }
 }

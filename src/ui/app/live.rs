@@ -14,6 +14,18 @@ impl PlumbApp {
         self.apply_threshold();
         self.update_still_check();
         self.update_capture();
+        self.trim_gyro_log();
+    }
+
+    /// Every few seconds, let the gyroscope's log forget what no turn can use.
+    fn trim_gyro_log(&mut self) {
+        let Some(now) = self.gyro_log.times.last().copied() else { return };
+        if now - self.gyro_trimmed_at < 5.0 && now >= self.gyro_trimmed_at {
+            return;
+        }
+        self.gyro_trimmed_at = now;
+        let anchor = self.poses.iter().map(|p| p.t_end).reduce(f64::max).unwrap_or(f64::NEG_INFINITY);
+        self.gyro_log.forget_idle(anchor, now);
     }
 
     /// Keep the stillness threshold in step with the settings (they can change at any time).
@@ -33,9 +45,12 @@ impl PlumbApp {
         // Never more than 2 s of samples per frame, so a stalled UI cannot spiral.
         let max = (2.0 * sim.config().rate_hz) as usize;
         let mut n = 0;
+        // The simulated IMU has a gyroscope (rad/s): it is logged as a device's would be.
+        self.gyro_log.units = Some(crate::calib::recording::GyroUnits::Rad);
         while sim.time_s() <= now && n < max {
-            let (t, v) = sim.next_sample();
+            let (t, v, w) = sim.next_imu_sample();
             self.buffer.push(t, v);
+            self.gyro_log.push(t, w);
             n += 1;
         }
         if n == max {

@@ -61,6 +61,8 @@ impl PlumbApp {
         self.autosave();
         self.session = next;
         self.poses.clear();
+        // The turns of the last session's poses are no use to this one's.
+        self.gyro_log.clear();
         self.skipped = vec![false; self.targets.len()];
         self.fit = None;
         self.result = None;
