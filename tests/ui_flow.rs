@@ -41,6 +41,17 @@ fn simulator_thirty_poses_fit_and_results_within_3_sigma() {
     let gz: Vec<f64> = (0..9).map(|i| (gp[i] - gt[i]).abs() / gs[i]).collect();
     assert!(gz.iter().all(|z| *z <= 4.0), "gyroscope beyond 4σ: {gz:?}");
     assert!(gz.iter().filter(|z| **z <= 3.0).count() >= 8, "gyroscope: more than one beyond 3σ: {gz:?}");
+    // Its bias is the still check's mean, and the result says so.
+    assert!(
+        matches!(gyro.bias_source, plumb::calib::gyro::GyroBiasSource::InitialStill { samples, .. } if samples > 100),
+        "{:?}",
+        gyro.bias_source
+    );
+    let still = app.still_gyro.as_ref().expect("the still check measured the gyroscope");
+    let b = gyro.params.to_array();
+    for a in 0..3 {
+        assert!((b[9 + a] - still.mean[a]).abs() < 1e-12, "bias {a}: {} vs the still check's {}", b[9 + a], still.mean[a]);
+    }
     // Every pose was autosaved (the saves run on the worker: wait for the last one).
     assert!(step_until(&mut h, 500, |a| a.saves_in_flight == 0));
     let saved = plumb::io::session::list_sessions(dir.path()).0;

@@ -287,6 +287,9 @@ pub struct PlumbApp {
     pub temp_start_c: Option<f64>,
     /// A live device's angular rate over the session, for its gyroscope's calibration.
     pub gyro_log: GyroLog,
+    /// The gyroscope during the still check: its samples (for the bias, as imu_tk takes it
+    /// from the initial still interval) and per-axis mean and standard deviation.
+    pub still_gyro: Option<StillGyro>,
     /// When the gyroscope's log was last trimmed (its time line, s).
     gyro_trimmed_at: f64,
     pub targets: Vec<[f64; 3]>,
@@ -339,6 +342,7 @@ impl PlumbApp {
             temps: Default::default(),
             temp_start_c: None,
             gyro_log: GyroLog::default(),
+            still_gyro: None,
             gyro_trimmed_at: f64::NEG_INFINITY,
             targets: icosidodecahedron(),
             skipped: vec![false; 30],
@@ -485,12 +489,20 @@ impl PlumbApp {
             return None;
         }
         let poses = self.fit_poses().iter().map(|p| (p.t_start, p.t_end, p.mean)).collect();
-        Some(Box::new(crate::worker::GyroJob {
-            times: self.gyro_log.times.clone(),
-            rates: self.gyro_log.rates.iter().map(|r| r.map(f64::from)).collect(),
-            units: self.gyro_log.units,
-            poses,
-        }))
+        // The still check's samples first (the bias is their mean), then the log after them.
+        let (mut times, mut rates, mut still_s) = (Vec::new(), Vec::new(), None);
+        if let Some(s) = &self.still_gyro
+            && let (Some(&t0), Some(&t1)) = (s.times.first(), s.times.last())
+        {
+            times.extend_from_slice(&s.times);
+            rates.extend_from_slice(&s.rates);
+            still_s = Some(t1 - t0);
+        }
+        let after = times.last().copied().unwrap_or(f64::NEG_INFINITY);
+        let from = self.gyro_log.times.partition_point(|t| *t <= after);
+        times.extend_from_slice(&self.gyro_log.times[from..]);
+        rates.extend(self.gyro_log.rates[from..].iter().map(|r| r.map(f64::from)));
+        Some(Box::new(crate::worker::GyroJob { times, rates, units: self.gyro_log.units, poses, still_s }))
     }
 
     pub fn fit_poses(&self) -> Vec<&Pose> {
@@ -621,6 +633,30 @@ impl eframe::App for PlumbApp {
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, eframe::APP_KEY, &self.settings);
+    }
+}
+
+/// The gyroscope over the still check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StillGyro {
+    pub times: Vec<f64>,
+    pub rates: Vec<[f64; 3]>,
+    pub units: Option<crate::calib::recording::GyroUnits>,
+    pub mean: [f64; 3],
+    pub std: [f64; 3],
+}
+
+impl StillGyro {
+    /// From the log's samples between two times; `None` for fewer than 10.
+    pub fn from_log(log: &GyroLog, since: f64, until: f64) -> Option<Self> {
+        let a = log.times.partition_point(|t| *t < since);
+        let b = log.times.partition_point(|t| *t <= until);
+        if b < a + 10 {
+            return None;
+        }
+        let rates: Vec<[f64; 3]> = log.rates[a..b].iter().map(|r| r.map(f64::from)).collect();
+        let (mean, std) = crate::calib::detect::mean_std(&rates);
+        Some(Self { times: log.times[a..b].to_vec(), rates, units: log.units, mean, std })
     }
 }
 

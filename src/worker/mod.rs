@@ -52,6 +52,8 @@ pub struct GyroJob {
     pub units: Option<crate::calib::recording::GyroUnits>,
     /// (start s, end s, mean accelerometer reading) of each pose.
     pub poses: Vec<(f64, f64, [f64; 3])>,
+    /// The samples begin with the still check, this long (s): the bias is their mean.
+    pub still_s: Option<f64>,
 }
 
 impl GyroJob {
@@ -78,8 +80,8 @@ impl GyroJob {
             .collect();
         let options = crate::calib::gyro::GyroOptions {
             bias: crate::calib::gyro::GyroBiasMode::Auto,
-            init_static_s: 0.0,
-            start_is_still: false,
+            init_static_s: self.still_s.unwrap_or(0.0),
+            start_is_still: self.still_s.is_some(),
         };
         crate::calib::gyro::calibrate_gyro(acc, &intervals, t, t, &self.rates, self.units, &options, None)
             .map_err(|e| format!("gyroscope not calibrated: {e}"))

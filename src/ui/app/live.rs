@@ -264,6 +264,8 @@ impl PlumbApp {
                 }
                 self.buffer.set_threshold(self.settings.capture.still_k * n.variance_norm);
                 self.noise = Some(n);
+                let end = self.stream_now();
+                self.still_gyro = StillGyro::from_log(&self.gyro_log, since, end);
                 self.notify(Level::Info, format!("noise floor {:.4} m/s² rms; stillness threshold set", n.rms()));
                 self.step = Step::Capture;
                 self.choose_next();

@@ -35,6 +35,17 @@ pub fn show(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
                 n.std[2],
                 n.rms()
             ));
+            if let Some(g) = &app.still_gyro {
+                let unit = g.units.map(|u| u.label()).unwrap_or("input units");
+                ui.label(format!(
+                    "Gyroscope bias: ({:+.5}, {:+.5}, {:+.5}) {unit} — its calibration's bias, as imu_tk takes it",
+                    g.mean[0], g.mean[1], g.mean[2]
+                ));
+                ui.label(format!(
+                    "Gyroscope noise: σ = ({:.5}, {:.5}, {:.5}) {unit} per axis",
+                    g.std[0], g.std[1], g.std[2]
+                ));
+            }
             ui.label(format!(
                 "Stillness threshold: window variance norm < {:.2e} (m/s²)² = {} × the noise floor, over {:.1} s windows",
                 app.buffer.threshold(),
