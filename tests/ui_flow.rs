@@ -50,7 +50,12 @@ fn simulator_thirty_poses_fit_and_results_within_3_sigma() {
     let still = app.still_gyro.as_ref().expect("the still check measured the gyroscope");
     let b = gyro.params.to_array();
     for a in 0..3 {
-        assert!((b[9 + a] - still.mean[a]).abs() < 1e-12, "bias {a}: {} vs the still check's {}", b[9 + a], still.mean[a]);
+        assert!(
+            (b[9 + a] - still.mean[a]).abs() < 1e-12,
+            "bias {a}: {} vs the still check's {}",
+            b[9 + a],
+            still.mean[a]
+        );
     }
     // Every pose was autosaved (the saves run on the worker: wait for the last one).
     assert!(step_until(&mut h, 500, |a| a.saves_in_flight == 0));

@@ -58,6 +58,41 @@ pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64)]
         });
 }
 
+/// The rate of turn over the last `seconds` up to `now` (the acceleration plot's time):
+/// per axis and its magnitude, in `scale` × the log's units (°/s from rad/s).
+pub fn rate_of_turn(
+    ui: &mut Ui,
+    log: &crate::ui::app::GyroLog,
+    now: f64,
+    seconds: f64,
+    unit: &str,
+    scale: f64,
+    height: f32,
+) {
+    let from = log.times.partition_point(|t| *t < now - seconds);
+    let to = log.times.partition_point(|t| *t <= now);
+    let t = &log.times[from..to];
+    let v: Vec<[f64; 3]> = log.rates[from..to].iter().map(|r| r.map(|x| x as f64 * scale)).collect();
+    let [x, y, z, n] = lines(t, &v, now);
+    Plot::new("rate_plot")
+        .height(height)
+        .legend(Legend::default().position(Corner::RightTop))
+        .x_axis_label("s (0 = now)")
+        .y_axis_label(unit)
+        .include_x(-seconds)
+        .include_x(0.0)
+        .include_y(0.0)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+        .show(ui, |p| {
+            p.line(x);
+            p.line(y);
+            p.line(z);
+            p.line(n.name("‖ω‖"));
+        });
+}
+
 /// A whole recording with its static intervals shaded.
 pub fn recording(ui: &mut Ui, rec: &Recording, intervals: &[(f64, f64)], height: f32) {
     let t0 = rec.times.first().copied().unwrap_or(0.0);

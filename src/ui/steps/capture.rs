@@ -64,9 +64,35 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
         });
     });
     ui.add_space(4.0);
-    ui.label(RichText::new("Last 10 s  (captured intervals shaded)").color(theme::GREY));
     let spans: Vec<(f64, f64)> = app.poses.iter().map(|p| (p.t_start, p.t_end)).collect();
-    plots::live(ui, &app.buffer, 10.0, &spans, app.units().label(), plot_h);
+    let now = app.buffer.last_time().unwrap_or(0.0);
+    let has_gyro = app.gyro_log.times.last().is_some_and(|t| now - t < 1.0);
+    if !has_gyro {
+        ui.label(RichText::new("Last 10 s  (captured intervals shaded)").color(theme::GREY));
+        plots::live(ui, &app.buffer, 10.0, &spans, app.units().label(), plot_h);
+        return;
+    }
+    // With a gyroscope: the rate of turn beside the acceleration, on the same 10 s.
+    let (unit, scale) = match app.gyro_log.units {
+        Some(crate::calib::recording::GyroUnits::Rad) => ("°/s", 180.0 / std::f64::consts::PI),
+        Some(u) => (u.label(), 1.0),
+        None => ("input units", 1.0),
+    };
+    let w = ui.available_width();
+    ui.horizontal_top(|ui| {
+        ui.vertical(|ui| {
+            ui.set_width(w * 0.6 - 6.0);
+            ui.label(RichText::new("Last 10 s  (captured intervals shaded)").color(theme::GREY));
+            plots::live(ui, &app.buffer, 10.0, &spans, app.units().label(), plot_h);
+        });
+        ui.vertical(|ui| {
+            ui.set_width(w * 0.4 - 6.0);
+            ui.label(
+                RichText::new("Rate of turn — the turns between poses calibrate the gyroscope").color(theme::GREY),
+            );
+            plots::rate_of_turn(ui, &app.gyro_log, now, 10.0, unit, scale, plot_h);
+        });
+    });
 }
 
 fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
