@@ -158,3 +158,21 @@ fn without_sample_time_fine_the_header_rate_is_used_or_asked_for() {
     let r = read_recording(&new, &ReadOptions { rate_hz: Some(100.0), ..Default::default() }).unwrap();
     assert_eq!(r.rate_hz, 100.0);
 }
+
+/// The wizard opens an export like any recording: both triads, the export's notices shown.
+#[test]
+fn the_wizard_opens_an_export_and_calibrates_both_triads() {
+    #[path = "common/mod.rs"]
+    mod common;
+    use egui_kittest::kittest::Queryable;
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "MT_2022.txt", &export(&session(), Style::New2022, true));
+    let mut h = common::harness(common::app(common::settings(dir.path()), vec![Some(file)]));
+    assert!(common::open_recording(&mut h), "{:?}", h.state().notices);
+    h.step();
+    let app = h.state();
+    let r = app.result.as_ref().unwrap();
+    assert!(r.gyroscope.as_ref().is_some_and(|g| g.input_units == GyroUnits::Rad), "{:?}", r.warnings);
+    assert!(app.notices.iter().any(|n| n.text.contains("MT Manager export")), "{:?}", app.notices);
+    assert!(h.query_by_label_contains("Gyroscope").is_some());
+}
