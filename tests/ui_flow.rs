@@ -254,4 +254,32 @@ fn six_axis_recording_calibrates_both_triads() {
     let cli: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let cli_sx = cli["gyroscope"]["params"]["sx"].as_f64().unwrap();
     assert_eq!(cli_sx, g.params.sx, "wizard and CLI differ");
+
+    // A turn left out on Results: the gyroscope is fitted again without it, and says so.
+    let turns = g.transitions.len();
+    // Below the fold of Results: scrolled to, as a user would.
+    h.get_by_label_contains("Turns — untick").scroll_to_me();
+    h.step();
+    h.get_by_label_contains("Turns — untick").click_accesskit();
+    for _ in 0..5 {
+        h.step();
+    }
+    h.get_by_label("turn 5→6").scroll_to_me();
+    h.step();
+    h.get_by_label("turn 5→6").click();
+    assert!(step_until(&mut h, 2000, |a| a.fit_state == FitState::Done
+        && a.result.as_ref().and_then(|r| r.gyroscope.as_ref()).is_some_and(|g| g.transitions.len() == turns - 1)));
+    let left = h.state().result.as_ref().unwrap().gyroscope.clone().unwrap();
+    assert!(left.notices.iter().any(|n| n.contains("left out by choice: 5→6")), "{:?}", left.notices);
+    assert!(left.transitions.iter().all(|t| t.from != 5));
+    assert_ne!(left.params.sx, g.params.sx);
+    // Ticked again: the first result to the last digit (the same turns, bias and start).
+    h.step();
+    h.get_by_label("turn 5→6").scroll_to_me();
+    h.step();
+    h.get_by_label("turn 5→6").click();
+    assert!(step_until(&mut h, 2000, |a| a.fit_state == FitState::Done
+        && a.result.as_ref().and_then(|r| r.gyroscope.as_ref()).is_some_and(|g| g.transitions.len() == turns)));
+    let back = h.state().result.as_ref().unwrap().gyroscope.clone().unwrap();
+    assert_eq!(back.params, g.params);
 }

@@ -555,13 +555,15 @@ pub enum GyroBiasMode {
 }
 
 /// Settings of the gyroscope calibration.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct GyroOptions {
     pub bias: GyroBiasMode,
     /// Length of the initial interval, s (as for the accelerometer's noise level).
     pub init_static_s: f64,
     /// Whether the accelerometer found the start still.
     pub start_is_still: bool,
+    /// Turns left out by choice, by the index of the pose they start from (0-based, time order).
+    pub leave_out: Vec<usize>,
 }
 
 /// Why the gyroscope could not be calibrated.
@@ -782,12 +784,18 @@ pub fn calibrate_gyro(
     let shared = std::ptr::eq(acc_times, gyro_times) || acc_times == gyro_times;
     let (transitions, left_out) = transitions(acc, intervals, acc_times, gyro_times, shared);
     let (transitions, gapped) = drop_gapped(transitions, gyro_times);
+    let (transitions, chosen): (Vec<Transition>, Vec<Transition>) =
+        transitions.into_iter().partition(|t| !options.leave_out.contains(&t.from));
     let mut notices = Vec::new();
     if transitions.is_empty() && left_out > 0 {
         return Err(GyroError::NoOverlap);
     }
     if left_out > 0 {
         notices.push(format!("{left_out} turn(s) lie outside the gyroscope's time line and are left out"));
+    }
+    if !chosen.is_empty() {
+        let which: Vec<String> = chosen.iter().map(|t| format!("{}→{}", t.from + 1, t.to + 1)).collect();
+        notices.push(format!("{} turn(s) left out by choice: {}", chosen.len(), which.join(", ")));
     }
     if !gapped.is_empty() {
         let which: Vec<String> = gapped.iter().map(|(a, b)| format!("{}→{}", a + 1, b + 1)).collect();

@@ -271,6 +271,7 @@ pub fn calibrate_recording_gyro(
         bias,
         init_static_s,
         start_is_still: matches!(cal.noise.source, detect::NoiseSource::InitialInterval { .. }),
+        leave_out: Vec::new(),
     };
     Some(calibrate_gyro(&cal.fit.params, &cal.intervals, &rec.times, times, gyro, rec.gyro_units, &options, progress))
 }

@@ -244,6 +244,8 @@ pub enum Action {
     StartFit,
     CancelFit,
     ToggleExclude(usize),
+    /// Leave the gyroscope's turn that starts at the pose ending at this time (s) out of its fit, or use it again.
+    ToggleTurn(f64),
     SaveSession,
     CaptureVerify,
     ClearVerify,
@@ -290,6 +292,8 @@ pub struct PlumbApp {
     /// The gyroscope during the still check: its samples (for the bias, as imu_tk takes it
     /// from the initial still interval) and per-axis mean and standard deviation.
     pub still_gyro: Option<StillGyro>,
+    /// Turns the user left out of the gyroscope's fit, by the end time of the pose they start from.
+    pub gyro_leave_out: Vec<f64>,
     /// When the gyroscope's log was last trimmed (its time line, s).
     gyro_trimmed_at: f64,
     pub targets: Vec<[f64; 3]>,
@@ -343,6 +347,7 @@ impl PlumbApp {
             temp_start_c: None,
             gyro_log: GyroLog::default(),
             still_gyro: None,
+            gyro_leave_out: Vec::new(),
             gyro_trimmed_at: f64::NEG_INFINITY,
             targets: icosidodecahedron(),
             skipped: vec![false; 30],
@@ -485,7 +490,10 @@ impl PlumbApp {
     /// The gyroscope's part of a live fit: the angular rate logged over the session and the
     /// fitted poses' spans; `None` without a gyroscope (or for a recording, analysed whole).
     pub fn gyro_job(&self) -> Option<Box<crate::worker::GyroJob>> {
-        if self.settings.source == SourceKind::Recording || self.gyro_log.times.is_empty() {
+        if self.settings.source == SourceKind::Recording {
+            return self.recording_gyro_job();
+        }
+        if self.gyro_log.times.is_empty() {
             return None;
         }
         let poses = self.fit_poses().iter().map(|p| (p.t_start, p.t_end, p.mean)).collect();
@@ -502,7 +510,42 @@ impl PlumbApp {
         let from = self.gyro_log.times.partition_point(|t| *t <= after);
         times.extend_from_slice(&self.gyro_log.times[from..]);
         rates.extend(self.gyro_log.rates[from..].iter().map(|r| r.map(f64::from)));
-        Some(Box::new(crate::worker::GyroJob { times, rates, units: self.gyro_log.units, poses, still_s }))
+        Some(Box::new(crate::worker::GyroJob {
+            times,
+            rates,
+            units: self.gyro_log.units,
+            poses,
+            still_s,
+            leave_out_after: self.gyro_leave_out.clone(),
+        }))
+    }
+
+    /// A recording's gyroscope for a fit of its (kept) poses: the same turns and bias as its
+    /// analysis, less the poses and turns left out.
+    fn recording_gyro_job(&self) -> Option<Box<crate::worker::GyroJob>> {
+        let a = self.analysis.as_ref()?;
+        let (times, rates) = a.recording.gyro_channel()?;
+        let still_s = match a.calibration.noise.source {
+            crate::calib::detect::NoiseSource::InitialInterval { seconds } => Some(seconds),
+            _ => None,
+        };
+        Some(Box::new(crate::worker::GyroJob {
+            times: times.to_vec(),
+            rates: rates.to_vec(),
+            units: a.recording.gyro_units,
+            poses: self.fit_poses().iter().map(|p| (p.t_start, p.t_end, p.mean)).collect(),
+            still_s,
+            leave_out_after: self.gyro_leave_out.clone(),
+        }))
+    }
+
+    /// The fitted poses' turns in time order: (key = the end time of the pose it starts
+    /// from, used in the gyroscope's fit).
+    pub fn turns(&self) -> Vec<(f64, bool)> {
+        let mut ends: Vec<f64> = self.fit_poses().iter().map(|p| p.t_end).collect();
+        ends.sort_by(f64::total_cmp);
+        ends.pop();
+        ends.into_iter().map(|t| (t, !self.gyro_leave_out.iter().any(|k| (k - t).abs() < 1e-9))).collect()
     }
 
     pub fn fit_poses(&self) -> Vec<&Pose> {

@@ -54,6 +54,8 @@ pub struct GyroJob {
     pub poses: Vec<(f64, f64, [f64; 3])>,
     /// The samples begin with the still check, this long (s): the bias is their mean.
     pub still_s: Option<f64>,
+    /// Turns left out by choice, by the end time of the pose they start from (s).
+    pub leave_out_after: Vec<f64>,
 }
 
 impl GyroJob {
@@ -78,10 +80,14 @@ impl GyroJob {
                 })
             })
             .collect();
+        let leave_out = (0..intervals.len())
+            .filter(|&k| self.leave_out_after.iter().any(|t| (t - intervals[k].t_end).abs() < 1e-9))
+            .collect();
         let options = crate::calib::gyro::GyroOptions {
             bias: crate::calib::gyro::GyroBiasMode::Auto,
             init_static_s: self.still_s.unwrap_or(0.0),
             start_is_still: self.still_s.is_some(),
+            leave_out,
         };
         crate::calib::gyro::calibrate_gyro(acc, &intervals, t, t, &self.rates, self.units, &options, None)
             .map_err(|e| format!("gyroscope not calibrated: {e}"))

@@ -54,6 +54,7 @@ impl PlumbApp {
                 if w.send(Command::Analyse { job, path: path.clone(), read, g, options: Default::default() }) {
                     self.analysing = Some((job, 0.0, "reading"));
                     self.poses.clear();
+                    self.gyro_leave_out.clear();
                     self.fit = None;
                     self.result = None;
                     self.step = Step::Source;
@@ -159,6 +160,15 @@ impl PlumbApp {
                 if let Some(w) = &self.worker {
                     w.cancel();
                 }
+            }
+            Action::ToggleTurn(key) => {
+                match self.gyro_leave_out.iter().position(|k| (k - key).abs() < 1e-9) {
+                    Some(i) => {
+                        self.gyro_leave_out.remove(i);
+                    }
+                    None => self.gyro_leave_out.push(key),
+                }
+                self.handle(Action::StartFit);
             }
             Action::ToggleExclude(i) => {
                 if let Some(p) = self.poses.get_mut(i) {

@@ -26,10 +26,17 @@ impl PlumbApp {
                             notices: a.recording.notices.clone(),
                         };
                         let mut r = ResultFile::from_recording(&a.calibration, ctx);
-                        match &a.gyro {
-                            Some(Ok(g)) => r.gyroscope = Some(crate::io::result_file::Gyroscope::from_calibration(g)),
-                            Some(Err(e)) => r.warnings.push(e.clone()),
-                            None => {}
+                        // A fit that carried the gyroscope (turns left out) has its own.
+                        match (&gyro, &a.gyro) {
+                            (Some(Ok(g)), _) => {
+                                r.gyroscope = Some(crate::io::result_file::Gyroscope::from_calibration(g));
+                            }
+                            (Some(Err(e)), _) => r.warnings.push(e.clone()),
+                            (None, Some(Ok(g))) => {
+                                r.gyroscope = Some(crate::io::result_file::Gyroscope::from_calibration(g));
+                            }
+                            (None, Some(Err(e))) => r.warnings.push(e.clone()),
+                            (None, None) => {}
                         }
                         r
                     }

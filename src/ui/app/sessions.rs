@@ -63,6 +63,7 @@ impl PlumbApp {
         self.poses.clear();
         // The turns of the last session's poses are no use to this one's.
         self.gyro_log.clear();
+        self.gyro_leave_out.clear();
         self.skipped = vec![false; self.targets.len()];
         self.fit = None;
         self.result = None;

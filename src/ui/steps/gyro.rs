@@ -71,3 +71,36 @@ pub fn show(ui: &mut Ui, g: &Gyroscope) {
     plots::bars(ui, "gyro_turns_before", "before", &before, theme::GREY, 120.0, ("turn", "degrees"));
     plots::bars(ui, "gyro_turns_after", "after", &after, theme::ORANGE, 120.0, ("turn", "degrees"));
 }
+
+/// The turns between the poses, each with a tick: unticking leaves it out of the
+/// gyroscope's fit (which runs again at once); a turn left out can be ticked back.
+pub fn turns(ui: &mut Ui, app: &crate::ui::app::PlumbApp, g: &Gyroscope, actions: &mut Vec<crate::ui::app::Action>) {
+    let turns = app.turns();
+    egui::CollapsingHeader::new(format!(
+        "Turns — untick to leave one out of the gyroscope's fit ({} of {} used)",
+        turns.iter().filter(|t| t.1).count(),
+        turns.len()
+    ))
+    .id_salt("gyro_turns")
+    .show(ui, |ui| {
+        egui::Grid::new("gyro_turn_list").num_columns(3).spacing([14.0, 2.0]).show(ui, |ui| {
+            for (k, (key, used)) in turns.iter().enumerate() {
+                let mut on = *used;
+                if ui.checkbox(&mut on, format!("turn {}→{}", k + 1, k + 2)).changed() {
+                    actions.push(crate::ui::app::Action::ToggleTurn(*key));
+                }
+                match g.transitions.iter().find(|t| t.from == k + 1) {
+                    Some(t) => {
+                        ui.label(RichText::new(format!("{:.0}°", t.angle_deg)).monospace());
+                        ui.label(RichText::new(format!("{:.3}° after", t.residual_deg)).monospace());
+                    }
+                    None => {
+                        ui.label(RichText::new("—").color(theme::GREY));
+                        ui.label(RichText::new(if *used { "not usable" } else { "left out" }).color(theme::GREY));
+                    }
+                }
+                ui.end_row();
+            }
+        });
+    });
+}

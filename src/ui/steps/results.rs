@@ -123,6 +123,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             if let Some(g) = &result.gyroscope {
                 ui.add_space(10.0);
                 super::gyro::show(ui, g);
+                super::gyro::turns(ui, app, g, actions);
             }
 
             let ui = &mut cols[1];
