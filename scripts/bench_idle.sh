@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # CPU the real window costs under Xvfb with software rendering: the Source screen left
 # idle (the simulator behind it), and the device panel drawing a 1 kHz stream (a recording
-# replayed in real time). Needs Xvfb. Prints the share of one core over 15 s for each.
+# replayed in real time), and the capture screen on that stream. Needs Xvfb and xdotool.
+# Prints the share of one core over 15 s for each.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -25,3 +26,12 @@ measure() { # label, then the command
 }
 measure "Source screen, idle (simulator behind it)" "$bin"
 measure "device panel, 1 kHz replayed stream" "$bin" --source "replay:$tmp/khz.csv@1"
+# The capture screen on the same stream: "Next: still check", the 10 s still check on the
+# recording's still start, then capture by itself.
+"$bin" --source "replay:$tmp/khz.csv@1" >/dev/null 2>&1 & pid=$!
+sleep 3
+xdotool mousemove --window "$(xdotool search --name Plumb | head -1)" 524 469 click 1
+sleep 14
+a=$(cpu $pid); sleep 15; b=$(cpu $pid)
+awk -v a="$a" -v b="$b" -v t="$tck" 'BEGIN { printf "%-46s %5.1f %% of one core\n", "capture screen, 1 kHz replayed stream", (b - a) / t / 15 * 100 }'
+kill $pid; wait $pid 2>/dev/null || true

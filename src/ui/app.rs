@@ -294,6 +294,8 @@ pub struct PlumbApp {
     pub still_gyro: Option<StillGyro>,
     /// Turns the user left out of the gyroscope's fit, by the end time of the pose they start from.
     pub gyro_leave_out: Vec<f64>,
+    /// The up-direction drawn in the last frame (whether the picture is moving).
+    last_frame_up: Option<[f64; 3]>,
     /// When the gyroscope's log was last trimmed (its time line, s).
     gyro_trimmed_at: f64,
     pub targets: Vec<[f64; 3]>,
@@ -348,6 +350,7 @@ impl PlumbApp {
             gyro_log: GyroLog::default(),
             still_gyro: None,
             gyro_leave_out: Vec::new(),
+            last_frame_up: None,
             gyro_trimmed_at: f64::NEG_INFINITY,
             targets: icosidodecahedron(),
             skipped: vec![false; 30],
@@ -486,7 +489,6 @@ impl PlumbApp {
         self.buffer.smoothed(n.max(1)).map(normalize)
     }
 
-    /// Pose means used by the fit (excluded poses left out), and their poses.
     /// The gyroscope's part of a live fit: the angular rate logged over the session and the
     /// fitted poses' spans; `None` without a gyroscope (or for a recording, analysed whole).
     pub fn gyro_job(&self) -> Option<Box<crate::worker::GyroJob>> {
@@ -548,6 +550,7 @@ impl PlumbApp {
         ends.into_iter().map(|t| (t, !self.gyro_leave_out.iter().any(|k| (k - t).abs() < 1e-9))).collect()
     }
 
+    /// The poses the fit uses (excluded poses left out).
     pub fn fit_poses(&self) -> Vec<&Pose> {
         self.poses.iter().filter(|p| !p.excluded).collect()
     }
@@ -584,13 +587,22 @@ impl PlumbApp {
         }
         // Repaint when something changes, not all the time: worker events and dialogs wake
         // the UI themselves; live samples are drawn 15 times a second on the screens that
-        // show them (enough for an arrow and a 10 s plot to move smoothly to the eye, and a
-        // frame costs ~20 ms under a software renderer), and drained twice a second elsewhere.
+        // show them while the IMU moves (enough for an arrow and a 10 s plot to move smoothly
+        // to the eye; a frame costs ~25 ms under a software renderer), 5 times a second while
+        // it is held still (the picture barely changes: the stillness meter and the plot creep),
+        // and drained twice a second elsewhere.
         let ctx = ui.ctx();
         if self.analysing.is_some() || matches!(self.fit_state, FitState::Running { .. }) {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
         } else if self.is_live() && self.shows_live_samples() {
-            ctx.request_repaint_after(std::time::Duration::from_millis(66));
+            // Moving: the smoothed reading turned more than 0.3° since the last frame.
+            let up = self.live_up();
+            let moving = match (up, self.last_frame_up) {
+                (Some(a), Some(b)) => angle_deg(a, b) > 0.3,
+                _ => true,
+            };
+            self.last_frame_up = up;
+            ctx.request_repaint_after(std::time::Duration::from_millis(if moving { 66 } else { 200 }));
         } else if self.is_live() {
             ctx.request_repaint_after(std::time::Duration::from_millis(500));
         }

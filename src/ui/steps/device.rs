@@ -299,8 +299,9 @@ pub fn status(ui: &mut Ui, app: &PlumbApp) {
             if st.preview.is_empty() {
                 ui.label(RichText::new("nothing yet").monospace().color(theme::GREY));
             }
+            // One line each, cut at the panel's edge (a wrapped line is justified into gaps).
             for l in &st.preview {
-                ui.label(RichText::new(l).monospace().size(12.0));
+                ui.add(egui::Label::new(RichText::new(l).monospace().size(12.0)).truncate());
             }
         });
     });
