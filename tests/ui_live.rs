@@ -357,3 +357,37 @@ fn two_senders_on_one_port_are_pointed_out() {
     let w = dev.breaks_warning().expect("a warning");
     assert!(w.contains("two senders"), "{w}");
 }
+
+/// The Xsens recording (raw counts around 32768) replayed as if it were m/s²: the panel
+/// says the readings cannot be m/s² and what they probably are.
+#[test]
+fn a_raw_stream_read_as_mps2_gets_a_hint_to_switch_to_counts() {
+    let dir = tempfile::tempdir().unwrap();
+    let xsens = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat");
+    let mut s = settings(dir.path());
+    s.source = SourceKind::Device;
+    s.device.kind = DeviceKind::Replay;
+    s.device.replay_path = xsens.display().to_string();
+    s.device.replay_speed = 10.0;
+    s.device.units = UnitsKind::Mps2;
+    let mut h = harness(app(s, vec![]));
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    assert!(run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 100));
+    let hint = h.state().units_hint().expect("a hint");
+    assert!(hint.contains("raw counts"), "{hint}");
+    h.step();
+    assert!(h.query_by_label_contains("are they raw counts?").is_some());
+    // Told the truth, the hint goes.
+    h.get_by_label("Disconnect").click();
+    h.step();
+    h.state_mut().settings.device.units = UnitsKind::Counts;
+    h.state_mut().settings.device.counts_per_g = COUNTS_PER_G;
+    h.state_mut().settings.device.counts_zero = 32768.0;
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    assert!(run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 100));
+    assert_eq!(h.state().units_hint(), None);
+}

@@ -483,6 +483,18 @@ impl PlumbApp {
         self.hand_ready_at = self.clock.now_s() + 0.5;
     }
 
+    /// What the live device's readings probably are, when they cannot be an acceleration in
+    /// the units chosen (a raw stream read as m/s², say).
+    pub fn units_hint(&self) -> Option<String> {
+        let d = self.device.as_ref()?;
+        if matches!(d.spec, crate::source::spec::SourceSpec::Xsens { .. }) {
+            return None; // the MTi says its own units
+        }
+        let n = (0.5 * self.sample_rate_hz()).round() as usize;
+        let norm = norm3(self.buffer.smoothed(n.max(1))?);
+        super::device::units_hint(self.settings.device.units, norm)
+    }
+
     /// The newest smoothed reading's up-direction (unit vector in the sensor frame).
     pub fn live_up(&self) -> Option<[f64; 3]> {
         let n = (0.2 * self.sample_rate_hz()).round() as usize;

@@ -173,6 +173,33 @@ impl DeviceSettings {
     }
 }
 
+/// When a stream's readings (their smoothed magnitude, m/s² after the units chosen) cannot
+/// be an IMU's acceleration in those units, what they probably are. A still IMU reads about
+/// 9.8 m/s²; a hand moves it by a few m/s² more.
+pub fn units_hint(units: UnitsKind, norm_mps2: f64) -> Option<String> {
+    if !norm_mps2.is_finite() || (2.0..=40.0).contains(&norm_mps2) {
+        return None;
+    }
+    let g = crate::calib::gravity::STANDARD_GRAVITY_MPS2;
+    let seen = format!("the readings are about {norm_mps2:.3} m/s² in magnitude");
+    Some(match units {
+        UnitsKind::Mps2 if norm_mps2 > 40.0 => {
+            format!("{seen}, far more than any acceleration in m/s²: are they raw counts? Set Units sent to raw counts")
+        }
+        UnitsKind::Mps2 if (0.5..2.0).contains(&norm_mps2) => {
+            format!("{seen}, about 1: are they in g? Set Units sent to g")
+        }
+        UnitsKind::G if (60.0..160.0).contains(&(norm_mps2)) => {
+            format!("{seen} ({:.2} g): are they in m/s² already? Set Units sent to m/s²", norm_mps2 / g)
+        }
+        UnitsKind::G if norm_mps2 > 160.0 => {
+            format!("{seen}: are they raw counts? Set Units sent to raw counts")
+        }
+        UnitsKind::Counts => format!("{seen}: check counts per g and the zero (a still IMU reads 9.8 m/s²)"),
+        _ => format!("{seen}: a still IMU reads 9.8 m/s²; check Units sent"),
+    })
+}
+
 /// A change of the connection worth telling the user about.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Change {
@@ -340,5 +367,19 @@ impl Device {
         }
         self.status = now;
         change
+    }
+}
+
+#[cfg(test)]
+mod units_hint_tests {
+    use super::*;
+
+    #[test]
+    fn readings_that_cannot_be_the_chosen_units_are_named() {
+        assert!(units_hint(UnitsKind::Mps2, 9.81).is_none());
+        assert!(units_hint(UnitsKind::Mps2, 60_000.0).unwrap().contains("raw counts"));
+        assert!(units_hint(UnitsKind::Mps2, 1.0).unwrap().contains("in g?"));
+        assert!(units_hint(UnitsKind::G, 96.2).unwrap().contains("m/s² already"));
+        assert!(units_hint(UnitsKind::Counts, 0.01).unwrap().contains("counts per g"));
     }
 }

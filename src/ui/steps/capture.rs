@@ -160,6 +160,9 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
     if let Some(r) = &app.last_refusal {
         ui.label(RichText::new(r).color(theme::WARN));
     }
+    if let Some(h) = app.units_hint() {
+        ui.label(RichText::new(h).color(theme::WARN));
+    }
     if let Some((now, drift)) = app.temperature() {
         // A MEMS bias moves with temperature: a warm-up still under way shows here.
         let colour = if drift.abs() > 2.0 { theme::WARN } else { theme::GREY };

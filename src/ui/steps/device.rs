@@ -275,7 +275,7 @@ pub fn status(ui: &mut Ui, app: &PlumbApp) {
             ui.label(RichText::new(format!("{} dropped", st.dropped_samples)).color(warn(st.dropped_samples)));
             ui.label(format!("{} reconnects", st.reconnects));
         });
-        for w in [dev.time_warning(), dev.breaks_warning()].into_iter().flatten() {
+        for w in [dev.time_warning(), dev.breaks_warning(), app.units_hint()].into_iter().flatten() {
             ui.label(RichText::new(w).color(theme::WARN));
         }
         if let Some(e) = &st.last_error {
