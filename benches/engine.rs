@@ -108,14 +108,14 @@ fn benches(c: &mut Criterion) {
     // sample on the time line.
     let frames: Vec<u8> = (0..100_000u32)
         .flat_map(|k| {
-            let m = plumb::source::xbus::Mtdata2Out {
+            let m = plumb::source::xbus::Mtdata2 {
                 packet_counter: Some(k as u16),
                 sample_time_fine: Some(k * 25),
                 acc: Some([0.1, -0.2, 9.8]),
                 gyro: Some([0.01, 0.02, -0.03]),
                 temp_c: Some(31.5),
                 status: Some(3),
-                raw: None,
+                ..Default::default()
             };
             plumb::source::xbus::frame(0x36, &m.payload())
         })

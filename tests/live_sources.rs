@@ -2,6 +2,9 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
+use common::{have_socat, socat_pair};
 use std::io::Write;
 use std::net::{TcpListener, UdpSocket};
 use std::process::Command;
@@ -291,29 +294,6 @@ fn a_udp_stream_that_goes_quiet_counts_as_lost_until_data_returns() {
     tx.send_to(b"0.01,0,0,9.8\n", addr).unwrap();
     assert_eq!(collect(&src, 1, Duration::from_secs(2)).len(), 1);
     assert!(src.status().connected);
-}
-
-/// Whether socat is installed (CI must have it; elsewhere its tests are skipped, saying so).
-fn have_socat() -> bool {
-    let ok = Command::new("socat").arg("-V").output().is_ok();
-    if !ok {
-        assert!(std::env::var_os("CI").is_none(), "CI must have socat for this test");
-        eprintln!("socat not installed: skipped");
-    }
-    ok
-}
-
-/// A socat pty pair linked at `a` and `b` (the board's end and the port plumb opens).
-fn socat_pair(a: &std::path::Path, b: &std::path::Path) -> std::process::Child {
-    let child = Command::new("socat")
-        .args([format!("pty,raw,echo=0,link={}", a.display()), format!("pty,raw,echo=0,link={}", b.display())])
-        .spawn()
-        .unwrap();
-    let end = Instant::now() + Duration::from_secs(5);
-    while !(a.exists() && b.exists()) && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child
 }
 
 #[test]

@@ -13,29 +13,10 @@ use common::*;
 use egui_kittest::kittest::Queryable;
 use plumb::calib::gravity::STANDARD_GRAVITY_MPS2;
 use plumb::source::line::UnitsKind;
-use plumb::ui::app::{Action, FitState, GravityMode, PlumbApp, SourceKind, Step};
+use plumb::ui::app::{Action, FitState, GravityMode, SourceKind, Step};
 use plumb::ui::device::DeviceKind;
 
 const COUNTS_PER_G: f64 = 4070.0;
-
-/// Step frames (real time passes between them) until `done` or `timeout`.
-fn run_until(
-    h: &mut egui_kittest::Harness<'static, PlumbApp>,
-    timeout: Duration,
-    mut each: impl FnMut(&mut egui_kittest::Harness<'static, PlumbApp>),
-    done: impl Fn(&PlumbApp) -> bool,
-) -> bool {
-    let end = Instant::now() + timeout;
-    while Instant::now() < end {
-        if done(h.state()) {
-            return true;
-        }
-        h.step();
-        each(h);
-        std::thread::sleep(Duration::from_millis(4));
-    }
-    done(h.state())
-}
 
 #[test]
 fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
@@ -67,22 +48,9 @@ fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
     // The recording starts with 50 s on the table.
     assert!(run_until(&mut h, Duration::from_secs(10), |_| {}, |a| a.step == Step::Capture), "{:?}", h.state().notices);
     // A technician presses Space once in each new orientation, when it has been held long enough.
-    let capture_s = h.state().settings.capture.capture_s;
-    run_until(
-        &mut h,
-        Duration::from_secs(40),
-        |h| {
-            let a = h.state();
-            let turned = match (a.poses.last(), a.live_up()) {
-                (Some(p), Some(u)) => plumb::calib::plan::angle_deg(p.direction(), u) > 1.0,
-                _ => true,
-            };
-            if a.buffer.still_for_s() >= capture_s + 0.2 && turned {
-                h.key_press(egui::Key::Space);
-            }
-        },
-        |a| a.device.as_ref().is_some_and(|d| d.status.finished) && a.device_down().is_some(),
-    );
+    run_until(&mut h, Duration::from_secs(40), space_in_each_new_orientation, |a| {
+        a.device.as_ref().is_some_and(|d| d.status.finished) && a.device_down().is_some()
+    });
     h.step();
     let poses = h.state().poses.len();
     assert!((30..=40).contains(&poses), "{poses} poses captured; {:?}", h.state().notices);

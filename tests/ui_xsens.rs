@@ -7,9 +7,8 @@
 
 mod common;
 
-use std::path::Path;
-use std::process::{Child, Command};
-use std::time::{Duration, Instant};
+use std::process::Command;
+use std::time::Duration;
 
 use common::*;
 use egui_kittest::kittest::Queryable;
@@ -18,46 +17,14 @@ use plumb::source::virtual_mti::{Faults, VirtualMti, VirtualMtiOptions};
 use plumb::ui::app::{Action, FitState, SourceKind, Step};
 use plumb::ui::device::DeviceKind;
 
-fn socat_pair(a: &Path, b: &Path) -> Option<Child> {
-    if Command::new("socat").arg("-V").output().is_err() {
-        assert!(std::env::var_os("CI").is_none(), "CI must have socat for this test");
-        eprintln!("socat not installed: skipped");
-        return None;
-    }
-    let child = Command::new("socat")
-        .args([format!("pty,raw,echo=0,link={}", a.display()), format!("pty,raw,echo=0,link={}", b.display())])
-        .spawn()
-        .unwrap();
-    let end = Instant::now() + Duration::from_secs(5);
-    while !(a.exists() && b.exists()) && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    Some(child)
-}
-
-fn run_until(
-    h: &mut egui_kittest::Harness<'static, plumb::ui::app::PlumbApp>,
-    timeout: Duration,
-    mut each: impl FnMut(&mut egui_kittest::Harness<'static, plumb::ui::app::PlumbApp>),
-    done: impl Fn(&plumb::ui::app::PlumbApp) -> bool,
-) -> bool {
-    let end = Instant::now() + timeout;
-    while Instant::now() < end {
-        if done(h.state()) {
-            return true;
-        }
-        h.step();
-        each(h);
-        std::thread::sleep(Duration::from_millis(4));
-    }
-    done(h.state())
-}
-
 #[test]
 fn a_whole_calibration_from_an_xsens_mti() {
     let dir = tempfile::tempdir().unwrap();
     let (a, b) = (dir.path().join("mti"), dir.path().join("ttyMTi"));
-    let Some(mut socat) = socat_pair(&a, &b) else { return };
+    if !have_socat() {
+        return;
+    }
+    let mut socat = socat_pair(&a, &b);
     let c = SimConfig::default();
     let script = Script { initial_still_s: 12.0, ..Default::default() };
     let rec = simulate_session(c, random_truth(c.seed), script, None);
@@ -94,22 +61,7 @@ fn a_whole_calibration_from_an_xsens_mti() {
     h.get_by_label("Next: still check  ▶").click();
     h.step();
     assert!(run_until(&mut h, Duration::from_secs(10), |_| {}, |a| a.step == Step::Capture), "{:?}", h.state().notices);
-    let capture_s = h.state().settings.capture.capture_s;
-    run_until(
-        &mut h,
-        Duration::from_secs(40),
-        |h| {
-            let a = h.state();
-            let turned = match (a.poses.last(), a.live_up()) {
-                (Some(p), Some(u)) => plumb::calib::plan::angle_deg(p.direction(), u) > 1.0,
-                _ => true,
-            };
-            if a.buffer.still_for_s() >= capture_s + 0.2 && turned {
-                h.key_press(egui::Key::Space);
-            }
-        },
-        |_| mti.state().finished,
-    );
+    run_until(&mut h, Duration::from_secs(40), space_in_each_new_orientation, |_| mti.state().finished);
     for _ in 0..20 {
         h.step();
     }

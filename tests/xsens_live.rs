@@ -5,7 +5,10 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
-use std::path::{Path, PathBuf};
+mod common;
+
+use common::{have_socat, socat_pair};
+use std::path::PathBuf;
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
@@ -16,30 +19,6 @@ use plumb::source::spec::SourceSpec;
 use plumb::source::virtual_mti::{Faults, VirtualMti, VirtualMtiOptions};
 use plumb::source::xbus::did;
 use plumb::source::xsens::{XsensOptions, XsensOutput};
-
-fn have_socat() -> bool {
-    let ok = Command::new("socat").arg("-V").output().is_ok();
-    if !ok {
-        assert!(std::env::var_os("CI").is_none(), "CI must have socat for this test");
-        eprintln!("socat not installed: skipped");
-    }
-    ok
-}
-
-/// A socat pty pair linked at `a` (the MTi's end) and `b` (the port Plumb opens).
-fn socat_pair(a: &Path, b: &Path) -> Child {
-    let _ = std::fs::remove_file(a);
-    let _ = std::fs::remove_file(b);
-    let child = Command::new("socat")
-        .args([format!("pty,raw,echo=0,link={}", a.display()), format!("pty,raw,echo=0,link={}", b.display())])
-        .spawn()
-        .unwrap();
-    let end = Instant::now() + Duration::from_secs(5);
-    while !(a.exists() && b.exists()) && Instant::now() < end {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    child
-}
 
 struct Line {
     _dir: tempfile::TempDir,
@@ -92,19 +71,25 @@ fn collect_until(
     got
 }
 
+/// A line with nothing on it yet, the simulated session and the virtual MTi's options for
+/// it (4× real time); `None` without socat.
+fn start() -> Option<(Line, Recording, VirtualMtiOptions)> {
+    if !have_socat() {
+        return None;
+    }
+    let rec = session(5.0);
+    let mut o = VirtualMtiOptions::new(rec.clone());
+    o.speed = 4.0;
+    Some((Line::new(), rec, o))
+}
+
 fn xsens(output: XsensOutput, rate_hz: u16) -> SourceOptions {
     SourceOptions { xsens: XsensOptions { output, rate_hz, ..Default::default() }, ..Default::default() }
 }
 
 #[test]
 fn an_mti_is_configured_streams_on_its_own_time_line_and_is_put_back_as_found() {
-    if !have_socat() {
-        return;
-    }
-    let line = Line::new();
-    let rec = session(5.0);
-    let mut o = VirtualMtiOptions::new(rec.clone());
-    o.speed = 4.0;
+    let Some((line, rec, o)) = start() else { return };
     let initial = o.initial_config.clone();
     let mti = VirtualMti::spawn(&line.a, o).unwrap();
     // 150 Hz is asked for; this device can do 100 and says so.
@@ -248,13 +233,7 @@ fn an_mti_unplugged_mid_stream_is_configured_again_when_it_returns() {
 
 #[test]
 fn raw_output_gives_counts_and_keep_changes_nothing() {
-    if !have_socat() {
-        return;
-    }
-    let line = Line::new();
-    let rec = session(5.0);
-    let mut o = VirtualMtiOptions::new(rec.clone());
-    o.speed = 4.0;
+    let Some((line, rec, o)) = start() else { return };
     let mti = VirtualMti::spawn(&line.a, o.clone()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("raw.csv");

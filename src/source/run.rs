@@ -427,31 +427,15 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
     let mut conn = Some(first);
     let mut buf = vec![0u8; 8192];
     let mut batch: Vec<LiveSample> = Vec::new();
-    let mut backoff = Duration::from_millis(200);
-    let mut next_attempt = Instant::now();
+    let mut retry = Reconnect::new();
     let mut last_data = Instant::now();
     let mut silent = false;
     while !stop.load(Ordering::SeqCst) {
         let Some(c) = conn.as_mut() else {
-            if Instant::now() >= next_attempt {
-                match connect(&spec) {
-                    Ok(c) => {
-                        conn = Some(c);
-                        last_data = Instant::now();
-                        backoff = Duration::from_millis(200);
-                        out.update(|s| {
-                            s.connected = true;
-                            s.reconnects += 1;
-                        });
-                    }
-                    Err(e) => {
-                        next_attempt = Instant::now() + backoff;
-                        backoff = (backoff * 2).min(Duration::from_secs(5));
-                        out.update(|s| s.last_error = Some(e));
-                    }
-                }
-            } else {
-                std::thread::sleep(POLL);
+            if let Some(c) = retry.reopen(&spec, &out) {
+                conn = Some(c);
+                last_data = Instant::now();
+                out.update(|s| s.connected = true);
             }
             out.figures(Some(&parser), false);
             continue;
@@ -484,7 +468,7 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
                 silent = false;
                 last_data = Instant::now();
                 conn = None;
-                next_attempt = Instant::now() + backoff;
+                retry.lost();
                 out.update(|s| {
                     s.connected = false;
                     s.last_error = Some(e);
@@ -497,6 +481,50 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
         out.figures(Some(&parser), false);
     }
     out.finish(Some(&parser));
+}
+
+/// Reopening a lost connection: after 0.2 s, doubling with each failed attempt to 5 s.
+struct Reconnect {
+    backoff: Duration,
+    next: Instant,
+}
+
+impl Reconnect {
+    fn new() -> Self {
+        Self { backoff: Duration::from_millis(200), next: Instant::now() }
+    }
+
+    /// The connection was lost: the first attempt after one pause.
+    fn lost(&mut self) {
+        self.next = Instant::now() + self.backoff;
+    }
+
+    /// An attempt failed: the next after a longer pause.
+    fn failed(&mut self) {
+        self.next = Instant::now() + self.backoff;
+        self.backoff = (self.backoff * 2).min(Duration::from_secs(5));
+    }
+
+    /// When an attempt is due, try to open `spec` (counted as a reconnect, or its error
+    /// reported); otherwise wait a poll interval. The connection when it opened.
+    fn reopen(&mut self, spec: &SourceSpec, out: &Outlet) -> Option<Conn> {
+        if Instant::now() < self.next {
+            std::thread::sleep(POLL);
+            return None;
+        }
+        match connect(spec) {
+            Ok(c) => {
+                self.backoff = Duration::from_millis(200);
+                out.update(|s| s.reconnects += 1);
+                Some(c)
+            }
+            Err(e) => {
+                self.failed();
+                out.update(|s| s.last_error = Some(e));
+                None
+            }
+        }
+    }
 }
 
 /// An Xsens MTi: configured on every (re)connection, its frames decoded into samples,
@@ -518,8 +546,7 @@ fn run_xsens(
     let mut configured = false;
     let mut buf = vec![0u8; 8192];
     let mut batch: Vec<TimedSample> = Vec::new();
-    let mut backoff = Duration::from_millis(200);
-    let mut next_attempt = Instant::now();
+    let mut retry = Reconnect::new();
     let mut last_data = Instant::now();
     let mut silent = false;
     let mut last_info = Instant::now();
@@ -531,23 +558,9 @@ fn run_xsens(
     };
     while !stop.load(Ordering::SeqCst) {
         let Some(p) = port.as_mut() else {
-            if Instant::now() >= next_attempt {
-                match connect(&spec) {
-                    Ok(Conn::Serial(p)) => {
-                        port = Some(p);
-                        configured = false;
-                        backoff = Duration::from_millis(200);
-                        out.update(|s| s.reconnects += 1);
-                    }
-                    Ok(_) => {}
-                    Err(e) => {
-                        next_attempt = Instant::now() + backoff;
-                        backoff = (backoff * 2).min(Duration::from_secs(5));
-                        out.update(|s| s.last_error = Some(e));
-                    }
-                }
-            } else {
-                std::thread::sleep(POLL);
+            if let Some(Conn::Serial(p)) = retry.reopen(&spec, &out) {
+                port = Some(p);
+                configured = false;
             }
             out.figures(None, false);
             continue;
@@ -569,8 +582,7 @@ fn run_xsens(
                     // A port that answers nothing (or refuses) is tried again after a pause.
                     lost(&out, e);
                     port = None;
-                    next_attempt = Instant::now() + backoff;
-                    backoff = (backoff * 2).min(Duration::from_secs(5));
+                    retry.failed();
                 }
             }
             continue;
@@ -608,7 +620,7 @@ fn run_xsens(
                 silent = false;
                 port = None;
                 configured = false;
-                next_attempt = Instant::now() + backoff;
+                retry.lost();
                 lost(&out, e);
             }
         }

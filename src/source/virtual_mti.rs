@@ -11,7 +11,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use super::xbus::{self, Decoder, Mtdata2Out, OutputConfig, RawImu, did, mid};
+use super::xbus::{self, Decoder, Mtdata2, OutputConfig, RawImu, did, mid};
 use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
 use crate::calib::recording::Recording;
 
@@ -150,6 +150,13 @@ struct Stream {
     paused: bool,
 }
 
+impl Stream {
+    /// Measuring from now at `rate` Hz.
+    fn new(rate: f64) -> Self {
+        Self { rate, started: Instant::now(), k: 0, pause_until: None, paused: false }
+    }
+}
+
 fn run(
     mut port: Box<dyn serialport::SerialPort>,
     o: VirtualMtiOptions,
@@ -168,13 +175,7 @@ fn run(
             .map(|(_, hz)| *hz as f64)
             .unwrap_or(100.0)
     };
-    let mut stream = o.start_measuring.then(|| Stream {
-        rate: rate_of(&o.initial_config),
-        started: Instant::now(),
-        k: 0,
-        pause_until: None,
-        paused: false,
-    });
+    let mut stream = o.start_measuring.then(|| Stream::new(rate_of(&o.initial_config)));
     let mut config = o.initial_config.clone();
     let rec = &o.recording;
     let mut restarted = false;
@@ -198,13 +199,7 @@ fn run(
                             out.extend(reply(&[]));
                         }
                         mid::GO_TO_MEASUREMENT => {
-                            stream = Some(Stream {
-                                rate: rate_of(&config),
-                                started: Instant::now(),
-                                k: 0,
-                                pause_until: None,
-                                paused: false,
-                            });
+                            stream = Some(Stream::new(rate_of(&config)));
                             out.extend(reply(&[]));
                         }
                         mid::REQ_DID => out.extend(reply(&[0x03, 0x70, 0x03, 0xF8])),
@@ -238,13 +233,7 @@ fn run(
             restarted = true;
             config = o.initial_config.clone();
             out.extend(xbus::frame(mid::WAKE_UP, &[]));
-            stream = Some(Stream {
-                rate: rate_of(&config),
-                started: Instant::now(),
-                k: 0,
-                pause_until: None,
-                paused: false,
-            });
+            stream = Some(Stream::new(rate_of(&config)));
         }
         if let Some(s) = stream.as_mut() {
             let due = (s.started.elapsed().as_secs_f64() * s.rate * o.speed) as u64;
@@ -321,7 +310,7 @@ fn sample_frame(rec: &Recording, idx: usize, k: u64, t: f64, config: &OutputConf
     // A unit warming up: 31 °C rising 0.5 °C a minute, unless the recording says.
     let temp = rec.temp_c.as_ref().map(|c| c[idx]).unwrap_or(31.0 + 0.5 * t / 60.0);
     let clipped = faults.clip_between_s.is_some_and(|(a, b)| t >= a && t <= b);
-    let mut m = Mtdata2Out::default();
+    let mut m = Mtdata2::default();
     for (id, _) in config {
         match id & 0xFFF0 {
             // Counters start near their wrap, so that both wraps are exercised.

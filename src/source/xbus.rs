@@ -431,20 +431,9 @@ impl Mtdata2 {
     }
 }
 
-/// An MTData2 payload with these items (for the virtual MTi and tests); values in the
-/// Float32 format.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct Mtdata2Out {
-    pub packet_counter: Option<u16>,
-    pub sample_time_fine: Option<u32>,
-    pub acc: Option<[f64; 3]>,
-    pub gyro: Option<[f64; 3]>,
-    pub temp_c: Option<f64>,
-    pub status: Option<u32>,
-    pub raw: Option<RawImu>,
-}
-
-impl Mtdata2Out {
+impl Mtdata2 {
+    /// The MTData2 payload of these items (for the virtual MTi and tests), values as Float32
+    /// (`other_items` are not written).
     pub fn payload(&self) -> Vec<u8> {
         let mut p = Vec::with_capacity(64);
         let mut item = |id: u16, bytes: &[u8]| {

@@ -29,13 +29,9 @@ fn shade(name: &str, range: std::ops::RangeInclusive<f64>) -> Span {
     Span::new(name, range).fill(Color32::from_rgba_unmultiplied(0, 158, 115, 42)).border_width(0.0)
 }
 
-/// The last `seconds` of the live buffer, time relative to now; `spans` are captured
-/// intervals (absolute times).
-pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64)], unit: &str, height: f32) {
-    let now = buffer.last_time().unwrap_or(0.0);
-    let (t, v): (Vec<f64>, Vec<[f64; 3]>) = buffer.since(now - seconds).map(|s| (s.0, s.1)).unzip();
-    let [x, y, z, n] = lines(&t, &v, now);
-    Plot::new("live_plot")
+/// A plot of the last `seconds` up to now (x in s, 0 = now), fixed: no drag, zoom or scroll.
+fn last_seconds<'a>(id: &'a str, seconds: f64, unit: &'a str, height: f32) -> Plot<'a> {
+    Plot::new(id)
         .height(height)
         .legend(Legend::default().position(Corner::RightTop))
         .x_axis_label("s (0 = now)")
@@ -45,17 +41,25 @@ pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64)]
         .allow_drag(false)
         .allow_zoom(false)
         .allow_scroll(false)
-        .show(ui, |p| {
-            for (a, b) in spans {
-                if *b >= now - seconds {
-                    p.add(shade("captured", (a - now)..=(b - now)));
-                }
+}
+
+/// The last `seconds` of the live buffer, time relative to now; `spans` are captured
+/// intervals (absolute times).
+pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64)], unit: &str, height: f32) {
+    let now = buffer.last_time().unwrap_or(0.0);
+    let (t, v): (Vec<f64>, Vec<[f64; 3]>) = buffer.since(now - seconds).map(|s| (s.0, s.1)).unzip();
+    let [x, y, z, n] = lines(&t, &v, now);
+    last_seconds("live_plot", seconds, unit, height).show(ui, |p| {
+        for (a, b) in spans {
+            if *b >= now - seconds {
+                p.add(shade("captured", (a - now)..=(b - now)));
             }
-            p.line(x);
-            p.line(y);
-            p.line(z);
-            p.line(n);
-        });
+        }
+        p.line(x);
+        p.line(y);
+        p.line(z);
+        p.line(n);
+    });
 }
 
 /// The rate of turn over the last `seconds` up to `now` (the acceleration plot's time):
@@ -74,23 +78,12 @@ pub fn rate_of_turn(
     let t = &log.times[from..to];
     let v: Vec<[f64; 3]> = log.rates[from..to].iter().map(|r| r.map(|x| x as f64 * scale)).collect();
     let [x, y, z, n] = lines(t, &v, now);
-    Plot::new("rate_plot")
-        .height(height)
-        .legend(Legend::default().position(Corner::RightTop))
-        .x_axis_label("s (0 = now)")
-        .y_axis_label(unit)
-        .include_x(-seconds)
-        .include_x(0.0)
-        .include_y(0.0)
-        .allow_drag(false)
-        .allow_zoom(false)
-        .allow_scroll(false)
-        .show(ui, |p| {
-            p.line(x);
-            p.line(y);
-            p.line(z);
-            p.line(n.name("‖ω‖"));
-        });
+    last_seconds("rate_plot", seconds, unit, height).include_y(0.0).show(ui, |p| {
+        p.line(x);
+        p.line(y);
+        p.line(z);
+        p.line(n.name("‖ω‖"));
+    });
 }
 
 /// A whole recording with its static intervals shaded.

@@ -85,3 +85,61 @@ pub fn open_recording(h: &mut Harness<'static, PlumbApp>) -> bool {
     h.get_by_label("Open recording…").click();
     step_until(h, 3000, |a| a.fit.is_some())
 }
+
+/// Step frames (real time passes between them) until `done` or `timeout`; `each` runs after
+/// every frame (a technician's key presses, say).
+pub fn run_until(
+    h: &mut Harness<'static, PlumbApp>,
+    timeout: std::time::Duration,
+    mut each: impl FnMut(&mut Harness<'static, PlumbApp>),
+    done: impl Fn(&PlumbApp) -> bool,
+) -> bool {
+    let end = std::time::Instant::now() + timeout;
+    while std::time::Instant::now() < end {
+        if done(h.state()) {
+            return true;
+        }
+        h.step();
+        each(h);
+        std::thread::sleep(std::time::Duration::from_millis(4));
+    }
+    done(h.state())
+}
+
+/// Whether socat is installed (CI must have it; elsewhere its tests are skipped, saying so).
+pub fn have_socat() -> bool {
+    let ok = std::process::Command::new("socat").arg("-V").output().is_ok();
+    if !ok {
+        assert!(std::env::var_os("CI").is_none(), "CI must have socat for this test");
+        eprintln!("socat not installed: skipped");
+    }
+    ok
+}
+
+/// A socat pty pair linked at `a` (the device's end) and `b` (the port Plumb opens).
+pub fn socat_pair(a: &Path, b: &Path) -> std::process::Child {
+    let _ = std::fs::remove_file(a);
+    let _ = std::fs::remove_file(b);
+    let child = std::process::Command::new("socat")
+        .args([format!("pty,raw,echo=0,link={}", a.display()), format!("pty,raw,echo=0,link={}", b.display())])
+        .spawn()
+        .unwrap();
+    let end = std::time::Instant::now() + std::time::Duration::from_secs(5);
+    while !(a.exists() && b.exists()) && std::time::Instant::now() < end {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child
+}
+
+/// A technician capturing by hand: Space once in each new orientation, when it has been
+/// held long enough (for `run_until`'s `each`).
+pub fn space_in_each_new_orientation(h: &mut Harness<'static, PlumbApp>) {
+    let a = h.state();
+    let turned = match (a.poses.last(), a.live_up()) {
+        (Some(p), Some(u)) => plumb::calib::plan::angle_deg(p.direction(), u) > 1.0,
+        _ => true,
+    };
+    if a.buffer.still_for_s() >= a.settings.capture.capture_s + 0.2 && turned {
+        h.key_press(egui::Key::Space);
+    }
+}

@@ -249,20 +249,7 @@ pub fn status(ui: &mut Ui, app: &PlumbApp) {
         let warn = |n: u64| if n > 0 { theme::ORANGE } else { Color32::PLACEHOLDER };
         if let Some(x) = &st.xsens {
             xsens_status(ui, x, st);
-            if let Some(e) = &st.last_error {
-                ui.label(RichText::new(format!("last error: {e}")).color(if st.connected {
-                    theme::ORANGE
-                } else {
-                    theme::BAD
-                }));
-            }
-            if let Some(p) = &dev.record_path {
-                ui.label(
-                    RichText::new(format!("recording to {} ({} samples)", p.display(), st.recorded))
-                        .small()
-                        .color(theme::GREY),
-                );
-            }
+            error_and_recording(ui, dev);
             return;
         }
         if matches!(dev.spec, crate::source::spec::SourceSpec::Xsens { .. }) {
@@ -278,20 +265,7 @@ pub fn status(ui: &mut Ui, app: &PlumbApp) {
         for w in [dev.time_warning(), dev.breaks_warning(), app.units_hint()].into_iter().flatten() {
             ui.label(RichText::new(w).color(theme::WARN));
         }
-        if let Some(e) = &st.last_error {
-            ui.label(RichText::new(format!("last error: {e}")).color(if st.connected {
-                theme::ORANGE
-            } else {
-                theme::BAD
-            }));
-        }
-        if let Some(p) = &dev.record_path {
-            ui.label(
-                RichText::new(format!("recording to {} ({} samples)", p.display(), st.recorded))
-                    .small()
-                    .color(theme::GREY),
-            );
-        }
+        error_and_recording(ui, dev);
         ui.add_space(4.0);
         ui.label(RichText::new("Last lines received").small().color(theme::GREY));
         egui::Frame::new().fill(ui.visuals().extreme_bg_color).inner_margin(6.0).show(ui, |ui| {
@@ -305,6 +279,20 @@ pub fn status(ui: &mut Ui, app: &PlumbApp) {
             }
         });
     });
+}
+
+/// The device's last error, and the file its stream is recorded to.
+fn error_and_recording(ui: &mut Ui, dev: &crate::ui::device::Device) {
+    let st = &dev.status;
+    if let Some(e) = &st.last_error {
+        let colour = if st.connected { theme::ORANGE } else { theme::BAD };
+        ui.label(RichText::new(format!("last error: {e}")).color(colour));
+    }
+    if let Some(p) = &dev.record_path {
+        ui.label(
+            RichText::new(format!("recording to {} ({} samples)", p.display(), st.recorded)).small().color(theme::GREY),
+        );
+    }
 }
 
 /// An MTi's identity, output and counts.
