@@ -141,6 +141,22 @@ fn benches(c: &mut Criterion) {
     });
     g.finish();
 
+    // A 30-pose session at 1 kHz as the wizard fits its gyroscope once the accelerometer is
+    // fitted (on the worker): the turns between the poses, the still start as the bias.
+    let k = SimConfig { rate_hz: 1000.0, ..Default::default() };
+    let session = plumb::calib::simulate::simulate_session(k, random_truth(k.seed), Default::default(), None);
+    let cal = calibrate_recording(&session, STANDARD_GRAVITY_MPS2, &CalibrateOptions::default(), &|_| {}).unwrap();
+    let (times, rates) = session.gyro_channel().unwrap();
+    let job = plumb::worker::GyroJob {
+        times: times.to_vec(),
+        rates: rates.to_vec(),
+        units: Some(plumb::calib::recording::GyroUnits::Rad),
+        poses: cal.intervals.iter().map(|iv| (iv.t_start, iv.t_end, iv.mean)).collect(),
+        still_s: Some(30.0),
+        leave_out_after: Vec::new(),
+    };
+    c.bench_function("wizard_gyro_fit_1khz_30_poses", |b| b.iter(|| job.run(&cal.fit.params).map(|g| g.solve.cost)));
+
     c.bench_function("xsens_end_to_end", |b| {
         b.iter(|| {
             let rec = read_recording(&xsens(), &ReadOptions { units: Some(Units::Raw), ..Default::default() }).ok()?;
