@@ -359,3 +359,65 @@ fn a_raw_stream_read_as_mps2_gets_a_hint_to_switch_to_counts() {
     assert!(run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 100));
     assert_eq!(h.state().units_hint(), None);
 }
+
+/// A board streaming seven numbers a line (t, acceleration, gyroscope), here a simulated
+/// six-axis session replayed as a live stream: the wizard calibrates both triads from it,
+/// the gyroscope's units found from the turns, and records all six axes.
+#[test]
+fn a_six_axis_line_stream_calibrates_both_triads_in_the_wizard() {
+    use plumb::calib::simulate::{Script, SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("board.csv");
+    let c = SimConfig::default();
+    let truth = random_gyro_truth(c.seed);
+    let script = Script { initial_still_s: 12.0, ..Default::default() };
+    let rec = simulate_imu_session(c, random_truth(c.seed), truth, script, None);
+    // No header: seven numbers a line, as a board prints them.
+    let text: String = (0..rec.len())
+        .map(|i| {
+            let (a, g) = (rec.acc[i], rec.gyro.as_ref().unwrap()[i]);
+            format!("{:.3} {} {} {} {} {} {}\n", rec.times[i], a[0], a[1], a[2], g[0], g[1], g[2])
+        })
+        .collect();
+    std::fs::write(&file, text).unwrap();
+    let mut s = settings(dir.path());
+    s.source = SourceKind::Device;
+    s.still_check_s = 5.0;
+    s.capture.auto_capture = false;
+    s.device.kind = DeviceKind::Replay;
+    s.device.replay_path = file.display().to_string();
+    s.device.replay_speed = 25.0;
+    let mut h = harness(app(s, vec![]));
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    assert!(run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 50));
+    h.get_by_label("Next: still check  ▶").click();
+    h.step();
+    assert!(run_until(&mut h, Duration::from_secs(10), |_| {}, |a| a.step == Step::Capture));
+    run_until(&mut h, Duration::from_secs(30), space_in_each_new_orientation, |a| {
+        a.device.as_ref().is_some_and(|d| d.status.finished)
+    });
+    h.step();
+    assert!(h.state().poses.len() >= 28, "{} poses", h.state().poses.len());
+    h.key_press(egui::Key::F);
+    assert!(step_until(&mut h, 3000, |a| a.fit_state == FitState::Done));
+    let g = h.state().result.as_ref().unwrap().gyroscope.clone().expect("both triads");
+    assert_eq!(g.input_units, plumb::calib::recording::GyroUnits::Rad, "found from the turns");
+    assert!(g.notices.iter().any(|n| n.contains("rad/s")), "{:?}", g.notices);
+    for (k, v, s, want) in [("sx", g.params.sx, g.sigma.sx, truth.sx), ("sz", g.params.sz, g.sigma.sz, truth.sz)] {
+        assert!((v - want).abs() < 4.0 * s, "{k}: {v} ± {s}, truth {want}");
+    }
+    // The stream file has the six axes, its gyroscope's units left to the reader's judgement.
+    let stream = h.state().session.stream.clone().unwrap().files[0].clone();
+    h.state_mut().handle(Action::Goto(Step::Source));
+    h.step();
+    h.get_by_label("Disconnect").click();
+    h.step();
+    let text = std::fs::read_to_string(&stream).unwrap();
+    assert!(
+        text.contains("units not stated") && text.lines().nth(1) == Some("t,ax,ay,az,gx,gy,gz"),
+        "{}",
+        &text[..300]
+    );
+}

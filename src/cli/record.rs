@@ -47,6 +47,10 @@ pub struct RecordArgs {
     /// Sensor x, y, z from the device's axes, e.g. `y,-x,z` for a board turned 90° about z.
     #[arg(long, value_name = "AXES", allow_hyphen_values = true)]
     pub remap: Option<String>,
+    /// Units of gyroscope columns (`gx,gy,gz` in the header, or numbers 5–7 of 7 or more):
+    /// written into the recording's header; otherwise its fit guesses them from the turns.
+    #[arg(long, value_enum, value_name = "UNITS")]
+    pub gyro_units: Option<super::args::GyroUnitsArg>,
     /// What an Xsens MTi is set to send: its calibrated output, its raw counts, or what it sends already.
     #[arg(long, value_enum, default_value = "calibrated")]
     pub xsens_output: XsensOutput,
@@ -81,7 +85,14 @@ pub fn line_config(a: &RecordArgs) -> anyhow::Result<LineConfig> {
         None => LineConfig::default().remap,
         Some(t) => parse_remap(t).map_err(|why| anyhow::anyhow!("--remap '{t}': {why}"))?,
     };
-    Ok(LineConfig { time_col: a.time_column, time_scale: a.time_unit.scale(), acc_cols, units, remap })
+    Ok(LineConfig {
+        time_col: a.time_column,
+        time_scale: a.time_unit.scale(),
+        acc_cols,
+        units,
+        remap,
+        gyro_units: a.gyro_units.map(Into::into),
+    })
 }
 
 pub fn run(a: RecordArgs) -> Result<(), Failure> {

@@ -119,6 +119,10 @@ pub struct LineConfig {
     pub units: LiveUnits,
     /// Sensor axis i is `sign · column value remap[i].0` (for boards mounted differently).
     pub remap: [(usize, f64); 3],
+    /// The units of gyroscope columns, when known; otherwise the gyroscope's fit guesses
+    /// them from the turns and says so.
+    #[serde(default)]
+    pub gyro_units: Option<crate::calib::recording::GyroUnits>,
 }
 
 impl Default for LineConfig {
@@ -129,6 +133,7 @@ impl Default for LineConfig {
             acc_cols: None,
             units: LiveUnits::Mps2,
             remap: [(0, 1.0), (1, 1.0), (2, 1.0)],
+            gyro_units: None,
         }
     }
 }
@@ -165,11 +170,13 @@ pub fn remap_text(r: &[(usize, f64); 3]) -> String {
         .join(",")
 }
 
-/// One sample: the device's time if it sends one (s), and the acceleration in m/s².
+/// One sample: the device's time if it sends one (s), the acceleration in m/s², and the
+/// angular rate as sent (in [`LineConfig::gyro_units`]) when the stream has gyroscope columns.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LiveSample {
     pub device_time_s: Option<f64>,
     pub acc_mps2: [f64; 3],
+    pub gyro: Option<[f64; 3]>,
 }
 
 /// What arrived.
@@ -291,9 +298,11 @@ impl LineParser {
         let layout = match self.layout {
             Some(l) => l,
             None => {
+                // As recordings: 3 numbers x y z; 4–6 t x y z; 7 or more t, acceleration, gyroscope.
                 let guess = match n {
                     3 => Layout::acc_only(None, [0, 1, 2]),
-                    n if n >= 4 => Layout::acc_only(Some((0, 1.0)), [1, 2, 3]),
+                    4..=6 => Layout::acc_only(Some((0, 1.0)), [1, 2, 3]),
+                    n if n >= 7 => Layout { gyro: Some([4, 5, 6]), ..Layout::acc_only(Some((0, 1.0)), [1, 2, 3]) },
                     _ => return self.bad(format!("{n} numbers: a sample needs at least x, y, z")),
                 };
                 *self.layout.insert(self.apply(guess))
@@ -310,8 +319,13 @@ impl LineParser {
             return self.bad("the axis remap names a column that does not exist".into());
         }
         let device_time_s = layout.time.and_then(|(i, scale)| get(i).map(|t| t * scale));
+        // The gyroscope on the same board: the same remap of its axes, its units kept.
+        let gyro = layout.gyro.and_then(|g| {
+            let w = [get(g[0])?, get(g[1])?, get(g[2])?];
+            Some(self.config.remap.map(|(i, s)| s * w.get(i).copied().unwrap_or(f64::NAN)))
+        });
         self.stats.samples += 1;
-        out.push(LiveSample { device_time_s, acc_mps2: acc });
+        out.push(LiveSample { device_time_s, acc_mps2: acc, gyro });
     }
 
     fn apply(&self, mut l: Layout) -> Layout {
@@ -352,6 +366,22 @@ mod tests {
         assert_eq!(s[0].acc_mps2, [1.0, 2.0, 3.0]);
         assert_eq!(s[1].device_time_s, Some(0.02));
         assert_eq!(st.bad, 0);
+    }
+
+    #[test]
+    fn gyroscope_columns_come_with_the_acceleration_and_its_remap() {
+        // Seven numbers without a header: t, acceleration, gyroscope.
+        let (s, _) = parse(LineConfig::default(), &[b"0.01 1 2 3 0.1 0.2 0.3\n"]);
+        assert_eq!(s[0].gyro, Some([0.1, 0.2, 0.3]));
+        // Named columns, and a board turned 90° about z: both triads remapped alike.
+        let remap = parse_remap("y,-x,z").unwrap();
+        let (s, _) =
+            parse(LineConfig { remap, ..Default::default() }, &[b"t,ax,ay,az,gx,gy,gz\n0,1,2,3,0.1,0.2,0.3\n"]);
+        assert_eq!(s[0].acc_mps2, [2.0, -1.0, 3.0]);
+        assert_eq!(s[0].gyro, Some([0.2, -0.1, 0.3]));
+        // Four numbers stay t, x, y, z without a gyroscope.
+        let (s, _) = parse(LineConfig::default(), &[b"0 1 2 3\n"]);
+        assert_eq!(s[0].gyro, None);
     }
 
     #[test]

@@ -38,11 +38,12 @@ impl TimedSample {
     }
 }
 
-/// The channels a source delivers besides acceleration, known when it opens.
+/// The channels a source delivers besides acceleration.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Channels {
-    /// The gyroscope's units, when there is one.
-    pub gyro: Option<crate::calib::recording::GyroUnits>,
+    pub gyro: bool,
+    /// The gyroscope's units, when the source states them.
+    pub gyro_units: Option<crate::calib::recording::GyroUnits>,
     pub temp: bool,
 }
 
@@ -203,39 +204,76 @@ pub struct Recorder {
     out: std::io::BufWriter<std::fs::File>,
     last_flush: Instant,
     channels: Channels,
+    /// The header waits for the first sample (a line stream shows its columns only then):
+    /// the source and the device's units it will name.
+    pending_header: Option<(String, LiveUnits)>,
     pub written: u64,
 }
 
 impl Recorder {
-    /// Create (or replace) the file and write its header.
-    pub fn create(path: &Path, spec: &SourceSpec, units: LiveUnits, channels: Channels) -> Result<Self, String> {
+    /// Create (or replace) the file and write its header; with `from_first_sample` the
+    /// gyroscope and temperature columns are those of the first sample, and the header waits
+    /// for it.
+    pub fn create(
+        path: &Path,
+        spec: &SourceSpec,
+        units: LiveUnits,
+        channels: Channels,
+        from_first_sample: bool,
+    ) -> Result<Self, String> {
         let fail = |e: std::io::Error| format!("{}: cannot write the recording: {e}", path.display());
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(fail)?;
         }
-        let mut out = std::io::BufWriter::new(std::fs::File::create(path).map_err(fail)?);
+        let out = std::io::BufWriter::new(std::fs::File::create(path).map_err(fail)?);
+        let mut r = Self {
+            path: path.to_path_buf(),
+            out,
+            last_flush: Instant::now(),
+            channels,
+            pending_header: Some((spec.to_string(), units)),
+            written: 0,
+        };
+        if !from_first_sample {
+            r.write_header()?;
+        }
+        Ok(r)
+    }
+
+    fn write_header(&mut self) -> Result<(), String> {
+        let Some((spec, units)) = self.pending_header.take() else { return Ok(()) };
+        let c = self.channels;
         let mut said = format!("# plumb record; source: {spec}; acceleration in m/s^2 (device units: {units})");
         let mut columns = String::from("t,ax,ay,az");
-        if let Some(g) = channels.gyro {
+        if c.gyro {
             // The words the reader looks for to know the gyroscope's units.
-            said += &format!("; angular rate in {}", g.label());
+            said += &match c.gyro_units {
+                Some(g) => format!("; angular rate in {}", g.label()),
+                None => "; angular rate as sent (units not stated)".to_string(),
+            };
             columns += ",gx,gy,gz";
         }
-        if channels.temp {
+        if c.temp {
             said += "; temperature in °C";
             columns += ",temp";
         }
         said += "; time in s";
-        writeln!(out, "{said}").and_then(|_| writeln!(out, "{columns}")).map_err(fail)?;
-        Ok(Self { path: path.to_path_buf(), out, last_flush: Instant::now(), channels, written: 0 })
+        writeln!(self.out, "{said}").and_then(|_| writeln!(self.out, "{columns}")).map_err(|e| self.error(e))
     }
 
     /// Append samples.
     pub fn write(&mut self, samples: &[TimedSample]) -> Result<(), String> {
+        if self.pending_header.is_some()
+            && let Some(first) = samples.first()
+        {
+            self.channels.gyro |= first.gyro.is_some();
+            self.channels.temp |= first.temp_c.is_some();
+            self.write_header()?;
+        }
         for s in samples {
             let [x, y, z] = s.acc_mps2;
             write!(self.out, "{:.6},{x},{y},{z}", s.t_s).map_err(|e| self.error(e))?;
-            if self.channels.gyro.is_some() {
+            if self.channels.gyro {
                 match s.gyro {
                     Some([a, b, c]) => write!(self.out, ",{a},{b},{c}"),
                     None => write!(self.out, ",,,"),
@@ -258,8 +296,9 @@ impl Recorder {
         Ok(())
     }
 
-    /// Push everything to the file.
+    /// Push everything to the file (with its header, samples or not).
     pub fn flush(&mut self) -> Result<(), String> {
+        self.write_header()?;
         self.last_flush = Instant::now();
         self.out.flush().map_err(|e| self.error(e))
     }
@@ -373,9 +412,11 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
         _ => Input::Bytes(connect(spec).map_err(fail)?),
     };
     let channels = match spec {
-        SourceSpec::Xsens { .. } => Channels { gyro: Some(options.xsens.gyro_units()), temp: true },
-        _ => Channels::default(),
+        SourceSpec::Xsens { .. } => Channels { gyro: true, gyro_units: Some(options.xsens.gyro_units()), temp: true },
+        _ => Channels { gyro_units: options.line.gyro_units, ..Default::default() },
     };
+    // A line stream's columns show in its first sample; an MTi's are set when it opens.
+    let from_first_sample = !matches!(spec, SourceSpec::Xsens { .. });
     let units = match (spec, options.xsens.output) {
         (SourceSpec::Xsens { .. }, super::xsens::XsensOutput::Raw) => {
             LiveUnits::Counts { per_g: options.xsens.raw_counts_per_g, zero: 32768.0 }
@@ -384,7 +425,7 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
         _ => options.line.units,
     };
     let recorder = match &options.record_to {
-        Some(p) => Some(Recorder::create(p, spec, units, channels).map_err(|why| OpenError {
+        Some(p) => Some(Recorder::create(p, spec, units, channels, from_first_sample).map_err(|why| OpenError {
             source_text: text.clone(),
             why,
             recording: true,
@@ -396,8 +437,12 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
         Input::Bytes(Conn::Udp(sock)) => sock.local_addr().ok(),
         _ => None,
     };
-    let status =
-        Arc::new(Mutex::new(Status { connected: true, listening, gyro_units: channels.gyro, ..Default::default() }));
+    let status = Arc::new(Mutex::new(Status {
+        connected: true,
+        listening,
+        gyro_units: channels.gyro_units,
+        ..Default::default()
+    }));
     let stop = Arc::new(AtomicBool::new(false));
     let outlet = Outlet { tx, status: status.clone(), pending: Vec::new(), recorder, window: (Instant::now(), 0) };
     let (sp, spec2, line, xsens) = (stop.clone(), spec.clone(), options.line, options.xsens);
@@ -450,7 +495,10 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
                 parser.feed(&buf[..n], &mut batch);
                 if !batch.is_empty() {
                     let now = start.elapsed().as_secs_f64();
-                    out.push(batch.drain(..).map(|s| TimedSample::acc(s.device_time_s.unwrap_or(now), s.acc_mps2)));
+                    out.push(batch.drain(..).map(|s| TimedSample {
+                        gyro: s.gyro,
+                        ..TimedSample::acc(s.device_time_s.unwrap_or(now), s.acc_mps2)
+                    }));
                 }
             }
             Ok(None) => {
@@ -724,7 +772,7 @@ impl Paced for ReplayFile {
             for s in self.samples.drain(..) {
                 let t = s.device_time_s.unwrap_or(self.count as f64 / REPLAY_RATE_WITHOUT_TIME_HZ);
                 self.count += 1;
-                batch.push(TimedSample::acc(t, s.acc_mps2));
+                batch.push(TimedSample { gyro: s.gyro, ..TimedSample::acc(t, s.acc_mps2) });
             }
             if !more {
                 return false;

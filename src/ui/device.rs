@@ -65,6 +65,8 @@ pub struct DeviceSettings {
     pub remap: String,
     /// Record the stream beside the session file.
     pub record: bool,
+    /// Units of the stream's gyroscope columns, if it has them (`None`: guessed from the turns).
+    pub gyro_units: Option<crate::calib::recording::GyroUnits>,
     /// An Xsens MTi's output, rate and baud rate (the port is `serial_port`).
     pub xsens_output: XsensOutput,
     pub xsens_rate_hz: u16,
@@ -91,6 +93,7 @@ impl Default for DeviceSettings {
             acc_cols: [1, 2, 3],
             remap: "x,y,z".into(),
             record: true,
+            gyro_units: None,
             xsens_output: XsensOutput::Calibrated,
             xsens_rate_hz: 100,
             xsens_baud: crate::source::spec::XSENS_DEFAULT_BAUD,
@@ -169,7 +172,14 @@ impl DeviceSettings {
         let units = LiveUnits::of(self.units, self.counts_per_g, self.counts_zero)?;
         let remap = parse_remap(&self.remap).map_err(|e| format!("axis remap '{}': {e}", self.remap))?;
         let (time_col, acc_cols) = if self.auto_columns { (None, None) } else { (self.time_col, Some(self.acc_cols)) };
-        Ok(LineConfig { time_col, time_scale: self.time_unit.scale(), acc_cols, units, remap })
+        Ok(LineConfig {
+            time_col,
+            time_scale: self.time_unit.scale(),
+            acc_cols,
+            units,
+            remap,
+            gyro_units: self.gyro_units,
+        })
     }
 }
 

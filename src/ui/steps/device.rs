@@ -163,6 +163,17 @@ pub fn setup(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 }
             });
             ui.end_row();
+            let l = ui.label("Gyroscope");
+            ui.horizontal(|ui| {
+                use crate::calib::recording::GyroUnits;
+                ui.radio_value(&mut d.gyro_units, None, "units from the turns").labelled_by(l.id);
+                ui.radio_value(&mut d.gyro_units, Some(GyroUnits::Rad), "rad/s");
+                ui.radio_value(&mut d.gyro_units, Some(GyroUnits::Deg), "°/s");
+                ui.radio_value(&mut d.gyro_units, Some(GyroUnits::Raw), "counts");
+            })
+            .response
+            .on_hover_text("gx, gy, gz in the header, or numbers 5–7 of 7 or more: t, acceleration, gyroscope");
+            ui.end_row();
             let l = ui.label("Axis remap");
             ui.horizontal(|ui| {
                 ui.add(egui::TextEdit::singleline(&mut d.remap).desired_width(90.0)).labelled_by(l.id);
