@@ -70,6 +70,10 @@ fn simulator_thirty_poses_fit_and_results_within_3_sigma() {
     h.get_by_label("Verify  ▶").click();
     assert!(step_until(&mut h, 1500, |a| a.verify.len() >= 3), "verified {}", h.state().verify.len());
     assert!(h.state().verify.iter().all(|v| v.pass), "{:?}", h.state().verify);
+    // And the calibrated gyroscope over the turns between them, within 0.5°.
+    let turns: Vec<(f64, f64)> = h.state().verify.iter().filter_map(|v| v.turn_error_deg.zip(v.turn_deg)).collect();
+    assert!(turns.len() >= 2, "{:?}", h.state().verify);
+    assert!(turns.iter().all(|(e, a)| *e <= 0.5 && *a > 20.0), "{turns:?}");
 }
 
 #[test]

@@ -34,6 +34,17 @@ pub struct VerifyPose {
     /// ‖f‖ − g, milli-g.
     pub error_mg: f64,
     pub pass: bool,
+    /// When it was held, s on the session's time line (0 in older sessions).
+    #[serde(default)]
+    pub t_start: f64,
+    #[serde(default)]
+    pub t_end: f64,
+    /// The calibrated gyroscope over the turn from the pose before: the angle between the
+    /// direction it integrates and the one the accelerometer sees, and the angle turned, degrees.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn_error_deg: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn_deg: Option<f64>,
 }
 
 /// A wizard session on disk.

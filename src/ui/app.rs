@@ -108,6 +108,8 @@ pub struct Settings {
     pub capture: CaptureSettings,
     pub still_check_s: f64,
     pub verify_tolerance_mg: f64,
+    /// A verify turn passes when the calibrated gyroscope's direction is within this, degrees.
+    pub verify_turn_tolerance_deg: f64,
     pub sessions_dir: Option<PathBuf>,
     pub metadata: Metadata,
     /// The virtual hand follows the guidance by itself.
@@ -135,6 +137,7 @@ impl Default for Settings {
             capture: CaptureSettings::default(),
             still_check_s: 10.0,
             verify_tolerance_mg: 5.0,
+            verify_turn_tolerance_deg: 0.5,
             sessions_dir: None,
             metadata: Metadata::default(),
             sim_follows: true,

@@ -190,8 +190,8 @@ impl PlumbApp {
                     ));
                     return;
                 }
-                if let Some(mean) = self.last_still_mean() {
-                    self.add_verify(mean, params);
+                if let Some(window) = self.last_still_window() {
+                    self.add_verify(window, params);
                 }
             }
             Action::ClearVerify => self.verify.clear(),

@@ -310,7 +310,8 @@ impl PlumbApp {
         if !s.auto_capture || self.buffer.still_for_s() < s.capture_s + 0.5 {
             return;
         }
-        let Some(mean) = self.last_still_mean() else { return };
+        let Some(window) = self.last_still_window() else { return };
+        let mean = window.2;
         let dir = normalize(params.apply(mean));
         let fresh = self.verify.iter().all(|v| angle_deg(normalize(params.apply(v.mean)), dir) > s.min_separation_deg)
             && self.poses.iter().all(|p| angle_deg(p.direction(), normalize(mean)) > 3.0);
@@ -318,21 +319,57 @@ impl PlumbApp {
         // IMU turned by dragging, which rests between drags without meaning a pose.
         let by_hand = self.device.is_some() || self.settings.sim_follows;
         if fresh && self.verify.len() < 8 && by_hand {
-            self.add_verify(mean, params);
+            self.add_verify(window, params);
         }
     }
 
-    pub(super) fn last_still_mean(&self) -> Option<[f64; 3]> {
-        let (_, _, raw) = self.recent_samples(self.settings.capture.capture_s)?;
-        (raw.len() >= 3).then(|| crate::calib::detect::mean_std(&raw).0)
+    /// The last `capture_s` seconds: (start s, end s, mean reading).
+    pub(super) fn last_still_window(&self) -> Option<(f64, f64, [f64; 3])> {
+        let (start, end, raw) = self.recent_samples(self.settings.capture.capture_s)?;
+        (raw.len() >= 3).then(|| (start, end, crate::calib::detect::mean_std(&raw).0))
     }
 
-    pub(super) fn add_verify(&mut self, mean: [f64; 3], params: Params) {
+    pub(super) fn add_verify(&mut self, (t_start, t_end, mean): (f64, f64, [f64; 3]), params: Params) {
         let g = self.gravity().value;
         let err = mg(norm3(params.apply(mean)) - g, g);
-        self.verify.push(VerifyPose { mean, error_mg: err, pass: err.abs() <= self.settings.verify_tolerance_mg });
+        let (turn_error_deg, turn_deg) = self.verify_turn(t_start, mean, &params).unzip();
+        let pass = err.abs() <= self.settings.verify_tolerance_mg
+            && turn_error_deg.is_none_or(|e| e <= self.settings.verify_turn_tolerance_deg);
+        self.verify.push(VerifyPose { mean, error_mg: err, pass, t_start, t_end, turn_error_deg, turn_deg });
         self.verify_hand += 1;
         self.autosave();
+    }
+
+    /// The calibrated gyroscope over the turn from the pose before (the last verify pose,
+    /// else the last captured one) to a verify pose starting at `t_start`: (direction error,
+    /// angle turned), degrees; `None` without a gyroscope calibration or its samples.
+    fn verify_turn(&self, t_start: f64, mean: [f64; 3], params: &Params) -> Option<(f64, f64)> {
+        let gp = self.result.as_ref()?.gyroscope.as_ref()?.params;
+        let (prev_end, prev_mean) = match self.verify.last().filter(|v| v.t_end > 0.0) {
+            Some(v) => (v.t_end, v.mean),
+            None => self.poses.iter().max_by(|a, b| a.t_end.total_cmp(&b.t_end)).map(|p| (p.t_end, p.mean))?,
+        };
+        let log = &self.gyro_log;
+        let a = log.times.partition_point(|t| *t <= prev_end).checked_sub(1)?;
+        let b = log.times.partition_point(|t| *t < t_start);
+        if b >= log.times.len() || b <= a {
+            return None;
+        }
+        let times = &log.times[a..=b];
+        let rates: Vec<[f64; 3]> = log.rates[a..=b].iter().map(|r| r.map(f64::from)).collect();
+        let tr = crate::calib::gyro::Transition {
+            from: 0,
+            to: 1,
+            u_from: normalize(params.apply(prev_mean)),
+            u_to: normalize(params.apply(mean)),
+            start: 0,
+            end: times.len() - 1,
+        };
+        // Samples lost on the way (or forgotten after a long pause) leave the turn unknown.
+        let (kept, _) = crate::calib::gyro::drop_gapped(vec![tr], times);
+        let tr = kept.first()?;
+        let (err, turned) = crate::calib::gyro::transition_angles(&gp, tr, times, &rates);
+        err.is_finite().then_some((err, turned))
     }
 
     /// Capture a pose from the last `capture_s` seconds; `target` marks which target it was for.

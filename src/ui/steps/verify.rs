@@ -9,8 +9,9 @@ use crate::ui::{plots, theme};
 pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     ui.heading("6  Verify");
     ui.label(RichText::new(format!(
-        "Hold the IMU in at least {MIN_VERIFY_POSES} fresh orientations. Each is averaged over {:.1} s with the calibration applied; ‖f‖ − g must stay within the tolerance.",
-        app.settings.capture.capture_s
+        "Hold the IMU in at least {MIN_VERIFY_POSES} fresh orientations. Each is averaged over {:.1} s with the calibration applied; ‖f‖ − g must stay within the tolerance, and with a gyroscope the direction it integrates over each turn within {:.1}° of the accelerometer's.",
+        app.settings.capture.capture_s,
+        app.settings.verify_turn_tolerance_deg
     ))
     .color(theme::GREY));
     ui.horizontal(|ui| {
@@ -26,7 +27,9 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
         ui.label(RichText::new(r).color(theme::WARN));
     }
     let tol = app.settings.verify_tolerance_mg;
-    let passed = app.verify.iter().filter(|v| v.error_mg.abs() <= tol).count();
+    let turn_tol = app.settings.verify_turn_tolerance_deg;
+    let ok_turn = |v: &crate::io::session::VerifyPose| v.turn_error_deg.is_none_or(|e| e <= turn_tol);
+    let passed = app.verify.iter().filter(|v| v.error_mg.abs() <= tol && ok_turn(v)).count();
     ui.horizontal(|ui| {
         figure(ui, "verified poses", format!("{}", app.verify.len()), ui.visuals().strong_text_color());
         ui.add_space(20.0);
@@ -44,15 +47,19 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             if ok { theme::OK } else { theme::WARN },
         );
     });
-    egui::Grid::new("verify").num_columns(3).striped(true).show(ui, |ui| {
-        for h in ["pose", "‖f‖ − g", "result"] {
+    egui::Grid::new("verify").num_columns(4).striped(true).show(ui, |ui| {
+        for h in ["pose", "‖f‖ − g", "gyroscope over the turn", "result"] {
             ui.label(RichText::new(h).color(theme::GREY));
         }
         ui.end_row();
         for (i, v) in app.verify.iter().enumerate() {
-            let pass = v.error_mg.abs() <= tol;
+            let pass = v.error_mg.abs() <= tol && ok_turn(v);
             ui.label(format!("#{}", i + 1));
             ui.label(RichText::new(format!("{:+.3} mg", v.error_mg)).monospace());
+            match (v.turn_error_deg, v.turn_deg) {
+                (Some(e), Some(a)) => ui.label(RichText::new(format!("{e:.3}° after {a:.0}°")).monospace()),
+                _ => ui.label(RichText::new("—").color(theme::GREY)),
+            };
             ui.label(RichText::new(if pass { "✓ pass" } else { "✖ fail" }).color(if pass {
                 theme::OK
             } else {
