@@ -220,6 +220,20 @@ fn resume_after_a_restart_keeps_every_pose() {
     assert!(h2.state().poses.iter().zip(&poses).all(|(a, b)| a == b), "resumed poses differ from the captured ones");
     assert_eq!(h2.state().step, Step::Capture);
     assert!(step_until(&mut h2, 600, |a| a.poses.len() == 6));
+    // The earlier run's poses lie on that run's clock: the gyroscope is fitted from the turns
+    // of the poses captured since (never from samples of this run at the old times).
+    assert!(step_until(&mut h2, 3000, |a| a.poses.len() == 30));
+    assert!(step_until(&mut h2, 3000, |a| a.fit_state == FitState::Done));
+    let g = h2.state().result.as_ref().unwrap().gyroscope.clone().expect("the new poses' turns");
+    assert_eq!(
+        g.transitions.len(),
+        25 - 1 - g.notices.iter().filter(|n| n.contains("left out")).count(),
+        "{:?}",
+        g.notices
+    );
+    let gt = plumb::calib::simulate::random_gyro_truth(h2.state().settings.sim_seed).to_array();
+    let (p, s) = (g.params.to_array(), g.sigma.to_array());
+    assert!((0..3).all(|i| (p[i] - gt[i]).abs() <= 4.0 * s[i]), "{p:?} vs {gt:?}");
 }
 
 /// A simulated six-axis recording opened in the wizard: both triads calibrated, the

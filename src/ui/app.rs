@@ -513,7 +513,12 @@ impl PlumbApp {
         if self.gyro_log.times.is_empty() {
             return None;
         }
-        let poses = self.fit_poses().iter().map(|p| (p.t_start, p.t_end, p.mean)).collect();
+        let poses: Vec<(f64, f64, [f64; 3])> = self
+            .fit_poses()
+            .iter()
+            .filter(|p| self.gyro_log.poses.contains(&p.t_start))
+            .map(|p| (p.t_start, p.t_end, p.mean))
+            .collect();
         // The still check's samples first (the bias is their mean), then the log after them.
         let (mut times, mut rates, mut still_s) = (Vec::new(), Vec::new(), None);
         if let Some(s) = &self.still_gyro
@@ -745,6 +750,9 @@ pub struct GyroLog {
     pub units: Option<crate::calib::recording::GyroUnits>,
     /// Samples let go at the front to keep within [`MAX_GYRO_LOG`].
     pub dropped: u64,
+    /// The start times of the poses captured while this log ran: only their turns are in it
+    /// (a resumed session's older poses lie on another run's clock).
+    pub poses: Vec<f64>,
 }
 
 impl GyroLog {

@@ -395,6 +395,9 @@ impl PlumbApp {
                     // A manual pose counts for the nearest target within tolerance.
                     pose.target = self.nearest_target(pose.direction(), s.tolerance_deg);
                 }
+                if !self.gyro_log.times.is_empty() {
+                    self.gyro_log.poses.push(pose.t_start);
+                }
                 self.poses.push(pose);
                 self.last_refusal = None;
                 self.hand_goal = None;
