@@ -59,6 +59,18 @@ fn simulator_thirty_poses_fit_and_results_within_3_sigma() {
     }
     // Every pose was autosaved (the saves run on the worker: wait for the last one).
     assert!(step_until(&mut h, 500, |a| a.saves_in_flight == 0));
+    // The session keeps the gyroscope's samples: a headless refit gives both triads, the
+    // gyroscope's numbers the wizard's to the last digit.
+    let refit = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .args(["refit", "--json"])
+        .arg(h.state().session.path_in(dir.path()))
+        .output()
+        .unwrap();
+    assert!(refit.status.success(), "{}", String::from_utf8_lossy(&refit.stderr));
+    let cli: plumb::io::result_file::ResultFile = serde_json::from_slice(&refit.stdout).unwrap();
+    let cli_gyro = cli.gyroscope.expect("refit fits the gyroscope too");
+    assert_eq!(cli_gyro.params, gyro.params);
+    assert_eq!(cli_gyro.sigma.to_array()[..9], gyro.sigma.to_array()[..9]);
     let saved = plumb::io::session::list_sessions(dir.path()).0;
     assert_eq!(saved.len(), 1);
     assert_eq!(saved[0].1.poses.len(), 30);
@@ -300,4 +312,34 @@ fn six_axis_recording_calibrates_both_triads() {
         && a.result.as_ref().and_then(|r| r.gyroscope.as_ref()).is_some_and(|g| g.transitions.len() == turns)));
     let back = h.state().result.as_ref().unwrap().gyroscope.clone().unwrap();
     assert_eq!(back.params, g.params);
+}
+
+/// A device session resumed after a restart brings its gyroscope's samples back: the fit of
+/// the resumed session uses them as the first run did.
+#[test]
+fn a_resumed_device_session_keeps_its_gyroscope_samples() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut h = harness(app(settings(dir.path()), vec![]));
+    to_capture(&mut h);
+    assert!(step_until(&mut h, 3000, |a| a.poses.len() == 12));
+    h.state_mut().handle(plumb::ui::app::Action::StartFit);
+    assert!(step_until(&mut h, 3000, |a| a.fit_state == FitState::Done));
+    let before = h.state().result.as_ref().unwrap().gyroscope.clone().expect("a gyroscope");
+    assert!(step_until(&mut h, 500, |a| a.saves_in_flight == 0));
+    // As if these samples had come from a device, and the app stopped before the end.
+    let mut s = h.state().session.clone();
+    drop(h);
+    s.status = plumb::io::session::SessionStatus::Capturing;
+    s.stream = Some(plumb::io::session::StreamRecord { source: "serial:/dev/ttyUSB0@115200".into(), files: vec![] });
+    assert!(s.gyro.as_ref().is_some_and(|g| g.times.len() > 1000 && g.poses.len() == 12));
+    s.save(dir.path()).unwrap();
+    let mut h2 = harness(app(settings(dir.path()), vec![]));
+    h2.step();
+    h2.get_by_label("Resume").click();
+    h2.step();
+    let job = h2.state().gyro_job().expect("the gyroscope's samples came back");
+    assert_eq!(job.poses.len(), 12);
+    let acc = h2.state().session.result.as_ref().unwrap().accelerometer.params;
+    let again = job.run(&acc).unwrap();
+    assert_eq!(again.params, before.params);
 }

@@ -34,7 +34,14 @@ pub fn run(a: RefitArgs) -> Result<(), Failure> {
         None => format!("session {}", s.id),
     };
     let metadata = crate::io::result_file::Metadata { source, ..s.metadata.clone() }.stamped();
-    let file = ResultFile::from_poses(&poses, &out, s.gravity, s.units, metadata);
+    let mut file = ResultFile::from_poses(&poses, &out, s.gravity, s.units, metadata);
+    // The gyroscope from the samples the session kept, as the wizard fitted it.
+    if let Some(g) = &s.gyro {
+        match crate::worker::GyroJob::from_session(g, &poses).run(&out.params) {
+            Ok(c) => file.gyroscope = Some(crate::io::result_file::Gyroscope::from_calibration(&c)),
+            Err(e) => file.warnings.push(e),
+        }
+    }
     let samples = poses.iter().map(|p| p.raw.len()).sum();
     let span = poses.iter().map(|p| p.t_end - p.t_start).sum();
     super::calibrate::emit(&file, a.out.as_deref(), a.json, samples, span)

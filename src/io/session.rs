@@ -47,6 +47,24 @@ pub struct VerifyPose {
     pub turn_deg: Option<f64>,
 }
 
+/// A live session's gyroscope: the samples its fit used (the still check's, then the log
+/// over the poses and the turns between them, bounded as the wizard bounds it) and which
+/// poses they cover, so `plumb refit` fits both triads with the wizard's numbers.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SessionGyro {
+    pub units: Option<crate::calib::recording::GyroUnits>,
+    /// The first samples are the still check's, this long (s): the bias is their mean.
+    pub still_s: Option<f64>,
+    /// Sample times, s on the session's time line, and angular rates as the device sent them.
+    pub times: Vec<f64>,
+    pub rates: Vec<[f32; 3]>,
+    /// Start times of the poses these samples cover.
+    pub poses: Vec<f64>,
+    /// Turns left out of the fit, by the end time of the pose they start from.
+    #[serde(default)]
+    pub leave_out_after: Vec<f64>,
+}
+
 /// A wizard session on disk.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SessionFile {
@@ -66,6 +84,9 @@ pub struct SessionFile {
     pub result: Option<ResultFile>,
     #[serde(default)]
     pub verify: Vec<VerifyPose>,
+    /// The gyroscope's samples and poses, when the live source had one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gyro: Option<SessionGyro>,
     /// The live source and the file its raw stream was recorded to, when it came from a device.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stream: Option<StreamRecord>,
@@ -192,6 +213,7 @@ mod tests {
             skipped: vec![false; 30],
             result: None,
             verify: vec![],
+            gyro: None,
             stream: None,
         };
         let p = s.save(dir.path()).unwrap();

@@ -697,6 +697,7 @@ fn new_session(settings: &Settings, current: &str) -> SessionFile {
         skipped: vec![false; 30],
         result: None,
         verify: Vec::new(),
+        gyro: None,
         stream: None,
     }
 }

@@ -59,6 +59,22 @@ pub struct GyroJob {
 }
 
 impl GyroJob {
+    /// The job a saved session's gyroscope makes with its (kept) poses.
+    pub fn from_session(g: &crate::io::session::SessionGyro, poses: &[&crate::calib::capture::Pose]) -> Self {
+        Self {
+            times: g.times.clone(),
+            rates: g.rates.iter().map(|r| r.map(f64::from)).collect(),
+            units: g.units,
+            poses: poses
+                .iter()
+                .filter(|p| g.poses.contains(&p.t_start))
+                .map(|p| (p.t_start, p.t_end, p.mean))
+                .collect(),
+            still_s: g.still_s,
+            leave_out_after: g.leave_out_after.clone(),
+        }
+    }
+
     /// Calibrate the gyroscope with the fitted accelerometer `acc`.
     pub fn run(&self, acc: &Params) -> Result<crate::calib::gyro::GyroCalibration, String> {
         let mut poses = self.poses.clone();

@@ -63,6 +63,7 @@ pub fn saved_session(dir: &std::path::Path, id: &str, procedure: &str, bx: f64, 
         skipped: vec![],
         result: Some(result),
         verify: vec![],
+        gyro: None,
         stream: None,
     };
     s.save(dir).unwrap();

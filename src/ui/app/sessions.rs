@@ -12,6 +12,15 @@ impl PlumbApp {
         self.session.skipped = self.skipped.clone();
         self.session.result = self.result.clone();
         self.session.verify = self.verify.clone();
+        // The samples the gyroscope's fit uses, so that a refit has them.
+        self.session.gyro = self.gyro_job().map(|j| crate::io::session::SessionGyro {
+            units: j.units,
+            still_s: j.still_s,
+            times: j.times,
+            rates: j.rates.iter().map(|r| r.map(|v| v as f32)).collect(),
+            poses: self.gyro_log.poses.clone(),
+            leave_out_after: j.leave_out_after,
+        });
     }
 
     /// Save the session atomically into the sessions folder.
@@ -84,9 +93,24 @@ impl PlumbApp {
         self.session = s;
         self.session.status = SessionStatus::Capturing;
         if self.session.stream.is_some() {
-            // Carry on with the same device: the user connects it on the Source step.
+            // Carry on with the same device: the user connects it on the Source step. Its
+            // gyroscope's samples come back with the session: connecting again carries the
+            // time line on after them, so the turns captured before stay usable.
             self.settings.source = SourceKind::Device;
             self.sim = None;
+            self.gyro_log.clear();
+            self.still_gyro = None;
+            if let Some(g) = self.session.gyro.clone() {
+                self.gyro_log.times = g.times;
+                self.gyro_log.rates = g.rates;
+                self.gyro_log.units = g.units;
+                self.gyro_log.poses = g.poses;
+                self.gyro_leave_out = g.leave_out_after;
+                if let (Some(s), Some(&t0)) = (g.still_s, self.gyro_log.times.first()) {
+                    // The still samples end at t0 + s (1 ns of slack for the sum's rounding).
+                    self.still_gyro = crate::ui::app::StillGyro::from_log(&self.gyro_log, t0, t0 + s + 1e-9);
+                }
+            }
         } else {
             self.settings.source = SourceKind::Simulator;
             if self.sim.is_none() {
