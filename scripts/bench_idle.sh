@@ -4,12 +4,8 @@
 # replayed in real time), and the capture screen on that stream. Needs Xvfb and xdotool.
 # Prints the share of one core over 15 s for each.
 set -euo pipefail
-cd "$(dirname "$0")/.."
-cargo build --release --quiet
-bin=$PWD/target/release/plumb
-tmp=$(mktemp -d)
+source "$(dirname "$0")/bench_common.sh"
 export HOME=$tmp XDG_DATA_HOME=$tmp/.local/share XDG_CONFIG_HOME=$tmp/.config
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$tmp"' EXIT
 Xvfb :78 -screen 0 1400x880x24 >/dev/null 2>&1 &
 sleep 1
 export DISPLAY=:78

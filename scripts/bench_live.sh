@@ -3,13 +3,8 @@
 # a writer pacing 1000 lines/s), and peak memory while 20 s of UDP carry 20× that rate
 # (400 000 lines, almost seven minutes of a 1 kHz device).
 set -euo pipefail
-cd "$(dirname "$0")/.."
-cargo build --release --quiet
-bin=$PWD/target/release/plumb
-tmp=$(mktemp -d)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$tmp"' EXIT
-socat pty,raw,echo=0,link="$tmp/a" pty,raw,echo=0,link="$tmp/b" &
-sleep 0.5
+source "$(dirname "$0")/bench_common.sh"
+socat_pair
 secs=20
 /usr/bin/time -f "%U %S %e %M" -o "$tmp/time" "$bin" record "serial:$tmp/b@921600" --duration $secs --out "$tmp/serial.csv" > "$tmp/serial.out" &
 rec=$!

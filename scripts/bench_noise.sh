@@ -4,11 +4,7 @@
 # (pip install allantools), its overlapping ADEV on as many samples, 6 axes and the same
 # cluster times, computing only (the text is not read), as a yardstick.
 set -euo pipefail
-cd "$(dirname "$0")/.."
-cargo build --release --quiet
-bin=$PWD/target/release/plumb
-tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
+source "$(dirname "$0")/bench_common.sh"
 "$bin" simulate --rate 200 --initial-still 10800 --poses 1 --pose-seconds 0 --out "$tmp/three_h.csv" >/dev/null
 ls -l "$tmp/three_h.csv"
 /usr/bin/time -f "plumb noise: wall %e s, peak RSS %M KiB" "$bin" noise "$tmp/three_h.csv" --kalibr "$tmp/imu.yaml" >/dev/null

@@ -3,13 +3,8 @@
 # MTi on one end of a socat pty pair, `plumb record xsens:…@921600 --rate 400` on the
 # other: configuration, decoding, time line, the CSV written as samples arrive).
 set -euo pipefail
-cd "$(dirname "$0")/.."
-cargo build --release --quiet
-bin=$PWD/target/release/plumb
-tmp=$(mktemp -d)
-trap 'kill $(jobs -p) 2>/dev/null || true; rm -rf "$tmp"' EXIT
-socat pty,raw,echo=0,link="$tmp/a" pty,raw,echo=0,link="$tmp/b" &
-sleep 0.5
+source "$(dirname "$0")/bench_common.sh"
+socat_pair
 "$bin" virtual-mti "$tmp/a" --initial-still 120 > "$tmp/mti.out" &
 sleep 0.3
 secs=${SECS:-30}

@@ -61,13 +61,7 @@ fn simulator_thirty_poses_fit_and_results_within_3_sigma() {
     assert!(step_until(&mut h, 500, |a| a.saves_in_flight == 0));
     // The session keeps the gyroscope's samples: a headless refit gives both triads, the
     // gyroscope's numbers the wizard's to the last digit.
-    let refit = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .args(["refit", "--json"])
-        .arg(h.state().session.path_in(dir.path()))
-        .output()
-        .unwrap();
-    assert!(refit.status.success(), "{}", String::from_utf8_lossy(&refit.stderr));
-    let cli: plumb::io::result_file::ResultFile = serde_json::from_slice(&refit.stdout).unwrap();
+    let cli = refit(&h.state().session.path_in(dir.path()));
     let cli_gyro = cli.gyroscope.expect("refit fits the gyroscope too");
     assert_eq!(cli_gyro.params, gyro.params);
     assert_eq!(cli_gyro.sigma.to_array()[..9], gyro.sigma.to_array()[..9]);

@@ -102,13 +102,7 @@ fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
     assert!(saved.contains("\"stream\"") && saved.contains("replay:"), "{saved}");
 
     // A headless re-fit of the saved session gives the wizard's numbers to the last digit.
-    let refit = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .args(["refit", "--json"])
-        .arg(h.state().session.path_in(dir.path()))
-        .output()
-        .unwrap();
-    assert!(refit.status.success(), "{}", String::from_utf8_lossy(&refit.stderr));
-    let cli: plumb::io::result_file::ResultFile = serde_json::from_slice(&refit.stdout).unwrap();
+    let cli = refit(&h.state().session.path_in(dir.path()));
     assert_eq!(cli.accelerometer.params, result.accelerometer.params);
     assert_eq!(cli.accelerometer.sigma, result.accelerometer.sigma);
     assert_eq!(cli.fit.rms_after_mg, result.fit.rms_after_mg);

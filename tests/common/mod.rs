@@ -143,3 +143,14 @@ pub fn space_in_each_new_orientation(h: &mut Harness<'static, PlumbApp>) {
         h.key_press(egui::Key::Space);
     }
 }
+
+/// `plumb refit --json SESSION`: the result file a headless refit of a saved session gives.
+pub fn refit(session: &Path) -> plumb::io::result_file::ResultFile {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .args(["refit", "--json"])
+        .arg(session)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
+}
