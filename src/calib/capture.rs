@@ -417,6 +417,37 @@ pub fn next_target(
     pose_sigma: f64,
     order: TargetOrder,
 ) -> Option<NextTarget> {
+    next_target_with_gyro(targets, pending, poses, current_up, params, g, pose_sigma, order, false)
+}
+
+/// The rotation a turn between two up-directions shows the gyroscope, per sensor axis:
+/// (θ·aᵢ)² with θ the angle (rad) and a the unit axis of the shortest turn.
+fn turn_load(from: [f64; 3], to: [f64; 3]) -> [f64; 3] {
+    let (u, v) = (normalize(from), normalize(to));
+    let c = [u[1] * v[2] - u[2] * v[1], u[2] * v[0] - u[0] * v[2], u[0] * v[1] - u[1] * v[0]];
+    let s = (c[0] * c[0] + c[1] * c[1] + c[2] * c[2]).sqrt();
+    if s < 1e-12 {
+        return [0.0; 3];
+    }
+    let theta = s.atan2(u[0] * v[0] + u[1] * v[1] + u[2] * v[2]);
+    c.map(|ci| (theta * ci / s).powi(2))
+}
+
+/// [`next_target`] that, with `gyro`, also weighs what the gyroscope still lacks: the turns
+/// between the poses so far (in the order they were taken) load each sensor axis with
+/// (θ·aᵢ)²; a target whose turn loads the least-loaded axes scores up to 1.5× more.
+#[allow(clippy::too_many_arguments)]
+pub fn next_target_with_gyro(
+    targets: &[[f64; 3]],
+    pending: &[usize],
+    poses: &[[f64; 3]],
+    current_up: [f64; 3],
+    params: &Params,
+    g: f64,
+    pose_sigma: f64,
+    order: TargetOrder,
+    gyro: bool,
+) -> Option<NextTarget> {
     let angle = |i: usize| angle_deg(targets[i], current_up);
     if order == TargetOrder::Nearest {
         let i = *pending.iter().min_by(|a, b| angle(**a).total_cmp(&angle(**b)))?;
@@ -434,7 +465,20 @@ pub fn next_target(
         a += j * j.transpose() / sr2;
     }
     let a_inv = a.try_inverse()?;
-    let mut best: Option<(usize, f64, usize)> = None;
+    // The gyroscope's load per axis so far, with a prior of one 30° turn about each.
+    let seen = poses.windows(2).fold([(30f64.to_radians()).powi(2); 3], |acc, w| {
+        let l = turn_load(w[0], w[1]);
+        [acc[0] + l[0], acc[1] + l[1], acc[2] + l[2]]
+    });
+    // (factor up to 1.5, the axis this turn adds most to relative to what was seen)
+    let gyro_factor = |d: [f64; 3]| -> (f64, usize) {
+        let l = turn_load(current_up, d);
+        let novelty: f64 = (0..3).map(|i| l[i] / seen[i]).sum();
+        let axis = (0..3).max_by(|a, b| (l[*a] / seen[*a]).total_cmp(&(l[*b] / seen[*b]))).unwrap_or(0);
+        (if gyro { 1.0 + 0.5 * novelty / (1.0 + novelty) } else { 1.0 }, axis)
+    };
+    let mut best: Option<(usize, f64, usize, usize)> = None;
+    let mut best_without: Option<(usize, f64)> = None;
     for &i in pending {
         let d = targets[i];
         let mean = params.distort([g * d[0], g * d[1], g * d[2]]);
@@ -442,22 +486,33 @@ pub fn next_target(
         let aj = a_inv * j;
         let q = j.dot(&aj);
         let gain = (1.0 + q / sr2).ln();
-        let score = gain / (1.0 + angle(i) / 45.0);
+        let (gf, axis) = gyro_factor(d);
+        let base = gain / (1.0 + angle(i) / 45.0);
+        let score = base * gf;
+        if best_without.is_none_or(|b| base > b.1) {
+            best_without = Some((i, base));
+        }
         // The parameter whose variance this pose reduces most, relatively.
         let reduction = |k: usize| aj[k] * aj[k] / (sr2 + q) / a_inv[(k, k)];
         let k = (0..N_PARAMS).max_by(|x, y| reduction(*x).total_cmp(&reduction(*y))).unwrap_or(0);
         if best.is_none_or(|b| score > b.1) {
-            best = Some((i, score, k));
+            best = Some((i, score, k, axis));
         }
     }
-    let (i, _, k) = best?;
+    let (i, _, k, axis) = best?;
+    // The gyroscope decided when the accelerometer alone would have chosen another target.
+    let for_gyro = best_without.is_some_and(|b| b.0 != i);
     let sigma_now = a_inv[(k, k)].sqrt() * prior[k];
     let what = match k {
         3..=5 => format!("σ now {:.2} mrad", 1000.0 * sigma_now),
         0..=2 => format!("σ now {:.2} %", 100.0 * sigma_now / params.to_array()[k].abs().max(1e-12)),
         _ => format!("σ now {:.2} mg", 1000.0 * sigma_now / (g * params.to_array()[k - 6].abs().max(1e-12))),
     };
-    Some(NextTarget { index: i, angle_deg: angle(i), reason: format!("best pins down {} ({what})", PARAM_NAMES[k]) })
+    let mut reason = format!("best pins down {} ({what})", PARAM_NAMES[k]);
+    if for_gyro {
+        reason += &format!(", turning about {}, which the gyroscope has seen least", ["x", "y", "z"][axis]);
+    }
+    Some(NextTarget { index: i, angle_deg: angle(i), reason })
 }
 
 #[cfg(test)]
@@ -497,6 +552,26 @@ mod tests {
         assert!(targets[n.index][2] < 0.9, "picked {:?}", targets[n.index]);
         assert!(n.reason.starts_with("best pins down"));
         let near = next_target(&targets, &pending, &poses, [0.0, 0.0, 1.0], &p, g, 1e-3, TargetOrder::Nearest).unwrap();
+        // With a gyroscope: after turns only about x, a target reached by turning about y or z wins.
+        let about_x = [[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]];
+        let load = about_x.windows(2).fold([0.0; 3], |a, w| {
+            let l = turn_load(w[0], w[1]);
+            [a[0] + l[0], a[1] + l[1], a[2] + l[2]]
+        });
+        assert!(load[0] > 5.0 && load[1] < 1e-9 && load[2] < 1e-9, "{load:?}");
+        let cand = [0usize, 1];
+        let dirs = [[0.0, 1.0 / 2f64.sqrt(), 1.0 / 2f64.sqrt()], [1.0 / 2f64.sqrt(), 0.0, 1.0 / 2f64.sqrt()]];
+        let pick =
+            next_target_with_gyro(&dirs, &cand, &about_x, [0.0, 1.0, 0.0], &p, g, 1e-3, TargetOrder::Informative, true)
+                .unwrap();
+        // From +y, the first candidate needs a turn about x (seen plenty), the second about y and z.
+        let fx = turn_load([0.0, 1.0, 0.0], dirs[0]);
+        assert!(fx[0] > 0.5, "{fx:?}");
+        assert_eq!(pick.index, 1, "{pick:?}");
+        let without =
+            next_target(&dirs, &cand, &about_x, [0.0, 1.0, 0.0], &p, g, 1e-3, TargetOrder::Informative).unwrap();
+        assert_eq!(without.index, 0, "without the gyroscope the accelerometer's choice stands: {without:?}");
+        assert!(pick.reason.contains("the gyroscope has seen least"), "{}", pick.reason);
         assert_eq!(near.index, 4, "+z is target 4");
     }
 

@@ -10,8 +10,7 @@ use serde::{Deserialize, Serialize};
 use super::dialogs::{DialogKind, Dialogs};
 use super::steps;
 use crate::calib::capture::{
-    CaptureSettings, LiveBuffer, NextTarget, NoiseFloor, Pose, Refusal, TargetState, check_separation, next_target,
-    target_states,
+    CaptureSettings, LiveBuffer, NextTarget, NoiseFloor, Pose, Refusal, TargetState, check_separation, target_states,
 };
 use crate::calib::fit::{FitError, FitOutcome, Residual};
 use crate::calib::gravity::Gravity;

@@ -434,7 +434,7 @@ impl PlumbApp {
         let means: Vec<[f64; 3]> = self.poses.iter().map(|p| p.mean).collect();
         let n = (self.settings.capture.capture_s * self.sample_rate_hz()).max(1.0);
         let sigma = self.noise.map(|n| n.rms()).unwrap_or(0.01) / n.sqrt();
-        self.next = next_target(
+        self.next = crate::calib::capture::next_target_with_gyro(
             &self.targets,
             &pending,
             &means,
@@ -443,6 +443,8 @@ impl PlumbApp {
             self.gravity().value,
             sigma,
             self.settings.capture.order,
+            // With a gyroscope, the turns it has seen least count too.
+            self.gyro_log.times.last().is_some_and(|t| self.buffer.last_time().is_some_and(|b| b - t < 1.0)),
         );
     }
 }
