@@ -41,6 +41,14 @@ fn simulator_thirty_poses_fit_and_results_within_3_sigma() {
     let gz: Vec<f64> = (0..9).map(|i| (gp[i] - gt[i]).abs() / gs[i]).collect();
     assert!(gz.iter().all(|z| *z <= 4.0), "gyroscope beyond 4σ: {gz:?}");
     assert!(gz.iter().filter(|z| **z <= 3.0).count() >= 8, "gyroscope: more than one beyond 3σ: {gz:?}");
+    // The still check's noise density: the simulator's own, per axis, to 25 %.
+    let d = app.still_density.expect("the still check measured the noise density");
+    let want = plumb::calib::simulate::SimConfig::default().noise_ug_per_rt_hz * 1e-6 * 9.80665;
+    for n in d.acc {
+        let n = n.expect("white noise seen in the still check");
+        assert!((n / want - 1.0).abs() < 0.25, "{n} vs {want} m/s²/√Hz");
+    }
+    assert!(d.gyro.is_some_and(|g| g.iter().all(|n| n.is_some())), "{d:?}");
     // Its bias is the still check's mean, and the result says so.
     assert!(
         matches!(gyro.bias_source, plumb::calib::gyro::GyroBiasSource::InitialStill { samples, .. } if samples > 100),

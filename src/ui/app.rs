@@ -294,6 +294,9 @@ pub struct PlumbApp {
     /// The gyroscope during the still check: its samples (for the bias, as imu_tk takes it
     /// from the initial still interval) and per-axis mean and standard deviation.
     pub still_gyro: Option<StillGyro>,
+    /// The white-noise density the still check saw (overlapping Allan deviation's −½ stretch),
+    /// per axis: accelerometer in m/s²/√Hz, gyroscope in its units/√Hz (`None`: not seen).
+    pub still_density: Option<StillDensity>,
     /// Turns the user left out of the gyroscope's fit, by the end time of the pose they start from.
     pub gyro_leave_out: Vec<f64>,
     /// The up-direction drawn in the last frame (whether the picture is moving).
@@ -351,6 +354,7 @@ impl PlumbApp {
             temp_start_c: None,
             gyro_log: GyroLog::default(),
             still_gyro: None,
+            still_density: None,
             gyro_leave_out: Vec::new(),
             last_frame_up: None,
             gyro_trimmed_at: f64::NEG_INFINITY,
@@ -708,6 +712,32 @@ impl eframe::App for PlumbApp {
 
     fn save(&mut self, storage: &mut dyn eframe::Storage) {
         eframe::set_value(storage, eframe::APP_KEY, &self.settings);
+    }
+}
+
+/// Noise densities from the still check.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StillDensity {
+    pub acc: [Option<f64>; 3],
+    pub gyro: Option<[Option<f64>; 3]>,
+}
+
+impl StillDensity {
+    /// From still samples at `rate_hz` (and the gyroscope's, at its own rate).
+    pub fn measure(acc: &[[f64; 3]], rate_hz: f64, gyro: Option<&StillGyro>) -> Self {
+        use crate::calib::allan::{axis, log_sizes};
+        let per_axis = |v: &[[f64; 3]], rate: f64| -> [Option<f64>; 3] {
+            let ms = log_sizes(v.len(), 5);
+            std::array::from_fn(|a| {
+                let y: Vec<f64> = v.iter().map(|s| s[a]).collect();
+                axis(&y, rate, &ms).n
+            })
+        };
+        let gyro = gyro.and_then(|g| {
+            let span = g.times.last()? - g.times.first()?;
+            (span > 0.0).then(|| per_axis(&g.rates, (g.times.len() - 1) as f64 / span))
+        });
+        Self { acc: per_axis(acc, rate_hz), gyro }
     }
 }
 

@@ -49,6 +49,7 @@ impl PlumbApp {
                 if !same {
                     self.noise = None;
                     self.still_gyro = None;
+                    self.still_density = None;
                     self.still_check = None;
                     self.gyro_log.clear();
                 }

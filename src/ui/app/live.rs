@@ -266,6 +266,8 @@ impl PlumbApp {
                 self.noise = Some(n);
                 let end = self.stream_now();
                 self.still_gyro = StillGyro::from_log(&self.gyro_log, since, end);
+                self.still_density =
+                    Some(StillDensity::measure(&samples, self.sample_rate_hz(), self.still_gyro.as_ref()));
                 self.notify(Level::Info, format!("noise floor {:.4} m/s² rms; stillness threshold set", n.rms()));
                 self.step = Step::Capture;
                 self.choose_next();

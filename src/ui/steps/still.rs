@@ -35,6 +35,26 @@ pub fn show(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
                 n.std[2],
                 n.rms()
             ));
+            if let Some(d) = &app.still_density {
+                let show = |v: &[Option<f64>; 3]| {
+                    v.iter()
+                        .map(|x| x.map_or("not seen".into(), |n| format!("{n:.2e}")))
+                        .collect::<Vec<String>>()
+                        .join(", ")
+                };
+                // Datasheets state it in µg/√Hz (of standard gravity).
+                let ug = d.acc.map(|n| n.map(|v| v / (crate::calib::gravity::STANDARD_GRAVITY_MPS2 * 1e-6)));
+                let ug: Vec<String> = ug.iter().map(|x| x.map_or("not seen".into(), |v| format!("{v:.0}"))).collect();
+                ui.label(format!(
+                    "Noise density (white noise, from the Allan deviation): ({}) m/s²/√Hz = ({}) µg/√Hz",
+                    show(&d.acc),
+                    ug.join(", ")
+                ));
+                if let (Some(gd), Some(g)) = (&d.gyro, &app.still_gyro) {
+                    let unit = g.units.map(|u| u.label()).unwrap_or("input units");
+                    ui.label(format!("Gyroscope noise density: ({}) {unit}/√Hz", show(gd)));
+                }
+            }
             if let Some(g) = &app.still_gyro {
                 let unit = g.units.map(|u| u.label()).unwrap_or("input units");
                 ui.label(format!(
