@@ -405,21 +405,6 @@ fn prior_sigma(p: &Params, g: f64) -> [f64; N_PARAMS] {
     })
 }
 
-/// Choose the next target among `pending` (indices into `targets`).
-#[allow(clippy::too_many_arguments)]
-pub fn next_target(
-    targets: &[[f64; 3]],
-    pending: &[usize],
-    poses: &[[f64; 3]],
-    current_up: [f64; 3],
-    params: &Params,
-    g: f64,
-    pose_sigma: f64,
-    order: TargetOrder,
-) -> Option<NextTarget> {
-    next_target_with_gyro(targets, pending, poses, current_up, params, g, pose_sigma, order, false)
-}
-
 /// The rotation a turn between two up-directions shows the gyroscope, per sensor axis:
 /// (θ·aᵢ)² with θ the angle (rad) and a the unit axis of the shortest turn.
 fn turn_load(from: [f64; 3], to: [f64; 3]) -> [f64; 3] {
@@ -433,11 +418,12 @@ fn turn_load(from: [f64; 3], to: [f64; 3]) -> [f64; 3] {
     c.map(|ci| (theta * ci / s).powi(2))
 }
 
-/// [`next_target`] that, with `gyro`, also weighs what the gyroscope still lacks: the turns
+/// Choose the next target among `pending` (indices into `targets`); with `gyro`, also
+/// weigh what the gyroscope still lacks: the turns
 /// between the poses so far (in the order they were taken) load each sensor axis with
 /// (θ·aᵢ)²; a target whose turn loads the least-loaded axes scores up to 1.5× more.
 #[allow(clippy::too_many_arguments)]
-pub fn next_target_with_gyro(
+pub fn next_target(
     targets: &[[f64; 3]],
     pending: &[usize],
     poses: &[[f64; 3]],
@@ -547,11 +533,12 @@ mod tests {
         // Poses along +z only: an x or y direction should come next, not a neighbour of +z.
         let poses = vec![[0.0, 0.0, g], [0.0, 0.3, 9.8]];
         let pending: Vec<usize> = (0..targets.len()).collect();
-        let n =
-            next_target(&targets, &pending, &poses, [0.0, 0.0, 1.0], &p, g, 1e-3, TargetOrder::Informative).unwrap();
+        let n = next_target(&targets, &pending, &poses, [0.0, 0.0, 1.0], &p, g, 1e-3, TargetOrder::Informative, false)
+            .unwrap();
         assert!(targets[n.index][2] < 0.9, "picked {:?}", targets[n.index]);
         assert!(n.reason.starts_with("best pins down"));
-        let near = next_target(&targets, &pending, &poses, [0.0, 0.0, 1.0], &p, g, 1e-3, TargetOrder::Nearest).unwrap();
+        let near =
+            next_target(&targets, &pending, &poses, [0.0, 0.0, 1.0], &p, g, 1e-3, TargetOrder::Nearest, false).unwrap();
         // With a gyroscope: after turns only about x, a target reached by turning about y or z wins.
         let about_x = [[0.0, 0.0, 1.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]];
         let load = about_x.windows(2).fold([0.0; 3], |a, w| {
@@ -562,14 +549,13 @@ mod tests {
         let cand = [0usize, 1];
         let dirs = [[0.0, 1.0 / 2f64.sqrt(), 1.0 / 2f64.sqrt()], [1.0 / 2f64.sqrt(), 0.0, 1.0 / 2f64.sqrt()]];
         let pick =
-            next_target_with_gyro(&dirs, &cand, &about_x, [0.0, 1.0, 0.0], &p, g, 1e-3, TargetOrder::Informative, true)
-                .unwrap();
+            next_target(&dirs, &cand, &about_x, [0.0, 1.0, 0.0], &p, g, 1e-3, TargetOrder::Informative, true).unwrap();
         // From +y, the first candidate needs a turn about x (seen plenty), the second about y and z.
         let fx = turn_load([0.0, 1.0, 0.0], dirs[0]);
         assert!(fx[0] > 0.5, "{fx:?}");
         assert_eq!(pick.index, 1, "{pick:?}");
         let without =
-            next_target(&dirs, &cand, &about_x, [0.0, 1.0, 0.0], &p, g, 1e-3, TargetOrder::Informative).unwrap();
+            next_target(&dirs, &cand, &about_x, [0.0, 1.0, 0.0], &p, g, 1e-3, TargetOrder::Informative, false).unwrap();
         assert_eq!(without.index, 0, "without the gyroscope the accelerometer's choice stands: {without:?}");
         assert!(pick.reason.contains("the gyroscope has seen least"), "{}", pick.reason);
         assert_eq!(near.index, 4, "+z is target 4");

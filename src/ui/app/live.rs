@@ -436,7 +436,7 @@ impl PlumbApp {
         let means: Vec<[f64; 3]> = self.poses.iter().map(|p| p.mean).collect();
         let n = (self.settings.capture.capture_s * self.sample_rate_hz()).max(1.0);
         let sigma = self.noise.map(|n| n.rms()).unwrap_or(0.01) / n.sqrt();
-        self.next = crate::calib::capture::next_target_with_gyro(
+        self.next = crate::calib::capture::next_target(
             &self.targets,
             &pending,
             &means,
