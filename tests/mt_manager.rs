@@ -5,6 +5,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
 use std::fmt::Write as _;
 use std::path::Path;
 use std::process::Command;
@@ -162,8 +164,6 @@ fn without_sample_time_fine_the_header_rate_is_used_or_asked_for() {
 /// The wizard opens an export like any recording: both triads, the export's notices shown.
 #[test]
 fn the_wizard_opens_an_export_and_calibrates_both_triads() {
-    #[path = "common/mod.rs"]
-    mod common;
     use egui_kittest::kittest::Queryable;
     let dir = tempfile::tempdir().unwrap();
     let file = write(dir.path(), "MT_2022.txt", &export(&session(), Style::New2022, true));

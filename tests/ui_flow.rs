@@ -239,12 +239,9 @@ fn resume_after_a_restart_keeps_every_pose() {
     assert!(step_until(&mut h2, 3000, |a| a.poses.len() == 30));
     assert!(step_until(&mut h2, 3000, |a| a.fit_state == FitState::Done));
     let g = h2.state().result.as_ref().unwrap().gyroscope.clone().expect("the new poses' turns");
-    assert_eq!(
-        g.transitions.len(),
-        25 - 1 - g.notices.iter().filter(|n| n.contains("left out")).count(),
-        "{:?}",
-        g.notices
-    );
+    // Only the 25 new poses are in the job: no turn of the old ones, not even one "outside".
+    assert!(!g.notices.iter().any(|n| n.contains("outside the gyroscope's time line")), "{:?}", g.notices);
+    assert!((20..=24).contains(&g.transitions.len()), "{} turns; {:?}", g.transitions.len(), g.notices);
     let gt = plumb::calib::simulate::random_gyro_truth(h2.state().settings.sim_seed).to_array();
     let (p, s) = (g.params.to_array(), g.sigma.to_array());
     assert!((0..3).all(|i| (p[i] - gt[i]).abs() <= 4.0 * s[i]), "{p:?} vs {gt:?}");

@@ -266,7 +266,6 @@ fn raw_output_gives_counts_and_keep_changes_nothing() {
     assert!(x.warnings.iter().any(|w| w.contains("no acceleration")), "{x:?}");
     drop(src);
     let v = mti.state();
-    assert!(!v.received.windows(1).any(|_| false));
     assert_eq!(v.received.iter().filter(|m| **m == 0xC0).count(), 1, "only read: {:?}", v.received);
     assert_eq!(v.config, VirtualMtiOptions::new(rec).initial_config);
     assert_eq!(v.config[2].0, did::QUATERNION);

@@ -87,6 +87,12 @@ impl LiveUnits {
         })
     }
 
+    /// A value in these units in m/s².
+    pub fn to_mps2(self, v: f64) -> f64 {
+        let (zero, k) = self.conversion();
+        (v - zero) * k
+    }
+
     /// (zero, factor): m/s² = (value − zero) · factor.
     fn conversion(self) -> (f64, f64) {
         match self {

@@ -23,7 +23,7 @@ use super::spec::SourceSpec;
 pub struct TimedSample {
     pub t_s: f64,
     pub acc_mps2: [f64; 3],
-    /// Angular rate, in the units the source states ([`Channels::gyro`]), when it has a gyroscope.
+    /// Angular rate, in the units the source states ([`Channels::gyro_units`]), when it has a gyroscope.
     pub gyro: Option<[f64; 3]>,
     /// Sensor temperature, °C.
     pub temp_c: Option<f64>,
@@ -35,6 +35,11 @@ impl TimedSample {
     /// An accelerometer-only sample.
     pub fn acc(t_s: f64, acc_mps2: [f64; 3]) -> Self {
         Self { t_s, acc_mps2, gyro: None, temp_c: None, clipped: false }
+    }
+
+    /// A line-protocol sample at time `t_s`.
+    fn from_line(s: &LiveSample, t_s: f64) -> Self {
+        Self { gyro: s.gyro, ..Self::acc(t_s, s.acc_mps2) }
     }
 }
 
@@ -413,15 +418,14 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
     };
     let channels = match spec {
         SourceSpec::Xsens { .. } => Channels { gyro: true, gyro_units: Some(options.xsens.gyro_units()), temp: true },
+        // The simulated session's gyroscope is in rad/s.
+        SourceSpec::Sim => Channels { gyro_units: Some(crate::calib::recording::GyroUnits::Rad), ..Default::default() },
         _ => Channels { gyro_units: options.line.gyro_units, ..Default::default() },
     };
     // A line stream's columns show in its first sample; an MTi's are set when it opens.
     let from_first_sample = !matches!(spec, SourceSpec::Xsens { .. });
-    let units = match (spec, options.xsens.output) {
-        (SourceSpec::Xsens { .. }, super::xsens::XsensOutput::Raw) => {
-            LiveUnits::Counts { per_g: options.xsens.raw_counts_per_g, zero: 32768.0 }
-        }
-        (SourceSpec::Xsens { .. }, _) => LiveUnits::Mps2,
+    let units = match spec {
+        SourceSpec::Xsens { .. } => options.xsens.acc_units(),
         _ => options.line.units,
     };
     let recorder = match &options.record_to {
@@ -495,10 +499,7 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
                 parser.feed(&buf[..n], &mut batch);
                 if !batch.is_empty() {
                     let now = start.elapsed().as_secs_f64();
-                    out.push(batch.drain(..).map(|s| TimedSample {
-                        gyro: s.gyro,
-                        ..TimedSample::acc(s.device_time_s.unwrap_or(now), s.acc_mps2)
-                    }));
+                    out.push(batch.drain(..).map(|s| TimedSample::from_line(&s, s.device_time_s.unwrap_or(now))));
                 }
             }
             Ok(None) => {
@@ -587,7 +588,7 @@ fn run_xsens(
     use super::xsens::XsensSession;
     let baud = match &spec {
         SourceSpec::Xsens { baud, .. } => *baud,
-        _ => 115_200,
+        _ => super::spec::XSENS_DEFAULT_BAUD,
     };
     let mut session = XsensSession::new(options);
     let mut port = Some(first);
@@ -772,7 +773,7 @@ impl Paced for ReplayFile {
             for s in self.samples.drain(..) {
                 let t = s.device_time_s.unwrap_or(self.count as f64 / REPLAY_RATE_WITHOUT_TIME_HZ);
                 self.count += 1;
-                batch.push(TimedSample { gyro: s.gyro, ..TimedSample::acc(t, s.acc_mps2) });
+                batch.push(TimedSample::from_line(&s, t));
             }
             if !more {
                 return false;
@@ -808,7 +809,13 @@ struct SimSession {
 impl Paced for SimSession {
     fn next(&mut self, batch: &mut Vec<TimedSample>) -> bool {
         let end = (self.at + 1).max(self.at + (0.01 * self.rec.rate_hz).ceil() as usize).min(self.rec.len());
-        batch.extend((self.at..end).map(|i| TimedSample::acc(self.rec.times[i], self.rec.acc[i])));
+        let gyro = self.rec.gyro.as_deref();
+        batch.extend(
+            (self.at..end).map(|i| TimedSample {
+                gyro: gyro.map(|g| g[i]),
+                ..TimedSample::acc(self.rec.times[i], self.rec.acc[i])
+            }),
+        );
         self.at = end;
         self.at < self.rec.len()
     }

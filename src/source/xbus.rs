@@ -393,8 +393,6 @@ pub struct Mtdata2 {
     pub temp_c: Option<f64>,
     pub status: Option<u32>,
     pub raw: Option<RawImu>,
-    /// Items Plumb does not use (orientation, magnetic field, …).
-    pub other_items: u16,
 }
 
 impl Mtdata2 {
@@ -419,7 +417,7 @@ impl Mtdata2 {
                         temp_raw: u(9) as i16,
                     });
                 }
-                _ => m.other_items += 1,
+                _ => {} // orientation, magnetic field, …: not used
             }
         }
         Ok(m)
@@ -432,8 +430,7 @@ impl Mtdata2 {
 }
 
 impl Mtdata2 {
-    /// The MTData2 payload of these items (for the virtual MTi and tests), values as Float32
-    /// (`other_items` are not written).
+    /// The MTData2 payload of these items (for the virtual MTi and tests), values as Float32.
     pub fn payload(&self) -> Vec<u8> {
         let mut p = Vec::with_capacity(64);
         let mut item = |id: u16, bytes: &[u8]| {

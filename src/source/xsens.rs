@@ -21,9 +21,12 @@ use std::time::{Duration, Instant};
 
 use serde::{Deserialize, Serialize};
 
+use super::line::LiveUnits;
 use super::run::TimedSample;
 use super::xbus::{self, Decoder, Frame, Mtdata2, OutputConfig, did, mid};
-use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
+
+/// The count of an unsigned 16-bit raw output at zero input.
+pub const RAW_ZERO: f64 = 32768.0;
 
 /// What to ask the device for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
@@ -87,6 +90,15 @@ impl XsensOptions {
         }
     }
 
+    /// The accelerometer's units as the device sends them in this output: m/s², or the
+    /// raw unsigned counts with their nominal scale and zero at 32768.
+    pub fn acc_units(&self) -> LiveUnits {
+        match self.output {
+            XsensOutput::Raw => LiveUnits::Counts { per_g: self.raw_counts_per_g, zero: RAW_ZERO },
+            _ => LiveUnits::Mps2,
+        }
+    }
+
     /// The gyroscope's units in this output.
     pub fn gyro_units(&self) -> crate::calib::recording::GyroUnits {
         match self.output {
@@ -116,7 +128,6 @@ pub struct XsensInfo {
     pub clipped_samples: u64,
     /// MTData2 messages without acceleration (nothing to calibrate from).
     pub without_acc: u64,
-    pub error_messages: u64,
     /// Last temperature, °C, and the first of this connection.
     pub temp_c: Option<f64>,
     pub temp_start_c: Option<f64>,
@@ -229,9 +240,6 @@ impl XsensSession {
                     let _ = port.write_all(&xbus::frame(mid::WAKE_UP_ACK, &[]));
                 }
                 if let Some(r) = reply {
-                    if r.is_err() {
-                        self.info.error_messages += 1;
-                    }
                     return r;
                 }
             }
@@ -327,8 +335,11 @@ impl XsensSession {
                 None
             }
             mid::ERROR => {
-                self.info.error_messages += 1;
-                self.info.warnings.push(format!("the device sent {}", xbus::error_in_words(f.data)));
+                // Each error once: a device repeating one must not grow the list.
+                let said = format!("the device sent {}", xbus::error_in_words(f.data));
+                if !self.info.warnings.contains(&said) {
+                    self.info.warnings.push(said);
+                }
                 None
             }
             _ => None,
@@ -354,9 +365,8 @@ impl XsensSession {
         let (acc, gyro) = match (m.acc, m.raw) {
             (Some(a), _) => (a, m.gyro),
             (None, Some(r)) => {
-                let k = STANDARD_GRAVITY_MPS2 / self.options.raw_counts_per_g;
-                let acc = r.acc.map(|c| (c as f64 - 32768.0) * k);
-                (acc, Some(r.gyro.map(f64::from)))
+                let units = self.options.acc_units();
+                (r.acc.map(|c| units.to_mps2(c as f64)), Some(r.gyro.map(f64::from)))
             }
             (None, None) => {
                 self.info.without_acc += 1;

@@ -501,6 +501,14 @@ impl PlumbApp {
         super::device::units_hint(self.settings.device.units, norm)
     }
 
+    /// The live samples come with a gyroscope (its last sample within a second of theirs).
+    pub fn has_live_gyro(&self) -> bool {
+        match (self.gyro_log.times.last(), self.buffer.last_time()) {
+            (Some(g), Some(a)) => a - g < 1.0,
+            _ => false,
+        }
+    }
+
     /// The newest smoothed reading's up-direction (unit vector in the sensor frame).
     pub fn live_up(&self) -> Option<[f64; 3]> {
         let n = (0.2 * self.sample_rate_hz()).round() as usize;
@@ -513,36 +521,39 @@ impl PlumbApp {
         if self.settings.source == SourceKind::Recording {
             return self.recording_gyro_job();
         }
-        if self.gyro_log.times.is_empty() {
+        // The same samples and poses the session file keeps, so `plumb refit` fits the same.
+        let g = self.session_gyro()?;
+        Some(Box::new(crate::worker::GyroJob::from_session(&g, &self.fit_poses())))
+    }
+
+    /// A live session's gyroscope as the session file keeps it: the still check's samples
+    /// first (the bias is their mean), then the log after them; the poses the log covers and
+    /// the turns left out. `None` without a gyroscope, or for a recording (analysed whole).
+    pub fn session_gyro(&self) -> Option<crate::io::session::SessionGyro> {
+        if self.settings.source == SourceKind::Recording || self.gyro_log.times.is_empty() {
             return None;
         }
-        let poses: Vec<(f64, f64, [f64; 3])> = self
-            .fit_poses()
-            .iter()
-            .filter(|p| self.gyro_log.poses.contains(&p.t_start))
-            .map(|p| (p.t_start, p.t_end, p.mean))
-            .collect();
-        // The still check's samples first (the bias is their mean), then the log after them.
         let (mut times, mut rates, mut still_s) = (Vec::new(), Vec::new(), None);
         if let Some(s) = &self.still_gyro
             && let (Some(&t0), Some(&t1)) = (s.times.first(), s.times.last())
         {
             times.extend_from_slice(&s.times);
-            rates.extend_from_slice(&s.rates);
+            // The log's own single-precision values, back from the still check's copy.
+            rates.extend(s.rates.iter().map(|r| r.map(|v| v as f32)));
             still_s = Some(t1 - t0);
         }
         let after = times.last().copied().unwrap_or(f64::NEG_INFINITY);
         let from = self.gyro_log.times.partition_point(|t| *t <= after);
         times.extend_from_slice(&self.gyro_log.times[from..]);
-        rates.extend(self.gyro_log.rates[from..].iter().map(|r| r.map(f64::from)));
-        Some(Box::new(crate::worker::GyroJob {
+        rates.extend_from_slice(&self.gyro_log.rates[from..]);
+        Some(crate::io::session::SessionGyro {
+            units: self.gyro_log.units,
+            still_s,
             times,
             rates,
-            units: self.gyro_log.units,
-            poses,
-            still_s,
+            poses: self.gyro_log.poses.clone(),
             leave_out_after: self.gyro_leave_out.clone(),
-        }))
+        })
     }
 
     /// A recording's gyroscope for a fit of its (kept) poses: the same turns and bias as its
@@ -769,7 +780,8 @@ impl StillGyro {
 pub const MAX_TURN_S: f64 = 60.0;
 
 /// Samples of angular rate the wizard keeps for a live session (20 bytes each: 80 MB, an
-/// hour at 1 kHz); beyond, the oldest go and the turns they held cannot be fitted.
+/// hour at 1 kHz); beyond, the oldest go, and the fit names the turns that lie before the
+/// log as left out.
 pub const MAX_GYRO_LOG: usize = 4_000_000;
 
 /// A live device's angular rate on the wizard's time line, in the units the source states.
@@ -778,8 +790,6 @@ pub struct GyroLog {
     pub times: Vec<f64>,
     pub rates: Vec<[f32; 3]>,
     pub units: Option<crate::calib::recording::GyroUnits>,
-    /// Samples let go at the front to keep within [`MAX_GYRO_LOG`].
-    pub dropped: u64,
     /// The start times of the poses captured while this log ran: only their turns are in it
     /// (a resumed session's older poses lie on another run's clock).
     pub poses: Vec<f64>,
@@ -793,7 +803,6 @@ impl GyroLog {
             let k = self.times.len() - MAX_GYRO_LOG;
             self.times.drain(..k);
             self.rates.drain(..k);
-            self.dropped += k as u64;
         }
     }
 

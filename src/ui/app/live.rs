@@ -446,7 +446,7 @@ impl PlumbApp {
             sigma,
             self.settings.capture.order,
             // With a gyroscope, the turns it has seen least count too.
-            self.gyro_log.times.last().is_some_and(|t| self.buffer.last_time().is_some_and(|b| b - t < 1.0)),
+            self.has_live_gyro(),
         );
     }
 }

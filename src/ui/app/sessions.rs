@@ -13,14 +13,7 @@ impl PlumbApp {
         self.session.result = self.result.clone();
         self.session.verify = self.verify.clone();
         // The samples the gyroscope's fit uses, so that a refit has them.
-        self.session.gyro = self.gyro_job().map(|j| crate::io::session::SessionGyro {
-            units: j.units,
-            still_s: j.still_s,
-            times: j.times,
-            rates: j.rates.iter().map(|r| r.map(|v| v as f32)).collect(),
-            poses: self.gyro_log.poses.clone(),
-            leave_out_after: j.leave_out_after,
-        });
+        self.session.gyro = self.session_gyro();
     }
 
     /// Save the session atomically into the sessions folder.

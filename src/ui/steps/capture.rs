@@ -66,8 +66,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     ui.add_space(4.0);
     let spans: Vec<(f64, f64)> = app.poses.iter().map(|p| (p.t_start, p.t_end)).collect();
     let now = app.buffer.last_time().unwrap_or(0.0);
-    let has_gyro = app.gyro_log.times.last().is_some_and(|t| now - t < 1.0);
-    if !has_gyro {
+    if !app.has_live_gyro() {
         ui.label(RichText::new("Last 10 s  (captured intervals shaded)").color(theme::GREY));
         plots::live(ui, &app.buffer, 10.0, &spans, app.units().label(), plot_h);
         return;
