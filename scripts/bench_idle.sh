@@ -22,12 +22,20 @@ measure() { # label, then the command
 }
 measure "Source screen, idle (simulator behind it)" "$bin"
 measure "device panel, 1 kHz replayed stream" "$bin" --source "replay:$tmp/khz.csv@1"
-# The capture screen on the same stream: "Next: still check", the 10 s still check on the
-# recording's still start, then capture by itself.
-"$bin" --source "replay:$tmp/khz.csv@1" >/dev/null 2>&1 & pid=$!
-sleep 3
-xdotool mousemove --window "$(xdotool search --name Plumb | head -1)" 524 469 click 1
-sleep 14
-a=$(cpu $pid); sleep 15; b=$(cpu $pid)
-awk -v a="$a" -v b="$b" -v t="$tck" 'BEGIN { printf "%-46s %5.1f %% of one core\n", "capture screen, 1 kHz replayed stream", (b - a) / t / 15 * 100 }'
-kill $pid; wait $pid 2>/dev/null || true
+# The capture screen: "Next: still check", the 10 s still check on the recording's still
+# start, then capture by itself, measured from 14 s to 29 s of the stream. Once with the IMU
+# held still all that time (a 60 s still start), once in a capture rhythm (a pose every
+# 3.5 s: 2 s held, then a turn).
+capture() { # label, recording
+  "$bin" --source "replay:$2@1" >/dev/null 2>&1 & local pid=$!
+  sleep 1.5
+  xdotool mousemove --window "$(xdotool search --name Plumb | head -1)" 524 495 click 1
+  sleep 13
+  local a; a=$(cpu $pid); sleep 15; local b; b=$(cpu $pid)
+  awk -v a="$a" -v b="$b" -v t="$tck" -v l="$1" 'BEGIN { printf "%-46s %5.1f %% of one core\n", l, (b - a) / t / 15 * 100 }'
+  kill $pid; wait $pid 2>/dev/null || true
+}
+"$bin" simulate --rate 1000 --initial-still 60 --out "$tmp/still.csv" >/dev/null
+"$bin" simulate --rate 1000 --pose-seconds 2 --initial-still 12 --out "$tmp/rhythm.csv" >/dev/null
+capture "capture screen, 1 kHz, IMU held still" "$tmp/still.csv"
+capture "capture screen, 1 kHz, a pose every 3.5 s" "$tmp/rhythm.csv"

@@ -57,7 +57,7 @@ sleep 9; shot screenshots/device.png; kill $app $send; wait $app $send 2>/dev/nu
 rm -rf "$HOME/.local"
 sender 19 still & "$bin" --source udp:127.0.0.1:5555 & app=$!
 sleep 3
-xdotool mousemove --window "$(xdotool search --name Plumb | head -1)" 524 434 click 1   # Next: still check
+xdotool mousemove --window "$(xdotool search --name Plumb | head -1)" 524 486 click 1   # Next: still check
 sleep 19; shot screenshots/disconnected.png; kill $app
 xsens
 echo "written: screenshots/device.png, screenshots/disconnected.png, screenshots/device_xsens.png, screenshots/capture_xsens.png"
