@@ -119,3 +119,92 @@ fn noise_of_a_still_bag() {
     let n = v["gyroscope"]["axes"]["x"]["N"].as_f64().unwrap();
     assert!((n / 0.01f64.to_radians() - 1.0).abs() < 0.06, "gyro N {n}");
 }
+
+/// Write `rec` as a ROS 1 bag: its samples on each of `imu_topics`, plus an unrelated topic.
+fn write_ros1(path: &Path, rec: &plumb::calib::recording::Recording, imu_topics: &[&str]) {
+    use plumb::io::bag::{encode_imu_ros1, write_ros1_bag};
+    let gyro = rec.gyro.as_ref().unwrap();
+    let t0 = 1_700_000_000.0;
+    let msgs: Vec<(f64, Vec<u8>)> = rec
+        .times
+        .iter()
+        .zip(&rec.acc)
+        .enumerate()
+        .map(|(i, (t, a))| (t0 + t, encode_imu_ros1(i as u32, t0 + t, "imu_link", gyro[i], *a)))
+        .collect();
+    let odom: Vec<(f64, Vec<u8>)> = rec.times.iter().step_by(10).map(|t| (t0 + t, vec![1, 2, 3])).collect();
+    let mut topics: Vec<(&str, &str, Vec<(f64, Vec<u8>)>)> = vec![("/odom", "nav_msgs/Odometry", odom)];
+    for t in imu_topics {
+        topics.push((t, "sensor_msgs/Imu", msgs.clone()));
+    }
+    write_ros1_bag(path, &topics).unwrap();
+}
+
+#[test]
+fn a_ros1_bag_calibrates_both_triads_like_the_same_samples_as_text() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = session();
+    let bag = dir.path().join("imu.bag");
+    write_ros1(&bag, &rec, &["/imu/data"]);
+    let csv = dir.path().join("imu.csv");
+    plumb::io::text::write_recording(&csv, &rec, "test", "m/s^2").unwrap();
+    let from_bag = calibrate(&bag, &[]);
+    let from_csv = calibrate(&csv, &[]);
+    for section in ["accelerometer", "gyroscope"] {
+        for (k, v) in from_bag[section]["params"].as_object().unwrap() {
+            let (a, b) = (v.as_f64().unwrap(), from_csv[section]["params"][k].as_f64().unwrap());
+            assert!((a - b).abs() <= 1e-6 * b.abs().max(1e-3), "{section} {k}: bag {a} vs text {b}");
+        }
+    }
+    let notices = from_bag["notices"].to_string();
+    assert!(notices.contains("ROS 1 bag, topic /imu/data") && notices.contains("sensor_msgs/Imu"), "{notices}");
+}
+
+#[test]
+fn a_ros1_bag_with_several_imu_topics_or_cut_short_is_said() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = session();
+    let bag = dir.path().join("two.bag");
+    write_ros1(&bag, &rec, &["/imu/front", "/imu/rear"]);
+    let out = plumb().arg("calibrate").arg(&bag).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("several IMU topics") && err.contains("/imu/front") && err.contains("/imu/rear"), "{err}");
+    let v = calibrate(&bag, &["--topic", "/imu/rear"]);
+    assert!(v["gyroscope"]["params"]["sx"].as_f64().is_some());
+    let out = plumb().arg("calibrate").arg(&bag).args(["--topic", "/odom"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no sensor_msgs/Imu topic '/odom'") && err.contains("/odom (nav_msgs/Odometry"), "{err}");
+    let bytes = std::fs::read(&bag).unwrap();
+    let cut = dir.path().join("cut.bag");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let out = plumb().arg("calibrate").arg(&cut).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cut.bag") && err.contains("truncated") && err.contains("reindex"), "{err}");
+    // A damaged record inside the chunk: a clear error, no panic.
+    let mut bad = bytes.clone();
+    let at = 4096 + 13 + 60;
+    bad[at..at + 8].copy_from_slice(&[0xff; 8]);
+    let damaged = dir.path().join("damaged.bag");
+    std::fs::write(&damaged, &bad).unwrap();
+    let out = plumb().arg("calibrate").arg(&damaged).args(["--topic", "/imu/front"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("damaged.bag") && err.contains("damaged"), "{err}");
+}
+
+#[test]
+fn noise_of_a_still_ros1_bag() {
+    let dir = tempfile::tempdir().unwrap();
+    let config = SimConfig { seed: 3, rate_hz: 200.0, ..Default::default() };
+    let script = plumb::calib::simulate::Script { poses: 1, pose_s: 0.0, initial_still_s: 300.0 };
+    let rec = simulate_imu_session(config, random_truth(3), random_gyro_truth(3), script, None);
+    let bag = dir.path().join("still.bag");
+    write_ros1(&bag, &rec, &["/imu"]);
+    let out = plumb().arg("noise").arg(&bag).arg("--json").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let n = v["gyroscope"]["axes"]["x"]["N"].as_f64().unwrap();
+    assert!((n / 0.01f64.to_radians() - 1.0).abs() < 0.06, "gyro N {n}");
+}

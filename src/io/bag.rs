@@ -1,4 +1,5 @@
-//! ROS 2 bags in MCAP: the `sensor_msgs/msg/Imu` messages of one topic as a recording.
+//! ROS bags: the `sensor_msgs/Imu` messages of one topic as a recording, from ROS 2 bags
+//! in MCAP and from ROS 1 `.bag` files (format 2.0).
 //!
 //! Each message is CDR (a 4-byte encapsulation header, then little- or big-endian fields
 //! aligned to their size from the start of the body): `header` (`stamp.sec` i32,
@@ -7,7 +8,12 @@
 //! m/s²), its covariance (9). Times come from the header stamps (the log time when a stamp
 //! is zero), counted from the first message. Units follow ROS (REP 103): m/s² and rad/s.
 //!
-//! The file is read whole into memory (MCAP's index sits at its end).
+//! A ROS 1 message is the same fields packed little-endian without alignment, its header
+//! starting with a `seq` u32. An MCAP file is read whole into memory (its index sits at its
+//! end); a ROS 1 bag is memory-mapped by the `rosbag` crate after its header has been
+//! checked against the file's length. Changing a bag while it is being read is not
+//! supported: a mapped file cut short under the reader ends the process (SIGBUS) rather
+//! than giving wrong numbers.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -130,37 +136,17 @@ pub fn read_mcap(path: &Path, topic: Option<&str>) -> Result<Recording, ReadErro
     let name = path.display().to_string();
     let file_err = |message: String| ReadError::File { path: name.clone(), message };
     let bytes = std::fs::read(path).map_err(|cause| ReadError::Io { path: name.clone(), cause })?;
-    // First pass: which topics carry IMU messages, and how many.
-    let mut topics: BTreeMap<String, (String, usize)> = BTreeMap::new();
+    let mut topics = Topics::default();
     let stream = mcap::MessageStream::new(&bytes).map_err(|e| file_err(format!("not a readable MCAP bag: {e}")))?;
     let mut messages = Vec::new();
     for m in stream {
         let m = m.map_err(|e| file_err(format!("the bag is truncated or damaged: {e}")))?;
         let schema = m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
-        let entry = topics.entry(m.channel.topic.clone()).or_insert((schema, 0));
-        entry.1 += 1;
+        topics.count(&m.channel.topic, &schema);
         messages.push(m);
     }
-    let imu: Vec<&String> =
-        topics.iter().filter(|(_, (s, _))| IMU_SCHEMAS.contains(&s.as_str())).map(|(t, _)| t).collect();
-    let listing = || topics.iter().map(|(t, (s, n))| format!("{t} ({s}, {n} messages)")).collect::<Vec<_>>().join(", ");
-    let chosen = match topic {
-        Some(t) if imu.iter().any(|i| i.as_str() == t) => t.to_string(),
-        Some(t) => return Err(file_err(format!("no sensor_msgs/Imu topic '{t}' in the bag; it has: {}", listing()))),
-        None => match imu.as_slice() {
-            [one] => one.to_string(),
-            [] => return Err(file_err(format!("no sensor_msgs/Imu topic in the bag; it has: {}", listing()))),
-            _ => {
-                return Err(file_err(format!(
-                    "the bag has several IMU topics: give --topic, one of {}",
-                    imu.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
-                )));
-            }
-        },
-    };
-    let mut rec = Recording { units: Some(Units::Mps2), read_units: Some(Units::Mps2), ..Default::default() };
-    let mut gyro = Vec::new();
-    let mut first: Option<f64> = None;
+    let chosen = topics.choose(topic).map_err(file_err)?;
+    let mut samples = Vec::new();
     for (k, m) in messages.iter().filter(|m| m.channel.topic == chosen).enumerate() {
         if m.channel.message_encoding != "cdr" {
             return Err(file_err(format!(
@@ -171,7 +157,58 @@ pub fn read_mcap(path: &Path, topic: Option<&str>) -> Result<Recording, ReadErro
         let msg = decode_imu(&m.data).ok_or_else(|| {
             file_err(format!("{chosen}: message {} is not a sensor_msgs/Imu in CDR (too short)", k + 1))
         })?;
-        let t = if msg.stamp_s > 0.0 { msg.stamp_s } else { m.log_time as f64 * 1e-9 };
+        samples.push((m.log_time as f64 * 1e-9, msg));
+    }
+    into_recording(&name, "ROS 2 bag", &chosen, samples)
+}
+
+/// The topics of a bag: message type and count.
+#[derive(Default)]
+struct Topics(BTreeMap<String, (String, usize)>);
+
+impl Topics {
+    fn count(&mut self, topic: &str, schema: &str) {
+        self.0.entry(topic.to_string()).or_insert((schema.to_string(), 0)).1 += 1;
+    }
+
+    fn is_imu(&self, topic: &str) -> bool {
+        self.0.get(topic).is_some_and(|(s, _)| IMU_SCHEMAS.contains(&s.as_str()))
+    }
+
+    /// `topic`, or the only IMU topic; else a message listing what the bag has.
+    fn choose(&self, topic: Option<&str>) -> Result<String, String> {
+        let imu: Vec<&String> = self.0.keys().filter(|t| self.is_imu(t)).collect();
+        let listing =
+            || self.0.iter().map(|(t, (s, n))| format!("{t} ({s}, {n} messages)")).collect::<Vec<_>>().join(", ");
+        match topic {
+            Some(t) if self.is_imu(t) => Ok(t.to_string()),
+            Some(t) => Err(format!("no sensor_msgs/Imu topic '{t}' in the bag; it has: {}", listing())),
+            None => match imu.as_slice() {
+                [one] => Ok(one.to_string()),
+                [] => Err(format!("no sensor_msgs/Imu topic in the bag; it has: {}", listing())),
+                _ => Err(format!(
+                    "the bag has several IMU topics: give --topic, one of {}",
+                    imu.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                )),
+            },
+        }
+    }
+}
+
+/// One topic's messages (with the time each was logged, s) as a recording: times from the
+/// header stamps (the log time where a stamp is zero), counted from the first.
+fn into_recording(
+    name: &str,
+    kind: &str,
+    chosen: &str,
+    samples: Vec<(f64, ImuMessage)>,
+) -> Result<Recording, ReadError> {
+    let file_err = |message: String| ReadError::File { path: name.to_string(), message };
+    let mut rec = Recording { units: Some(Units::Mps2), read_units: Some(Units::Mps2), ..Default::default() };
+    let mut gyro = Vec::with_capacity(samples.len());
+    let mut first: Option<f64> = None;
+    for (log_time, msg) in samples {
+        let t = if msg.stamp_s > 0.0 { msg.stamp_s } else { log_time };
         let t0 = *first.get_or_insert(t);
         rec.times.push(t - t0);
         rec.acc.push(msg.linear_acceleration);
@@ -186,17 +223,260 @@ pub fn read_mcap(path: &Path, topic: Option<&str>) -> Result<Recording, ReadErro
     }
     let span = rec.times[n - 1] - rec.times[0];
     rec.rate_hz = if span > 0.0 { (n - 1) as f64 / span } else { 0.0 };
-    rec.gyro = Some(gyro);
-    rec.gyro_units = Some(GyroUnits::Rad);
-    rec.notices.push(format!(
-        "{name}: ROS 2 bag, topic {chosen}: {n} sensor_msgs/Imu messages at {:.2} Hz (m/s² and rad/s; t = 0 at the first stamp, {:.3} s)",
-        rec.rate_hz,
-        first.unwrap_or(0.0)
-    ));
     if rec.rate_hz <= 0.0 {
         return Err(file_err(format!("{chosen}: every stamp is equal: the bag has no time line")));
     }
+    rec.gyro = Some(gyro);
+    rec.gyro_units = Some(GyroUnits::Rad);
+    rec.notices.push(format!(
+        "{name}: {kind}, topic {chosen}: {n} sensor_msgs/Imu messages at {:.2} Hz (m/s² and rad/s; t = 0 at the first stamp, {:.3} s)",
+        rec.rate_hz,
+        first.unwrap_or(0.0)
+    ));
     Ok(rec)
+}
+
+/// Decode a ROS 1 `sensor_msgs/Imu` (little-endian, packed): `header` (`seq` u32,
+/// `stamp` u32 s + u32 ns, `frame_id` string), then the same f64 fields as ROS 2.
+pub fn decode_imu_ros1(data: &[u8]) -> Option<ImuMessage> {
+    let u32_at = |i: usize| Some(u32::from_le_bytes(data.get(i..i + 4)?.try_into().ok()?));
+    let (sec, nsec, len) = (u32_at(4)?, u32_at(8)?, u32_at(12)? as usize);
+    let start = 16usize.checked_add(len)?;
+    let f = |k: usize| {
+        let i = start + 8 * k;
+        Some(f64::from_le_bytes(data.get(i..i + 8)?.try_into().ok()?))
+    };
+    // orientation 4, its covariance 9, angular velocity 3, covariance 9, acceleration 3, covariance 9.
+    f(36)?;
+    Some(ImuMessage {
+        stamp_s: sec as f64 + nsec as f64 * 1e-9,
+        angular_velocity: [f(13)?, f(14)?, f(15)?],
+        linear_acceleration: [f(25)?, f(26)?, f(27)?],
+    })
+}
+
+/// Encode a ROS 1 `sensor_msgs/Imu` message (for tests and tools that write bags).
+pub fn encode_imu_ros1(seq: u32, stamp_s: f64, frame_id: &str, gyro: [f64; 3], acc: [f64; 3]) -> Vec<u8> {
+    let sec = stamp_s.floor();
+    let mut b = Vec::with_capacity(16 + frame_id.len() + 37 * 8);
+    b.extend(seq.to_le_bytes());
+    b.extend((sec as u32).to_le_bytes());
+    b.extend((((stamp_s - sec) * 1e9).round() as u32).to_le_bytes());
+    b.extend((frame_id.len() as u32).to_le_bytes());
+    b.extend(frame_id.as_bytes());
+    let mut put = |vals: &[f64]| vals.iter().for_each(|v| b.extend(v.to_le_bytes()));
+    put(&[0.0, 0.0, 0.0, 1.0]);
+    put(&[0.0; 9]);
+    put(&gyro);
+    put(&[0.0; 9]);
+    put(&acc);
+    put(&[0.0; 9]);
+    b
+}
+
+/// The ROS 1 bag header (format 2.0): where the index lies, or why the bag cannot be read.
+fn ros1_index_pos(bytes: &[u8]) -> Result<u64, String> {
+    let rest = bytes.strip_prefix(b"#ROSBAG V2.0\n").ok_or_else(|| {
+        let version = bytes.get(..12).map(String::from_utf8_lossy).unwrap_or_default();
+        format!("'{}' is not ROS bag format 2.0: migrate it with `rosbag fix` or `rosbag reindex`", version.trim())
+    })?;
+    let len = rest.get(..4).map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize);
+    let header = len.and_then(|n| rest.get(4..4 + n)).ok_or("the bag header is cut short")?;
+    let mut fields = header;
+    while fields.len() >= 4 {
+        let n = u32::from_le_bytes([fields[0], fields[1], fields[2], fields[3]]) as usize;
+        let Some(field) = fields.get(4..4 + n) else { break };
+        if let Some(v) = field.strip_prefix(b"index_pos=")
+            && let Ok(v) = <[u8; 8]>::try_from(v)
+        {
+            return Ok(u64::from_le_bytes(v));
+        }
+        fields = &fields[4 + n..];
+    }
+    Err("the bag header has no index position".into())
+}
+
+/// Read the IMU topic of a ROS 1 bag (format 2.0, chunks uncompressed, bz2 or lz4):
+/// `topic`, or the only IMU topic there is.
+///
+/// The file is memory-mapped by the `rosbag` crate; a bag that is cut short (its index
+/// lies past its end, as when a recording was killed) is refused before anything is read.
+pub fn read_ros1(path: &Path, topic: Option<&str>) -> Result<Recording, ReadError> {
+    let name = path.display().to_string();
+    let file_err = |message: String| ReadError::File { path: name.clone(), message };
+    let io = |cause| ReadError::Io { path: name.clone(), cause };
+    let mut file = std::fs::File::open(path).map_err(io)?;
+    let len = file.metadata().map_err(io)?.len();
+    let mut head = Vec::with_capacity(8192);
+    std::io::Read::read_to_end(&mut std::io::Read::take(&mut file, 8192), &mut head).map_err(io)?;
+    drop(file);
+    let index_pos = ros1_index_pos(&head).map_err(|m| file_err(format!("not a readable ROS 1 bag: {m}")))?;
+    if index_pos == 0 {
+        return Err(file_err("the ROS 1 bag was never closed (it has no index): run `rosbag reindex` on it".into()));
+    }
+    if index_pos > len {
+        return Err(file_err(format!(
+            "the ROS 1 bag is truncated: its index lies at byte {index_pos}, but the file has {len} bytes (run `rosbag reindex` on a copy)"
+        )));
+    }
+    let bag = rosbag::RosBag::new(path).map_err(|e| file_err(format!("not a readable ROS 1 bag: {e}")))?;
+    let damaged = |e: rosbag::Error| file_err(format!("the ROS 1 bag is damaged: {e}"));
+    let mut topics = Topics::default();
+    // Connection id → topic, for the IMU connections.
+    let mut conns: BTreeMap<u32, (String, String)> = BTreeMap::new();
+    let mut by_topic: BTreeMap<String, Vec<(f64, ImuMessage)>> = BTreeMap::new();
+    let mut undecodable: Option<(String, usize)> = None;
+    for record in bag.chunk_records() {
+        let rosbag::ChunkRecord::Chunk(chunk) = record.map_err(damaged)? else { continue };
+        for m in chunk.messages() {
+            match m.map_err(damaged)? {
+                rosbag::MessageRecord::Connection(c) => {
+                    conns.insert(c.id, (c.topic.to_string(), c.tp.to_string()));
+                }
+                rosbag::MessageRecord::MessageData(d) => {
+                    let Some((t, tp)) = conns.get(&d.conn_id) else {
+                        return Err(file_err(format!(
+                            "a message of connection {} comes before its connection record",
+                            d.conn_id
+                        )));
+                    };
+                    topics.count(t, tp);
+                    if IMU_SCHEMAS.contains(&tp.as_str()) {
+                        let v = by_topic.entry(t.clone()).or_default();
+                        match decode_imu_ros1(d.data) {
+                            Some(msg) => v.push((d.time as f64 * 1e-9, msg)),
+                            None if undecodable.is_none() => undecodable = Some((t.clone(), v.len() + 1)),
+                            None => {}
+                        }
+                    }
+                }
+            }
+        }
+    }
+    let chosen = topics.choose(topic).map_err(file_err)?;
+    if let Some((t, k)) = undecodable.filter(|(t, _)| *t == chosen) {
+        return Err(file_err(format!("{t}: message {k} is not a sensor_msgs/Imu (too short)")));
+    }
+    let mut samples = by_topic.remove(&chosen).unwrap_or_default();
+    // Several publishers on one topic interleave: the stamps order them.
+    samples.sort_by(|a, b| a.1.stamp_s.total_cmp(&b.1.stamp_s));
+    into_recording(&name, "ROS 1 bag", &chosen, samples)
+}
+
+/// Write a ROS 1 bag (format 2.0, one uncompressed chunk, with its index) holding
+/// `sensor_msgs/Imu` messages on each topic given, plus any other raw messages: for tests
+/// and tools (the `rosbag` crate only reads).
+pub fn write_ros1_bag(path: &Path, topics: &[(&str, &str, Vec<(f64, Vec<u8>)>)]) -> std::io::Result<()> {
+    fn field(out: &mut Vec<u8>, name: &str, value: &[u8]) {
+        out.extend(((name.len() + 1 + value.len()) as u32).to_le_bytes());
+        out.extend(name.as_bytes());
+        out.push(b'=');
+        out.extend(value);
+    }
+    fn record(out: &mut Vec<u8>, header: &[u8], data: &[u8]) {
+        out.extend((header.len() as u32).to_le_bytes());
+        out.extend(header);
+        out.extend((data.len() as u32).to_le_bytes());
+        out.extend(data);
+    }
+    let time = |t: f64| {
+        let s = t.floor();
+        let mut b = (s as u32).to_le_bytes().to_vec();
+        b.extend((((t - s) * 1e9).round() as u32).to_le_bytes());
+        b
+    };
+    let connection = |out: &mut Vec<u8>, id: u32, topic: &str, tp: &str| {
+        let mut h = Vec::new();
+        field(&mut h, "op", &[0x07]);
+        field(&mut h, "conn", &id.to_le_bytes());
+        field(&mut h, "topic", topic.as_bytes());
+        let mut d = Vec::new();
+        field(&mut d, "topic", topic.as_bytes());
+        field(&mut d, "type", tp.as_bytes());
+        let md5 = if tp == "sensor_msgs/Imu" {
+            "6a62c6daae103f4ff57a132d6f95cec2"
+        } else {
+            "00000000000000000000000000000000"
+        };
+        field(&mut d, "md5sum", md5.as_bytes());
+        field(&mut d, "message_definition", format!("# {tp}").as_bytes());
+        record(out, &h, &d);
+    };
+    // The chunk: connections, then the messages in time order.
+    let mut chunk = Vec::new();
+    for (id, (topic, tp, _)) in topics.iter().enumerate() {
+        connection(&mut chunk, id as u32, topic, tp);
+    }
+    let mut all: Vec<(f64, u32, &[u8])> = topics
+        .iter()
+        .enumerate()
+        .flat_map(|(id, (_, _, msgs))| msgs.iter().map(move |(t, m)| (*t, id as u32, m.as_slice())))
+        .collect();
+    all.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut index: Vec<Vec<(f64, u32)>> = vec![Vec::new(); topics.len()];
+    for (t, id, m) in &all {
+        index[*id as usize].push((*t, chunk.len() as u32));
+        let mut h = Vec::new();
+        field(&mut h, "op", &[0x02]);
+        field(&mut h, "conn", &id.to_le_bytes());
+        field(&mut h, "time", &time(*t));
+        record(&mut chunk, &h, m);
+    }
+    let (start, end) = (all.first().map_or(0.0, |m| m.0), all.last().map_or(0.0, |m| m.0));
+    let mut out = b"#ROSBAG V2.0\n".to_vec();
+    let header_at = out.len();
+    let bag_header = |index_pos: u64| {
+        let mut h = Vec::new();
+        field(&mut h, "op", &[0x03]);
+        field(&mut h, "index_pos", &index_pos.to_le_bytes());
+        field(&mut h, "conn_count", &(topics.len() as u32).to_le_bytes());
+        field(&mut h, "chunk_count", &1u32.to_le_bytes());
+        let mut r = Vec::new();
+        // rosbag pads the header record to 4096 bytes.
+        let pad = 4096 - (4 + h.len() + 4);
+        record(&mut r, &h, &vec![b' '; pad]);
+        r
+    };
+    out.extend(bag_header(0));
+    let chunk_pos = out.len() as u64;
+    let mut h = Vec::new();
+    field(&mut h, "op", &[0x05]);
+    field(&mut h, "compression", b"none");
+    field(&mut h, "size", &(chunk.len() as u32).to_le_bytes());
+    record(&mut out, &h, &chunk);
+    for (id, entries) in index.iter().enumerate() {
+        let mut h = Vec::new();
+        field(&mut h, "op", &[0x04]);
+        field(&mut h, "ver", &1u32.to_le_bytes());
+        field(&mut h, "conn", &(id as u32).to_le_bytes());
+        field(&mut h, "count", &(entries.len() as u32).to_le_bytes());
+        let mut d = Vec::new();
+        for (t, off) in entries {
+            d.extend(time(*t));
+            d.extend(off.to_le_bytes());
+        }
+        record(&mut out, &h, &d);
+    }
+    let index_pos = out.len() as u64;
+    for (id, (topic, tp, _)) in topics.iter().enumerate() {
+        connection(&mut out, id as u32, topic, tp);
+    }
+    let mut h = Vec::new();
+    field(&mut h, "op", &[0x06]);
+    field(&mut h, "ver", &1u32.to_le_bytes());
+    field(&mut h, "chunk_pos", &chunk_pos.to_le_bytes());
+    field(&mut h, "start_time", &time(start));
+    field(&mut h, "end_time", &time(end));
+    field(&mut h, "count", &(topics.len() as u32).to_le_bytes());
+    let mut d = Vec::new();
+    for (id, entries) in index.iter().enumerate() {
+        d.extend((id as u32).to_le_bytes());
+        d.extend((entries.len() as u32).to_le_bytes());
+    }
+    record(&mut out, &h, &d);
+    let header = bag_header(index_pos);
+    out[header_at..header_at + header.len()].copy_from_slice(&header);
+    std::fs::write(path, out)
 }
 
 #[cfg(test)]

@@ -396,6 +396,9 @@ pub fn read_recording_engine(path: &Path, options: &ReadOptions, engine: &Engine
     if magic.starts_with(b"\x89MCAP") {
         return super::bag::read_mcap(path, options.topic.as_deref());
     }
+    if magic.starts_with(b"#ROSBAG") {
+        return super::bag::read_ros1(path, options.topic.as_deref());
+    }
     if let Some(what) = binary_kind(magic) {
         return Err(ReadError::File { path: name, message: what });
     }
@@ -412,11 +415,7 @@ pub fn read_recording_engine(path: &Path, options: &ReadOptions, engine: &Engine
 
 /// What a binary file is, from its first bytes, when it is one we can name.
 fn binary_kind(magic: &[u8]) -> Option<String> {
-    let known: [(&[u8], &str); 4] = [
-        (
-            b"#ROSBAG",
-            "this is a ROS 1 bag, which Plumb does not read yet: convert it to a ROS 2 MCAP bag (rosbags-convert), which it reads",
-        ),
+    let known: [(&[u8], &str); 3] = [
         (b"PK\x03\x04", "this is a zip archive: unpack it and give the recording inside"),
         (b"\x89HDF", "this is an HDF5 file (MATLAB v7.3?): export it as text"),
         (b"MATLAB 5.0", "this is a binary MATLAB file: save it with -ascii or export CSV"),
@@ -1730,7 +1729,13 @@ mod tests {
         let p = dir.path().join("x.bag");
         std::fs::write(&p, b"#ROSBAG V2.0\n\0\0\0").unwrap();
         let e = read_recording(&p, &Default::default()).unwrap_err().to_string();
-        assert!(e.contains("ROS 1 bag"), "{e}");
+        assert!(e.contains("ROS 1 bag") && e.contains("cut short"), "{e}");
+        std::fs::write(&p, b"#ROSBAG V1.2\n").unwrap();
+        let e = read_recording(&p, &Default::default()).unwrap_err().to_string();
+        assert!(e.contains("not ROS bag format 2.0"), "{e}");
+        std::fs::write(&p, b"PK\x03\x04zip").unwrap();
+        let e = read_recording(&p, &Default::default()).unwrap_err().to_string();
+        assert!(e.contains("zip archive"), "{e}");
     }
 
     #[test]
