@@ -133,7 +133,7 @@ fn write_ros1(path: &Path, rec: &plumb::calib::recording::Recording, imu_topics:
         .map(|(i, (t, a))| (t0 + t, encode_imu_ros1(i as u32, t0 + t, "imu_link", gyro[i], *a)))
         .collect();
     let odom: Vec<(f64, Vec<u8>)> = rec.times.iter().step_by(10).map(|t| (t0 + t, vec![1, 2, 3])).collect();
-    let mut topics: Vec<(&str, &str, Vec<(f64, Vec<u8>)>)> = vec![("/odom", "nav_msgs/Odometry", odom)];
+    let mut topics: Vec<plumb::io::bag::BagTopic> = vec![("/odom", "nav_msgs/Odometry", odom)];
     for t in imu_topics {
         topics.push((t, "sensor_msgs/Imu", msgs.clone()));
     }

@@ -363,10 +363,13 @@ pub fn read_ros1(path: &Path, topic: Option<&str>) -> Result<Recording, ReadErro
     into_recording(&name, "ROS 1 bag", &chosen, samples)
 }
 
+/// One topic to write: name, ROS 1 message type, and its messages (log time s, bytes).
+pub type BagTopic<'a> = (&'a str, &'a str, Vec<(f64, Vec<u8>)>);
+
 /// Write a ROS 1 bag (format 2.0, one uncompressed chunk, with its index) holding
 /// `sensor_msgs/Imu` messages on each topic given, plus any other raw messages: for tests
 /// and tools (the `rosbag` crate only reads).
-pub fn write_ros1_bag(path: &Path, topics: &[(&str, &str, Vec<(f64, Vec<u8>)>)]) -> std::io::Result<()> {
+pub fn write_ros1_bag(path: &Path, topics: &[BagTopic]) -> std::io::Result<()> {
     fn field(out: &mut Vec<u8>, name: &str, value: &[u8]) {
         out.extend(((name.len() + 1 + value.len()) as u32).to_le_bytes());
         out.extend(name.as_bytes());
