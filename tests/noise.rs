@@ -147,3 +147,88 @@ fn too_short_unknown_units_and_a_missing_gyro_are_clear() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--gyro-units"), "{}", String::from_utf8_lossy(&out.stderr));
 }
+
+/// A still simulated IMU of `hours` at `rate` Hz with the given slow errors, as columns
+/// per sensor and axis (m/s², rad/s).
+fn still_columns(config: plumb::calib::simulate::SimConfig, hours: f64) -> [[Vec<f64>; 3]; 2] {
+    use plumb::calib::simulate::{Script, random_gyro_truth, random_truth, simulate_imu_session};
+    let script = Script { poses: 1, pose_s: 0.0, initial_still_s: hours * 3600.0 };
+    let rec = simulate_imu_session(config, random_truth(config.seed), random_gyro_truth(config.seed), script, None);
+    let gyro = rec.gyro.as_ref().unwrap();
+    [
+        std::array::from_fn(|i| rec.acc.iter().map(|v| v[i]).collect()),
+        std::array::from_fn(|i| gyro.iter().map(|v| v[i]).collect()),
+    ]
+}
+
+#[test]
+fn over_seeded_runs_the_true_n_and_k_lie_within_their_intervals() {
+    use plumb::calib::allan;
+    use plumb::calib::simulate::SimConfig;
+    let ug = 1e-6 * 9.80665;
+    let (mut inside, mut total) = (0, 0);
+    for seed in 1..=4 {
+        let config = SimConfig {
+            seed,
+            rate_hz: 10.0,
+            noise_ug_per_rt_hz: 100.0,
+            bias_walk_ug_per_rt_s: 4.0,
+            gyro_noise_dps_per_rt_hz: 0.01,
+            gyro_bias_walk_dps_per_rt_s: 2e-4,
+            ..Default::default()
+        };
+        let truth = [(100.0 * ug, 4.0 * ug), (0.01f64.to_radians(), 2e-4f64.to_radians())];
+        for (sensor, axes) in still_columns(config, 4.0).iter().enumerate() {
+            for (axis, y) in axes.iter().enumerate() {
+                let a = allan::axis(y, 10.0, &allan::log_sizes(y.len(), 10));
+                let (n, k) = truth[sensor];
+                let [nlo, nhi] = a.n_interval.expect("white noise seen");
+                let [klo, khi] =
+                    a.k_interval.unwrap_or_else(|| panic!("seed {seed} sensor {sensor} axis {axis}: no K in {a:?}"));
+                assert!(nlo < a.n.unwrap() && a.n.unwrap() < nhi && klo < a.k.unwrap() && a.k.unwrap() < khi);
+                inside += usize::from((nlo..=nhi).contains(&n)) + usize::from((klo..=khi).contains(&k));
+                total += 2;
+                // The estimates themselves are close.
+                assert!(
+                    (a.n.unwrap() / n - 1.0).abs() < 0.05,
+                    "seed {seed} {sensor}/{axis}: N {} vs {n}",
+                    a.n.unwrap()
+                );
+                assert!((a.k.unwrap() / k - 1.0).abs() < 0.6, "seed {seed} {sensor}/{axis}: K {} vs {k}", a.k.unwrap());
+            }
+        }
+    }
+    // About 95 % intervals: at most a few misses in 48.
+    assert!(inside as f64 >= 0.9 * total as f64, "{inside} of {total} within their intervals");
+}
+
+#[test]
+fn simulated_bias_instability_shows_as_the_flicker_floor() {
+    use plumb::calib::allan;
+    use plumb::calib::simulate::SimConfig;
+    let ug = 1e-6 * 9.80665;
+    let config = SimConfig {
+        seed: 5,
+        rate_hz: 10.0,
+        noise_ug_per_rt_hz: 60.0,
+        bias_instability_ug: 60.0,
+        bias_walk_ug_per_rt_s: 4.0,
+        gyro_noise_dps_per_rt_hz: 0.005,
+        gyro_bias_instability_dph: 10.0,
+        gyro_bias_walk_dps_per_rt_s: 2e-4,
+        ..Default::default()
+    };
+    let truth = [60.0 * ug, 10f64.to_radians() / 3600.0];
+    let mut seen = 0;
+    for (sensor, axes) in still_columns(config, 6.0).iter().enumerate() {
+        for y in axes {
+            let a = allan::axis(y, 10.0, &allan::log_sizes(y.len(), 10));
+            // One recording's long-τ points scatter (a few clusters): an axis may not turn up.
+            let Some(b) = a.b else { continue };
+            seen += 1;
+            // The minimum of white + flicker + walk lies a little above the flicker floor alone.
+            assert!((0.85..1.45).contains(&(b / truth[sensor])), "sensor {sensor}: B {b} vs {}", truth[sensor]);
+        }
+    }
+    assert!(seen >= 5, "B seen on {seen} of 6 axes");
+}

@@ -21,6 +21,11 @@
 //! - **B**, bias instability: the flat minimum divided by √(2 ln 2/π) = 0.664, with the τ
 //!   where it lies. Units: input units (m/s², rad/s).
 //!
+//! N and K are the median of the line's values over the points of its stretch, with the
+//! interval of the point they were read at widened to 2σ (`1 ± 2/√(2(n − 1))`, n its
+//! independent clusters): about 95 % of recordings of the same sensor give a value within
+//! it.
+//!
 //! A coefficient the recording is too short to show (the curve never turns up beyond the
 //! intervals of its points, so no +½ part and no minimum) is **not seen**: `None`, with the longest τ reached — never a
 //! made-up value. For a caller that must have a number (Kalibr refuses 0),
@@ -128,8 +133,12 @@ pub struct AxisNoise {
     pub curve: Curve,
     /// White noise density, input units/√Hz (`None`: not seen).
     pub n: Option<f64>,
+    /// About 95 % of N's estimates fall in this interval (2σ of the point it was read at).
+    pub n_interval: Option<[f64; 2]>,
     /// Rate random walk, input units·/s/√Hz (`None`: not seen).
     pub k: Option<f64>,
+    /// K's interval, as N's.
+    pub k_interval: Option<[f64; 2]>,
     /// Bias instability, input units, and the τ (s) of the minimum.
     pub b: Option<f64>,
     pub tau_b: Option<f64>,
@@ -155,22 +164,29 @@ pub fn coefficients(curve: Curve) -> AxisNoise {
         (a1 / a0).ln() / (t1 / t0).ln()
     };
     let slopes: Vec<f64> = (0..n_pts.saturating_sub(1)).map(slope).collect();
-    let median = |mut v: Vec<f64>| -> Option<f64> {
+    // The median of a line's values over its points, with that point's interval (2σ of its
+    // estimate: 1 ± 2/√(2(n − 1)) for n independent clusters).
+    let read = |points: Vec<usize>, at: &dyn Fn(usize) -> f64| -> (Option<f64>, Option<[f64; 2]>) {
+        let mut points = points;
+        points.sort_unstable();
+        points.dedup();
+        let mut v: Vec<(f64, usize)> = points.iter().map(|&i| (curve.adev[i] * at(i), i)).collect();
         if v.is_empty() {
-            return None;
+            return (None, None);
         }
-        v.sort_by(f64::total_cmp);
-        Some(v[v.len() / 2])
+        v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (value, i) = v[v.len() / 2];
+        let e = 2.0 / (2.0 * (curve.clusters[i].max(2) - 1) as f64).sqrt();
+        (Some(value), Some([value * (1.0 - e).max(0.0), value * (1.0 + e)]))
     };
     // N: the −½ stretch from the start (white noise dominates short τ).
-    let white: Vec<f64> = slopes
+    let white: Vec<usize> = slopes
         .iter()
         .enumerate()
         .take_while(|(_, s)| (-0.75..=-0.25).contains(*s))
         .flat_map(|(i, _)| [i, i + 1])
-        .map(|i| curve.adev[i] * curve.tau[i].sqrt())
         .collect();
-    let n = median(white);
+    let (n, n_interval) = read(white, &|i| curve.tau[i].sqrt());
     // The minimum: B when it lies inside the curve (the curve turns up after it).
     let (imin, amin) =
         curve.adev.iter().enumerate().fold((0, f64::INFINITY), |best, (i, a)| if *a < best.1 { (i, *a) } else { best });
@@ -179,20 +195,19 @@ pub fn coefficients(curve: Curve) -> AxisNoise {
     let interior = n_pts >= 3 && imin > 0 && imin + 1 < n_pts && curve.lo[n_pts - 1] > curve.hi[imin];
     let (b, tau_b) = if interior { (Some(amin / FLICKER_FACTOR), Some(curve.tau[imin])) } else { (None, None) };
     // K: a +½ stretch after the minimum.
-    let walk: Vec<f64> = if interior {
+    let walk: Vec<usize> = if interior {
         slopes
             .iter()
             .enumerate()
             .skip(imin)
             .filter(|(_, s)| (0.25..=0.75).contains(*s))
             .flat_map(|(i, _)| [i, i + 1])
-            .map(|i| curve.adev[i] * (3.0 / curve.tau[i]).sqrt())
             .collect()
     } else {
         Vec::new()
     };
-    let k = median(walk);
-    AxisNoise { curve, n, k, b, tau_b, tau_max }
+    let (k, k_interval) = read(walk, &|i| (3.0 / curve.tau[i]).sqrt());
+    AxisNoise { curve, n, n_interval, k, k_interval, b, tau_b, tau_max }
 }
 
 /// The curve and coefficients of one axis at `ms` cluster sizes.

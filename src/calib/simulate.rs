@@ -24,6 +24,18 @@
 //! `ω_m = K T ω + b + drift + n` ([`GyroParams::distort`]) with white noise of density
 //! `D` (°/s)/√Hz (per-sample 1σ `D·√f_s`, Kalibr's convention) and a bias random walk.
 //!
+//! # Random errors beyond white noise (IEEE Std 952's terms, both sensors, off by default)
+//! - **Rate random walk** K: the bias integrates white noise, `b_{k+1} = b_k + K √Δt w_k`,
+//!   so the Allan deviation rises as `K √(τ/3)`.
+//! - **Bias instability** B: flicker (1/f) noise, made as the sum of first-order
+//!   Gauss–Markov processes with correlation times `T_j = 10^{j/2}` s from 0.1 s to 10⁴ s,
+//!   each stationary with variance `s² = B² ln(√10)/π`. A Gauss–Markov process has the
+//!   two-sided PSD `2 s² T/(1 + (2π f T)²)`; summed over log-spaced `T` (ratio r) it is
+//!   `s²/(2 f ln r)` between those times, which is IEEE 952's (two-sided) `B²/(2π f)`, whose
+//!   Allan variance `4 ∫ S(f) sin⁴(πfτ)/(πfτ)² df` is `(2 ln 2/π) B²`: the deviation is then
+//!   flat at `0.664 B` from about 1 s to 10³ s. These draw from an RNG of
+//!   their own, so turning them on leaves every other sample of a seed as it was.
+//!
 //! Everything is driven by seeded RNGs and a sample counter: the same seed gives the
 //! same samples, with no clock involved.
 
@@ -63,6 +75,12 @@ pub struct SimConfig {
     pub gyro_bias_walk_dps_per_rt_s: f64,
     /// Counts per °/s of a raw-count gyroscope (with raw accelerometer output).
     pub gyro_counts_per_dps: f64,
+    /// Accelerometer bias random walk (IEEE 952's K), µg/√s (0: none).
+    pub bias_walk_ug_per_rt_s: f64,
+    /// Accelerometer bias instability (IEEE 952's B, the flicker floor / 0.664), µg (0: none).
+    pub bias_instability_ug: f64,
+    /// Gyroscope bias instability (B), °/h (0: none).
+    pub gyro_bias_instability_dph: f64,
 }
 
 impl Default for SimConfig {
@@ -79,6 +97,9 @@ impl Default for SimConfig {
             gyro_noise_dps_per_rt_hz: 0.01,
             gyro_bias_walk_dps_per_rt_s: 2e-4,
             gyro_counts_per_dps: 16.4,
+            bias_walk_ug_per_rt_s: 0.0,
+            bias_instability_ug: 0.0,
+            gyro_bias_instability_dph: 0.0,
         }
     }
 }
@@ -204,6 +225,8 @@ pub struct Simulator {
     hand: Hand,
     tremor: Tremor,
     gyro_drift: [f64; 3],
+    /// The slower random errors (rate random walk, bias instability) of both sensors.
+    slow: SlowErrors,
     /// A rotation (body rotation vector, rad) the user dragged since the last sample.
     dragged: Option<[f64; 3]>,
     /// When the hand first picked the IMU up off the table (sample index): no tremor before.
@@ -232,6 +255,7 @@ impl Simulator {
             hand: Hand::Holding,
             tremor,
             gyro_drift: [0.0; 3],
+            slow: SlowErrors::new(&config),
             dragged: None,
             picked_up: None,
         }
@@ -359,8 +383,95 @@ impl Simulator {
             self.gyro_drift[i] += walk * zw;
             gm[i] += self.gyro_drift[i] + noise * z;
         }
+        if self.slow.active {
+            let (da, dg) = self.slow.step();
+            (0..3).for_each(|i| {
+                m[i] += da[i];
+                gm[i] += dg[i];
+            });
+        }
         self.index += 1;
         (t, m, gm)
+    }
+}
+
+/// Correlation times of the Gauss–Markov terms that make flicker noise, s.
+const FLICKER_TIMES: [f64; 11] = [0.1, 0.316, 1.0, 3.16, 10.0, 31.6, 100.0, 316.0, 1e3, 3.16e3, 1e4];
+
+/// Flicker noise of bias instability `b` (input units) on three axes, sampled every `dt`.
+#[derive(Debug, Clone)]
+struct Flicker {
+    phi: [f64; 11],
+    q: [f64; 11],
+    state: [[f64; 11]; 3],
+}
+
+impl Flicker {
+    fn new(b: f64, dt: f64, rng: &mut StdRng) -> Self {
+        let s = b * (10f64.sqrt().ln() / std::f64::consts::PI).sqrt();
+        let phi = FLICKER_TIMES.map(|t| (-dt / t).exp());
+        let q = phi.map(|p| s * (1.0 - p * p).sqrt());
+        // Stationary from the first sample.
+        let state = std::array::from_fn(|_| {
+            std::array::from_fn(|_| s * <StandardNormal as Distribution<f64>>::sample(&StandardNormal, rng))
+        });
+        Self { phi, q, state }
+    }
+
+    fn step(&mut self, rng: &mut StdRng) -> [f64; 3] {
+        std::array::from_fn(|i| {
+            let mut sum = 0.0;
+            for j in 0..FLICKER_TIMES.len() {
+                let w: f64 = StandardNormal.sample(rng);
+                self.state[i][j] = self.phi[j] * self.state[i][j] + self.q[j] * w;
+                sum += self.state[i][j];
+            }
+            sum
+        })
+    }
+}
+
+/// Rate random walk and bias instability of both sensors (m/s² and rad/s).
+#[derive(Debug, Clone)]
+struct SlowErrors {
+    active: bool,
+    rng: StdRng,
+    /// Random-walk step 1σ per sample.
+    acc_walk: f64,
+    acc_drift: [f64; 3],
+    acc_flicker: Option<Flicker>,
+    gyro_flicker: Option<Flicker>,
+}
+
+impl SlowErrors {
+    fn new(c: &SimConfig) -> Self {
+        let dt = 1.0 / c.rate_hz;
+        let ug = 1e-6 * STANDARD_GRAVITY_MPS2;
+        let mut rng = StdRng::seed_from_u64(c.seed ^ 0x736c_6f77);
+        let acc_flicker = (c.bias_instability_ug > 0.0).then(|| Flicker::new(c.bias_instability_ug * ug, dt, &mut rng));
+        let gyro_flicker = (c.gyro_bias_instability_dph > 0.0)
+            .then(|| Flicker::new(c.gyro_bias_instability_dph.to_radians() / 3600.0, dt, &mut rng));
+        Self {
+            active: c.bias_walk_ug_per_rt_s > 0.0 || acc_flicker.is_some() || gyro_flicker.is_some(),
+            rng,
+            acc_walk: c.bias_walk_ug_per_rt_s.max(0.0) * ug * dt.sqrt(),
+            acc_drift: [0.0; 3],
+            acc_flicker,
+            gyro_flicker,
+        }
+    }
+
+    /// This sample's slow errors: accelerometer (m/s²), gyroscope (rad/s).
+    fn step(&mut self) -> ([f64; 3], [f64; 3]) {
+        if self.acc_walk > 0.0 {
+            for d in self.acc_drift.iter_mut() {
+                let w: f64 = StandardNormal.sample(&mut self.rng);
+                *d += self.acc_walk * w;
+            }
+        }
+        let fa = self.acc_flicker.as_mut().map(|f| f.step(&mut self.rng)).unwrap_or_default();
+        let fg = self.gyro_flicker.as_mut().map(|f| f.step(&mut self.rng)).unwrap_or_default();
+        (std::array::from_fn(|i| self.acc_drift[i] + fa[i]), fg)
     }
 }
 

@@ -112,7 +112,7 @@ fn crop(rec: &mut crate::calib::recording::Recording, t0: f64, t1: f64) {
 fn axis_json(n: &AxisNoise) -> Value {
     json!({
         "tau": n.curve.tau, "adev": n.curve.adev, "lo": n.curve.lo, "hi": n.curve.hi,
-        "N": n.n, "K": n.k, "B": n.b, "tau_B": n.tau_b,
+        "N": n.n, "N_interval": n.n_interval, "K": n.k, "K_interval": n.k_interval, "B": n.b, "tau_B": n.tau_b,
     })
 }
 

@@ -60,6 +60,15 @@ pub struct SimulateArgs {
     /// Gyroscope bias random walk, (°/s)/√s.
     #[arg(long, value_name = "K", default_value_t = 2e-4)]
     pub gyro_bias_walk: f64,
+    /// Accelerometer bias random walk (IEEE 952's K), µg/√s.
+    #[arg(long, value_name = "K", default_value_t = 0.0)]
+    pub bias_walk: f64,
+    /// Accelerometer bias instability (IEEE 952's B: flicker floor of the Allan deviation / 0.664), µg.
+    #[arg(long, value_name = "B", default_value_t = 0.0)]
+    pub bias_instability: f64,
+    /// Gyroscope bias instability (B), °/h.
+    #[arg(long, value_name = "B", default_value_t = 0.0)]
+    pub gyro_bias_instability: f64,
     /// Counts per °/s of the gyroscope for --units raw.
     #[arg(long, value_name = "N", default_value_t = 16.4)]
     pub gyro_counts_per_dps: f64,
@@ -83,6 +92,9 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
         ("--gravity", a.gravity),
         ("--gyro-noise", a.gyro_noise),
         ("--gyro-bias-walk", a.gyro_bias_walk),
+        ("--bias-walk", a.bias_walk),
+        ("--bias-instability", a.bias_instability),
+        ("--gyro-bias-instability", a.gyro_bias_instability),
         ("--yaw", a.yaw),
     ] {
         if !(v.is_finite() && v >= 0.0) {
@@ -102,6 +114,9 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
         gyro_noise_dps_per_rt_hz: a.gyro_noise,
         gyro_bias_walk_dps_per_rt_s: a.gyro_bias_walk,
         gyro_counts_per_dps: a.gyro_counts_per_dps,
+        bias_walk_ug_per_rt_s: a.bias_walk,
+        bias_instability_ug: a.bias_instability,
+        gyro_bias_instability_dph: a.gyro_bias_instability,
         yaw_deg: a.yaw,
         ..Default::default()
     };
@@ -129,10 +144,13 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
                 "input_units": if raw { "raw" } else { "rad" },
                 "noise_dps_per_rt_hz": a.gyro_noise,
                 "bias_walk_dps_per_rt_s": a.gyro_bias_walk,
+                "bias_instability_dph": a.gyro_bias_instability,
             },
             "gravity": a.gravity,
             "seed": a.seed,
             "noise_ug_per_rt_hz": a.noise,
+            "bias_walk_ug_per_rt_s": a.bias_walk,
+            "bias_instability_ug": a.bias_instability,
             "rate_hz": a.rate,
         });
         let text = serde_json::to_string_pretty(&json).unwrap_or_default();
