@@ -8,6 +8,7 @@ pub mod gravity;
 pub mod gyro;
 pub(crate) mod lm;
 pub mod model;
+pub mod noise;
 pub mod pipeline;
 pub mod plan;
 pub mod recording;

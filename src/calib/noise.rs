@@ -1,0 +1,143 @@
+//! The noise analysis of a still recording: the Allan deviation and IEEE 952 coefficients
+//! of every axis of both triads ([`super::allan`]), in SI units where the input has them.
+//! One function for the command line and the wizard, so both give the same numbers.
+
+use serde::{Deserialize, Serialize};
+
+use super::allan::{self, AxisNoise};
+use super::gravity::STANDARD_GRAVITY_MPS2;
+use super::recording::{GyroUnits, Recording, Units};
+
+/// One sensor's three axes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SensorNoise {
+    /// "accelerometer" or "gyroscope".
+    pub name: String,
+    /// "m/s²", "rad/s" or "counts".
+    pub units: String,
+    pub rate_hz: f64,
+    pub axes: Vec<AxisNoise>,
+}
+
+impl SensorNoise {
+    pub fn is_gyro(&self) -> bool {
+        self.name == "gyroscope"
+    }
+
+    /// Whether the values are SI (m/s², rad/s), not raw counts.
+    pub fn is_si(&self) -> bool {
+        self.units != "counts"
+    }
+}
+
+/// Every axis of a recording.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct NoiseReport {
+    pub rate_hz: f64,
+    pub duration_s: f64,
+    pub samples: usize,
+    pub sensors: Vec<SensorNoise>,
+    /// What was read and assumed, and warnings (a recording that is not still).
+    pub notices: Vec<String>,
+}
+
+impl NoiseReport {
+    pub fn accelerometer(&self) -> Option<&SensorNoise> {
+        self.sensors.iter().find(|s| !s.is_gyro())
+    }
+
+    pub fn gyroscope(&self) -> Option<&SensorNoise> {
+        self.sensors.iter().find(|s| s.is_gyro())
+    }
+
+    /// Whether any axis shows a white-noise density.
+    pub fn any_coefficient(&self) -> bool {
+        self.sensors.iter().any(|s| s.axes.iter().any(|n| n.n.is_some()))
+    }
+}
+
+/// Why there is no analysis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NoiseError {
+    /// The input cannot be analysed as given (units unknown, bad τ).
+    #[error("{0}")]
+    BadInput(String),
+    /// Too short for any coefficient: how long it must be.
+    #[error("{0}")]
+    TooShort(String),
+}
+
+/// Cluster sizes for `n` samples at `rate_hz`: the given cluster times (s), or about 10 per
+/// decade from one sample to a tenth of the recording.
+pub fn cluster_sizes(n: usize, rate_hz: f64, taus: Option<&[f64]>) -> Vec<usize> {
+    match taus {
+        Some(t) => t.iter().map(|t| (t * rate_hz).round().max(1.0) as usize).collect(),
+        None => allan::log_sizes(n, 10),
+    }
+}
+
+/// One sensor from `column(axis)` (its samples in the sensor's units), the axes on the pool.
+pub fn sensor(
+    name: &str,
+    units: &str,
+    rate_hz: f64,
+    n: usize,
+    column: &(dyn Fn(usize) -> Vec<f64> + Sync),
+    taus: Option<&[f64]>,
+) -> SensorNoise {
+    use rayon::prelude::*;
+    let ms = cluster_sizes(n, rate_hz, taus);
+    let axes = (0..3).into_par_iter().map(|i| allan::axis(&column(i), rate_hz, &ms)).collect();
+    SensorNoise { name: name.into(), units: units.into(), rate_hz, axes }
+}
+
+/// The accelerometer (m/s², or counts for a raw recording) and, when the recording has one,
+/// the gyroscope (rad/s, or counts) of a still recording.
+pub fn analyse(rec: &Recording, taus: Option<&[f64]>) -> Result<NoiseReport, NoiseError> {
+    if let Some(t) = taus.and_then(|t| t.iter().find(|t| !(t.is_finite() && **t > 0.0))) {
+        return Err(NoiseError::BadInput(format!("cluster times are positive seconds, got {t}")));
+    }
+    let rate = rec.rate_hz;
+    let mut notices = rec.notices.clone();
+    let acc_units = if rec.units() == Units::Raw { "counts" } else { "m/s²" };
+    let acc_col = |i: usize| rec.acc.iter().map(|s| s[i]).collect::<Vec<f64>>();
+    let mut sensors = vec![sensor("accelerometer", acc_units, rate, rec.len(), &acc_col, taus)];
+    if let Some((times, gyro)) = rec.gyro_channel() {
+        let grate = if times.len() >= 2 {
+            (times.len() - 1) as f64 / (times[times.len() - 1] - times[0]).max(f64::MIN_POSITIVE)
+        } else {
+            rate
+        };
+        let (k, units) = match rec.gyro_units {
+            Some(GyroUnits::Rad) => (1.0, "rad/s"),
+            Some(GyroUnits::Deg) => (std::f64::consts::PI / 180.0, "rad/s"),
+            Some(GyroUnits::Raw) => (1.0, "counts"),
+            None => {
+                return Err(NoiseError::BadInput(
+                    "the gyroscope's units cannot be told from a still recording: give them (rad, deg or raw)".into(),
+                ));
+            }
+        };
+        let gyro_col = |i: usize| gyro.iter().map(|s| s[i] * k).collect::<Vec<f64>>();
+        sensors.push(sensor("gyroscope", units, grate, gyro.len(), &gyro_col, taus));
+    }
+    // An Allan deviation describes a still sensor.
+    if acc_units != "counts" {
+        let norms: Vec<f64> = rec.acc.iter().map(|v| super::model::norm3(*v)).collect();
+        let mean = norms.iter().sum::<f64>() / norms.len().max(1) as f64;
+        let sd = (norms.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / norms.len().max(1) as f64).sqrt();
+        if sd > 0.05 * STANDARD_GRAVITY_MPS2 {
+            notices.push(format!(
+                "warning: the accelerometer's magnitude varies by {sd:.3} m/s² RMS: this recording is not still, and its Allan deviation describes the motion, not the sensor"
+            ));
+        }
+    }
+    let report = NoiseReport { rate_hz: rate, duration_s: rec.duration_s(), samples: rec.len(), sensors, notices };
+    if !report.any_coefficient() {
+        return Err(NoiseError::TooShort(format!(
+            "{:.1} s is too short to show any noise coefficient: record at least 60 s still (white noise), and hours for the bias instability and random walk",
+            report.duration_s
+        )));
+    }
+    Ok(report)
+}

@@ -1,0 +1,289 @@
+//! The noise analysis written out: the table the command line prints, Kalibr's
+//! `imu.yaml`, the curves as CSV and JSON (SI units), and the HTML report's section.
+
+use std::fmt::Write as _;
+
+use serde_json::{Value, json};
+
+use crate::calib::allan::AxisNoise;
+use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
+use crate::calib::noise::{NoiseReport, SensorNoise};
+
+const AXES: [&str; 3] = ["x", "y", "z"];
+
+/// Per-axis values of a sensor: N, K, B in its units, and in the units people quote
+/// (µg/√Hz, µg; °/√h, °/h) when those are SI.
+pub fn describe(s: &SensorNoise, out: &mut String) {
+    let gyro = s.is_gyro();
+    let si = s.is_si();
+    let u = s.units.as_str();
+    let (n_head, k_head, b_head) = match (gyro, si) {
+        (true, true) => {
+            ("N rad/s/√Hz (°/√h)".to_string(), "K rad/s²/√Hz".to_string(), "B rad/s (°/h) at τ".to_string())
+        }
+        (false, true) => ("N m/s²/√Hz (µg/√Hz)".to_string(), "K m/s³/√Hz".to_string(), "B m/s² (µg) at τ".to_string()),
+        _ => (format!("N {u}/√Hz"), format!("K {u}/s/√Hz"), format!("B {u} at τ")),
+    };
+    let _ = writeln!(out, "\n{} ({u})", s.name);
+    let _ = writeln!(out, "{:<4} {:>26} {:>28} {:>26}", "axis", n_head, k_head, b_head);
+    let quoted_n = |v: f64| match (si, gyro) {
+        (false, _) => String::new(),
+        (true, true) => format!(" ({:.4})", v.to_degrees() * 60.0),
+        (true, false) => format!(" ({:.1})", v / STANDARD_GRAVITY_MPS2 * 1e6),
+    };
+    let quoted_b = |v: f64| match (si, gyro) {
+        (false, _) => String::new(),
+        (true, true) => format!(" ({:.2})", v.to_degrees() * 3600.0),
+        (true, false) => format!(" ({:.1})", v / STANDARD_GRAVITY_MPS2 * 1e6),
+    };
+    for (a, n) in ["x", "y", "z"].iter().zip(&s.axes) {
+        let nd = match n.n {
+            Some(v) => format!("{v:.3e}{}", quoted_n(v)),
+            None => "not seen".into(),
+        };
+        let k = match n.k {
+            Some(v) => format!("{v:.3e}"),
+            None => format!("not seen (τ up to {:.0} s)", n.tau_max),
+        };
+        let b = match (n.b, n.tau_b) {
+            (Some(v), Some(t)) => format!("{v:.3e}{} at {t:.1} s", quoted_b(v)),
+            _ => format!("not seen (τ up to {:.0} s)", n.tau_max),
+        };
+        let _ = writeln!(out, "{a:<4} {nd:>26} {k:>28} {b:>26}");
+    }
+}
+
+/// The whole table: the recording line, the convention, each sensor, the notices.
+pub fn text(r: &NoiseReport, name: &str) -> String {
+    let mut out = format!(
+        "Recording   {name} — {} samples at {:.2} Hz ({:.1} s)\nCoefficients IEEE Std 952, continuous time (Kalibr's convention; per sample σ_d = N·√f_s, σ_bd = K/√f_s)\n",
+        r.samples, r.rate_hz, r.duration_s
+    );
+    for s in &r.sensors {
+        describe(s, &mut out);
+    }
+    out
+}
+
+/// The curves as CSV: `sensor,axis,tau_s,adev,lo,hi` (the sensor's units: SI or counts).
+pub fn csv(r: &NoiseReport) -> String {
+    let mut t = String::from("sensor,axis,tau_s,adev,lo,hi\n");
+    for s in &r.sensors {
+        for (ax, n) in AXES.iter().zip(&s.axes) {
+            let c = &n.curve;
+            for i in 0..c.tau.len() {
+                let _ = writeln!(t, "{},{ax},{},{:e},{:e},{:e}", s.name, c.tau[i], c.adev[i], c.lo[i], c.hi[i]);
+            }
+        }
+    }
+    t
+}
+
+pub fn axis_json(n: &AxisNoise) -> Value {
+    json!({
+        "tau": n.curve.tau, "adev": n.curve.adev, "lo": n.curve.lo, "hi": n.curve.hi,
+        "N": n.n, "N_interval": n.n_interval, "K": n.k, "K_interval": n.k_interval, "B": n.b, "tau_B": n.tau_b,
+    })
+}
+
+/// `{"rate_hz", "duration_s", "accelerometer": {"units", "axes": {"x": …}}, "gyroscope": …}`.
+pub fn json(r: &NoiseReport) -> Value {
+    let mut v = json!({"rate_hz": r.rate_hz, "duration_s": r.duration_s});
+    for s in &r.sensors {
+        v[s.name.as_str()] = json!({
+            "units": s.units,
+            "axes": {"x": axis_json(&s.axes[0]), "y": axis_json(&s.axes[1]), "z": axis_json(&s.axes[2])},
+        });
+    }
+    v
+}
+
+/// A coefficient for people: the value in the sensor's units and in the units people quote.
+pub fn quoted(s: &SensorNoise, what: char, v: f64) -> String {
+    match (s.is_si(), s.is_gyro(), what) {
+        (false, _, _) => format!("{v:.3e} {}", s.units),
+        (true, true, 'N') => format!("{v:.3e} rad/s/√Hz ({:.4} °/√h)", v.to_degrees() * 60.0),
+        (true, true, 'B') => format!("{v:.3e} rad/s ({:.2} °/h)", v.to_degrees() * 3600.0),
+        (true, true, _) => format!("{v:.3e} rad/s²/√Hz"),
+        (true, false, 'N') => format!("{v:.3e} m/s²/√Hz ({:.1} µg/√Hz)", v / STANDARD_GRAVITY_MPS2 * 1e6),
+        (true, false, 'B') => format!("{v:.3e} m/s² ({:.1} µg)", v / STANDARD_GRAVITY_MPS2 * 1e6),
+        (true, false, _) => format!("{v:.3e} m/s³/√Hz"),
+    }
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+/// The report's section: a table of coefficients per sensor and a log–log SVG of the curves.
+pub fn html_section(r: &NoiseReport, source: &str) -> String {
+    let mut s = format!(
+        "<h2>Noise (Allan deviation)</h2>\n<p>{} — {} samples at {:.2} Hz ({:.1} min) of a still IMU. IEEE Std 952 coefficients, continuous time (Kalibr's convention): N white noise (the −½ line at τ = 1 s), K rate random walk (the +½ line at τ = 3 s), B bias instability (the flat minimum / 0.664). “not seen”: the recording is too short to show it.</p>\n",
+        esc(source),
+        r.samples,
+        r.rate_hz,
+        r.duration_s / 60.0
+    );
+    for sensor in &r.sensors {
+        let _ = write!(s, "<table><tr><th>{}</th><th>N</th><th>K</th><th>B (at τ)</th></tr>", esc(&sensor.name));
+        for (ax, n) in AXES.iter().zip(&sensor.axes) {
+            let show = |v: Option<f64>, w: char| {
+                v.map(|v| esc(&quoted(sensor, w, v))).unwrap_or_else(|| format!("not seen (τ ≤ {:.0} s)", n.tau_max))
+            };
+            let b = match (n.b, n.tau_b) {
+                (Some(b), Some(t)) => format!("{} at {t:.1} s", esc(&quoted(sensor, 'B', b))),
+                _ => show(None, 'B'),
+            };
+            let _ =
+                write!(s, "<tr><td>{ax}</td><td>{}</td><td>{}</td><td>{b}</td></tr>", show(n.n, 'N'), show(n.k, 'K'));
+        }
+        s.push_str("</table>\n");
+    }
+    s.push_str("<div class=\"figs\">");
+    for sensor in &r.sensors {
+        s.push_str(&svg_curves(sensor));
+    }
+    s.push_str("</div>\n");
+    s
+}
+
+/// A log–log SVG of a sensor's three curves with their intervals.
+fn svg_curves(sensor: &SensorNoise) -> String {
+    let (w, h, pad) = (360.0, 240.0, 44.0);
+    let pts = sensor.axes.iter().flat_map(|a| {
+        a.curve
+            .tau
+            .iter()
+            .zip(&a.curve.adev)
+            .chain(a.curve.tau.iter().zip(&a.curve.lo).chain(a.curve.tau.iter().zip(&a.curve.hi)))
+    });
+    let (mut tx, mut ty) = ((f64::INFINITY, f64::NEG_INFINITY), (f64::INFINITY, f64::NEG_INFINITY));
+    for (t, a) in pts.filter(|(t, a)| **t > 0.0 && **a > 0.0) {
+        tx = (tx.0.min(t.log10()), tx.1.max(t.log10()));
+        ty = (ty.0.min(a.log10()), ty.1.max(a.log10()));
+    }
+    if !(tx.0.is_finite() && ty.0.is_finite()) {
+        return String::new();
+    }
+    let (tx, ty) =
+        ((tx.0.floor(), tx.1.ceil().max(tx.0.floor() + 1.0)), (ty.0.floor(), ty.1.ceil().max(ty.0.floor() + 1.0)));
+    let x = |t: f64| pad + (t.log10() - tx.0) / (tx.1 - tx.0) * (w - pad - 10.0);
+    let y = |a: f64| h - pad + 10.0 - (a.log10() - ty.0) / (ty.1 - ty.0) * (h - pad - 10.0);
+    let mut s = format!(
+        "<div class=\"fig\"><svg viewBox=\"0 0 {w} {h}\" xmlns=\"http://www.w3.org/2000/svg\" font-size=\"9\">"
+    );
+    for d in (tx.0 as i32)..=(tx.1 as i32) {
+        let xv = x(10f64.powi(d));
+        let _ = write!(
+            s,
+            "<line x1=\"{xv:.1}\" y1=\"10\" x2=\"{xv:.1}\" y2=\"{:.1}\" stroke=\"#ddd\"/><text x=\"{xv:.1}\" y=\"{:.1}\" text-anchor=\"middle\">1e{d}</text>",
+            h - pad + 10.0,
+            h - pad + 22.0
+        );
+    }
+    for d in (ty.0 as i32)..=(ty.1 as i32) {
+        let yv = y(10f64.powi(d));
+        let _ = write!(
+            s,
+            "<line x1=\"{pad}\" y1=\"{yv:.1}\" x2=\"{:.1}\" y2=\"{yv:.1}\" stroke=\"#ddd\"/><text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"end\">1e{d}</text>",
+            w - 10.0,
+            pad - 4.0,
+            yv + 3.0
+        );
+    }
+    let colours = ["#d1495b", "#2e8b57", "#3066be"];
+    for (a, c) in sensor.axes.iter().zip(colours) {
+        let k = &a.curve;
+        let line = |v: &[f64]| {
+            k.tau
+                .iter()
+                .zip(v)
+                .filter(|(t, v)| **t > 0.0 && **v > 0.0)
+                .map(|(t, v)| format!("{:.1},{:.1}", x(*t), y(*v)))
+                .collect::<Vec<_>>()
+                .join(" ")
+        };
+        let _ = write!(
+            s,
+            "<polyline fill=\"none\" stroke=\"{c}\" stroke-opacity=\"0.35\" stroke-dasharray=\"2 2\" points=\"{}\"/><polyline fill=\"none\" stroke=\"{c}\" stroke-opacity=\"0.35\" stroke-dasharray=\"2 2\" points=\"{}\"/><polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"1.5\" points=\"{}\"/>",
+            line(&k.lo),
+            line(&k.hi),
+            line(&k.adev)
+        );
+    }
+    let _ = write!(
+        s,
+        "<text x=\"{:.1}\" y=\"{:.1}\" text-anchor=\"middle\">τ, s</text><text x=\"12\" y=\"12\">{} Allan deviation, {} (x red, y green, z blue)</text></svg></div>",
+        (w + pad) / 2.0,
+        h - 4.0,
+        esc(&sensor.name),
+        esc(&sensor.units)
+    );
+    s
+}
+
+/// Kalibr's `imu.yaml`: the worst axis of each coefficient, a comment saying how each was
+/// read; a random walk the recording did not show is its upper bound from the longest τ
+/// (Kalibr refuses 0), with a comment and a notice.
+pub fn kalibr_yaml(r: &NoiseReport, topic: &str, notices: &mut Vec<String>) -> Result<String, String> {
+    let rate = r.rate_hz;
+    let (Some(acc), Some(gyro)) = (r.accelerometer(), r.gyroscope()) else {
+        return Err(
+            "Kalibr's imu.yaml needs both the accelerometer and the gyroscope: this recording has no gyroscope".into(),
+        );
+    };
+    if acc.units != "m/s²" || gyro.units != "rad/s" {
+        return Err(format!(
+            "Kalibr's imu.yaml is in m/s² and rad/s, but this recording is in {} and {}: give --counts-per-g (and --zero) or --units, and --gyro-units",
+            acc.units, gyro.units
+        ));
+    }
+    let mut t = String::from(
+        "# Kalibr IMU noise model, written by plumb noise (IEEE Std 952 on the Allan deviation, continuous time).\n",
+    );
+    let mut value = |s: &SensorNoise, what: &str, key: &str, t: &mut String| -> Result<(), String> {
+        let (worst, axis) = s
+            .axes
+            .iter()
+            .zip(["x", "y", "z"])
+            .filter_map(|(n, a)| if what == "N" { n.n } else { n.k }.map(|v| (v, a)))
+            .fold(
+                (None, ""),
+                |best: (Option<f64>, &str), (v, a)| if best.0.is_none_or(|b| v > b) { (Some(v), a) } else { best },
+            );
+        match (worst, what) {
+            (Some(v), "N") => {
+                let _ = writeln!(t, "# {key}: the −½ line at τ = 1 s, worst axis ({axis})");
+                let _ = writeln!(t, "{key}: {v:.6e}");
+            }
+            (Some(v), _) => {
+                let _ = writeln!(t, "# {key}: the +½ line at τ = 3 s, worst axis ({axis})");
+                let _ = writeln!(t, "{key}: {v:.6e}");
+            }
+            (None, "N") => return Err(format!("the {} shows no white noise: the recording is too short", s.name)),
+            (None, _) => {
+                let (bound, tmax) = s
+                    .axes
+                    .iter()
+                    .filter_map(|n| n.random_walk_upper_bound().map(|b| (b, n.tau_max)))
+                    .fold((0.0f64, 0.0f64), |m, (b, tm)| (m.0.max(b), m.1.max(tm)));
+                let _ = writeln!(
+                    t,
+                    "# {key}: NOT SEEN: the recording (τ up to {tmax:.0} s) is too short to show the random walk; this is its upper bound from the longest τ"
+                );
+                let _ = writeln!(t, "{key}: {bound:.6e}");
+                notices.push(format!(
+                    "warning: {key} is an upper bound ({bound:.3e}), not a measurement: record longer (hours) to see the {} random walk",
+                    s.name
+                ));
+            }
+        }
+        Ok(())
+    };
+    value(acc, "N", "accelerometer_noise_density", &mut t)?;
+    value(acc, "K", "accelerometer_random_walk", &mut t)?;
+    value(gyro, "N", "gyroscope_noise_density", &mut t)?;
+    value(gyro, "K", "gyroscope_random_walk", &mut t)?;
+    let _ = writeln!(t, "rostopic: {topic}\nupdate_rate: {rate:.3}");
+    Ok(t)
+}
