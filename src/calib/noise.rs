@@ -91,6 +91,24 @@ pub fn sensor(
     SensorNoise { name: name.into(), units: units.into(), rate_hz, axes }
 }
 
+/// The largest angle, degrees, between the mean reading of any block of `block` samples and
+/// the mean of them all.
+fn turned_deg(acc: &[[f64; 3]], block: usize) -> f64 {
+    let means: Vec<[f64; 3]> = acc
+        .chunks(block.max(1))
+        .map(|c| {
+            let n = c.len() as f64;
+            std::array::from_fn(|i| c.iter().map(|v| v[i]).sum::<f64>() / n)
+        })
+        .collect();
+    let n = means.len().max(1) as f64;
+    let all: [f64; 3] = std::array::from_fn(|i| means.iter().map(|v| v[i]).sum::<f64>() / n);
+    means
+        .iter()
+        .map(|m| super::plan::angle_deg(super::plan::normalize(*m), super::plan::normalize(all)))
+        .fold(0.0, f64::max)
+}
+
 /// The accelerometer (m/s², or counts for a raw recording) and, when the recording has one,
 /// the gyroscope (rad/s, or counts) of a still recording.
 pub fn analyse(rec: &Recording, taus: Option<&[f64]>) -> Result<NoiseReport, NoiseError> {
@@ -121,7 +139,13 @@ pub fn analyse(rec: &Recording, taus: Option<&[f64]>) -> Result<NoiseReport, Noi
         let gyro_col = |i: usize| gyro.iter().map(|s| s[i] * k).collect::<Vec<f64>>();
         sensors.push(sensor("gyroscope", units, grate, gyro.len(), &gyro_col, taus));
     }
-    // An Allan deviation describes a still sensor.
+    // An Allan deviation describes a still sensor: it neither turns nor shakes.
+    let turned = turned_deg(&rec.acc, (rate.max(1.0)) as usize);
+    if turned > 3.0 {
+        notices.push(format!(
+            "warning: the IMU turned by up to {turned:.0}° during this recording: it is not still, and its Allan deviation describes the motion, not the sensor"
+        ));
+    }
     if acc_units != "counts" {
         let norms: Vec<f64> = rec.acc.iter().map(|v| super::model::norm3(*v)).collect();
         let mean = norms.iter().sum::<f64>() / norms.len().max(1) as f64;
@@ -133,6 +157,12 @@ pub fn analyse(rec: &Recording, taus: Option<&[f64]>) -> Result<NoiseReport, Noi
         }
     }
     let report = NoiseReport { rate_hz: rate, duration_s: rec.duration_s(), samples: rec.len(), sensors, notices };
+    if !report.any_coefficient() && turned > 3.0 {
+        return Err(NoiseError::TooShort(format!(
+            "the IMU turned by up to {turned:.0}° during these {:.1} s: no noise coefficient can be read from a recording that is not still; record it lying still",
+            report.duration_s
+        )));
+    }
     if !report.any_coefficient() {
         return Err(NoiseError::TooShort(format!(
             "{:.1} s is too short to show any noise coefficient: record at least 60 s still (white noise), and hours for the bias instability and random walk",

@@ -4,6 +4,7 @@ pub mod bag;
 pub mod comparison;
 pub mod export;
 pub mod noise;
+pub mod noise_run;
 pub mod report;
 pub mod result_file;
 pub mod session;

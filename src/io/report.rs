@@ -105,6 +105,30 @@ RMS of ‖f‖ − g over the poses: <b>{before:.3} mg before</b>, <b class="ok"
     s
 }
 
+/// The report with a noise section: the calibration's report with the section before its
+/// end, or, without a calibration, a page of its own.
+pub fn html_noise(r: Option<&ResultFile>, noise: &crate::calib::noise::NoiseReport, source: &str) -> String {
+    let section = super::noise::html_section(noise, source);
+    match r {
+        Some(r) => html(r).replacen("</body></html>", &format!("{section}</body></html>"), 1),
+        None => format!(
+            r#"<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>IMU noise report</title>
+<style>
+@page {{ size: A4; margin: 14mm; }}
+body {{ font-family: "DejaVu Sans", Arial, sans-serif; font-size: 10pt; color: #1b1f26; max-width: 182mm; margin: 0 auto; }}
+h1 {{ font-size: 17pt; margin: 0 0 2mm; }} h2 {{ font-size: 12pt; margin: 6mm 0 2mm; border-bottom: 1px solid #bbb; }}
+table {{ border-collapse: collapse; width: 100%; margin-bottom: 3mm; }} td, th {{ padding: 1px 6px; text-align: right; }}
+th {{ background: #eef1f5; }} td:first-child, th:first-child {{ text-align: left; }}
+.figs {{ display: flex; gap: 4mm; flex-wrap: wrap; }} .fig {{ flex: 1 1 80mm; }} .fig svg {{ width: 100%; height: auto; }}
+</style></head><body>
+<h1>IMU noise report</h1>
+{section}</body></html>
+"#
+        ),
+    }
+}
+
 /// The rows of a parameter table (value, ± 1σ or "held", unit), and its end.
 fn param_rows(s: &mut String, names: &[&str], p: &[f64], sigma: &[f64], unit: impl Fn(usize) -> &'static str) {
     for (i, name) in names.iter().enumerate() {

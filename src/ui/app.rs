@@ -27,6 +27,7 @@ mod actions;
 mod connection;
 mod fitting;
 mod live;
+mod noise;
 mod sessions;
 
 /// Poses needed before a fit may be started by hand.
@@ -272,6 +273,21 @@ pub enum Action {
     RefreshPorts,
     /// Choose a file to replay.
     BrowseReplay,
+    /// Show the Noise screen.
+    OpenNoise,
+    /// Leave it (a run that is recording goes on).
+    CloseNoise,
+    /// Start a live run of the chosen length.
+    NoiseStart,
+    /// End the live run now.
+    NoiseStop,
+    /// Resume the unfinished run found.
+    NoiseResume,
+    NoiseDiscardResume,
+    /// Choose a still recording or bag to analyse.
+    NoiseLoad,
+    /// Export imu.yaml, the curves or the report.
+    NoiseExport(DialogKind),
 }
 
 /// The wizard.
@@ -325,6 +341,10 @@ pub struct PlumbApp {
     pub writes_in_flight: usize,
     /// The Compare screen, when open.
     pub compare: Option<super::compare::CompareScreen>,
+    /// The Noise screen's state (kept while a run records with the screen hidden).
+    pub noise_screen: Option<super::noise::NoiseScreen>,
+    /// Whether the Noise screen is on show.
+    pub show_noise: bool,
     pub last_refusal: Option<String>,
     pub last_autosave: Option<String>,
     pub view: super::sphere::SphereView,
@@ -375,6 +395,8 @@ impl PlumbApp {
             session: new_session(&settings, ""),
             resume_offer,
             compare: None,
+            noise_screen: None,
+            show_noise: false,
             saves_in_flight: 0,
             writes_in_flight: 0,
             last_refusal: None,
@@ -446,6 +468,7 @@ impl PlumbApp {
     /// last seconds, the device panel).
     pub fn shows_live_samples(&self) -> bool {
         self.compare.is_none()
+            && !self.show_noise
             && (matches!(self.step, Step::StillCheck | Step::Capture | Step::Verify)
                 || (self.step == Step::Source && self.device.is_some()))
     }

@@ -19,6 +19,14 @@ pub enum DialogKind {
     SaveExport(crate::io::export::Format),
     /// The printable HTML report.
     SaveReport,
+    /// A still recording or bag for the Noise screen.
+    OpenNoiseRecording,
+    /// Kalibr's imu.yaml.
+    SaveKalibr,
+    /// The Allan deviation curves as CSV.
+    SaveNoiseCsv,
+    /// The report with the noise section.
+    SaveNoiseReport,
 }
 
 /// A source of dialog answers.
@@ -72,6 +80,20 @@ impl Dialogs for NativeDialogs {
                     .set_file_name(&name)
                     .add_filter(f.extension(), &[f.extension()])
                     .save_file(),
+                DialogKind::OpenNoiseRecording => d
+                    .set_title("Open a still recording or bag")
+                    .add_filter("recordings and bags", &["csv", "tsv", "txt", "mat", "dat", "log", "gz", "bag", "mcap"])
+                    .add_filter("all files", &["*"])
+                    .pick_file(),
+                DialogKind::SaveKalibr => {
+                    d.set_title("Save Kalibr's imu.yaml").set_file_name(&name).add_filter("YAML", &["yaml"]).save_file()
+                }
+                DialogKind::SaveNoiseCsv => {
+                    d.set_title("Save the Allan deviation").set_file_name(&name).add_filter("CSV", &["csv"]).save_file()
+                }
+                DialogKind::SaveNoiseReport => {
+                    d.set_title("Save the noise report").set_file_name(&name).add_filter("HTML", &["html"]).save_file()
+                }
                 DialogKind::SaveReport => {
                     d.set_title("Save the report").set_file_name(&name).add_filter("HTML", &["html"]).save_file()
                 }

@@ -9,6 +9,7 @@ pub mod app;
 pub mod compare;
 pub mod device;
 pub mod dialogs;
+pub mod noise;
 pub mod plots;
 pub mod sphere;
 pub mod steps;

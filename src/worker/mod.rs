@@ -41,6 +41,15 @@ pub enum Command {
     SaveSession { dir: PathBuf, session: Box<crate::io::session::SessionFile> },
     /// Write a file the user asked for (an export, the report, a comparison), atomically.
     WriteFile { path: PathBuf, bytes: Vec<u8> },
+    /// The noise analysis of a live run's samples so far, or of a still recording or bag.
+    Noise { job: u64, input: NoiseInput },
+}
+
+/// What the Noise screen analyses.
+#[derive(Debug, Clone)]
+pub enum NoiseInput {
+    Live(Box<crate::io::noise_run::Snapshot>),
+    File { path: PathBuf, read: ReadOptions },
 }
 
 /// The gyroscope of a live session: its samples on the wizard's time line and each fitted
@@ -152,6 +161,12 @@ pub enum Event {
     FileWritten {
         path: PathBuf,
         result: Result<(), String>,
+    },
+    /// A noise analysis, with how long it took (s); on failure, why (naming the file).
+    NoiseDone {
+        job: u64,
+        result: Result<Box<crate::calib::noise::NoiseReport>, String>,
+        seconds: f64,
     },
     /// The sessions of a folder, newest first, and the files that could not be read.
     SessionsLoaded {
@@ -266,6 +281,20 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
         Command::WriteFile { path, bytes } => {
             let result = crate::io::result_file::write_atomically(&path, &bytes).map_err(|e| e.to_string());
             let _ = events.send(Event::FileWritten { path, result });
+            wake();
+        }
+        Command::Noise { job, input } => {
+            let started = std::time::Instant::now();
+            let result = match input {
+                NoiseInput::Live(snapshot) => snapshot.analyse().map_err(|e| e.to_string()),
+                NoiseInput::File { path, read } => {
+                    read_recording(&path, &read).map_err(|e| e.to_string()).and_then(|rec| {
+                        crate::calib::noise::analyse(&rec, None).map_err(|e| format!("{}: {e}", path.display()))
+                    })
+                }
+            };
+            let seconds = started.elapsed().as_secs_f64();
+            let _ = events.send(Event::NoiseDone { job, result: result.map(Box::new), seconds });
             wake();
         }
         Command::LoadSessions { job, dir } => {

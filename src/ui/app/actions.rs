@@ -2,6 +2,19 @@
 
 use super::*;
 impl PlumbApp {
+    /// How the wizard reads a recording: the units chosen, the rest guessed.
+    pub(super) fn read_options(&self) -> ReadOptions {
+        ReadOptions {
+            units: match self.settings.units {
+                UnitsChoice::Auto => None,
+                UnitsChoice::Mps2 => Some(Units::Mps2),
+                UnitsChoice::G => Some(Units::G),
+                UnitsChoice::Raw => Some(Units::Raw),
+            },
+            ..Default::default()
+        }
+    }
+
     /// Carry out a user action.
     pub fn handle(&mut self, action: Action) {
         match action {
@@ -9,6 +22,7 @@ impl PlumbApp {
                 if self.can_go(step) {
                     self.step = step;
                     self.compare = None;
+                    self.show_noise = false;
                 }
             }
             Action::ChooseSource(kind) => {
@@ -39,15 +53,7 @@ impl PlumbApp {
                 self.settings.source = SourceKind::Recording;
                 self.sim = None;
                 self.disconnect_device();
-                let read = ReadOptions {
-                    units: match self.settings.units {
-                        UnitsChoice::Auto => None,
-                        UnitsChoice::Mps2 => Some(Units::Mps2),
-                        UnitsChoice::G => Some(Units::G),
-                        UnitsChoice::Raw => Some(Units::Raw),
-                    },
-                    ..Default::default()
-                };
+                let read = self.read_options();
                 let g = self.gravity().value;
                 let Some(w) = self.worker() else { return };
                 let job = w.job_id();
@@ -222,6 +228,7 @@ impl PlumbApp {
                     }
                 }
                 self.compare = Some(screen);
+                self.show_noise = false;
             }
             Action::CloseCompare => self.compare = None,
             Action::CompareGroupByProcedure => {
@@ -260,6 +267,14 @@ impl PlumbApp {
             Action::DisconnectDevice => self.disconnect_device(),
             Action::RefreshPorts => self.refresh_ports(),
             Action::BrowseReplay => self.dialogs.request(DialogKind::OpenReplay, ""),
+            a @ (Action::OpenNoise
+            | Action::CloseNoise
+            | Action::NoiseStart
+            | Action::NoiseStop
+            | Action::NoiseResume
+            | Action::NoiseDiscardResume
+            | Action::NoiseLoad
+            | Action::NoiseExport(_)) => self.noise_action(a),
         }
     }
 

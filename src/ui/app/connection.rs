@@ -149,9 +149,12 @@ impl PlumbApp {
     pub(super) fn pump_device(&mut self) {
         let Some(dev) = self.device.as_mut() else { return };
         self.gyro_log.units = dev.status.gyro_units.or(self.gyro_log.units);
-        let (buffer, temps, temp0, gyro) =
-            (&mut self.buffer, &mut self.temps, &mut self.temp_start_c, &mut self.gyro_log);
-        dev.drain(|t, s| take_sample(buffer, temps, temp0, gyro, t, s));
+        let (buffer, temps, temp0, gyro, noise) =
+            (&mut self.buffer, &mut self.temps, &mut self.temp_start_c, &mut self.gyro_log, &mut self.noise_screen);
+        dev.drain(|t, s| {
+            take_sample(buffer, temps, temp0, gyro, t, s);
+            Self::feed_noise(noise, t, s.acc_mps2, s.gyro, gyro.units);
+        });
         if let Some(rate) = dev.rate_hz()
             && (rate / self.buffer.rate_hz() - 1.0).abs() > RATE_SLACK
         {
@@ -160,9 +163,12 @@ impl PlumbApp {
         let Some(change) = dev.refresh() else { return };
         if change == Change::Finished {
             // The source hands everything over before it says it has ended.
-            let (buffer, temps, temp0, gyro) =
-                (&mut self.buffer, &mut self.temps, &mut self.temp_start_c, &mut self.gyro_log);
-            dev.drain(|t, s| take_sample(buffer, temps, temp0, gyro, t, s));
+            let (buffer, temps, temp0, gyro, noise) =
+                (&mut self.buffer, &mut self.temps, &mut self.temp_start_c, &mut self.gyro_log, &mut self.noise_screen);
+            dev.drain(|t, s| {
+                take_sample(buffer, temps, temp0, gyro, t, s);
+                Self::feed_noise(noise, t, s.acc_mps2, s.gyro, gyro.units);
+            });
         }
         let kept = poses_kept(self.poses.len());
         match change {

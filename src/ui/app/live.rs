@@ -14,6 +14,7 @@ impl PlumbApp {
         self.apply_threshold();
         self.update_still_check();
         self.update_capture();
+        self.update_noise();
         self.trim_gyro_log();
     }
 
@@ -51,6 +52,7 @@ impl PlumbApp {
             let (t, v, w) = sim.next_imu_sample();
             self.buffer.push(t, v);
             self.gyro_log.push(t, w);
+            Self::feed_noise(&mut self.noise_screen, t, v, Some(w), self.gyro_log.units);
             n += 1;
         }
         if n == max {
@@ -152,6 +154,7 @@ impl PlumbApp {
                     c.errors = errors;
                 }
             }
+            Event::NoiseDone { job, result, seconds } => self.noise_done(job, result, seconds),
             Event::AnalyseDone { job, result } => {
                 if self.analysing.is_some_and(|a| a.0 == job) {
                     self.analysing = None;
@@ -167,6 +170,11 @@ impl PlumbApp {
                 (_, None) => self.notify(Level::Info, "no file chosen"),
                 (DialogKind::OpenReplay, Some(p)) => self.settings.device.replay_path = p.display().to_string(),
                 (DialogKind::OpenRecording, Some(p)) => self.handle(Action::LoadRecording(p)),
+                (DialogKind::OpenNoiseRecording, Some(p)) => self.load_noise_file(p),
+                (kind @ (DialogKind::SaveKalibr | DialogKind::SaveNoiseCsv | DialogKind::SaveNoiseReport), Some(p)) => {
+                    let text = self.noise_export(kind);
+                    self.write_and_tell(&p, text);
+                }
                 (kind @ (DialogKind::SaveExport(_) | DialogKind::SaveReport), Some(p)) => {
                     let text = match (&self.result, kind) {
                         (None, _) => Err("no result to export yet: run the fit first".to_string()),
@@ -178,7 +186,13 @@ impl PlumbApp {
                                 e.text
                             })
                         }
-                        (Some(r), _) => Ok(crate::io::report::html(r)),
+                        (Some(r), _) => {
+                            Ok(match self.noise_screen.as_ref().and_then(|s| Some((s.report.as_ref()?, &s.source))) {
+                                // The noise analysis on the Noise screen goes into the report too.
+                                Some((n, source)) => crate::io::report::html_noise(Some(r), n, source),
+                                None => crate::io::report::html(r),
+                            })
+                        }
                     };
                     self.write_and_tell(&p, text);
                 }
@@ -278,6 +292,9 @@ impl PlumbApp {
     }
 
     pub(super) fn update_capture(&mut self) {
+        if self.show_noise || self.compare.is_some() {
+            return; // nothing is captured behind another screen
+        }
         if self.step == Step::Verify {
             return self.update_verify();
         }

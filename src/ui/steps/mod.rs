@@ -7,6 +7,7 @@ mod compare;
 mod device;
 mod fit;
 mod gyro;
+mod noise;
 mod results;
 mod source;
 mod still;
@@ -39,6 +40,10 @@ pub fn frame(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     }
     if app.compare.is_some() {
         egui::CentralPanel::default().show(ui, |ui| compare::show(ui, app, actions));
+        return;
+    }
+    if app.show_noise && app.noise_screen.is_some() {
+        egui::CentralPanel::default().show(ui, |ui| noise::show(ui, app, actions));
         return;
     }
     egui::CentralPanel::default().show(ui, |ui| match app.step {
@@ -134,6 +139,19 @@ fn step_list(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
         if ui.button("Compare sessions").on_hover_text("compare saved calibrations, e.g. by hand vs by robot").clicked()
         {
             actions.push(if app.compare.is_some() { Action::CloseCompare } else { Action::OpenCompare });
+        }
+        let noise_label = match app.noise_screen.as_ref().and_then(|s| s.run.as_ref()).filter(|r| !r.info.done) {
+            Some(r) => format!("Noise (recording {:.0} %)", 100.0 * r.elapsed_s() / r.info.target_s.max(1e-9)),
+            None => "Noise (Allan deviation)".to_string(),
+        };
+        if ui
+            .button(noise_label)
+            .on_hover_text(
+                "the random errors of a still IMU: noise density, bias instability, random walk; Kalibr's imu.yaml",
+            )
+            .clicked()
+        {
+            actions.push(if app.show_noise { Action::CloseNoise } else { Action::OpenNoise });
         }
         if ui.button("New session").on_hover_text("close this session and start again").clicked() {
             actions.push(Action::NewSession);

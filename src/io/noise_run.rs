@@ -1,0 +1,435 @@
+//! A live noise run of a still IMU (the wizard's Noise screen), recorded to disk as it goes
+//! and resumable after a crash.
+//!
+//! A live run keeps its samples in memory as single-precision triads (24 bytes a sample:
+//! 260 MB for 3 h at 1 kHz with a gyroscope; f32 keeps 7 significant digits, 0.06 ppm of a
+//! reading, far below any MEMS noise floor) in shared chunks, so the worker analyses a
+//! snapshot without copying the run or holding up the UI. The file (`t,ax,ay,az[,gx,gy,gz]`,
+//! m/s² and the gyroscope's stated units, as `plumb record` writes) is flushed every second
+//! and reads with `plumb noise`; a side file says how long the run was to be and whether it
+//! ended, so an unfinished run is offered for resuming.
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::calib::noise::{self, NoiseError, NoiseReport};
+use crate::calib::recording::{GyroUnits, Recording, Units};
+
+/// Samples per shared chunk.
+pub const CHUNK: usize = 1 << 16;
+
+/// The side file's format name.
+pub const RUN_FORMAT: &str = "plumb.noise-run/1";
+
+/// One sample of a run: acceleration, m/s²; angular rate in the run's gyroscope units.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSample {
+    pub acc: [f32; 3],
+    pub gyro: [f32; 3],
+}
+
+/// What the side file keeps.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    pub format: String,
+    /// The recording's file name (next to the side file).
+    pub file: String,
+    /// How long the run was to last, s.
+    pub target_s: f64,
+    pub source: String,
+    pub started: String,
+    pub done: bool,
+}
+
+/// A run's samples at one moment, for the worker.
+#[derive(Debug, Clone)]
+pub struct Snapshot {
+    chunks: Vec<Arc<Vec<RunSample>>>,
+    tail: Vec<RunSample>,
+    pub rate_hz: f64,
+    pub duration_s: f64,
+    pub gyro_units: Option<GyroUnits>,
+    pub notices: Vec<String>,
+}
+
+impl Snapshot {
+    pub fn len(&self) -> usize {
+        self.chunks.iter().map(|c| c.len()).sum::<usize>() + self.tail.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    fn iter(&self) -> impl Iterator<Item = &RunSample> {
+        self.chunks.iter().flat_map(|c| c.iter()).chain(self.tail.iter())
+    }
+
+    /// The analysis of the samples so far (the gyroscope's in rad/s when its units are known).
+    pub fn analyse(&self) -> Result<NoiseReport, NoiseError> {
+        let n = self.len();
+        let acc = |i: usize| self.iter().map(|s| s.acc[i] as f64).collect::<Vec<f64>>();
+        let mut sensors = vec![noise::sensor("accelerometer", "m/s²", self.rate_hz, n, &acc, None)];
+        if let Some(u) = self.gyro_units {
+            let (k, units) = match u {
+                GyroUnits::Rad => (1.0, "rad/s"),
+                GyroUnits::Deg => (std::f64::consts::PI / 180.0, "rad/s"),
+                GyroUnits::Raw => (1.0, "counts"),
+            };
+            let gyro = |i: usize| self.iter().map(|s| s.gyro[i] as f64 * k).collect::<Vec<f64>>();
+            sensors.push(noise::sensor("gyroscope", units, self.rate_hz, n, &gyro, None));
+        }
+        let report = NoiseReport {
+            rate_hz: self.rate_hz,
+            duration_s: self.duration_s,
+            samples: n,
+            sensors,
+            notices: self.notices.clone(),
+        };
+        if !report.any_coefficient() {
+            return Err(NoiseError::TooShort(format!(
+                "{:.0} s so far: the white noise shows after about a minute",
+                self.duration_s
+            )));
+        }
+        Ok(report)
+    }
+}
+
+/// A live run.
+pub struct NoiseRun {
+    pub path: PathBuf,
+    pub info: RunInfo,
+    chunks: Vec<Arc<Vec<RunSample>>>,
+    tail: Vec<RunSample>,
+    /// The run's time line, s: first and last sample.
+    first_t: Option<f64>,
+    last_t: f64,
+    /// Source time → run time (a resumed run continues its own time line).
+    offset: Option<f64>,
+    /// Stretches where the stream lost samples (a step over three sample periods).
+    pub gaps: usize,
+    /// The run was resumed: its stretches are joined end to end.
+    pub resumed: bool,
+    pub has_gyro: bool,
+    pub gyro_units: Option<GyroUnits>,
+    out: Option<std::io::BufWriter<std::fs::File>>,
+    header_written: bool,
+    last_flush_t: f64,
+    /// Why the file stopped being written, if it did (the run goes on in memory).
+    pub write_error: Option<String>,
+}
+
+fn side_file(csv: &Path) -> PathBuf {
+    csv.with_extension("run.json")
+}
+
+fn write_info(csv: &Path, info: &RunInfo) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(info).map_err(|e| e.to_string())?;
+    crate::io::result_file::write_atomically(&side_file(csv), text.as_bytes())
+        .map_err(|e| format!("{}: cannot write: {e}", side_file(csv).display()))
+}
+
+impl NoiseRun {
+    /// Start a run of `target_s` seconds in `dir`, named by the time it started.
+    pub fn start(dir: &Path, target_s: f64, source: &str, started: &str) -> Result<Self, String> {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
+        let stamp: String = started.chars().filter(|c| c.is_ascii_digit()).take(14).collect();
+        let mut path = dir.join(format!("noise-{stamp}.csv"));
+        let mut k = 1;
+        while path.exists() {
+            k += 1;
+            path = dir.join(format!("noise-{stamp}-{k}.csv"));
+        }
+        let file = std::fs::File::create(&path).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
+        let info = RunInfo {
+            format: RUN_FORMAT.into(),
+            file: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
+            target_s,
+            source: source.into(),
+            started: started.into(),
+            done: false,
+        };
+        write_info(&path, &info)?;
+        Ok(Self::empty(path, info, Some(std::io::BufWriter::new(file))))
+    }
+
+    fn empty(path: PathBuf, info: RunInfo, out: Option<std::io::BufWriter<std::fs::File>>) -> Self {
+        Self {
+            path,
+            info,
+            chunks: Vec::new(),
+            tail: Vec::with_capacity(CHUNK),
+            first_t: None,
+            last_t: 0.0,
+            offset: None,
+            gaps: 0,
+            resumed: false,
+            has_gyro: false,
+            gyro_units: None,
+            out,
+            header_written: false,
+            last_flush_t: f64::NEG_INFINITY,
+            write_error: None,
+        }
+    }
+
+    /// Resume the run whose recording is `csv`: its samples are read back, and new ones
+    /// are appended to the same file on the same time line.
+    pub fn resume(csv: &Path) -> Result<Self, String> {
+        let text = std::fs::read_to_string(side_file(csv))
+            .map_err(|e| format!("{}: cannot read: {e}", side_file(csv).display()))?;
+        let info: RunInfo =
+            serde_json::from_str(&text).map_err(|e| format!("{}: not a noise run: {e}", side_file(csv).display()))?;
+        let options =
+            crate::io::text::ReadOptions { units: Some(Units::Mps2), skip_bad_lines: true, ..Default::default() };
+        let rec = crate::io::text::read_recording(csv, &options).map_err(|e| e.to_string())?;
+        let out = std::fs::OpenOptions::new()
+            .append(true)
+            .open(csv)
+            .map_err(|e| format!("{}: cannot append: {e}", csv.display()))?;
+        let mut run = Self::empty(csv.to_path_buf(), info, Some(std::io::BufWriter::new(out)));
+        run.header_written = true;
+        run.restore(&rec);
+        run.resumed = true;
+        Ok(run)
+    }
+
+    fn restore(&mut self, rec: &Recording) {
+        self.has_gyro = rec.gyro.is_some();
+        self.gyro_units = rec.gyro_units;
+        let zero = [0.0; 3];
+        for (i, (t, a)) in rec.times.iter().zip(&rec.acc).enumerate() {
+            let g = rec.gyro.as_ref().and_then(|g| g.get(i)).unwrap_or(&zero);
+            self.keep(*t, *a, *g);
+        }
+    }
+
+    fn keep(&mut self, t: f64, acc: [f64; 3], gyro: [f64; 3]) {
+        let n = self.len();
+        if n >= 2 {
+            let dt = (self.last_t - self.first_t.unwrap_or(0.0)) / (n - 1) as f64;
+            if t - self.last_t > 3.0 * dt {
+                self.gaps += 1;
+            }
+        }
+        self.first_t.get_or_insert(t);
+        self.last_t = t;
+        self.tail.push(RunSample { acc: acc.map(|v| v as f32), gyro: gyro.map(|v| v as f32) });
+        if self.tail.len() == CHUNK {
+            let full = std::mem::replace(&mut self.tail, Vec::with_capacity(CHUNK));
+            self.chunks.push(Arc::new(full));
+        }
+    }
+
+    /// Samples so far.
+    pub fn len(&self) -> usize {
+        self.chunks.len() * CHUNK + self.tail.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Seconds recorded.
+    pub fn elapsed_s(&self) -> f64 {
+        self.first_t.map(|f| self.last_t - f).unwrap_or(0.0)
+    }
+
+    /// The sample rate so far, Hz.
+    pub fn rate_hz(&self) -> f64 {
+        let span = self.elapsed_s();
+        if span > 0.0 { (self.len() - 1) as f64 / span } else { 0.0 }
+    }
+
+    /// A resumed run has taken new samples since.
+    pub fn recording_since_resume(&self) -> bool {
+        self.resumed && self.offset.is_some()
+    }
+
+    pub fn is_complete(&self) -> bool {
+        self.elapsed_s() >= self.info.target_s
+    }
+
+    /// One sample from the live source at its time `t` (s): kept, and written to the file.
+    pub fn push(&mut self, t: f64, acc: [f64; 3], gyro: Option<[f64; 3]>, gyro_units: Option<GyroUnits>) {
+        if self.is_complete() || self.info.done {
+            return;
+        }
+        if self.is_empty() && !self.resumed {
+            self.has_gyro = gyro.is_some();
+            self.gyro_units = gyro_units;
+        }
+        // The run's time line: from 0, or one sample period after a resumed run's last.
+        let offset = match self.offset {
+            Some(o) => o,
+            None => {
+                let step = if self.rate_hz() > 0.0 { 1.0 / self.rate_hz() } else { 0.0 };
+                let o = if self.is_empty() { -t } else { self.last_t + step - t };
+                self.offset = Some(o);
+                o
+            }
+        };
+        let t_run = t + offset;
+        if t_run <= self.last_t && !self.is_empty() {
+            return; // a source that repeats itself
+        }
+        let g = if self.has_gyro { gyro.unwrap_or([f64::NAN; 3]) } else { [0.0; 3] };
+        self.keep(t_run, acc, g);
+        self.write(t_run, acc, self.has_gyro.then_some(g));
+    }
+
+    fn write(&mut self, t: f64, acc: [f64; 3], gyro: Option<[f64; 3]>) {
+        let Some(out) = self.out.as_mut() else { return };
+        let mut result = Ok(());
+        if !self.header_written {
+            self.header_written = true;
+            let units = match (gyro, self.gyro_units) {
+                (Some(_), Some(u)) => format!("; angular rate in {}", u.label()),
+                (Some(_), None) => "; angular rate as sent (units not stated)".into(),
+                _ => String::new(),
+            };
+            let columns = if gyro.is_some() { "t,ax,ay,az,gx,gy,gz" } else { "t,ax,ay,az" };
+            result = writeln!(
+                out,
+                "# plumb noise run; source: {}; acceleration in m/s^2{units}; time in s\n{columns}",
+                self.info.source
+            );
+        }
+        let [x, y, z] = acc;
+        result = result.and_then(|_| match gyro {
+            Some([a, b, c]) => writeln!(out, "{t:.6},{x},{y},{z},{a},{b},{c}"),
+            None => writeln!(out, "{t:.6},{x},{y},{z}"),
+        });
+        if t - self.last_flush_t >= 1.0 {
+            self.last_flush_t = t;
+            result = result.and_then(|_| out.flush());
+        }
+        if let Err(e) = result {
+            self.write_error = Some(format!("{}: the recording stopped being written: {e}", self.path.display()));
+            self.out = None;
+        }
+    }
+
+    /// The samples so far, for the worker.
+    pub fn snapshot(&self) -> Snapshot {
+        let mut notices = vec![format!(
+            "{}: a live run of {:.1} min at {:.2} Hz",
+            self.path.display(),
+            self.elapsed_s() / 60.0,
+            self.rate_hz()
+        )];
+        if self.resumed {
+            notices.push("the run was resumed: its stretches are joined end to end".into());
+        }
+        if self.gaps > 0 {
+            notices.push(format!(
+                "warning: the stream lost samples {} time(s); the curve takes the samples as evenly spaced",
+                self.gaps
+            ));
+        }
+        if self.has_gyro && self.gyro_units.is_none() {
+            notices.push("the gyroscope's units are not stated: it is left out".into());
+        }
+        Snapshot {
+            chunks: self.chunks.clone(),
+            tail: self.tail.clone(),
+            rate_hz: self.rate_hz(),
+            duration_s: self.elapsed_s(),
+            gyro_units: if self.has_gyro { self.gyro_units } else { None },
+            notices,
+        }
+    }
+
+    /// Stop: flush the file and mark the run as ended (it is no longer offered for resuming).
+    pub fn finish(&mut self) -> Result<(), String> {
+        if let Some(out) = self.out.as_mut() {
+            out.flush().map_err(|e| format!("{}: {e}", self.path.display()))?;
+        }
+        self.out = None;
+        self.info.done = true;
+        write_info(&self.path, &self.info)
+    }
+}
+
+/// The newest unfinished run in `dir`: its recording and side file.
+pub fn unfinished_run(dir: &Path) -> Option<(PathBuf, RunInfo)> {
+    let mut found: Vec<(PathBuf, RunInfo)> = std::fs::read_dir(dir)
+        .ok()?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.to_string_lossy().ends_with(".run.json"))
+        .filter_map(|p| {
+            let info: RunInfo = serde_json::from_str(&std::fs::read_to_string(&p).ok()?).ok()?;
+            let csv = p.with_file_name(&info.file);
+            (info.format == RUN_FORMAT && !info.done && csv.exists()).then_some((csv, info))
+        })
+        .collect();
+    found.sort_by(|a, b| a.1.started.cmp(&b.1.started));
+    found.pop()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_run_is_written_as_it_goes_and_resumes_on_its_own_time_line() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut run = NoiseRun::start(dir.path(), 10.0, "simulator", "2026-12-15T10:00:00").unwrap();
+        for i in 0..300 {
+            let t = 100.0 + i as f64 * 0.01;
+            run.push(t, [0.0, 0.0, 9.8 + (i % 7) as f64 * 1e-3], Some([1e-3, 0.0, -1e-3]), Some(GyroUnits::Rad));
+        }
+        assert_eq!(run.len(), 300);
+        assert!((run.elapsed_s() - 2.99).abs() < 1e-9 && (run.rate_hz() - 100.0).abs() < 1e-6);
+        let csv = run.path.clone();
+        drop(run); // a crash: the buffer goes to the file on drop, the side file says unfinished
+        let (found, info) = unfinished_run(dir.path()).expect("offered for resuming");
+        assert_eq!((found.as_path(), info.done, info.target_s), (csv.as_path(), false, 10.0));
+        let mut run = NoiseRun::resume(&csv).unwrap();
+        assert_eq!(run.len(), 300);
+        // A new source clock: the run goes on one period after its last sample.
+        for i in 0..100 {
+            run.push(5.0 + i as f64 * 0.01, [0.0, 0.0, 9.8], Some([0.0; 3]), Some(GyroUnits::Rad));
+        }
+        assert!((run.elapsed_s() - 3.99).abs() < 1e-6, "{}", run.elapsed_s());
+        assert_eq!(run.gaps, 0);
+        run.finish().unwrap();
+        assert!(unfinished_run(dir.path()).is_none());
+        let rec = crate::io::text::read_recording(&csv, &Default::default()).unwrap();
+        assert_eq!(rec.len(), 400);
+        assert_eq!(rec.gyro_units, Some(GyroUnits::Rad));
+        assert!(rec.times.windows(2).all(|w| w[1] > w[0]));
+        let snap = run.snapshot();
+        assert_eq!(snap.len(), 400);
+        assert!(snap.notices.iter().any(|n| n.contains("resumed")));
+    }
+
+    #[test]
+    fn a_snapshot_analyses_like_the_command_line_on_its_file() {
+        use crate::calib::simulate::{SimConfig, Simulator, random_truth};
+        let dir = tempfile::tempdir().unwrap();
+        let mut run = NoiseRun::start(dir.path(), 600.0, "simulator", "2026-12-15T11:00:00").unwrap();
+        let mut sim = Simulator::new(SimConfig { seed: 4, ..Default::default() }, random_truth(4));
+        for _ in 0..12_000 {
+            let (t, a, g) = sim.next_imu_sample();
+            run.push(t, a, Some(g), Some(GyroUnits::Rad));
+        }
+        run.finish().unwrap();
+        let live = run.snapshot().analyse().unwrap();
+        let rec = crate::io::text::read_recording(&run.path, &Default::default()).unwrap();
+        let file = crate::calib::noise::analyse(&rec, None).unwrap();
+        for (a, b) in live.sensors.iter().zip(&file.sensors) {
+            assert_eq!(a.name, b.name);
+            for (x, y) in a.axes.iter().zip(&b.axes) {
+                let (nx, ny) = (x.n.unwrap(), y.n.unwrap());
+                // f32 in memory against the file's printed digits.
+                assert!((nx / ny - 1.0).abs() < 1e-4, "{} N {nx} vs {ny}", a.name);
+            }
+        }
+    }
+}

@@ -1,0 +1,48 @@
+//! The Noise screen's state: a live run ([`crate::io::noise_run`]) or a recording or bag
+//! loaded from a file; the analysis comes from the worker ([`crate::calib::noise::analyse`],
+//! the command line's own function, or a run's snapshot of it).
+
+use std::path::{Path, PathBuf};
+
+use crate::calib::noise::NoiseReport;
+use crate::io::noise_run::{NoiseRun, RunInfo, unfinished_run};
+
+/// The Noise screen.
+pub struct NoiseScreen {
+    /// The length of a live run chosen, minutes.
+    pub minutes: f64,
+    pub run: Option<NoiseRun>,
+    /// The analysis on show and what it is of.
+    pub report: Option<NoiseReport>,
+    pub source: String,
+    /// The job in the worker, and when it was sent (the clock, s).
+    pub job: Option<u64>,
+    pub sent_at_s: f64,
+    /// How long the last analysis took, s (the next waits at least twice that).
+    pub last_cost_s: f64,
+    /// Why there is no analysis (yet).
+    pub status: Option<String>,
+    /// An unfinished run found in the folder.
+    pub resume_offer: Option<(PathBuf, RunInfo)>,
+}
+
+impl NoiseScreen {
+    pub fn new(dir: &Path) -> Self {
+        Self {
+            minutes: 60.0,
+            run: None,
+            report: None,
+            source: String::new(),
+            job: None,
+            sent_at_s: f64::NEG_INFINITY,
+            last_cost_s: 0.0,
+            status: None,
+            resume_offer: unfinished_run(dir),
+        }
+    }
+
+    /// Whether a live run is recording.
+    pub fn recording(&self) -> bool {
+        self.run.as_ref().is_some_and(|r| !r.info.done)
+    }
+}
