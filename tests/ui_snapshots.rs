@@ -131,3 +131,88 @@ fn compare_screen() {
     h.step();
     h.snapshot_options("compare", &options());
 }
+
+#[test]
+fn noise_screen() {
+    // Six hours of a still IMU at 10 Hz with white noise, bias instability and rate random walk
+    // on both triads, loaded from a file: all three coefficients show.
+    use plumb::calib::simulate::{Script, SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
+    let dir = std::path::Path::new("target/snapshot-noise");
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir).unwrap();
+    let config = SimConfig {
+        seed: 5,
+        rate_hz: 10.0,
+        noise_ug_per_rt_hz: 60.0,
+        bias_instability_ug: 60.0,
+        bias_walk_ug_per_rt_s: 4.0,
+        gyro_noise_dps_per_rt_hz: 0.005,
+        gyro_bias_instability_dph: 10.0,
+        gyro_bias_walk_dps_per_rt_s: 2e-4,
+        ..Default::default()
+    };
+    let script = Script { poses: 1, pose_s: 0.0, initial_still_s: 6.0 * 3600.0 };
+    let rec = simulate_imu_session(config, random_truth(5), random_gyro_truth(5), script, None);
+    let file = dir.join("still-6h.csv");
+    plumb::io::text::write_recording(&file, &rec, "plumb simulate", "m/s^2").unwrap();
+    let mut s = fixed_settings();
+    s.sessions_dir = Some(dir.join("sessions"));
+    let mut h = harness_sized(app(s, vec![Some(file)]), egui::vec2(1400.0, 900.0));
+    h.step();
+    h.state_mut().handle(plumb::ui::app::Action::OpenNoise);
+    h.state_mut().handle(plumb::ui::app::Action::NoiseLoad);
+    h.step();
+    h.step();
+    let done = |a: &plumb::ui::PlumbApp| a.noise_screen.as_ref().is_some_and(|s| s.job.is_none() && s.report.is_some());
+    assert!(run_until(&mut h, std::time::Duration::from_secs(60), |_| {}, done));
+    h.state_mut().noise_screen.as_mut().unwrap().source = "still-6h.csv".into();
+    freeze(&mut h);
+    h.step();
+    h.step();
+    h.snapshot_options("noise", &options());
+}
+
+#[test]
+fn noise_screen_live_run() {
+    // The simulator lying still, 6 of 20 minutes recorded, the curve drawn as it grows.
+    let dir = std::path::Path::new("target/snapshot-noise-live");
+    let _ = std::fs::remove_dir_all(dir);
+    let mut s = fixed_settings();
+    s.sessions_dir = Some(dir.join("sessions"));
+    let app = plumb::ui::PlumbApp::new(
+        s,
+        plumb::ui::Clock::virtual_steps(1.0),
+        Box::new(plumb::ui::dialogs::ScriptedDialogs::new(vec![])),
+        None,
+    );
+    let mut h = harness_sized(app, egui::vec2(1400.0, 900.0));
+    h.step();
+    h.state_mut().handle(plumb::ui::app::Action::OpenNoise);
+    h.state_mut().noise_screen.as_mut().unwrap().minutes = 20.0;
+    h.state_mut().handle(plumb::ui::app::Action::NoiseStart);
+    // Each analysis is waited for before the next frame, so the picture does not depend on
+    // how fast this machine is.
+    let settle = |h: &mut egui_kittest::Harness<'static, plumb::ui::PlumbApp>| {
+        let wait = std::time::Instant::now();
+        while h.state().noise_screen.as_ref().unwrap().job.is_some() && wait.elapsed().as_secs() < 30 {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+            h.state_mut().tick_worker_only();
+        }
+    };
+    for _ in 0..362 {
+        h.step();
+        settle(&mut h);
+    }
+    // Names that do not carry the day the test ran.
+    let fixed = "sessions/noise/noise-20261213102107.csv";
+    let screen = h.state_mut().noise_screen.as_mut().unwrap();
+    screen.run.as_mut().unwrap().path = fixed.into();
+    screen.source = fixed.into();
+    if let Some(r) = screen.report.as_mut() {
+        r.notices.retain(|n| !n.contains("a live run of"));
+    }
+    freeze(&mut h);
+    h.step();
+    h.step();
+    h.snapshot_options("noise_live", &options());
+}

@@ -95,6 +95,11 @@ impl PlumbApp {
         self.hand_goal = Some(goal);
     }
 
+    /// Take in the worker's events without a frame (tests that must not let time pass).
+    pub fn tick_worker_only(&mut self) {
+        self.poll_worker();
+    }
+
     pub(super) fn poll_worker(&mut self) {
         let Some(w) = self.worker.as_ref() else { return };
         for e in w.poll() {

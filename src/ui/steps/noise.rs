@@ -141,10 +141,19 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             for sensor in &r.sensors {
                 ui.vertical(|ui| {
                     ui.set_width(w / n - 8.0);
-                    plot(ui, sensor, 250.0);
+                    let name = if sensor.is_gyro() { "Gyroscope" } else { "Accelerometer" };
+                    ui.label(RichText::new(format!("{name} — overlapping Allan deviation, {}", sensor.units)).strong());
+                    plot(ui, sensor, 300.0);
                 });
             }
         });
+        ui.label(
+            RichText::new(
+                "Bands: each point's interval (its independent clusters). Short dashes: the −½ line N/√τ; long dashes: the +½ line K·√(τ/3); dots: the flat level 0.664·B, ◆ where it was read.",
+            )
+            .small()
+            .color(theme::GREY),
+        );
         ui.add_space(6.0);
         table(ui, &r.sensors);
         ui.add_space(6.0);
@@ -192,9 +201,9 @@ fn plot(ui: &mut Ui, sensor: &SensorNoise, height: f32) {
     let unit = sensor.units.clone();
     Plot::new(format!("adev_{}", sensor.name))
         .height(height)
-        .legend(Legend::default())
+        .legend(Legend::default().position(egui_plot::Corner::RightTop))
         .x_axis_label("τ, s")
-        .y_axis_label(format!("{} Allan deviation, {unit}", sensor.name))
+        .y_axis_label(format!("σ(τ), {unit}"))
         .x_axis_formatter(|m: GridMark, _| pow10(m.value))
         .y_axis_formatter(|m: GridMark, _| pow10(m.value))
         .label_formatter(move |h| {
@@ -215,10 +224,7 @@ fn plot(ui: &mut Ui, sensor: &SensorNoise, height: f32) {
                     .filter(|(t, (l, h))| **t > 0.0 && **l > 0.0 && **h > 0.0)
                     .map(|(t, (l, h))| (t.log10(), (l.log10(), h.log10())))
                     .unzip();
-                p.add(
-                    FilledArea::new(format!("{} interval", AXES[i]), &band_t, &lo, &hi)
-                        .fill_color(COLOURS[i].gamma_multiply(0.18)),
-                );
+                p.add(FilledArea::new("", &band_t, &lo, &hi).fill_color(COLOURS[i].gamma_multiply(0.18)));
                 p.line(Line::new(AXES[i], PlotPoints::from(log_points(&c.tau, &c.adev))).color(COLOURS[i]).width(1.8));
                 fitted_lines(p, a, COLOURS[i]);
             }
@@ -233,15 +239,11 @@ fn fitted_lines(p: &mut egui_plot::PlotUi, a: &AxisNoise, colour: Color32) {
     };
     let faint = colour.gamma_multiply(0.7);
     if let Some(n) = a.n {
-        p.line(
-            Line::new("−½: N/√τ", PlotPoints::from(span(&|t| n / t.sqrt())))
-                .color(faint)
-                .style(LineStyle::dashed_dense()),
-        );
+        p.line(Line::new("", PlotPoints::from(span(&|t| n / t.sqrt()))).color(faint).style(LineStyle::dashed_dense()));
     }
     if let Some(k) = a.k {
         p.line(
-            Line::new("+½: K√(τ/3)", PlotPoints::from(span(&|t| k * (t / 3.0).sqrt())))
+            Line::new("", PlotPoints::from(span(&|t| k * (t / 3.0).sqrt())))
                 .color(faint)
                 .style(LineStyle::dashed_loose()),
         );
@@ -249,12 +251,12 @@ fn fitted_lines(p: &mut egui_plot::PlotUi, a: &AxisNoise, colour: Color32) {
     if let (Some(b), Some(tb)) = (a.b, a.tau_b) {
         let level = (b * FLICKER_FACTOR).log10();
         p.line(
-            Line::new("0.664·B", PlotPoints::from(vec![[t0.log10(), level], [t1.log10(), level]]))
+            Line::new("", PlotPoints::from(vec![[t0.log10(), level], [t1.log10(), level]]))
                 .color(faint)
                 .style(LineStyle::Dotted { spacing: 6.0 }),
         );
         p.points(
-            Points::new("B", PlotPoints::from(vec![[tb.log10(), level]]))
+            Points::new("", PlotPoints::from(vec![[tb.log10(), level]]))
                 .shape(MarkerShape::Diamond)
                 .radius(5.0)
                 .color(colour),
