@@ -232,3 +232,57 @@ fn simulated_bias_instability_shows_as_the_flicker_floor() {
     }
     assert!(seen >= 5, "B seen on {seen} of 6 axes");
 }
+
+#[test]
+fn a_recording_read_block_by_block_gives_the_numbers_of_one_read_whole() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = still(dir.path(), 6, 120.0, 0.008);
+    let run = |stream: bool, extra: &[&str]| {
+        let out = plumb()
+            .env("PLUMB_NOISE_STREAM", if stream { "1" } else { "0" })
+            .arg("noise")
+            .arg(&f)
+            .args(extra)
+            .arg("--json")
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    for extra in [&[][..], &["--tau", "0.005,0.1,1,10,30"][..]] {
+        let (a, b) = (run(true, extra), run(false, extra));
+        assert_eq!(a["rate_hz"], b["rate_hz"]);
+        for sensor in ["accelerometer", "gyroscope"] {
+            for axis in ["x", "y", "z"] {
+                let (sa, sb) = (&a[sensor]["axes"][axis], &b[sensor]["axes"][axis]);
+                let (na, nb) = (sa["N"].as_f64().unwrap(), sb["N"].as_f64().unwrap());
+                assert!((na / nb - 1.0).abs() < 1e-9, "{sensor} {axis} {extra:?}: N {na} vs {nb}");
+                let (ta, tb) = (sa["tau"].as_array().unwrap(), sb["tau"].as_array().unwrap());
+                // The longest τ comes from the line count when streamed (two more lines: the header).
+                let common = ta.len().min(tb.len());
+                assert!(common + 1 >= tb.len() && common > 3, "{ta:?} vs {tb:?}");
+                for i in 0..common {
+                    assert_eq!(ta[i], tb[i], "{sensor} {axis} τ #{i}");
+                    let (x, y) = (sa["adev"][i].as_f64().unwrap(), sb["adev"][i].as_f64().unwrap());
+                    assert!((x / y - 1.0).abs() < 1e-9, "{sensor} {axis} adev #{i}: {x} vs {y}");
+                }
+            }
+        }
+    }
+    // The same errors, with the same line and column.
+    let text = std::fs::read_to_string(&f).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    lines[5000] = "1.0,2.0,x3,4.0,0,0,0";
+    let broken = dir.path().join("broken.csv");
+    std::fs::write(&broken, lines.join("\n")).unwrap();
+    let errs: Vec<String> = ["1", "0"]
+        .iter()
+        .map(|s| {
+            let out = plumb().env("PLUMB_NOISE_STREAM", s).arg("noise").arg(&broken).output().unwrap();
+            assert_eq!(out.status.code(), Some(2));
+            String::from_utf8_lossy(&out.stderr).into_owned()
+        })
+        .collect();
+    assert_eq!(errs[0], errs[1]);
+    assert!(errs[0].contains("broken.csv:5001:"), "{}", errs[0]);
+}

@@ -114,6 +114,101 @@ fn push(c: &mut Curve, tau: f64, adev: f64, clusters: usize) {
     c.clusters.push(clusters);
 }
 
+/// Samples a [`Streaming`] takes in at a time (its ring holds this many beyond the longest
+/// cluster pair).
+const STREAM_BLOCK: usize = 1 << 16;
+
+/// The overlapping Allan deviation computed as the samples arrive, for recordings too long
+/// to hold: the same sums as [`overlapping`] over a ring of the last `2·m_max + 1` phase
+/// points (8 bytes each: 17 MB an axis for 3 h at 1 kHz), block by block so that each
+/// cluster size runs over contiguous memory. The phase is taken from the first sample
+/// instead of the mean (an offset changes no difference); the results agree with
+/// [`overlapping`] to rounding.
+#[derive(Debug, Clone)]
+pub struct Streaming {
+    ms: Vec<usize>,
+    ring: Vec<f64>,
+    /// Phase points written so far (x_0 = 0 is the first).
+    k: usize,
+    x: f64,
+    offset: Option<f64>,
+    sums: Vec<f64>,
+}
+
+impl Streaming {
+    /// For cluster sizes `ms` (samples).
+    pub fn new(ms: &[usize]) -> Self {
+        let ms: Vec<usize> = ms.iter().copied().filter(|&m| m > 0).collect();
+        let top = ms.iter().copied().max().unwrap_or(1);
+        let sums = vec![0.0; ms.len()];
+        Self { ms, ring: vec![0.0; 2 * top + STREAM_BLOCK + 1], k: 0, x: 0.0, offset: None, sums }
+    }
+
+    /// Take in the next samples.
+    pub fn push(&mut self, ys: &[f64]) {
+        for block in ys.chunks(STREAM_BLOCK) {
+            self.push_block(block);
+        }
+    }
+
+    fn push_block(&mut self, ys: &[f64]) {
+        let Some(&first) = ys.first() else { return };
+        let cap = self.ring.len();
+        let offset = *self.offset.get_or_insert(first);
+        let from = self.k.max(1);
+        if self.k == 0 {
+            self.ring[0] = 0.0;
+            self.k = 1;
+        }
+        for y in ys {
+            self.x += y - offset;
+            self.ring[self.k % cap] = self.x;
+            self.k += 1;
+        }
+        let ring = &self.ring;
+        for (j, &m) in self.ms.iter().enumerate() {
+            // The new phase points that end a pair of clusters: e ≥ 2m.
+            let (mut e, hi) = (from.max(2 * m), self.k);
+            let mut sum = 0.0;
+            while e < hi {
+                let (a, b, c) = (e % cap, (e - m) % cap, (e - 2 * m) % cap);
+                let run = (hi - e).min(cap - a).min(cap - b).min(cap - c);
+                for ((xa, xb), xc) in ring[a..a + run].iter().zip(&ring[b..b + run]).zip(&ring[c..c + run]) {
+                    let d = xa - 2.0 * xb + xc;
+                    sum += d * d;
+                }
+                e += run;
+            }
+            self.sums[j] += sum;
+        }
+    }
+
+    /// Samples taken in.
+    pub fn len(&self) -> usize {
+        self.k.saturating_sub(1)
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The curve for a sample interval `tau0` (s), every value multiplied by `scale` (a
+    /// units conversion).
+    pub fn curve(&self, tau0: f64, scale: f64) -> Curve {
+        let n = self.len();
+        let mut c = Curve { tau: Vec::new(), adev: Vec::new(), lo: Vec::new(), hi: Vec::new(), clusters: Vec::new() };
+        for (&m, &sum) in self.ms.iter().zip(&self.sums) {
+            if 2 * m > n {
+                continue;
+            }
+            let terms = n - 2 * m + 1;
+            let var = sum / (2.0 * (m as f64).powi(2) * terms as f64);
+            push(&mut c, m as f64 * tau0, var.sqrt() * scale.abs(), n / m);
+        }
+        c
+    }
+}
+
 /// Cluster sizes about `per_decade` per decade from 1 sample to a tenth of `n` samples.
 pub fn log_sizes(n: usize, per_decade: usize) -> Vec<usize> {
     let top = (n / 10).max(1) as f64;
@@ -275,6 +370,38 @@ mod tests {
         let k = a.k.expect("rate random walk seen");
         assert!((n / n_true - 1.0).abs() < 0.05, "N {n} vs {n_true}");
         assert!((k / k_true - 1.0).abs() < 0.3, "K {k} vs {k_true}");
+    }
+
+    #[test]
+    fn streamed_deviation_equals_the_whole_one() {
+        // White noise on an offset with a random walk, in uneven blocks, past the ring's wrap.
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        let mut walk = 0.0;
+        let y: Vec<f64> = (0..300_000)
+            .map(|_| {
+                walk += 1e-3 * <StandardNormal as Distribution<f64>>::sample(&StandardNormal, &mut rng);
+                9.81 + 0.02 * <StandardNormal as Distribution<f64>>::sample(&StandardNormal, &mut rng) + walk
+            })
+            .collect();
+        let ms = log_sizes(y.len(), 10);
+        let whole = overlapping(&y, 0.01, &ms);
+        let mut s = Streaming::new(&ms);
+        let mut rest = &y[..];
+        for size in [1usize, 7, 70_000, 150_001].iter().cycle() {
+            if rest.is_empty() {
+                break;
+            }
+            let (a, b) = rest.split_at((*size).min(rest.len()));
+            s.push(a);
+            rest = b;
+        }
+        assert_eq!(s.len(), y.len());
+        let streamed = s.curve(0.01, 2.0);
+        assert_eq!(streamed.tau, whole.tau);
+        assert_eq!(streamed.clusters, whole.clusters);
+        for (a, b) in streamed.adev.iter().zip(&whole.adev) {
+            assert!((a / (2.0 * b) - 1.0).abs() < 1e-9, "{a} vs 2 × {b}");
+        }
     }
 
     #[test]

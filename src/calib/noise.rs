@@ -76,6 +76,19 @@ pub fn cluster_sizes(n: usize, rate_hz: f64, taus: Option<&[f64]>) -> Vec<usize>
     }
 }
 
+/// The factor that takes gyroscope readings to rad/s (1 for raw counts, which stay counts)
+/// and the units they are then in.
+pub fn gyro_si(units: Option<GyroUnits>) -> Result<(f64, &'static str), NoiseError> {
+    match units {
+        Some(GyroUnits::Rad) => Ok((1.0, "rad/s")),
+        Some(GyroUnits::Deg) => Ok((std::f64::consts::PI / 180.0, "rad/s")),
+        Some(GyroUnits::Raw) => Ok((1.0, "counts")),
+        None => Err(NoiseError::BadInput(
+            "the gyroscope's units cannot be told from a still recording: give them (rad, deg or raw)".into(),
+        )),
+    }
+}
+
 /// One sensor from `column(axis)` (its samples in the sensor's units), the axes on the pool.
 pub fn sensor(
     name: &str,
@@ -91,24 +104,6 @@ pub fn sensor(
     SensorNoise { name: name.into(), units: units.into(), rate_hz, axes }
 }
 
-/// The largest angle, degrees, between the mean reading of any block of `block` samples and
-/// the mean of them all.
-fn turned_deg(acc: &[[f64; 3]], block: usize) -> f64 {
-    let means: Vec<[f64; 3]> = acc
-        .chunks(block.max(1))
-        .map(|c| {
-            let n = c.len() as f64;
-            std::array::from_fn(|i| c.iter().map(|v| v[i]).sum::<f64>() / n)
-        })
-        .collect();
-    let n = means.len().max(1) as f64;
-    let all: [f64; 3] = std::array::from_fn(|i| means.iter().map(|v| v[i]).sum::<f64>() / n);
-    means
-        .iter()
-        .map(|m| super::plan::angle_deg(super::plan::normalize(*m), super::plan::normalize(all)))
-        .fold(0.0, f64::max)
-}
-
 /// The accelerometer (m/s², or counts for a raw recording) and, when the recording has one,
 /// the gyroscope (rad/s, or counts) of a still recording.
 pub fn analyse(rec: &Recording, taus: Option<&[f64]>) -> Result<NoiseReport, NoiseError> {
@@ -116,7 +111,7 @@ pub fn analyse(rec: &Recording, taus: Option<&[f64]>) -> Result<NoiseReport, Noi
         return Err(NoiseError::BadInput(format!("cluster times are positive seconds, got {t}")));
     }
     let rate = rec.rate_hz;
-    let mut notices = rec.notices.clone();
+    let notices = rec.notices.clone();
     let acc_units = if rec.units() == Units::Raw { "counts" } else { "m/s²" };
     let acc_col = |i: usize| rec.acc.iter().map(|s| s[i]).collect::<Vec<f64>>();
     let mut sensors = vec![sensor("accelerometer", acc_units, rate, rec.len(), &acc_col, taus)];
@@ -126,37 +121,98 @@ pub fn analyse(rec: &Recording, taus: Option<&[f64]>) -> Result<NoiseReport, Noi
         } else {
             rate
         };
-        let (k, units) = match rec.gyro_units {
-            Some(GyroUnits::Rad) => (1.0, "rad/s"),
-            Some(GyroUnits::Deg) => (std::f64::consts::PI / 180.0, "rad/s"),
-            Some(GyroUnits::Raw) => (1.0, "counts"),
-            None => {
-                return Err(NoiseError::BadInput(
-                    "the gyroscope's units cannot be told from a still recording: give them (rad, deg or raw)".into(),
-                ));
-            }
-        };
+        let (k, units) = gyro_si(rec.gyro_units)?;
         let gyro_col = |i: usize| gyro.iter().map(|s| s[i] * k).collect::<Vec<f64>>();
         sensors.push(sensor("gyroscope", units, grate, gyro.len(), &gyro_col, taus));
     }
+    let mut still = Stillness::default();
+    still.add(&rec.acc);
+    let acc_si = acc_units != "counts";
+    finish(sensors, rate, rec.duration_s(), rec.len(), notices, &still, acc_si.then_some(1.0))
+}
+
+/// Readings averaged per block for the stillness checks.
+const STILL_BLOCK: usize = 256;
+
+/// What the stillness checks need of the accelerometer, gathered as it is read: the means
+/// of blocks of 256 readings, and the mean and spread of the magnitude.
+#[derive(Debug, Clone, Default)]
+pub struct Stillness {
+    means: Vec<[f64; 3]>,
+    part: [f64; 3],
+    part_n: usize,
+    norm_sum: f64,
+    norm_sq: f64,
+    n: usize,
+}
+
+impl Stillness {
+    pub fn add(&mut self, acc: &[[f64; 3]]) {
+        for v in acc {
+            (0..3).for_each(|i| self.part[i] += v[i]);
+            self.part_n += 1;
+            if self.part_n == STILL_BLOCK {
+                self.means.push(self.part.map(|x| x / STILL_BLOCK as f64));
+                (self.part, self.part_n) = ([0.0; 3], 0);
+            }
+            let norm = super::model::norm3(*v);
+            self.norm_sum += norm;
+            self.norm_sq += norm * norm;
+            self.n += 1;
+        }
+    }
+
+    /// The largest angle, degrees, between a second's mean reading and the mean of them all.
+    pub fn turned_deg(&self, rate_hz: f64) -> f64 {
+        let per = ((rate_hz / STILL_BLOCK as f64).round() as usize).max(1);
+        let means: Vec<[f64; 3]> = self
+            .means
+            .chunks(per)
+            .map(|c| std::array::from_fn(|i| c.iter().map(|v| v[i]).sum::<f64>() / c.len() as f64))
+            .collect();
+        let n = means.len().max(1) as f64;
+        let all: [f64; 3] = std::array::from_fn(|i| means.iter().map(|v| v[i]).sum::<f64>() / n);
+        means
+            .iter()
+            .map(|m| super::plan::angle_deg(super::plan::normalize(*m), super::plan::normalize(all)))
+            .fold(0.0, f64::max)
+    }
+
+    /// The magnitude's standard deviation, in the readings' units.
+    pub fn magnitude_sd(&self) -> f64 {
+        let n = self.n.max(1) as f64;
+        let mean = self.norm_sum / n;
+        (self.norm_sq / n - mean * mean).max(0.0).sqrt()
+    }
+}
+
+/// The report from the sensors' curves, with the stillness warnings; `acc_to_mps2` converts
+/// the readings the stillness saw to m/s² (`None`: raw counts, no magnitude check).
+pub fn finish(
+    sensors: Vec<SensorNoise>,
+    rate: f64,
+    duration_s: f64,
+    samples: usize,
+    mut notices: Vec<String>,
+    still: &Stillness,
+    acc_to_mps2: Option<f64>,
+) -> Result<NoiseReport, NoiseError> {
     // An Allan deviation describes a still sensor: it neither turns nor shakes.
-    let turned = turned_deg(&rec.acc, (rate.max(1.0)) as usize);
+    let turned = still.turned_deg(rate);
     if turned > 3.0 {
         notices.push(format!(
             "warning: the IMU turned by up to {turned:.0}° during this recording: it is not still, and its Allan deviation describes the motion, not the sensor"
         ));
     }
-    if acc_units != "counts" {
-        let norms: Vec<f64> = rec.acc.iter().map(|v| super::model::norm3(*v)).collect();
-        let mean = norms.iter().sum::<f64>() / norms.len().max(1) as f64;
-        let sd = (norms.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / norms.len().max(1) as f64).sqrt();
+    if let Some(k) = acc_to_mps2 {
+        let sd = still.magnitude_sd() * k;
         if sd > 0.05 * STANDARD_GRAVITY_MPS2 {
             notices.push(format!(
                 "warning: the accelerometer's magnitude varies by {sd:.3} m/s² RMS: this recording is not still, and its Allan deviation describes the motion, not the sensor"
             ));
         }
     }
-    let report = NoiseReport { rate_hz: rate, duration_s: rec.duration_s(), samples: rec.len(), sensors, notices };
+    let report = NoiseReport { rate_hz: rate, duration_s, samples, sensors, notices };
     if !report.any_coefficient() && turned > 3.0 {
         return Err(NoiseError::TooShort(format!(
             "the IMU turned by up to {turned:.0}° during these {:.1} s: no noise coefficient can be read from a recording that is not still; record it lying still",

@@ -58,8 +58,23 @@ fn crop(rec: &mut crate::calib::recording::Recording, t0: f64, t1: f64) {
     rec.acc = rec.acc[a..b].to_vec();
 }
 
+/// Recordings larger than this are read block by block (a recording in memory costs about
+/// 56 bytes a row, a 3-hour 1 kHz one 600 MB; streamed, the peak is the Allan rings).
+pub const STREAM_ABOVE_BYTES: u64 = 128 << 20;
+
 pub fn run(a: NoiseArgs) -> Result<(), Failure> {
     let bad = |m: String| Failure::bad_input(anyhow::anyhow!(m));
+    let name = a.read.file.display().to_string();
+    let big = std::fs::metadata(&a.read.file).is_ok_and(|m| m.is_file() && m.len() > STREAM_ABOVE_BYTES);
+    let forced = std::env::var_os("PLUMB_NOISE_STREAM").is_some_and(|v| v == "1");
+    if (big || forced) && a.between.is_none() && a.read.gyro.is_none() {
+        match out::analyse_streamed(&a.read.file, &a.read.options(None), a.tau.as_deref()) {
+            Ok(report) => return finish(&a, &name, report),
+            Err(out::StreamedError::Read(crate::io::text::ReadError::NotStreamed { .. })) => {}
+            Err(out::StreamedError::Read(e)) => return Err(Failure::bad_input(e)),
+            Err(out::StreamedError::Noise(e)) => return Err(noise_failure(&name, e)),
+        }
+    }
     let mut rec = a.read.read(None).map_err(Failure::bad_input)?;
     if let Some(span) = &a.between {
         let [t0, t1] = span[..] else {
@@ -73,11 +88,22 @@ pub fn run(a: NoiseArgs) -> Result<(), Failure> {
             return Err(bad(format!("{}: no samples between {t0} s and {t1} s", a.read.file.display())));
         }
     }
-    let name = a.read.file.display().to_string();
-    let report = noise::analyse(&rec, a.tau.as_deref()).map_err(|e| match e {
-        NoiseError::BadInput(m) => bad(format!("{name}: {}", m.replace("give them", "give --gyro-units"))),
+    let report = noise::analyse(&rec, a.tau.as_deref()).map_err(|e| noise_failure(&name, e))?;
+    finish(&a, &name, report)
+}
+
+fn noise_failure(name: &str, e: NoiseError) -> Failure {
+    match e {
+        NoiseError::BadInput(m) => {
+            Failure::bad_input(anyhow::anyhow!("{name}: {}", m.replace("give them", "give --gyro-units")))
+        }
         NoiseError::TooShort(m) => Failure::no_calibration(anyhow::anyhow!("{name}: {m}")),
-    })?;
+    }
+}
+
+/// Write the files asked for and print the report.
+fn finish(a: &NoiseArgs, name: &str, report: noise::NoiseReport) -> Result<(), Failure> {
+    let bad = |m: String| Failure::bad_input(anyhow::anyhow!(m));
     let mut notices = report.notices.clone();
     if let Some(path) = &a.csv {
         write_atomically(path, out::csv(&report).as_bytes())
@@ -90,7 +116,7 @@ pub fn run(a: NoiseArgs) -> Result<(), Failure> {
     if a.json {
         super::out(&format!("{}\n", serde_json::to_string_pretty(&out::json(&report)).unwrap_or_default()));
     } else {
-        let mut text = out::text(&report, &name);
+        let mut text = out::text(&report, name);
         for n in &notices {
             let _ = writeln!(text, "notice: {n}");
         }

@@ -287,3 +287,123 @@ pub fn kalibr_yaml(r: &NoiseReport, topic: &str, notices: &mut Vec<String>) -> R
     let _ = writeln!(t, "rostopic: {topic}\nupdate_rate: {rate:.3}");
     Ok(t)
 }
+
+/// Why a streamed analysis gave nothing.
+#[derive(Debug, thiserror::Error)]
+pub enum StreamedError {
+    #[error(transparent)]
+    Read(#[from] crate::io::text::ReadError),
+    #[error(transparent)]
+    Noise(#[from] crate::calib::noise::NoiseError),
+}
+
+/// The lines of a file (an upper bound on its rows), counted in 8 MiB reads.
+fn count_lines(path: &std::path::Path) -> std::io::Result<usize> {
+    use std::io::Read;
+    let mut f = std::fs::File::open(path)?;
+    let mut buf = vec![0u8; 8 << 20];
+    let (mut lines, mut last) = (0usize, b'\n');
+    loop {
+        let n = f.read(&mut buf)?;
+        if n == 0 {
+            break;
+        }
+        lines += memchr::memchr_iter(b'\n', &buf[..n]).count();
+        last = buf[n - 1];
+    }
+    Ok(lines + usize::from(last != b'\n'))
+}
+
+/// [`crate::calib::noise::analyse`] of a plain text recording read block by block
+/// ([`crate::io::text::stream_recording`]) into running Allan sums
+/// ([`crate::calib::allan::Streaming`]), for recordings too long to hold: memory is the
+/// rings (2 × the longest cluster of each axis) and one block, not the recording. The
+/// cluster sizes come from the file's line count (10 per decade up to a tenth of it), or
+/// from `taus` at the rate of the first block's times (or the rate given). A file that
+/// cannot be streamed gives [`crate::io::text::ReadError::NotStreamed`].
+pub fn analyse_streamed(
+    path: &std::path::Path,
+    options: &crate::io::text::ReadOptions,
+    taus: Option<&[f64]>,
+) -> Result<NoiseReport, StreamedError> {
+    use crate::calib::allan::{self, Streaming};
+    use crate::calib::noise::{self, NoiseError, Stillness};
+    use crate::calib::recording::Units;
+    use crate::io::text::ReadError;
+    use rayon::prelude::*;
+    let name = path.display().to_string();
+    if let Some(t) = taus.and_then(|t| t.iter().find(|t| !(t.is_finite() && **t > 0.0))) {
+        return Err(NoiseError::BadInput(format!("cluster times are positive seconds, got {t}")).into());
+    }
+    let lines = count_lines(path).map_err(|cause| ReadError::Io { path: name.clone(), cause })?;
+    let mut axes: Vec<Streaming> = Vec::new();
+    let mut still = Stillness::default();
+    let mut unknown_rate = false;
+    let mut column: Vec<Vec<f64>> = Vec::new();
+    let mut sink = |times: &[f64], acc: &[[f64; 3]], gyro: &[[f64; 3]]| {
+        if unknown_rate || acc.is_empty() {
+            return;
+        }
+        if axes.is_empty() {
+            let ms = match taus {
+                None => allan::log_sizes(lines, 10),
+                Some(t) => {
+                    let rate = match (options.rate_hz, times.first(), times.last()) {
+                        (Some(r), _, _) => r,
+                        (None, Some(a), Some(b)) if b > a => (times.len() - 1) as f64 / (b - a),
+                        _ => {
+                            unknown_rate = true;
+                            return;
+                        }
+                    };
+                    noise::cluster_sizes(lines, rate, Some(t))
+                }
+            };
+            let n = if gyro.is_empty() { 3 } else { 6 };
+            axes = (0..n).map(|_| Streaming::new(&ms)).collect();
+        }
+        still.add(acc);
+        column.resize_with(axes.len(), Vec::new);
+        axes.par_iter_mut().zip(column.par_iter_mut()).enumerate().for_each(|(i, (a, col))| {
+            col.clear();
+            if i < 3 {
+                col.extend(acc.iter().map(|v| v[i]));
+            } else {
+                col.extend(gyro.iter().map(|v| v[i - 3]));
+            }
+            a.push(col);
+        });
+    };
+    let read = crate::io::text::stream_recording(path, options, &mut sink)?;
+    if unknown_rate {
+        return Err(
+            ReadError::NotStreamed { path: name, message: "no time in the first block for --tau".into() }.into()
+        );
+    }
+    let meta = read.meta;
+    let rate = meta.rate_hz;
+    let duration_s = if rate > 0.0 { (read.rows.max(1) - 1) as f64 / rate } else { 0.0 };
+    let acc_si = meta.units() != Units::Raw;
+    let acc_units = if acc_si { "m/s²" } else { "counts" };
+    let curves = |range: std::ops::Range<usize>, scale: f64| -> Vec<allan::AxisNoise> {
+        axes[range].iter().map(|a| allan::coefficients(a.curve(1.0 / rate, scale))).collect()
+    };
+    let mut sensors = vec![SensorNoise {
+        name: "accelerometer".into(),
+        units: acc_units.into(),
+        rate_hz: rate,
+        axes: curves(0..3, read.acc_factor),
+    }];
+    if read.gyro && axes.len() == 6 {
+        let (k, units) = noise::gyro_si(meta.gyro_units)?;
+        sensors.push(SensorNoise {
+            name: "gyroscope".into(),
+            units: units.into(),
+            rate_hz: rate,
+            axes: curves(3..6, k),
+        });
+    }
+    let mut notices = meta.notices.clone();
+    notices.push(format!("{name}: read block by block ({} rows; the cluster sizes from its {lines} lines)", read.rows));
+    Ok(noise::finish(sensors, rate, duration_s, read.rows, notices, &still, acc_si.then_some(read.acc_factor))?)
+}

@@ -74,28 +74,18 @@ impl Snapshot {
         let acc = |i: usize| self.iter().map(|s| s.acc[i] as f64).collect::<Vec<f64>>();
         let mut sensors = vec![noise::sensor("accelerometer", "m/s²", self.rate_hz, n, &acc, None)];
         if let Some(u) = self.gyro_units {
-            let (k, units) = match u {
-                GyroUnits::Rad => (1.0, "rad/s"),
-                GyroUnits::Deg => (std::f64::consts::PI / 180.0, "rad/s"),
-                GyroUnits::Raw => (1.0, "counts"),
-            };
+            let (k, units) = noise::gyro_si(Some(u))?;
             let gyro = |i: usize| self.iter().map(|s| s.gyro[i] as f64 * k).collect::<Vec<f64>>();
             sensors.push(noise::sensor("gyroscope", units, self.rate_hz, n, &gyro, None));
         }
-        let report = NoiseReport {
-            rate_hz: self.rate_hz,
-            duration_s: self.duration_s,
-            samples: n,
-            sensors,
-            notices: self.notices.clone(),
-        };
-        if !report.any_coefficient() {
-            return Err(NoiseError::TooShort(format!(
-                "{:.0} s so far: the white noise shows after about a minute",
-                self.duration_s
-            )));
+        let mut still = noise::Stillness::default();
+        let mut acc: Vec<[f64; 3]> = Vec::with_capacity(CHUNK);
+        for c in self.chunks.iter().map(|c| c.as_slice()).chain(std::iter::once(self.tail.as_slice())) {
+            acc.clear();
+            acc.extend(c.iter().map(|s| s.acc.map(f64::from)));
+            still.add(&acc);
         }
-        Ok(report)
+        noise::finish(sensors, self.rate_hz, self.duration_s, n, self.notices.clone(), &still, Some(1.0))
     }
 }
 

@@ -76,6 +76,106 @@ pub enum ReadError {
     At { path: String, line: usize, column: usize, message: String },
     #[error("{path}: {message}")]
     File { path: String, message: String },
+    /// The file is fine, but cannot be read block by block (the streamed path): read it whole.
+    #[error("{path}: {message}")]
+    NotStreamed { path: String, message: String },
+}
+
+/// Rows handed over block by block (the streamed path): times (s; empty without a time
+/// column), accelerometer and gyroscope (empty without one) as read, before any conversion.
+pub type RowSink<'a> = dyn FnMut(&[f64], &[[f64; 3]], &[[f64; 3]]) + 'a;
+
+/// What a streamed read found: everything a read gives except the samples — the notices,
+/// the units (and the factor to m/s² the samples still need), the rate and the row count.
+#[derive(Debug, Clone)]
+pub struct Streamed {
+    /// The recording without its samples (its `acc` is a strided sample of the readings, converted).
+    pub meta: Recording,
+    pub rows: usize,
+    /// Multiply the rows' accelerometer values by this for the units `meta.units()` says.
+    pub acc_factor: f64,
+    /// Whether the rows have a gyroscope.
+    pub gyro: bool,
+}
+
+/// Read a plain text recording block by block, handing its rows to `sink` and keeping none:
+/// the same header, metadata, error and units handling as [`read_recording`], for files too
+/// long to hold. MT Manager exports timed by SampleTimeFine (their clock must be unwrapped
+/// whole), gzip files and bags give [`ReadError::NotStreamed`]: read those whole.
+pub fn stream_recording(path: &Path, options: &ReadOptions, sink: &mut RowSink) -> Result<Streamed, ReadError> {
+    let name = path.display().to_string();
+    let io = |cause| ReadError::Io { path: name.clone(), cause };
+    let mut file = File::open(path).map_err(io)?;
+    let mut magic = [0u8; 16];
+    let n = read_full(&mut file, &mut magic).map_err(io)?;
+    let magic = &magic[..n];
+    if magic.starts_with(b"\x89MCAP") || magic.starts_with(b"#ROSBAG") || magic.starts_with(&[0x1f, 0x8b]) {
+        return Err(ReadError::NotStreamed { path: name, message: "a bag or a gzip file is read whole".into() });
+    }
+    if let Some(what) = binary_kind(magic) {
+        return Err(ReadError::File { path: name, message: what });
+    }
+    let size = file.metadata().ok().map(|m| m.len());
+    let head = std::io::Cursor::new(magic.to_vec());
+    let mut out = Streamed { meta: Recording::default(), rows: 0, acc_factor: 1.0, gyro: false };
+    let mut state = StreamState { sink, stats: TimeStats::default(), sample: Vec::new(), stride: 0, rows: 0 };
+    out.meta = read_with_sink(head.chain(file), &name, options, &Engine::default(), size, Some(&mut state))?;
+    out.rows = state.rows;
+    out.gyro = out.meta.gyro.is_some();
+    out.acc_factor = match (out.meta.read_units, options.counts_per_g) {
+        (Some(Units::G), _) => STANDARD_GRAVITY_MPS2,
+        (Some(Units::Raw), Some(c)) if out.meta.units == Some(Units::Mps2) => STANDARD_GRAVITY_MPS2 / c,
+        _ => 1.0,
+    };
+    Ok(out)
+}
+
+/// The streamed path's running state.
+struct StreamState<'s, 'a> {
+    sink: &'s mut RowSink<'a>,
+    stats: TimeStats,
+    /// Every `stride`-th reading, for the units guess.
+    sample: Vec<[f64; 3]>,
+    stride: usize,
+    rows: usize,
+}
+
+/// What the time checks need of a time column, gathered in one pass.
+#[derive(Debug, Clone, Copy, Default)]
+struct TimeStats {
+    n: usize,
+    first: f64,
+    last: f64,
+    /// The first step back: (index of the sample before it, its time, the next time).
+    backwards: Option<(usize, f64, f64)>,
+    repeats: usize,
+}
+
+impl TimeStats {
+    fn add(&mut self, times: &[f64]) {
+        for &t in times {
+            if self.n == 0 {
+                self.first = t;
+            } else {
+                if t < self.last && self.backwards.is_none() {
+                    self.backwards = Some((self.n - 1, self.last, t));
+                }
+                if t == self.last {
+                    self.repeats += 1;
+                }
+            }
+            self.last = t;
+            self.n += 1;
+        }
+    }
+}
+
+/// How the time line comes out of the time checks.
+enum TimeLine {
+    /// Evenly spaced at this rate (no time column, or one that goes backwards with --rate).
+    Uniform(f64),
+    /// The time column, at this overall rate.
+    Column(f64),
 }
 
 /// How a line splits into fields.
@@ -1024,11 +1124,23 @@ struct DataState {
 
 /// The block-reading driver shared by every entry point.
 fn read_with<R: Read>(
+    reader: R,
+    name: &str,
+    options: &ReadOptions,
+    engine: &Engine,
+    size_hint: Option<u64>,
+) -> Result<Recording, ReadError> {
+    read_with_sink(reader, name, options, engine, size_hint, None)
+}
+
+/// [`read_with`], or with `stream` the rows of each block handed over and none kept.
+fn read_with_sink<R: Read>(
     mut reader: R,
     name: &str,
     options: &ReadOptions,
     engine: &Engine,
     size_hint: Option<u64>,
+    mut stream: Option<&mut StreamState>,
 ) -> Result<Recording, ReadError> {
     let io = |cause| ReadError::Io { path: name.to_string(), cause };
     // A file smaller than a block gets a buffer of its own size (fresh pages cost time).
@@ -1126,6 +1238,12 @@ fn read_with<R: Read>(
                     } else {
                         pos = end + 1;
                     }
+                    if stream.is_some() && header.stf {
+                        return Err(ReadError::NotStreamed {
+                            path: name.into(),
+                            message: "an MT Manager export's SampleTimeFine clock is unwrapped whole".into(),
+                        });
+                    }
                     let time_scale = layout.time.map(|t| t.1).unwrap_or(1.0);
                     let plan = Plan {
                         wanted: layout.wanted(),
@@ -1157,12 +1275,15 @@ fn read_with<R: Read>(
                 // when its size is known, else block by block.
                 let lines = memchr::memchr_iter(b'\n', region).count().max(1);
                 d.bytes_per_line = (region.len() as f64 / lines as f64).max(1.0);
-                if let Some(size) = size_hint {
-                    let rows = (size as f64 / d.bytes_per_line * 1.02) as usize + 16;
-                    d.cols.reserve(&d.plan.layout, rows.min(1 << 28));
+                let whole = size_hint.map(|size| (size as f64 / d.bytes_per_line * 1.02) as usize + 16);
+                match (whole, stream.as_mut()) {
+                    (Some(rows), None) => d.cols.reserve(&d.plan.layout, rows.min(1 << 28)),
+                    // About 2000 readings of the whole file for the units guess.
+                    (rows, Some(st)) => st.stride = (rows.unwrap_or(2000) / 2000).max(1),
+                    _ => {}
                 }
             }
-            if size_hint.is_none() {
+            if size_hint.is_none() || stream.is_some() {
                 d.cols.reserve(&d.plan.layout, (region.len() as f64 / d.bytes_per_line * 1.05) as usize + 16);
             }
             let parts = if region.len() >= engine.parallel_min_bytes { engine.threads.max(1) } else { 1 };
@@ -1228,6 +1349,18 @@ fn read_with<R: Read>(
                     d.spare.push(c.cols);
                 }
             }
+            if let Some(st) = stream.as_mut() {
+                // Hand the block's rows over and keep none of them.
+                st.stats.add(&d.cols.times);
+                let skip = (st.stride - st.rows % st.stride) % st.stride;
+                st.sample.extend(d.cols.acc.iter().skip(skip).step_by(st.stride));
+                st.rows += d.cols.acc.len();
+                (st.sink)(&d.cols.times, &d.cols.acc, &d.cols.gyro);
+                d.cols.times.clear();
+                d.cols.acc.clear();
+                d.cols.gyro.clear();
+                d.cols.temp.clear();
+            }
         }
         buf.copy_within(region_end..filled, 0);
         filled -= region_end;
@@ -1239,7 +1372,8 @@ fn read_with<R: Read>(
         return Err(ReadError::File { path: name.into(), message: "the file is empty".into() });
     }
     let header_seen = header.header_seen;
-    let Some(d) = data.filter(|d| !d.cols.acc.is_empty()) else {
+    let streamed = stream.as_ref().map_or(0, |st| st.rows);
+    let Some(d) = data.filter(|d| !d.cols.acc.is_empty() || streamed > 0) else {
         let message = if header_seen {
             "the file has a header but no data rows".to_string()
         } else {
@@ -1269,6 +1403,25 @@ fn read_with<R: Read>(
     }
     let Columns { mut times, acc, gyro, mut temp } = d.cols;
     rec.acc = acc;
+    if let Some(st) = stream {
+        // The streamed path: the time checks from the running figures, the units from the
+        // sample of readings; no samples kept.
+        rec.acc = std::mem::take(&mut st.sample);
+        if layout.gyro.is_some() {
+            rec.gyro = Some(Vec::new());
+            rec.gyro_units = options.gyro_units.or(header.declared_gyro_units);
+            if let (None, Some(u)) = (options.gyro_units, header.declared_gyro_units) {
+                rec.notices.push(format!("{name}: gyroscope in {}, as the file's comment line says", u.label()));
+            }
+        }
+        let has_times = layout.time.is_some();
+        let stats = if has_times { st.stats } else { TimeStats::default() };
+        rec.rate_hz = match time_line(&mut rec.notices, stats, st.rows, options, header.meta_rate, name)? {
+            TimeLine::Uniform(r) | TimeLine::Column(r) => r,
+        };
+        finish_units(&mut rec, options, name)?;
+        return Ok(rec);
+    }
     if layout.gyro.is_some() {
         rec.gyro = Some(gyro);
         rec.gyro_units = options.gyro_units.or(header.declared_gyro_units);
@@ -1409,7 +1562,32 @@ fn finish_times(
     name: &str,
 ) -> Result<(), ReadError> {
     let n = rec.acc.len();
-    let uniform = |rate: f64| (0..n).map(|i| i as f64 / rate).collect::<Vec<f64>>();
+    let mut stats = TimeStats::default();
+    if times.len() == n {
+        stats.add(&times);
+    }
+    match time_line(&mut rec.notices, stats, n, options, meta_rate, name)? {
+        TimeLine::Uniform(rate) => {
+            rec.rate_hz = rate;
+            rec.times = (0..n).map(|i| i as f64 / rate).collect();
+        }
+        TimeLine::Column(rate) => {
+            rec.rate_hz = rate;
+            rec.times = times;
+        }
+    }
+    Ok(())
+}
+
+/// The time checks on a time column's figures (`stats.n == 0`: no time column) for `n` rows.
+fn time_line(
+    notices: &mut Vec<String>,
+    stats: TimeStats,
+    n: usize,
+    options: &ReadOptions,
+    meta_rate: Option<f64>,
+    name: &str,
+) -> Result<TimeLine, ReadError> {
     if let Some(r) = options.rate_hz
         && !(r.is_finite() && r > 0.0)
     {
@@ -1418,7 +1596,7 @@ fn finish_times(
             message: format!("--rate must be a positive number of Hz, got {r}"),
         });
     }
-    if times.len() != n {
+    if stats.n != n || n == 0 {
         let Some(rate) = options.rate_hz.or(meta_rate) else {
             return Err(ReadError::File {
                 path: name.into(),
@@ -1426,31 +1604,24 @@ fn finish_times(
             });
         };
         if options.rate_hz.is_none() {
-            rec.notices.push(format!("{name}: no time column; sample rate {rate} Hz from the file's metadata"));
+            notices.push(format!("{name}: no time column; sample rate {rate} Hz from the file's metadata"));
         }
-        rec.rate_hz = rate;
-        rec.times = uniform(rate);
-        return Ok(());
+        return Ok(TimeLine::Uniform(rate));
     }
-    let backwards = times.windows(2).position(|w| w[1] < w[0]);
-    if let Some(i) = backwards {
+    if let Some((i, a, b)) = stats.backwards {
         let Some(rate) = options.rate_hz else {
             return Err(ReadError::File {
                 path: name.into(),
                 message: format!(
-                    "timestamps go backwards after sample {} (t = {} then {}): give --rate HZ to use the sample count instead",
-                    i + 1,
-                    times[i],
-                    times[i + 1]
+                    "timestamps go backwards after sample {} (t = {a} then {b}): give --rate HZ to use the sample count instead",
+                    i + 1
                 ),
             });
         };
-        rec.notices.push(format!("{name}: timestamps go backwards; using --rate {rate} Hz"));
-        rec.rate_hz = rate;
-        rec.times = uniform(rate);
-        return Ok(());
+        notices.push(format!("{name}: timestamps go backwards; using --rate {rate} Hz"));
+        return Ok(TimeLine::Uniform(rate));
     }
-    let span = times.last().copied().unwrap_or(0.0) - times.first().copied().unwrap_or(0.0);
+    let span = stats.last - stats.first;
     let rate = match options.rate_hz {
         Some(r) => r,
         None if n >= 2 && span > 0.0 => (n - 1) as f64 / span,
@@ -1461,14 +1632,13 @@ fn finish_times(
             });
         }
     };
-    let repeats = times.windows(2).filter(|w| w[1] == w[0]).count();
-    if repeats > 0 {
-        rec.notices
-            .push(format!("{name}: {repeats} repeated timestamps; the rate {rate:.3} Hz comes from the overall span"));
+    if stats.repeats > 0 {
+        notices.push(format!(
+            "{name}: {} repeated timestamps; the rate {rate:.3} Hz comes from the overall span",
+            stats.repeats
+        ));
     }
-    rec.rate_hz = rate;
-    rec.times = times;
-    Ok(())
+    Ok(TimeLine::Column(rate))
 }
 
 fn finish_units(rec: &mut Recording, options: &ReadOptions, name: &str) -> Result<(), ReadError> {
