@@ -57,15 +57,11 @@ fn calibrate(file: &Path, extra: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap()
 }
 
-#[test]
-fn a_bag_calibrates_both_triads_like_the_same_samples_as_text() {
-    let dir = tempfile::tempdir().unwrap();
-    let rec = session();
-    let bag: PathBuf = dir.path().join("imu.mcap");
-    write_bag(&bag, &rec, &["/imu"]);
-    let csv = dir.path().join("imu.csv");
-    plumb::io::text::write_recording(&csv, &rec, "test", "m/s^2").unwrap();
-    let from_bag = calibrate(&bag, &[]);
+/// The bag calibrates both triads like the same samples written as text (to 10⁻⁶); its notices.
+fn calibrates_like_text(bag: &Path, rec: &plumb::calib::recording::Recording, dir: &Path) -> String {
+    let csv = dir.join("imu.csv");
+    plumb::io::text::write_recording(&csv, rec, "test", "m/s^2").unwrap();
+    let from_bag = calibrate(bag, &[]);
     let from_csv = calibrate(&csv, &[]);
     for section in ["accelerometer", "gyroscope"] {
         for (k, v) in from_bag[section]["params"].as_object().unwrap() {
@@ -73,7 +69,16 @@ fn a_bag_calibrates_both_triads_like_the_same_samples_as_text() {
             assert!((a - b).abs() <= 1e-6 * b.abs().max(1e-3), "{section} {k}: bag {a} vs text {b}");
         }
     }
-    let notices = from_bag["notices"].to_string();
+    from_bag["notices"].to_string()
+}
+
+#[test]
+fn a_bag_calibrates_both_triads_like_the_same_samples_as_text() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = session();
+    let bag: PathBuf = dir.path().join("imu.mcap");
+    write_bag(&bag, &rec, &["/imu"]);
+    let notices = calibrates_like_text(&bag, &rec, dir.path());
     assert!(notices.contains("topic /imu") && notices.contains("sensor_msgs/Imu"), "{notices}");
 }
 
@@ -146,17 +151,7 @@ fn a_ros1_bag_calibrates_both_triads_like_the_same_samples_as_text() {
     let rec = session();
     let bag = dir.path().join("imu.bag");
     write_ros1(&bag, &rec, &["/imu/data"]);
-    let csv = dir.path().join("imu.csv");
-    plumb::io::text::write_recording(&csv, &rec, "test", "m/s^2").unwrap();
-    let from_bag = calibrate(&bag, &[]);
-    let from_csv = calibrate(&csv, &[]);
-    for section in ["accelerometer", "gyroscope"] {
-        for (k, v) in from_bag[section]["params"].as_object().unwrap() {
-            let (a, b) = (v.as_f64().unwrap(), from_csv[section]["params"][k].as_f64().unwrap());
-            assert!((a - b).abs() <= 1e-6 * b.abs().max(1e-3), "{section} {k}: bag {a} vs text {b}");
-        }
-    }
-    let notices = from_bag["notices"].to_string();
+    let notices = calibrates_like_text(&bag, &rec, dir.path());
     assert!(notices.contains("ROS 1 bag, topic /imu/data") && notices.contains("sensor_msgs/Imu"), "{notices}");
 }
 

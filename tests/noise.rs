@@ -3,6 +3,8 @@
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -148,12 +150,10 @@ fn too_short_unknown_units_and_a_missing_gyro_are_clear() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--gyro-units"), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
-/// A still simulated IMU of `hours` at `rate` Hz with the given slow errors, as columns
-/// per sensor and axis (m/s², rad/s).
+/// A still simulated IMU of `hours` with the given slow errors, as columns per sensor and
+/// axis (m/s², rad/s).
 fn still_columns(config: plumb::calib::simulate::SimConfig, hours: f64) -> [[Vec<f64>; 3]; 2] {
-    use plumb::calib::simulate::{Script, random_gyro_truth, random_truth, simulate_imu_session};
-    let script = Script { poses: 1, pose_s: 0.0, initial_still_s: hours * 3600.0 };
-    let rec = simulate_imu_session(config, random_truth(config.seed), random_gyro_truth(config.seed), script, None);
+    let rec = common::noise_fixture::still_recording(config, hours);
     let gyro = rec.gyro.as_ref().unwrap();
     [
         std::array::from_fn(|i| rec.acc.iter().map(|v| v[i]).collect()),
@@ -205,19 +205,8 @@ fn over_seeded_runs_the_true_n_and_k_lie_within_their_intervals() {
 #[test]
 fn simulated_bias_instability_shows_as_the_flicker_floor() {
     use plumb::calib::allan;
-    use plumb::calib::simulate::SimConfig;
     let ug = 1e-6 * 9.80665;
-    let config = SimConfig {
-        seed: 5,
-        rate_hz: 10.0,
-        noise_ug_per_rt_hz: 60.0,
-        bias_instability_ug: 60.0,
-        bias_walk_ug_per_rt_s: 4.0,
-        gyro_noise_dps_per_rt_hz: 0.005,
-        gyro_bias_instability_dph: 10.0,
-        gyro_bias_walk_dps_per_rt_s: 2e-4,
-        ..Default::default()
-    };
+    let config = common::noise_fixture::slow_errors(5);
     let truth = [60.0 * ug, 10f64.to_radians() / 3600.0];
     let mut seen = 0;
     for (sensor, axes) in still_columns(config, 6.0).iter().enumerate() {

@@ -124,6 +124,16 @@ fn a_live_run_records_analyses_exports_and_resumes_after_a_crash() {
     assert!(!h.state().noise_screen.as_ref().unwrap().recording());
 }
 
+/// Click "Load a recording or bag…" and wait for the worker's answer (a report or a status).
+fn load(h: &mut egui_kittest::Harness<'static, PlumbApp>) {
+    h.get_by_label("Load a recording or bag…").click();
+    h.step();
+    h.step();
+    let done = |a: &PlumbApp| a.noise_screen.as_ref().is_some_and(|s| s.job.is_none());
+    assert!(run_until(h, Duration::from_secs(30), |_| {}, done));
+    h.step();
+}
+
 #[test]
 fn a_still_file_is_analysed_and_a_moving_one_is_warned_about() {
     let dir = tempfile::tempdir().unwrap();
@@ -148,16 +158,7 @@ fn a_still_file_is_analysed_and_a_moving_one_is_warned_about() {
     h.get_by_label("Noise (Allan deviation)").click();
     h.step();
     h.step();
-    h.get_by_label("Load a recording or bag…").click();
-    h.step();
-    h.step();
-    assert!(run_until(
-        &mut h,
-        Duration::from_secs(30),
-        |_| {},
-        |a| a.noise_screen.as_ref().is_some_and(|s| s.job.is_none() && s.report.is_some())
-    ));
-    h.step();
+    load(&mut h);
     let r = h.state().noise_screen.as_ref().unwrap().report.clone().unwrap();
     // The same numbers as the command line on the same file.
     let cli = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
@@ -172,28 +173,10 @@ fn a_still_file_is_analysed_and_a_moving_one_is_warned_about() {
         assert_eq!(r.gyroscope().unwrap().axes[i].n, v["gyroscope"]["axes"][ax]["N"].as_f64());
     }
     assert!(h.state().noise_screen.as_ref().unwrap().source.ends_with("still.csv"));
-    h.get_by_label("Load a recording or bag…").click();
-    h.step();
-    h.step();
-    assert!(run_until(
-        &mut h,
-        Duration::from_secs(30),
-        |_| {},
-        |a| a.noise_screen.as_ref().is_some_and(|s| s.job.is_none() && s.status.is_some())
-    ));
-    h.step();
+    load(&mut h);
     let status = h.state().noise_screen.as_ref().unwrap().status.clone().unwrap_or_default();
     assert!(status.contains("moving.csv") && status.contains("not still"), "{status}");
-    h.get_by_label("Load a recording or bag…").click();
-    h.step();
-    h.step();
-    assert!(run_until(
-        &mut h,
-        Duration::from_secs(30),
-        |_| {},
-        |a| a.noise_screen.as_ref().is_some_and(|s| s.job.is_none() && s.status.is_some())
-    ));
-    h.step();
+    load(&mut h);
     let status = h.state().noise_screen.as_ref().unwrap().status.clone().unwrap();
     assert!(status.contains("nothing.csv") && status.contains("too short"), "{status}");
     assert!(h.state().notices.iter().any(|n| n.text.contains("too short")));

@@ -136,23 +136,10 @@ fn compare_screen() {
 fn noise_screen() {
     // Six hours of a still IMU at 10 Hz with white noise, bias instability and rate random walk
     // on both triads, loaded from a file: all three coefficients show.
-    use plumb::calib::simulate::{Script, SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
     let dir = std::path::Path::new("target/snapshot-noise");
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).unwrap();
-    let config = SimConfig {
-        seed: 5,
-        rate_hz: 10.0,
-        noise_ug_per_rt_hz: 60.0,
-        bias_instability_ug: 60.0,
-        bias_walk_ug_per_rt_s: 4.0,
-        gyro_noise_dps_per_rt_hz: 0.005,
-        gyro_bias_instability_dph: 10.0,
-        gyro_bias_walk_dps_per_rt_s: 2e-4,
-        ..Default::default()
-    };
-    let script = Script { poses: 1, pose_s: 0.0, initial_still_s: 6.0 * 3600.0 };
-    let rec = simulate_imu_session(config, random_truth(5), random_gyro_truth(5), script, None);
+    let rec = common::noise_fixture::still_recording(common::noise_fixture::slow_errors(5), 6.0);
     let file = dir.join("still-6h.csv");
     plumb::io::text::write_recording(&file, &rec, "plumb simulate", "m/s^2").unwrap();
     let mut s = fixed_settings();

@@ -103,12 +103,8 @@ pub struct Streamed {
 /// long to hold. MT Manager exports timed by SampleTimeFine (their clock must be unwrapped
 /// whole), gzip files and bags give [`ReadError::NotStreamed`]: read those whole.
 pub fn stream_recording(path: &Path, options: &ReadOptions, sink: &mut RowSink) -> Result<Streamed, ReadError> {
-    let name = path.display().to_string();
-    let io = |cause| ReadError::Io { path: name.clone(), cause };
-    let mut file = File::open(path).map_err(io)?;
-    let mut magic = [0u8; 16];
-    let n = read_full(&mut file, &mut magic).map_err(io)?;
-    let magic = &magic[..n];
+    let (name, file, magic) = open_sniffed(path)?;
+    let magic = &magic[..];
     if magic.starts_with(b"\x89MCAP") || magic.starts_with(b"#ROSBAG") || magic.starts_with(&[0x1f, 0x8b]) {
         return Err(ReadError::NotStreamed { path: name, message: "a bag or a gzip file is read whole".into() });
     }
@@ -487,12 +483,8 @@ pub fn read_recording(path: &Path, options: &ReadOptions) -> Result<Recording, R
 
 /// [`read_recording`] with a chosen [`Engine`].
 pub fn read_recording_engine(path: &Path, options: &ReadOptions, engine: &Engine) -> Result<Recording, ReadError> {
-    let name = path.display().to_string();
-    let io = |cause| ReadError::Io { path: name.clone(), cause };
-    let mut file = File::open(path).map_err(io)?;
-    let mut magic = [0u8; 16];
-    let n = read_full(&mut file, &mut magic).map_err(io)?;
-    let magic = &magic[..n];
+    let (name, file, magic) = open_sniffed(path)?;
+    let magic = &magic[..];
     if magic.starts_with(b"\x89MCAP") {
         return super::bag::read_mcap(path, options.topic.as_deref());
     }
@@ -511,6 +503,17 @@ pub fn read_recording_engine(path: &Path, options: &ReadOptions, engine: &Engine
         return Ok(rec);
     }
     read_with(head.chain(file), &name, options, engine, size)
+}
+
+/// Open a file and read its first 16 bytes (what kind of file it is): its name for
+/// messages, the file after them, and the bytes.
+fn open_sniffed(path: &Path) -> Result<(String, File, Vec<u8>), ReadError> {
+    let name = path.display().to_string();
+    let io = |cause| ReadError::Io { path: name.clone(), cause };
+    let mut file = File::open(path).map_err(io)?;
+    let mut magic = [0u8; 16];
+    let n = read_full(&mut file, &mut magic).map_err(io)?;
+    Ok((name, file, magic[..n].to_vec()))
 }
 
 /// What a binary file is, from its first bytes, when it is one we can name.

@@ -3,6 +3,7 @@
 #![allow(dead_code, clippy::unwrap_used, clippy::expect_used)]
 
 pub mod compare_fixture;
+pub mod noise_fixture;
 
 use std::path::{Path, PathBuf};
 
