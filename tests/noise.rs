@@ -53,6 +53,9 @@ fn simulated_densities_are_recovered_in_si_units() {
             let n_acc = v["accelerometer"]["axes"][axis]["N"].as_f64().expect("acc N seen");
             let want = acc_ug * 1e-6 * 9.80665;
             assert!((n_acc / want - 1.0).abs() < 0.05, "seed {seed} acc {axis}: N {n_acc} vs {want} m/s²/√Hz");
+            // The per-sample σ beside it: the simulator's own σ = D·√f_s.
+            let d = v["accelerometer"]["axes"][axis]["N_discrete"].as_f64().unwrap();
+            assert!((d - n_acc * 200f64.sqrt()).abs() < 1e-12 && (d / (want * 200f64.sqrt()) - 1.0).abs() < 0.05);
             let n_gyro = v["gyroscope"]["axes"][axis]["N"].as_f64().expect("gyro N seen");
             let want = gyro_dps.to_radians();
             assert!((n_gyro / want - 1.0).abs() < 0.05, "seed {seed} gyro {axis}: N {n_gyro} vs {want} rad/s/√Hz");

@@ -25,7 +25,8 @@ pub fn describe(s: &SensorNoise, out: &mut String) {
         _ => (format!("N {u}/√Hz"), format!("K {u}/s/√Hz"), format!("B {u} at τ")),
     };
     let _ = writeln!(out, "\n{} ({u})", s.name);
-    let _ = writeln!(out, "{:<4} {:>26} {:>28} {:>26}", "axis", n_head, k_head, b_head);
+    let (d_head, bd_head) = (format!("σ_d {u}"), format!("σ_bd {u}"));
+    let _ = writeln!(out, "{:<4} {:>26} {:>28} {:>26} {:>13} {:>13}", "axis", n_head, k_head, b_head, d_head, bd_head);
     let quoted_n = |v: f64| match (si, gyro) {
         (false, _) => String::new(),
         (true, true) => format!(" ({:.4})", v.to_degrees() * 60.0),
@@ -49,8 +50,16 @@ pub fn describe(s: &SensorNoise, out: &mut String) {
             (Some(v), Some(t)) => format!("{v:.3e}{} at {t:.1} s", quoted_b(v)),
             _ => format!("not seen (τ up to {:.0} s)", n.tau_max),
         };
-        let _ = writeln!(out, "{a:<4} {nd:>26} {k:>28} {b:>26}");
+        let fs = s.rate_hz.sqrt();
+        let d = n.n.map(|v| format!("{:.3e}", v * fs)).unwrap_or_else(|| "—".into());
+        let bd = n.k.map(|v| format!("{:.3e}", v / fs)).unwrap_or_else(|| "—".into());
+        let _ = writeln!(out, "{a:<4} {nd:>26} {k:>28} {b:>26} {d:>13} {bd:>13}");
     }
+    let _ = writeln!(
+        out,
+        "     (per sample at {:.2} Hz, the discrete values a filter takes: σ_d = N·√f_s, σ_bd = K/√f_s)",
+        s.rate_hz
+    );
 }
 
 /// The whole table: the recording line, the convention, each sensor, the notices.
@@ -79,10 +88,11 @@ pub fn csv(r: &NoiseReport) -> String {
     t
 }
 
-pub fn axis_json(n: &AxisNoise) -> Value {
+pub fn axis_json(n: &AxisNoise, rate_hz: f64) -> Value {
     json!({
         "tau": n.curve.tau, "adev": n.curve.adev, "lo": n.curve.lo, "hi": n.curve.hi,
         "N": n.n, "N_interval": n.n_interval, "K": n.k, "K_interval": n.k_interval, "B": n.b, "tau_B": n.tau_b,
+        "N_discrete": n.n.map(|v| v * rate_hz.sqrt()), "K_discrete": n.k.map(|v| v / rate_hz.sqrt()),
     })
 }
 
@@ -92,7 +102,11 @@ pub fn json(r: &NoiseReport) -> Value {
     for s in &r.sensors {
         v[s.name.as_str()] = json!({
             "units": s.units,
-            "axes": {"x": axis_json(&s.axes[0]), "y": axis_json(&s.axes[1]), "z": axis_json(&s.axes[2])},
+            "axes": {
+                "x": axis_json(&s.axes[0], s.rate_hz),
+                "y": axis_json(&s.axes[1], s.rate_hz),
+                "z": axis_json(&s.axes[2], s.rate_hz),
+            },
         });
     }
     v
