@@ -190,10 +190,19 @@ fn replay_plays_a_real_recording_at_its_pace_and_records_it() {
     let st = src.status();
     assert!(st.finished && !st.connected, "{st:?}");
     drop(src);
-    // The recorded copy reads back as a recording in m/s² with every sample.
+    // The recorded copy holds the counts as sent, says so, and reads back as raw counts
+    // with every sample, each count the original's.
+    let header = std::fs::read_to_string(&copy).unwrap().lines().next().unwrap().to_string();
+    assert!(header.contains("acceleration in raw counts, 4070 counts per g, zero at 32768"), "{header}");
     let back = plumb::io::text::read_recording(&copy, &Default::default()).unwrap();
     assert_eq!(back.len(), original.len());
-    assert!((back.acc[1000][2] - got[1000].acc_mps2[2]).abs() < 1e-9);
+    assert_eq!(back.units(), plumb::calib::recording::Units::Raw);
+    assert_eq!(back.acc, original.acc);
+    assert!(
+        back.notices.iter().any(|n| n.contains("acceleration in counts, as the file's comment line says")),
+        "{:?}",
+        back.notices
+    );
 }
 
 #[test]
@@ -231,21 +240,12 @@ fn record_replays_a_file_headless_and_calibrate_reads_the_result() {
         serde_json::from_slice(&cal.stdout).unwrap()
     };
     let (live, raw) = (calibrate(&out), calibrate(&xsens()));
-    // The conversion is affine, so the same intervals give the same fit in other units:
-    // scales times k, biases (b − 32768)·k, the same residuals.
+    // The recording is the device's counts (the header says so): the same fit as the
+    // original file, in counts, to the last digit.
+    assert_eq!(live["accelerometer"]["input_units"], "raw");
     assert_eq!(live["poses"].as_array().unwrap().len(), raw["poses"].as_array().unwrap().len());
-    let k = plumb::calib::gravity::STANDARD_GRAVITY_MPS2 / 4070.0;
-    let (pl, pr) = (&live["accelerometer"]["params"], &raw["accelerometer"]["params"]);
-    let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * b.abs().max(1e-3);
-    for key in ["sx", "sy", "sz"] {
-        assert!(close(pl[key].as_f64().unwrap(), k * pr[key].as_f64().unwrap()), "{key}: {} vs {}", pl[key], pr[key]);
-    }
-    for key in ["bx", "by", "bz"] {
-        let want = k * (pr[key].as_f64().unwrap() - 32768.0);
-        assert!(close(pl[key].as_f64().unwrap(), want), "{key}: {} vs {want}", pl[key]);
-    }
-    let rms = |v: &serde_json::Value| v["fit"]["rms_after_mg"].as_f64().unwrap();
-    assert!(close(rms(&live), rms(&raw)), "{} vs {}", rms(&live), rms(&raw));
+    assert_eq!(live["accelerometer"]["params"], raw["accelerometer"]["params"]);
+    assert_eq!(live["fit"]["rms_after_mg"], raw["fit"]["rms_after_mg"]);
 }
 
 #[test]

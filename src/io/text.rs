@@ -899,6 +899,8 @@ struct HeaderState<'o> {
     ranges: Vec<(usize, usize)>,
     /// Gyroscope units a comment line of the file states.
     declared_gyro_units: Option<GyroUnits>,
+    /// The accelerometer's units, as Plumb's own files say them in their comment line.
+    declared_acc_units: Option<Units>,
     /// An Xsens MT Manager export (its `//` header or its column names say so).
     xsens: bool,
     /// The time column is SampleTimeFine.
@@ -934,6 +936,23 @@ impl HeaderState<'_> {
             ] {
                 if text.contains(said) {
                     self.declared_gyro_units = Some(units);
+                }
+            }
+            // The first statement of the acceleration's units wins ("acceleration in m/s^2
+            // (device units: raw counts …)" is m/s²).
+            if let Some(at) = text.find("acceleration in ") {
+                let rest = &text[at + "acceleration in ".len()..];
+                let units = [
+                    ("m/s^2", Units::Mps2),
+                    ("m/s²", Units::Mps2),
+                    ("raw counts", Units::Raw),
+                    ("counts", Units::Raw),
+                    ("g", Units::G),
+                ]
+                .into_iter()
+                .find(|(w, _)| rest.starts_with(w) && !rest[w.len()..].starts_with(|c: char| c.is_alphanumeric()));
+                if let Some((_, u)) = units {
+                    self.declared_acc_units.get_or_insert(u);
                 }
             }
         }
@@ -1170,6 +1189,7 @@ fn read_with_sink<R: Read>(
         values: Vec::with_capacity(16),
         ranges: Vec::with_capacity(16),
         declared_gyro_units: None,
+        declared_acc_units: None,
         xsens: false,
         stf: false,
     };
@@ -1422,7 +1442,7 @@ fn read_with_sink<R: Read>(
         rec.rate_hz = match time_line(&mut rec.notices, stats, st.rows, options, header.meta_rate, name)? {
             TimeLine::Uniform(r) | TimeLine::Column(r) => r,
         };
-        finish_units(&mut rec, options, name)?;
+        finish_units(&mut rec, options, header.declared_acc_units, name)?;
         return Ok(rec);
     }
     if layout.gyro.is_some() {
@@ -1474,7 +1494,7 @@ fn read_with_sink<R: Read>(
     if header.stf {
         gaps_notice(&mut rec, name);
     }
-    finish_units(&mut rec, options, name)?;
+    finish_units(&mut rec, options, header.declared_acc_units, name)?;
     Ok(rec)
 }
 
@@ -1644,8 +1664,17 @@ fn time_line(
     Ok(TimeLine::Column(rate))
 }
 
-fn finish_units(rec: &mut Recording, options: &ReadOptions, name: &str) -> Result<(), ReadError> {
-    let units = match options.units {
+fn finish_units(
+    rec: &mut Recording,
+    options: &ReadOptions,
+    declared: Option<Units>,
+    name: &str,
+) -> Result<(), ReadError> {
+    let declared = declared.filter(|_| options.units.is_none() && options.counts_per_g.is_none());
+    if let Some(u) = declared {
+        rec.notices.push(format!("{name}: acceleration in {}, as the file's comment line says", u.label()));
+    }
+    let units = match options.units.or(declared) {
         Some(u) => u,
         None => {
             let mut norms: Vec<f64> =

@@ -212,6 +212,8 @@ pub struct Recorder {
     /// The header waits for the first sample (a line stream shows its columns only then):
     /// the source and the device's units it will name.
     pending_header: Option<(String, LiveUnits)>,
+    /// A raw-count stream is written in counts again: (zero, m/s² per count).
+    counts: Option<(f64, f64)>,
     pub written: u64,
 }
 
@@ -237,6 +239,10 @@ impl Recorder {
             last_flush: Instant::now(),
             channels,
             pending_header: Some((spec.to_string(), units)),
+            counts: match units {
+                LiveUnits::Counts { per_g, zero } => Some((zero, crate::calib::gravity::STANDARD_GRAVITY_MPS2 / per_g)),
+                _ => None,
+            },
             written: 0,
         };
         if !from_first_sample {
@@ -248,7 +254,13 @@ impl Recorder {
     fn write_header(&mut self) -> Result<(), String> {
         let Some((spec, units)) = self.pending_header.take() else { return Ok(()) };
         let c = self.channels;
-        let mut said = format!("# plumb record; source: {spec}; acceleration in m/s^2 (device units: {units})");
+        let mut said = match units {
+            // The counts as the device sent them (remapped), so the file reads as raw counts.
+            LiveUnits::Counts { .. } => {
+                format!("# plumb record; source: {spec}; acceleration in {units} (axes as remapped)")
+            }
+            _ => format!("# plumb record; source: {spec}; acceleration in m/s^2 (device units: {units})"),
+        };
         let mut columns = String::from("t,ax,ay,az");
         if c.gyro {
             // The words the reader looks for to know the gyroscope's units.
@@ -276,7 +288,10 @@ impl Recorder {
             self.write_header()?;
         }
         for s in samples {
-            let [x, y, z] = s.acc_mps2;
+            let [x, y, z] = match self.counts {
+                Some((zero, k)) => s.acc_mps2.map(|a| counts_of(a, zero, k)),
+                None => s.acc_mps2,
+            };
             write!(self.out, "{:.6},{x},{y},{z}", s.t_s).map_err(|e| self.error(e))?;
             if self.channels.gyro {
                 match s.gyro {
@@ -311,6 +326,13 @@ impl Recorder {
     fn error(&self, e: std::io::Error) -> String {
         format!("{}: recording stopped: {e}", self.path.display())
     }
+}
+
+/// A count back from its m/s² (`(count − zero)·k`), whole again when it was whole.
+fn counts_of(a: f64, zero: f64, k: f64) -> f64 {
+    let c = a / k + zero;
+    let r = c.round();
+    if (c - r).abs() <= 1e-6 * c.abs().max(1.0) { r } else { c }
 }
 
 /// Where a running source's samples go: the recorder, the pending queue, the channel,
