@@ -122,6 +122,9 @@ pub struct Settings {
     pub export_format: String,
     /// The live device last set up.
     pub device: super::device::DeviceSettings,
+    /// Draw live screens at 15 frames a second while the IMU moves and 5 while it is still
+    /// (a GPU makes that cheap); otherwise 10 and 3, which a software renderer can afford.
+    pub smooth_live_view: bool,
 }
 
 impl Default for Settings {
@@ -147,6 +150,7 @@ impl Default for Settings {
             show_help: false,
             export_format: "json".into(),
             device: Default::default(),
+            smooth_live_view: false,
         }
     }
 }
@@ -643,11 +647,12 @@ impl PlumbApp {
             self.handle(a);
         }
         // Repaint when something changes, not all the time: worker events and dialogs wake
-        // the UI themselves; live samples are drawn 15 times a second on the screens that
-        // show them while the IMU moves (enough for an arrow and a 10 s plot to move smoothly
-        // to the eye; a frame costs ~25 ms under a software renderer), 5 times a second while
-        // it is held still (the picture barely changes: the stillness meter and the plot creep),
-        // and drained twice a second elsewhere.
+        // the UI themselves; live samples are drawn 10 times a second on the screens that
+        // show them while the IMU moves (the arrow and a 10 s plot move without jumps; a
+        // frame of the capture screen costs ~45 ms of CPU under a software renderer), 3 times
+        // a second while it is held still (the picture barely changes: the stillness meter
+        // and the plot creep), 15 and 5 with the smooth live view setting, and drained twice
+        // a second elsewhere.
         let ctx = ui.ctx();
         if self.analysing.is_some() || matches!(self.fit_state, FitState::Running { .. }) {
             ctx.request_repaint_after(std::time::Duration::from_millis(100));
@@ -659,7 +664,13 @@ impl PlumbApp {
                 _ => true,
             };
             self.last_frame_up = up;
-            ctx.request_repaint_after(std::time::Duration::from_millis(if moving { 66 } else { 200 }));
+            let ms = match (moving, self.settings.smooth_live_view) {
+                (true, true) => 66,
+                (true, false) => 100,
+                (false, true) => 200,
+                (false, false) => 333,
+            };
+            ctx.request_repaint_after(std::time::Duration::from_millis(ms));
         } else if self.is_live() {
             ctx.request_repaint_after(std::time::Duration::from_millis(500));
         }

@@ -145,6 +145,8 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     ui.end_row();
                 });
                 ui.checkbox(&mut c.auto_capture, "Auto-capture when on target and still");
+                ui.checkbox(&mut app.settings.smooth_live_view, "Smooth live view (15 frames a second; more CPU)")
+                    .on_hover_text("off: 10 frames a second while the IMU moves and 3 while it is still, which a software renderer can afford");
                 ui.horizontal(|ui| {
                     ui.label("Next target");
                     ui.radio_value(&mut c.order, crate::calib::capture::TargetOrder::Informative, "most informative");
