@@ -358,3 +358,41 @@ fn a_replayed_file_without_times_or_a_last_newline_is_played_whole_at_100_hz() {
     // 0.5 s of samples at 10×.
     assert!(started.elapsed() >= Duration::from_millis(45));
 }
+
+#[test]
+fn a_raw_gyroscope_recorded_with_its_sensitivity_calibrates_in_degrees_per_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let (sim, out) = (dir.path().join("raw.csv"), dir.path().join("rec.csv"));
+    let plumb = || Command::new(env!("CARGO_BIN_EXE_plumb"));
+    let s = plumb()
+        .args(["simulate", "--seed", "4", "--units", "raw", "--counts-per-g", "16384", "--gyro-counts-per-dps", "16.4"])
+        .arg("--out")
+        .arg(&sim)
+        .output()
+        .unwrap();
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let r = plumb()
+        .arg("record")
+        .arg(format!("replay:{}@1000", sim.display()))
+        .args(["--units", "counts", "--counts-per-g", "16384", "--gyro-units", "raw", "--gyro-counts-per-dps", "16.4"])
+        .args(["--duration", "30", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let header = std::fs::read_to_string(&out).unwrap().lines().next().unwrap().to_string();
+    assert!(header.contains("angular rate in °/s"), "{header}");
+    let cal = plumb().arg("calibrate").arg(&out).arg("--json").output().unwrap();
+    assert!(cal.status.success(), "{}", String::from_utf8_lossy(&cal.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&cal.stdout).unwrap();
+    assert_eq!(v["gyroscope"]["input_units"], "deg");
+    let sx = v["gyroscope"]["params"]["sx"].as_f64().unwrap();
+    assert!((sx / 57.2958 - 1.0).abs() < 0.03, "sx {sx} input units per rad/s");
+    // A sensitivity without raw units is refused.
+    let bad = plumb()
+        .args(["record", "sim", "--duration", "1", "--gyro-units", "deg", "--gyro-counts-per-dps", "16.4", "--out"])
+        .arg(dir.path().join("x.csv"))
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2), "{}", String::from_utf8_lossy(&bad.stderr));
+}

@@ -51,6 +51,10 @@ pub struct RecordArgs {
     /// written into the recording's header; otherwise its fit guesses them from the turns.
     #[arg(long, value_enum, value_name = "UNITS")]
     pub gyro_units: Option<super::args::GyroUnitsArg>,
+    /// Counts per °/s of a raw-count gyroscope (`--gyro-units raw`; the datasheet's
+    /// sensitivity, e.g. 131 for an MPU-6050 at ±250 °/s): recorded in °/s.
+    #[arg(long, value_name = "N", requires = "gyro_units")]
+    pub gyro_counts_per_dps: Option<f64>,
     /// What an Xsens MTi is set to send: its calibrated output, its raw counts, or what it sends already.
     #[arg(long, value_enum, default_value = "calibrated")]
     pub xsens_output: XsensOutput,
@@ -92,6 +96,13 @@ pub fn line_config(a: &RecordArgs) -> anyhow::Result<LineConfig> {
         units,
         remap,
         gyro_units: a.gyro_units.map(Into::into),
+        gyro_counts_per_dps: match a.gyro_counts_per_dps {
+            Some(c) if !(c.is_finite() && c > 0.0) => anyhow::bail!("--gyro-counts-per-dps must be positive, got {c}"),
+            Some(_) if a.gyro_units.map(Into::into) != Some(crate::calib::recording::GyroUnits::Raw) => {
+                anyhow::bail!("--gyro-counts-per-dps goes with --gyro-units raw")
+            }
+            c => c,
+        },
     })
 }
 

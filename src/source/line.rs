@@ -129,6 +129,21 @@ pub struct LineConfig {
     /// them from the turns and says so.
     #[serde(default)]
     pub gyro_units: Option<crate::calib::recording::GyroUnits>,
+    /// Counts per °/s of a raw-count gyroscope (a datasheet's sensitivity, e.g. 131 for an
+    /// MPU-6050 at ±250 °/s): its counts are then converted to °/s as they arrive.
+    #[serde(default)]
+    pub gyro_counts_per_dps: Option<f64>,
+}
+
+impl LineConfig {
+    /// The units the gyroscope's samples come out in: °/s for counts with a sensitivity.
+    pub fn stated_gyro_units(&self) -> Option<crate::calib::recording::GyroUnits> {
+        use crate::calib::recording::GyroUnits;
+        match (self.gyro_units, self.gyro_counts_per_dps) {
+            (Some(GyroUnits::Raw), Some(c)) if c > 0.0 => Some(GyroUnits::Deg),
+            (u, _) => u,
+        }
+    }
 }
 
 impl Default for LineConfig {
@@ -140,6 +155,7 @@ impl Default for LineConfig {
             units: LiveUnits::Mps2,
             remap: [(0, 1.0), (1, 1.0), (2, 1.0)],
             gyro_units: None,
+            gyro_counts_per_dps: None,
         }
     }
 }
@@ -326,9 +342,13 @@ impl LineParser {
         }
         let device_time_s = layout.time.and_then(|(i, scale)| get(i).map(|t| t * scale));
         // The gyroscope on the same board: the same remap of its axes, its units kept.
+        let per = match (self.config.gyro_units, self.config.gyro_counts_per_dps) {
+            (Some(crate::calib::recording::GyroUnits::Raw), Some(c)) if c > 0.0 => c,
+            _ => 1.0,
+        };
         let gyro = layout.gyro.and_then(|g| {
             let w = [get(g[0])?, get(g[1])?, get(g[2])?];
-            Some(self.config.remap.map(|(i, s)| s * w.get(i).copied().unwrap_or(f64::NAN)))
+            Some(self.config.remap.map(|(i, s)| s * w.get(i).copied().unwrap_or(f64::NAN) / per))
         });
         self.stats.samples += 1;
         out.push(LiveSample { device_time_s, acc_mps2: acc, gyro });
@@ -447,5 +467,27 @@ mod tests {
                 && (s[0].acc_mps2[1] + g).abs() < 1e-12
                 && (s[0].acc_mps2[2] + g).abs() < 1e-12
         );
+    }
+
+    #[test]
+    fn a_raw_gyroscope_with_its_sensitivity_arrives_in_degrees_per_second() {
+        use crate::calib::recording::GyroUnits;
+        let config = LineConfig {
+            gyro_units: Some(GyroUnits::Raw),
+            gyro_counts_per_dps: Some(131.0),
+            remap: parse_remap("y,-x,z").unwrap(),
+            ..Default::default()
+        };
+        assert_eq!(config.stated_gyro_units(), Some(GyroUnits::Deg));
+        let feed = |config: LineConfig| {
+            let mut out = Vec::new();
+            LineParser::new(config).feed(b"0.01,0,0,9.8,131,262,-65.5\n", &mut out);
+            out[0].gyro
+        };
+        assert_eq!(feed(config), Some([2.0, -1.0, -0.5]));
+        // Without a sensitivity the counts stay counts, and say so.
+        let raw = LineConfig { gyro_units: Some(GyroUnits::Raw), ..Default::default() };
+        assert_eq!(raw.stated_gyro_units(), Some(GyroUnits::Raw));
+        assert_eq!(feed(raw), Some([131.0, 262.0, -65.5]));
     }
 }

@@ -442,7 +442,7 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
         SourceSpec::Xsens { .. } => Channels { gyro: true, gyro_units: Some(options.xsens.gyro_units()), temp: true },
         // The simulated session's gyroscope is in rad/s.
         SourceSpec::Sim => Channels { gyro_units: Some(crate::calib::recording::GyroUnits::Rad), ..Default::default() },
-        _ => Channels { gyro_units: options.line.gyro_units, ..Default::default() },
+        _ => Channels { gyro_units: options.line.stated_gyro_units(), ..Default::default() },
     };
     // A line stream's columns show in its first sample; an MTi's are set when it opens.
     let from_first_sample = !matches!(spec, SourceSpec::Xsens { .. });

@@ -67,6 +67,8 @@ pub struct DeviceSettings {
     pub record: bool,
     /// Units of the stream's gyroscope columns, if it has them (`None`: guessed from the turns).
     pub gyro_units: Option<crate::calib::recording::GyroUnits>,
+    /// Counts per °/s of a raw-count gyroscope (0: its scale is found from the turns).
+    pub gyro_counts_per_dps: f64,
     /// An Xsens MTi's output, rate and baud rate (the port is `serial_port`).
     pub xsens_output: XsensOutput,
     pub xsens_rate_hz: u16,
@@ -94,6 +96,7 @@ impl Default for DeviceSettings {
             remap: "x,y,z".into(),
             record: true,
             gyro_units: None,
+            gyro_counts_per_dps: 0.0,
             xsens_output: XsensOutput::Calibrated,
             xsens_rate_hz: 100,
             xsens_baud: crate::source::spec::XSENS_DEFAULT_BAUD,
@@ -179,6 +182,7 @@ impl DeviceSettings {
             units,
             remap,
             gyro_units: self.gyro_units,
+            gyro_counts_per_dps: (self.gyro_counts_per_dps > 0.0).then_some(self.gyro_counts_per_dps),
         })
     }
 }

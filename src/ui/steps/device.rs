@@ -170,6 +170,12 @@ pub fn setup(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 ui.radio_value(&mut d.gyro_units, Some(GyroUnits::Rad), "rad/s");
                 ui.radio_value(&mut d.gyro_units, Some(GyroUnits::Deg), "°/s");
                 ui.radio_value(&mut d.gyro_units, Some(GyroUnits::Raw), "counts");
+                if d.gyro_units == Some(GyroUnits::Raw) {
+                    let l = ui.label("per °/s");
+                    ui.add(egui::DragValue::new(&mut d.gyro_counts_per_dps).range(0.0..=100_000.0).speed(0.1))
+                        .labelled_by(l.id)
+                        .on_hover_text("the datasheet's sensitivity (131 for an MPU-6050 at ±250 °/s): counts become °/s as they arrive; 0 finds the scale from the turns");
+                }
             })
             .response
             .on_hover_text("gx, gy, gz in the header, or numbers 5–7 of 7 or more: t, acceleration, gyroscope");
