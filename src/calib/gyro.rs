@@ -260,22 +260,13 @@ pub(crate) fn right_jacobian(phi: [f64; 3]) -> M3 {
         let th = th2.sqrt();
         ((1.0 - th.cos()) / th2, (th - th.sin()) / (th2 * th))
     };
-    // [φ]×² = φφᵀ − θ² I.
-    std::array::from_fn(|r| {
-        std::array::from_fn(|c| {
-            let skew_rc = match (r, c) {
-                (0, 1) => -phi[2],
-                (0, 2) => phi[1],
-                (1, 0) => phi[2],
-                (1, 2) => -phi[0],
-                (2, 0) => -phi[1],
-                (2, 1) => phi[0],
-                _ => 0.0,
-            };
-            let sq = phi[r] * phi[c] - if r == c { th2 } else { 0.0 };
-            (if r == c { 1.0 } else { 0.0 }) - a * skew_rc + b * sq
-        })
-    })
+    // I − a [φ]× + b [φ]×², with [φ]×² = φφᵀ − θ² I, entry by entry.
+    let [x, y, z] = phi;
+    [
+        [1.0 - b * (y * y + z * z), a * z + b * x * y, -a * y + b * x * z],
+        [-a * z + b * x * y, 1.0 - b * (x * x + z * z), a * x + b * y * z],
+        [a * y + b * x * z, -a * x + b * y * z, 1.0 - b * (x * x + y * y)],
+    ]
 }
 
 /// Integrate the calibrated rate over samples `start..=end` (every `stride`-th): the
@@ -289,24 +280,50 @@ fn integrate(
     end: usize,
     stride: usize,
 ) -> [f64; 4] {
-    let mut q = [1.0, 0.0, 0.0, 0.0];
-    let (Some(&g0), true) = (gyro.get(start), end < gyro.len().min(times.len())) else { return q };
-    let mut w0 = calibrate(m, b, g0);
-    let mut i = start;
-    while i < end {
-        let j = (i + stride.max(1)).min(end);
-        let w1 = calibrate(m, b, gyro[j]);
-        q = qmul(q, exp_quat(magnus_step(w0, w1, times[j] - times[i])));
-        w0 = w1;
-        i = j;
+    let one = [1.0, 0.0, 0.0, 0.0];
+    if gyro.get(start).is_none() || end >= gyro.len().min(times.len()) || end <= start {
+        return one;
     }
-    normalise(q)
+    let stride = stride.max(1);
+    if stride > 1 {
+        let mut q = one;
+        let mut w0 = calibrate(m, b, gyro[start]);
+        let mut i = start;
+        while i < end {
+            let j = (i + stride).min(end);
+            let w1 = calibrate(m, b, gyro[j]);
+            q = qmul(q, exp_quat(magnus_step(w0, w1, times[j] - times[i])));
+            w0 = w1;
+            i = j;
+        }
+        return normalise(q);
+    }
+    // Every sample: the ordered product of the steps in two halves built side by side (two
+    // independent chains of quaternion products keep the FPU busy), then joined.
+    let steps = end - start;
+    let (a0, b0) = (start, start + steps / 2);
+    let (mut qa, mut qb) = (one, one);
+    let (mut wa, mut wb) = (calibrate(m, b, gyro[a0]), calibrate(m, b, gyro[b0]));
+    for k in 0..steps / 2 {
+        let (ia, ib) = (a0 + k, b0 + k);
+        let (wa1, wb1) = (calibrate(m, b, gyro[ia + 1]), calibrate(m, b, gyro[ib + 1]));
+        qa = qmul(qa, exp_quat(magnus_step(wa, wa1, times[ia + 1] - times[ia])));
+        qb = qmul(qb, exp_quat(magnus_step(wb, wb1, times[ib + 1] - times[ib])));
+        (wa, wb) = (wa1, wb1);
+    }
+    if steps % 2 == 1 {
+        let wb1 = calibrate(m, b, gyro[end]);
+        qb = qmul(qb, exp_quat(magnus_step(wb, wb1, times[end] - times[end - 1])));
+    }
+    normalise(qmul(qa, qb))
 }
 
 /// A residual with its derivatives: `dr/dM_jk` for the nine entries of M = (K T)⁻¹
 /// (row-major) and `dr/db` (columns per bias component).
 struct ResidualDerivatives {
     r: [f64; 3],
+    /// The angle the calibrated gyroscope turned through, degrees.
+    turned_deg: f64,
     d_m: [[f64; 3]; 9],
     d_b: M3,
 }
@@ -338,6 +355,7 @@ fn residual_derivatives(
         phi.push(f);
     }
     let q = normalise(q);
+    let turned_deg = 2.0 * super::model::norm3([q[1], q[2], q[3]]).atan2(q[0].abs()).to_degrees();
     let v = mat_vec(&transpose(&rotation_matrix(q)), tr.u_from);
     let r = [v[0] - tr.u_to[0], v[1] - tr.u_to[1], v[2] - tr.u_to[2]];
     // Backward: G_i = ∂φ_end/∂ω_i, accumulated into P_jk = Σ G_i[:, j] v_i[k] and ΣG.
@@ -386,7 +404,7 @@ fn residual_derivatives(
     let gm = matmul(&sum_g, m);
     let vgm = matmul(&vx, &gm);
     let d_b: M3 = std::array::from_fn(|r| std::array::from_fn(|c| -vgm[r][c]));
-    ResidualDerivatives { r, d_m, d_b }
+    ResidualDerivatives { r, turned_deg, d_m, d_b }
 }
 
 pub(crate) fn transpose(a: &M3) -> M3 {
@@ -630,6 +648,26 @@ struct GyroModel<'a> {
     transitions: &'a [Transition],
     times: &'a [f64],
     gyro: &'a [[f64; 3]],
+    /// The first residuals asked for (the solver's start) with their parameters, and the
+    /// last Jacobian's residuals and turned angles (the solution's): each turn's error
+    /// before and after comes from them, with no more integration.
+    first: std::sync::OnceLock<(Vec<f64>, Vec<f64>)>,
+    last: std::sync::Mutex<Option<Solved>>,
+}
+
+/// The parameters of a Jacobian evaluation and each turn's residual and turned angle (°) there.
+type Solved = (Vec<f64>, Vec<([f64; 3], f64)>);
+
+impl<'a> GyroModel<'a> {
+    fn new(transitions: &'a [Transition], times: &'a [f64], gyro: &'a [[f64; 3]]) -> Self {
+        Self { transitions, times, gyro, first: Default::default(), last: Default::default() }
+    }
+}
+
+/// The angle between two unit vectors from their difference `r`, degrees.
+fn angle_of_residual(r: &[f64]) -> f64 {
+    let n = r.iter().map(|v| v * v).sum::<f64>().sqrt();
+    2.0 * (0.5 * n).min(1.0).asin().to_degrees()
 }
 
 fn gyro_params_of(full: &[f64]) -> [f64; N_GYRO] {
@@ -645,7 +683,9 @@ impl super::lm::Model for GyroModel<'_> {
         let x = gyro_params_of(full);
         let m = inverse3(&kt(&x))?;
         let parts = parallel_map(self.transitions, |tr| residual(&x, &m, tr, self.times, self.gyro, 1));
-        Some(DVector::from_iterator(parts.len() * 3, parts.into_iter().flatten()))
+        let r = DVector::from_iterator(parts.len() * 3, parts.into_iter().flatten());
+        let _ = self.first.set((full.to_vec(), r.as_slice().to_vec()));
+        Some(r)
     }
 
     /// The full 12-column Jacobian and the cost: per transition the derivatives with
@@ -660,6 +700,9 @@ impl super::lm::Model for GyroModel<'_> {
             std::array::from_fn(|r| std::array::from_fn(|c| -t[r][c]))
         });
         let parts = parallel_map(self.transitions, |tr| residual_derivatives(&m, &b, tr, self.times, self.gyro));
+        if let Ok(mut last) = self.last.lock() {
+            *last = Some((full.to_vec(), parts.iter().map(|d| (d.r, d.turned_deg)).collect()));
+        }
         let mut j = DMatrix::<f64>::zeros(self.transitions.len() * 3, N_GYRO);
         let mut cost = 0.0;
         for (k, d) in parts.iter().enumerate() {
@@ -681,10 +724,31 @@ impl super::lm::Model for GyroModel<'_> {
     }
 }
 
-/// Map over transitions on every core (they are independent), keeping the order.
+/// Map over transitions on every core (they are independent), keeping the order. The
+/// turns are split into as many runs of equal sample counts as there are threads (a turn's
+/// cost is its samples; they vary tenfold), each run one task: no thread waits on a long
+/// turn, and a fit of a few milliseconds does not pay for many small tasks.
 fn parallel_map<R: Send>(items: &[Transition], f: impl Fn(&Transition) -> R + Sync + Send) -> Vec<R> {
-    use rayon::prelude::*;
-    items.par_iter().with_min_len(4).map(f).collect()
+    fn run<R: Send>(items: &[Transition], parts: usize, f: &(impl Fn(&Transition) -> R + Sync)) -> Vec<R> {
+        if parts <= 1 || items.len() < 2 {
+            return items.iter().map(f).collect();
+        }
+        let weight = |t: &Transition| (t.end.saturating_sub(t.start) + 1) as f64;
+        let total: f64 = items.iter().map(weight).sum();
+        let left_parts = parts / 2;
+        let want = total * left_parts as f64 / parts as f64;
+        let (mut acc, mut cut) = (0.0, 0);
+        while cut < items.len() - 1 && acc + 0.5 * weight(&items[cut]) < want {
+            acc += weight(&items[cut]);
+            cut += 1;
+        }
+        let cut = cut.clamp(1, items.len() - 1);
+        let (a, b) = rayon::join(|| run(&items[..cut], left_parts, f), || run(&items[cut..], parts - left_parts, f));
+        let mut out = a;
+        out.extend(b);
+        out
+    }
+    run(items, rayon::current_num_threads(), &f)
 }
 
 /// Mean of `gyro` over samples whose time lies in `[t0, t1]`.
@@ -891,7 +955,7 @@ pub fn calibrate_gyro(
         transitions.into_iter().enumerate().filter(|(k, _)| !clipped.contains(k)).map(|(_, t)| t).collect()
     };
     let start = GyroParams::nominal(scale, bias);
-    let model = GyroModel { transitions: &transitions, times: gyro_times, gyro };
+    let model = GyroModel::new(&transitions, gyro_times, gyro);
     let problem = super::lm::Problem::new(model, &start.to_array(), (0..n_params).collect(), progress);
     let (problem, report) = LevenbergMarquardt::new().with_patience(200).minimize(problem);
     if problem.was_cancelled() {
@@ -909,11 +973,22 @@ pub fn calibrate_gyro(
     let dof = (2 * transitions.len()).saturating_sub(n_params);
     let residual_variance = if dof > 0 { cost / dof as f64 } else { f64::NAN };
     let (sigma, correlation, condition) = uncertainty::<N_GYRO>(&jac, &problem.active, residual_variance);
+    // Each turn's error at the start and at the solution, from the residuals the solve
+    // already has (integrated again only where it has not).
+    let first = problem.model.first.get().filter(|(p, _)| p.as_slice() == start.to_array().as_slice());
+    let last = problem.model.last.lock().ok().and_then(|l| l.clone()).filter(|(p, _)| *p == problem.full());
     let records: Vec<TransitionRecord> = transitions
         .iter()
-        .map(|tr| {
-            let (before, _) = transition_angles(&start, tr, gyro_times, gyro);
-            let (after, angle) = transition_angles(&params, tr, gyro_times, gyro);
+        .enumerate()
+        .map(|(k, tr)| {
+            let before = match first {
+                Some((_, r)) => angle_of_residual(&r[3 * k..3 * k + 3]),
+                None => transition_angles(&start, tr, gyro_times, gyro).0,
+            };
+            let (after, angle) = match &last {
+                Some((_, parts)) => (angle_of_residual(&parts[k].0), parts[k].1),
+                None => transition_angles(&params, tr, gyro_times, gyro),
+            };
             TransitionRecord {
                 from: tr.from + 1,
                 to: tr.to + 1,
@@ -1236,7 +1311,7 @@ mod tests {
         start: GyroParams,
         n: usize,
     ) -> crate::calib::lm::Problem<'a, GyroModel<'a>> {
-        let model = GyroModel { transitions: t, times, gyro };
+        let model = GyroModel::new(t, times, gyro);
         crate::calib::lm::Problem::new(model, &start.to_array(), (0..n).collect(), None)
     }
 

@@ -147,17 +147,28 @@ impl ReadArgs {
 
     /// [`ReadArgs::read`] with the given options for the main file.
     pub fn read_with(&self, options: ReadOptions) -> Result<Recording, ReadError> {
-        let mut rec = read_recording(&self.file, &options)?;
-        if let Some(g) = &self.gyro {
-            let gyro_options = ReadOptions {
-                units: Some(Units::Raw),
-                rate_hz: self.rate,
-                skip_bad_lines: self.skip_bad_lines,
-                ..Default::default()
+        let Some(g) = &self.gyro else { return read_recording(&self.file, &options) };
+        let gyro_options = ReadOptions {
+            units: Some(Units::Raw),
+            rate_hz: self.rate,
+            skip_bad_lines: self.skip_bad_lines,
+            ..Default::default()
+        };
+        // The two files at once, one on each core (each parse splits only when a file is
+        // big enough to pay for it).
+        let (rec, gyro) = std::thread::scope(|s| {
+            let gyro = std::thread::Builder::new()
+                .name("plumb-read-gyro".into())
+                .spawn_scoped(s, || read_recording(g, &gyro_options));
+            let rec = read_recording(&self.file, &options);
+            let gyro = match gyro {
+                Ok(h) => h.join().unwrap_or_else(|_| read_recording(g, &gyro_options)),
+                Err(_) => read_recording(g, &gyro_options),
             };
-            let gyro = read_recording(g, &gyro_options)?;
-            attach_gyro(&mut rec, gyro, &g.display().to_string(), options.gyro_units)?;
-        }
+            (rec, gyro)
+        });
+        let mut rec = rec?;
+        attach_gyro(&mut rec, gyro?, &g.display().to_string(), options.gyro_units)?;
         Ok(rec)
     }
 }
