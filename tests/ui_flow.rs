@@ -234,14 +234,18 @@ fn resume_after_a_restart_keeps_every_pose() {
     assert!(h2.state().poses.iter().zip(&poses).all(|(a, b)| a == b), "resumed poses differ from the captured ones");
     assert_eq!(h2.state().step, Step::Capture);
     assert!(step_until(&mut h2, 600, |a| a.poses.len() == 6));
-    // The earlier run's poses lie on that run's clock: the gyroscope is fitted from the turns
-    // of the poses captured since (never from samples of this run at the old times).
+    // The new run's samples go on after the session's: the new poses lie later than the old.
+    let last_old = poses.iter().map(|p| p.t_end).fold(0.0, f64::max);
+    assert!(h2.state().poses[5].t_start > last_old + 1.0, "{} vs {last_old}", h2.state().poses[5].t_start);
     assert!(step_until(&mut h2, 3000, |a| a.poses.len() == 30));
     assert!(step_until(&mut h2, 3000, |a| a.fit_state == FitState::Done));
-    let g = h2.state().result.as_ref().unwrap().gyroscope.clone().expect("the new poses' turns");
-    // Only the 25 new poses are in the job: no turn of the old ones, not even one "outside".
+    let g = h2.state().result.as_ref().unwrap().gyroscope.clone().expect("the turns of both runs");
+    // The old poses' turns came back with the session; only the turn across the restart
+    // (a gap in the samples) is left out, and named.
     assert!(!g.notices.iter().any(|n| n.contains("outside the gyroscope's time line")), "{:?}", g.notices);
-    assert!((20..=24).contains(&g.transitions.len()), "{} turns; {:?}", g.transitions.len(), g.notices);
+    assert!(g.notices.iter().any(|n| n.contains("span a gap") && n.contains("5→6")), "{:?}", g.notices);
+    assert!(g.transitions.iter().any(|t| t.from == 1 && t.to == 2), "an old turn is fitted");
+    assert!((25..=28).contains(&g.transitions.len()), "{} turns; {:?}", g.transitions.len(), g.notices);
     let gt = plumb::calib::simulate::random_gyro_truth(h2.state().settings.sim_seed).to_array();
     let (p, s) = (g.params.to_array(), g.sigma.to_array());
     assert!((0..3).all(|i| (p[i] - gt[i]).abs() <= 4.0 * s[i]), "{p:?} vs {gt:?}");

@@ -323,6 +323,9 @@ pub struct PlumbApp {
     last_frame_up: Option<[f64; 3]>,
     /// When the gyroscope's log was last trimmed (its time line, s).
     gyro_trimmed_at: f64,
+    /// Added to the simulator's sample times: a resumed session's time line goes on after
+    /// everything it captured, as a device's does.
+    sim_offset_s: f64,
     pub targets: Vec<[f64; 3]>,
     pub skipped: Vec<bool>,
     pub poses: Vec<Pose>,
@@ -382,6 +385,7 @@ impl PlumbApp {
             gyro_leave_out: Vec::new(),
             last_frame_up: None,
             gyro_trimmed_at: f64::NEG_INFINITY,
+            sim_offset_s: 0.0,
             targets: icosidodecahedron(),
             skipped: vec![false; 30],
             poses: Vec::new(),
@@ -490,7 +494,7 @@ impl PlumbApp {
     pub fn stream_now(&self) -> f64 {
         match (&self.device, self.buffer.last_time()) {
             (Some(_), Some(t)) => t,
-            _ => self.clock.now_s(),
+            _ => self.clock.now_s() + self.sim_offset_s,
         }
     }
 

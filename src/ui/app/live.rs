@@ -50,6 +50,7 @@ impl PlumbApp {
         self.gyro_log.units = Some(crate::calib::recording::GyroUnits::Rad);
         while sim.time_s() <= now && n < max {
             let (t, v, w) = sim.next_imu_sample();
+            let t = t + self.sim_offset_s;
             self.buffer.push(t, v);
             self.gyro_log.push(t, w);
             Self::feed_noise(&mut self.noise_screen, t, v, Some(w), self.gyro_log.units);

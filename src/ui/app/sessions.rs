@@ -75,6 +75,31 @@ impl PlumbApp {
         self.step = Step::Source;
     }
 
+    /// The session's gyroscope samples back into the log (and the still check's part).
+    fn restore_gyro(&mut self) {
+        self.gyro_log.clear();
+        self.still_gyro = None;
+        if let Some(g) = self.session.gyro.clone() {
+            self.gyro_log.times = g.times;
+            self.gyro_log.rates = g.rates;
+            self.gyro_log.units = g.units;
+            self.gyro_log.poses = g.poses;
+            self.gyro_leave_out = g.leave_out_after;
+            if let (Some(s), Some(&t0)) = (g.still_s, self.gyro_log.times.first()) {
+                // The still samples end at t0 + s (1 ns of slack for the sum's rounding).
+                self.still_gyro = crate::ui::app::StillGyro::from_log(&self.gyro_log, t0, t0 + s + 1e-9);
+            }
+        }
+    }
+
+    /// The latest time anything in the session was captured at (s on its time line).
+    fn session_last_time(&self) -> f64 {
+        let poses = self.poses.iter().map(|p| p.t_end);
+        let verify = self.verify.iter().map(|v| v.t_end);
+        let gyro = self.gyro_log.times.last().copied();
+        poses.chain(verify).chain(gyro).fold(0.0, f64::max)
+    }
+
     pub(super) fn resume(&mut self, s: SessionFile) {
         self.settings.metadata = s.metadata.clone();
         self.settings.capture = s.capture;
@@ -85,30 +110,24 @@ impl PlumbApp {
         self.verify = s.verify.clone();
         self.session = s;
         self.session.status = SessionStatus::Capturing;
+        // The gyroscope's samples come back with the session, and the time line goes on
+        // after them, so the turns captured before stay usable.
+        self.restore_gyro();
         if self.session.stream.is_some() {
-            // Carry on with the same device: the user connects it on the Source step. Its
-            // gyroscope's samples come back with the session: connecting again carries the
-            // time line on after them, so the turns captured before stay usable.
+            // Carry on with the same device: the user connects it on the Source step;
+            // connecting again carries its time line on after the session's.
             self.settings.source = SourceKind::Device;
             self.sim = None;
-            self.gyro_log.clear();
-            self.still_gyro = None;
-            if let Some(g) = self.session.gyro.clone() {
-                self.gyro_log.times = g.times;
-                self.gyro_log.rates = g.rates;
-                self.gyro_log.units = g.units;
-                self.gyro_log.poses = g.poses;
-                self.gyro_leave_out = g.leave_out_after;
-                if let (Some(s), Some(&t0)) = (g.still_s, self.gyro_log.times.first()) {
-                    // The still samples end at t0 + s (1 ns of slack for the sum's rounding).
-                    self.still_gyro = crate::ui::app::StillGyro::from_log(&self.gyro_log, t0, t0 + s + 1e-9);
-                }
-            }
         } else {
             self.settings.source = SourceKind::Simulator;
             if self.sim.is_none() {
                 self.start_simulator();
             }
+            // The simulator's clock starts again: its samples go on a second after the
+            // session's last (the turn across the break is a gap, left out and named).
+            let last = self.session_last_time();
+            let local = self.sim.as_ref().map_or(0.0, |s| s.time_s());
+            self.sim_offset_s = (last + 1.0 - local).max(self.sim_offset_s);
         }
         if let Some(n) = self.noise {
             self.buffer.set_threshold(self.settings.capture.still_k * n.variance_norm);
