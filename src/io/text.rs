@@ -1166,8 +1166,13 @@ fn read_with_sink<R: Read>(
 ) -> Result<Recording, ReadError> {
     let io = |cause| ReadError::Io { path: name.to_string(), cause };
     // A file smaller than a block gets a buffer of its own size (fresh pages cost time).
+    // A file of a few blocks is read a quarter at a time into one buffer (each fresh page
+    // costs a fault, dear in a virtual machine): at least 1 MiB, at most a block.
     let wanted = match size_hint {
-        Some(n) => (n as usize).saturating_add(1).min(engine.block_bytes),
+        Some(n) => ((n as usize).saturating_add(1) / 4)
+            .max(1 << 20)
+            .min((n as usize).saturating_add(1))
+            .min(engine.block_bytes),
         None => engine.block_bytes,
     };
     let block = wanted.max(2 * MAX_LINE_BYTES + 2);
