@@ -2,6 +2,9 @@
 
 fn main() {
     let cli = plumb::cli::parse();
+    // The data-parallel loops' pool (the k sweep, the gyroscope's turns, the noise axes):
+    // named threads, as every thread of Plumb's is. Without it rayon starts an unnamed one.
+    let _ = rayon::ThreadPoolBuilder::new().thread_name(|i| format!("plumb-pool-{i}")).build_global();
     let code = match cli.command {
         Some(command) => plumb::cli::run(command),
         None => match cli.source.as_deref().map(str::parse::<plumb::source::spec::SourceSpec>).transpose() {
