@@ -68,9 +68,11 @@ fn a_live_run_records_analyses_exports_and_resumes_after_a_crash() {
     // The recording on disk reads back with the command line's reader, all of it.
     let rec = plumb::io::text::read_recording(&run.path, &Default::default()).unwrap();
     assert_eq!(rec.len(), run.len());
+    h.state_mut().noise_screen.as_mut().unwrap().rostopic = "/mti/imu".into();
     h.get_by_label("Kalibr imu.yaml…").click();
     assert!(written(&mut h, &yaml));
     let y = std::fs::read_to_string(&yaml).unwrap();
+    assert!(y.contains("rostopic: /mti/imu\nupdate_rate: 100.000"), "{y}");
     assert!(y.contains("accelerometer_noise_density:") && y.contains("gyroscope_random_walk:"), "{y}");
     assert!(y.contains("NOT SEEN"), "three minutes show no random walk: a bound, said so\n{y}");
     h.get_by_label("Report (HTML)…").click();

@@ -25,6 +25,7 @@ fn freeze(h: &mut egui_kittest::Harness<'static, plumb::ui::PlumbApp>) {
     app.session.id = "20261213-101500".into();
     app.last_autosave = Some("2026-12-13T10:21:07Z".into());
     app.notices.clear();
+    app.resume_offer = None;
 }
 
 fn fixed_settings() -> plumb::ui::Settings {
@@ -71,7 +72,10 @@ fn results_screen() {
 #[test]
 fn recording_view() {
     let xsens = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat");
+    // A folder of its own: the capture test leaves an unfinished session in the shared one.
+    let _ = std::fs::remove_dir_all("target/snapshot-sessions-v");
     let mut s = fixed_settings();
+    s.sessions_dir = Some("target/snapshot-sessions-v".into());
     s.units = UnitsChoice::Raw;
     s.gravity_mode = plumb::ui::app::GravityMode::Value;
     s.gravity_mps2 = 9.81744;

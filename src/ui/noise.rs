@@ -24,6 +24,8 @@ pub struct NoiseScreen {
     pub status: Option<String>,
     /// An unfinished run found in the folder.
     pub resume_offer: Option<(PathBuf, RunInfo)>,
+    /// The rostopic written into Kalibr's imu.yaml.
+    pub rostopic: String,
 }
 
 impl NoiseScreen {
@@ -38,6 +40,7 @@ impl NoiseScreen {
             last_cost_s: 0.0,
             status: None,
             resume_offer: unfinished_run(dir),
+            rostopic: "/imu0".into(),
         }
     }
 

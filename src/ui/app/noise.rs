@@ -220,7 +220,7 @@ impl PlumbApp {
         match kind {
             DialogKind::SaveKalibr => {
                 let mut warnings = Vec::new();
-                let topic = "/imu0";
+                let topic = if s.rostopic.trim().is_empty() { "/imu0" } else { s.rostopic.trim() };
                 let text = crate::io::noise::kalibr_yaml(r, topic, &mut warnings)?;
                 for w in warnings {
                     self.notify(Level::Warning, w);

@@ -161,6 +161,9 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             if ui.button("Kalibr imu.yaml…").on_hover_text("the worst axis of each coefficient, in SI units").clicked() {
                 actions.push(Action::NoiseExport(DialogKind::SaveKalibr));
             }
+            let l = ui.label("rostopic");
+            ui.add(egui::TextEdit::singleline(&mut s.rostopic).desired_width(110.0)).labelled_by(l.id);
+            ui.separator();
             if ui.button("Curves as CSV…").clicked() {
                 actions.push(Action::NoiseExport(DialogKind::SaveNoiseCsv));
             }
