@@ -4,7 +4,8 @@
 //! A live run keeps its samples in memory as single-precision triads (24 bytes a sample:
 //! 260 MB for 3 h at 1 kHz with a gyroscope; f32 keeps 7 significant digits, 0.06 ppm of a
 //! reading, far below any MEMS noise floor) in shared chunks, so the worker analyses a
-//! snapshot without copying the run or holding up the UI. The file (`t,ax,ay,az[,gx,gy,gz]`,
+//! snapshot without copying the run or holding up the UI, passing it once through running
+//! Allan sums (17 MB an axis for 3 h at 1 kHz). The file (`t,ax,ay,az[,gx,gy,gz]`,
 //! m/s² and the gyroscope's stated units, as `plumb record` writes) is flushed every second
 //! and reads with `plumb noise`; a side file says how long the run was to be and whether it
 //! ended, so an unfinished run is offered for resuming.
@@ -64,26 +65,42 @@ impl Snapshot {
         self.len() == 0
     }
 
-    fn iter(&self) -> impl Iterator<Item = &RunSample> {
-        self.chunks.iter().flat_map(|c| c.iter()).chain(self.tail.iter())
-    }
-
     /// The analysis of the samples so far (the gyroscope's in rad/s when its units are known).
+    /// The samples pass once through running Allan sums ([`crate::calib::allan::Streaming`],
+    /// a ring of twice the longest cluster per axis): no copy of the run is made, so a
+    /// 3-hour run at 1 kHz is analysed in little more memory than it holds.
     pub fn analyse(&self) -> Result<NoiseReport, NoiseError> {
+        use crate::calib::allan::{self, Streaming};
+        use rayon::prelude::*;
         let n = self.len();
-        let acc = |i: usize| self.iter().map(|s| s.acc[i] as f64).collect::<Vec<f64>>();
-        let mut sensors = vec![noise::sensor("accelerometer", "m/s²", self.rate_hz, n, &acc, None)];
-        if let Some(u) = self.gyro_units {
-            let (k, units) = noise::gyro_si(Some(u))?;
-            let gyro = |i: usize| self.iter().map(|s| s.gyro[i] as f64 * k).collect::<Vec<f64>>();
-            sensors.push(noise::sensor("gyroscope", units, self.rate_hz, n, &gyro, None));
-        }
+        let ms = allan::log_sizes(n, 10);
+        let gyro = match self.gyro_units {
+            Some(u) => Some(noise::gyro_si(Some(u))?),
+            None => None,
+        };
+        let mut axes: Vec<Streaming> = (0..if gyro.is_some() { 6 } else { 3 }).map(|_| Streaming::new(&ms)).collect();
         let mut still = noise::Stillness::default();
         let mut acc: Vec<[f64; 3]> = Vec::with_capacity(CHUNK);
         for c in self.chunks.iter().map(|c| c.as_slice()).chain(std::iter::once(self.tail.as_slice())) {
             acc.clear();
             acc.extend(c.iter().map(|s| s.acc.map(f64::from)));
             still.add(&acc);
+            axes.par_iter_mut().enumerate().for_each(|(i, a)| {
+                let ys: Vec<f64> =
+                    c.iter().map(|s| if i < 3 { s.acc[i] as f64 } else { s.gyro[i - 3] as f64 }).collect();
+                a.push(&ys);
+            });
+        }
+        let tau0 = 1.0 / self.rate_hz;
+        let sensor = |name: &str, units: &str, range: std::ops::Range<usize>, k: f64| noise::SensorNoise {
+            name: name.into(),
+            units: units.into(),
+            rate_hz: self.rate_hz,
+            axes: axes[range].iter().map(|a| allan::coefficients(a.curve(tau0, k))).collect(),
+        };
+        let mut sensors = vec![sensor("accelerometer", "m/s²", 0..3, 1.0)];
+        if let Some((k, units)) = gyro {
+            sensors.push(sensor("gyroscope", units, 3..6, k));
         }
         noise::finish(sensors, self.rate_hz, self.duration_s, n, self.notices.clone(), &still, Some(1.0))
     }
