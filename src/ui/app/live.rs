@@ -67,7 +67,8 @@ impl PlumbApp {
     /// The virtual hand: in capture it turns to the next target after a short pause
     /// (with a few degrees of hand error); in verify it visits fresh orientations.
     pub(super) fn drive_hand(&mut self) {
-        if !self.settings.sim_follows {
+        // A noise run wants the IMU lying still: the virtual hand lets it be meanwhile.
+        if !self.settings.sim_follows || self.show_noise || self.noise_screen.as_ref().is_some_and(|s| s.recording()) {
             return;
         }
         let now = self.clock.now_s();
