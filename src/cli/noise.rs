@@ -66,8 +66,13 @@ pub fn run(a: NoiseArgs) -> Result<(), Failure> {
     let bad = |m: String| Failure::bad_input(anyhow::anyhow!(m));
     let name = a.read.file.display().to_string();
     let big = std::fs::metadata(&a.read.file).is_ok_and(|m| m.is_file() && m.len() > STREAM_ABOVE_BYTES);
-    let forced = std::env::var_os("PLUMB_NOISE_STREAM").is_some_and(|v| v == "1");
-    if (big || forced) && a.between.is_none() && a.read.gyro.is_none() {
+    // PLUMB_NOISE_STREAM=1 or 0 chooses the path whatever the size (the tests compare them).
+    let stream = match std::env::var("PLUMB_NOISE_STREAM").as_deref() {
+        Ok("1") => true,
+        Ok("0") => false,
+        _ => big,
+    };
+    if stream && a.between.is_none() && a.read.gyro.is_none() {
         match out::analyse_streamed(&a.read.file, &a.read.options(None), a.tau.as_deref()) {
             Ok(report) => return finish(&a, &name, report),
             Err(out::StreamedError::Read(crate::io::text::ReadError::NotStreamed { .. })) => {}
