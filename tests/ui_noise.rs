@@ -102,7 +102,9 @@ fn a_live_run_records_analyses_exports_and_resumes_after_a_crash() {
     assert!(h.query_by_label_contains("An unfinished noise run of 10 min").is_some());
     h.get_by_label("Resume").click();
     h.step();
-    h.step();
+    // The recording is read back on the worker.
+    let resumed = |a: &PlumbApp| a.noise_screen.as_ref().is_some_and(|s| s.run.is_some());
+    assert!(run_until(&mut h, Duration::from_secs(20), |_| {}, resumed));
     let before = h.state().noise_screen.as_ref().unwrap().run.as_ref().unwrap().elapsed_s();
     assert!((38.0..41.0).contains(&before), "{before}");
     for _ in 0..20 {

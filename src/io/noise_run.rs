@@ -362,6 +362,28 @@ impl NoiseRun {
     }
 }
 
+/// A run read back on the worker, handed over to the UI once (events are cloneable; a
+/// run, with its open file, is not).
+#[derive(Clone)]
+pub struct Handover(Arc<std::sync::Mutex<Option<NoiseRun>>>);
+
+impl Handover {
+    pub fn new(run: NoiseRun) -> Self {
+        Self(Arc::new(std::sync::Mutex::new(Some(run))))
+    }
+
+    /// The run, the first time.
+    pub fn take(&self) -> Option<NoiseRun> {
+        self.0.lock().ok().and_then(|mut r| r.take())
+    }
+}
+
+impl std::fmt::Debug for Handover {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Handover(NoiseRun)")
+    }
+}
+
 /// The newest unfinished run in `dir`: its recording and side file.
 pub fn unfinished_run(dir: &Path) -> Option<(PathBuf, RunInfo)> {
     let mut found: Vec<(PathBuf, RunInfo)> = std::fs::read_dir(dir)

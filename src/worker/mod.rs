@@ -43,6 +43,8 @@ pub enum Command {
     WriteFile { path: PathBuf, bytes: Vec<u8> },
     /// The noise analysis of a live run's samples so far, or of a still recording or bag.
     Noise { job: u64, input: NoiseInput },
+    /// Read an unfinished noise run back (its recording can be hours long) to resume it.
+    ResumeNoise { job: u64, csv: PathBuf },
 }
 
 /// What the Noise screen analyses.
@@ -161,6 +163,11 @@ pub enum Event {
     FileWritten {
         path: PathBuf,
         result: Result<(), String>,
+    },
+    /// An unfinished noise run read back, or why it cannot be resumed.
+    NoiseResumed {
+        job: u64,
+        result: Result<crate::io::noise_run::Handover, String>,
     },
     /// A noise analysis, with how long it took (s); on failure, why (naming the file).
     NoiseDone {
@@ -295,6 +302,11 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
             };
             let seconds = started.elapsed().as_secs_f64();
             let _ = events.send(Event::NoiseDone { job, result: result.map(Box::new), seconds });
+            wake();
+        }
+        Command::ResumeNoise { job, csv } => {
+            let result = crate::io::noise_run::NoiseRun::resume(&csv).map(crate::io::noise_run::Handover::new);
+            let _ = events.send(Event::NoiseResumed { job, result });
             wake();
         }
         Command::LoadSessions { job, dir } => {

@@ -36,23 +36,15 @@ impl PlumbApp {
             Action::NoiseStart => self.start_noise_run(),
             Action::NoiseStop => self.end_noise_run("stopped"),
             Action::NoiseResume => {
-                let Some(s) = self.noise_screen.as_mut() else { return };
-                let Some((csv, _)) = s.resume_offer.take() else { return };
-                match NoiseRun::resume(&csv) {
-                    Ok(run) => {
-                        let text = format!(
-                            "resumed the noise run {} at {:.1} of {:.0} min: keep the IMU still",
-                            csv.display(),
-                            run.elapsed_s() / 60.0,
-                            run.info.target_s / 60.0
-                        );
-                        s.minutes = run.info.target_s / 60.0;
-                        s.source = run.path.display().to_string();
-                        s.run = Some(run);
-                        self.notify(Level::Info, text);
-                        self.noise_refresh(true);
-                    }
-                    Err(e) => self.notify(Level::Error, format!("the run cannot be resumed: {e}")),
+                // The recording is read back on the worker: it can be hours long.
+                let Some((csv, _)) = self.noise_screen.as_mut().and_then(|s| s.resume_offer.take()) else { return };
+                let Some(w) = self.worker() else { return };
+                let job = w.job_id();
+                if w.send(Command::ResumeNoise { job, csv: csv.clone() })
+                    && let Some(s) = self.noise_screen.as_mut()
+                {
+                    s.job = Some(job);
+                    s.status = Some(format!("reading {} back", csv.display()));
                 }
             }
             Action::NoiseDiscardResume => {
@@ -188,6 +180,28 @@ impl PlumbApp {
             s.job = Some(job);
             s.source = path.display().to_string();
             s.status = Some(format!("reading {}", path.display()));
+        }
+    }
+
+    pub(super) fn noise_resumed(&mut self, job: u64, result: Result<crate::io::noise_run::Handover, String>) {
+        let Some(s) = self.noise_screen.as_mut().filter(|s| s.job == Some(job)) else { return };
+        s.job = None;
+        s.status = None;
+        match result.and_then(|h| h.take().ok_or_else(|| "it was handed over already".to_string())) {
+            Ok(run) => {
+                let text = format!(
+                    "resumed the noise run {} at {:.1} of {:.0} min: keep the IMU still",
+                    run.path.display(),
+                    run.elapsed_s() / 60.0,
+                    run.info.target_s / 60.0
+                );
+                s.minutes = run.info.target_s / 60.0;
+                s.source = run.path.display().to_string();
+                s.run = Some(run);
+                self.notify(Level::Info, text);
+                self.noise_refresh(true);
+            }
+            Err(e) => self.notify(Level::Error, format!("the run cannot be resumed: {e}")),
         }
     }
 
