@@ -123,11 +123,86 @@ pub struct NoiseRun {
     pub resumed: bool,
     pub has_gyro: bool,
     pub gyro_units: Option<GyroUnits>,
-    out: Option<std::io::BufWriter<std::fs::File>>,
+    /// The thread that writes the file (never the UI's), and the text not yet handed to it.
+    writer: Option<Writer>,
+    pending: String,
+    /// The writer fell too far behind (its thread stuck): why, for the user.
+    stalled: Option<String>,
     header_written: bool,
     last_flush_t: f64,
-    /// Why the file stopped being written, if it did (the run goes on in memory).
-    pub write_error: Option<String>,
+}
+
+/// What the writer thread is given.
+enum Write {
+    Text(String),
+    Info(RunInfo),
+}
+
+/// The thread `plumb-noise-writer`: it opens the recording (created, or for appending) and
+/// writes what it is sent, flushing each piece; the first failure comes back as a message.
+struct Writer {
+    tx: Option<crossbeam_channel::Sender<Write>>,
+    errors: crossbeam_channel::Receiver<String>,
+    handle: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Writer {
+    fn spawn(csv: PathBuf, create: bool) -> Result<Self, String> {
+        let (tx, rx) = crossbeam_channel::bounded::<Write>(16);
+        let (etx, errors) = crossbeam_channel::bounded::<String>(1);
+        let handle = std::thread::Builder::new()
+            .name("plumb-noise-writer".into())
+            .spawn(move || {
+                let opened = if create {
+                    std::fs::File::create(&csv)
+                } else {
+                    std::fs::OpenOptions::new().append(true).open(&csv)
+                };
+                let mut file = match opened {
+                    Ok(f) => f,
+                    Err(e) => {
+                        let _ = etx.send(format!("{}: cannot write: {e}", csv.display()));
+                        return;
+                    }
+                };
+                for w in rx {
+                    let done = match w {
+                        Write::Text(t) => file
+                            .write_all(t.as_bytes())
+                            .and_then(|_| file.flush())
+                            .map_err(|e| format!("{}: the recording stopped being written: {e}", csv.display())),
+                        Write::Info(i) => write_info(&csv, &i),
+                    };
+                    if let Err(e) = done {
+                        let _ = etx.send(e);
+                        return;
+                    }
+                }
+            })
+            .map_err(|e| format!("cannot start the thread that writes {}: {e}", "the noise run"))?;
+        Ok(Self { tx: Some(tx), errors, handle: Some(handle) })
+    }
+
+    /// Hand over without waiting; `false` when the thread is behind (or gone).
+    fn offer(&self, w: Write) -> Result<(), Write> {
+        match self.tx.as_ref() {
+            Some(tx) => tx.try_send(w).map_err(|e| e.into_inner()),
+            None => Err(w),
+        }
+    }
+
+    /// Hand over the last pieces, then wait for the thread to write them.
+    fn close(&mut self, last: Vec<Write>) -> Option<String> {
+        if let Some(tx) = self.tx.take() {
+            for w in last {
+                let _ = tx.send(w);
+            }
+        }
+        if let Some(h) = self.handle.take() {
+            let _ = h.join();
+        }
+        self.errors.try_recv().ok()
+    }
 }
 
 fn side_file(csv: &Path) -> PathBuf {
@@ -151,7 +226,6 @@ impl NoiseRun {
             k += 1;
             path = dir.join(format!("noise-{stamp}-{k}.csv"));
         }
-        let file = std::fs::File::create(&path).map_err(|e| format!("{}: cannot write: {e}", path.display()))?;
         let info = RunInfo {
             format: RUN_FORMAT.into(),
             file: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
@@ -160,11 +234,14 @@ impl NoiseRun {
             started: started.into(),
             done: false,
         };
-        write_info(&path, &info)?;
-        Ok(Self::empty(path, info, Some(std::io::BufWriter::new(file))))
+        // The file and its side file are made by the writer thread; a failure there comes
+        // back as the run's write error (the run goes on in memory).
+        let writer = Writer::spawn(path.clone(), true)?;
+        let _ = writer.offer(Write::Info(info.clone()));
+        Ok(Self::empty(path, info, Some(writer)))
     }
 
-    fn empty(path: PathBuf, info: RunInfo, out: Option<std::io::BufWriter<std::fs::File>>) -> Self {
+    fn empty(path: PathBuf, info: RunInfo, writer: Option<Writer>) -> Self {
         Self {
             path,
             info,
@@ -177,10 +254,11 @@ impl NoiseRun {
             resumed: false,
             has_gyro: false,
             gyro_units: None,
-            out,
+            writer,
+            pending: String::new(),
+            stalled: None,
             header_written: false,
             last_flush_t: f64::NEG_INFINITY,
-            write_error: None,
         }
     }
 
@@ -194,11 +272,8 @@ impl NoiseRun {
         let options =
             crate::io::text::ReadOptions { units: Some(Units::Mps2), skip_bad_lines: true, ..Default::default() };
         let rec = crate::io::text::read_recording(csv, &options).map_err(|e| e.to_string())?;
-        let out = std::fs::OpenOptions::new()
-            .append(true)
-            .open(csv)
-            .map_err(|e| format!("{}: cannot append: {e}", csv.display()))?;
-        let mut run = Self::empty(csv.to_path_buf(), info, Some(std::io::BufWriter::new(out)));
+        let writer = Writer::spawn(csv.to_path_buf(), false)?;
+        let mut run = Self::empty(csv.to_path_buf(), info, Some(writer));
         run.header_written = true;
         run.restore(&rec);
         run.resumed = true;
@@ -290,8 +365,10 @@ impl NoiseRun {
     }
 
     fn write(&mut self, t: f64, acc: [f64; 3], gyro: Option<[f64; 3]>) {
-        let Some(out) = self.out.as_mut() else { return };
-        let mut result = Ok(());
+        use std::fmt::Write as _;
+        if self.writer.is_none() {
+            return;
+        }
         if !self.header_written {
             self.header_written = true;
             let units = match (gyro, self.gyro_units) {
@@ -300,25 +377,48 @@ impl NoiseRun {
                 _ => String::new(),
             };
             let columns = if gyro.is_some() { "t,ax,ay,az,gx,gy,gz" } else { "t,ax,ay,az" };
-            result = writeln!(
-                out,
+            let _ = writeln!(
+                self.pending,
                 "# plumb noise run; source: {}; acceleration in m/s^2{units}; time in s\n{columns}",
                 self.info.source
             );
         }
         let [x, y, z] = acc;
-        result = result.and_then(|_| match gyro {
-            Some([a, b, c]) => writeln!(out, "{t:.6},{x},{y},{z},{a},{b},{c}"),
-            None => writeln!(out, "{t:.6},{x},{y},{z}"),
-        });
-        if t - self.last_flush_t >= 1.0 {
-            self.last_flush_t = t;
-            result = result.and_then(|_| out.flush());
+        let _ = match gyro {
+            Some([a, b, c]) => writeln!(self.pending, "{t:.6},{x},{y},{z},{a},{b},{c}"),
+            None => writeln!(self.pending, "{t:.6},{x},{y},{z}"),
+        };
+        // A second's lines at a time to the writer thread; when it is behind, they wait here.
+        if t - self.last_flush_t >= 1.0
+            && let Some(w) = self.writer.as_ref()
+        {
+            match w.offer(Write::Text(std::mem::take(&mut self.pending))) {
+                Ok(()) => self.last_flush_t = t,
+                Err(Write::Text(back)) => self.pending = back,
+                Err(Write::Info(_)) => {}
+            }
+            // A writer a minute or more behind at 1 kHz is stuck: let it go, keep the run in memory.
+            if self.pending.len() > 32 << 20 {
+                self.writer = None;
+                self.pending = String::new();
+                self.stalled = Some(format!(
+                    "{}: the disk does not keep up; the recording stopped being written",
+                    self.path.display()
+                ));
+            }
         }
-        if let Err(e) = result {
-            self.write_error = Some(format!("{}: the recording stopped being written: {e}", self.path.display()));
-            self.out = None;
+    }
+
+    /// Why the file stopped being written, once, if it did (the run goes on in memory).
+    pub fn take_write_error(&mut self) -> Option<String> {
+        if let Some(e) = self.stalled.take() {
+            return Some(e);
         }
+        let e = self.writer.as_ref()?.errors.try_recv().ok()?;
+        if let Some(mut w) = self.writer.take() {
+            w.close(Vec::new());
+        }
+        Some(e)
     }
 
     /// The samples so far, for the worker.
@@ -351,14 +451,30 @@ impl NoiseRun {
         }
     }
 
-    /// Stop: flush the file and mark the run as ended (it is no longer offered for resuming).
+    /// Stop: write what is left and mark the run as ended (it is no longer offered for
+    /// resuming), waiting for the writer thread (a second's lines at most).
     pub fn finish(&mut self) -> Result<(), String> {
-        if let Some(out) = self.out.as_mut() {
-            out.flush().map_err(|e| format!("{}: {e}", self.path.display()))?;
-        }
-        self.out = None;
         self.info.done = true;
-        write_info(&self.path, &self.info)
+        match self.writer.take() {
+            Some(mut w) => {
+                let text = Write::Text(std::mem::take(&mut self.pending));
+                match w.close(vec![text, Write::Info(self.info.clone())]) {
+                    Some(e) => Err(e),
+                    None => Ok(()),
+                }
+            }
+            None => Err(format!("{}: the recording was not being written", self.path.display())),
+        }
+    }
+}
+
+impl Drop for NoiseRun {
+    /// What was not yet handed to the writer goes to the file (a run dropped unfinished
+    /// stays offered for resuming).
+    fn drop(&mut self) {
+        if let Some(mut w) = self.writer.take() {
+            w.close(vec![Write::Text(std::mem::take(&mut self.pending))]);
+        }
     }
 }
 
@@ -460,5 +576,37 @@ mod tests {
                 assert!((nx / ny - 1.0).abs() < 1e-4, "{} N {nx} vs {ny}", a.name);
             }
         }
+    }
+
+    #[test]
+    fn a_disk_that_refuses_the_run_is_said_and_the_run_goes_on_in_memory() {
+        // /dev/full takes the file open and refuses every write (no space left).
+        let full = std::path::Path::new("/dev/full");
+        if !full.exists() {
+            eprintln!("no /dev/full here: skipped");
+            return;
+        }
+        let info = RunInfo {
+            format: RUN_FORMAT.into(),
+            file: "full".into(),
+            target_s: 60.0,
+            source: "test".into(),
+            started: "2026-12-15T12:00:00".into(),
+            done: false,
+        };
+        let mut run =
+            NoiseRun::empty(full.to_path_buf(), info, Some(Writer::spawn(full.to_path_buf(), false).unwrap()));
+        let mut said = None;
+        for i in 0..1000 {
+            run.push(i as f64 * 0.01, [0.0, 0.0, 9.8], None, None);
+            if said.is_none() {
+                std::thread::sleep(std::time::Duration::from_millis(1));
+                said = run.take_write_error();
+            }
+        }
+        let said = said.expect("the refusal is said");
+        assert!(said.contains("/dev/full") && said.contains("stopped being written"), "{said}");
+        assert_eq!(run.len(), 1000, "the run goes on in memory");
+        assert!(run.take_write_error().is_none(), "said once");
     }
 }

@@ -127,7 +127,7 @@ impl PlumbApp {
     /// Each frame: end a run that is complete, and ask for a fresh analysis now and then.
     pub(super) fn update_noise(&mut self) {
         let Some(s) = self.noise_screen.as_mut() else { return };
-        if let Some(e) = s.run.as_mut().and_then(|r| r.write_error.take()) {
+        if let Some(e) = s.run.as_mut().and_then(|r| r.take_write_error()) {
             self.notify(Level::Error, format!("{e}; the run goes on in memory"));
         }
         let Some(s) = self.noise_screen.as_ref() else { return };
