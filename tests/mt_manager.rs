@@ -176,3 +176,32 @@ fn the_wizard_opens_an_export_and_calibrates_both_triads() {
     assert!(app.notices.iter().any(|n| n.text.contains("MT Manager export")), "{:?}", app.notices);
     assert!(h.query_by_label_contains("Gyroscope").is_some());
 }
+
+/// An export without SampleTimeFine (timed by its header's rate) is read block by block for
+/// the noise analysis like a whole read: its rate of turn taken in rad/s, as MT Manager
+/// exports it, on both paths.
+#[test]
+fn a_still_export_read_block_by_block_keeps_its_rad_per_second() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = SimConfig::default();
+    let rec = simulate_session(c, random_truth(c.seed), Script { poses: 1, pose_s: 0.0, initial_still_s: 120.0 }, None);
+    let file = write(dir.path(), "MT_still.txt", &export(&rec, Style::Old, false));
+    let run = |stream: &str| {
+        let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
+            .env("PLUMB_NOISE_STREAM", stream)
+            .arg("noise")
+            .arg(&file)
+            .arg("--json")
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "PLUMB_NOISE_STREAM={stream}: {}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
+    };
+    let (streamed, whole) = (run("1"), run("0"));
+    assert_eq!(streamed["gyroscope"]["units"], "rad/s");
+    let (a, b) = (
+        streamed["gyroscope"]["axes"]["x"]["N"].as_f64().unwrap(),
+        whole["gyroscope"]["axes"]["x"]["N"].as_f64().unwrap(),
+    );
+    assert!((a / b - 1.0).abs() < 1e-9, "{a} vs {b}");
+}

@@ -1431,25 +1431,7 @@ fn read_with_sink<R: Read>(
     }
     let Columns { mut times, acc, gyro, mut temp } = d.cols;
     rec.acc = acc;
-    if let Some(st) = stream {
-        // The streamed path: the time checks from the running figures, the units from the
-        // sample of readings; no samples kept.
-        rec.acc = std::mem::take(&mut st.sample);
-        if layout.gyro.is_some() {
-            rec.gyro = Some(Vec::new());
-            rec.gyro_units = options.gyro_units.or(header.declared_gyro_units);
-            if let (None, Some(u)) = (options.gyro_units, header.declared_gyro_units) {
-                rec.notices.push(format!("{name}: gyroscope in {}, as the file's comment line says", u.label()));
-            }
-        }
-        let has_times = layout.time.is_some();
-        let stats = if has_times { st.stats } else { TimeStats::default() };
-        rec.rate_hz = match time_line(&mut rec.notices, stats, st.rows, options, header.meta_rate, name)? {
-            TimeLine::Uniform(r) | TimeLine::Column(r) => r,
-        };
-        finish_units(&mut rec, options, header.declared_acc_units, name)?;
-        return Ok(rec);
-    }
+    // The gyroscope's units (its samples too, which the streamed path has handed over).
     if layout.gyro.is_some() {
         rec.gyro = Some(gyro);
         rec.gyro_units = options.gyro_units.or(header.declared_gyro_units);
@@ -1462,6 +1444,18 @@ fn read_with_sink<R: Read>(
         rec.notices.push(format!(
             "{name}: rate of turn taken in rad/s, the unit MT Manager exports (give --gyro-units deg if it was exported in °/s)"
         ));
+    }
+    if let Some(st) = stream {
+        // The streamed path: the time checks from the running figures, the units from the
+        // sample of readings; no samples kept.
+        rec.acc = std::mem::take(&mut st.sample);
+        let has_times = layout.time.is_some();
+        let stats = if has_times { st.stats } else { TimeStats::default() };
+        rec.rate_hz = match time_line(&mut rec.notices, stats, st.rows, options, header.meta_rate, name)? {
+            TimeLine::Uniform(r) | TimeLine::Column(r) => r,
+        };
+        finish_units(&mut rec, options, header.declared_acc_units, name)?;
+        return Ok(rec);
     }
     if layout.temp.is_some() {
         let held = hold_missing(&mut temp);
