@@ -89,6 +89,76 @@ pub fn gyro_si(units: Option<GyroUnits>) -> Result<(f64, &'static str), NoiseErr
     }
 }
 
+/// Cluster times must be positive seconds.
+pub fn check_taus(taus: Option<&[f64]>) -> Result<(), NoiseError> {
+    match taus.and_then(|t| t.iter().find(|t| !(t.is_finite() && **t > 0.0))) {
+        Some(t) => Err(NoiseError::BadInput(format!("cluster times are positive seconds, got {t}"))),
+        None => Ok(()),
+    }
+}
+
+/// Both triads taken in block by block, for recordings too long to hold as columns: running
+/// Allan sums per axis ([`allan::Streaming`], the axes on the pool) and the stillness
+/// figures. The streamed `plumb noise` and a live run's snapshot both use it.
+#[derive(Debug, Clone)]
+pub struct Running {
+    axes: Vec<allan::Streaming>,
+    still: Stillness,
+    columns: Vec<Vec<f64>>,
+}
+
+impl Running {
+    /// For cluster sizes `ms`; six axes with a gyroscope, else three.
+    pub fn new(ms: &[usize], gyro: bool) -> Self {
+        let n = if gyro { 6 } else { 3 };
+        Self {
+            axes: (0..n).map(|_| allan::Streaming::new(ms)).collect(),
+            still: Stillness::default(),
+            columns: vec![Vec::new(); n],
+        }
+    }
+
+    /// The next samples, as read (any units conversion is a scale given to [`Running::sensors`]).
+    pub fn push(&mut self, acc: &[[f64; 3]], gyro: &[[f64; 3]]) {
+        use rayon::prelude::*;
+        self.still.add(acc);
+        self.axes.par_iter_mut().zip(self.columns.par_iter_mut()).enumerate().for_each(|(i, (a, col))| {
+            col.clear();
+            match i {
+                0..3 => col.extend(acc.iter().map(|v| v[i])),
+                _ => col.extend(gyro.iter().map(|v| v[i - 3])),
+            }
+            a.push(col);
+        });
+    }
+
+    /// The sensors at `rate_hz`: the accelerometer in `acc_units` after multiplying by
+    /// `acc_scale`, and with `gyro` (scale to rad/s, units) the gyroscope.
+    pub fn sensors(
+        &self,
+        rate_hz: f64,
+        acc_units: &str,
+        acc_scale: f64,
+        gyro: Option<(f64, &str)>,
+    ) -> Vec<SensorNoise> {
+        let sensor = |name: &str, units: &str, range: std::ops::Range<usize>, k: f64| SensorNoise {
+            name: name.into(),
+            units: units.into(),
+            rate_hz,
+            axes: self.axes[range].iter().map(|a| allan::coefficients(a.curve(1.0 / rate_hz, k))).collect(),
+        };
+        let mut out = vec![sensor("accelerometer", acc_units, 0..3, acc_scale)];
+        if let (Some((k, units)), 6) = (gyro, self.axes.len()) {
+            out.push(sensor("gyroscope", units, 3..6, k));
+        }
+        out
+    }
+
+    pub fn stillness(&self) -> &Stillness {
+        &self.still
+    }
+}
+
 /// One sensor from `column(axis)` (its samples in the sensor's units), the axes on the pool.
 pub fn sensor(
     name: &str,
@@ -107,9 +177,7 @@ pub fn sensor(
 /// The accelerometer (m/s², or counts for a raw recording) and, when the recording has one,
 /// the gyroscope (rad/s, or counts) of a still recording.
 pub fn analyse(rec: &Recording, taus: Option<&[f64]>) -> Result<NoiseReport, NoiseError> {
-    if let Some(t) = taus.and_then(|t| t.iter().find(|t| !(t.is_finite() && **t > 0.0))) {
-        return Err(NoiseError::BadInput(format!("cluster times are positive seconds, got {t}")));
-    }
+    check_taus(taus)?;
     let rate = rec.rate_hz;
     let notices = rec.notices.clone();
     let acc_units = if rec.units() == Units::Raw { "counts" } else { "m/s²" };

@@ -340,25 +340,20 @@ pub fn analyse_streamed(
     options: &crate::io::text::ReadOptions,
     taus: Option<&[f64]>,
 ) -> Result<NoiseReport, StreamedError> {
-    use crate::calib::allan::{self, Streaming};
-    use crate::calib::noise::{self, NoiseError, Stillness};
+    use crate::calib::allan;
+    use crate::calib::noise::{self, Running};
     use crate::calib::recording::Units;
     use crate::io::text::ReadError;
-    use rayon::prelude::*;
     let name = path.display().to_string();
-    if let Some(t) = taus.and_then(|t| t.iter().find(|t| !(t.is_finite() && **t > 0.0))) {
-        return Err(NoiseError::BadInput(format!("cluster times are positive seconds, got {t}")).into());
-    }
+    noise::check_taus(taus)?;
     let lines = count_lines(path).map_err(|cause| ReadError::Io { path: name.clone(), cause })?;
-    let mut axes: Vec<Streaming> = Vec::new();
-    let mut still = Stillness::default();
+    let mut running: Option<Running> = None;
     let mut unknown_rate = false;
-    let mut column: Vec<Vec<f64>> = Vec::new();
     let mut sink = |times: &[f64], acc: &[[f64; 3]], gyro: &[[f64; 3]]| {
         if unknown_rate || acc.is_empty() {
             return;
         }
-        if axes.is_empty() {
+        if running.is_none() {
             let ms = match taus {
                 None => allan::log_sizes(lines, 10),
                 Some(t) => {
@@ -373,51 +368,29 @@ pub fn analyse_streamed(
                     noise::cluster_sizes(lines, rate, Some(t))
                 }
             };
-            let n = if gyro.is_empty() { 3 } else { 6 };
-            axes = (0..n).map(|_| Streaming::new(&ms)).collect();
+            running = Some(Running::new(&ms, !gyro.is_empty()));
         }
-        still.add(acc);
-        column.resize_with(axes.len(), Vec::new);
-        axes.par_iter_mut().zip(column.par_iter_mut()).enumerate().for_each(|(i, (a, col))| {
-            col.clear();
-            if i < 3 {
-                col.extend(acc.iter().map(|v| v[i]));
-            } else {
-                col.extend(gyro.iter().map(|v| v[i - 3]));
-            }
-            a.push(col);
-        });
+        if let Some(r) = running.as_mut() {
+            r.push(acc, gyro);
+        }
     };
     let read = crate::io::text::stream_recording(path, options, &mut sink)?;
-    if unknown_rate {
+    let Some(running) = running.filter(|_| !unknown_rate) else {
         return Err(
             ReadError::NotStreamed { path: name, message: "no time in the first block for --tau".into() }.into()
         );
-    }
+    };
     let meta = read.meta;
     let rate = meta.rate_hz;
     let duration_s = if rate > 0.0 { (read.rows.max(1) - 1) as f64 / rate } else { 0.0 };
     let acc_si = meta.units() != Units::Raw;
-    let acc_units = if acc_si { "m/s²" } else { "counts" };
-    let curves = |range: std::ops::Range<usize>, scale: f64| -> Vec<allan::AxisNoise> {
-        axes[range].iter().map(|a| allan::coefficients(a.curve(1.0 / rate, scale))).collect()
+    let gyro = match read.gyro {
+        true => Some(noise::gyro_si(meta.gyro_units)?),
+        false => None,
     };
-    let mut sensors = vec![SensorNoise {
-        name: "accelerometer".into(),
-        units: acc_units.into(),
-        rate_hz: rate,
-        axes: curves(0..3, read.acc_factor),
-    }];
-    if read.gyro && axes.len() == 6 {
-        let (k, units) = noise::gyro_si(meta.gyro_units)?;
-        sensors.push(SensorNoise {
-            name: "gyroscope".into(),
-            units: units.into(),
-            rate_hz: rate,
-            axes: curves(3..6, k),
-        });
-    }
+    let sensors = running.sensors(rate, if acc_si { "m/s²" } else { "counts" }, read.acc_factor, gyro);
     let mut notices = meta.notices.clone();
     notices.push(format!("{name}: read block by block ({} rows; the cluster sizes from its {lines} lines)", read.rows));
-    Ok(noise::finish(sensors, rate, duration_s, read.rows, notices, &still, acc_si.then_some(read.acc_factor))?)
+    let still = running.stillness();
+    Ok(noise::finish(sensors, rate, duration_s, read.rows, notices, still, acc_si.then_some(read.acc_factor))?)
 }

@@ -70,39 +70,24 @@ impl Snapshot {
     /// a ring of twice the longest cluster per axis): no copy of the run is made, so a
     /// 3-hour run at 1 kHz is analysed in little more memory than it holds.
     pub fn analyse(&self) -> Result<NoiseReport, NoiseError> {
-        use crate::calib::allan::{self, Streaming};
-        use rayon::prelude::*;
         let n = self.len();
-        let ms = allan::log_sizes(n, 10);
         let gyro = match self.gyro_units {
             Some(u) => Some(noise::gyro_si(Some(u))?),
             None => None,
         };
-        let mut axes: Vec<Streaming> = (0..if gyro.is_some() { 6 } else { 3 }).map(|_| Streaming::new(&ms)).collect();
-        let mut still = noise::Stillness::default();
-        let mut acc: Vec<[f64; 3]> = Vec::with_capacity(CHUNK);
+        let mut running = noise::Running::new(&crate::calib::allan::log_sizes(n, 10), gyro.is_some());
+        let (mut acc, mut rates): (Vec<[f64; 3]>, Vec<[f64; 3]>) = (Vec::with_capacity(CHUNK), Vec::new());
         for c in self.chunks.iter().map(|c| c.as_slice()).chain(std::iter::once(self.tail.as_slice())) {
             acc.clear();
             acc.extend(c.iter().map(|s| s.acc.map(f64::from)));
-            still.add(&acc);
-            axes.par_iter_mut().enumerate().for_each(|(i, a)| {
-                let ys: Vec<f64> =
-                    c.iter().map(|s| if i < 3 { s.acc[i] as f64 } else { s.gyro[i - 3] as f64 }).collect();
-                a.push(&ys);
-            });
+            rates.clear();
+            if gyro.is_some() {
+                rates.extend(c.iter().map(|s| s.gyro.map(f64::from)));
+            }
+            running.push(&acc, &rates);
         }
-        let tau0 = 1.0 / self.rate_hz;
-        let sensor = |name: &str, units: &str, range: std::ops::Range<usize>, k: f64| noise::SensorNoise {
-            name: name.into(),
-            units: units.into(),
-            rate_hz: self.rate_hz,
-            axes: axes[range].iter().map(|a| allan::coefficients(a.curve(tau0, k))).collect(),
-        };
-        let mut sensors = vec![sensor("accelerometer", "m/s²", 0..3, 1.0)];
-        if let Some((k, units)) = gyro {
-            sensors.push(sensor("gyroscope", units, 3..6, k));
-        }
-        noise::finish(sensors, self.rate_hz, self.duration_s, n, self.notices.clone(), &still, Some(1.0))
+        let sensors = running.sensors(self.rate_hz, "m/s²", 1.0, gyro);
+        noise::finish(sensors, self.rate_hz, self.duration_s, n, self.notices.clone(), running.stillness(), Some(1.0))
     }
 }
 
@@ -179,7 +164,7 @@ impl Writer {
                     }
                 }
             })
-            .map_err(|e| format!("cannot start the thread that writes {}: {e}", "the noise run"))?;
+            .map_err(|e| format!("cannot start the thread that writes the noise run: {e}"))?;
         Ok(Self { tx: Some(tx), errors, handle: Some(handle) })
     }
 
