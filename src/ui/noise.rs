@@ -18,6 +18,8 @@ pub struct NoiseScreen {
     /// The job in the worker, and when it was sent (the clock, s).
     pub job: Option<u64>,
     pub sent_at_s: f64,
+    /// The samples of the run the last analysis sent had.
+    pub sent_len: usize,
     /// How long the last analysis took, s (the next waits at least twice that).
     pub last_cost_s: f64,
     /// Why there is no analysis (yet).
@@ -37,6 +39,7 @@ impl NoiseScreen {
             source: String::new(),
             job: None,
             sent_at_s: f64::NEG_INFINITY,
+            sent_len: 0,
             last_cost_s: 0.0,
             status: None,
             resume_offer: unfinished_run(dir),

@@ -85,6 +85,7 @@ impl PlumbApp {
                 s.report = None;
                 s.status = Some("keep the IMU still: the curve appears after about a minute".into());
                 s.resume_offer = None;
+                s.sent_len = 0;
                 s.run = Some(run);
                 self.notify(Level::Info, text);
             }
@@ -146,11 +147,12 @@ impl PlumbApp {
         let Some(run) = s.run.as_ref() else { return };
         let due = clock - s.sent_at_s >= REFRESH_S.max(2.0 * s.last_cost_s);
         // An ended run gets one last analysis of all its samples.
-        let stale = run.info.done && s.report.as_ref().is_none_or(|r| r.samples != run.len()) && s.status.is_none();
+        let stale = run.info.done && s.sent_len != run.len();
         if s.job.is_some() || !(now || stale || (due && !run.info.done)) || run.len() < 100 {
             return;
         }
         let snapshot = Box::new(run.snapshot());
+        let snapshot_len = run.len();
         let Some(w) = self.worker() else { return };
         let job = w.job_id();
         if w.send(Command::Noise { job, input: NoiseInput::Live(snapshot) })
@@ -158,6 +160,7 @@ impl PlumbApp {
         {
             s.job = Some(job);
             s.sent_at_s = clock;
+            s.sent_len = snapshot_len;
         }
     }
 
@@ -168,7 +171,6 @@ impl PlumbApp {
             return;
         }
         let read = self.read_options();
-
         let Some(w) = self.worker() else { return };
         let job = w.job_id();
         let sent = w.send(Command::Noise { job, input: NoiseInput::File { path: path.clone(), read } });
@@ -197,6 +199,7 @@ impl PlumbApp {
                 );
                 s.minutes = run.info.target_s / 60.0;
                 s.source = run.path.display().to_string();
+                s.sent_len = 0;
                 s.run = Some(run);
                 self.notify(Level::Info, text);
                 self.noise_refresh(true);
