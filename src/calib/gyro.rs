@@ -477,11 +477,8 @@ pub fn drop_gapped(transitions: Vec<Transition>, gyro_times: &[f64]) -> (Vec<Tra
         return (transitions, Vec::new());
     }
     // The median step of a sample of steps across the recording.
-    let stride = (n / 2000).max(1);
-    let mut steps: Vec<f64> = (0..n - 1).step_by(stride).map(|i| gyro_times[i + 1] - gyro_times[i]).collect();
-    let mid = steps.len() / 2;
-    let (_, median, _) = steps.select_nth_unstable_by(mid, f64::total_cmp);
-    let limit = (10.0 * *median).max(0.05);
+    let Some(median) = super::recording::median_step(gyro_times, n / 2000) else { return (transitions, Vec::new()) };
+    let limit = (10.0 * median).max(0.05);
     let mut gapped = Vec::new();
     let kept = transitions
         .into_iter()

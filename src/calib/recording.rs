@@ -142,6 +142,16 @@ pub struct Recording {
     pub notices: Vec<String>,
 }
 
+/// The median step between consecutive times, over every `stride`-th step (a sample of a
+/// long time line); `None` with fewer than two times.
+pub fn median_step(times: &[f64], stride: usize) -> Option<f64> {
+    let mut steps: Vec<f64> =
+        (0..times.len().checked_sub(1)?).step_by(stride.max(1)).map(|i| times[i + 1] - times[i]).collect();
+    let mid = steps.len() / 2;
+    let (_, median, _) = steps.select_nth_unstable_by(mid, f64::total_cmp);
+    Some(*median)
+}
+
 impl Recording {
     /// Number of samples.
     pub fn len(&self) -> usize {

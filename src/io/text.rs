@@ -1481,13 +1481,8 @@ fn read_with_sink<R: Read>(
     finish_times(&mut rec, times, options, header.meta_rate, name)?;
     if header.stf && options.rate_hz.is_none() {
         // A device clock: its step is the rate, whatever samples the export lacks.
-        let mut steps: Vec<f64> = rec.times.windows(2).map(|w| w[1] - w[0]).collect();
-        if !steps.is_empty() {
-            let mid = steps.len() / 2;
-            let (_, median, _) = steps.select_nth_unstable_by(mid, f64::total_cmp);
-            if *median > 0.0 {
-                rec.rate_hz = 1.0 / *median;
-            }
+        if let Some(median) = crate::calib::recording::median_step(&rec.times, 1).filter(|m| *m > 0.0) {
+            rec.rate_hz = 1.0 / median;
         }
     }
     if header.stf {
