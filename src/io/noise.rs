@@ -11,35 +11,54 @@ use crate::calib::noise::{NoiseReport, SensorNoise};
 
 const AXES: [&str; 3] = ["x", "y", "z"];
 
+/// The unit of coefficient `what` (`'N'`, `'K'` or `'B'`) of a sensor, in its own units.
+fn unit(s: &SensorNoise, what: char) -> String {
+    let u = &s.units;
+    match (s.is_si(), s.is_gyro(), what) {
+        (true, true, 'N') => "rad/s/√Hz".into(),
+        (true, true, 'K') => "rad/s²/√Hz".into(),
+        (true, true, _) => "rad/s".into(),
+        (true, false, 'N') => "m/s²/√Hz".into(),
+        (true, false, 'K') => "m/s³/√Hz".into(),
+        (true, false, _) => "m/s²".into(),
+        (false, _, 'N') => format!("{u}/√Hz"),
+        (false, _, 'K') => format!("{u}/s/√Hz"),
+        (false, _, _) => u.clone(),
+    }
+}
+
+/// The unit people quote a coefficient in beside the SI one (µg/√Hz, µg; °/√h, °/h): the
+/// factor from SI, its decimals and its name; `None` for K and for raw counts.
+fn quoted_in(s: &SensorNoise, what: char) -> Option<(f64, usize, &'static str)> {
+    let ug = 1e6 / STANDARD_GRAVITY_MPS2;
+    match (s.is_si(), s.is_gyro(), what) {
+        // (°/s)/√Hz is 60 °/√h; °/s is 3600 °/h.
+        (true, true, 'N') => Some((1f64.to_degrees() * 60.0, 4, "°/√h")),
+        (true, true, 'B') => Some((1f64.to_degrees() * 3600.0, 2, "°/h")),
+        (true, false, 'N') => Some((ug, 1, "µg/√Hz")),
+        (true, false, 'B') => Some((ug, 1, "µg")),
+        _ => None,
+    }
+}
+
 /// Per-axis values of a sensor: N, K, B in its units, and in the units people quote
 /// (µg/√Hz, µg; °/√h, °/h) when those are SI.
 pub fn describe(s: &SensorNoise, out: &mut String) {
-    let gyro = s.is_gyro();
-    let si = s.is_si();
     let u = s.units.as_str();
-    let (n_head, k_head, b_head) = match (gyro, si) {
-        (true, true) => {
-            ("N rad/s/√Hz (°/√h)".to_string(), "K rad/s²/√Hz".to_string(), "B rad/s (°/h) at τ".to_string())
-        }
-        (false, true) => ("N m/s²/√Hz (µg/√Hz)".to_string(), "K m/s³/√Hz".to_string(), "B m/s² (µg) at τ".to_string()),
-        _ => (format!("N {u}/√Hz"), format!("K {u}/s/√Hz"), format!("B {u} at τ")),
+    let head = |what: char| {
+        let q = quoted_in(s, what).map(|(_, _, name)| format!(" ({name})")).unwrap_or_default();
+        format!("{what} {}{q}", unit(s, what))
     };
+    let (n_head, k_head, b_head) = (head('N'), head('K'), format!("{} at τ", head('B')));
     let _ = writeln!(out, "\n{} ({u})", s.name);
     let (d_head, bd_head) = (format!("σ_d {u}"), format!("σ_bd {u}"));
     let _ = writeln!(out, "{:<4} {:>26} {:>28} {:>26} {:>13} {:>13}", "axis", n_head, k_head, b_head, d_head, bd_head);
-    let quoted_n = |v: f64| match (si, gyro) {
-        (false, _) => String::new(),
-        (true, true) => format!(" ({:.4})", v.to_degrees() * 60.0),
-        (true, false) => format!(" ({:.1})", v / STANDARD_GRAVITY_MPS2 * 1e6),
-    };
-    let quoted_b = |v: f64| match (si, gyro) {
-        (false, _) => String::new(),
-        (true, true) => format!(" ({:.2})", v.to_degrees() * 3600.0),
-        (true, false) => format!(" ({:.1})", v / STANDARD_GRAVITY_MPS2 * 1e6),
+    let beside = |what: char, v: f64| {
+        quoted_in(s, what).map(|(k, digits, _)| format!(" ({:.*})", digits, v * k)).unwrap_or_default()
     };
     for (a, n) in ["x", "y", "z"].iter().zip(&s.axes) {
         let nd = match n.n {
-            Some(v) => format!("{v:.3e}{}", quoted_n(v)),
+            Some(v) => format!("{v:.3e}{}", beside('N', v)),
             None => "not seen".into(),
         };
         let k = match n.k {
@@ -47,7 +66,7 @@ pub fn describe(s: &SensorNoise, out: &mut String) {
             None => format!("not seen (τ up to {:.0} s)", n.tau_max),
         };
         let b = match (n.b, n.tau_b) {
-            (Some(v), Some(t)) => format!("{v:.3e}{} at {t:.1} s", quoted_b(v)),
+            (Some(v), Some(t)) => format!("{v:.3e}{} at {t:.1} s", beside('B', v)),
             _ => format!("not seen (τ up to {:.0} s)", n.tau_max),
         };
         let fs = s.rate_hz.sqrt();
@@ -114,14 +133,9 @@ pub fn json(r: &NoiseReport) -> Value {
 
 /// A coefficient for people: the value in the sensor's units and in the units people quote.
 pub fn quoted(s: &SensorNoise, what: char, v: f64) -> String {
-    match (s.is_si(), s.is_gyro(), what) {
-        (false, _, _) => format!("{v:.3e} {}", s.units),
-        (true, true, 'N') => format!("{v:.3e} rad/s/√Hz ({:.4} °/√h)", v.to_degrees() * 60.0),
-        (true, true, 'B') => format!("{v:.3e} rad/s ({:.2} °/h)", v.to_degrees() * 3600.0),
-        (true, true, _) => format!("{v:.3e} rad/s²/√Hz"),
-        (true, false, 'N') => format!("{v:.3e} m/s²/√Hz ({:.1} µg/√Hz)", v / STANDARD_GRAVITY_MPS2 * 1e6),
-        (true, false, 'B') => format!("{v:.3e} m/s² ({:.1} µg)", v / STANDARD_GRAVITY_MPS2 * 1e6),
-        (true, false, _) => format!("{v:.3e} m/s³/√Hz"),
+    match quoted_in(s, what) {
+        Some((k, digits, name)) => format!("{v:.3e} {} ({:.*} {name})", unit(s, what), digits, v * k),
+        None => format!("{v:.3e} {}", unit(s, what)),
     }
 }
 
@@ -393,4 +407,28 @@ pub fn analyse_streamed(
     notices.push(format!("{name}: read block by block ({} rows; the cluster sizes from its {lines} lines)", read.rows));
     let still = running.stillness();
     Ok(noise::finish(sensors, rate, duration_s, read.rows, notices, still, acc_si.then_some(read.acc_factor))?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sensor(name: &str, units: &str) -> SensorNoise {
+        SensorNoise { name: name.into(), units: units.into(), rate_hz: 100.0, axes: Vec::new() }
+    }
+
+    #[test]
+    fn coefficients_carry_their_units_and_the_quoted_ones() {
+        let acc = sensor("accelerometer", "m/s²");
+        assert_eq!(quoted(&acc, 'N', 150e-6 * STANDARD_GRAVITY_MPS2), "1.471e-3 m/s²/√Hz (150.0 µg/√Hz)");
+        assert_eq!(quoted(&acc, 'K', 1e-4), "1.000e-4 m/s³/√Hz");
+        let gyro = sensor("gyroscope", "rad/s");
+        // 0.01 (°/s)/√Hz is 0.6 °/√h; 10 °/h in rad/s.
+        assert_eq!(quoted(&gyro, 'N', 0.01f64.to_radians()), "1.745e-4 rad/s/√Hz (0.6000 °/√h)");
+        assert_eq!(quoted(&gyro, 'B', 10f64.to_radians() / 3600.0), "4.848e-5 rad/s (10.00 °/h)");
+        // Raw counts: the density is counts/√Hz, nothing quoted beside it.
+        let raw = sensor("gyroscope", "counts");
+        assert_eq!(quoted(&raw, 'N', 2.83), "2.830e0 counts/√Hz");
+        assert_eq!(quoted(&raw, 'K', 0.01), "1.000e-2 counts/s/√Hz");
+    }
 }
