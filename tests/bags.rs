@@ -203,3 +203,33 @@ fn noise_of_a_still_ros1_bag() {
     let n = v["gyroscope"]["axes"]["x"]["N"].as_f64().unwrap();
     assert!((n / 0.01f64.to_radians() - 1.0).abs() < 0.06, "gyro N {n}");
 }
+
+#[test]
+fn a_broken_imu_message_is_named_on_its_own_topic() {
+    use plumb::io::bag::{encode_imu_ros1, write_ros1_bag};
+    let dir = tempfile::tempdir().unwrap();
+    let rec = session();
+    let gyro = rec.gyro.as_ref().unwrap();
+    let t0 = 1_700_000_000.0;
+    // Each topic has one message cut short: the 6th on the front one, the 11th on the rear.
+    let msgs = |broken: usize| -> Vec<(f64, Vec<u8>)> {
+        (0..rec.len())
+            .map(|i| {
+                let mut m = encode_imu_ros1(i as u32, t0 + rec.times[i], "imu", gyro[i], rec.acc[i]);
+                if i == broken {
+                    m.truncate(40);
+                }
+                (t0 + rec.times[i], m)
+            })
+            .collect()
+    };
+    let bag = dir.path().join("broken.bag");
+    write_ros1_bag(&bag, &[("/imu/front", "sensor_msgs/Imu", msgs(5)), ("/imu/rear", "sensor_msgs/Imu", msgs(10))])
+        .unwrap();
+    for (topic, k) in [("/imu/front", 6), ("/imu/rear", 11)] {
+        let out = plumb().arg("calibrate").arg(&bag).args(["--topic", topic]).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{topic}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(&format!("{topic}: message {k} is not a sensor_msgs/Imu")), "{err}");
+    }
+}

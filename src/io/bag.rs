@@ -136,30 +136,60 @@ pub fn read_mcap(path: &Path, topic: Option<&str>) -> Result<Recording, ReadErro
     let name = path.display().to_string();
     let file_err = |message: String| ReadError::File { path: name.clone(), message };
     let bytes = std::fs::read(path).map_err(|cause| ReadError::Io { path: name.clone(), cause })?;
-    let mut topics = Topics::default();
     let stream = mcap::MessageStream::new(&bytes).map_err(|e| file_err(format!("not a readable MCAP bag: {e}")))?;
-    let mut messages = Vec::new();
+    let mut found = ImuTopics::default();
     for m in stream {
         let m = m.map_err(|e| file_err(format!("the bag is truncated or damaged: {e}")))?;
-        let schema = m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default();
-        topics.count(&m.channel.topic, &schema);
-        messages.push(m);
+        let schema = m.channel.schema.as_ref().map(|s| s.name.as_str()).unwrap_or_default();
+        let decoded = || match m.channel.message_encoding.as_str() {
+            "cdr" => decode_imu(&m.data).ok_or_else(|| "is not a sensor_msgs/Imu in CDR (too short)".to_string()),
+            other => Err(format!("is in '{other}', not CDR: only ROS 2 CDR messages are read")),
+        };
+        found.add(&m.channel.topic, schema, m.log_time as f64 * 1e-9, decoded);
     }
-    let chosen = topics.choose(topic).map_err(file_err)?;
-    let mut samples = Vec::new();
-    for (k, m) in messages.iter().filter(|m| m.channel.topic == chosen).enumerate() {
-        if m.channel.message_encoding != "cdr" {
-            return Err(file_err(format!(
-                "{chosen}: messages are in '{}', not CDR: only ROS 2 CDR messages are read",
-                m.channel.message_encoding
-            )));
+    found.into_recording(&name, "ROS 2 bag", topic)
+}
+
+/// The topics of a bag as its messages pass: every topic's type and count, and the decoded
+/// IMU messages of each IMU topic (or the first that would not decode).
+#[derive(Default)]
+struct ImuTopics {
+    topics: Topics,
+    samples: BTreeMap<String, Vec<(f64, ImuMessage)>>,
+    /// Per IMU topic, its first message that is not an IMU message: number and why.
+    bad: BTreeMap<String, (usize, String)>,
+}
+
+impl ImuTopics {
+    /// One message of `topic` (its type `schema`, logged at `log_time` s); `decode` is called
+    /// for IMU topics only.
+    fn add(&mut self, topic: &str, schema: &str, log_time: f64, decode: impl FnOnce() -> Result<ImuMessage, String>) {
+        self.topics.count(topic, schema);
+        if !IMU_SCHEMAS.contains(&schema) || self.bad.contains_key(topic) {
+            return;
         }
-        let msg = decode_imu(&m.data).ok_or_else(|| {
-            file_err(format!("{chosen}: message {} is not a sensor_msgs/Imu in CDR (too short)", k + 1))
-        })?;
-        samples.push((m.log_time as f64 * 1e-9, msg));
+        let v = self.samples.entry(topic.to_string()).or_default();
+        match decode() {
+            Ok(msg) => v.push((log_time, msg)),
+            Err(why) => {
+                let k = self.topics.0.get(topic).map_or(0, |(_, n)| *n);
+                self.bad.insert(topic.to_string(), (k, why));
+            }
+        }
     }
-    into_recording(&name, "ROS 2 bag", &chosen, samples)
+
+    /// The chosen topic's messages as a recording, in the order of their stamps (several
+    /// publishers on one topic interleave).
+    fn into_recording(mut self, name: &str, kind: &str, topic: Option<&str>) -> Result<Recording, ReadError> {
+        let file_err = |message: String| ReadError::File { path: name.to_string(), message };
+        let chosen = self.topics.choose(topic).map_err(file_err)?;
+        if let Some((k, why)) = self.bad.get(&chosen) {
+            return Err(file_err(format!("{chosen}: message {k} {why}")));
+        }
+        let mut samples = self.samples.remove(&chosen).unwrap_or_default();
+        samples.sort_by(|a, b| a.1.stamp_s.total_cmp(&b.1.stamp_s));
+        into_recording(name, kind, &chosen, samples)
+    }
 }
 
 /// The topics of a bag: message type and count.
@@ -321,11 +351,9 @@ pub fn read_ros1(path: &Path, topic: Option<&str>) -> Result<Recording, ReadErro
     }
     let bag = rosbag::RosBag::new(path).map_err(|e| file_err(format!("not a readable ROS 1 bag: {e}")))?;
     let damaged = |e: rosbag::Error| file_err(format!("the ROS 1 bag is damaged: {e}"));
-    let mut topics = Topics::default();
-    // Connection id → topic, for the IMU connections.
+    // Connection id → topic and type.
     let mut conns: BTreeMap<u32, (String, String)> = BTreeMap::new();
-    let mut by_topic: BTreeMap<String, Vec<(f64, ImuMessage)>> = BTreeMap::new();
-    let mut undecodable: Option<(String, usize)> = None;
+    let mut found = ImuTopics::default();
     for record in bag.chunk_records() {
         let rosbag::ChunkRecord::Chunk(chunk) = record.map_err(damaged)? else { continue };
         for m in chunk.messages() {
@@ -340,27 +368,14 @@ pub fn read_ros1(path: &Path, topic: Option<&str>) -> Result<Recording, ReadErro
                             d.conn_id
                         )));
                     };
-                    topics.count(t, tp);
-                    if IMU_SCHEMAS.contains(&tp.as_str()) {
-                        let v = by_topic.entry(t.clone()).or_default();
-                        match decode_imu_ros1(d.data) {
-                            Some(msg) => v.push((d.time as f64 * 1e-9, msg)),
-                            None if undecodable.is_none() => undecodable = Some((t.clone(), v.len() + 1)),
-                            None => {}
-                        }
-                    }
+                    let decoded =
+                        || decode_imu_ros1(d.data).ok_or_else(|| "is not a sensor_msgs/Imu (too short)".to_string());
+                    found.add(t, tp, d.time as f64 * 1e-9, decoded);
                 }
             }
         }
     }
-    let chosen = topics.choose(topic).map_err(file_err)?;
-    if let Some((t, k)) = undecodable.filter(|(t, _)| *t == chosen) {
-        return Err(file_err(format!("{t}: message {k} is not a sensor_msgs/Imu (too short)")));
-    }
-    let mut samples = by_topic.remove(&chosen).unwrap_or_default();
-    // Several publishers on one topic interleave: the stamps order them.
-    samples.sort_by(|a, b| a.1.stamp_s.total_cmp(&b.1.stamp_s));
-    into_recording(&name, "ROS 1 bag", &chosen, samples)
+    found.into_recording(&name, "ROS 1 bag", topic)
 }
 
 /// One topic to write: name, ROS 1 message type, and its messages (log time s, bytes).
