@@ -93,6 +93,15 @@ impl LiveUnits {
         (v - zero) * k
     }
 
+    /// An m/s² value back in these units (`to_mps2`'s inverse): a count whole again when it
+    /// was whole (the round trip costs a few ulps).
+    pub fn from_mps2(self, a: f64) -> f64 {
+        let (zero, k) = self.conversion();
+        let c = a / k + zero;
+        let r = c.round();
+        if matches!(self, LiveUnits::Counts { .. }) && (c - r).abs() <= 1e-6 * c.abs().max(1.0) { r } else { c }
+    }
+
     /// (zero, factor): m/s² = (value − zero) · factor.
     fn conversion(self) -> (f64, f64) {
         match self {

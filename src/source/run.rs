@@ -212,8 +212,8 @@ pub struct Recorder {
     /// The header waits for the first sample (a line stream shows its columns only then):
     /// the source and the device's units it will name.
     pending_header: Option<(String, LiveUnits)>,
-    /// A raw-count stream is written in counts again: (zero, m/s² per count).
-    counts: Option<(f64, f64)>,
+    /// A raw-count stream is written in counts again.
+    counts: Option<LiveUnits>,
     pub written: u64,
 }
 
@@ -239,10 +239,7 @@ impl Recorder {
             last_flush: Instant::now(),
             channels,
             pending_header: Some((spec.to_string(), units)),
-            counts: match units {
-                LiveUnits::Counts { per_g, zero } => Some((zero, crate::calib::gravity::STANDARD_GRAVITY_MPS2 / per_g)),
-                _ => None,
-            },
+            counts: matches!(units, LiveUnits::Counts { .. }).then_some(units),
             written: 0,
         };
         if !from_first_sample {
@@ -289,7 +286,7 @@ impl Recorder {
         }
         for s in samples {
             let [x, y, z] = match self.counts {
-                Some((zero, k)) => s.acc_mps2.map(|a| counts_of(a, zero, k)),
+                Some(u) => s.acc_mps2.map(|a| u.from_mps2(a)),
                 None => s.acc_mps2,
             };
             write!(self.out, "{:.6},{x},{y},{z}", s.t_s).map_err(|e| self.error(e))?;
@@ -326,13 +323,6 @@ impl Recorder {
     fn error(&self, e: std::io::Error) -> String {
         format!("{}: recording stopped: {e}", self.path.display())
     }
-}
-
-/// A count back from its m/s² (`(count − zero)·k`), whole again when it was whole.
-fn counts_of(a: f64, zero: f64, k: f64) -> f64 {
-    let c = a / k + zero;
-    let r = c.round();
-    if (c - r).abs() <= 1e-6 * c.abs().max(1.0) { r } else { c }
 }
 
 /// Where a running source's samples go: the recorder, the pending queue, the channel,
