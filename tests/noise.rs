@@ -278,3 +278,29 @@ fn a_recording_read_block_by_block_gives_the_numbers_of_one_read_whole() {
     assert_eq!(errs[0], errs[1]);
     assert!(errs[0].contains("broken.csv:5001:"), "{}", errs[0]);
 }
+
+#[test]
+fn a_recording_in_g_is_converted_alike_on_both_paths() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("g.csv");
+    let out = plumb()
+        .args(["simulate", "--poses", "1", "--initial-still", "300", "--pose-seconds", "0", "--units", "g", "--out"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let n = |stream: &str| {
+        let out = plumb().env("PLUMB_NOISE_STREAM", stream).arg("noise").arg(&f).arg("--json").output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (
+            v["accelerometer"]["units"].as_str().unwrap().to_string(),
+            v["accelerometer"]["axes"]["z"]["N"].as_f64().unwrap(),
+        )
+    };
+    let ((ua, a), (ub, b)) = (n("1"), n("0"));
+    assert_eq!((ua.as_str(), ub.as_str()), ("m/s²", "m/s²"));
+    assert!((a / b - 1.0).abs() < 1e-9, "{a} vs {b}");
+    // The simulator's 150 µg/√Hz, in m/s²/√Hz: the g values were converted.
+    assert!((a / (150e-6 * 9.80665) - 1.0).abs() < 0.1, "{a}");
+}

@@ -113,17 +113,10 @@ pub fn stream_recording(path: &Path, options: &ReadOptions, sink: &mut RowSink) 
     }
     let size = file.metadata().ok().map(|m| m.len());
     let head = std::io::Cursor::new(magic.to_vec());
-    let mut out = Streamed { meta: Recording::default(), rows: 0, acc_factor: 1.0, gyro: false };
-    let mut state = StreamState { sink, stats: TimeStats::default(), sample: Vec::new(), stride: 0, rows: 0 };
-    out.meta = read_with_sink(head.chain(file), &name, options, &Engine::default(), size, Some(&mut state))?;
-    out.rows = state.rows;
-    out.gyro = out.meta.gyro.is_some();
-    out.acc_factor = match (out.meta.read_units, options.counts_per_g) {
-        (Some(Units::G), _) => STANDARD_GRAVITY_MPS2,
-        (Some(Units::Raw), Some(c)) if out.meta.units == Some(Units::Mps2) => STANDARD_GRAVITY_MPS2 / c,
-        _ => 1.0,
-    };
-    Ok(out)
+    let mut state =
+        StreamState { sink, stats: TimeStats::default(), sample: Vec::new(), stride: 0, rows: 0, acc_factor: 1.0 };
+    let meta = read_with_sink(head.chain(file), &name, options, &Engine::default(), size, Some(&mut state))?;
+    Ok(Streamed { gyro: meta.gyro.is_some(), meta, rows: state.rows, acc_factor: state.acc_factor })
 }
 
 /// The streamed path's running state.
@@ -134,6 +127,8 @@ struct StreamState<'s, 'a> {
     sample: Vec<[f64; 3]>,
     stride: usize,
     rows: usize,
+    /// The factor the units decided on (to m/s²; 1 when none).
+    acc_factor: f64,
 }
 
 /// What the time checks need of a time column, gathered in one pass.
@@ -1454,7 +1449,7 @@ fn read_with_sink<R: Read>(
         rec.rate_hz = match time_line(&mut rec.notices, stats, st.rows, options, header.meta_rate, name)? {
             TimeLine::Uniform(r) | TimeLine::Column(r) => r,
         };
-        finish_units(&mut rec, options, header.declared_acc_units, name)?;
+        st.acc_factor = finish_units(&mut rec, options, header.declared_acc_units, name)?;
         return Ok(rec);
     }
     if layout.temp.is_some() {
@@ -1663,7 +1658,7 @@ fn finish_units(
     options: &ReadOptions,
     declared: Option<Units>,
     name: &str,
-) -> Result<(), ReadError> {
+) -> Result<f64, ReadError> {
     let declared = declared.filter(|_| options.units.is_none() && options.counts_per_g.is_none());
     if let Some(u) = declared {
         rec.notices.push(format!("{name}: acceleration in {}, as the file's comment line says", u.label()));
@@ -1701,7 +1696,7 @@ fn finish_units(
     } else {
         rec.units = Some(units);
     }
-    Ok(())
+    Ok(factor.unwrap_or(1.0))
 }
 
 /// Attach a gyroscope read from a file of its own (its three value columns read as the
