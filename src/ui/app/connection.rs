@@ -146,7 +146,9 @@ impl PlumbApp {
     }
 
     /// Take the device's samples into the live buffer and react to its connection.
-    pub(super) fn pump_device(&mut self) {
+    /// The device's samples that have arrived: into the live buffer, the temperature line,
+    /// the gyroscope's log and a noise run that is recording.
+    fn drain_device(&mut self) {
         let Some(dev) = self.device.as_mut() else { return };
         self.gyro_log.units = dev.status.gyro_units.or(self.gyro_log.units);
         let (buffer, temps, temp0, gyro, noise) =
@@ -155,6 +157,11 @@ impl PlumbApp {
             take_sample(buffer, temps, temp0, gyro, t, s);
             Self::feed_noise(noise, t, s.acc_mps2, s.gyro, gyro.units);
         });
+    }
+
+    pub(super) fn pump_device(&mut self) {
+        self.drain_device();
+        let Some(dev) = self.device.as_mut() else { return };
         if let Some(rate) = dev.rate_hz()
             && (rate / self.buffer.rate_hz() - 1.0).abs() > RATE_SLACK
         {
@@ -163,12 +170,7 @@ impl PlumbApp {
         let Some(change) = dev.refresh() else { return };
         if change == Change::Finished {
             // The source hands everything over before it says it has ended.
-            let (buffer, temps, temp0, gyro, noise) =
-                (&mut self.buffer, &mut self.temps, &mut self.temp_start_c, &mut self.gyro_log, &mut self.noise_screen);
-            dev.drain(|t, s| {
-                take_sample(buffer, temps, temp0, gyro, t, s);
-                Self::feed_noise(noise, t, s.acc_mps2, s.gyro, gyro.units);
-            });
+            self.drain_device();
         }
         let kept = poses_kept(self.poses.len());
         match change {
