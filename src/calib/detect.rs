@@ -81,17 +81,34 @@ pub fn window_samples(window_s: f64, rate_hz: f64) -> usize {
 
 /// ς(i) for every sample: the norm of the per-axis variances over the centred window of
 /// `w` samples; `f64::INFINITY` within half a window of either end.
+///
+/// The running sums start again from the window itself at every multiple of
+/// [`REANCHOR`] (so rounding cannot accumulate), which makes each such segment
+/// independent: the segments run in parallel and give the serial result bit for bit.
 pub fn window_variance_norm(acc: &[[f64; 3]], w: usize) -> Vec<f64> {
     let n = acc.len();
     let mut out = vec![f64::INFINITY; n];
     if w < 3 || n < w {
         return out;
     }
+    use rayon::prelude::*;
+    out.par_chunks_mut(REANCHOR).enumerate().for_each(|(k, seg)| variance_segment(acc, w, k * REANCHOR, seg));
+    out
+}
+
+/// Samples between fresh starts of the running sums in [`window_variance_norm`].
+pub const REANCHOR: usize = 4096;
+
+/// ς for the samples `first..first + out.len()` (`first` a multiple of [`REANCHOR`]).
+fn variance_segment(acc: &[[f64; 3]], w: usize, first: usize, out: &mut [f64]) {
+    let n = acc.len();
     let h = w / 2;
-    // Sums of values shifted by the first sample keep the running sums small and exact enough.
-    let mut shift = acc[0];
-    let mut s = [0.0f64; 3];
-    let mut s2 = [0.0f64; 3];
+    let end = first + out.len();
+    // The first centre of the segment whose window fits, and the last of the recording.
+    let mut i = first.max(h);
+    if i + h >= n || i >= end {
+        return;
+    }
     let add = |s: &mut [f64; 3], s2: &mut [f64; 3], shift: &[f64; 3], v: &[f64; 3], sign: f64| {
         for a in 0..3 {
             let d = v[a] - shift[a];
@@ -99,35 +116,28 @@ pub fn window_variance_norm(acc: &[[f64; 3]], w: usize) -> Vec<f64> {
             s2[a] += sign * d * d;
         }
     };
-    for v in &acc[..w] {
+    // Sums of values shifted by the window's first sample (at the start of the recording)
+    // or its centre keep the running sums small and exact enough.
+    let shift = if i == h { acc[0] } else { acc[i] };
+    let (mut s, mut s2) = ([0.0f64; 3], [0.0f64; 3]);
+    for v in &acc[i - h..=i + h] {
         add(&mut s, &mut s2, &shift, v, 1.0);
     }
     let wf = w as f64;
-    let mut i = h;
     loop {
         let mut q = 0.0;
         for a in 0..3 {
             let var = ((s2[a] - s[a] * s[a] / wf) / (wf - 1.0)).max(0.0);
             q += var * var;
         }
-        out[i] = q.sqrt();
-        if i + h + 1 >= n {
+        out[i - first] = q.sqrt();
+        if i + h + 1 >= n || i + 1 >= end {
             break;
         }
         add(&mut s, &mut s2, &shift, &acc[i + h + 1], 1.0);
         add(&mut s, &mut s2, &shift, &acc[i - h], -1.0);
         i += 1;
-        // Re-anchor now and then so that rounding in the running sums cannot accumulate.
-        if i % 4096 == 0 {
-            shift = acc[i];
-            s = [0.0; 3];
-            s2 = [0.0; 3];
-            for v in &acc[i - h..=i + h] {
-                add(&mut s, &mut s2, &shift, v, 1.0);
-            }
-        }
     }
-    out
 }
 
 /// Mean and standard deviation (n − 1) of each axis over a slice of samples.
@@ -276,6 +286,74 @@ mod tests {
         assert!((iv[0].mean[0]).abs() < 1e-3);
         assert!((iv[1].mean[0] - 10.0).abs() < 1e-3);
         assert!(iv[0].end_index < 300 && iv[1].start_index > 400);
+    }
+
+    /// The one-pass form the segments replace: one running sum over the whole recording,
+    /// started again at every multiple of [`REANCHOR`].
+    fn serial(acc: &[[f64; 3]], w: usize) -> Vec<f64> {
+        let n = acc.len();
+        let mut out = vec![f64::INFINITY; n];
+        let h = w / 2;
+        let sums = |shift: [f64; 3], window: &[[f64; 3]]| {
+            let (mut s, mut s2) = ([0.0f64; 3], [0.0f64; 3]);
+            for v in window {
+                for a in 0..3 {
+                    let d = v[a] - shift[a];
+                    s[a] += d;
+                    s2[a] += d * d;
+                }
+            }
+            (s, s2)
+        };
+        let (mut shift, mut i) = (acc[0], h);
+        let (mut s, mut s2) = sums(shift, &acc[..w]);
+        let wf = w as f64;
+        loop {
+            let q: f64 = (0..3).map(|a| ((s2[a] - s[a] * s[a] / wf) / (wf - 1.0)).max(0.0).powi(2)).sum();
+            out[i] = q.sqrt();
+            if i + h + 1 >= n {
+                break;
+            }
+            for a in 0..3 {
+                let (d_in, d_out) = (acc[i + h + 1][a] - shift[a], acc[i - h][a] - shift[a]);
+                s[a] += d_in;
+                s2[a] += d_in * d_in;
+                s[a] += -d_out;
+                s2[a] += -(d_out * d_out);
+            }
+            i += 1;
+            if i % REANCHOR == 0 {
+                shift = acc[i];
+                (s, s2) = sums(shift, &acc[i - h..=i + h]);
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn parallel_segments_equal_the_serial_pass_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(7);
+        let mut level = [0.0, 0.0, 9.8];
+        let acc: Vec<[f64; 3]> = (0..3 * REANCHOR + 1234)
+            .map(|i| {
+                if i % 900 == 0 {
+                    level = [rng.random_range(-9.8..9.8), rng.random_range(-9.8..9.8), rng.random_range(-9.8..9.8)];
+                }
+                std::array::from_fn(|a| 1000.0 + level[a] + rng.random_range(-0.01..0.01))
+            })
+            .collect();
+        // Windows short and long, one with its half a multiple of REANCHOR and one longer
+        // than a segment; recordings ending inside and at the end of a segment.
+        for (w, n) in
+            [(3, acc.len()), (101, acc.len()), (2 * REANCHOR + 1, acc.len()), (9001, acc.len()), (101, 2 * REANCHOR)]
+        {
+            let (got, want) = (window_variance_norm(&acc[..n], w), serial(&acc[..n], w));
+            assert_eq!(got.len(), want.len());
+            for (i, (g, v)) in got.iter().zip(&want).enumerate() {
+                assert!(g.to_bits() == v.to_bits(), "w={w} n={n} i={i}: {g} vs {v}");
+            }
+        }
     }
 
     #[test]

@@ -640,20 +640,31 @@ impl GyroCalibration {
     }
 }
 
+/// The gyroscope fit's relative cost tolerance (see [`calibrate_gyro`]).
+const GYRO_FTOL: f64 = 1e-12;
+
 /// The turns' least-squares model over the twelve parameters.
 struct GyroModel<'a> {
     transitions: &'a [Transition],
     times: &'a [f64],
     gyro: &'a [[f64; 3]],
     /// The first residuals asked for (the solver's start) with their parameters, and the
-    /// last Jacobian's residuals and turned angles (the solution's): each turn's error
-    /// before and after comes from them, with no more integration.
+    /// last Jacobian with its residuals and turned angles (the solution's): each turn's
+    /// error before and after comes from them, and the σ from that Jacobian, with no more
+    /// integration.
     first: std::sync::OnceLock<(Vec<f64>, Vec<f64>)>,
     last: std::sync::Mutex<Option<Solved>>,
 }
 
-/// The parameters of a Jacobian evaluation and each turn's residual and turned angle (°) there.
-type Solved = (Vec<f64>, Vec<([f64; 3], f64)>);
+/// A Jacobian evaluation: its parameters, each turn's residual and turned angle (°) there,
+/// the Jacobian and the cost.
+#[derive(Clone)]
+struct Solved {
+    params: Vec<f64>,
+    turns: Vec<([f64; 3], f64)>,
+    jacobian: DMatrix<f64>,
+    cost: f64,
+}
 
 impl<'a> GyroModel<'a> {
     fn new(transitions: &'a [Transition], times: &'a [f64], gyro: &'a [[f64; 3]]) -> Self {
@@ -689,6 +700,12 @@ impl super::lm::Model for GyroModel<'_> {
     /// respect to M = (K T)⁻¹ and b (`residual_derivatives`), then the chain rule
     /// `∂M/∂θ = −M (∂(K T)/∂θ) M`.
     fn jacobian(&self, full: &[f64]) -> Option<(DMatrix<f64>, f64)> {
+        // The solution's Jacobian (for σ) is often the solver's last one: not integrated again.
+        if let Ok(last) = self.last.lock()
+            && let Some(l) = last.as_ref().filter(|l| l.params == full)
+        {
+            return Some((l.jacobian.clone(), l.cost));
+        }
         let x = gyro_params_of(full);
         let m = inverse3(&kt(&x))?;
         let b = [x[9], x[10], x[11]];
@@ -697,9 +714,6 @@ impl super::lm::Model for GyroModel<'_> {
             std::array::from_fn(|r| std::array::from_fn(|c| -t[r][c]))
         });
         let parts = parallel_map(self.transitions, |tr| residual_derivatives(&m, &b, tr, self.times, self.gyro));
-        if let Ok(mut last) = self.last.lock() {
-            *last = Some((full.to_vec(), parts.iter().map(|d| (d.r, d.turned_deg)).collect()));
-        }
         let mut j = DMatrix::<f64>::zeros(self.transitions.len() * 3, N_GYRO);
         let mut cost = 0.0;
         for (k, d) in parts.iter().enumerate() {
@@ -716,6 +730,10 @@ impl super::lm::Model for GyroModel<'_> {
                     j[(3 * k + row, 9 + c)] = d.d_b[row][c];
                 }
             }
+        }
+        if let Ok(mut last) = self.last.lock() {
+            let turns = parts.iter().map(|d| (d.r, d.turned_deg)).collect();
+            *last = Some(Solved { params: full.to_vec(), turns, jacobian: j.clone(), cost });
         }
         Some((j, cost))
     }
@@ -766,8 +784,10 @@ fn mean_between(times: &[f64], gyro: &[[f64; 3]], t0: f64, t1: f64) -> ([f64; 3]
 /// The common scale (input units per rad/s) that best explains the turns: a first
 /// estimate from the angles (each turn's ∫‖ω_m − b‖dt against the angle between its two
 /// gravity directions, which can only underestimate the turn), then a log grid around it
-/// and golden-section refinement of the cost on every 5th sample (a starting point for
-/// the fit, which then uses every sample). `None` when the turns are too small to tell.
+/// (the cost in steps of about 0.1 s), a parabola through the lowest three, and one through
+/// the cost in steps of about 0.05 s 5 % either side of that vertex: a starting point for
+/// the fit, which then uses every sample (and starts further than that from the truth
+/// anyway, each axis having its own scale). `None` when the turns are too small to tell.
 pub fn best_common_scale(transitions: &[Transition], times: &[f64], gyro: &[[f64; 3]], bias: [f64; 3]) -> Option<f64> {
     let mut ratios: Vec<f64> = transitions
         .iter()
@@ -787,31 +807,50 @@ pub fn best_common_scale(transitions: &[Transition], times: &[f64], gyro: &[[f64
     ratios.sort_by(f64::total_cmp);
     // The turns with the least rotation about the vertical give the tightest bound.
     let estimate = *ratios.get(ratios.len() / 5)?;
-    let f = |log_s: f64| cost(&GyroParams::nominal(10f64.powf(log_s), bias), transitions, times, gyro, 5);
+    // Steps of a given length in samples (at 100 Hz: every 10th and every 5th).
+    let dt = super::recording::median_step(times, (times.len() / 2000).max(1)).filter(|d| *d > 0.0).unwrap_or(0.01);
+    let every = |seconds: f64| ((seconds / dt).round() as usize).max(1);
+    let (coarse, fine) = (every(0.1), every(0.05));
+    let costs = |points: &[f64], stride: usize| -> Vec<f64> {
+        use rayon::prelude::*;
+        points
+            .par_iter()
+            .map(|&l| cost(&GyroParams::nominal(10f64.powf(l), bias), transitions, times, gyro, stride))
+            .collect()
+    };
+    // The grid: 0.1 decades apart, 0.8 either side of the estimate.
     let centre = estimate.log10();
-    let grid: Vec<(f64, f64)> = (0..=10).map(|i| centre - 0.8 + 0.1 * i as f64).map(|l| (l, f(l))).collect();
-    let (best, _) = grid.iter().enumerate().min_by(|a, b| a.1.1.total_cmp(&b.1.1))?;
-    let (mut lo, mut hi) = (grid[best.saturating_sub(1)].0, grid[(best + 1).min(grid.len() - 1)].0);
-    let phi = (5f64.sqrt() - 1.0) / 2.0;
-    let (mut c, mut d) = (hi - phi * (hi - lo), lo + phi * (hi - lo));
-    let (mut fc, mut fd) = (f(c), f(d));
-    for _ in 0..12 {
-        if fc < fd {
-            hi = d;
-            d = c;
-            fd = fc;
-            c = hi - phi * (hi - lo);
-            fc = f(c);
-        } else {
-            lo = c;
-            c = d;
-            fc = fd;
-            d = lo + phi * (hi - lo);
-            fd = f(d);
-        }
-    }
-    let s = 10f64.powf(0.5 * (lo + hi));
+    let grid: Vec<f64> = (0..=10).map(|i| centre - 0.8 + 0.1 * i as f64).collect();
+    let at_grid = costs(&grid, coarse);
+    let best = (0..grid.len()).min_by(|&a, &b| at_grid[a].total_cmp(&at_grid[b]))?;
+    let near = |i: usize| i.clamp(1, grid.len() - 2);
+    let k = near(best);
+    let first = parabola_vertex([grid[k - 1], grid[k], grid[k + 1]], [at_grid[k - 1], at_grid[k], at_grid[k + 1]])
+        .unwrap_or(grid[best]);
+    // Then a parabola through the finer cost 0.02 decades (5 %) either side of that.
+    let around = [first - 0.02, first, first + 0.02];
+    let at = costs(&around, fine);
+    let refined = parabola_vertex(around, [at[0], at[1], at[2]]).unwrap_or_else(|| {
+        let i = (0..3).min_by(|&a, &b| at[a].total_cmp(&at[b])).unwrap_or(1);
+        around[i]
+    });
+    let s = 10f64.powf(refined);
     s.is_finite().then_some(s)
+}
+
+/// The x of the lowest point of the parabola through three points with `x[0] < x[1] <
+/// x[2]`, kept within `x[0]..=x[2]`; `None` when the parabola opens downwards or is flat.
+fn parabola_vertex(x: [f64; 3], f: [f64; 3]) -> Option<f64> {
+    let (a, b) = (x[1] - x[0], x[1] - x[2]);
+    let (p, q) = (a * (f[1] - f[2]), b * (f[1] - f[0]));
+    let den = p - q;
+    // Upwards: the middle point lies below the chord between the outer two.
+    let chord = f[0] + (f[2] - f[0]) * (x[1] - x[0]) / (x[2] - x[0]);
+    if !(den.is_finite() && den != 0.0 && f[1] < chord) {
+        return None;
+    }
+    let v = x[1] - 0.5 * (a * p - b * q) / den;
+    v.is_finite().then(|| v.clamp(x[0], x[2]))
 }
 
 /// Units a common scale points to.
@@ -954,7 +993,11 @@ pub fn calibrate_gyro(
     let start = GyroParams::nominal(scale, bias);
     let model = GyroModel::new(&transitions, gyro_times, gyro);
     let problem = super::lm::Problem::new(model, &start.to_array(), (0..n_params).collect(), progress);
-    let (problem, report) = LevenbergMarquardt::new().with_patience(200).minimize(problem);
+    // Converged when a step lowers the cost by less than 1e-12 of itself: the parameters
+    // then lie within about 1e-5 σ of the minimum. (The crate's default, 30 ε, spent half
+    // the Xsens pair's evaluations on rejected steps of rounding size, which moved no
+    // parameter by more than 1e-9 of its σ.)
+    let (problem, report) = LevenbergMarquardt::new().with_patience(200).with_ftol(GYRO_FTOL).minimize(problem);
     if problem.was_cancelled() {
         return Err(GyroError::Cancelled);
     }
@@ -973,7 +1016,7 @@ pub fn calibrate_gyro(
     // Each turn's error at the start and at the solution, from the residuals the solve
     // already has (integrated again only where it has not).
     let first = problem.model.first.get().filter(|(p, _)| p.as_slice() == start.to_array().as_slice());
-    let last = problem.model.last.lock().ok().and_then(|l| l.clone()).filter(|(p, _)| *p == problem.full());
+    let last = problem.model.last.lock().ok().and_then(|l| l.clone()).filter(|l| l.params == problem.full());
     let records: Vec<TransitionRecord> = transitions
         .iter()
         .enumerate()
@@ -983,7 +1026,7 @@ pub fn calibrate_gyro(
                 None => transition_angles(&start, tr, gyro_times, gyro).0,
             };
             let (after, angle) = match &last {
-                Some((_, parts)) => (angle_of_residual(&parts[k].0), parts[k].1),
+                Some(l) => (angle_of_residual(&l.turns[k].0), l.turns[k].1),
                 None => transition_angles(&params, tr, gyro_times, gyro),
             };
             TransitionRecord {
@@ -1331,6 +1374,19 @@ mod tests {
                 diff / scale
             );
         }
+    }
+
+    #[test]
+    fn parabola_vertex_finds_the_lowest_point_or_says_there_is_none() {
+        let f = |x: f64| 3.0 * (x - 0.37).powi(2) + 1.0;
+        let v = parabola_vertex([0.2, 0.3, 0.5], [f(0.2), f(0.3), f(0.5)]).unwrap();
+        assert!((v - 0.37).abs() < 1e-12, "{v}");
+        // Kept within the three points.
+        let v = parabola_vertex([0.0, 0.1, 0.2], [f(0.0), f(0.1), f(0.2)]).unwrap();
+        assert_eq!(v, 0.2);
+        // Opening downwards, or a straight line: no lowest point.
+        assert_eq!(parabola_vertex([0.0, 1.0, 2.0], [1.0, 2.0, 1.0]), None);
+        assert_eq!(parabola_vertex([0.0, 1.0, 2.0], [1.0, 2.0, 3.0]), None);
     }
 
     #[test]

@@ -142,12 +142,15 @@ pub fn calibrate_recording(
     if rec.len() < 2 * w {
         return Err(CalibrateError::TooShort(rec.len()));
     }
-    let noise = detect::noise_level(&rec.acc, rec.rate_hz, &options.detect);
+    // The noise level and the sliding variance, independent of each other, side by side.
+    let (noise, var) = rayon::join(
+        || detect::noise_level(&rec.acc, rec.rate_hz, &options.detect),
+        || detect::window_variance_norm(&rec.acc, w),
+    );
     let mut notices = Vec::new();
     if let detect::NoiseSource::QuietestWindows { reason } = &noise.source {
         notices.push(format!("noise level from the quietest windows: {reason}"));
     }
-    let var = detect::window_variance_norm(&rec.acc, w);
     let min_samples = (options.detect.min_still_s * rec.rate_hz).ceil() as usize;
     progress(0.1);
     struct Candidate {

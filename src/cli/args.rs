@@ -154,19 +154,9 @@ impl ReadArgs {
             skip_bad_lines: self.skip_bad_lines,
             ..Default::default()
         };
-        // The two files at once, one on each core (each parse splits only when a file is
-        // big enough to pay for it).
-        let (rec, gyro) = std::thread::scope(|s| {
-            let gyro = std::thread::Builder::new()
-                .name("plumb-read-gyro".into())
-                .spawn_scoped(s, || read_recording(g, &gyro_options));
-            let rec = read_recording(&self.file, &options);
-            let gyro = match gyro {
-                Ok(h) => h.join().unwrap_or_else(|_| read_recording(g, &gyro_options)),
-                Err(_) => read_recording(g, &gyro_options),
-            };
-            (rec, gyro)
-        });
+        // The two files at once on the pool's threads (each parse splits its blocks too:
+        // whichever file finishes first lends its core to the other's pieces).
+        let (rec, gyro) = rayon::join(|| read_recording(&self.file, &options), || read_recording(g, &gyro_options));
         let mut rec = rec?;
         attach_gyro(&mut rec, gyro?, &g.display().to_string(), options.gyro_units)?;
         Ok(rec)

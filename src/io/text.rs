@@ -460,7 +460,7 @@ pub struct Engine {
 impl Default for Engine {
     fn default() -> Self {
         let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(8);
-        Self { fast_fields: true, threads, block_bytes: 8 << 20, parallel_min_bytes: 1 << 20 }
+        Self { fast_fields: true, threads, block_bytes: 8 << 20, parallel_min_bytes: 256 << 10 }
     }
 }
 
@@ -1161,11 +1161,11 @@ fn read_with_sink<R: Read>(
 ) -> Result<Recording, ReadError> {
     let io = |cause| ReadError::Io { path: name.to_string(), cause };
     // A file smaller than a block gets a buffer of its own size (fresh pages cost time).
-    // A file of a few blocks is read a quarter at a time into one buffer (each fresh page
-    // costs a fault, dear in a virtual machine): at least 1 MiB, at most a block.
+    // A file of a few blocks is read a sixth at a time into one buffer (each fresh page
+    // costs a fault, dear in a virtual machine): at least 512 KiB, at most a block.
     let wanted = match size_hint {
-        Some(n) => ((n as usize).saturating_add(1) / 4)
-            .max(1 << 20)
+        Some(n) => ((n as usize).saturating_add(1) / 6)
+            .max(512 << 10)
             .min((n as usize).saturating_add(1))
             .min(engine.block_bytes),
         None => engine.block_bytes,
@@ -1320,35 +1320,19 @@ fn read_with_sink<R: Read>(
                 c.reserve(layout, p.len() / 32);
                 c
             };
-            let fresh = |p: &[u8], layout: &Layout| {
-                let mut c = Columns::default();
-                c.reserve(layout, p.len() / 32);
-                c
-            };
             let chunks: Vec<Chunk> = if pieces.len() == 1 {
                 vec![parse_chunk(region, &d.plan, options.skip_bad_lines, base)]
             } else {
+                // On the pool's threads (named, started once), not a thread per block.
+                use rayon::prelude::*;
                 let plan = &d.plan;
                 let skip = options.skip_bad_lines;
-                std::thread::scope(|s| {
-                    let handles: Vec<_> = pieces[1..]
-                        .iter()
-                        .map(|p| {
-                            let cols = spare_for(p, &plan.layout);
-                            std::thread::Builder::new()
-                                .name("plumb-read".into())
-                                .spawn_scoped(s, move || parse_chunk(p, plan, skip, cols))
-                        })
-                        .collect();
-                    let mut out = vec![parse_chunk(pieces[0], plan, skip, base)];
-                    for (h, p) in handles.into_iter().zip(&pieces[1..]) {
-                        out.push(match h {
-                            Ok(h) => h.join().unwrap_or_else(|_| parse_chunk(p, plan, skip, fresh(p, &plan.layout))),
-                            Err(_) => parse_chunk(p, plan, skip, fresh(p, &plan.layout)),
-                        });
-                    }
-                    out
-                })
+                let mut work: Vec<(&[u8], Columns)> = Vec::with_capacity(pieces.len());
+                work.push((pieces[0], base));
+                for p in &pieces[1..] {
+                    work.push((p, spare_for(p, &plan.layout)));
+                }
+                work.into_par_iter().map(|(p, cols)| parse_chunk(p, plan, skip, cols)).collect()
             };
             let mut first = true;
             for mut c in chunks {
