@@ -552,49 +552,137 @@ pub fn read_recording_from_engine<R: Read>(
 /// Number of channel slots in a row: time, acc x y z, gyro x y z, temperature.
 const N_SLOTS: usize = 8;
 
-/// The channels being filled.
+/// The channels being filled: each present column as long as the rows it has room for,
+/// the first `rows` of them filled. The room is zeroed memory that the system hands out
+/// lazily, so a page costs its fault only when a row is written to it, on whichever
+/// thread parses that row.
 #[derive(Default)]
 struct Columns {
     times: Vec<f64>,
     acc: Vec<[f64; 3]>,
     gyro: Vec<[f64; 3]>,
     temp: Vec<f64>,
+    rows: usize,
+}
+
+/// One piece's share of the room after the filled rows (an absent column: empty).
+struct ColumnsMut<'a> {
+    times: &'a mut [f64],
+    acc: &'a mut [[f64; 3]],
+    gyro: &'a mut [[f64; 3]],
+    temp: &'a mut [f64],
+    /// Rows written.
+    n: usize,
+}
+
+impl ColumnsMut<'_> {
+    fn put(&mut self, layout: &Layout, row: &[f64; N_SLOTS]) {
+        let n = self.n;
+        if layout.time.is_some() {
+            self.times[n] = row[0];
+        }
+        self.acc[n] = [row[1], row[2], row[3]];
+        if layout.gyro.is_some() {
+            self.gyro[n] = [row[4], row[5], row[6]];
+        }
+        if layout.temp.is_some() {
+            self.temp[n] = row[7];
+        }
+        self.n += 1;
+    }
 }
 
 impl Columns {
-    fn push(&mut self, layout: &Layout, row: &[f64; N_SLOTS]) {
-        if layout.time.is_some() {
-            self.times.push(row[0]);
+    /// Room for at least `more` rows after the filled ones (growing at least twofold).
+    fn room(&mut self, layout: &Layout, more: usize) {
+        let want = self.rows + more;
+        if self.acc.len() >= want {
+            return;
         }
-        self.acc.push([row[1], row[2], row[3]]);
-        if layout.gyro.is_some() {
-            self.gyro.push([row[4], row[5], row[6]]);
+        let len = if self.acc.is_empty() { want } else { want.max(2 * self.acc.len()) };
+        let rows = self.rows;
+        // Zeroed at allocation (calloc): no page of the new room touched, only the filled
+        // rows copied over.
+        fn grow<T: Copy>(v: &mut Vec<T>, present: bool, len: usize, rows: usize, zero: T) {
+            if present {
+                let mut wider = vec![zero; len];
+                wider[..rows].copy_from_slice(&v[..rows]);
+                *v = wider;
+            }
         }
-        if layout.temp.is_some() {
-            self.temp.push(row[7]);
-        }
+        grow(&mut self.times, layout.time.is_some(), len, rows, 0.0);
+        grow(&mut self.acc, true, len, rows, [0.0; 3]);
+        grow(&mut self.gyro, layout.gyro.is_some(), len, rows, [0.0; 3]);
+        grow(&mut self.temp, layout.temp.is_some(), len, rows, 0.0);
     }
 
-    /// Move `other`'s rows onto the end (it keeps its capacity, for reuse).
-    fn append(&mut self, other: &mut Columns) {
-        self.times.append(&mut other.times);
-        self.acc.append(&mut other.acc);
-        self.gyro.append(&mut other.gyro);
-        self.temp.append(&mut other.temp);
+    /// The room after the filled rows, cut into consecutive shares of `lens` rows.
+    fn shares(&mut self, lens: &[usize]) -> Vec<ColumnsMut<'_>> {
+        fn cut<'a, T>(v: &'a mut [T], from: usize, lens: &[usize]) -> Vec<&'a mut [T]> {
+            let mut rest = v.get_mut(from..).unwrap_or_default();
+            lens.iter()
+                .map(|&l| {
+                    let at = l.min(rest.len());
+                    let (head, tail) = std::mem::take(&mut rest).split_at_mut(at);
+                    rest = tail;
+                    head
+                })
+                .collect()
+        }
+        let from = self.rows;
+        let times = cut(&mut self.times, from, lens);
+        let acc = cut(&mut self.acc, from, lens);
+        let gyro = cut(&mut self.gyro, from, lens);
+        let temp = cut(&mut self.temp, from, lens);
+        times
+            .into_iter()
+            .zip(acc)
+            .zip(gyro.into_iter().zip(temp))
+            .map(|((times, acc), (gyro, temp))| ColumnsMut { times, acc, gyro, temp, n: 0 })
+            .collect()
     }
 
-    fn reserve(&mut self, layout: &Layout, rows: usize) {
-        if layout.time.is_some() {
-            self.times.reserve(rows);
+    /// Move `count` rows from `from` to the filled end (a piece whose share the lines it
+    /// left out did not fill) and count them as filled.
+    fn settle(&mut self, from: usize, count: usize) {
+        let to = self.rows;
+        if from != to {
+            fn shift<T: Copy>(v: &mut [T], from: usize, count: usize, to: usize) {
+                if !v.is_empty() {
+                    v.copy_within(from..from + count, to);
+                }
+            }
+            shift(&mut self.times, from, count, to);
+            shift(&mut self.acc, from, count, to);
+            shift(&mut self.gyro, from, count, to);
+            shift(&mut self.temp, from, count, to);
         }
-        self.acc.reserve(rows);
-        if layout.gyro.is_some() {
-            self.gyro.reserve(rows);
-        }
-        if layout.temp.is_some() {
-            self.temp.reserve(rows);
-        }
+        self.rows += count;
     }
+
+    /// The filled rows of a column (none when it is absent).
+    fn filled<T>(v: &[T], rows: usize) -> &[T] {
+        v.get(..rows).unwrap_or(&[])
+    }
+
+    /// The filled columns, the room after them given back.
+    fn into_filled(mut self) -> (Vec<f64>, Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>) {
+        let rows = self.rows;
+        for v in [&mut self.times, &mut self.temp] {
+            v.truncate(rows);
+            v.shrink_to_fit();
+        }
+        for v in [&mut self.acc, &mut self.gyro] {
+            v.truncate(rows);
+            v.shrink_to_fit();
+        }
+        (self.times, self.acc, self.gyro, self.temp)
+    }
+}
+
+/// Lines in `bytes` (a last line without its newline counts).
+fn count_lines(bytes: &[u8]) -> usize {
+    memchr::memchr_iter(b'\n', bytes).count() + usize::from(bytes.last().is_some_and(|&b| b != b'\n'))
 }
 
 /// A bad data line: its 1-based number, 1-based column and message.
@@ -789,7 +877,8 @@ fn slow_row(line: &[u8], plan: &Plan, ranges: &mut Vec<(usize, usize)>) -> Resul
 
 /// The result of parsing one chunk of complete lines.
 struct Chunk {
-    cols: Columns,
+    /// Rows written to its share.
+    rows: usize,
     /// Lines in the chunk (all of them, also after a stop).
     lines: usize,
     bad_count: usize,
@@ -803,9 +892,9 @@ fn too_long_message() -> String {
     format!("line is longer than {} KiB: is this a text recording?", MAX_LINE_BYTES / 1024)
 }
 
-/// Parse complete data lines onto the end of `cols`; stops at the first bad one unless
-/// `skip_bad`.
-fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: Columns) -> Chunk {
+/// Parse complete data lines into `cols` (room for one row per line); stops at the first
+/// bad one unless `skip_bad`.
+fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: ColumnsMut) -> Chunk {
     let mut ranges = Vec::with_capacity(16);
     let mut lines = 0;
     let mut bad_count = 0;
@@ -838,7 +927,7 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: Columns) -> 
             Ok(_) if plan.missing_ok && missing_required(&plan.layout, &verdict) => missing += 1,
             Ok(mut row) => {
                 row[0] *= plan.time_scale;
-                cols.push(&plan.layout, &row);
+                cols.put(&plan.layout, &row);
             }
             Err((column, message)) => {
                 bad_count += 1;
@@ -849,7 +938,7 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: Columns) -> 
             }
         }
     }
-    Chunk { cols, lines, bad_count, first_bad, missing }
+    Chunk { rows: cols.n, lines, bad_count, first_bad, missing }
 }
 
 /// A row without one of the values a sample needs: time (when there is a time column),
@@ -1135,8 +1224,6 @@ struct DataState {
     first_bad: Option<Bad>,
     /// Average bytes per line of the first block (0 until then).
     bytes_per_line: f64,
-    /// Emptied columns of the last block's pieces, to parse the next ones into.
-    spare: Vec<Columns>,
 }
 
 /// The block-reading driver shared by every entry point.
@@ -1283,7 +1370,6 @@ fn read_with_sink<R: Read>(
                         missing: 0,
                         first_bad: None,
                         bytes_per_line: 0.0,
-                        spare: Vec::new(),
                     });
                 }
             }
@@ -1300,42 +1386,33 @@ fn read_with_sink<R: Read>(
                 d.bytes_per_line = (region.len() as f64 / lines as f64).max(1.0);
                 let whole = size_hint.map(|size| (size as f64 / d.bytes_per_line * 1.02) as usize + 16);
                 match (whole, stream.as_mut()) {
-                    (Some(rows), None) => d.cols.reserve(&d.plan.layout, rows.min(1 << 28)),
+                    (Some(rows), None) => d.cols.room(&d.plan.layout, rows.min(1 << 28)),
                     // About 2000 readings of the whole file for the units guess.
                     (rows, Some(st)) => st.stride = (rows.unwrap_or(2000) / 2000).max(1),
                     _ => {}
                 }
             }
-            if size_hint.is_none() || stream.is_some() {
-                d.cols.reserve(&d.plan.layout, (region.len() as f64 / d.bytes_per_line * 1.05) as usize + 16);
-            }
             let parts = if region.len() >= engine.parallel_min_bytes { engine.threads.max(1) } else { 1 };
             let pieces = split_at_lines(region, parts);
-            // The first piece parses straight onto the columns so far; the others into their own.
-            let base = std::mem::take(&mut d.cols);
-            // The other pieces reuse the columns of the last block's (fresh pages cost time).
-            let mut spares = std::mem::take(&mut d.spare).into_iter();
-            let mut spare_for = |p: &[u8], layout: &Layout| {
-                let mut c = spares.next().unwrap_or_default();
-                c.reserve(layout, p.len() / 32);
-                c
-            };
+            // Each piece parses into its own share of the columns, one row per line at most
+            // (comments, blank and bad lines leave a share short: closed up below).
+            let plan = &d.plan;
+            let skip = options.skip_bad_lines;
             let chunks: Vec<Chunk> = if pieces.len() == 1 {
-                vec![parse_chunk(region, &d.plan, options.skip_bad_lines, base)]
+                let lines = count_lines(region);
+                d.cols.room(&plan.layout, lines);
+                let share = d.cols.shares(&[lines]).pop().unwrap_or_else(|| unreachable!("one share per piece"));
+                vec![parse_chunk(region, plan, skip, share)]
             } else {
                 // On the pool's threads (named, started once), not a thread per block.
                 use rayon::prelude::*;
-                let plan = &d.plan;
-                let skip = options.skip_bad_lines;
-                let mut work: Vec<(&[u8], Columns)> = Vec::with_capacity(pieces.len());
-                work.push((pieces[0], base));
-                for p in &pieces[1..] {
-                    work.push((p, spare_for(p, &plan.layout)));
-                }
-                work.into_par_iter().map(|(p, cols)| parse_chunk(p, plan, skip, cols)).collect()
+                let lens: Vec<usize> = pieces.par_iter().map(|p| count_lines(p)).collect();
+                d.cols.room(&plan.layout, lens.iter().sum());
+                let shares = d.cols.shares(&lens);
+                pieces.par_iter().zip(shares).map(|(p, share)| parse_chunk(p, plan, skip, share)).collect()
             };
-            let mut first = true;
-            for mut c in chunks {
+            let mut share_start = d.cols.rows;
+            for c in chunks {
                 d.bad_count += c.bad_count;
                 d.missing += c.missing;
                 if let Some(b) = c.first_bad
@@ -1347,26 +1424,20 @@ fn read_with_sink<R: Read>(
                     }
                     d.first_bad = Some(Bad { line, ..b });
                 }
+                d.cols.settle(share_start, c.rows);
+                share_start += c.lines;
                 line_no += c.lines;
-                if first {
-                    d.cols = c.cols;
-                    first = false;
-                } else {
-                    d.cols.append(&mut c.cols);
-                    d.spare.push(c.cols);
-                }
             }
             if let Some(st) = stream.as_mut() {
-                // Hand the block's rows over and keep none of them.
-                st.stats.add(&d.cols.times);
+                // Hand the block's rows over and keep none of them (the room is reused).
+                let rows = d.cols.rows;
+                let (times, acc) = (Columns::filled(&d.cols.times, rows), Columns::filled(&d.cols.acc, rows));
+                st.stats.add(times);
                 let skip = (st.stride - st.rows % st.stride) % st.stride;
-                st.sample.extend(d.cols.acc.iter().skip(skip).step_by(st.stride));
-                st.rows += d.cols.acc.len();
-                (st.sink)(&d.cols.times, &d.cols.acc, &d.cols.gyro);
-                d.cols.times.clear();
-                d.cols.acc.clear();
-                d.cols.gyro.clear();
-                d.cols.temp.clear();
+                st.sample.extend(acc.iter().skip(skip).step_by(st.stride));
+                st.rows += rows;
+                (st.sink)(times, acc, Columns::filled(&d.cols.gyro, rows));
+                d.cols.rows = 0;
             }
         }
         buf.copy_within(region_end..filled, 0);
@@ -1380,7 +1451,7 @@ fn read_with_sink<R: Read>(
     }
     let header_seen = header.header_seen;
     let streamed = stream.as_ref().map_or(0, |st| st.rows);
-    let Some(d) = data.filter(|d| !d.cols.acc.is_empty() || streamed > 0) else {
+    let Some(d) = data.filter(|d| d.cols.rows > 0 || streamed > 0) else {
         let message = if header_seen {
             "the file has a header but no data rows".to_string()
         } else {
@@ -1408,7 +1479,7 @@ fn read_with_sink<R: Read>(
             d.missing
         ));
     }
-    let Columns { mut times, acc, gyro, mut temp } = d.cols;
+    let (mut times, acc, gyro, mut temp) = d.cols.into_filled();
     rec.acc = acc;
     // The gyroscope's units (its samples too, which the streamed path has handed over).
     if layout.gyro.is_some() {
