@@ -665,8 +665,8 @@ impl Columns {
         v.get(..rows).unwrap_or(&[])
     }
 
-    /// The filled columns, the room after them given back.
-    fn into_filled(mut self) -> (Vec<f64>, Vec<[f64; 3]>, Vec<[f64; 3]>, Vec<f64>) {
+    /// The filled columns alone, the room after them given back.
+    fn into_filled(mut self) -> Self {
         let rows = self.rows;
         for v in [&mut self.times, &mut self.temp] {
             v.truncate(rows);
@@ -676,7 +676,7 @@ impl Columns {
             v.truncate(rows);
             v.shrink_to_fit();
         }
-        (self.times, self.acc, self.gyro, self.temp)
+        self
     }
 }
 
@@ -1479,7 +1479,7 @@ fn read_with_sink<R: Read>(
             d.missing
         ));
     }
-    let (mut times, acc, gyro, mut temp) = d.cols.into_filled();
+    let Columns { mut times, acc, gyro, mut temp, .. } = d.cols.into_filled();
     rec.acc = acc;
     // The gyroscope's units (its samples too, which the streamed path has handed over).
     if layout.gyro.is_some() {
