@@ -143,13 +143,7 @@ fn variance_segment(acc: &[[f64; 3]], w: usize, first: usize, out: &mut [f64]) {
 /// Mean and standard deviation (n − 1) of each axis over a slice of samples.
 pub fn mean_std(acc: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
     let n = acc.len().max(1) as f64;
-    let mut mean = [0.0; 3];
-    for v in acc {
-        for a in 0..3 {
-            mean[a] += v[a];
-        }
-    }
-    mean.iter_mut().for_each(|m| *m /= n);
+    let mean = mean(acc);
     let mut var = [0.0; 3];
     for v in acc {
         for a in 0..3 {
@@ -158,6 +152,27 @@ pub fn mean_std(acc: &[[f64; 3]]) -> ([f64; 3], [f64; 3]) {
     }
     let denom = (n - 1.0).max(1.0);
     (mean, var.map(|v| (v / denom).sqrt()))
+}
+
+/// Mean of each axis over a slice of samples (the first pass of [`mean_std`], the same sums).
+pub fn mean(acc: &[[f64; 3]]) -> [f64; 3] {
+    let n = acc.len().max(1) as f64;
+    let mut mean = [0.0; 3];
+    for v in acc {
+        for a in 0..3 {
+            mean[a] += v[a];
+        }
+    }
+    mean.map(|m| m / n)
+}
+
+/// The standard deviations of intervals from [`static_intervals`], from their samples.
+pub fn fill_std(intervals: &mut [Interval], acc: &[[f64; 3]]) {
+    for iv in intervals {
+        if let Some(samples) = acc.get(iv.start_index..=iv.end_index) {
+            iv.std = mean_std(samples).1;
+        }
+    }
 }
 
 /// Norm of the per-axis variances of a slice.
@@ -206,7 +221,8 @@ fn quietest_windows(acc: &[[f64; 3]], w: usize) -> f64 {
 }
 
 /// The static intervals for a threshold on ς: maximal runs of still samples of at least
-/// `min_samples` samples, with their statistics.
+/// `min_samples` samples, with their means; their standard deviations are left at zero
+/// for [`fill_std`] (the sweep needs them only for the threshold it keeps).
 pub fn static_intervals(
     acc: &[[f64; 3]],
     times: &[f64],
@@ -228,7 +244,7 @@ pub fn static_intervals(
         }
         let end = i - 1;
         if end + 1 - start >= min_samples.max(2) {
-            let (mean, std) = mean_std(&acc[start..=end]);
+            let (mean, std) = (mean(&acc[start..=end]), [0.0; 3]);
             out.push(Interval {
                 start_index: start,
                 end_index: end,
@@ -286,6 +302,15 @@ mod tests {
         assert!((iv[0].mean[0]).abs() < 1e-3);
         assert!((iv[1].mean[0] - 10.0).abs() < 1e-3);
         assert!(iv[0].end_index < 300 && iv[1].start_index > 400);
+        // The spreads come afterwards, and are those of the interval's samples.
+        let mut iv = iv;
+        assert_eq!(iv[0].std, [0.0; 3]);
+        fill_std(&mut iv, &acc);
+        for i in &iv {
+            let (mean, std) = mean_std(&acc[i.start_index..=i.end_index]);
+            assert_eq!((i.mean, i.std), (mean, std));
+            assert!(std[1] > 5e-4, "{std:?}");
+        }
     }
 
     /// The one-pass form the segments replace: one running sum over the whole recording,

@@ -231,7 +231,8 @@ pub fn calibrate_recording(
             None => CalibrateError::NoFit { k: 0.0, poses: 0, error: FitError::TooFewPoses { found: 0 } },
         });
     };
-    let c = candidates.swap_remove(chosen);
+    let mut c = candidates.swap_remove(chosen);
+    detect::fill_std(&mut c.intervals, &rec.acc);
     let Ok(fit) = c.fit else {
         return Err(CalibrateError::NoFit {
             k: c.k,

@@ -535,12 +535,16 @@ fn read_full(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
 }
 
 /// Read a recording from any reader; `name` is used in messages.
-pub fn read_recording_from<R: Read>(reader: R, name: &str, options: &ReadOptions) -> Result<Recording, ReadError> {
+pub fn read_recording_from<R: Read + Send>(
+    reader: R,
+    name: &str,
+    options: &ReadOptions,
+) -> Result<Recording, ReadError> {
     read_with(reader, name, options, &Engine::default(), None)
 }
 
 /// [`read_recording_from`] with a chosen [`Engine`].
-pub fn read_recording_from_engine<R: Read>(
+pub fn read_recording_from_engine<R: Read + Send>(
     reader: R,
     name: &str,
     options: &ReadOptions,
@@ -1226,8 +1230,46 @@ struct DataState {
     bytes_per_line: f64,
 }
 
+/// Blocks at least this long (big files) are read ahead while the last one parses.
+const OVERLAP_MIN_BLOCK: usize = 4 << 20;
+
+/// Fill `buf` from `filled` on until it is full or the input ends: the bytes in it and
+/// whether the input ended.
+fn fill(reader: &mut impl Read, buf: &mut [u8], mut filled: usize) -> std::io::Result<(usize, bool)> {
+    while filled < buf.len() {
+        match reader.read(&mut buf[filled..]) {
+            Ok(0) => return Ok((filled, true)),
+            Ok(k) => filled += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok((filled, false))
+}
+
+/// Parse a region of complete data lines onto the filled end of `cols`: split over the
+/// threads when it is long enough, each piece into its own share of the columns, one row
+/// per line at most (comments, blank and bad lines leave a share short: the caller closes
+/// it up with [`Columns::settle`]).
+fn parse_region(region: &[u8], plan: &Plan, cols: &mut Columns, engine: &Engine, skip: bool) -> Vec<Chunk> {
+    let parts = if region.len() >= engine.parallel_min_bytes { engine.threads.max(1) } else { 1 };
+    let pieces = split_at_lines(region, parts);
+    if pieces.len() == 1 {
+        let lines = count_lines(region);
+        cols.room(&plan.layout, lines);
+        let share = cols.shares(&[lines]).pop().unwrap_or_else(|| unreachable!("one share per piece"));
+        return vec![parse_chunk(region, plan, skip, share)];
+    }
+    // On the pool's threads (named, started once), not a thread per block.
+    use rayon::prelude::*;
+    let lens: Vec<usize> = pieces.par_iter().map(|p| count_lines(p)).collect();
+    cols.room(&plan.layout, lens.iter().sum());
+    let shares = cols.shares(&lens);
+    pieces.par_iter().zip(shares).map(|(p, share)| parse_chunk(p, plan, skip, share)).collect()
+}
+
 /// The block-reading driver shared by every entry point.
-fn read_with<R: Read>(
+fn read_with<R: Read + Send>(
     reader: R,
     name: &str,
     options: &ReadOptions,
@@ -1238,7 +1280,7 @@ fn read_with<R: Read>(
 }
 
 /// [`read_with`], or with `stream` the rows of each block handed over and none kept.
-fn read_with_sink<R: Read>(
+fn read_with_sink<R: Read + Send>(
     mut reader: R,
     name: &str,
     options: &ReadOptions,
@@ -1281,15 +1323,16 @@ fn read_with_sink<R: Read>(
         stf: false,
     };
     let mut data: Option<DataState> = None;
+    // A big file's next block is read into a second buffer while this one parses (the
+    // read is a copy on one core that would otherwise leave the other idle).
+    let overlap = block >= OVERLAP_MIN_BLOCK;
+    let mut next: Vec<u8> = Vec::new();
+    let mut prefilled = false;
     loop {
-        while filled < block && !eof {
-            match reader.read(&mut buf[filled..]) {
-                Ok(0) => eof = true,
-                Ok(k) => filled += k,
-                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
-                Err(e) => return Err(io(e)),
-            }
+        if !prefilled {
+            (filled, eof) = fill(&mut reader, &mut buf, filled).map_err(io)?;
         }
+        prefilled = false;
         if filled > 0 {
             any_line = true;
         }
@@ -1392,24 +1435,21 @@ fn read_with_sink<R: Read>(
                     _ => {}
                 }
             }
-            let parts = if region.len() >= engine.parallel_min_bytes { engine.threads.max(1) } else { 1 };
-            let pieces = split_at_lines(region, parts);
-            // Each piece parses into its own share of the columns, one row per line at most
-            // (comments, blank and bad lines leave a share short: closed up below).
-            let plan = &d.plan;
-            let skip = options.skip_bad_lines;
-            let chunks: Vec<Chunk> = if pieces.len() == 1 {
-                let lines = count_lines(region);
-                d.cols.room(&plan.layout, lines);
-                let share = d.cols.shares(&[lines]).pop().unwrap_or_else(|| unreachable!("one share per piece"));
-                vec![parse_chunk(region, plan, skip, share)]
+            let mut read_next = None;
+            let chunks = if overlap && !eof {
+                if next.is_empty() {
+                    next = vec![0u8; block];
+                }
+                let carry = filled - region_end;
+                next[..carry].copy_from_slice(&buf[region_end..filled]);
+                let (chunks, got) = rayon::join(
+                    || parse_region(region, &d.plan, &mut d.cols, engine, options.skip_bad_lines),
+                    || fill(&mut reader, &mut next, carry),
+                );
+                read_next = Some(got);
+                chunks
             } else {
-                // On the pool's threads (named, started once), not a thread per block.
-                use rayon::prelude::*;
-                let lens: Vec<usize> = pieces.par_iter().map(|p| count_lines(p)).collect();
-                d.cols.room(&plan.layout, lens.iter().sum());
-                let shares = d.cols.shares(&lens);
-                pieces.par_iter().zip(shares).map(|(p, share)| parse_chunk(p, plan, skip, share)).collect()
+                parse_region(region, &d.plan, &mut d.cols, engine, options.skip_bad_lines)
             };
             let mut share_start = d.cols.rows;
             for c in chunks {
@@ -1438,6 +1478,13 @@ fn read_with_sink<R: Read>(
                 st.rows += rows;
                 (st.sink)(times, acc, Columns::filled(&d.cols.gyro, rows));
                 d.cols.rows = 0;
+            }
+            if let Some(got) = read_next {
+                // The rest of this block's last line went ahead of the next block.
+                (filled, eof) = got.map_err(io)?;
+                std::mem::swap(&mut buf, &mut next);
+                prefilled = true;
+                continue;
             }
         }
         buf.copy_within(region_end..filled, 0);
