@@ -21,9 +21,11 @@
 //! # How it reads fast
 //! The file is read in blocks of [`Engine::block_bytes`] into one reused buffer (never
 //! whole, so memory does not grow with the file; a pipe or a gzip stream reads the same
-//! way). Line boundaries come from `memchr`; the complete lines of a block are split at
-//! line boundaries into one chunk per core and parsed in parallel, each field with
-//! `fast-float2`. A row the fast path does not take as it stands (quotes, a decimal
+//! way); a big file's next block goes into a second buffer while the last one parses.
+//! Line boundaries come from `memchr`; the complete lines of a block are split at line
+//! boundaries into one piece per core, each parsed on the rayon pool straight into its
+//! own share of the columns (one row per line at most: lines that give no row leave a gap,
+//! closed up afterwards), each field by Clinger's exact fast path or `fast-float2`. A row the fast path does not take as it stands (quotes, a decimal
 //! comma, a missing field, anything not a plain finite number) is parsed again by the
 //! plain tokenizer, which gives exactly the message and column it always gave, so the
 //! two paths agree on every value and every error (tests compare them on every
