@@ -99,7 +99,10 @@ pub fn out(text: &str) {
 /// Run a parsed command; returns the process exit code.
 pub fn run(command: Command) -> i32 {
     let result = match command {
-        Command::Calibrate(a) => calibrate::run(*a),
+        // On one of the pool's threads: its parallel loops then start at home (the other
+        // core steals their halves) instead of each being handed to the pool and waited
+        // for, which costs a wake-up and a sleep per loop.
+        Command::Calibrate(a) => rayon::scope(|_| calibrate::run(*a)),
         Command::Simulate(a) => simulate::run(a),
         Command::Apply(a) => apply::run(a),
         Command::Compare(a) => compare::run(a),
