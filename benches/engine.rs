@@ -102,6 +102,15 @@ fn benches(c: &mut Criterion) {
             calibrate_recording_gyro(&known, &acc_cal, GyroBiasMode::Auto, 30.0, None).map(|g| g.map(|g| g.solve.cost))
         })
     });
+    // The same on one of the pool's threads, as `plumb calibrate` and the worker run it.
+    c.bench_function("xsens_gyro_fit_in_pool", |b| {
+        b.iter(|| {
+            rayon::scope(|_| {
+                calibrate_recording_gyro(&known, &acc_cal, GyroBiasMode::Auto, 30.0, None)
+                    .map(|g| g.map(|g| g.solve.cost))
+            })
+        })
+    });
 
     // XBus: 100 000 MTData2 frames as an MTi sends them (counter, time, acceleration, rate
     // of turn, temperature, status; 61 bytes each) fed in 4 KiB reads, each decoded to a
@@ -155,7 +164,10 @@ fn benches(c: &mut Criterion) {
         still_s: Some(30.0),
         leave_out_after: Vec::new(),
     };
-    c.bench_function("wizard_gyro_fit_1khz_30_poses", |b| b.iter(|| job.run(&cal.fit.params).map(|g| g.solve.cost)));
+    // On one of the pool's threads, as the worker runs it.
+    c.bench_function("wizard_gyro_fit_1khz_30_poses", |b| {
+        b.iter(|| rayon::scope(|_| job.run(&cal.fit.params).map(|g| g.solve.cost)))
+    });
 
     c.bench_function("xsens_end_to_end", |b| {
         b.iter(|| {

@@ -273,7 +273,9 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
             };
             let result = fit(&means, g, &FitOptions { residual, initial_guess, progress: Some(&progress) });
             let gyro = match (&result, gyro) {
-                (Ok(out), Some(job)) => Some(job.run(&out.params).map(Box::new)),
+                // On one of the pool's threads, as `plumb calibrate` runs: the fit's
+                // parallel loops then start at home instead of being handed over each time.
+                (Ok(out), Some(job)) => Some(rayon::scope(|_| job.run(&out.params)).map(Box::new)),
                 _ => None,
             };
             let _ = events.send(Event::FitDone { job, result: result.map(Box::new), gyro });
@@ -331,13 +333,15 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
                 };
                 calibrate_recording(&recording, g, &options, &progress)
                     .map(|calibration| {
-                        let gyro = crate::calib::pipeline::calibrate_recording_gyro(
-                            &recording,
-                            &calibration,
-                            crate::calib::gyro::GyroBiasMode::Auto,
-                            options.detect.init_static_s,
-                            None,
-                        )
+                        let gyro = rayon::scope(|_| {
+                            crate::calib::pipeline::calibrate_recording_gyro(
+                                &recording,
+                                &calibration,
+                                crate::calib::gyro::GyroBiasMode::Auto,
+                                options.detect.init_static_s,
+                                None,
+                            )
+                        })
                         .map(|r| r.map_err(|e| format!("gyroscope not calibrated: {e}")));
                         Box::new(Analysis { path: path.clone(), recording, calibration, gyro })
                     })
