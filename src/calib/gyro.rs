@@ -171,14 +171,17 @@ fn inverse3(a: &M3) -> Option<M3> {
     Some(std::array::from_fn(|r| std::array::from_fn(|col| cof[col][r] / det)))
 }
 
+#[inline]
 pub(crate) fn mat_vec(m: &M3, v: [f64; 3]) -> [f64; 3] {
     std::array::from_fn(|r| m[r][0] * v[0] + m[r][1] * v[1] + m[r][2] * v[2])
 }
 
+#[inline]
 fn matmul(a: &M3, b: &M3) -> M3 {
     std::array::from_fn(|r| std::array::from_fn(|c| a[r][0] * b[0][c] + a[r][1] * b[1][c] + a[r][2] * b[2][c]))
 }
 
+#[inline]
 fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
 }
@@ -188,6 +191,7 @@ fn skew(v: [f64; 3]) -> M3 {
     [[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]]
 }
 
+#[inline]
 fn calibrate(m: &M3, b: &[f64; 3], raw: [f64; 3]) -> [f64; 3] {
     mat_vec(m, [raw[0] - b[0], raw[1] - b[1], raw[2] - b[2]])
 }
@@ -209,6 +213,7 @@ fn normalise(q: [f64; 4]) -> [f64; 4] {
 }
 
 /// The rotation matrix of a unit quaternion: v_start = R v_end.
+#[inline]
 pub(crate) fn rotation_matrix(q: [f64; 4]) -> M3 {
     let [w, x, y, z] = q;
     [
@@ -222,12 +227,14 @@ pub(crate) fn rotation_matrix(q: [f64; 4]) -> M3 {
 /// to fourth order (Magnus: `φ = dt (ω0 + ω1)/2 + dt²/12 · ω0 × ω1`). Exact for a constant
 /// rate; its error per step is O(dt⁵), the order of classical RK4's (a test compares the
 /// two on a closed-form coning motion and on the Xsens recording).
+#[inline]
 pub fn magnus_step(w0: [f64; 3], w1: [f64; 3], dt: f64) -> [f64; 3] {
     let c = cross(w0, w1);
     std::array::from_fn(|i| 0.5 * dt * (w0[i] + w1[i]) + dt * dt / 12.0 * c[i])
 }
 
 /// The unit quaternion exp(½ φ) of a rotation vector.
+#[inline]
 pub fn exp_quat(phi: [f64; 3]) -> [f64; 4] {
     let th2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2];
     let (c, k) = if th2 < 0.01 {
@@ -248,6 +255,7 @@ pub fn exp_quat(phi: [f64; 3]) -> [f64; 4] {
 }
 
 /// The right Jacobian of SO(3): exp(φ + δ) = exp(φ) exp(J_r(φ) δ) to first order.
+#[inline]
 pub(crate) fn right_jacobian(phi: [f64; 3]) -> M3 {
     let th2 = phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2];
     let (a, b) = if th2 < 0.01 {
@@ -407,6 +415,7 @@ fn residual_derivatives(
     ResidualDerivatives { r, turned_deg, d_m, d_b }
 }
 
+#[inline]
 pub(crate) fn transpose(a: &M3) -> M3 {
     std::array::from_fn(|r| std::array::from_fn(|c| a[c][r]))
 }
