@@ -795,54 +795,59 @@ fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
 
 /// The fast path of one data row: every wanted field a plain finite number where it
 /// stands; `false` sends the row to [`slow_row`].
+#[inline]
 fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
+    // One loop per kind of delimiter, so that no byte asks which kind it is.
+    match plan.delim {
+        Delimiter::Whitespace => fast_row_in::<true>(line, plan, b' ', row),
+        Delimiter::Char(d) => fast_row_in::<false>(line, plan, d, row),
+    }
+}
+
+/// [`fast_row`] for runs of spaces (`WS`) or the single-character delimiter `d`.
+fn fast_row_in<const WS: bool>(line: &[u8], plan: &Plan, d: u8, row: &mut [f64; N_SLOTS]) -> bool {
     let n = line.len();
     let mut pos = 0;
     let mut field = 0;
     for &(col, slot) in &plan.wanted {
         // Move to the start of field `col` (one past the end: no such field).
         while field < col {
-            match plan.delim {
-                Delimiter::Whitespace => {
-                    while pos < n && is_space(line[pos]) {
-                        pos += 1;
-                    }
-                    if pos >= n {
-                        return false;
-                    }
-                    while pos < n && !is_space(line[pos]) {
-                        pos += 1;
-                    }
+            if WS {
+                while pos < n && is_space(line[pos]) {
+                    pos += 1;
                 }
-                Delimiter::Char(d) => match line.get(pos..).and_then(|rest| memchr::memchr(d, rest)) {
+                if pos >= n {
+                    return false;
+                }
+                while pos < n && !is_space(line[pos]) {
+                    pos += 1;
+                }
+            } else {
+                match line.get(pos..).and_then(|rest| memchr::memchr(d, rest)) {
                     Some(i) => pos += i + 1,
                     None => return false,
-                },
+                }
             }
             field += 1;
         }
         // The field itself: a plain finite number, then only spaces up to its end. A tab
         // that delimits is never padding: skipping it would read the next field's number
         // for an empty one.
-        let lead = |b: u8| match plan.delim {
-            Delimiter::Whitespace => is_space(b),
-            Delimiter::Char(d) => b == b' ' || (b == b'\t' && d != b'\t'),
-        };
+        let lead = |b: u8| if WS { is_space(b) } else { b == b' ' || (b == b'\t' && d != b'\t') };
         while pos < n && lead(line[pos]) {
             pos += 1;
         }
         let Some((v, used)) = line.get(pos..).filter(|r| !r.is_empty()).and_then(parse_prefix) else { return false };
         pos += used;
-        let ends_here = match plan.delim {
-            Delimiter::Whitespace => pos >= n || is_space(line[pos]),
-            Delimiter::Char(d) => {
-                while pos < n && is_space(line[pos]) && line[pos] != d {
-                    pos += 1;
-                }
-                let at_end = pos >= n || line[pos] == d;
-                pos += 1; // past the delimiter (or past the end: no more fields)
-                at_end
+        let ends_here = if WS {
+            pos >= n || is_space(line[pos])
+        } else {
+            while pos < n && is_space(line[pos]) && line[pos] != d {
+                pos += 1;
             }
+            let at_end = pos >= n || line[pos] == d;
+            pos += 1; // past the delimiter (or past the end: no more fields)
+            at_end
         };
         if !ends_here || !v.is_finite() {
             return false;
