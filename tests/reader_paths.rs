@@ -14,12 +14,15 @@ fn data(rel: &str) -> PathBuf {
 }
 
 /// Engines that split differently: all cores with 2 parts even for small inputs, and
-/// the smallest blocks (block boundaries inside the data).
-fn fast_engines() -> [Engine; 3] {
+/// the smallest blocks (block boundaries inside the data), read one after the other or
+/// each read ahead while the last one parses (as big files are).
+fn fast_engines() -> [Engine; 4] {
+    let small = 2 * MAX_LINE_BYTES + 2;
     [
         Engine::default(),
         Engine { threads: 3, parallel_min_bytes: 1, ..Engine::default() },
-        Engine { threads: 2, parallel_min_bytes: 1, block_bytes: 2 * MAX_LINE_BYTES + 2, ..Engine::default() },
+        Engine { threads: 2, parallel_min_bytes: 1, block_bytes: small, ..Engine::default() },
+        Engine { threads: 2, parallel_min_bytes: 1, block_bytes: small, read_ahead_min_block: 0, ..Engine::default() },
     ]
 }
 
@@ -107,7 +110,7 @@ fn mutated_inputs_read_the_same_on_both_paths() {
             }
         }
     }
-    assert_eq!(compared, 4 * 60 * 2 * 3);
+    assert_eq!(compared, 4 * 60 * 2 * 4);
 }
 
 #[test]

@@ -457,19 +457,34 @@ pub struct Engine {
     pub block_bytes: usize,
     /// A block at least this long is split over the threads.
     pub parallel_min_bytes: usize,
+    /// With blocks at least this long (big files) the next block is read into a second
+    /// buffer while the last one parses.
+    pub read_ahead_min_block: usize,
 }
 
 impl Default for Engine {
     fn default() -> Self {
         let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(8);
-        Self { fast_fields: true, threads, block_bytes: 8 << 20, parallel_min_bytes: 256 << 10 }
+        Self {
+            fast_fields: true,
+            threads,
+            block_bytes: 8 << 20,
+            parallel_min_bytes: 256 << 10,
+            read_ahead_min_block: 4 << 20,
+        }
     }
 }
 
 impl Engine {
     /// The plain path: every field through [`parse_number`], one thread, small blocks.
     pub fn reference() -> Self {
-        Self { fast_fields: false, threads: 1, block_bytes: 4 * MAX_LINE_BYTES, parallel_min_bytes: usize::MAX }
+        Self {
+            fast_fields: false,
+            threads: 1,
+            block_bytes: 4 * MAX_LINE_BYTES,
+            parallel_min_bytes: usize::MAX,
+            read_ahead_min_block: usize::MAX,
+        }
     }
 }
 
@@ -1237,9 +1252,6 @@ struct DataState {
     bytes_per_line: f64,
 }
 
-/// Blocks at least this long (big files) are read ahead while the last one parses.
-const OVERLAP_MIN_BLOCK: usize = 4 << 20;
-
 /// Fill `buf` from `filled` on until it is full or the input ends: the bytes in it and
 /// whether the input ended.
 fn fill(reader: &mut impl Read, buf: &mut [u8], mut filled: usize) -> std::io::Result<(usize, bool)> {
@@ -1332,7 +1344,7 @@ fn read_with_sink<R: Read + Send>(
     let mut data: Option<DataState> = None;
     // A big file's next block is read into a second buffer while this one parses (the
     // read is a copy on one core that would otherwise leave the other idle).
-    let overlap = block >= OVERLAP_MIN_BLOCK;
+    let overlap = block >= engine.read_ahead_min_block;
     let mut next: Vec<u8> = Vec::new();
     let mut prefilled = false;
     loop {
