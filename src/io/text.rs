@@ -1273,18 +1273,18 @@ fn fill(reader: &mut impl Read, buf: &mut [u8], mut filled: usize) -> std::io::R
 fn parse_region(region: &[u8], plan: &Plan, cols: &mut Columns, engine: &Engine, skip: bool) -> Vec<Chunk> {
     let parts = if region.len() >= engine.parallel_min_bytes { engine.threads.max(1) } else { 1 };
     let pieces = split_at_lines(region, parts);
-    if pieces.len() == 1 {
-        let lines = count_lines(region);
-        cols.room(&plan.layout, lines);
-        let share = cols.shares(&[lines]).pop().unwrap_or_else(|| unreachable!("one share per piece"));
-        return vec![parse_chunk(region, plan, skip, share)];
-    }
     // On the pool's threads (named, started once), not a thread per block.
     use rayon::prelude::*;
-    let lens: Vec<usize> = pieces.par_iter().map(|p| count_lines(p)).collect();
+    let lens: Vec<usize> = match pieces.as_slice() {
+        [one] => vec![count_lines(one)],
+        _ => pieces.par_iter().map(|p| count_lines(p)).collect(),
+    };
     cols.room(&plan.layout, lens.iter().sum());
     let shares = cols.shares(&lens);
-    pieces.par_iter().zip(shares).map(|(p, share)| parse_chunk(p, plan, skip, share)).collect()
+    match pieces.as_slice() {
+        [one] => shares.into_iter().map(|share| parse_chunk(one, plan, skip, share)).collect(),
+        _ => pieces.par_iter().zip(shares).map(|(p, share)| parse_chunk(p, plan, skip, share)).collect(),
+    }
 }
 
 /// The block-reading driver shared by every entry point.
