@@ -98,6 +98,9 @@ fn a_live_run_records_analyses_exports_and_resumes_after_a_crash() {
     h.step();
     h.get_by_label("Noise (Allan deviation)").click();
     h.step();
+    // The worker looks for it (the UI thread reads no folder).
+    let offered = |a: &PlumbApp| a.noise_screen.as_ref().is_some_and(|s| s.resume_offer.is_some());
+    assert!(run_until(&mut h, Duration::from_secs(10), |_| {}, offered));
     h.step();
     assert!(h.query_by_label_contains("An unfinished noise run of 10 min").is_some());
     h.get_by_label("Resume").click();

@@ -2,10 +2,10 @@
 //! loaded from a file; the analysis comes from the worker ([`crate::calib::noise::analyse`],
 //! the command line's own function, or a run's snapshot of it).
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use crate::calib::noise::NoiseReport;
-use crate::io::noise_run::{NoiseRun, RunInfo, unfinished_run};
+use crate::io::noise_run::{NoiseRun, RunInfo};
 
 /// The Noise screen.
 pub struct NoiseScreen {
@@ -26,12 +26,16 @@ pub struct NoiseScreen {
     pub status: Option<String>,
     /// An unfinished run found in the folder.
     pub resume_offer: Option<(PathBuf, RunInfo)>,
+    /// The worker's job looking for one (the folder is not read on the UI thread).
+    pub looking: Option<u64>,
     /// The rostopic written into Kalibr's imu.yaml.
     pub rostopic: String,
 }
 
-impl NoiseScreen {
-    pub fn new(dir: &Path) -> Self {
+impl Default for NoiseScreen {
+    /// A screen with nothing on it yet; the worker looks for an unfinished run
+    /// ([`crate::worker::Command::FindNoiseRun`]).
+    fn default() -> Self {
         Self {
             minutes: 60.0,
             run: None,
@@ -42,11 +46,14 @@ impl NoiseScreen {
             sent_len: 0,
             last_cost_s: 0.0,
             status: None,
-            resume_offer: unfinished_run(dir),
+            resume_offer: None,
+            looking: None,
             rostopic: "/imu0".into(),
         }
     }
+}
 
+impl NoiseScreen {
     /// Whether a live run is recording.
     pub fn recording(&self) -> bool {
         self.run.as_ref().is_some_and(|r| !r.info.done)

@@ -45,6 +45,8 @@ pub enum Command {
     Noise { job: u64, input: NoiseInput },
     /// Read an unfinished noise run back (its recording can be hours long) to resume it.
     ResumeNoise { job: u64, csv: PathBuf },
+    /// Look for the newest unfinished noise run in a folder (its side files are read).
+    FindNoiseRun { job: u64, dir: PathBuf },
 }
 
 /// What the Noise screen analyses.
@@ -174,6 +176,11 @@ pub enum Event {
         job: u64,
         result: Result<Box<crate::calib::noise::NoiseReport>, String>,
         seconds: f64,
+    },
+    /// The newest unfinished noise run of a folder: its recording and its side file's figures.
+    NoiseRunFound {
+        job: u64,
+        offer: Option<(PathBuf, crate::io::noise_run::RunInfo)>,
     },
     /// The sessions of a folder, newest first, and the files that could not be read.
     SessionsLoaded {
@@ -309,6 +316,11 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
         Command::ResumeNoise { job, csv } => {
             let result = crate::io::noise_run::NoiseRun::resume(&csv).map(crate::io::noise_run::Handover::new);
             let _ = events.send(Event::NoiseResumed { job, result });
+            wake();
+        }
+        Command::FindNoiseRun { job, dir } => {
+            let offer = crate::io::noise_run::unfinished_run(&dir);
+            let _ = events.send(Event::NoiseRunFound { job, offer });
             wake();
         }
         Command::LoadSessions { job, dir } => {

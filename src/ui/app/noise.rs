@@ -20,7 +20,16 @@ impl PlumbApp {
         match action {
             Action::OpenNoise => {
                 if self.noise_screen.is_none() {
-                    self.noise_screen = Some(NoiseScreen::new(&self.noise_dir()));
+                    let mut screen = NoiseScreen::default();
+                    // An unfinished run to offer: the worker reads the folder's side files.
+                    let dir = self.noise_dir();
+                    if let Some(w) = self.worker() {
+                        let job = w.job_id();
+                        if w.send(Command::FindNoiseRun { job, dir }) {
+                            screen.looking = Some(job);
+                        }
+                    }
+                    self.noise_screen = Some(screen);
                 }
                 self.show_noise = true;
                 self.compare = None;
@@ -182,6 +191,18 @@ impl PlumbApp {
             s.job = Some(job);
             s.source = path.display().to_string();
             s.status = Some(format!("reading {}", path.display()));
+        }
+    }
+
+    /// The worker's answer to [`Command::FindNoiseRun`]: offered unless a run has started since.
+    pub(super) fn noise_run_found(&mut self, job: u64, offer: Option<(PathBuf, crate::io::noise_run::RunInfo)>) {
+        if let Some(s) = self.noise_screen.as_mut()
+            && s.looking == Some(job)
+        {
+            s.looking = None;
+            if s.run.is_none() {
+                s.resume_offer = offer;
+            }
         }
     }
 
