@@ -226,8 +226,8 @@ fn resume_after_a_restart_keeps_every_pose() {
     let poses = h.state().poses.clone();
     drop(h); // the app "crashes": nothing else is saved
     let mut h2 = harness(app(settings(dir.path()), vec![]));
-    h2.step();
-    assert!(h2.state().resume_offer.is_some());
+    // The worker finds it (the UI thread reads no session file).
+    assert!(step_until(&mut h2, 500, |a| a.resume_offer.is_some()));
     h2.get_by_label("Resume").click();
     h2.step();
     assert_eq!(h2.state().poses.len(), poses.len());

@@ -26,6 +26,8 @@ fn freeze(h: &mut egui_kittest::Harness<'static, plumb::ui::PlumbApp>) {
     app.last_autosave = Some("2026-12-13T10:21:07Z".into());
     app.notices.clear();
     app.resume_offer = None;
+    // Nor a late answer from the worker's look for an unfinished session.
+    app.resume_looking = None;
 }
 
 fn fixed_settings() -> plumb::ui::Settings {

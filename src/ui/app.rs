@@ -19,7 +19,7 @@ use crate::calib::plan::{angle_deg, icosidodecahedron, normalize};
 use crate::calib::recording::Units;
 use crate::calib::simulate::{SimConfig, Simulator, random_truth};
 use crate::io::result_file::{Metadata, RecordingContext, ResultFile, mg};
-use crate::io::session::{SESSION_FORMAT, SessionFile, SessionStatus, StreamRecord, VerifyPose, unfinished_session};
+use crate::io::session::{SESSION_FORMAT, SessionFile, SessionStatus, StreamRecord, VerifyPose};
 use crate::io::text::ReadOptions;
 use crate::worker::{Analysis, Command, Event, Worker};
 
@@ -342,6 +342,9 @@ pub struct PlumbApp {
     pub notices: Vec<Notice>,
     pub session: SessionFile,
     pub resume_offer: Option<(PathBuf, SessionFile)>,
+    /// The worker's job looking for an unfinished session at start (`None`: not looking,
+    /// or its answer is no longer wanted). The UI thread reads no session file.
+    pub resume_looking: Option<u64>,
     /// Session saves sent to the worker and not yet confirmed.
     pub saves_in_flight: usize,
     /// Files (exports, report, comparisons) sent to the worker and not yet written.
@@ -369,7 +372,6 @@ pub struct PlumbApp {
 impl PlumbApp {
     /// A wizard with these settings. `wake` repaints the UI from other threads (`None` in tests).
     pub fn new(settings: Settings, clock: Clock, dialogs: Box<dyn Dialogs>, wake: Option<Waker>) -> Self {
-        let resume_offer = unfinished_session(&settings.sessions_dir());
         let mut app = Self {
             step: Step::Source,
             clock,
@@ -401,7 +403,8 @@ impl PlumbApp {
             verify: Vec::new(),
             notices: Vec::new(),
             session: new_session(&settings, ""),
-            resume_offer,
+            resume_offer: None,
+            resume_looking: None,
             compare: None,
             noise_screen: None,
             show_noise: false,
@@ -424,7 +427,27 @@ impl PlumbApp {
         if app.settings.source == SourceKind::Simulator {
             app.start_simulator();
         }
+        // An unfinished session to offer: the worker reads the session files (a folder of
+        // them can be many MB), so the first frame does not wait for them.
+        let dir = app.settings.sessions_dir();
+        if let Some(w) = app.worker() {
+            let job = w.job_id();
+            if w.send(Command::FindUnfinishedSession { job, dir }) {
+                app.resume_looking = Some(job);
+            }
+        }
         app
+    }
+
+    /// The worker's answer to [`Command::FindUnfinishedSession`]: offered unless poses have
+    /// been captured since.
+    pub(crate) fn unfinished_session_found(&mut self, job: u64, offer: Option<(PathBuf, Box<SessionFile>)>) {
+        if self.resume_looking == Some(job) {
+            self.resume_looking = None;
+            if self.poses.is_empty() {
+                self.resume_offer = offer.map(|(p, s)| (p, *s));
+            }
+        }
     }
 
     /// Say something to the user.

@@ -47,6 +47,8 @@ pub enum Command {
     ResumeNoise { job: u64, csv: PathBuf },
     /// Look for the newest unfinished noise run in a folder (its side files are read).
     FindNoiseRun { job: u64, dir: PathBuf },
+    /// Look for the newest unfinished session (with poses) in a folder.
+    FindUnfinishedSession { job: u64, dir: PathBuf },
 }
 
 /// What the Noise screen analyses.
@@ -176,6 +178,11 @@ pub enum Event {
         job: u64,
         result: Result<Box<crate::calib::noise::NoiseReport>, String>,
         seconds: f64,
+    },
+    /// The newest unfinished session of a folder, to offer for resuming.
+    UnfinishedSessionFound {
+        job: u64,
+        offer: Option<(PathBuf, Box<crate::io::session::SessionFile>)>,
     },
     /// The newest unfinished noise run of a folder: its recording and its side file's figures.
     NoiseRunFound {
@@ -316,6 +323,11 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
         Command::ResumeNoise { job, csv } => {
             let result = crate::io::noise_run::NoiseRun::resume(&csv).map(crate::io::noise_run::Handover::new);
             let _ = events.send(Event::NoiseResumed { job, result });
+            wake();
+        }
+        Command::FindUnfinishedSession { job, dir } => {
+            let offer = crate::io::session::unfinished_session(&dir).map(|(p, s)| (p, Box::new(s)));
+            let _ = events.send(Event::UnfinishedSessionFound { job, offer });
             wake();
         }
         Command::FindNoiseRun { job, dir } => {

@@ -164,6 +164,7 @@ impl PlumbApp {
             Event::NoiseDone { job, result, seconds } => self.noise_done(job, result, seconds),
             Event::NoiseResumed { job, result } => self.noise_resumed(job, result),
             Event::NoiseRunFound { job, offer } => self.noise_run_found(job, offer),
+            Event::UnfinishedSessionFound { job, offer } => self.unfinished_session_found(job, offer),
             Event::AnalyseDone { job, result } => {
                 if self.analysing.is_some_and(|a| a.0 == job) {
                     self.analysing = None;
