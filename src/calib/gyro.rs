@@ -1005,7 +1005,7 @@ pub fn calibrate_gyro(
     // Converged when a step lowers the cost by less than 1e-12 of itself: the parameters
     // then lie within about 1e-5 σ of the minimum. (The crate's default, 30 ε, spent half
     // the Xsens pair's evaluations on rejected steps of rounding size, which moved no
-    // parameter by more than 1e-9 of its σ.)
+    // parameter by more than 1e-7 of its σ.)
     let (problem, report) = LevenbergMarquardt::new().with_patience(200).with_ftol(GYRO_FTOL).minimize(problem);
     if problem.was_cancelled() {
         return Err(GyroError::Cancelled);
