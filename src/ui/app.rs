@@ -430,12 +430,7 @@ impl PlumbApp {
         // An unfinished session to offer: the worker reads the session files (a folder of
         // them can be many MB), so the first frame does not wait for them.
         let dir = app.settings.sessions_dir();
-        if let Some(w) = app.worker() {
-            let job = w.job_id();
-            if w.send(Command::FindUnfinishedSession { job, dir }) {
-                app.resume_looking = Some(job);
-            }
-        }
+        app.resume_looking = app.submit(|job| Command::FindUnfinishedSession { job, dir });
         app
     }
 
@@ -460,6 +455,12 @@ impl PlumbApp {
         if self.notices.len() > 6 {
             self.notices.remove(0);
         }
+    }
+
+    /// [`Worker::submit`] to the worker (started if it is not yet): the job, or `None`
+    /// when it could not be queued.
+    fn submit(&mut self, make: impl FnOnce(u64) -> Command) -> Option<u64> {
+        self.worker()?.submit(make)
     }
 
     fn worker(&mut self) -> Option<&mut Worker> {

@@ -228,9 +228,16 @@ impl Worker {
     }
 
     /// A fresh job id.
-    pub fn job_id(&mut self) -> u64 {
+    fn job_id(&mut self) -> u64 {
         self.next_job += 1;
         self.next_job
+    }
+
+    /// Queue the work `make` builds around a fresh job number: the number, or `None`
+    /// when the queue is full or the thread is gone.
+    pub fn submit(&mut self, make: impl FnOnce(u64) -> Command) -> Option<u64> {
+        let job = self.job_id();
+        self.send(make(job)).then_some(job)
     }
 
     /// Queue work; `false` when the queue is full or the thread is gone.
@@ -395,15 +402,16 @@ mod tests {
         let truth = Params::from_array([1.01, 0.99, 1.0, 0.001, 0.002, -0.001, 0.1, 0.0, -0.1]);
         let means: Vec<[f64; 3]> =
             targets(30).iter().map(|d| truth.distort([9.8 * d[0], 9.8 * d[1], 9.8 * d[2]])).collect();
-        let job = w.job_id();
-        assert!(w.send(Command::Fit {
-            job,
-            means,
-            g: 9.8,
-            residual: Residual::Squared,
-            initial_guess: None,
-            gyro: None
-        }));
+        let job = w
+            .submit(|job| Command::Fit {
+                job,
+                means,
+                g: 9.8,
+                residual: Residual::Squared,
+                initial_guess: None,
+                gyro: None,
+            })
+            .expect("queued");
         let mut done = None;
         while let Some(e) = w.wait(Duration::from_secs(10)) {
             if let Event::FitDone { job: j, result, .. } = e {
@@ -420,14 +428,14 @@ mod tests {
     #[test]
     fn analyse_reports_a_missing_file_by_name() {
         let mut w = Worker::spawn(Box::new(|| {})).unwrap();
-        let job = w.job_id();
-        w.send(Command::Analyse {
+        let queued = w.submit(|job| Command::Analyse {
             job,
             path: "nope/missing.csv".into(),
             read: ReadOptions::default(),
             g: 9.8,
             options: CalibrateOptions::default(),
         });
+        assert!(queued.is_some());
         loop {
             match w.wait(Duration::from_secs(10)) {
                 Some(Event::AnalyseDone { result, .. }) => {

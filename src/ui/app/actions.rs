@@ -55,9 +55,8 @@ impl PlumbApp {
                 self.disconnect_device();
                 let read = self.read_options();
                 let g = self.gravity().value;
-                let Some(w) = self.worker() else { return };
-                let job = w.job_id();
-                if w.send(Command::Analyse { job, path: path.clone(), read, g, options: Default::default() }) {
+                let analyse = |job| Command::Analyse { job, path: path.clone(), read, g, options: Default::default() };
+                if let Some(job) = self.submit(analyse) {
                     self.analysing = Some((job, 0.0, "reading"));
                     self.poses.clear();
                     self.gyro_leave_out.clear();
@@ -151,9 +150,8 @@ impl PlumbApp {
                 // reproduces this fit to the last digit.
                 // A live device's gyroscope is fitted from the turns between these poses.
                 let gyro = self.gyro_job();
-                let Some(w) = self.worker() else { return };
-                let job = w.job_id();
-                if w.send(Command::Fit { job, means, g, residual: Residual::Squared, initial_guess: None, gyro }) {
+                let fit = |job| Command::Fit { job, means, g, residual: Residual::Squared, initial_guess: None, gyro };
+                if let Some(job) = self.submit(fit) {
                     self.fit_state = FitState::Running { job, iteration: 0, cost: 0.0 };
                     if self.step != Step::Results {
                         self.step = Step::Fit;
@@ -220,14 +218,8 @@ impl PlumbApp {
             }
             Action::OpenCompare => {
                 let dir = self.settings.sessions_dir();
-                let mut screen = super::super::compare::CompareScreen::default();
-                if let Some(w) = self.worker() {
-                    let job = w.job_id();
-                    if w.send(Command::LoadSessions { job, dir }) {
-                        screen.loading = Some(job);
-                    }
-                }
-                self.compare = Some(screen);
+                let loading = self.submit(|job| Command::LoadSessions { job, dir });
+                self.compare = Some(super::super::compare::CompareScreen { loading, ..Default::default() });
                 self.show_noise = false;
             }
             Action::CloseCompare => self.compare = None,

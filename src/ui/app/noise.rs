@@ -20,16 +20,10 @@ impl PlumbApp {
         match action {
             Action::OpenNoise => {
                 if self.noise_screen.is_none() {
-                    let mut screen = NoiseScreen::default();
                     // An unfinished run to offer: the worker reads the folder's side files.
                     let dir = self.noise_dir();
-                    if let Some(w) = self.worker() {
-                        let job = w.job_id();
-                        if w.send(Command::FindNoiseRun { job, dir }) {
-                            screen.looking = Some(job);
-                        }
-                    }
-                    self.noise_screen = Some(screen);
+                    let looking = self.submit(|job| Command::FindNoiseRun { job, dir });
+                    self.noise_screen = Some(NoiseScreen { looking, ..Default::default() });
                 }
                 self.show_noise = true;
                 self.compare = None;
@@ -47,9 +41,7 @@ impl PlumbApp {
             Action::NoiseResume => {
                 // The recording is read back on the worker: it can be hours long.
                 let Some((csv, _)) = self.noise_screen.as_mut().and_then(|s| s.resume_offer.take()) else { return };
-                let Some(w) = self.worker() else { return };
-                let job = w.job_id();
-                if w.send(Command::ResumeNoise { job, csv: csv.clone() })
+                if let Some(job) = self.submit(|job| Command::ResumeNoise { job, csv: csv.clone() })
                     && let Some(s) = self.noise_screen.as_mut()
                 {
                     s.job = Some(job);
@@ -162,9 +154,7 @@ impl PlumbApp {
         }
         let snapshot = Box::new(run.snapshot());
         let snapshot_len = run.len();
-        let Some(w) = self.worker() else { return };
-        let job = w.job_id();
-        if w.send(Command::Noise { job, input: NoiseInput::Live(snapshot) })
+        if let Some(job) = self.submit(|job| Command::Noise { job, input: NoiseInput::Live(snapshot) })
             && let Some(s) = self.noise_screen.as_mut()
         {
             s.job = Some(job);
@@ -180,11 +170,9 @@ impl PlumbApp {
             return;
         }
         let read = self.read_options();
-        let Some(w) = self.worker() else { return };
-        let job = w.job_id();
-        let sent = w.send(Command::Noise { job, input: NoiseInput::File { path: path.clone(), read } });
-        if let Some(s) = self.noise_screen.as_mut()
-            && sent
+        if let Some(job) =
+            self.submit(|job| Command::Noise { job, input: NoiseInput::File { path: path.clone(), read } })
+            && let Some(s) = self.noise_screen.as_mut()
         {
             s.run = None;
             s.report = None;
