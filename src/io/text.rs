@@ -1248,8 +1248,8 @@ struct DataState {
     /// Rows left out for a missing value.
     missing: usize,
     first_bad: Option<Bad>,
-    /// Average bytes per line of the first block (0 until then).
-    bytes_per_line: f64,
+    /// Whether the first block has sized the columns.
+    sized: bool,
 }
 
 /// Fill `buf` from `filled` on until it is full or the input ends: the bytes in it and
@@ -1266,22 +1266,28 @@ fn fill(reader: &mut impl Read, buf: &mut [u8], mut filled: usize) -> std::io::R
     Ok((filled, false))
 }
 
-/// Parse a region of complete data lines onto the filled end of `cols`: split over the
-/// threads when it is long enough, each piece into its own share of the columns, one row
-/// per line at most (comments, blank and bad lines leave a share short: the caller closes
-/// it up with [`Columns::settle`]).
-fn parse_region(region: &[u8], plan: &Plan, cols: &mut Columns, engine: &Engine, skip: bool) -> Vec<Chunk> {
+/// A region of complete data lines cut into one piece per thread when it is long enough
+/// (else one), with each piece's line count.
+fn pieces<'a>(region: &'a [u8], engine: &Engine) -> (Vec<&'a [u8]>, Vec<usize>) {
     let parts = if region.len() >= engine.parallel_min_bytes { engine.threads.max(1) } else { 1 };
     let pieces = split_at_lines(region, parts);
-    // On the pool's threads (named, started once), not a thread per block.
     use rayon::prelude::*;
-    let lens: Vec<usize> = match pieces.as_slice() {
+    let lens = match pieces.as_slice() {
         [one] => vec![count_lines(one)],
         _ => pieces.par_iter().map(|p| count_lines(p)).collect(),
     };
+    (pieces, lens)
+}
+
+/// Parse the pieces onto the filled end of `cols`, each into its own share of the columns
+/// (room for its `lens` rows), on the pool's threads (named, started once) rather than a
+/// thread per block. Comments, blank and bad lines leave a share short: the caller closes
+/// it up with [`Columns::settle`].
+fn parse_pieces(pieces: &[&[u8]], lens: &[usize], plan: &Plan, cols: &mut Columns, skip: bool) -> Vec<Chunk> {
     cols.room(&plan.layout, lens.iter().sum());
-    let shares = cols.shares(&lens);
-    match pieces.as_slice() {
+    let shares = cols.shares(lens);
+    use rayon::prelude::*;
+    match pieces {
         [one] => shares.into_iter().map(|share| parse_chunk(one, plan, skip, share)).collect(),
         _ => pieces.par_iter().zip(shares).map(|(p, share)| parse_chunk(p, plan, skip, share)).collect(),
     }
@@ -1431,7 +1437,7 @@ fn read_with_sink<R: Read + Send>(
                         bad_count: 0,
                         missing: 0,
                         first_bad: None,
-                        bytes_per_line: 0.0,
+                        sized: false,
                     });
                 }
             }
@@ -1441,12 +1447,14 @@ fn read_with_sink<R: Read + Send>(
             && pos < region_end
         {
             let region = &buf[pos..region_end];
-            if d.bytes_per_line == 0.0 {
-                // The first block's density of lines sizes the columns: for the whole file
-                // when its size is known, else block by block.
-                let lines = memchr::memchr_iter(b'\n', region).count().max(1);
-                d.bytes_per_line = (region.len() as f64 / lines as f64).max(1.0);
-                let whole = size_hint.map(|size| (size as f64 / d.bytes_per_line * 1.02) as usize + 16);
+            let (pieces, lens) = pieces(region, engine);
+            if !d.sized {
+                // The first block's density of lines sizes the columns for the whole file
+                // when its size is known (else they grow block by block).
+                d.sized = true;
+                let lines = lens.iter().sum::<usize>().max(1);
+                let bytes_per_line = (region.len() as f64 / lines as f64).max(1.0);
+                let whole = size_hint.map(|size| (size as f64 / bytes_per_line * 1.02) as usize + 16);
                 match (whole, stream.as_mut()) {
                     (Some(rows), None) => d.cols.room(&d.plan.layout, rows.min(1 << 28)),
                     // About 2000 readings of the whole file for the units guess.
@@ -1462,13 +1470,13 @@ fn read_with_sink<R: Read + Send>(
                 let carry = filled - region_end;
                 next[..carry].copy_from_slice(&buf[region_end..filled]);
                 let (chunks, got) = rayon::join(
-                    || parse_region(region, &d.plan, &mut d.cols, engine, options.skip_bad_lines),
+                    || parse_pieces(&pieces, &lens, &d.plan, &mut d.cols, options.skip_bad_lines),
                     || fill(&mut reader, &mut next, carry),
                 );
                 read_next = Some(got);
                 chunks
             } else {
-                parse_region(region, &d.plan, &mut d.cols, engine, options.skip_bad_lines)
+                parse_pieces(&pieces, &lens, &d.plan, &mut d.cols, options.skip_bad_lines)
             };
             let mut share_start = d.cols.rows;
             for c in chunks {
