@@ -832,8 +832,7 @@ pub fn best_common_scale(transitions: &[Transition], times: &[f64], gyro: &[[f64
     let grid: Vec<f64> = (0..=10).map(|i| centre - 0.8 + 0.1 * i as f64).collect();
     let at_grid = costs(&grid, coarse);
     let best = (0..grid.len()).min_by(|&a, &b| at_grid[a].total_cmp(&at_grid[b]))?;
-    let near = |i: usize| i.clamp(1, grid.len() - 2);
-    let k = near(best);
+    let k = best.clamp(1, grid.len() - 2);
     let first = parabola_vertex([grid[k - 1], grid[k], grid[k + 1]], [at_grid[k - 1], at_grid[k], at_grid[k + 1]])
         .unwrap_or(grid[best]);
     // Then a parabola through the finer cost 0.02 decades (5 %) either side of that.
