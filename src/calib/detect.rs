@@ -259,6 +259,103 @@ pub fn static_intervals(
     out
 }
 
+/// [`static_intervals`] for several thresholds in one pass over the samples: the same
+/// intervals, bit for bit (each run's sums are taken in the same order), for the price of
+/// reading the recording once instead of once per threshold. The samples are cut where
+/// no threshold holds them still (no run crosses such a sample) into one stretch per
+/// thread, and the stretches run side by side.
+pub fn static_intervals_for(
+    acc: &[[f64; 3]],
+    times: &[f64],
+    var_norm: &[f64],
+    thresholds: &[f64],
+    min_samples: usize,
+) -> Vec<Vec<Interval>> {
+    let n = acc.len().min(var_norm.len()).min(times.len());
+    let loosest = thresholds.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let parts = rayon::current_num_threads().max(1);
+    // Cuts at samples still at no threshold, near equal shares.
+    let mut cuts = vec![0];
+    for k in 1..parts {
+        let from = (n * k / parts).max(*cuts.last().unwrap_or(&0));
+        match var_norm[from..n].iter().position(|&v| !v.lt(&loosest)) {
+            Some(i) if from + i < n => cuts.push(from + i),
+            _ => break,
+        }
+    }
+    cuts.push(n);
+    cuts.dedup();
+    let stretches: Vec<(usize, usize)> = cuts.windows(2).map(|w| (w[0], w[1])).collect();
+    use rayon::prelude::*;
+    let found: Vec<Vec<Vec<Interval>>> =
+        stretches.par_iter().map(|&(a, b)| runs_in(acc, times, var_norm, thresholds, min_samples, a, b)).collect();
+    let mut out: Vec<Vec<Interval>> = vec![Vec::new(); thresholds.len()];
+    for part in found {
+        for (all, some) in out.iter_mut().zip(part) {
+            all.extend(some);
+        }
+    }
+    out
+}
+
+/// The still runs of samples `a..b` for each threshold (a run reaching `b` ends there:
+/// the caller cuts only where no threshold holds a sample still).
+fn runs_in(
+    acc: &[[f64; 3]],
+    times: &[f64],
+    var_norm: &[f64],
+    thresholds: &[f64],
+    min_samples: usize,
+    a: usize,
+    b: usize,
+) -> Vec<Vec<Interval>> {
+    struct Run {
+        start: usize,
+        sum: [f64; 3],
+        open: bool,
+    }
+    let mut runs: Vec<Run> = thresholds.iter().map(|_| Run { start: 0, sum: [0.0; 3], open: false }).collect();
+    let mut out: Vec<Vec<Interval>> = vec![Vec::new(); thresholds.len()];
+    let close = |run: &Run, end: usize, out: &mut Vec<Interval>| {
+        let samples = end + 1 - run.start;
+        if samples >= min_samples.max(2) {
+            let nf = samples as f64;
+            out.push(Interval {
+                start_index: run.start,
+                end_index: end,
+                t_start: times[run.start],
+                t_end: times[end],
+                samples,
+                mean: run.sum.map(|s| s / nf),
+                std: [0.0; 3],
+            });
+        }
+    };
+    for i in a..b {
+        let v = var_norm[i];
+        let x = &acc[i];
+        for ((run, out), &threshold) in runs.iter_mut().zip(out.iter_mut()).zip(thresholds) {
+            if v < threshold {
+                if !run.open {
+                    *run = Run { start: i, sum: [0.0; 3], open: true };
+                }
+                for k in 0..3 {
+                    run.sum[k] += x[k];
+                }
+            } else if run.open {
+                run.open = false;
+                close(run, i - 1, out);
+            }
+        }
+    }
+    for (run, out) in runs.iter().zip(out.iter_mut()) {
+        if run.open {
+            close(run, b - 1, out);
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -379,6 +476,44 @@ mod tests {
                 assert!(g.to_bits() == v.to_bits(), "w={w} n={n} i={i}: {g} vs {v}");
             }
         }
+    }
+
+    #[test]
+    fn one_pass_for_every_threshold_equals_one_pass_each() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+        // Holds of random length and level with random-size shakes between them, so that
+        // runs start and end at different samples for different thresholds.
+        let mut acc = Vec::new();
+        while acc.len() < 20_000 {
+            let level: [f64; 3] = std::array::from_fn(|_| rng.random_range(-9.8..9.8));
+            for _ in 0..rng.random_range(50..900) {
+                acc.push(level.map(|l| l + rng.random_range(-0.01..0.01)));
+            }
+            let shake = rng.random_range(0.0..0.5);
+            for _ in 0..rng.random_range(5..200) {
+                acc.push(level.map(|l| l + rng.random_range(-shake..shake + 1e-9)));
+            }
+        }
+        let t: Vec<f64> = (0..acc.len()).map(|i| i as f64 * 0.01).collect();
+        let v = window_variance_norm(&acc, 21);
+        let thresholds: Vec<f64> = (1..=12).map(|k| f64::from(k) * 2e-5).collect();
+        for min in [2, 40, 300] {
+            let all = static_intervals_for(&acc, &t, &v, &thresholds, min);
+            let mut total = 0;
+            for (got, &thr) in all.iter().zip(&thresholds) {
+                let want = static_intervals(&acc, &t, &v, thr, min);
+                assert_eq!(got, &want, "threshold {thr}, min {min}");
+                total += got.len();
+            }
+            assert!(total > 100, "{total}");
+        }
+        // A recording still from end to end: one run, nowhere to cut.
+        let still = vec![[0.0, 0.0, 9.8]; 500];
+        let ts: Vec<f64> = (0..500).map(f64::from).collect();
+        let all = static_intervals_for(&still, &ts, &[0.0; 500], &[1.0, 2.0], 10);
+        assert_eq!(all, vec![static_intervals(&still, &ts, &[0.0; 500], 1.0, 10); 2]);
+        assert_eq!(all[0].len(), 1);
     }
 
     #[test]

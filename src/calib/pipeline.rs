@@ -159,9 +159,11 @@ pub fn calibrate_recording(
         fit: Result<FitOutcome, FitError>,
         covered: [bool; 6],
     }
-    // One variance pass (above) serves every k; the fits of the sweep run in parallel.
-    let candidate = |k: f64| {
-        let intervals = detect::static_intervals(&rec.acc, &rec.times, &var, k * noise.value, min_samples);
+    // One variance pass (above) and one pass for the runs serve every k; the fits of the
+    // sweep run in parallel.
+    let thresholds: Vec<f64> = options.k_values.iter().map(|k| k * noise.value).collect();
+    let pose_sets = detect::static_intervals_for(&rec.acc, &rec.times, &var, &thresholds, min_samples);
+    let candidate = |(k, intervals): (f64, Vec<Interval>)| {
         let means: Vec<[f64; 3]> = intervals.iter().map(|iv| iv.mean).collect();
         let fit = fit::fit(
             &means,
@@ -173,7 +175,7 @@ pub fn calibrate_recording(
     };
     let mut candidates: Vec<Candidate> = {
         use rayon::prelude::*;
-        options.k_values.par_iter().map(|&k| candidate(k)).collect()
+        options.k_values.iter().copied().zip(pose_sets).collect::<Vec<_>>().into_par_iter().map(candidate).collect()
     };
     progress(1.0);
     let mut union = [false; 6];
