@@ -1267,9 +1267,18 @@ fn fill(reader: &mut impl Read, buf: &mut [u8], mut filled: usize) -> std::io::R
 }
 
 /// A region of complete data lines cut into one piece per thread when it is long enough
-/// (else one), with each piece's line count.
+/// (else one), with each piece's line count. A block that is parsed while the next one is
+/// read ahead is cut into eight pieces per thread: the thread that reads takes its pieces
+/// when it is done, and the other does not wait for it with nothing left to do.
 fn pieces<'a>(region: &'a [u8], engine: &Engine) -> (Vec<&'a [u8]>, Vec<usize>) {
-    let parts = if region.len() >= engine.parallel_min_bytes { engine.threads.max(1) } else { 1 };
+    let threads = engine.threads.max(1);
+    let parts = if region.len() >= engine.read_ahead_min_block.max(engine.parallel_min_bytes) {
+        8 * threads
+    } else if region.len() >= engine.parallel_min_bytes {
+        threads
+    } else {
+        1
+    };
     let pieces = split_at_lines(region, parts);
     use rayon::prelude::*;
     let lens = match pieces.as_slice() {
