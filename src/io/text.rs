@@ -1272,12 +1272,12 @@ fn fill(reader: &mut impl Read, buf: &mut [u8], mut filled: usize) -> std::io::R
 /// when it is done, and the other does not wait for it with nothing left to do.
 fn pieces<'a>(region: &'a [u8], engine: &Engine) -> (Vec<&'a [u8]>, Vec<usize>) {
     let threads = engine.threads.max(1);
-    let parts = if region.len() >= engine.read_ahead_min_block.max(engine.parallel_min_bytes) {
-        8 * threads
-    } else if region.len() >= engine.parallel_min_bytes {
-        threads
-    } else {
+    let parts = if region.len() < engine.parallel_min_bytes || threads == 1 {
         1
+    } else if region.len() >= engine.read_ahead_min_block {
+        8 * threads
+    } else {
+        threads
     };
     let pieces = split_at_lines(region, parts);
     use rayon::prelude::*;
