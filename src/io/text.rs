@@ -814,17 +814,50 @@ fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
 fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
     // One loop per kind of delimiter, so that no byte asks which kind it is.
     match plan.delim {
-        Delimiter::Whitespace => fast_row_in::<true>(line, plan, b' ', row),
-        Delimiter::Char(d) => fast_row_in::<false>(line, plan, d, row),
+        Delimiter::Whitespace => fast_row_in::<true>(line, plan, b' ', row, |_, f| parse_prefix(f)),
+        Delimiter::Char(d) => fast_row_in::<false>(line, plan, d, row, |_, f| parse_prefix(f)),
     }
 }
 
-/// [`fast_row`] for runs of spaces (`WS`) or the single-character delimiter `d`.
-fn fast_row_in<const WS: bool>(line: &[u8], plan: &Plan, d: u8, row: &mut [f64; N_SLOTS]) -> bool {
+/// A number field this long (17 significant digits and a point: what a full-precision
+/// f64 prints) is past the exact path's 15 digits.
+const LONG_FIELD: usize = 17;
+
+/// [`fast_row`] for rows with long fields: `long` has a bit per wanted field, set when
+/// that field of the last row was long (at least [`LONG_FIELD`] bytes), and such a field
+/// goes to `fast-float2` at once instead of being scanned for the exact path first. Both
+/// give the correctly rounded value and take the same bytes, so the bits only save time.
+#[inline(never)]
+fn fast_row_long(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS], long: &mut u32) -> bool {
+    let mut field = |w: usize, f: &[u8]| {
+        let bit = 1u32 << (w % 32);
+        let parsed = if *long & bit == 0 { parse_prefix(f) } else { fast_float2::parse_partial::<f64, _>(f).ok() };
+        if parsed.is_some_and(|(_, used)| used >= LONG_FIELD) {
+            *long |= bit;
+        } else {
+            *long &= !bit;
+        }
+        parsed
+    };
+    match plan.delim {
+        Delimiter::Whitespace => fast_row_in::<true>(line, plan, b' ', row, &mut field),
+        Delimiter::Char(d) => fast_row_in::<false>(line, plan, d, row, &mut field),
+    }
+}
+
+/// [`fast_row`] for runs of spaces (`WS`) or the single-character delimiter `d`, each
+/// number read by `number(index among the wanted fields, the line from the field on)`.
+fn fast_row_in<const WS: bool>(
+    line: &[u8],
+    plan: &Plan,
+    d: u8,
+    row: &mut [f64; N_SLOTS],
+    mut number: impl FnMut(usize, &[u8]) -> Option<(f64, usize)>,
+) -> bool {
     let n = line.len();
     let mut pos = 0;
     let mut field = 0;
-    for &(col, slot) in &plan.wanted {
+    for (w, &(col, slot)) in plan.wanted.iter().enumerate() {
         // Move to the start of field `col` (one past the end: no such field).
         while field < col {
             if WS {
@@ -852,7 +885,9 @@ fn fast_row_in<const WS: bool>(line: &[u8], plan: &Plan, d: u8, row: &mut [f64; 
         while pos < n && lead(line[pos]) {
             pos += 1;
         }
-        let Some((v, used)) = line.get(pos..).filter(|r| !r.is_empty()).and_then(parse_prefix) else { return false };
+        let Some((v, used)) = line.get(pos..).filter(|r| !r.is_empty()).and_then(|r| number(w, r)) else {
+            return false;
+        };
         pos += used;
         let ends_here = if WS {
             pos >= n || is_space(line[pos])
@@ -928,6 +963,7 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: ColumnsMut) 
     let mut start = 0;
     let mut stopped = false;
     let mut missing = 0;
+    let (mut long, mut track) = (0u32, true);
     while start < bytes.len() {
         let end = memchr::memchr(b'\n', &bytes[start..]).map(|i| start + i).unwrap_or(bytes.len());
         let mut line = &bytes[start..end];
@@ -947,7 +983,17 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: ColumnsMut) 
                 continue;
             }
             let mut row = [0.0; N_SLOTS];
-            if plan.fast && fast_row(line, plan, &mut row) { Ok(row) } else { slow_row(line, plan, &mut ranges) }
+            // The chunk's first row says whether its fields are long (full precision): only
+            // then are they tracked.
+            let fast = plan.fast
+                && if track {
+                    let ok = fast_row_long(line, plan, &mut row, &mut long);
+                    track = long != 0;
+                    ok
+                } else {
+                    fast_row(line, plan, &mut row)
+                };
+            if fast { Ok(row) } else { slow_row(line, plan, &mut ranges) }
         };
         match verdict {
             Ok(_) if plan.missing_ok && missing_required(&plan.layout, &verdict) => missing += 1,
@@ -2050,6 +2096,38 @@ mod tests {
         assert_eq!(fast, slow);
         assert_eq!(fast.acc[1], [4.0, 5.0, 6.0]);
         assert_eq!(fast.acc[2], [7.0, 8.0, 0.9]);
+    }
+
+    #[test]
+    fn long_and_short_fields_in_turn_read_as_on_the_plain_path() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(5);
+        // A chunk whose first row has full-precision fields reads a field after a long one
+        // straight with fast-float2: every kind of field must still read as the plain path
+        // reads it.
+        let odd = ["+7", "1.", ".5", "+.5", "-0", "1e5", "1.e5", "2.5e-3", " 3.25 ", "1e", "inf", "0x1", "1.5.2", ""];
+        for delim in [",", " ", "\t", ";"] {
+            let mut text = format!(
+                "t{delim}ax{delim}ay{delim}az\n0{delim}0.06581494042221533{delim}-0.18694549706722904{delim}9.8524134944936\n"
+            );
+            for i in 1..400 {
+                let fields: Vec<String> = (0..3)
+                    .map(|_| match rng.random_range(0..3) {
+                        0 => format!("{}", rng.random_range(-20.0..20.0f64)),
+                        1 => format!("{:.4}", rng.random_range(-20.0..20.0f64)),
+                        _ => odd[rng.random_range(0..odd.len())].to_string(),
+                    })
+                    .map(|f| if delim == ";" { f.replace('.', ",") } else { f })
+                    .filter(|f| !(f.trim().is_empty() && delim == " "))
+                    .collect();
+                text.push_str(&format!("{i}{delim}{}\n", fields.join(delim)));
+            }
+            let o = ReadOptions { skip_bad_lines: true, ..Default::default() };
+            let fast = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::default()).unwrap();
+            let slow = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::reference()).unwrap();
+            assert_eq!(fast, slow, "delimiter {delim:?}");
+            assert!(fast.len() > 50, "{}", fast.len());
+        }
     }
 
     #[test]
