@@ -210,9 +210,11 @@ pub fn noise_level(acc: &[[f64; 3]], rate_hz: f64, options: &DetectOptions) -> N
     NoiseLevel { value: quiet, source: NoiseSource::QuietestWindows { reason } }
 }
 
-/// 10th percentile of the variance norms of non-overlapping windows of `w` samples.
+/// 10th percentile of the variance norms of non-overlapping windows of `w` samples
+/// (each window on its own, so they are computed side by side).
 fn quietest_windows(acc: &[[f64; 3]], w: usize) -> f64 {
-    let mut v: Vec<f64> = acc.chunks_exact(w.max(3)).map(variance_norm).filter(|x| x.is_finite()).collect();
+    use rayon::prelude::*;
+    let mut v: Vec<f64> = acc.par_chunks_exact(w.max(3)).map(variance_norm).filter(|x| x.is_finite()).collect();
     if v.is_empty() {
         return variance_norm(acc);
     }
@@ -234,7 +236,8 @@ pub fn static_intervals(
     let n = acc.len().min(var_norm.len()).min(times.len());
     let mut i = 0;
     while i < n {
-        if var_norm[i] >= threshold {
+        // Still means `ς < threshold`; anything else (NaN on either side too) is not.
+        if !var_norm[i].lt(&threshold) {
             i += 1;
             continue;
         }
@@ -259,26 +262,80 @@ pub fn static_intervals(
     out
 }
 
-/// [`static_intervals`] for several thresholds in one pass over the samples: the same
-/// intervals, bit for bit (each run's sums are taken in the same order), for the price of
-/// reading the recording once instead of once per threshold. The samples are cut where
-/// no threshold holds them still (no run crosses such a sample) into one stretch per
-/// thread, and the stretches run side by side.
+/// [`static_intervals`] for several thresholds at once, from the samples and the window
+/// length `w` (ς as [`window_variance_norm`] computes it): the same intervals, bit for
+/// bit. ς itself is never kept: each sample keeps one byte, how many thresholds do not
+/// hold it still ([`still_levels`]), and one pass over those bytes and the samples finds
+/// every threshold's runs with their sums taken in the same order as [`mean`]. The
+/// samples are cut where no threshold holds them still (no run crosses such a sample)
+/// into one stretch per thread, and the stretches run side by side.
 pub fn static_intervals_for(
     acc: &[[f64; 3]],
     times: &[f64],
-    var_norm: &[f64],
+    w: usize,
     thresholds: &[f64],
     min_samples: usize,
 ) -> Vec<Vec<Interval>> {
-    let n = acc.len().min(var_norm.len()).min(times.len());
-    let loosest = thresholds.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    // A byte counts up to 255 thresholds: more are taken 255 at a time.
+    thresholds
+        .chunks(255)
+        .flat_map(|group| {
+            let levels = still_levels(acc, w, group);
+            let ranks = still_ranks(group);
+            runs_at_levels(acc, times, &levels, &ranks, min_samples)
+        })
+        .collect()
+}
+
+/// For each sample, how many of `thresholds` (at most 255) do not hold it still: for
+/// how many `ς(i) < threshold` fails (ς infinite within half a window of either end).
+pub fn still_levels(acc: &[[f64; 3]], w: usize, thresholds: &[f64]) -> Vec<u8> {
+    let count = |v: f64| thresholds.iter().filter(|&&t| !v.lt(&t)).count().min(255) as u8;
+    let n = acc.len();
+    let mut out = vec![count(f64::INFINITY); n];
+    if w < 3 || n < w {
+        return out;
+    }
+    use rayon::prelude::*;
+    out.par_chunks_mut(REANCHOR).enumerate().for_each(|(k, seg)| {
+        let mut var = vec![f64::INFINITY; seg.len()];
+        variance_segment(acc, w, k * REANCHOR, &mut var);
+        for (level, v) in seg.iter_mut().zip(var) {
+            *level = count(v);
+        }
+    });
+    out
+}
+
+/// For each threshold the highest level a still sample can have: `ς < t_j` exactly when
+/// the level (the count of thresholds `t` with `ς < t` false) is at most the number of
+/// thresholds below `t_j` plus the NaN ones (`None` for a NaN threshold: never still).
+pub fn still_ranks(thresholds: &[f64]) -> Vec<Option<u8>> {
+    let nan = thresholds.iter().filter(|t| t.is_nan()).count();
+    thresholds
+        .iter()
+        .map(|&t| (!t.is_nan()).then(|| (thresholds.iter().filter(|&&u| u < t).count() + nan).min(255) as u8))
+        .collect()
+}
+
+/// The still runs for each threshold, from the samples' levels and the thresholds' ranks.
+fn runs_at_levels(
+    acc: &[[f64; 3]],
+    times: &[f64],
+    levels: &[u8],
+    ranks: &[Option<u8>],
+    min_samples: usize,
+) -> Vec<Vec<Interval>> {
+    let n = acc.len().min(levels.len()).min(times.len());
+    // Still at no threshold: above every rank.
+    let loosest = ranks.iter().flatten().max().copied();
+    let still_nowhere = |level: u8| loosest.is_none_or(|r| level > r);
     let parts = rayon::current_num_threads().max(1);
     // Cuts at samples still at no threshold, near equal shares.
     let mut cuts = vec![0];
     for k in 1..parts {
         let from = (n * k / parts).max(*cuts.last().unwrap_or(&0));
-        match var_norm[from..n].iter().position(|&v| !v.lt(&loosest)) {
+        match levels[from..n].iter().position(|&l| still_nowhere(l)) {
             Some(i) if from + i < n => cuts.push(from + i),
             _ => break,
         }
@@ -288,8 +345,8 @@ pub fn static_intervals_for(
     let stretches: Vec<(usize, usize)> = cuts.windows(2).map(|w| (w[0], w[1])).collect();
     use rayon::prelude::*;
     let found: Vec<Vec<Vec<Interval>>> =
-        stretches.par_iter().map(|&(a, b)| runs_in(acc, times, var_norm, thresholds, min_samples, a, b)).collect();
-    let mut out: Vec<Vec<Interval>> = vec![Vec::new(); thresholds.len()];
+        stretches.par_iter().map(|&(a, b)| runs_in(acc, times, levels, ranks, min_samples, a, b)).collect();
+    let mut out: Vec<Vec<Interval>> = vec![Vec::new(); ranks.len()];
     for part in found {
         for (all, some) in out.iter_mut().zip(part) {
             all.extend(some);
@@ -303,8 +360,8 @@ pub fn static_intervals_for(
 fn runs_in(
     acc: &[[f64; 3]],
     times: &[f64],
-    var_norm: &[f64],
-    thresholds: &[f64],
+    levels: &[u8],
+    ranks: &[Option<u8>],
     min_samples: usize,
     a: usize,
     b: usize,
@@ -314,8 +371,8 @@ fn runs_in(
         sum: [f64; 3],
         open: bool,
     }
-    let mut runs: Vec<Run> = thresholds.iter().map(|_| Run { start: 0, sum: [0.0; 3], open: false }).collect();
-    let mut out: Vec<Vec<Interval>> = vec![Vec::new(); thresholds.len()];
+    let mut runs: Vec<Run> = ranks.iter().map(|_| Run { start: 0, sum: [0.0; 3], open: false }).collect();
+    let mut out: Vec<Vec<Interval>> = vec![Vec::new(); ranks.len()];
     let close = |run: &Run, end: usize, out: &mut Vec<Interval>| {
         let samples = end + 1 - run.start;
         if samples >= min_samples.max(2) {
@@ -332,10 +389,10 @@ fn runs_in(
         }
     };
     for i in a..b {
-        let v = var_norm[i];
+        let level = levels[i];
         let x = &acc[i];
-        for ((run, out), &threshold) in runs.iter_mut().zip(out.iter_mut()).zip(thresholds) {
-            if v < threshold {
+        for ((run, out), rank) in runs.iter_mut().zip(out.iter_mut()).zip(ranks) {
+            if rank.is_some_and(|r| level <= r) {
                 if !run.open {
                     *run = Run { start: i, sum: [0.0; 3], open: true };
                 }
@@ -497,9 +554,12 @@ mod tests {
         }
         let t: Vec<f64> = (0..acc.len()).map(|i| i as f64 * 0.01).collect();
         let v = window_variance_norm(&acc, 21);
-        let thresholds: Vec<f64> = (1..=12).map(|k| f64::from(k) * 2e-5).collect();
+        // Thresholds in no order, one repeated, one NaN, one below every ς.
+        let mut thresholds: Vec<f64> = (1..=12).map(|k| f64::from(k) * 2e-5).collect();
+        thresholds.extend([7e-5, 1.1e-4, f64::NAN, 0.0, 3e-5]);
+        thresholds.reverse();
         for min in [2, 40, 300] {
-            let all = static_intervals_for(&acc, &t, &v, &thresholds, min);
+            let all = static_intervals_for(&acc, &t, 21, &thresholds, min);
             let mut total = 0;
             for (got, &thr) in all.iter().zip(&thresholds) {
                 let want = static_intervals(&acc, &t, &v, thr, min);
@@ -511,9 +571,17 @@ mod tests {
         // A recording still from end to end: one run, nowhere to cut.
         let still = vec![[0.0, 0.0, 9.8]; 500];
         let ts: Vec<f64> = (0..500).map(f64::from).collect();
-        let all = static_intervals_for(&still, &ts, &[0.0; 500], &[1.0, 2.0], 10);
-        assert_eq!(all, vec![static_intervals(&still, &ts, &[0.0; 500], 1.0, 10); 2]);
+        let all = static_intervals_for(&still, &ts, 21, &[1.0, 2.0], 10);
+        let v = window_variance_norm(&still, 21);
+        assert_eq!(all, vec![static_intervals(&still, &ts, &v, 1.0, 10); 2]);
         assert_eq!(all[0].len(), 1);
+        // More thresholds than a byte counts: taken 255 at a time, the same runs.
+        let many: Vec<f64> = (0..600).map(|k| f64::from(k) * 1e-6).collect();
+        let v = window_variance_norm(&acc, 21);
+        let all = static_intervals_for(&acc, &t, 21, &many, 40);
+        for &j in &[0, 254, 255, 256, 599] {
+            assert_eq!(all[j], static_intervals(&acc, &t, &v, many[j], 40), "threshold {j}");
+        }
     }
 
     #[test]

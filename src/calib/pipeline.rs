@@ -142,11 +142,7 @@ pub fn calibrate_recording(
     if rec.len() < 2 * w {
         return Err(CalibrateError::TooShort(rec.len()));
     }
-    // The noise level and the sliding variance, independent of each other, side by side.
-    let (noise, var) = rayon::join(
-        || detect::noise_level(&rec.acc, rec.rate_hz, &options.detect),
-        || detect::window_variance_norm(&rec.acc, w),
-    );
+    let noise = detect::noise_level(&rec.acc, rec.rate_hz, &options.detect);
     let mut notices = Vec::new();
     if let detect::NoiseSource::QuietestWindows { reason } = &noise.source {
         notices.push(format!("noise level from the quietest windows: {reason}"));
@@ -159,10 +155,10 @@ pub fn calibrate_recording(
         fit: Result<FitOutcome, FitError>,
         covered: [bool; 6],
     }
-    // One variance pass (above) and one pass for the runs serve every k; the fits of the
-    // sweep run in parallel.
+    // One variance pass and one pass for the runs serve every k; the fits of the sweep
+    // run in parallel.
     let thresholds: Vec<f64> = options.k_values.iter().map(|k| k * noise.value).collect();
-    let pose_sets = detect::static_intervals_for(&rec.acc, &rec.times, &var, &thresholds, min_samples);
+    let pose_sets = detect::static_intervals_for(&rec.acc, &rec.times, w, &thresholds, min_samples);
     let candidate = |(k, intervals): (f64, Vec<Interval>)| {
         let means: Vec<[f64; 3]> = intervals.iter().map(|iv| iv.mean).collect();
         let fit = fit::fit(
