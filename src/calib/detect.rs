@@ -290,7 +290,18 @@ pub fn static_intervals_for(
 /// For each sample, how many of `thresholds` (at most 255) do not hold it still: for
 /// how many `ς(i) < threshold` fails (ς infinite within half a window of either end).
 pub fn still_levels(acc: &[[f64; 3]], w: usize, thresholds: &[f64]) -> Vec<u8> {
-    let count = |v: f64| thresholds.iter().filter(|&&t| !v.lt(&t)).count().min(255) as u8;
+    // `ς < t` fails for every NaN threshold, and for the others exactly when `t ≤ ς`
+    // (every one for a NaN ς).
+    let nan = thresholds.iter().filter(|t| t.is_nan()).count();
+    let numbers: Vec<f64> = thresholds.iter().copied().filter(|t| !t.is_nan()).collect();
+    let count = |v: f64| {
+        let n = if v.is_nan() {
+            thresholds.len()
+        } else {
+            nan + numbers.iter().map(|&t| usize::from(t <= v)).sum::<usize>()
+        };
+        n.min(255) as u8
+    };
     let n = acc.len();
     let mut out = vec![count(f64::INFINITY); n];
     if w < 3 || n < w {
@@ -356,7 +367,11 @@ fn runs_at_levels(
 }
 
 /// The still runs of samples `a..b` for each threshold (a run reaching `b` ends there:
-/// the caller cuts only where no threshold holds a sample still).
+/// the caller cuts only where no threshold holds a sample still). With the thresholds in
+/// order of rank, a sample of level `L` is still for those from the first of rank ≥ `L`
+/// on, so the open runs are always such a tail: a sample opens or closes the runs between
+/// the last tail's start and its own, and adds itself to its tail's sums (each run's sum
+/// from zero in sample order, as [`mean`] takes it).
 fn runs_in(
     acc: &[[f64; 3]],
     times: &[f64],
@@ -366,49 +381,49 @@ fn runs_in(
     a: usize,
     b: usize,
 ) -> Vec<Vec<Interval>> {
-    struct Run {
-        start: usize,
-        sum: [f64; 3],
-        open: bool,
-    }
-    let mut runs: Vec<Run> = ranks.iter().map(|_| Run { start: 0, sum: [0.0; 3], open: false }).collect();
+    let mut order: Vec<(u8, usize)> = ranks.iter().enumerate().filter_map(|(j, r)| r.map(|r| (r, j))).collect();
+    order.sort_unstable();
+    let m = order.len();
+    let first_still: [usize; 256] = std::array::from_fn(|l| order.partition_point(|&(r, _)| usize::from(r) < l));
+    let mut starts = vec![0usize; m];
+    let mut sums = vec![[0.0f64; 3]; m];
     let mut out: Vec<Vec<Interval>> = vec![Vec::new(); ranks.len()];
-    let close = |run: &Run, end: usize, out: &mut Vec<Interval>| {
-        let samples = end + 1 - run.start;
+    let close = |start: usize, sum: [f64; 3], end: usize, out: &mut Vec<Interval>| {
+        let samples = end + 1 - start;
         if samples >= min_samples.max(2) {
             let nf = samples as f64;
             out.push(Interval {
-                start_index: run.start,
+                start_index: start,
                 end_index: end,
-                t_start: times[run.start],
+                t_start: times[start],
                 t_end: times[end],
                 samples,
-                mean: run.sum.map(|s| s / nf),
+                mean: sum.map(|s| s / nf),
                 std: [0.0; 3],
             });
         }
     };
+    // The open runs: positions `open..m` of `order`.
+    let mut open = m;
     for i in a..b {
-        let level = levels[i];
-        let x = &acc[i];
-        for ((run, out), rank) in runs.iter_mut().zip(out.iter_mut()).zip(ranks) {
-            if rank.is_some_and(|r| level <= r) {
-                if !run.open {
-                    *run = Run { start: i, sum: [0.0; 3], open: true };
-                }
-                for k in 0..3 {
-                    run.sum[k] += x[k];
-                }
-            } else if run.open {
-                run.open = false;
-                close(run, i - 1, out);
+        let p = first_still[usize::from(levels[i])];
+        for q in open..p {
+            close(starts[q], sums[q], i - 1, &mut out[order[q].1]);
+        }
+        for q in p..open {
+            starts[q] = i;
+            sums[q] = [0.0; 3];
+        }
+        open = p;
+        let x = acc[i];
+        for sum in &mut sums[p..] {
+            for k in 0..3 {
+                sum[k] += x[k];
             }
         }
     }
-    for (run, out) in runs.iter().zip(out.iter_mut()) {
-        if run.open {
-            close(run, b - 1, out);
-        }
+    for q in open..m {
+        close(starts[q], sums[q], b - 1, &mut out[order[q].1]);
     }
     out
 }
