@@ -735,7 +735,7 @@ const POW10: [f64; 23] = [
 /// digits as an integer below 2⁵³ and one multiplication or division by an exact power
 /// of ten, which IEEE rounds correctly, so the value is the one `str::parse` gives.
 /// Anything else goes to `fast-float2`.
-#[inline]
+#[inline(always)]
 fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
     let n = b.len();
     let mut i = 0;
@@ -751,28 +751,28 @@ fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
         _ => false,
     };
     let mut mantissa: u64 = 0;
-    let mut digits = 0u32;
     let mut exp: i32 = 0;
     let start_digits = i;
     while i < n && b[i].is_ascii_digit() {
         mantissa = mantissa.wrapping_mul(10).wrapping_add((b[i] - b'0') as u64);
-        digits += 1;
         i += 1;
     }
     let int_digits = i - start_digits;
     let mut frac_digits = 0;
     if i < n && b[i] == b'.' {
         i += 1;
+        let start_frac = i;
         while i < n && b[i].is_ascii_digit() {
             mantissa = mantissa.wrapping_mul(10).wrapping_add((b[i] - b'0') as u64);
-            digits += 1;
-            frac_digits += 1;
             i += 1;
         }
+        // Counted once the loop is done: the loop itself keeps only `i`.
+        frac_digits = i - start_frac;
         exp -= frac_digits as i32;
     }
+    let digits = int_digits + frac_digits;
     if int_digits + frac_digits == 0 {
-        return fast_float2::parse_partial::<f64, _>(b).ok();
+        return parse_other(b);
     }
     if i < n && (b[i] == b'e' || b[i] == b'E') {
         let mut j = i + 1;
@@ -794,18 +794,33 @@ fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
             j += 1;
         }
         if j == e_start || (j < n && b[j].is_ascii_digit()) {
-            return fast_float2::parse_partial::<f64, _>(b).ok();
+            return parse_other(b);
         }
         exp += if eneg { -e } else { e };
         i = j;
     }
     // Leading zeros count as digits above, which only makes this test stricter.
     if digits > 15 || mantissa >= (1u64 << 53) || !(-22..=22).contains(&exp) {
-        return fast_float2::parse_partial::<f64, _>(b).ok();
+        return parse_other(b);
     }
     let m = mantissa as f64;
     let v = if exp >= 0 { m * POW10[exp as usize] } else { m / POW10[(-exp) as usize] };
     Some((if neg { -v } else { v }, i))
+}
+
+/// [`parse_prefix`] as a call, for the long-field rows: inlined there, it made their loop
+/// 5 % more instructions (callgrind, 17-digit fields).
+#[inline(never)]
+fn parse_prefix_out_of_line(b: &[u8]) -> Option<(f64, usize)> {
+    parse_prefix(b)
+}
+
+/// What [`parse_prefix`] leaves to `fast-float2` (kept out of line, so that the exact
+/// path stays small enough to inline into the row loops).
+#[cold]
+#[inline(never)]
+fn parse_other(b: &[u8]) -> Option<(f64, usize)> {
+    fast_float2::parse_partial::<f64, _>(b).ok()
 }
 
 /// The fast path of one data row: every wanted field a plain finite number where it
@@ -831,7 +846,8 @@ const LONG_FIELD: usize = 17;
 fn fast_row_long(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS], long: &mut u32) -> bool {
     let mut field = |w: usize, f: &[u8]| {
         let bit = 1u32 << (w % 32);
-        let parsed = if *long & bit == 0 { parse_prefix(f) } else { fast_float2::parse_partial::<f64, _>(f).ok() };
+        let parsed =
+            if *long & bit == 0 { parse_prefix_out_of_line(f) } else { fast_float2::parse_partial::<f64, _>(f).ok() };
         if parsed.is_some_and(|(_, used)| used >= LONG_FIELD) {
             *long |= bit;
         } else {
