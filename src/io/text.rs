@@ -1581,6 +1581,11 @@ fn read_with_sink<R: Read + Send>(
                 // The rest of this block's last line went ahead of the next block.
                 (filled, eof) = got.map_err(io)?;
                 std::mem::swap(&mut buf, &mut next);
+                if eof {
+                    // Nothing more to read ahead: the spare buffer goes before the last
+                    // block fills the columns (the read's peak is then one buffer lower).
+                    next = Vec::new();
+                }
                 prefilled = true;
                 continue;
             }
