@@ -30,10 +30,11 @@ fn shade(name: &str, range: std::ops::RangeInclusive<f64>) -> Span {
 }
 
 /// A plot of the last `seconds` up to now (x in s, 0 = now), fixed: no drag, zoom or scroll.
+/// Its legend sits over the oldest samples (top left), never over the newest.
 fn last_seconds<'a>(id: &'a str, seconds: f64, unit: &'a str, height: f32) -> Plot<'a> {
     Plot::new(id)
         .height(height)
-        .legend(Legend::default().position(Corner::RightTop))
+        .legend(Legend::default().position(Corner::LeftTop))
         .x_axis_label("s (0 = now)")
         .y_axis_label(unit)
         .include_x(-seconds)
