@@ -771,7 +771,7 @@ fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
         exp -= frac_digits as i32;
     }
     let digits = int_digits + frac_digits;
-    if int_digits + frac_digits == 0 {
+    if digits == 0 {
         return parse_other(b);
     }
     if i < n && (b[i] == b'e' || b[i] == b'E') {
