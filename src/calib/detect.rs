@@ -79,24 +79,7 @@ pub fn window_samples(window_s: f64, rate_hz: f64) -> usize {
     w | 1
 }
 
-/// ς(i) for every sample: the norm of the per-axis variances over the centred window of
-/// `w` samples; `f64::INFINITY` within half a window of either end.
-///
-/// The running sums start again from the window itself at every multiple of
-/// [`REANCHOR`] (so rounding cannot accumulate), which makes each such segment
-/// independent: the segments run in parallel and give the serial result bit for bit.
-pub fn window_variance_norm(acc: &[[f64; 3]], w: usize) -> Vec<f64> {
-    let n = acc.len();
-    let mut out = vec![f64::INFINITY; n];
-    if w < 3 || n < w {
-        return out;
-    }
-    use rayon::prelude::*;
-    out.par_chunks_mut(REANCHOR).enumerate().for_each(|(k, seg)| variance_segment(acc, w, k * REANCHOR, seg));
-    out
-}
-
-/// Samples between fresh starts of the running sums in [`window_variance_norm`].
+/// Samples between fresh starts of the running sums of ς (in `variance_segment`).
 pub const REANCHOR: usize = 4096;
 
 /// ς for the samples `first..first + out.len()` (`first` a multiple of [`REANCHOR`]).
@@ -166,7 +149,7 @@ pub fn mean(acc: &[[f64; 3]]) -> [f64; 3] {
     mean.map(|m| m / n)
 }
 
-/// The standard deviations of intervals from [`static_intervals`], from their samples.
+/// The standard deviations of intervals from [`static_intervals_for`], from their samples.
 pub fn fill_std(intervals: &mut [Interval], acc: &[[f64; 3]]) {
     for iv in intervals {
         if let Some(samples) = acc.get(iv.start_index..=iv.end_index) {
@@ -222,53 +205,18 @@ fn quietest_windows(acc: &[[f64; 3]], w: usize) -> f64 {
     v[(v.len() - 1) / 10]
 }
 
-/// The static intervals for a threshold on ς: maximal runs of still samples of at least
+/// The static intervals for each of several thresholds on ς (the norm of the per-axis
+/// variances over the centred window of `w` samples, infinite within half a window of
+/// either end): the maximal runs of samples with `ς < threshold`, of at least
 /// `min_samples` samples, with their means; their standard deviations are left at zero
 /// for [`fill_std`] (the sweep needs them only for the threshold it keeps).
-pub fn static_intervals(
-    acc: &[[f64; 3]],
-    times: &[f64],
-    var_norm: &[f64],
-    threshold: f64,
-    min_samples: usize,
-) -> Vec<Interval> {
-    let mut out = Vec::new();
-    let n = acc.len().min(var_norm.len()).min(times.len());
-    let mut i = 0;
-    while i < n {
-        // Still means `ς < threshold`; anything else (NaN on either side too) is not.
-        if !var_norm[i].lt(&threshold) {
-            i += 1;
-            continue;
-        }
-        let start = i;
-        while i < n && var_norm[i] < threshold {
-            i += 1;
-        }
-        let end = i - 1;
-        if end + 1 - start >= min_samples.max(2) {
-            let (mean, std) = (mean(&acc[start..=end]), [0.0; 3]);
-            out.push(Interval {
-                start_index: start,
-                end_index: end,
-                t_start: times[start],
-                t_end: times[end],
-                samples: end + 1 - start,
-                mean,
-                std,
-            });
-        }
-    }
-    out
-}
-
-/// [`static_intervals`] for several thresholds at once, from the samples and the window
-/// length `w` (ς as [`window_variance_norm`] computes it): the same intervals, bit for
-/// bit. ς itself is never kept: each sample keeps one byte, how many thresholds do not
-/// hold it still ([`still_levels`]), and one pass over those bytes and the samples finds
-/// every threshold's runs with their sums taken in the same order as [`mean`]. The
-/// samples are cut where no threshold holds them still (no run crosses such a sample)
-/// into one stretch per thread, and the stretches run side by side.
+///
+/// ς itself is never kept: each sample keeps one byte, how many thresholds do not hold it
+/// still (`still_levels`), and one pass over those bytes and the samples finds every
+/// threshold's runs with their sums taken in the same order as [`mean`] (the tests check
+/// it against a pass per threshold over ς, bit for bit). The samples are cut where no
+/// threshold holds them still (no run crosses such a sample) into one stretch per thread,
+/// and the stretches run side by side.
 pub fn static_intervals_for(
     acc: &[[f64; 3]],
     times: &[f64],
@@ -281,15 +229,14 @@ pub fn static_intervals_for(
         .chunks(255)
         .flat_map(|group| {
             let levels = still_levels(acc, w, group);
-            let ranks = still_ranks(group);
-            runs_at_levels(acc, times, &levels, &ranks, min_samples)
+            Runs::new(acc, times, &levels, &still_ranks(group), min_samples).all()
         })
         .collect()
 }
 
 /// For each sample, how many of `thresholds` (at most 255) do not hold it still: for
 /// how many `ς(i) < threshold` fails (ς infinite within half a window of either end).
-pub fn still_levels(acc: &[[f64; 3]], w: usize, thresholds: &[f64]) -> Vec<u8> {
+fn still_levels(acc: &[[f64; 3]], w: usize, thresholds: &[f64]) -> Vec<u8> {
     // `ς < t` fails for every NaN threshold, and for the others exactly when `t ≤ ς`
     // (every one for a NaN ς).
     let nan = thresholds.iter().filter(|t| t.is_nan()).count();
@@ -321,7 +268,7 @@ pub fn still_levels(acc: &[[f64; 3]], w: usize, thresholds: &[f64]) -> Vec<u8> {
 /// For each threshold the highest level a still sample can have: `ς < t_j` exactly when
 /// the level (the count of thresholds `t` with `ς < t` false) is at most the number of
 /// thresholds below `t_j` plus the NaN ones (`None` for a NaN threshold: never still).
-pub fn still_ranks(thresholds: &[f64]) -> Vec<Option<u8>> {
+fn still_ranks(thresholds: &[f64]) -> Vec<Option<u8>> {
     let nan = thresholds.iter().filter(|t| t.is_nan()).count();
     thresholds
         .iter()
@@ -329,108 +276,174 @@ pub fn still_ranks(thresholds: &[f64]) -> Vec<Option<u8>> {
         .collect()
 }
 
-/// The still runs for each threshold, from the samples' levels and the thresholds' ranks.
-fn runs_at_levels(
-    acc: &[[f64; 3]],
-    times: &[f64],
-    levels: &[u8],
-    ranks: &[Option<u8>],
+/// The still runs for each threshold, from the samples' levels and the thresholds'
+/// ranks. With the thresholds in order of rank, a sample of level `L` is still for those
+/// from the first of rank ≥ `L` on, so the open runs are always such a tail.
+struct Runs<'a> {
+    acc: &'a [[f64; 3]],
+    times: &'a [f64],
+    levels: &'a [u8],
     min_samples: usize,
-) -> Vec<Vec<Interval>> {
-    let n = acc.len().min(levels.len()).min(times.len());
-    // Still at no threshold: above every rank.
-    let loosest = ranks.iter().flatten().max().copied();
-    let still_nowhere = |level: u8| loosest.is_none_or(|r| level > r);
-    let parts = rayon::current_num_threads().max(1);
-    // Cuts at samples still at no threshold, near equal shares.
-    let mut cuts = vec![0];
-    for k in 1..parts {
-        let from = (n * k / parts).max(*cuts.last().unwrap_or(&0));
-        match levels[from..n].iter().position(|&l| still_nowhere(l)) {
-            Some(i) if from + i < n => cuts.push(from + i),
-            _ => break,
-        }
-    }
-    cuts.push(n);
-    cuts.dedup();
-    let stretches: Vec<(usize, usize)> = cuts.windows(2).map(|w| (w[0], w[1])).collect();
-    use rayon::prelude::*;
-    let found: Vec<Vec<Vec<Interval>>> =
-        stretches.par_iter().map(|&(a, b)| runs_in(acc, times, levels, ranks, min_samples, a, b)).collect();
-    let mut out: Vec<Vec<Interval>> = vec![Vec::new(); ranks.len()];
-    for part in found {
-        for (all, some) in out.iter_mut().zip(part) {
-            all.extend(some);
-        }
-    }
-    out
+    /// Samples looked at: as many as every column has.
+    n: usize,
+    /// How many thresholds there are (a NaN one has no runs).
+    thresholds: usize,
+    /// (rank, index) of each threshold that can hold a sample still, in order of rank.
+    order: Vec<(u8, usize)>,
+    /// For each level, the first position in `order` still at that level (`order.len()`:
+    /// still at no threshold).
+    first_still: [usize; 256],
 }
 
-/// The still runs of samples `a..b` for each threshold (a run reaching `b` ends there:
-/// the caller cuts only where no threshold holds a sample still). With the thresholds in
-/// order of rank, a sample of level `L` is still for those from the first of rank ≥ `L`
-/// on, so the open runs are always such a tail: a sample opens or closes the runs between
-/// the last tail's start and its own, and adds itself to its tail's sums (each run's sum
-/// from zero in sample order, as [`mean`] takes it).
-fn runs_in(
-    acc: &[[f64; 3]],
-    times: &[f64],
-    levels: &[u8],
-    ranks: &[Option<u8>],
-    min_samples: usize,
-    a: usize,
-    b: usize,
-) -> Vec<Vec<Interval>> {
-    let mut order: Vec<(u8, usize)> = ranks.iter().enumerate().filter_map(|(j, r)| r.map(|r| (r, j))).collect();
-    order.sort_unstable();
-    let m = order.len();
-    let first_still: [usize; 256] = std::array::from_fn(|l| order.partition_point(|&(r, _)| usize::from(r) < l));
-    let mut starts = vec![0usize; m];
-    let mut sums = vec![[0.0f64; 3]; m];
-    let mut out: Vec<Vec<Interval>> = vec![Vec::new(); ranks.len()];
-    let close = |start: usize, sum: [f64; 3], end: usize, out: &mut Vec<Interval>| {
-        let samples = end + 1 - start;
-        if samples >= min_samples.max(2) {
-            let nf = samples as f64;
-            out.push(Interval {
-                start_index: start,
-                end_index: end,
-                t_start: times[start],
-                t_end: times[end],
-                samples,
-                mean: sum.map(|s| s / nf),
-                std: [0.0; 3],
-            });
-        }
-    };
-    // The open runs: positions `open..m` of `order`.
-    let mut open = m;
-    for i in a..b {
-        let p = first_still[usize::from(levels[i])];
-        for q in open..p {
-            close(starts[q], sums[q], i - 1, &mut out[order[q].1]);
-        }
-        for q in p..open {
-            starts[q] = i;
-            sums[q] = [0.0; 3];
-        }
-        open = p;
-        let x = acc[i];
-        for sum in &mut sums[p..] {
-            for k in 0..3 {
-                sum[k] += x[k];
+impl<'a> Runs<'a> {
+    fn new(acc: &'a [[f64; 3]], times: &'a [f64], levels: &'a [u8], ranks: &[Option<u8>], min_samples: usize) -> Self {
+        let mut order: Vec<(u8, usize)> = ranks.iter().enumerate().filter_map(|(j, r)| r.map(|r| (r, j))).collect();
+        order.sort_unstable();
+        let first_still = std::array::from_fn(|l| order.partition_point(|&(r, _)| usize::from(r) < l));
+        let n = acc.len().min(levels.len()).min(times.len());
+        Self { acc, times, levels, min_samples, n, thresholds: ranks.len(), order, first_still }
+    }
+
+    /// Every threshold's runs: the samples cut at samples still at no threshold into near
+    /// equal stretches, one per thread, found side by side and joined in order.
+    fn all(&self) -> Vec<Vec<Interval>> {
+        let n = self.n;
+        let still_nowhere = |level: &u8| self.first_still[usize::from(*level)] == self.order.len();
+        let parts = rayon::current_num_threads().max(1);
+        let mut cuts = vec![0];
+        for k in 1..parts {
+            let from = (n * k / parts).max(*cuts.last().unwrap_or(&0));
+            match self.levels[from..n].iter().position(still_nowhere) {
+                Some(i) if from + i < n => cuts.push(from + i),
+                _ => break,
             }
         }
+        cuts.push(n);
+        cuts.dedup();
+        use rayon::prelude::*;
+        let found: Vec<Vec<Vec<Interval>>> = cuts.par_windows(2).map(|w| self.within(w[0], w[1])).collect();
+        let mut out: Vec<Vec<Interval>> = vec![Vec::new(); self.thresholds];
+        for part in found {
+            for (all, some) in out.iter_mut().zip(part) {
+                all.extend(some);
+            }
+        }
+        out
     }
-    for q in open..m {
-        close(starts[q], sums[q], b - 1, &mut out[order[q].1]);
+
+    /// The runs of samples `a..b` (a run reaching `b` ends there: [`Runs::all`] cuts only
+    /// where no threshold holds a sample still). A sample opens or closes the runs between
+    /// the last tail's start and its own, and adds itself to its tail's sums (each run's
+    /// sum from zero in sample order, as [`mean`] takes it).
+    fn within(&self, a: usize, b: usize) -> Vec<Vec<Interval>> {
+        let m = self.order.len();
+        let mut starts = vec![0usize; m];
+        let mut sums = vec![[0.0f64; 3]; m];
+        let mut out: Vec<Vec<Interval>> = vec![Vec::new(); self.thresholds];
+        let close = |start: usize, sum: [f64; 3], end: usize, out: &mut Vec<Interval>| {
+            let samples = end + 1 - start;
+            if samples >= self.min_samples.max(2) {
+                let nf = samples as f64;
+                out.push(Interval {
+                    start_index: start,
+                    end_index: end,
+                    t_start: self.times[start],
+                    t_end: self.times[end],
+                    samples,
+                    mean: sum.map(|s| s / nf),
+                    std: [0.0; 3],
+                });
+            }
+        };
+        // The open runs: positions `open..m` of `order`.
+        let mut open = m;
+        for i in a..b {
+            let p = self.first_still[usize::from(self.levels[i])];
+            for q in open..p {
+                close(starts[q], sums[q], i - 1, &mut out[self.order[q].1]);
+            }
+            for q in p..open {
+                starts[q] = i;
+                sums[q] = [0.0; 3];
+            }
+            open = p;
+            let x = self.acc[i];
+            for sum in &mut sums[p..] {
+                for k in 0..3 {
+                    sum[k] += x[k];
+                }
+            }
+        }
+        for q in open..m {
+            close(starts[q], sums[q], b - 1, &mut out[self.order[q].1]);
+        }
+        out
     }
-    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    // The plain forms the production code is checked against: ς for every sample, and
+    // one pass over it per threshold.
+
+    /// ς(i) for every sample: the norm of the per-axis variances over the centred window of
+    /// `w` samples; `f64::INFINITY` within half a window of either end.
+    ///
+    /// The running sums start again from the window itself at every multiple of
+    /// [`REANCHOR`] (so rounding cannot accumulate), which makes each such segment
+    /// independent: the segments run in parallel and give the serial result bit for bit.
+    fn window_variance_norm(acc: &[[f64; 3]], w: usize) -> Vec<f64> {
+        let n = acc.len();
+        let mut out = vec![f64::INFINITY; n];
+        if w < 3 || n < w {
+            return out;
+        }
+        use rayon::prelude::*;
+        out.par_chunks_mut(REANCHOR).enumerate().for_each(|(k, seg)| variance_segment(acc, w, k * REANCHOR, seg));
+        out
+    }
+
+    /// The static intervals for one threshold on ς, the plain way: maximal runs of still
+    /// samples of at least `min_samples` samples, with their means ([`static_intervals_for`]
+    /// must give the same, bit for bit).
+    fn static_intervals(
+        acc: &[[f64; 3]],
+        times: &[f64],
+        var_norm: &[f64],
+        threshold: f64,
+        min_samples: usize,
+    ) -> Vec<Interval> {
+        let mut out = Vec::new();
+        let n = acc.len().min(var_norm.len()).min(times.len());
+        let mut i = 0;
+        while i < n {
+            // Still means `ς < threshold`; anything else (NaN on either side too) is not.
+            if !var_norm[i].lt(&threshold) {
+                i += 1;
+                continue;
+            }
+            let start = i;
+            while i < n && var_norm[i] < threshold {
+                i += 1;
+            }
+            let end = i - 1;
+            if end + 1 - start >= min_samples.max(2) {
+                let (mean, std) = (mean(&acc[start..=end]), [0.0; 3]);
+                out.push(Interval {
+                    start_index: start,
+                    end_index: end,
+                    t_start: times[start],
+                    t_end: times[end],
+                    samples: end + 1 - start,
+                    mean,
+                    std,
+                });
+            }
+        }
+        out
+    }
 
     fn steps() -> (Vec<[f64; 3]>, Vec<f64>) {
         // 3 s still, 1 s ramp, 3 s still at 100 Hz with a deterministic tiny dither.
@@ -465,8 +478,7 @@ mod tests {
     #[test]
     fn finds_the_two_still_spans_and_not_the_ramp() {
         let (acc, t) = steps();
-        let v = window_variance_norm(&acc, 101);
-        let iv = static_intervals(&acc, &t, &v, 1e-4, 150);
+        let iv = static_intervals_for(&acc, &t, 101, &[1e-4], 150).remove(0);
         assert_eq!(iv.len(), 2, "{iv:?}");
         assert!((iv[0].mean[0]).abs() < 1e-3);
         assert!((iv[1].mean[0] - 10.0).abs() < 1e-3);
