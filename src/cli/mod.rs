@@ -28,7 +28,7 @@ pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
     /// Open the wizard connected to this source: serial:PORT@BAUD, udp:ADDR:PORT,
-    /// tcp:HOST:PORT, sim or replay:FILE[@SPEED] (units and columns as last set in the wizard).
+    /// tcp:HOST:PORT, sim or `replay:FILE[@SPEED]` (units and columns as last set in the wizard).
     #[arg(long, value_name = "SPEC")]
     pub source: Option<String>,
 }

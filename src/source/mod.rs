@@ -1,5 +1,5 @@
 //! Live sample sources: where the data comes from ([`spec::SourceSpec`]) and the line
-//! protocol they speak ([`line`]).
+//! protocol they speak ([`line`](mod@line)).
 
 pub mod line;
 pub mod run;

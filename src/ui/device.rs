@@ -309,7 +309,7 @@ impl Device {
     }
 
     /// Hand every sample that has arrived to `push`, on a time line that never runs
-    /// backwards: a device that restarts its clock, or a gap over [`MAX_GAP_S`], continues
+    /// backwards: a device that restarts its clock, or a gap over `MAX_GAP_S`, continues
     /// from the last time.
     pub fn drain(&mut self, mut push: impl FnMut(f64, &crate::source::run::TimedSample)) {
         while let Ok(batch) = self.handle.samples.try_recv() {
