@@ -157,7 +157,7 @@ fn benches(c: &mut Criterion) {
     let cal = calibrate_recording(&session, STANDARD_GRAVITY_MPS2, &CalibrateOptions::default(), &|_| {}).unwrap();
     let (times, rates) = session.gyro_channel().unwrap();
     let job = plumb::worker::GyroJob {
-        times: times.to_vec(),
+        times: times.clone(),
         rates: rates.to_vec(),
         units: Some(plumb::calib::recording::GyroUnits::Rad),
         poses: cal.intervals.iter().map(|iv| (iv.t_start, iv.t_end, iv.mean)).collect(),

@@ -128,7 +128,7 @@ fn backwards_timestamps_need_a_rate() {
     let e = read_recording(&p, &ReadOptions::default()).expect_err("backwards").to_string();
     assert!(e.contains("timestamps go backwards") && e.contains("--rate"), "{e}");
     let r = read_recording(&p, &ReadOptions { rate_hz: Some(10.0), ..Default::default() }).expect("with rate");
-    assert_eq!(r.times, vec![0.0, 0.1, 0.2]);
+    assert_eq!(r.times.to_vec(), vec![0.0, 0.1, 0.2]);
     // Repeated (quantised) timestamps are fine: the rate comes from the overall span.
     let q = write(dir.path(), "quant.csv", b"t,ax,ay,az\n0,1,2,3\n0,1,2,3\n0.02,1,2,3\n0.02,1,2,3\n0.04,1,2,3\n");
     let r = read_recording(&q, &ReadOptions::default()).expect("quantised");

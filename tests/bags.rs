@@ -215,11 +215,11 @@ fn a_broken_imu_message_is_named_on_its_own_topic() {
     let msgs = |broken: usize| -> Vec<(f64, Vec<u8>)> {
         (0..rec.len())
             .map(|i| {
-                let mut m = encode_imu_ros1(i as u32, t0 + rec.times[i], "imu", gyro[i], rec.acc[i]);
+                let mut m = encode_imu_ros1(i as u32, t0 + rec.times.at(i), "imu", gyro[i], rec.acc[i]);
                 if i == broken {
                     m.truncate(40);
                 }
-                (t0 + rec.times[i], m)
+                (t0 + rec.times.at(i), m)
             })
             .collect()
     };

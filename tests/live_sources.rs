@@ -181,7 +181,7 @@ fn replay_plays_a_real_recording_at_its_pace_and_records_it() {
     // 511.7 s of recording at 400× takes 1.28 s; not faster.
     assert!(took > 0.9 * original.duration_s() / 400.0, "{took} s");
     for i in [0, 1000, got.len() - 1] {
-        assert_eq!(got[i].t_s, original.times[i]);
+        assert_eq!(got[i].t_s, original.times.at(i));
         for a in 0..3 {
             let want = (original.acc[i][a] - 32768.0) * plumb::calib::gravity::STANDARD_GRAVITY_MPS2 / 4070.0;
             assert!((got[i].acc_mps2[a] - want).abs() < 1e-9);

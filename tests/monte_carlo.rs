@@ -132,8 +132,7 @@ fn a_turn_across_lost_gyroscope_samples_is_left_out_and_named() {
     };
     pick(&mut rec.acc);
     pick(rec.gyro.as_mut().unwrap());
-    let mut k = keep.iter();
-    rec.times.retain(|_| *k.next().unwrap());
+    rec.times.retain_index(|i| keep[i]);
     let cal = calibrate_recording(&rec, STANDARD_GRAVITY_MPS2, &CalibrateOptions::default(), &|_| {}).unwrap();
     let g = calibrate_recording_gyro(&rec, &cal, GyroBiasMode::Auto, 30.0, None).unwrap().unwrap();
     let said = g.notices.join("\n");

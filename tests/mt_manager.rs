@@ -81,7 +81,7 @@ fn an_older_export_reads_with_its_time_line_missing_values_and_units_said() {
     let missing = (0..rec.len()).filter(|i| i % 500 == 250).count();
     assert_eq!(r.len(), rec.len() - missing);
     // SampleTimeFine across its wrap: 100 ticks a sample, so 10 ms steps (one gap per NaN row).
-    let steps: Vec<f64> = r.times.windows(2).map(|w| w[1] - w[0]).collect();
+    let steps: Vec<f64> = r.times.to_vec().windows(2).map(|w| w[1] - w[0]).collect();
     assert!(steps.iter().all(|d| (d - 0.01).abs() < 1e-9 || (d - 0.02).abs() < 1e-9), "{steps:?}");
     assert!((r.rate_hz - 100.0).abs() < 0.1, "{}", r.rate_hz);
     // The values as printed (6 decimals); the row after a NaN row is the next sample.
@@ -119,7 +119,7 @@ fn a_2022_export_takes_its_time_from_sample_time_fine_and_calibrates_both_triads
     let file = write(dir.path(), "MT_2022.txt", &export(&rec, Style::New2022, true));
     let r = read_recording(&file, &ReadOptions::default()).unwrap();
     assert!((r.rate_hz - 100.0).abs() < 0.1);
-    assert!(r.times.windows(2).all(|w| w[1] > w[0]));
+    assert!(r.times.to_vec().windows(2).all(|w| w[1] > w[0]));
     let out = Command::new(env!("CARGO_BIN_EXE_plumb")).args(["calibrate", "--json"]).arg(&file).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

@@ -15,10 +15,18 @@ fn data(rel: &str) -> PathBuf {
 
 /// Engines that split differently: all cores with 2 parts even for small inputs, and
 /// the smallest blocks (block boundaries inside the data), read one after the other or
-/// each read ahead while the last one parses (as big files are).
-fn fast_engines() -> [Engine; 4] {
+/// each read ahead while the last one parses (as big files are), and blocks that shrink
+/// to a quarter for a file's last four (the Xsens recordings: 512 KiB, then 128 KiB).
+fn fast_engines() -> [Engine; 5] {
     let small = 2 * MAX_LINE_BYTES + 2;
     [
+        Engine {
+            threads: 2,
+            parallel_min_bytes: 1,
+            block_bytes: 8 * MAX_LINE_BYTES,
+            read_ahead_min_block: 0,
+            ..Engine::default()
+        },
         Engine::default(),
         Engine { threads: 3, parallel_min_bytes: 1, ..Engine::default() },
         Engine { threads: 2, parallel_min_bytes: 1, block_bytes: small, ..Engine::default() },
@@ -110,7 +118,7 @@ fn mutated_inputs_read_the_same_on_both_paths() {
             }
         }
     }
-    assert_eq!(compared, 4 * 60 * 2 * 4);
+    assert_eq!(compared, 4 * 60 * 2 * fast_engines().len());
 }
 
 #[test]

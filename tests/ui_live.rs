@@ -370,7 +370,7 @@ fn a_six_axis_line_stream_calibrates_both_triads_in_the_wizard() {
     let text: String = (0..rec.len())
         .map(|i| {
             let (a, g) = (rec.acc[i], rec.gyro.as_ref().unwrap()[i]);
-            format!("{:.3} {} {} {} {} {} {}\n", rec.times[i], a[0], a[1], a[2], g[0], g[1], g[2])
+            format!("{:.3} {} {} {} {} {} {}\n", rec.times.at(i), a[0], a[1], a[2], g[0], g[1], g[2])
         })
         .collect();
     std::fs::write(&file, text).unwrap();

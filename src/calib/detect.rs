@@ -20,6 +20,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::recording::Times;
+
 /// Detector settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DetectOptions {
@@ -219,7 +221,7 @@ fn quietest_windows(acc: &[[f64; 3]], w: usize) -> f64 {
 /// and the stretches run side by side.
 pub fn static_intervals_for(
     acc: &[[f64; 3]],
-    times: &[f64],
+    times: &Times,
     w: usize,
     thresholds: &[f64],
     min_samples: usize,
@@ -281,7 +283,7 @@ fn still_ranks(thresholds: &[f64]) -> Vec<Option<u8>> {
 /// from the first of rank ≥ `L` on, so the open runs are always such a tail.
 struct Runs<'a> {
     acc: &'a [[f64; 3]],
-    times: &'a [f64],
+    times: &'a Times,
     levels: &'a [u8],
     min_samples: usize,
     /// Samples looked at: as many as every column has.
@@ -296,7 +298,7 @@ struct Runs<'a> {
 }
 
 impl<'a> Runs<'a> {
-    fn new(acc: &'a [[f64; 3]], times: &'a [f64], levels: &'a [u8], ranks: &[Option<u8>], min_samples: usize) -> Self {
+    fn new(acc: &'a [[f64; 3]], times: &'a Times, levels: &'a [u8], ranks: &[Option<u8>], min_samples: usize) -> Self {
         let mut order: Vec<(u8, usize)> = ranks.iter().enumerate().filter_map(|(j, r)| r.map(|r| (r, j))).collect();
         order.sort_unstable();
         let first_still = std::array::from_fn(|l| order.partition_point(|&(r, _)| usize::from(r) < l));
@@ -347,8 +349,8 @@ impl<'a> Runs<'a> {
                 out.push(Interval {
                     start_index: start,
                     end_index: end,
-                    t_start: self.times[start],
-                    t_end: self.times[end],
+                    t_start: self.times.at(start),
+                    t_end: self.times.at(end),
                     samples,
                     mean: sum.map(|s| s / nf),
                     std: [0.0; 3],
@@ -478,7 +480,7 @@ mod tests {
     #[test]
     fn finds_the_two_still_spans_and_not_the_ramp() {
         let (acc, t) = steps();
-        let iv = static_intervals_for(&acc, &t, 101, &[1e-4], 150).remove(0);
+        let iv = static_intervals_for(&acc, &Times::from(t.clone()), 101, &[1e-4], 150).remove(0);
         assert_eq!(iv.len(), 2, "{iv:?}");
         assert!((iv[0].mean[0]).abs() < 1e-3);
         assert!((iv[1].mean[0] - 10.0).abs() < 1e-3);
@@ -586,7 +588,7 @@ mod tests {
         thresholds.extend([7e-5, 1.1e-4, f64::NAN, 0.0, 3e-5]);
         thresholds.reverse();
         for min in [2, 40, 300] {
-            let all = static_intervals_for(&acc, &t, 21, &thresholds, min);
+            let all = static_intervals_for(&acc, &Times::from(t.clone()), 21, &thresholds, min);
             let mut total = 0;
             for (got, &thr) in all.iter().zip(&thresholds) {
                 let want = static_intervals(&acc, &t, &v, thr, min);
@@ -598,14 +600,14 @@ mod tests {
         // A recording still from end to end: one run, nowhere to cut.
         let still = vec![[0.0, 0.0, 9.8]; 500];
         let ts: Vec<f64> = (0..500).map(f64::from).collect();
-        let all = static_intervals_for(&still, &ts, 21, &[1.0, 2.0], 10);
+        let all = static_intervals_for(&still, &Times::from(ts.clone()), 21, &[1.0, 2.0], 10);
         let v = window_variance_norm(&still, 21);
         assert_eq!(all, vec![static_intervals(&still, &ts, &v, 1.0, 10); 2]);
         assert_eq!(all[0].len(), 1);
         // More thresholds than a byte counts: taken 255 at a time, the same runs.
         let many: Vec<f64> = (0..600).map(|k| f64::from(k) * 1e-6).collect();
         let v = window_variance_norm(&acc, 21);
-        let all = static_intervals_for(&acc, &t, 21, &many, 40);
+        let all = static_intervals_for(&acc, &Times::from(t.clone()), 21, &many, 40);
         for &j in &[0, 254, 255, 256, 599] {
             assert_eq!(all[j], static_intervals(&acc, &t, &v, many[j], 40), "threshold {j}");
         }

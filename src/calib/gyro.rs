@@ -41,7 +41,7 @@ use serde::{Deserialize, Serialize};
 use super::detect::Interval;
 use super::fit::{SolveReport, describe_termination, uncertainty};
 use super::model::Params;
-use super::recording::GyroUnits;
+use super::recording::{GyroUnits, Times};
 
 /// Number of gyroscope parameters.
 pub const N_GYRO: usize = 12;
@@ -282,7 +282,7 @@ pub(crate) fn right_jacobian(phi: [f64; 3]) -> M3 {
 fn integrate(
     m: &M3,
     b: &[f64; 3],
-    times: &[f64],
+    times: &Times,
     gyro: &[[f64; 3]],
     start: usize,
     end: usize,
@@ -296,12 +296,12 @@ fn integrate(
     if stride > 1 {
         let mut q = one;
         let mut w0 = calibrate(m, b, gyro[start]);
-        let mut i = start;
+        let (mut i, mut t0) = (start, times.at(start));
         while i < end {
             let j = (i + stride).min(end);
-            let w1 = calibrate(m, b, gyro[j]);
-            q = qmul(q, exp_quat(magnus_step(w0, w1, times[j] - times[i])));
-            w0 = w1;
+            let (w1, t1) = (calibrate(m, b, gyro[j]), times.at(j));
+            q = qmul(q, exp_quat(magnus_step(w0, w1, t1 - t0)));
+            (w0, t0) = (w1, t1);
             i = j;
         }
         return normalise(q);
@@ -312,16 +312,19 @@ fn integrate(
     let (a0, b0) = (start, start + steps / 2);
     let (mut qa, mut qb) = (one, one);
     let (mut wa, mut wb) = (calibrate(m, b, gyro[a0]), calibrate(m, b, gyro[b0]));
+    // Each time read once (a tick count is a division away from its seconds).
+    let (mut ta, mut tb) = (times.at(a0), times.at(b0));
     for k in 0..steps / 2 {
         let (ia, ib) = (a0 + k, b0 + k);
         let (wa1, wb1) = (calibrate(m, b, gyro[ia + 1]), calibrate(m, b, gyro[ib + 1]));
-        qa = qmul(qa, exp_quat(magnus_step(wa, wa1, times[ia + 1] - times[ia])));
-        qb = qmul(qb, exp_quat(magnus_step(wb, wb1, times[ib + 1] - times[ib])));
-        (wa, wb) = (wa1, wb1);
+        let (ta1, tb1) = (times.at(ia + 1), times.at(ib + 1));
+        qa = qmul(qa, exp_quat(magnus_step(wa, wa1, ta1 - ta)));
+        qb = qmul(qb, exp_quat(magnus_step(wb, wb1, tb1 - tb)));
+        (wa, wb, ta, tb) = (wa1, wb1, ta1, tb1);
     }
     if steps % 2 == 1 {
         let wb1 = calibrate(m, b, gyro[end]);
-        qb = qmul(qb, exp_quat(magnus_step(wb, wb1, times[end] - times[end - 1])));
+        qb = qmul(qb, exp_quat(magnus_step(wb, wb1, times.at(end) - tb)));
     }
     normalise(qmul(qa, qb))
 }
@@ -344,7 +347,7 @@ fn residual_derivatives(
     m: &M3,
     b: &[f64; 3],
     tr: &Transition,
-    times: &[f64],
+    times: &Times,
     gyro: &[[f64; 3]],
 ) -> ResidualDerivatives {
     let (s, e) = (tr.start, tr.end.min(gyro.len().saturating_sub(1)).min(times.len().saturating_sub(1)));
@@ -352,11 +355,13 @@ fn residual_derivatives(
         gyro.get(s..=e).unwrap_or(&[]).iter().map(|g| [g[0] - b[0], g[1] - b[1], g[2] - b[2]]).collect();
     let w: Vec<[f64; 3]> = raw.iter().map(|v| mat_vec(m, *v)).collect();
     let steps = w.len().saturating_sub(1);
+    let t: Vec<f64> = (s..s + w.len()).map(|i| times.at(i)).collect();
+    let dts: Vec<f64> = t.windows(2).map(|p| p[1] - p[0]).collect();
     let mut p = Vec::with_capacity(steps);
     let mut phi = Vec::with_capacity(steps);
     let mut q = [1.0, 0.0, 0.0, 0.0];
     for n in 0..steps {
-        let f = magnus_step(w[n], w[n + 1], times[s + n + 1] - times[s + n]);
+        let f = magnus_step(w[n], w[n + 1], dts[n]);
         let pn = exp_quat(f);
         q = qmul(q, pn);
         p.push(pn);
@@ -387,7 +392,7 @@ fn residual_derivatives(
         }
     };
     for n in (0..steps).rev() {
-        let dt = times[s + n + 1] - times[s + n];
+        let dt = dts[n];
         let d = matmul(&transpose(&rotation_matrix(suffix)), &right_jacobian(phi[n]));
         let h = dt * dt / 12.0;
         // δφ_n = [dt/2 I − h [ω_{n+1}]×] δω_n + [dt/2 I + h [ω_n]×] δω_{n+1}; a row dᵀ
@@ -444,8 +449,8 @@ pub struct Transition {
 pub fn transitions(
     acc: &Params,
     intervals: &[Interval],
-    acc_times: &[f64],
-    gyro_times: &[f64],
+    acc_times: &Times,
+    gyro_times: &Times,
     shared_time_line: bool,
 ) -> (Vec<Transition>, usize) {
     let mut out = Vec::new();
@@ -456,12 +461,10 @@ pub fn transitions(
         let (start, end) = if shared_time_line {
             (a.end_index, b.start_index)
         } else {
-            let (t0, t1) = (
-                acc_times.get(a.end_index).copied().unwrap_or(a.t_end),
-                acc_times.get(b.start_index).copied().unwrap_or(b.t_start),
-            );
-            let first_after = gyro_times.partition_point(|&t| t < t1);
-            let last_before = gyro_times.partition_point(|&t| t <= t0);
+            let (t0, t1) =
+                (acc_times.get(a.end_index).unwrap_or(a.t_end), acc_times.get(b.start_index).unwrap_or(b.t_start));
+            let first_after = gyro_times.partition_point(|t| t < t1);
+            let last_before = gyro_times.partition_point(|t| t <= t0);
             if last_before == 0 || first_after >= gyro_times.len() {
                 left_out += 1;
                 continue;
@@ -480,7 +483,7 @@ pub fn transitions(
 /// Leave out the turns whose gyroscope samples have a gap (a step over ten times the
 /// median sample interval, and over 50 ms): the rotation through a gap is unknown.
 /// Returns the kept turns and the (from, to) pose numbers of those left out.
-pub fn drop_gapped(transitions: Vec<Transition>, gyro_times: &[f64]) -> (Vec<Transition>, Vec<(usize, usize)>) {
+pub fn drop_gapped(transitions: Vec<Transition>, gyro_times: &Times) -> (Vec<Transition>, Vec<(usize, usize)>) {
     let n = gyro_times.len();
     if n < 3 {
         return (transitions, Vec::new());
@@ -492,7 +495,7 @@ pub fn drop_gapped(transitions: Vec<Transition>, gyro_times: &[f64]) -> (Vec<Tra
     let kept = transitions
         .into_iter()
         .filter(|tr| {
-            let gap = gyro_times[tr.start..=tr.end.min(n - 1)].windows(2).any(|w| w[1] - w[0] > limit);
+            let gap = (tr.start..tr.end.min(n - 1)).any(|i| gyro_times.at(i + 1) - gyro_times.at(i) > limit);
             if gap {
                 gapped.push((tr.from, tr.to));
             }
@@ -503,7 +506,7 @@ pub fn drop_gapped(transitions: Vec<Transition>, gyro_times: &[f64]) -> (Vec<Tra
 }
 
 /// The residual `Rᵀ u_from − u_to` of one transition for parameters X_g.
-fn residual(x: &[f64; N_GYRO], m: &M3, tr: &Transition, times: &[f64], gyro: &[[f64; 3]], stride: usize) -> [f64; 3] {
+fn residual(x: &[f64; N_GYRO], m: &M3, tr: &Transition, times: &Times, gyro: &[[f64; 3]], stride: usize) -> [f64; 3] {
     let q = integrate(m, &[x[9], x[10], x[11]], times, gyro, tr.start, tr.end, stride);
     let v = rotate_back(q, tr.u_from);
     [v[0] - tr.u_to[0], v[1] - tr.u_to[1], v[2] - tr.u_to[2]]
@@ -511,7 +514,7 @@ fn residual(x: &[f64; N_GYRO], m: &M3, tr: &Transition, times: &[f64], gyro: &[[
 
 /// The angle (degrees) between the integrated and the observed direction after a turn,
 /// and the angle turned (degrees), for parameters `p`.
-pub fn transition_angles(p: &GyroParams, tr: &Transition, times: &[f64], gyro: &[[f64; 3]]) -> (f64, f64) {
+pub fn transition_angles(p: &GyroParams, tr: &Transition, times: &Times, gyro: &[[f64; 3]]) -> (f64, f64) {
     let x = p.to_array();
     let Some(m) = inverse3(&kt(&x)) else { return (f64::NAN, f64::NAN) };
     let q = integrate(&m, &[x[9], x[10], x[11]], times, gyro, tr.start, tr.end, 1);
@@ -528,7 +531,7 @@ pub fn transition_angles(p: &GyroParams, tr: &Transition, times: &[f64], gyro: &
 }
 
 /// The whole cost ½·Σ‖r‖²… as Σ‖r‖² (dimensionless) for parameters `p`, every `stride`-th sample.
-pub fn cost(p: &GyroParams, transitions: &[Transition], times: &[f64], gyro: &[[f64; 3]], stride: usize) -> f64 {
+pub fn cost(p: &GyroParams, transitions: &[Transition], times: &Times, gyro: &[[f64; 3]], stride: usize) -> f64 {
     let x = p.to_array();
     let Some(m) = inverse3(&kt(&x)) else { return f64::INFINITY };
     parallel_map(transitions, |tr| residual(&x, &m, tr, times, gyro, stride).iter().map(|r| r * r).sum::<f64>())
@@ -655,7 +658,7 @@ const GYRO_FTOL: f64 = 1e-12;
 /// The turns' least-squares model over the twelve parameters.
 struct GyroModel<'a> {
     transitions: &'a [Transition],
-    times: &'a [f64],
+    times: &'a Times,
     gyro: &'a [[f64; 3]],
     /// The first residuals asked for (the solver's start) with their parameters, and the
     /// last Jacobian with its residuals and turned angles (the solution's): each turn's
@@ -676,7 +679,7 @@ struct Solved {
 }
 
 impl<'a> GyroModel<'a> {
-    fn new(transitions: &'a [Transition], times: &'a [f64], gyro: &'a [[f64; 3]]) -> Self {
+    fn new(transitions: &'a [Transition], times: &'a Times, gyro: &'a [[f64; 3]]) -> Self {
         Self { transitions, times, gyro, first: Default::default(), last: Default::default() }
     }
 }
@@ -776,9 +779,9 @@ fn parallel_map<R: Send>(items: &[Transition], f: impl Fn(&Transition) -> R + Sy
 }
 
 /// Mean of `gyro` over samples whose time lies in `[t0, t1]`.
-fn mean_between(times: &[f64], gyro: &[[f64; 3]], t0: f64, t1: f64) -> ([f64; 3], usize) {
-    let a = times.partition_point(|&t| t < t0);
-    let b = times.partition_point(|&t| t <= t1);
+fn mean_between(times: &Times, gyro: &[[f64; 3]], t0: f64, t1: f64) -> ([f64; 3], usize) {
+    let a = times.partition_point(|t| t < t0);
+    let b = times.partition_point(|t| t <= t1);
     let slice = gyro.get(a..b.max(a)).unwrap_or(&[]);
     let mut s = [0.0; 3];
     for v in slice {
@@ -797,7 +800,7 @@ fn mean_between(times: &[f64], gyro: &[[f64; 3]], t0: f64, t1: f64) -> ([f64; 3]
 /// the cost in steps of about 0.05 s 5 % either side of that vertex: a starting point for
 /// the fit, which then uses every sample (and starts further than that from the truth
 /// anyway, each axis having its own scale). `None` when the turns are too small to tell.
-pub fn best_common_scale(transitions: &[Transition], times: &[f64], gyro: &[[f64; 3]], bias: [f64; 3]) -> Option<f64> {
+pub fn best_common_scale(transitions: &[Transition], times: &Times, gyro: &[[f64; 3]], bias: [f64; 3]) -> Option<f64> {
     let mut ratios: Vec<f64> = transitions
         .iter()
         .filter_map(|tr| {
@@ -806,7 +809,7 @@ pub fn best_common_scale(transitions: &[Transition], times: &[f64], gyro: &[[f64
             let raw: f64 = (tr.start..tr.end.min(gyro.len().saturating_sub(1)))
                 .map(|i| {
                     let g = gyro[i];
-                    let dt = times.get(i + 1).copied().unwrap_or(0.0) - times.get(i).copied().unwrap_or(0.0);
+                    let dt = times.get(i + 1).unwrap_or(0.0) - times.get(i).unwrap_or(0.0);
                     super::model::norm3([g[0] - bias[0], g[1] - bias[1], g[2] - bias[2]]) * dt
                 })
                 .sum();
@@ -879,8 +882,8 @@ pub fn units_of_scale(s: f64) -> GyroUnits {
 pub fn calibrate_gyro(
     acc: &Params,
     intervals: &[Interval],
-    acc_times: &[f64],
-    gyro_times: &[f64],
+    acc_times: &Times,
+    gyro_times: &Times,
     gyro: &[[f64; 3]],
     units: Option<GyroUnits>,
     options: &GyroOptions,
@@ -920,12 +923,12 @@ pub fn calibrate_gyro(
     if transitions.len() < need {
         return Err(GyroError::TooFewTransitions { found: transitions.len(), params: n_params, need });
     }
-    let t0 = gyro_times.first().copied().unwrap_or(0.0);
+    let t0 = gyro_times.first().unwrap_or(0.0);
     let poses_mean = || {
         let mut s = [0.0; 3];
         let mut n = 0;
         for iv in intervals {
-            let t = |i: usize, d: f64| acc_times.get(i).copied().unwrap_or(d);
+            let t = |i: usize, d: f64| acc_times.get(i).unwrap_or(d);
             let (m, k) = mean_between(gyro_times, gyro, t(iv.start_index, iv.t_start), t(iv.end_index, iv.t_end));
             for a in 0..3 {
                 s[a] += m[a] * k as f64;
@@ -1110,7 +1113,7 @@ pub const MIN_TURN_DEG: f64 = 30.0;
 fn observability_warnings(
     c: &GyroCalibration,
     transitions: &[Transition],
-    times: &[f64],
+    times: &Times,
     gyro: &[[f64; 3]],
     n_params: usize,
 ) -> Vec<String> {
@@ -1134,7 +1137,7 @@ fn observability_warnings(
         let mut acc = [0.0; 3];
         for i in tr.start..tr.end.min(gyro.len().saturating_sub(1)) {
             let wv = calibrate(&m, &bias, gyro[i]);
-            let dt = times.get(i + 1).copied().unwrap_or(0.0) - times.get(i).copied().unwrap_or(0.0);
+            let dt = times.get(i + 1).unwrap_or(0.0) - times.get(i).unwrap_or(0.0);
             for a in 0..3 {
                 acc[a] += wv[a] * dt;
             }
@@ -1320,11 +1323,11 @@ mod tests {
 
     /// A synthetic turn sequence at 100 Hz about varied axes, raw = distort(ω), the true
     /// end directions from the same integrator.
-    fn synthetic(truth: &GyroParams, n: usize, turns: usize) -> (Vec<f64>, Vec<[f64; 3]>, Vec<Transition>) {
+    fn synthetic(truth: &GyroParams, n: usize, turns: usize) -> (Times, Vec<[f64; 3]>, Vec<Transition>) {
         let rate = 100.0;
         let axes =
             [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.6, 0.8, 0.0], [0.0, 0.6, -0.8], [0.57, -0.57, 0.59]];
-        let (mut times, mut gyro, mut transitions) = (Vec::new(), Vec::new(), Vec::new());
+        let (mut times, mut gyro, mut transitions) = (Times::new(), Vec::new(), Vec::new());
         let nu = super::super::model::norm3([0.1, 0.2, 0.97]);
         let mut u = [0.1 / nu, 0.2 / nu, 0.97 / nu];
         let mut i = 0usize;
@@ -1354,7 +1357,7 @@ mod tests {
 
     fn problem<'a>(
         t: &'a [Transition],
-        times: &'a [f64],
+        times: &'a Times,
         gyro: &'a [[f64; 3]],
         start: GyroParams,
         n: usize,

@@ -14,3 +14,4 @@ pub mod plan;
 pub mod recording;
 pub mod simulate;
 pub mod stats;
+pub mod times;

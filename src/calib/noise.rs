@@ -185,7 +185,7 @@ pub fn analyse(rec: &Recording, taus: Option<&[f64]>) -> Result<NoiseReport, Noi
     let mut sensors = vec![sensor("accelerometer", acc_units, rate, rec.len(), &acc_col, taus)];
     if let Some((times, gyro)) = rec.gyro_channel() {
         let grate = if times.len() >= 2 {
-            (times.len() - 1) as f64 / (times[times.len() - 1] - times[0]).max(f64::MIN_POSITIVE)
+            (times.len() - 1) as f64 / (times.at(times.len() - 1) - times.at(0)).max(f64::MIN_POSITIVE)
         } else {
             rate
         };

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::gravity::STANDARD_GRAVITY_MPS2;
+pub use super::times::Times;
 
 /// Units of accelerometer values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -118,15 +119,16 @@ impl GyroUnits {
 /// when read); gyroscope values are kept in their input units.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Recording {
-    /// Sample times, seconds.
-    pub times: Vec<f64>,
+    /// Sample times, seconds (kept as ticks of their last printed decimal where that is
+    /// exact: see [`Times`]).
+    pub times: Times,
     /// Accelerometer readings [x, y, z].
     pub acc: Vec<[f64; 3]>,
     /// Gyroscope readings [x, y, z], when the source has them.
     pub gyro: Option<Vec<[f64; 3]>>,
     /// Times of `gyro`, s, when it has a time line of its own (a second file);
     /// `None`: the same times as `acc`.
-    pub gyro_times: Option<Vec<f64>>,
+    pub gyro_times: Option<Times>,
     /// Units of `gyro` when stated (`None`: not said; guessed where it is used).
     pub gyro_units: Option<GyroUnits>,
     /// Temperature, °C, at the same times, when the source has it.
@@ -144,9 +146,9 @@ pub struct Recording {
 
 /// The median step between consecutive times, over every `stride`-th step (a sample of a
 /// long time line); `None` with fewer than two times.
-pub fn median_step(times: &[f64], stride: usize) -> Option<f64> {
+pub fn median_step(times: &Times, stride: usize) -> Option<f64> {
     let mut steps: Vec<f64> =
-        (0..times.len().checked_sub(1)?).step_by(stride.max(1)).map(|i| times[i + 1] - times[i]).collect();
+        (0..times.len().checked_sub(1)?).step_by(stride.max(1)).map(|i| times.at(i + 1) - times.at(i)).collect();
     let mid = steps.len() / 2;
     let (_, median, _) = steps.select_nth_unstable_by(mid, f64::total_cmp);
     Some(*median)
@@ -172,9 +174,9 @@ impl Recording {
     }
 
     /// The gyroscope's samples with their times, when there is a gyroscope.
-    pub fn gyro_channel(&self) -> Option<(&[f64], &[[f64; 3]])> {
+    pub fn gyro_channel(&self) -> Option<(&Times, &[[f64; 3]])> {
         let g = self.gyro.as_deref()?;
-        Some((self.gyro_times.as_deref().unwrap_or(&self.times), g))
+        Some((self.gyro_times.as_ref().unwrap_or(&self.times), g))
     }
 
     /// The units of `acc`, m/s² unless known to be raw.

@@ -80,7 +80,7 @@ pub fn run(a: ApplyArgs) -> Result<(), Failure> {
             write!(w, "{t:.6},{:.6},{:.6},{:.6},{:.6}", f[0], f[1], f[2], n)?;
             if let Some((g, times, values)) = &gyro {
                 // The gyroscope sample at (or just before) this time.
-                while gi + 1 < times.len() && times[gi + 1] <= *t {
+                while gi + 1 < times.len() && times.at(gi + 1) <= t {
                     gi += 1;
                 }
                 let v = values.get(gi).map(|v| g.apply(*v)).unwrap_or([f64::NAN; 3]);

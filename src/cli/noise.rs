@@ -38,13 +38,14 @@ pub struct NoiseArgs {
 
 /// Keep the samples with t in [t0, t1] (the gyroscope's by its own times).
 fn crop(rec: &mut crate::calib::recording::Recording, t0: f64, t1: f64) {
-    let keep = |times: &[f64]| (times.partition_point(|&t| t < t0), times.partition_point(|&t| t <= t1));
+    use crate::calib::recording::Times;
+    let keep = |times: &Times| (times.partition_point(|t| t < t0), times.partition_point(|t| t <= t1));
     let (a, b) = keep(&rec.times);
     if let Some(g) = rec.gyro.as_mut() {
         let (ga, gb) = match rec.gyro_times.as_mut() {
             Some(gt) => {
                 let r = keep(gt);
-                *gt = gt[r.0..r.1].to_vec();
+                *gt = gt.slice(r.0..r.1);
                 r
             }
             None => (a, b),
@@ -54,7 +55,7 @@ fn crop(rec: &mut crate::calib::recording::Recording, t0: f64, t1: f64) {
     if let Some(t) = rec.temp_c.as_mut() {
         *t = t[a..b].to_vec();
     }
-    rec.times = rec.times[a..b].to_vec();
+    rec.times = rec.times.slice(a..b);
     rec.acc = rec.acc[a..b].to_vec();
 }
 

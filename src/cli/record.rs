@@ -209,7 +209,7 @@ pub fn run_virtual_mti(a: VirtualMtiArgs) -> Result<(), Failure> {
     let config = SimConfig { seed: a.seed, ..Default::default() };
     let script = Script { initial_still_s: a.initial_still, ..Default::default() };
     let rec = simulate_session(config, random_truth(a.seed), script, None);
-    let span = rec.times.last().copied().unwrap_or(0.0);
+    let span = rec.times.last().unwrap_or(0.0);
     let mut o = VirtualMtiOptions::new(rec);
     o.speed = a.speed;
     let mti = VirtualMti::spawn(&a.port, o).map_err(|e| Failure { code: EXIT_SOURCE, error: anyhow::anyhow!(e) })?;

@@ -248,10 +248,10 @@ fn into_recording(
     if n < 2 {
         return Err(file_err(format!("{chosen}: {n} IMU message(s): too few to read as a recording")));
     }
-    if let Some(i) = rec.times.windows(2).position(|w| w[1] < w[0]) {
+    if let Some(i) = (1..n).position(|i| rec.times.at(i) < rec.times.at(i - 1)) {
         return Err(file_err(format!("{chosen}: the stamps go backwards after message {}", i + 1)));
     }
-    let span = rec.times[n - 1] - rec.times[0];
+    let span = rec.times.at(n - 1) - rec.times.at(0);
     rec.rate_hz = if span > 0.0 { (n - 1) as f64 / span } else { 0.0 };
     if rec.rate_hz <= 0.0 {
         return Err(file_err(format!("{chosen}: every stamp is equal: the bag has no time line")));

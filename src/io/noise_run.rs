@@ -271,7 +271,7 @@ impl NoiseRun {
         let zero = [0.0; 3];
         for (i, (t, a)) in rec.times.iter().zip(&rec.acc).enumerate() {
             let g = rec.gyro.as_ref().and_then(|g| g.get(i)).unwrap_or(&zero);
-            self.keep(*t, *a, *g);
+            self.keep(t, *a, *g);
         }
     }
 
@@ -533,7 +533,7 @@ mod tests {
         let rec = crate::io::text::read_recording(&csv, &Default::default()).unwrap();
         assert_eq!(rec.len(), 400);
         assert_eq!(rec.gyro_units, Some(GyroUnits::Rad));
-        assert!(rec.times.windows(2).all(|w| w[1] > w[0]));
+        assert!(rec.times.to_vec().windows(2).all(|w| w[1] > w[0]));
         let snap = run.snapshot();
         assert_eq!(snap.len(), 400);
         assert!(snap.notices.iter().any(|n| n.contains("resumed")));

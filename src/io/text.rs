@@ -21,7 +21,9 @@
 //! # How it reads fast
 //! The file is read in blocks of [`Engine::block_bytes`] into one reused buffer (never
 //! whole, so memory does not grow with the file; a pipe or a gzip stream reads the same
-//! way); a big file's next block goes into a second buffer while the last one parses.
+//! way); a big file's next block goes into a second buffer while the last one parses, and
+//! its last four blocks are read a quarter the size (the columns are nearly full by then:
+//! two full buffers beside them would be the read's peak).
 //! Line boundaries come from `memchr`; the complete lines of a block are split at line
 //! boundaries into one piece per core, each parsed on the rayon pool straight into its
 //! own share of the columns (one row per line at most: lines that give no row leave a gap,
@@ -29,8 +31,11 @@
 //! comma, a missing field, anything not a plain finite number) is parsed again by the
 //! plain tokenizer, which gives exactly the message and column it always gave, so the
 //! two paths agree on every value and every error (tests compare them on every
-//! recording and on mutated inputs). No memory map is used: a file that changes while it
-//! is read is read as the bytes `read(2)` returned, which is never undefined behaviour.
+//! recording and on mutated inputs). The times of each block are then stored into the
+//! recording's [`Times`]: as whole ticks of their last printed decimal while every one
+//! gives back its parsed value bit for bit (4 bytes a time instead of 8), else as f64.
+//! No memory map is used: a file that changes while it is read is read as the bytes
+//! `read(2)` returned, which is never undefined behaviour.
 
 use std::fs::File;
 use std::io::Read;
@@ -38,7 +43,7 @@ use std::path::{Path, PathBuf};
 
 use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
 use crate::calib::model::norm3;
-use crate::calib::recording::{GyroUnits, Recording, Units};
+use crate::calib::recording::{GyroUnits, Recording, Times, Units};
 
 /// Longest accepted line, bytes.
 pub const MAX_LINE_BYTES: usize = 64 * 1024;
@@ -145,8 +150,8 @@ struct TimeStats {
 }
 
 impl TimeStats {
-    fn add(&mut self, times: &[f64]) {
-        for &t in times {
+    fn add(&mut self, times: impl IntoIterator<Item = f64>) {
+        for t in times {
             if self.n == 0 {
                 self.first = t;
             } else {
@@ -576,10 +581,20 @@ const N_SLOTS: usize = 8;
 /// The channels being filled: each present column as long as the rows it has room for,
 /// the first `rows` of them filled. The room is zeroed memory that the system hands out
 /// lazily, so a page costs its fault only when a row is written to it, on whichever
-/// thread parses that row.
+/// thread parses that row. The times are parsed into room for one block (the rows from
+/// `time_from` on) and stored block by block into `kept` ([`Times`]: ticks where exact),
+/// so the whole time line is never held as `f64` beside its ticks.
 #[derive(Default)]
 struct Columns {
+    /// Times of rows `time_from..`, s, as parsed.
     times: Vec<f64>,
+    time_from: usize,
+    /// Times of rows `..time_from`.
+    kept: Times,
+    /// The time checks' figures of `kept`, gathered as each block is stored.
+    kept_stats: TimeStats,
+    /// Rows the whole input is expected to have (0: not known).
+    whole_rows: usize,
     acc: Vec<[f64; 3]>,
     gyro: Vec<[f64; 3]>,
     temp: Vec<f64>,
@@ -613,25 +628,41 @@ impl ColumnsMut<'_> {
     }
 }
 
+/// `v` as `len` zeroed values with its first `rows` kept: zeroed at allocation (calloc), so
+/// no page of the new room is touched, only the filled rows copied over.
+fn grow<T: Copy>(v: &mut Vec<T>, present: bool, len: usize, rows: usize, zero: T) {
+    if present {
+        let mut wider = vec![zero; len];
+        wider[..rows].copy_from_slice(&v[..rows]);
+        *v = wider;
+    }
+}
+
 impl Columns {
     /// Room for at least `more` rows after the filled ones (growing at least twofold).
     fn room(&mut self, layout: &Layout, more: usize) {
+        let parsed = self.rows - self.time_from;
+        if layout.time.is_some() && self.times.len() < parsed + more {
+            let len = (parsed + more).max(2 * self.times.len());
+            grow(&mut self.times, true, len, parsed, 0.0);
+        }
+        self.room_for_samples(layout, more);
+    }
+
+    /// Room for the `rows` the whole input is expected to have (the samples' columns; the
+    /// times get theirs once the first block says whether they are ticks).
+    fn expect(&mut self, layout: &Layout, rows: usize) {
+        self.whole_rows = rows;
+        self.room_for_samples(layout, rows.saturating_sub(self.rows));
+    }
+
+    fn room_for_samples(&mut self, layout: &Layout, more: usize) {
         let want = self.rows + more;
         if self.acc.len() >= want {
             return;
         }
         let len = if self.acc.is_empty() { want } else { want.max(2 * self.acc.len()) };
         let rows = self.rows;
-        // Zeroed at allocation (calloc): no page of the new room touched, only the filled
-        // rows copied over.
-        fn grow<T: Copy>(v: &mut Vec<T>, present: bool, len: usize, rows: usize, zero: T) {
-            if present {
-                let mut wider = vec![zero; len];
-                wider[..rows].copy_from_slice(&v[..rows]);
-                *v = wider;
-            }
-        }
-        grow(&mut self.times, layout.time.is_some(), len, rows, 0.0);
         grow(&mut self.acc, true, len, rows, [0.0; 3]);
         grow(&mut self.gyro, layout.gyro.is_some(), len, rows, [0.0; 3]);
         grow(&mut self.temp, layout.temp.is_some(), len, rows, 0.0);
@@ -651,7 +682,7 @@ impl Columns {
                 .collect()
         }
         let from = self.rows;
-        let times = cut(&mut self.times, from, lens);
+        let times = cut(&mut self.times, from - self.time_from, lens);
         let acc = cut(&mut self.acc, from, lens);
         let gyro = cut(&mut self.gyro, from, lens);
         let temp = cut(&mut self.temp, from, lens);
@@ -673,7 +704,7 @@ impl Columns {
                     v.copy_within(from..from + count, to);
                 }
             }
-            shift(&mut self.times, from, count, to);
+            shift(&mut self.times, from - self.time_from, count, to - self.time_from);
             shift(&mut self.acc, from, count, to);
             shift(&mut self.gyro, from, count, to);
             shift(&mut self.temp, from, count, to);
@@ -686,18 +717,44 @@ impl Columns {
         v.get(..rows).unwrap_or(&[])
     }
 
-    /// The filled columns alone, the room after them given back.
-    fn into_filled(mut self) -> Self {
-        let rows = self.rows;
-        for v in [&mut self.times, &mut self.temp] {
-            v.truncate(rows);
-            v.shrink_to_fit();
+    /// The times parsed so far, s (the streamed path, which stores none).
+    fn parsed_times(&self) -> &[f64] {
+        Self::filled(&self.times, self.rows - self.time_from)
+    }
+
+    /// Store the times parsed so far into `kept` (its room for the whole input taken with
+    /// the first block, once it is known whether they are ticks).
+    fn keep_times(&mut self) {
+        let parsed = self.rows - self.time_from;
+        // (No time column: nothing parsed into `times`.)
+        if parsed == 0 || self.times.is_empty() {
+            return;
         }
+        let first = self.kept.is_empty();
+        self.kept_stats.add(self.times[..parsed].iter().copied());
+        self.kept.extend_from_slice(&self.times[..parsed]);
+        if first {
+            self.kept.reserve(self.whole_rows.saturating_sub(self.rows));
+        }
+        self.time_from = self.rows;
+    }
+
+    /// The filled columns alone, the room after them given back, and the times with
+    /// their figures.
+    fn into_filled(mut self) -> (Self, Times, TimeStats) {
+        self.keep_times();
+        let stats = self.kept_stats;
+        let mut times = std::mem::take(&mut self.kept);
+        times.shrink_to_fit();
+        self.times = Vec::new();
+        let rows = self.rows;
+        self.temp.truncate(rows);
+        self.temp.shrink_to_fit();
         for v in [&mut self.acc, &mut self.gyro] {
             v.truncate(rows);
             v.shrink_to_fit();
         }
-        self
+        (self, times, stats)
     }
 }
 
@@ -1424,9 +1481,16 @@ fn read_with_sink<R: Read + Send>(
     let overlap = block >= engine.read_ahead_min_block;
     let mut next: Vec<u8> = Vec::new();
     let mut prefilled = false;
+    // The last blocks of a big file are read a quarter the size: the columns are then
+    // nearly full, and two full buffers beside them would be the read's peak.
+    let tail_block = (block / 4).max(2 * MAX_LINE_BYTES + 2);
+    let tail_from = size_hint.filter(|_| overlap).map(|size| size.saturating_sub(4 * block as u64));
+    let mut read_total = 0u64;
     loop {
         if !prefilled {
+            let before = filled;
             (filled, eof) = fill(&mut reader, &mut buf, filled).map_err(io)?;
+            read_total += (filled - before) as u64;
         }
         prefilled = false;
         if filled > 0 {
@@ -1527,7 +1591,7 @@ fn read_with_sink<R: Read + Send>(
                 let bytes_per_line = (region.len() as f64 / lines as f64).max(1.0);
                 let whole = size_hint.map(|size| (size as f64 / bytes_per_line * 1.02) as usize + 16);
                 match (whole, stream.as_mut()) {
-                    (Some(rows), None) => d.cols.room(&d.plan.layout, rows.min(1 << 28)),
+                    (Some(rows), None) => d.cols.expect(&d.plan.layout, rows.min(1 << 28)),
                     // About 2000 readings of the whole file for the units guess.
                     (rows, Some(st)) => st.stride = (rows.unwrap_or(2000) / 2000).max(1),
                     _ => {}
@@ -1535,16 +1599,23 @@ fn read_with_sink<R: Read + Send>(
             }
             let mut read_next = None;
             let chunks = if overlap && !eof {
-                if next.is_empty() {
-                    next = vec![0u8; block];
-                }
                 let carry = filled - region_end;
+                let in_tail = tail_from.is_some_and(|from| read_total >= from) && carry + MAX_LINE_BYTES < tail_block;
+                let want = if in_tail { tail_block } else { block };
+                if next.len() > want {
+                    // Shrinking gives the pages back; nothing is copied.
+                    next.truncate(want);
+                    next.shrink_to_fit();
+                } else if next.len() < want {
+                    // Zeroed at allocation (calloc): its pages are touched by the read alone.
+                    next = vec![0u8; want];
+                }
                 next[..carry].copy_from_slice(&buf[region_end..filled]);
                 let (chunks, got) = rayon::join(
                     || parse_pieces(&pieces, &lens, &d.plan, &mut d.cols, options.skip_bad_lines),
                     || fill(&mut reader, &mut next, carry),
                 );
-                read_next = Some(got);
+                read_next = Some((got, carry));
                 chunks
             } else {
                 parse_pieces(&pieces, &lens, &d.plan, &mut d.cols, options.skip_bad_lines)
@@ -1566,20 +1637,24 @@ fn read_with_sink<R: Read + Send>(
                 share_start += c.lines;
                 line_no += c.lines;
             }
+            if stream.is_none() {
+                d.cols.keep_times();
+            }
             if let Some(st) = stream.as_mut() {
                 // Hand the block's rows over and keep none of them (the room is reused).
                 let rows = d.cols.rows;
-                let (times, acc) = (Columns::filled(&d.cols.times, rows), Columns::filled(&d.cols.acc, rows));
-                st.stats.add(times);
+                let (times, acc) = (d.cols.parsed_times(), Columns::filled(&d.cols.acc, rows));
+                st.stats.add(times.iter().copied());
                 let skip = (st.stride - st.rows % st.stride) % st.stride;
                 st.sample.extend(acc.iter().skip(skip).step_by(st.stride));
                 st.rows += rows;
                 (st.sink)(times, acc, Columns::filled(&d.cols.gyro, rows));
                 d.cols.rows = 0;
             }
-            if let Some(got) = read_next {
+            if let Some((got, carry)) = read_next {
                 // The rest of this block's last line went ahead of the next block.
                 (filled, eof) = got.map_err(io)?;
+                read_total += (filled - carry) as u64;
                 std::mem::swap(&mut buf, &mut next);
                 if eof {
                     // Nothing more to read ahead: the spare buffer goes before the last
@@ -1629,7 +1704,7 @@ fn read_with_sink<R: Read + Send>(
             d.missing
         ));
     }
-    let Columns { mut times, acc, gyro, mut temp, .. } = d.cols.into_filled();
+    let (Columns { acc, gyro, mut temp, .. }, mut times, mut stats) = d.cols.into_filled();
     rec.acc = acc;
     // The gyroscope's units (its samples too, which the streamed path has handed over).
     if layout.gyro.is_some() {
@@ -1670,7 +1745,11 @@ fn read_with_sink<R: Read + Send>(
         }
     }
     if header.stf {
-        unwrap_sample_time_fine(&mut times);
+        let mut device = times.to_vec();
+        unwrap_sample_time_fine(&mut device);
+        stats = TimeStats::default();
+        stats.add(device.iter().copied());
+        times = Times::from(device);
     }
     if header.xsens && times.len() != rec.acc.len() && options.rate_hz.is_none() && header.meta_rate.is_none() {
         return Err(ReadError::File {
@@ -1678,7 +1757,7 @@ fn read_with_sink<R: Read + Send>(
             message: "this MT Manager export has no SampleTimeFine column and its header states no update rate: give the sample rate with --rate HZ".into(),
         });
     }
-    finish_times(&mut rec, times, options, header.meta_rate, name)?;
+    finish_times(&mut rec, times, stats, options, header.meta_rate, name)?;
     if header.stf && options.rate_hz.is_none() {
         // A device clock: its step is the rate, whatever samples the export lacks.
         if let Some(median) = crate::calib::recording::median_step(&rec.times, 1).filter(|m| *m > 0.0) {
@@ -1728,8 +1807,8 @@ fn unwrap_sample_time_fine(times: &mut [f64]) {
 fn gaps_notice(rec: &mut Recording, name: &str) {
     let dt = 1.0 / rec.rate_hz;
     let (mut gaps, mut lost) = (0usize, 0.0);
-    for w in rec.times.windows(2) {
-        let step = w[1] - w[0];
+    for i in 1..rec.times.len() {
+        let step = rec.times.at(i) - rec.times.at(i - 1);
         if step > 1.5 * dt {
             gaps += 1;
             lost += (step / dt).round() - 1.0;
@@ -1771,18 +1850,18 @@ fn apply_overrides(mut l: Layout, options: &ReadOptions, n_fields: usize) -> Res
     Ok(l)
 }
 
+/// The time line of `rec` from its time column `times` (with their figures `stats`), or
+/// evenly spaced at the rate given or stated when there is none or it goes backwards.
 fn finish_times(
     rec: &mut Recording,
-    times: Vec<f64>,
+    times: Times,
+    stats: TimeStats,
     options: &ReadOptions,
     meta_rate: Option<f64>,
     name: &str,
 ) -> Result<(), ReadError> {
     let n = rec.acc.len();
-    let mut stats = TimeStats::default();
-    if times.len() == n {
-        stats.add(&times);
-    }
+    let stats = if times.len() == n { stats } else { TimeStats::default() };
     match time_line(&mut rec.notices, stats, n, options, meta_rate, name)? {
         TimeLine::Uniform(rate) => {
             rec.rate_hz = rate;
@@ -1915,7 +1994,7 @@ pub fn attach_gyro(
     name: &str,
     units: Option<GyroUnits>,
 ) -> Result<(), ReadError> {
-    let span = |t: &[f64]| (t.first().copied().unwrap_or(0.0), t.last().copied().unwrap_or(0.0));
+    let span = |t: &Times| (t.first().unwrap_or(0.0), t.last().unwrap_or(0.0));
     let (a0, a1) = span(&rec.times);
     let (g0, g1) = span(&gyro.times);
     if g1 < a0 || g0 > a1 {
@@ -1932,8 +2011,8 @@ pub fn attach_gyro(
             "{name}: the gyroscope covers {g0:.3}–{g1:.3} s of the accelerometer's {a0:.3}–{a1:.3} s; turns outside it cannot calibrate the gyroscope"
         ));
     }
-    let shared =
-        gyro.times.len() == rec.times.len() && gyro.times.iter().zip(&rec.times).all(|(a, b)| (a - b).abs() <= tol);
+    let shared = gyro.times.len() == rec.times.len()
+        && gyro.times.iter().zip(rec.times.iter()).all(|(a, b)| (a - b).abs() <= tol);
     rec.notices.push(format!(
         "{name}: gyroscope, {} samples at {:.2} Hz{}",
         gyro.len(),
@@ -1989,6 +2068,30 @@ mod tests {
 
     fn read(text: &str, o: &ReadOptions) -> Result<Recording, ReadError> {
         read_recording_from(text.as_bytes(), "mem.csv", o)
+    }
+
+    #[test]
+    fn printed_times_are_kept_as_ticks_and_others_as_seconds_bit_for_bit() {
+        let parsed = |text: &str| -> Vec<u64> {
+            text.lines().map(|l| l.split(',').next().unwrap().parse::<f64>().unwrap().to_bits()).collect()
+        };
+        // Five decimals, unevenly spaced (as a device's clock is): ticks of 10 µs.
+        let printed: String = (0..5000).map(|i| format!("{:.5},0.1,0.2,9.8\n", i as f64 * 0.00997)).collect();
+        // Full precision: no decimal tick holds a third.
+        let full: String = (0..500).map(|i| format!("{},0.1,0.2,9.8\n", i as f64 / 3.0)).collect();
+        for (rows, tick) in [(printed, Some(1e-5)), (full, None)] {
+            for engine in [Engine::default(), Engine::reference()] {
+                let r = read_recording_from_engine(
+                    format!("t,ax,ay,az\n{rows}").as_bytes(),
+                    "t.csv",
+                    &Default::default(),
+                    &engine,
+                )
+                .unwrap();
+                assert_eq!(r.times.tick_s(), tick);
+                assert_eq!(r.times.iter().map(f64::to_bits).collect::<Vec<_>>(), parsed(&rows));
+            }
+        }
     }
 
     #[test]

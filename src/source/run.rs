@@ -822,12 +822,10 @@ impl Paced for SimSession {
     fn next(&mut self, batch: &mut Vec<TimedSample>) -> bool {
         let end = (self.at + 1).max(self.at + (0.01 * self.rec.rate_hz).ceil() as usize).min(self.rec.len());
         let gyro = self.rec.gyro.as_deref();
-        batch.extend(
-            (self.at..end).map(|i| TimedSample {
-                gyro: gyro.map(|g| g[i]),
-                ..TimedSample::acc(self.rec.times[i], self.rec.acc[i])
-            }),
-        );
+        batch.extend((self.at..end).map(|i| TimedSample {
+            gyro: gyro.map(|g| g[i]),
+            ..TimedSample::acc(self.rec.times.at(i), self.rec.acc[i])
+        }));
         self.at = end;
         self.at < self.rec.len()
     }

@@ -621,7 +621,7 @@ impl PlumbApp {
             _ => None,
         };
         Some(Box::new(crate::worker::GyroJob {
-            times: times.to_vec(),
+            times: times.clone(),
             rates: rates.to_vec(),
             units: a.recording.gyro_units,
             poses: self.fit_poses().iter().map(|p| (p.t_start, p.t_end, p.mean)).collect(),

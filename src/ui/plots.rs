@@ -11,10 +11,11 @@ use crate::calib::recording::Recording;
 /// Most points drawn per line (longer series are decimated by taking every n-th).
 const MAX_POINTS: usize = 1500;
 
-fn lines<'a>(t: &[f64], v: &[[f64; 3]], t0: f64) -> [Line<'a>; 4] {
-    let stride = (t.len() / MAX_POINTS).max(1);
+/// The lines of samples `v` at times `t(i)`, s, from `t0` on.
+fn lines<'a>(t: impl Fn(usize) -> f64, v: &[[f64; 3]], t0: f64) -> [Line<'a>; 4] {
+    let stride = (v.len() / MAX_POINTS).max(1);
     let pts = |f: &dyn Fn(&[f64; 3]) -> f64| -> PlotPoints<'a> {
-        t.iter().zip(v).step_by(stride).map(|(t, v)| [t - t0, f(v)]).collect()
+        (0..v.len()).step_by(stride).map(|i| [t(i) - t0, f(&v[i])]).collect()
     };
     [
         Line::new("x", pts(&|v| v[0])).color(theme::AXIS_X),
@@ -49,7 +50,7 @@ fn last_seconds<'a>(id: &'a str, seconds: f64, unit: &'a str, height: f32) -> Pl
 pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64)], unit: &str, height: f32) {
     let now = buffer.last_time().unwrap_or(0.0);
     let (t, v): (Vec<f64>, Vec<[f64; 3]>) = buffer.since(now - seconds).map(|s| (s.0, s.1)).unzip();
-    let [x, y, z, n] = lines(&t, &v, now);
+    let [x, y, z, n] = lines(|i| t[i], &v[..v.len().min(t.len())], now);
     last_seconds("live_plot", seconds, unit, height).show(ui, |p| {
         for (a, b) in spans {
             if *b >= now - seconds {
@@ -78,7 +79,7 @@ pub fn rate_of_turn(
     let to = log.times.partition_point(|t| *t <= now);
     let t = &log.times[from..to];
     let v: Vec<[f64; 3]> = log.rates[from..to].iter().map(|r| r.map(|x| x as f64 * scale)).collect();
-    let [x, y, z, n] = lines(t, &v, now);
+    let [x, y, z, n] = lines(|i| t[i], &v[..v.len().min(t.len())], now);
     last_seconds("rate_plot", seconds, unit, height).include_y(0.0).show(ui, |p| {
         p.line(x);
         p.line(y);
@@ -89,8 +90,8 @@ pub fn rate_of_turn(
 
 /// A whole recording with its static intervals shaded.
 pub fn recording(ui: &mut Ui, rec: &Recording, intervals: &[(f64, f64)], height: f32) {
-    let t0 = rec.times.first().copied().unwrap_or(0.0);
-    let [x, y, z, n] = lines(&rec.times, &rec.acc, t0);
+    let t0 = rec.times.first().unwrap_or(0.0);
+    let [x, y, z, n] = lines(|i| rec.times.at(i), &rec.acc[..rec.acc.len().min(rec.times.len())], t0);
     Plot::new("recording_plot")
         .height(height)
         .legend(Legend::default().position(Corner::RightTop))

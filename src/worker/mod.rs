@@ -62,7 +62,7 @@ pub enum NoiseInput {
 /// pose's span and mean reading (in capture order or not: they are put in time order).
 #[derive(Debug, Clone, Default)]
 pub struct GyroJob {
-    pub times: Vec<f64>,
+    pub times: crate::calib::recording::Times,
     pub rates: Vec<[f64; 3]>,
     pub units: Option<crate::calib::recording::GyroUnits>,
     /// (start s, end s, mean accelerometer reading) of each pose.
@@ -77,7 +77,7 @@ impl GyroJob {
     /// The job a saved session's gyroscope makes with its (kept) poses.
     pub fn from_session(g: &crate::io::session::SessionGyro, poses: &[&crate::calib::capture::Pose]) -> Self {
         Self {
-            times: g.times.clone(),
+            times: g.times.clone().into(),
             rates: g.rates.iter().map(|r| r.map(f64::from)).collect(),
             units: g.units,
             poses: poses
@@ -98,8 +98,8 @@ impl GyroJob {
         let intervals: Vec<crate::calib::detect::Interval> = poses
             .iter()
             .filter_map(|&(t_start, t_end, mean)| {
-                let start_index = t.partition_point(|x| *x < t_start);
-                let end_index = t.partition_point(|x| *x <= t_end).checked_sub(1)?;
+                let start_index = t.partition_point(|x| x < t_start);
+                let end_index = t.partition_point(|x| x <= t_end).checked_sub(1)?;
                 (end_index >= start_index).then_some(crate::calib::detect::Interval {
                     start_index,
                     end_index,

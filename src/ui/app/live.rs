@@ -384,7 +384,7 @@ impl PlumbApp {
         if b >= log.times.len() || b <= a {
             return None;
         }
-        let times = &log.times[a..=b];
+        let times = crate::calib::recording::Times::compact(&log.times[a..=b]);
         let rates: Vec<[f64; 3]> = log.rates[a..=b].iter().map(|r| r.map(f64::from)).collect();
         let tr = crate::calib::gyro::Transition {
             from: 0,
@@ -395,9 +395,9 @@ impl PlumbApp {
             end: times.len() - 1,
         };
         // Samples lost on the way (or forgotten after a long pause) leave the turn unknown.
-        let (kept, _) = crate::calib::gyro::drop_gapped(vec![tr], times);
+        let (kept, _) = crate::calib::gyro::drop_gapped(vec![tr], &times);
         let tr = kept.first()?;
-        let (err, turned) = crate::calib::gyro::transition_angles(&gp, tr, times, &rates);
+        let (err, turned) = crate::calib::gyro::transition_angles(&gp, tr, &times, &rates);
         err.is_finite().then_some((err, turned))
     }
 
