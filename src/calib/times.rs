@@ -15,8 +15,9 @@ use std::ops::Range;
 
 /// Powers of ten for the tick sizes, 10⁰ … 10⁹ s⁻¹ (all exact in f64).
 const PER_S: [f64; 10] = [1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9];
-/// Tick counts are kept below 2⁵³, so that each is an exact f64.
-const MAX_TICKS: i64 = 1 << 53;
+/// Tick counts are kept below 2⁵⁰ in size: each is an exact f64, and [`nearest`] gives
+/// whole numbers there.
+const MAX_TICKS: i64 = 1 << 50;
 /// Slices are checked and stored in pieces this long, on every core when there are two
 /// or more.
 const PIECE: usize = 1 << 14;
@@ -138,16 +139,16 @@ fn seconds(ticks: i64, exp: u8) -> f64 {
 }
 
 /// The whole number nearest `x` for |x| < 2⁵¹ (adding and taking away 1.5·2⁵² leaves no
-/// fraction; `f64::round` would be a call on baseline x86-64); a candidate only, beyond
-/// that range or for NaN: the checks after it decide.
+/// fraction; `f64::round` would be a call on baseline x86-64). Beyond that range (or for
+/// NaN) it may be anything, but then it is not below 2⁵⁰ in size, which every use checks.
 #[inline]
 fn nearest(x: f64) -> f64 {
     const SHIFT: f64 = 6_755_399_441_055_744.0;
     (x + SHIFT) - SHIFT
 }
 
-/// Whether a whole number `m` is below 2⁵³ in size, where every whole number is an exact
-/// f64 (false for NaN).
+/// Whether `m` from [`nearest`] is below 2⁵⁰ in size: then it is a whole number (false
+/// for NaN).
 #[inline]
 fn exact_whole(m: f64) -> bool {
     m.abs() < MAX_TICKS as f64
@@ -177,8 +178,8 @@ fn offset_of(t: f64, first: i64, exp: u8) -> Option<u32> {
 
 /// Store `ts` as offsets from `first` in `out` (as long): the index of the first that
 /// cannot be. One pass without a branch (every time checked, the verdict gathered), as
-/// [`offset_of`] would store them: a whole number `m` below 2⁵³ whose `m / 10^exp` is `t`
-/// bit for bit, `first + offset` being `m` exactly (both whole and below 2⁵³, the offset
+/// [`offset_of`] would store them: a whole number `m` below 2⁵⁰ whose `m / 10^exp` is `t`
+/// bit for bit, `first + offset` being `m` exactly (both whole and below 2⁵⁰, the offset
 /// within `u32`).
 fn encode(ts: &[f64], first: i64, exp: u8, out: &mut [u32]) -> Result<(), usize> {
     let (per_s, from) = (PER_S[exp as usize], first as f64);
@@ -523,12 +524,14 @@ mod tests {
 
     #[test]
     fn times_ticks_cannot_hold_turn_the_line_into_seconds_exactly() {
-        let cases: [(&str, Vec<f64>); 5] = [
+        let cases: [(&str, Vec<f64>); 6] = [
             ("a time before the first", vec![1.0, 2.0, 0.5]),
             ("a span beyond 2^32 ticks", vec![0.0, 0.001, 5_000_000.0]),
             ("more than nine decimals", vec![0.0, 0.1, 1.0 / 3.0]),
             ("NaN", vec![0.0, f64::NAN, 2.0]),
             ("negative zero", vec![-0.0, 1.0]),
+            // Where adding 1.5·2⁵² to a tick count would leave a half.
+            ("a time near −2⁵²", vec![-4_503_599_627_370_496.0, -4_503_599_627_370_495.5]),
         ];
         for (what, ts) in cases {
             let mut one_by_one = Times::new();
