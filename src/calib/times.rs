@@ -258,6 +258,20 @@ impl Times {
         (0..self.len()).map(|i| self.at(i))
     }
 
+    /// Whether `other` has as many times, each within `tol` s of this one's.
+    pub fn close_to(&self, other: &Times, tol: f64) -> bool {
+        let close = |a: f64, b: f64| (a - b).abs() <= tol;
+        self.len() == other.len()
+            && match (&self.repr, &other.repr) {
+                (Repr::Seconds(a), Repr::Seconds(b)) => a.iter().zip(b).all(|(&a, &b)| close(a, b)),
+                (Repr::Ticks { first: fa, exp: ea, offsets: a }, Repr::Ticks { first: fb, exp: eb, offsets: b }) => a
+                    .iter()
+                    .zip(b.iter())
+                    .all(|(&a, &b)| close(seconds(fa + a as i64, *ea), seconds(fb + b as i64, *eb))),
+                _ => (0..self.len()).all(|i| close(self.at(i), other.at(i))),
+            }
+    }
+
     /// Times `range` as `f64` seconds.
     pub fn to_vec_range(&self, range: Range<usize>) -> Vec<f64> {
         match &self.repr {
@@ -587,5 +601,11 @@ mod tests {
         kept.retain_index(|i| i % 3 == 0);
         assert_eq!(kept.to_vec(), ts.iter().copied().step_by(3).collect::<Vec<_>>());
         assert_eq!(Times::from_seconds(ts.clone()), t, "equal time by time, however kept");
+        let later: Vec<f64> = ts.iter().map(|x| x + 0.001).collect();
+        for (a, b) in [(&t, &Times::compact(&later)), (&t, &Times::from_seconds(later.clone()))] {
+            assert!(a.close_to(b, 0.0011) && b.close_to(a, 0.0011), "within 1.1 ms");
+            assert!(!a.close_to(b, 0.0009), "not within 0.9 ms");
+            assert!(!a.close_to(&b.slice(0..999), 1.0), "one time fewer");
+        }
     }
 }

@@ -2011,8 +2011,7 @@ pub fn attach_gyro(
             "{name}: the gyroscope covers {g0:.3}–{g1:.3} s of the accelerometer's {a0:.3}–{a1:.3} s; turns outside it cannot calibrate the gyroscope"
         ));
     }
-    let shared = gyro.times.len() == rec.times.len()
-        && gyro.times.iter().zip(rec.times.iter()).all(|(a, b)| (a - b).abs() <= tol);
+    let shared = gyro.times.close_to(&rec.times, tol);
     rec.notices.push(format!(
         "{name}: gyroscope, {} samples at {:.2} Hz{}",
         gyro.len(),
