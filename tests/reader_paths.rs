@@ -16,7 +16,9 @@ fn data(rel: &str) -> PathBuf {
 /// Engines that split differently: all cores with 2 parts even for small inputs, and
 /// the smallest blocks (block boundaries inside the data), read one after the other or
 /// each read ahead while the last one parses (as big files are), and blocks that shrink
-/// to a quarter for a file's last four (the Xsens recordings: 512 KiB, then 128 KiB).
+/// to a quarter for a file's last four (the Xsens recordings: 512 KiB, then 128 KiB); the
+/// times kept as ticks from the first row and from the 3000th on (the plain reader keeps
+/// these short time lines as f64).
 fn fast_engines() -> [Engine; 5] {
     let small = 2 * MAX_LINE_BYTES + 2;
     [
@@ -25,12 +27,20 @@ fn fast_engines() -> [Engine; 5] {
             parallel_min_bytes: 1,
             block_bytes: 8 * MAX_LINE_BYTES,
             read_ahead_min_block: 0,
+            ticks_from_rows: 1,
             ..Engine::default()
         },
         Engine::default(),
         Engine { threads: 3, parallel_min_bytes: 1, ..Engine::default() },
         Engine { threads: 2, parallel_min_bytes: 1, block_bytes: small, ..Engine::default() },
-        Engine { threads: 2, parallel_min_bytes: 1, block_bytes: small, read_ahead_min_block: 0, ..Engine::default() },
+        Engine {
+            threads: 2,
+            parallel_min_bytes: 1,
+            block_bytes: small,
+            read_ahead_min_block: 0,
+            ticks_from_rows: 3000,
+            ..Engine::default()
+        },
     ]
 }
 

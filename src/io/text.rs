@@ -465,6 +465,10 @@ pub struct Engine {
     /// With blocks at least this long (big files) the next block is read into a second
     /// buffer while the last one parses.
     pub read_ahead_min_block: usize,
+    /// A time column of at least this many rows is kept as ticks ([`Times`]), stored block
+    /// by block; a shorter one as f64 seconds, parsed straight into its column (there is
+    /// little memory to save, and ticks cost a check of every time).
+    pub ticks_from_rows: usize,
 }
 
 impl Default for Engine {
@@ -476,6 +480,7 @@ impl Default for Engine {
             block_bytes: 8 << 20,
             parallel_min_bytes: 256 << 10,
             read_ahead_min_block: 4 << 20,
+            ticks_from_rows: 1 << 20,
         }
     }
 }
@@ -489,6 +494,7 @@ impl Engine {
             block_bytes: 4 * MAX_LINE_BYTES,
             parallel_min_bytes: usize::MAX,
             read_ahead_min_block: usize::MAX,
+            ticks_from_rows: 1 << 20,
         }
     }
 }
@@ -581,18 +587,24 @@ const N_SLOTS: usize = 8;
 /// The channels being filled: each present column as long as the rows it has room for,
 /// the first `rows` of them filled. The room is zeroed memory that the system hands out
 /// lazily, so a page costs its fault only when a row is written to it, on whichever
-/// thread parses that row. The times are parsed into room for one block (the rows from
-/// `time_from` on) and stored block by block into `kept` ([`Times`]: ticks where exact),
-/// so the whole time line is never held as `f64` beside its ticks.
+/// thread parses that row. A long time line (`ticking`) is parsed into room for one block
+/// (the rows from `time_from` on) and stored block by block into `kept` ([`Times`]: ticks
+/// where exact), so that it is never held whole as `f64` beside its ticks; a short one is
+/// parsed straight into `times`, a column like the others (`time_from` 0).
 #[derive(Default)]
 struct Columns {
     /// Times of rows `time_from..`, s, as parsed.
     times: Vec<f64>,
     time_from: usize,
-    /// Times of rows `..time_from`.
+    /// Times of rows `..time_from` (when `ticking`).
     kept: Times,
-    /// The time checks' figures of `kept`, gathered as each block is stored.
+    /// Whether the times are stored block by block into `kept`.
+    ticking: bool,
+    /// From this many rows on the times are `ticking`.
+    ticks_from: usize,
+    /// The time checks' figures of the first `counted` rows, gathered block by block.
     kept_stats: TimeStats,
+    counted: usize,
     /// Rows the whole input is expected to have (0: not known).
     whole_rows: usize,
     acc: Vec<[f64; 3]>,
@@ -649,11 +661,17 @@ impl Columns {
         self.room_for_samples(layout, more);
     }
 
-    /// Room for the `rows` the whole input is expected to have (the samples' columns; the
-    /// times get theirs once the first block says whether they are ticks).
+    /// Room for the `rows` the whole input is expected to have: the samples' columns, and
+    /// the times' when they are not to be ticks (ticks get theirs once the first block
+    /// says whether they can be).
     fn expect(&mut self, layout: &Layout, rows: usize) {
         self.whole_rows = rows;
-        self.room_for_samples(layout, rows.saturating_sub(self.rows));
+        self.ticking = rows >= self.ticks_from;
+        if self.ticking {
+            self.room_for_samples(layout, rows.saturating_sub(self.rows));
+        } else {
+            self.room(layout, rows.saturating_sub(self.rows));
+        }
     }
 
     fn room_for_samples(&mut self, layout: &Layout, more: usize) {
@@ -722,21 +740,33 @@ impl Columns {
         Self::filled(&self.times, self.rows - self.time_from)
     }
 
-    /// Store the times parsed so far into `kept` (its room for the whole input taken with
-    /// the first block, once it is known whether they are ticks).
+    /// A block's rows are in: their times counted and, when `ticking` (or the line has
+    /// just grown long enough to), stored into `kept` (its room for the whole input taken
+    /// with the first store, once it is known whether they are ticks).
     fn keep_times(&mut self) {
-        let parsed = self.rows - self.time_from;
         // (No time column: nothing parsed into `times`.)
-        if parsed == 0 || self.times.is_empty() {
+        if self.rows == self.counted || self.times.is_empty() {
             return;
         }
+        let new = &self.times[self.counted - self.time_from..self.rows - self.time_from];
+        self.kept_stats.add(new.iter().copied());
+        self.counted = self.rows;
+        let switching = !self.ticking && self.rows >= self.ticks_from;
+        if !(self.ticking || switching) {
+            return;
+        }
+        self.ticking = true;
+        let parsed = self.rows - self.time_from;
         let first = self.kept.is_empty();
-        self.kept_stats.add(self.times[..parsed].iter().copied());
         self.kept.extend_from_slice(&self.times[..parsed]);
         if first {
             self.kept.reserve(self.whole_rows.saturating_sub(self.rows));
         }
         self.time_from = self.rows;
+        if switching {
+            // The column so far is stored: room for a block from now on.
+            self.times = Vec::new();
+        }
     }
 
     /// The filled columns alone, the room after them given back, and the times with
@@ -744,7 +774,13 @@ impl Columns {
     fn into_filled(mut self) -> (Self, Times, TimeStats) {
         self.keep_times();
         let stats = self.kept_stats;
-        let mut times = std::mem::take(&mut self.kept);
+        let mut times = if self.ticking {
+            std::mem::take(&mut self.kept)
+        } else {
+            let mut column = std::mem::take(&mut self.times);
+            column.truncate(self.rows);
+            Times::from_seconds(column)
+        };
         times.shrink_to_fit();
         self.times = Vec::new();
         let rows = self.rows;
@@ -1568,7 +1604,7 @@ fn read_with_sink<R: Read + Send>(
                     };
                     data = Some(DataState {
                         plan,
-                        cols: Columns::default(),
+                        cols: Columns { ticks_from: engine.ticks_from_rows, ..Columns::default() },
                         bad_count: 0,
                         missing: 0,
                         first_bad: None,
@@ -2078,17 +2114,26 @@ mod tests {
         let printed: String = (0..5000).map(|i| format!("{:.5},0.1,0.2,9.8\n", i as f64 * 0.00997)).collect();
         // Full precision: no decimal tick holds a third.
         let full: String = (0..500).map(|i| format!("{},0.1,0.2,9.8\n", i as f64 / 3.0)).collect();
+        // Ticks from the first row on, from the 1000th (the column so far stored then), or
+        // never (a short line stays f64).
+        let small_blocks = Engine { block_bytes: 2 * MAX_LINE_BYTES + 2, ..Engine::default() };
+        let engines = [
+            (Engine { ticks_from_rows: 1, ..Engine::default() }, true),
+            (Engine { ticks_from_rows: 1, ..Engine::reference() }, true),
+            (Engine { ticks_from_rows: 1000, ..small_blocks }, true),
+            (Engine::default(), false),
+        ];
         for (rows, tick) in [(printed, Some(1e-5)), (full, None)] {
-            for engine in [Engine::default(), Engine::reference()] {
+            for (engine, ticking) in &engines {
                 let r = read_recording_from_engine(
                     format!("t,ax,ay,az\n{rows}").as_bytes(),
                     "t.csv",
                     &Default::default(),
-                    &engine,
+                    engine,
                 )
                 .unwrap();
-                assert_eq!(r.times.tick_s(), tick);
-                assert_eq!(r.times.iter().map(f64::to_bits).collect::<Vec<_>>(), parsed(&rows));
+                assert_eq!(r.times.tick_s(), tick.filter(|_| *ticking), "{engine:?}");
+                assert_eq!(r.times.iter().map(f64::to_bits).collect::<Vec<_>>(), parsed(&rows), "{engine:?}");
             }
         }
     }
