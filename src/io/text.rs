@@ -31,9 +31,10 @@
 //! comma, a missing field, anything not a plain finite number) is parsed again by the
 //! plain tokenizer, which gives exactly the message and column it always gave, so the
 //! two paths agree on every value and every error (tests compare them on every
-//! recording and on mutated inputs). The times of each block are then stored into the
-//! recording's [`Times`]: as whole ticks of their last printed decimal while every one
-//! gives back its parsed value bit for bit (4 bytes a time instead of 8), else as f64.
+//! recording and on mutated inputs). A long time line (a million rows or more) is then
+//! stored block by block into the recording's [`Times`]: as whole ticks of its last
+//! printed decimal while every time gives back its parsed value bit for bit (4 bytes a
+//! time instead of 8), else as f64; a shorter one is parsed straight into an f64 column.
 //! No memory map is used: a file that changes while it is read is read as the bytes
 //! `read(2)` returned, which is never undefined behaviour.
 
