@@ -87,10 +87,6 @@ impl Room {
         self.n = (self.n + k).min(self.v.len());
     }
 
-    fn truncate(&mut self, n: usize) {
-        self.n = self.n.min(n);
-    }
-
     fn shrink_to_fit(&mut self) {
         self.v.truncate(self.n);
         self.v.shrink_to_fit();
@@ -321,14 +317,6 @@ impl Times {
         }
     }
 
-    /// Bytes a time takes: 4 as ticks, 8 as `f64` seconds.
-    pub fn bytes_per_time(&self) -> usize {
-        match &self.repr {
-            Repr::Seconds(_) => 8,
-            Repr::Ticks { .. } => 4,
-        }
-    }
-
     /// Room for `more` times after these.
     pub fn reserve(&mut self, more: usize) {
         match &mut self.repr {
@@ -342,14 +330,6 @@ impl Times {
         match &mut self.repr {
             Repr::Seconds(v) => v.shrink_to_fit(),
             Repr::Ticks { offsets, .. } => offsets.shrink_to_fit(),
-        }
-    }
-
-    /// Keep the first `n` times.
-    pub fn truncate(&mut self, n: usize) {
-        match &mut self.repr {
-            Repr::Seconds(v) => v.truncate(n),
-            Repr::Ticks { offsets, .. } => offsets.truncate(n),
         }
     }
 
@@ -517,7 +497,6 @@ mod tests {
             assert_eq!(t.at(i).to_bits(), x.to_bits(), "time {i} ({})", texts[i]);
         }
         assert_eq!(t.to_vec(), ts);
-        assert_eq!(t.bytes_per_time(), 4);
     }
 
     #[test]
