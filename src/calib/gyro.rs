@@ -355,7 +355,8 @@ fn residual_derivatives(
         gyro.get(s..=e).unwrap_or(&[]).iter().map(|g| [g[0] - b[0], g[1] - b[1], g[2] - b[2]]).collect();
     let w: Vec<[f64; 3]> = raw.iter().map(|v| mat_vec(m, *v)).collect();
     let steps = w.len().saturating_sub(1);
-    let t = times.to_vec_range(s..s + w.len());
+    // (No samples when the turn lies past either line: then no times either.)
+    let t = if w.is_empty() { Vec::new() } else { times.to_vec_range(s..s + w.len()) };
     let dts: Vec<f64> = t.windows(2).map(|p| p[1] - p[0]).collect();
     let mut p = Vec::with_capacity(steps);
     let mut phi = Vec::with_capacity(steps);
