@@ -64,9 +64,7 @@ impl Room {
     fn reserve(&mut self, more: usize) {
         let want = self.n + more;
         if self.v.len() < want {
-            let mut wider = vec![0; want.max(2 * self.v.len())];
-            wider[..self.n].copy_from_slice(&self.v[..self.n]);
-            self.v = wider;
+            self.v = zeroed_room(&self.v[..self.n], want.max(2 * self.v.len()), 0);
         }
     }
 
@@ -100,6 +98,15 @@ impl Room {
     fn from_vec(v: Vec<u32>) -> Self {
         Self { n: v.len(), v }
     }
+}
+
+/// `filled` followed by zeros, `len` values in all: the zeros are allocated zeroed (calloc),
+/// so no page of the room is touched until a value is stored there; only `filled` is
+/// copied.
+pub(crate) fn zeroed_room<T: Copy>(filled: &[T], len: usize, zero: T) -> Vec<T> {
+    let mut v = vec![zero; len];
+    v[..filled.len()].copy_from_slice(filled);
+    v
 }
 
 impl std::ops::Deref for Room {

@@ -45,6 +45,7 @@ use std::path::{Path, PathBuf};
 use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
 use crate::calib::model::norm3;
 use crate::calib::recording::{GyroUnits, Recording, Times, Units};
+use crate::calib::times::zeroed_room;
 
 /// Longest accepted line, bytes.
 pub const MAX_LINE_BYTES: usize = 64 * 1024;
@@ -603,9 +604,8 @@ struct Columns {
     ticking: bool,
     /// From this many rows on the times are `ticking`.
     ticks_from: usize,
-    /// The time checks' figures of the first `counted` rows, gathered block by block.
+    /// The time checks' figures of `kept`, gathered as each block is stored.
     kept_stats: TimeStats,
-    counted: usize,
     /// Rows the whole input is expected to have (0: not known).
     whole_rows: usize,
     acc: Vec<[f64; 3]>,
@@ -641,13 +641,11 @@ impl ColumnsMut<'_> {
     }
 }
 
-/// `v` as `len` zeroed values with its first `rows` kept: zeroed at allocation (calloc), so
-/// no page of the new room is touched, only the filled rows copied over.
+/// `v` as `len` values, its first `rows` kept and the rest zeroed room
+/// ([`zeroed_room`]: no page of it touched), when the column is `present`.
 fn grow<T: Copy>(v: &mut Vec<T>, present: bool, len: usize, rows: usize, zero: T) {
     if present {
-        let mut wider = vec![zero; len];
-        wider[..rows].copy_from_slice(&v[..rows]);
-        *v = wider;
+        *v = zeroed_room(&v[..rows], len, zero);
     }
 }
 
@@ -741,24 +739,20 @@ impl Columns {
         Self::filled(&self.times, self.rows - self.time_from)
     }
 
-    /// A block's rows are in: their times counted and, when `ticking` (or the line has
-    /// just grown long enough to), stored into `kept` (its room for the whole input taken
-    /// with the first store, once it is known whether they are ticks).
+    /// A block's rows are in: when `ticking` (or the line has just grown long enough to),
+    /// their times are stored into `kept` with their figures (its room for the whole input
+    /// taken with the first store, once it is known whether they are ticks); a short line
+    /// stays one column, counted at the end.
     fn keep_times(&mut self) {
-        // (No time column: nothing parsed into `times`.)
-        if self.rows == self.counted || self.times.is_empty() {
-            return;
-        }
-        let new = &self.times[self.counted - self.time_from..self.rows - self.time_from];
-        self.kept_stats.add(new.iter().copied());
-        self.counted = self.rows;
-        let switching = !self.ticking && self.rows >= self.ticks_from;
-        if !(self.ticking || switching) {
-            return;
-        }
-        self.ticking = true;
         let parsed = self.rows - self.time_from;
+        // (No time column: nothing parsed into `times`.)
+        if parsed == 0 || self.times.is_empty() || (!self.ticking && self.rows < self.ticks_from) {
+            return;
+        }
+        let switching = !self.ticking;
+        self.ticking = true;
         let first = self.kept.is_empty();
+        self.kept_stats.add(self.times[..parsed].iter().copied());
         self.kept.extend_from_slice(&self.times[..parsed]);
         if first {
             self.kept.reserve(self.whole_rows.saturating_sub(self.rows));
@@ -771,16 +765,16 @@ impl Columns {
     }
 
     /// The filled columns alone, the room after them given back, and the times with
-    /// their figures.
+    /// their figures (every block already through [`Columns::keep_times`]).
     fn into_filled(mut self) -> (Self, Times, TimeStats) {
-        self.keep_times();
-        let stats = self.kept_stats;
-        let mut times = if self.ticking {
-            std::mem::take(&mut self.kept)
+        let (mut times, stats) = if self.ticking {
+            (std::mem::take(&mut self.kept), self.kept_stats)
         } else {
             let mut column = std::mem::take(&mut self.times);
             column.truncate(self.rows);
-            Times::from_seconds(column)
+            let mut stats = TimeStats::default();
+            stats.add(column.iter().copied());
+            (Times::from_seconds(column), stats)
         };
         times.shrink_to_fit();
         self.times = Vec::new();

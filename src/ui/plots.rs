@@ -50,7 +50,7 @@ fn last_seconds<'a>(id: &'a str, seconds: f64, unit: &'a str, height: f32) -> Pl
 pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64)], unit: &str, height: f32) {
     let now = buffer.last_time().unwrap_or(0.0);
     let (t, v): (Vec<f64>, Vec<[f64; 3]>) = buffer.since(now - seconds).map(|s| (s.0, s.1)).unzip();
-    let [x, y, z, n] = lines(|i| t[i], &v[..v.len().min(t.len())], now);
+    let [x, y, z, n] = lines(|i| t[i], &v, now);
     last_seconds("live_plot", seconds, unit, height).show(ui, |p| {
         for (a, b) in spans {
             if *b >= now - seconds {
@@ -79,7 +79,7 @@ pub fn rate_of_turn(
     let to = log.times.partition_point(|t| *t <= now);
     let t = &log.times[from..to];
     let v: Vec<[f64; 3]> = log.rates[from..to].iter().map(|r| r.map(|x| x as f64 * scale)).collect();
-    let [x, y, z, n] = lines(|i| t[i], &v[..v.len().min(t.len())], now);
+    let [x, y, z, n] = lines(|i| t[i], &v, now);
     last_seconds("rate_plot", seconds, unit, height).include_y(0.0).show(ui, |p| {
         p.line(x);
         p.line(y);
