@@ -810,6 +810,9 @@ struct Plan {
     time_scale: f64,
     /// An empty or NaN field is a missing value (MT Manager exports), not a bad line.
     missing_ok: bool,
+    /// The wanted fields are the row's first ones (and `fast`): a row can find its own
+    /// end ([`fast_line`]).
+    dense: bool,
 }
 
 /// Powers of ten exactly representable as f64.
@@ -908,7 +911,13 @@ fn parse_prefix_out_of_line(b: &[u8]) -> Option<(f64, usize)> {
 #[cold]
 #[inline(never)]
 fn parse_other(b: &[u8]) -> Option<(f64, usize)> {
-    fast_float2::parse_partial::<f64, _>(b).ok()
+    parse_finite(b)
+}
+
+/// A finite number at the start of `b` by `fast-float2` (an infinite or NaN one is left
+/// to the plain tokenizer, which names it).
+fn parse_finite(b: &[u8]) -> Option<(f64, usize)> {
+    fast_float2::parse_partial::<f64, _>(b).ok().filter(|(v, _)| v.is_finite())
 }
 
 /// The fast path of one data row: every wanted field a plain finite number where it
@@ -917,8 +926,21 @@ fn parse_other(b: &[u8]) -> Option<(f64, usize)> {
 fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
     // One loop per kind of delimiter, so that no byte asks which kind it is.
     match plan.delim {
-        Delimiter::Whitespace => fast_row_in::<true>(line, plan, b' ', row, |_, f| parse_prefix(f)),
-        Delimiter::Char(d) => fast_row_in::<false>(line, plan, d, row, |_, f| parse_prefix(f)),
+        Delimiter::Whitespace => fast_row_in::<true, false>(line, plan, b' ', row, |_, f| parse_prefix(f)).is_some(),
+        Delimiter::Char(d) => fast_row_in::<false, false>(line, plan, d, row, |_, f| parse_prefix(f)).is_some(),
+    }
+}
+
+/// [`fast_row`] on the bytes from a line's start to the chunk's end, before the line's
+/// end is looked for: where the row's wanted fields are its first ones (`plan.dense`) and
+/// the last of them is followed by the newline, the row finds its own end, and the line
+/// is never scanned a second time. Gives the end (the newline's index, or the bytes'
+/// length), or `None`: then the line goes the general way, which decides it as before.
+#[inline]
+fn fast_line(rest: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> Option<usize> {
+    match plan.delim {
+        Delimiter::Whitespace => fast_row_in::<true, true>(rest, plan, b' ', row, |_, f| parse_prefix(f)),
+        Delimiter::Char(d) => fast_row_in::<false, true>(rest, plan, d, row, |_, f| parse_prefix(f)),
     }
 }
 
@@ -934,8 +956,7 @@ const LONG_FIELD: usize = 17;
 fn fast_row_long(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS], long: &mut u32) -> bool {
     let mut field = |w: usize, f: &[u8]| {
         let bit = 1u32 << (w % 32);
-        let parsed =
-            if *long & bit == 0 { parse_prefix_out_of_line(f) } else { fast_float2::parse_partial::<f64, _>(f).ok() };
+        let parsed = if *long & bit == 0 { parse_prefix_out_of_line(f) } else { parse_finite(f) };
         if parsed.is_some_and(|(_, used)| used >= LONG_FIELD) {
             *long |= bit;
         } else {
@@ -944,41 +965,45 @@ fn fast_row_long(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS], long: &mut 
         parsed
     };
     match plan.delim {
-        Delimiter::Whitespace => fast_row_in::<true>(line, plan, b' ', row, &mut field),
-        Delimiter::Char(d) => fast_row_in::<false>(line, plan, d, row, &mut field),
+        Delimiter::Whitespace => fast_row_in::<true, false>(line, plan, b' ', row, &mut field).is_some(),
+        Delimiter::Char(d) => fast_row_in::<false, false>(line, plan, d, row, &mut field).is_some(),
     }
 }
 
 /// [`fast_row`] for runs of spaces (`WS`) or the single-character delimiter `d`, each
-/// number read by `number(index among the wanted fields, the line from the field on)`.
-fn fast_row_in<const WS: bool>(
+/// number read by `number(index among the wanted fields, the bytes from the field on)`.
+/// `line` is the line (`LINE` false; gives its length), or with `LINE` the bytes from the
+/// line's start on, where a newline ends the line ([`fast_line`]; gives its index).
+fn fast_row_in<const WS: bool, const LINE: bool>(
     line: &[u8],
     plan: &Plan,
     d: u8,
     row: &mut [f64; N_SLOTS],
     mut number: impl FnMut(usize, &[u8]) -> Option<(f64, usize)>,
-) -> bool {
+) -> Option<usize> {
     let n = line.len();
     let mut pos = 0;
     let mut field = 0;
+    let last = plan.wanted.len().wrapping_sub(1);
     for (w, &(col, slot)) in plan.wanted.iter().enumerate() {
         // Move to the start of field `col` (one past the end: no such field).
         while field < col {
+            if LINE {
+                // (Only rows whose wanted fields come first find their own end.)
+                return None;
+            }
             if WS {
                 while pos < n && is_space(line[pos]) {
                     pos += 1;
                 }
                 if pos >= n {
-                    return false;
+                    return None;
                 }
                 while pos < n && !is_space(line[pos]) {
                     pos += 1;
                 }
             } else {
-                match line.get(pos..).and_then(|rest| memchr::memchr(d, rest)) {
-                    Some(i) => pos += i + 1,
-                    None => return false,
-                }
+                pos += line.get(pos..).and_then(|rest| memchr::memchr(d, rest))? + 1;
             }
             field += 1;
         }
@@ -989,27 +1014,51 @@ fn fast_row_in<const WS: bool>(
         while pos < n && lead(line[pos]) {
             pos += 1;
         }
-        let Some((v, used)) = line.get(pos..).filter(|r| !r.is_empty()).and_then(|r| number(w, r)) else {
-            return false;
-        };
+        if LINE && line.get(pos) == Some(&b'\n') {
+            return None;
+        }
+        let (v, used) = line.get(pos..).filter(|r| !r.is_empty()).and_then(|r| number(w, r))?;
         pos += used;
-        let ends_here = if WS {
-            pos >= n || is_space(line[pos])
+        if WS {
+            // (A newline ends the field: the row then has no more.)
+            if !(pos >= n || is_space(line[pos]) || (LINE && line[pos] == b'\n')) {
+                return None;
+            }
         } else {
             while pos < n && is_space(line[pos]) && line[pos] != d {
                 pos += 1;
             }
-            let at_end = pos >= n || line[pos] == d;
+            if LINE && pos < n && line[pos] == b'\n' {
+                // The line ends here: a row only when this was its last wanted field.
+                if w != last {
+                    return None;
+                }
+                row[slot % N_SLOTS] = v;
+                return Some(pos);
+            }
+            if !(pos >= n || line[pos] == d) {
+                return None;
+            }
             pos += 1; // past the delimiter (or past the end: no more fields)
-            at_end
-        };
-        if !ends_here || !v.is_finite() {
-            return false;
         }
-        row[slot] = v;
+        // (Finite: the exact path's values are, and `parse_finite` takes no other.)
+        row[slot % N_SLOTS] = v;
         field += 1;
     }
-    true
+    if !LINE {
+        return Some(n);
+    }
+    // Past the last wanted field: the line ends at the next newline.
+    if WS {
+        while pos < n && is_space(line[pos]) {
+            pos += 1;
+        }
+    }
+    match line.get(pos..) {
+        Some([b'\n', ..]) => Some(pos),
+        Some(rest) if !rest.is_empty() => Some(memchr::memchr(b'\n', rest).map_or(n, |i| pos + i)),
+        _ => Some(n),
+    }
 }
 
 /// One data row through the plain tokenizer: the values, or (1-based column, message).
@@ -1069,6 +1118,18 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: ColumnsMut) 
     let mut missing = 0;
     let (mut long, mut track) = (0u32, true);
     while start < bytes.len() {
+        if plan.dense && !track && !stopped {
+            let mut row = [0.0; N_SLOTS];
+            if let Some(len) = fast_line(&bytes[start..], plan, &mut row)
+                && len <= MAX_LINE_BYTES
+            {
+                start += len + 1;
+                lines += 1;
+                row[0] *= plan.time_scale;
+                cols.put(&plan.layout, &row);
+                continue;
+            }
+        }
         let end = memchr::memchr(b'\n', &bytes[start..]).map(|i| start + i).unwrap_or(bytes.len());
         let mut line = &bytes[start..end];
         start = end + 1;
@@ -1589,8 +1650,10 @@ fn read_with_sink<R: Read + Send>(
                         });
                     }
                     let time_scale = layout.time.map(|t| t.1).unwrap_or(1.0);
+                    let wanted = layout.wanted();
                     let plan = Plan {
-                        wanted: layout.wanted(),
+                        dense: engine.fast_fields && wanted.iter().enumerate().all(|(i, &(c, _))| c == i),
+                        wanted,
                         layout,
                         delim,
                         fast: engine.fast_fields,
@@ -2259,6 +2322,46 @@ mod tests {
         assert_eq!(fast, slow);
         assert_eq!(fast.acc[1], [4.0, 5.0, 6.0]);
         assert_eq!(fast.acc[2], [7.0, 8.0, 0.9]);
+    }
+
+    #[test]
+    fn rows_that_find_their_own_end_read_as_on_the_plain_path() {
+        // Each text starts with rows the line-free path takes, then a row that tests where
+        // it must stop: at the newline, never in the next line.
+        let good = "0,1,2,3\n0.01,1.5,-2.5,3.25\n";
+        let tails = [
+            "0.02,1,2,3\r\n0.03,1,2,3\r\r\n",
+            "0.02,1,2,3 \t\n0.03,1,2, 3\n",
+            "0.02,1,2,3,4,5\n0.03,1,2,3,\n",
+            "0.02,1,2\n3,4,5,6\n",
+            "0.02,1,2,\n3,4,5,6\n",
+            "0.02,1,2,3",
+            "0.02,1,2,3,",
+            "0.02,1,2,3\n\n# c\n0.03,4,5,6\n",
+            "0.02,1,2,3x\n0.03,1,2,3\n",
+            "0.02,1,2,inf\n0.03,1,2,1e999\n",
+            "0.02,1,2,3\r0.03\n",
+        ];
+        let ws_good = "0 1 2 3\n 0.01  1.5e0 -2.5 3.25\n";
+        let ws_tails = [
+            "0.02 1 2\n3 4 5 6\n",
+            "0.02 1 2 3 4\n",
+            "0.02 1 2 3  \r\n0.03\t1 2 3\n",
+            "0.02 1 2 3",
+            "0.02 1 2\r\n3 4 5 6\n",
+        ];
+        let texts = tails
+            .iter()
+            .map(|t| format!("t,ax,ay,az\n{good}{t}"))
+            .chain(ws_tails.iter().map(|t| format!("{ws_good}{t}")));
+        for text in texts {
+            for skip in [false, true] {
+                let o = ReadOptions { skip_bad_lines: skip, ..Default::default() };
+                let fast = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::default());
+                let slow = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::reference());
+                assert_eq!(format!("{fast:?}"), format!("{slow:?}"), "{text:?} (skip {skip})");
+            }
+        }
     }
 
     #[test]
