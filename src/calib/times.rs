@@ -185,17 +185,41 @@ fn offset_of(t: f64, first: i64, exp: u8) -> Option<u32> {
 /// bit for bit, `first + offset` being `m` exactly (both whole and below 2⁵⁰, the offset
 /// within `u32`).
 fn encode(ts: &[f64], first: i64, exp: u8, out: &mut [u32]) -> Result<(), usize> {
-    let (per_s, from) = (PER_S[exp as usize], first as f64);
-    let mut bad = false;
+    let code = TickCode::new(first, exp);
+    let mut exact = true;
     for (&t, o) in ts.iter().zip(out.iter_mut()) {
-        let m = nearest(t * per_s);
-        let d = m - from;
-        bad |= !exact_whole(m) | ((m / per_s).to_bits() != t.to_bits()) | !(0.0..=u32::MAX as f64).contains(&d);
-        *o = d as u32;
+        let (d, ok) = code.offset(t);
+        exact &= ok;
+        *o = d;
     }
-    match bad {
-        false => Ok(()),
-        true => Err(ts.iter().position(|&t| offset_of(t, first, exp).is_none()).unwrap_or(ts.len())),
+    match exact {
+        true => Ok(()),
+        false => Err(ts.iter().position(|&t| offset_of(t, first, exp).is_none()).unwrap_or(ts.len())),
+    }
+}
+
+/// How a tick line stores a time, for storing times into its room from several places at
+/// once ([`Times::tick_room`]): the check [`encode`] makes, without a branch.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct TickCode {
+    per_s: f64,
+    from: f64,
+}
+
+impl TickCode {
+    fn new(first: i64, exp: u8) -> Self {
+        Self { per_s: PER_S[exp as usize], from: first as f64 }
+    }
+
+    /// `t`'s offset, and whether it gives `t` back bit for bit (as [`offset_of`] decides:
+    /// a whole number `m` below 2⁵⁰ whose `m / 10^exp` is `t`, `first + offset` being `m`
+    /// exactly, both whole and below 2⁵⁰, the offset within `u32`).
+    #[inline(always)]
+    pub(crate) fn offset(self, t: f64) -> (u32, bool) {
+        let m = nearest(t * self.per_s);
+        let d = m - self.from;
+        let ok = exact_whole(m) & ((m / self.per_s).to_bits() == t.to_bits()) & (0.0..=u32::MAX as f64).contains(&d);
+        (d as u32, ok)
     }
 }
 
@@ -411,6 +435,24 @@ impl Times {
         v.extend(offsets.iter().map(|&o| seconds(*first + o as i64, *exp)));
         v.push(t);
         self.repr = Repr::Seconds(v);
+    }
+
+    /// When these times are ticks: how a time is stored, and the room for `more` after the
+    /// stored ones (zeros until written). Times written there with the code's offsets, every
+    /// one of them exact, are then stored with [`Times::commit`], in any order and from
+    /// any thread; with any one of them not exact, store the times themselves instead.
+    pub(crate) fn tick_room(&mut self, more: usize) -> Option<(TickCode, &mut [u32])> {
+        match &mut self.repr {
+            Repr::Seconds(_) => None,
+            Repr::Ticks { first, exp, offsets } => Some((TickCode::new(*first, *exp), offsets.room(more))),
+        }
+    }
+
+    /// The first `k` offsets of [`Times::tick_room`] are written: they are times now.
+    pub(crate) fn commit(&mut self, k: usize) {
+        if let Repr::Ticks { offsets, .. } = &mut self.repr {
+            offsets.take(k);
+        }
     }
 
     /// These times after the present ones (checked and stored a piece at a time, on every

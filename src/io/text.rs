@@ -45,7 +45,7 @@ use std::path::{Path, PathBuf};
 use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
 use crate::calib::model::norm3;
 use crate::calib::recording::{GyroUnits, Recording, Times, Units};
-use crate::calib::times::zeroed_room;
+use crate::calib::times::{TickCode, zeroed_room};
 
 /// Longest accepted line, bytes.
 pub const MAX_LINE_BYTES: usize = 64 * 1024;
@@ -122,8 +122,7 @@ pub fn stream_recording(path: &Path, options: &ReadOptions, sink: &mut RowSink) 
     }
     let size = file.metadata().ok().map(|m| m.len());
     let head = std::io::Cursor::new(magic.to_vec());
-    let mut state =
-        StreamState { sink, stats: TimeStats::default(), sample: Vec::new(), stride: 0, rows: 0, acc_factor: 1.0 };
+    let mut state = StreamState { sink, sample: Vec::new(), stride: 0, rows: 0, acc_factor: 1.0 };
     let meta = read_with_sink(head.chain(file), &name, options, &Engine::default(), size, Some(&mut state))?;
     Ok(Streamed { gyro: meta.gyro.is_some(), meta, rows: state.rows, acc_factor: state.acc_factor })
 }
@@ -131,7 +130,6 @@ pub fn stream_recording(path: &Path, options: &ReadOptions, sink: &mut RowSink) 
 /// The streamed path's running state.
 struct StreamState<'s, 'a> {
     sink: &'s mut RowSink<'a>,
-    stats: TimeStats,
     /// Every `stride`-th reading, for the units guess.
     sample: Vec<[f64; 3]>,
     stride: usize,
@@ -154,18 +152,46 @@ struct TimeStats {
 impl TimeStats {
     fn add(&mut self, times: impl IntoIterator<Item = f64>) {
         for t in times {
-            if self.n == 0 {
-                self.first = t;
-            } else {
-                if t < self.last && self.backwards.is_none() {
-                    self.backwards = Some((self.n - 1, self.last, t));
-                }
-                if t == self.last {
-                    self.repeats += 1;
-                }
+            self.add_one(t);
+        }
+    }
+
+    #[inline(always)]
+    fn add_one(&mut self, t: f64) {
+        if self.n == 0 {
+            self.first = t;
+        } else {
+            if t < self.last && self.backwards.is_none() {
+                self.backwards = Some((self.n - 1, self.last, t));
             }
-            self.last = t;
-            self.n += 1;
+            if t == self.last {
+                self.repeats += 1;
+            }
+        }
+        self.last = t;
+        self.n += 1;
+    }
+
+    /// These figures followed by those of the times after them: what [`TimeStats::add`]
+    /// gives for both runs of times one after the other.
+    fn then(self, next: TimeStats) -> TimeStats {
+        if self.n == 0 {
+            return next;
+        }
+        if next.n == 0 {
+            return self;
+        }
+        let backwards = self.backwards.or(if next.first < self.last {
+            Some((self.n - 1, self.last, next.first))
+        } else {
+            next.backwards.map(|(i, a, b)| (self.n + i, a, b))
+        });
+        TimeStats {
+            n: self.n + next.n,
+            first: self.first,
+            last: next.last,
+            backwards,
+            repeats: self.repeats + next.repeats + usize::from(next.first == self.last),
         }
     }
 }
@@ -592,7 +618,10 @@ const N_SLOTS: usize = 8;
 /// thread parses that row. A long time line (`ticking`) is parsed into room for one block
 /// (the rows from `time_from` on) and stored block by block into `kept` ([`Times`]: ticks
 /// where exact), so that it is never held whole as `f64` beside its ticks; a short one is
-/// parsed straight into `times`, a column like the others (`time_from` 0).
+/// parsed straight into `times`, a column like the others (`time_from` 0). Once the tick
+/// is known, each piece also writes its rows' ticks into `kept`'s room as it parses them,
+/// and gathers its rows' time figures, so that no pass over the times is left between
+/// blocks.
 #[derive(Default)]
 struct Columns {
     /// Times of rows `time_from..`, s, as parsed.
@@ -604,8 +633,10 @@ struct Columns {
     ticking: bool,
     /// From this many rows on the times are `ticking`.
     ticks_from: usize,
-    /// The time checks' figures of `kept`, gathered as each block is stored.
-    kept_stats: TimeStats,
+    /// The time checks' figures of every row's time, gathered by the pieces that parse them.
+    stats: TimeStats,
+    /// Whether this block's pieces store their times straight into `kept`'s room as ticks.
+    ticked: bool,
     /// Rows the whole input is expected to have (0: not known).
     whole_rows: usize,
     acc: Vec<[f64; 3]>,
@@ -617,6 +648,13 @@ struct Columns {
 /// One piece's share of the room after the filled rows (an absent column: empty).
 struct ColumnsMut<'a> {
     times: &'a mut [f64],
+    /// With `code`: the same rows' times as ticks, in the time line's room.
+    ticks: &'a mut [u32],
+    code: Option<TickCode>,
+    /// Whether every tick written is exact.
+    exact: bool,
+    /// The time checks' figures of the rows written.
+    stats: TimeStats,
     acc: &'a mut [[f64; 3]],
     gyro: &'a mut [[f64; 3]],
     temp: &'a mut [f64],
@@ -625,10 +663,18 @@ struct ColumnsMut<'a> {
 }
 
 impl ColumnsMut<'_> {
+    #[inline]
     fn put(&mut self, layout: &Layout, row: &[f64; N_SLOTS]) {
         let n = self.n;
         if layout.time.is_some() {
-            self.times[n] = row[0];
+            let t = row[0];
+            self.times[n] = t;
+            self.stats.add_one(t);
+            if let Some(code) = self.code {
+                let (d, ok) = code.offset(t);
+                self.ticks[n] = d;
+                self.exact &= ok;
+            }
         }
         self.acc[n] = [row[1], row[2], row[3]];
         if layout.gyro.is_some() {
@@ -700,14 +746,32 @@ impl Columns {
         }
         let from = self.rows;
         let times = cut(&mut self.times, from - self.time_from, lens);
+        // A tick line already under way takes the times as ticks where they are parsed.
+        let total = lens.iter().sum();
+        let room = if self.ticking && !self.kept.is_empty() { self.kept.tick_room(total) } else { None };
+        self.ticked = room.is_some();
+        let (code, ticks) = match room {
+            Some((code, room)) => (Some(code), cut(room, 0, lens)),
+            None => (None, lens.iter().map(|_| Default::default()).collect()),
+        };
         let acc = cut(&mut self.acc, from, lens);
         let gyro = cut(&mut self.gyro, from, lens);
         let temp = cut(&mut self.temp, from, lens);
         times
             .into_iter()
-            .zip(acc)
-            .zip(gyro.into_iter().zip(temp))
-            .map(|((times, acc), (gyro, temp))| ColumnsMut { times, acc, gyro, temp, n: 0 })
+            .zip(ticks)
+            .zip(acc.into_iter().zip(gyro.into_iter().zip(temp)))
+            .map(|((times, ticks), (acc, (gyro, temp)))| ColumnsMut {
+                times,
+                ticks,
+                code,
+                exact: true,
+                stats: TimeStats::default(),
+                acc,
+                gyro,
+                temp,
+                n: 0,
+            })
             .collect()
     }
 
@@ -722,6 +786,11 @@ impl Columns {
                 }
             }
             shift(&mut self.times, from - self.time_from, count, to - self.time_from);
+            if self.ticked
+                && let Some((_, room)) = self.kept.tick_room(from + count - self.time_from)
+            {
+                shift(room, from - self.time_from, count, to - self.time_from);
+            }
             shift(&mut self.acc, from, count, to);
             shift(&mut self.gyro, from, count, to);
             shift(&mut self.temp, from, count, to);
@@ -740,10 +809,12 @@ impl Columns {
     }
 
     /// A block's rows are in: when `ticking` (or the line has just grown long enough to),
-    /// their times are stored into `kept` with their figures (its room for the whole input
-    /// taken with the first store, once it is known whether they are ticks); a short line
-    /// stays one column, counted at the end.
-    fn keep_times(&mut self) {
+    /// their times are stored into `kept` (its room for the whole input taken with the
+    /// first store, once it is known whether they are ticks); a short line stays one
+    /// column. When the pieces wrote the block's ticks already (`ticked`) and every one is
+    /// `exact`, they are only taken; else the block's times are stored from their `f64`s,
+    /// which refines the tick or turns the line into seconds.
+    fn keep_times(&mut self, exact: bool) {
         let parsed = self.rows - self.time_from;
         // (No time column: nothing parsed into `times`.)
         if parsed == 0 || self.times.is_empty() || (!self.ticking && self.rows < self.ticks_from) {
@@ -752,8 +823,11 @@ impl Columns {
         let switching = !self.ticking;
         self.ticking = true;
         let first = self.kept.is_empty();
-        self.kept_stats.add(self.times[..parsed].iter().copied());
-        self.kept.extend_from_slice(&self.times[..parsed]);
+        if self.ticked && exact {
+            self.kept.commit(parsed);
+        } else {
+            self.kept.extend_from_slice(&self.times[..parsed]);
+        }
         if first {
             self.kept.reserve(self.whole_rows.saturating_sub(self.rows));
         }
@@ -767,15 +841,14 @@ impl Columns {
     /// The filled columns alone, the room after them given back, and the times with
     /// their figures (every block already through [`Columns::keep_times`]).
     fn into_filled(mut self) -> (Self, Times, TimeStats) {
-        let (mut times, stats) = if self.ticking {
-            (std::mem::take(&mut self.kept), self.kept_stats)
+        let mut times = if self.ticking {
+            std::mem::take(&mut self.kept)
         } else {
             let mut column = std::mem::take(&mut self.times);
             column.truncate(self.rows);
-            let mut stats = TimeStats::default();
-            stats.add(column.iter().copied());
-            (Times::from_seconds(column), stats)
+            Times::from_seconds(column)
         };
+        let stats = self.stats;
         times.shrink_to_fit();
         self.times = Vec::new();
         let rows = self.rows;
@@ -1100,6 +1173,10 @@ struct Chunk {
     first_bad: Option<Bad>,
     /// Rows left out for a missing value.
     missing: usize,
+    /// The time checks' figures of its rows.
+    stats: TimeStats,
+    /// Whether all its ticks (when it wrote ticks) are exact.
+    exact: bool,
 }
 
 fn too_long_message() -> String {
@@ -1175,7 +1252,7 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: ColumnsMut) 
             }
         }
     }
-    Chunk { rows: cols.n, lines, bad_count, first_bad, missing }
+    Chunk { rows: cols.n, lines, bad_count, first_bad, missing, stats: cols.stats, exact: cols.exact }
 }
 
 /// A row without one of the values a sample needs: time (when there is a time column),
@@ -1715,7 +1792,10 @@ fn read_with_sink<R: Read + Send>(
                 parse_pieces(&pieces, &lens, &d.plan, &mut d.cols, options.skip_bad_lines)
             };
             let mut share_start = d.cols.rows;
+            let mut exact = true;
             for c in chunks {
+                d.cols.stats = d.cols.stats.then(c.stats);
+                exact &= c.exact;
                 d.bad_count += c.bad_count;
                 d.missing += c.missing;
                 if let Some(b) = c.first_bad
@@ -1732,13 +1812,12 @@ fn read_with_sink<R: Read + Send>(
                 line_no += c.lines;
             }
             if stream.is_none() {
-                d.cols.keep_times();
+                d.cols.keep_times(exact);
             }
             if let Some(st) = stream.as_mut() {
                 // Hand the block's rows over and keep none of them (the room is reused).
                 let rows = d.cols.rows;
                 let (times, acc) = (d.cols.parsed_times(), Columns::filled(&d.cols.acc, rows));
-                st.stats.add(times.iter().copied());
                 let skip = (st.stride - st.rows % st.stride) % st.stride;
                 st.sample.extend(acc.iter().skip(skip).step_by(st.stride));
                 st.rows += rows;
@@ -1819,7 +1898,7 @@ fn read_with_sink<R: Read + Send>(
         // sample of readings; no samples kept.
         rec.acc = std::mem::take(&mut st.sample);
         let has_times = layout.time.is_some();
-        let stats = if has_times { st.stats } else { TimeStats::default() };
+        let stats = if has_times { stats } else { TimeStats::default() };
         rec.rate_hz = match time_line(&mut rec.notices, stats, st.rows, options, header.meta_rate, name)? {
             TimeLine::Uniform(r) | TimeLine::Column(r) => r,
         };
@@ -2192,6 +2271,61 @@ mod tests {
                 .unwrap();
                 assert_eq!(r.times.tick_s(), tick.filter(|_| *ticking), "{engine:?}");
                 assert_eq!(r.times.iter().map(f64::to_bits).collect::<Vec<_>>(), parsed(&rows), "{engine:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn time_figures_of_two_runs_join_as_one() {
+        let ts = [0.0, 0.1, 0.1, 0.2, 0.15, 0.3, 0.3, 0.3, 0.25, 0.4];
+        let whole = {
+            let mut w = TimeStats::default();
+            w.add(ts);
+            w
+        };
+        assert_eq!(whole.backwards, Some((3, 0.2, 0.15)));
+        for a in 0..=ts.len() {
+            for b in a..=ts.len() {
+                let part = |r: &[f64]| {
+                    let mut p = TimeStats::default();
+                    p.add(r.iter().copied());
+                    p
+                };
+                let joined = part(&ts[..a]).then(part(&ts[a..b])).then(part(&ts[b..]));
+                assert_eq!(format!("{joined:?}"), format!("{whole:?}"), "cut at {a} and {b}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_time_line_that_changes_on_the_way_reads_as_on_the_plain_path() {
+        // Blocks of about 3000 rows, the later ones parsed straight into ticks: a time
+        // line that turns finer, turns into seconds, steps back or repeats in a later block.
+        let rows = |f: &dyn Fn(usize) -> String| -> String {
+            (0..20_000).map(|i| format!("{},0.1,0.2,9.8\n", f(i))).collect()
+        };
+        let texts = [
+            rows(&|i| if i < 9000 { format!("{:.3}", i as f64 * 0.01) } else { format!("{:.5}", i as f64 * 0.01001) }),
+            rows(&|i| if i < 12_000 { format!("{:.2}", i as f64 * 0.01) } else { format!("{}", i as f64 / 3.0) }),
+            rows(&|i| format!("{:.2}", if i == 15_000 { 1.0 } else { i as f64 * 0.01 })),
+            rows(&|i| format!("{:.2}", if i == 14_000 { 139.99 } else { i as f64 * 0.01 })),
+        ];
+        let engines = [
+            Engine { ticks_from_rows: 1, block_bytes: 2 * MAX_LINE_BYTES + 2, ..Engine::default() },
+            Engine {
+                ticks_from_rows: 1,
+                threads: 2,
+                parallel_min_bytes: 1,
+                block_bytes: 2 * MAX_LINE_BYTES + 2,
+                ..Engine::default()
+            },
+        ];
+        for text in texts {
+            let text = format!("t,ax,ay,az\n{text}");
+            let want = read_recording_from_engine(text.as_bytes(), "t.csv", &Default::default(), &Engine::reference());
+            for engine in &engines {
+                let got = read_recording_from_engine(text.as_bytes(), "t.csv", &Default::default(), engine);
+                assert_eq!(format!("{got:?}"), format!("{want:?}"), "{engine:?}");
             }
         }
     }
