@@ -25,9 +25,13 @@ fn xsens() -> PathBuf {
 fn benches(c: &mut Criterion) {
     // Parsing: a CSV of simulated samples held in memory (no disk in the loop).
     let rec = plumb::calib::simulate::simulate_session(SimConfig::default(), random_truth(1), Default::default(), None);
+    // Eight sessions one after the other, the time going on (a time line that stepped
+    // back would be read to the end and then refused).
     let mut text = String::from("t,ax,ay,az\n");
-    for _ in 0..8 {
+    let span = rec.times.last().unwrap_or(0.0) + 0.01;
+    for k in 0..8 {
         for (t, a) in rec.times.iter().zip(&rec.acc) {
+            let t = t + k as f64 * span;
             text.push_str(&format!("{t:.5},{:.6},{:.6},{:.6}\n", a[0], a[1], a[2]));
         }
     }
@@ -41,11 +45,11 @@ fn benches(c: &mut Criterion) {
     for (name, engine) in [("one_core", one), ("all_cores", both), ("plain_reference", Engine::reference())] {
         g.throughput(Throughput::Bytes(bytes.len() as u64));
         g.bench_function(format!("csv_t_ax_ay_az/{name}"), |b| {
-            b.iter(|| read_recording_from_engine(black_box(&bytes[..]), "bench.csv", &mps2, &engine).map(|r| r.len()))
+            b.iter(|| read_recording_from_engine(black_box(&bytes[..]), "bench.csv", &mps2, &engine).unwrap().len())
         });
         g.throughput(Throughput::Bytes(xsens_bytes.len() as u64));
         g.bench_function(format!("xsens_whitespace/{name}"), |b| {
-            b.iter(|| read_recording_from_engine(black_box(&xsens_bytes[..]), "xsens", &raw, &engine).map(|r| r.len()))
+            b.iter(|| read_recording_from_engine(black_box(&xsens_bytes[..]), "xsens", &raw, &engine).unwrap().len())
         });
     }
     g.finish();

@@ -1025,8 +1025,14 @@ const LONG_FIELD: usize = 17;
 /// that field of the last row was long (at least [`LONG_FIELD`] bytes), and such a field
 /// goes to `fast-float2` at once instead of being scanned for the exact path first. Both
 /// give the correctly rounded value and take the same bytes, so the bits only save time.
+/// With `LINE`, the row finds its own end, as [`fast_line`] does.
 #[inline(never)]
-fn fast_row_long(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS], long: &mut u32) -> bool {
+fn fast_row_long<const LINE: bool>(
+    line: &[u8],
+    plan: &Plan,
+    row: &mut [f64; N_SLOTS],
+    long: &mut u32,
+) -> Option<usize> {
     let mut field = |w: usize, f: &[u8]| {
         let bit = 1u32 << (w % 32);
         let parsed = if *long & bit == 0 { parse_prefix_out_of_line(f) } else { parse_finite(f) };
@@ -1038,8 +1044,8 @@ fn fast_row_long(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS], long: &mut 
         parsed
     };
     match plan.delim {
-        Delimiter::Whitespace => fast_row_in::<true, false>(line, plan, b' ', row, &mut field).is_some(),
-        Delimiter::Char(d) => fast_row_in::<false, false>(line, plan, d, row, &mut field).is_some(),
+        Delimiter::Whitespace => fast_row_in::<true, LINE>(line, plan, b' ', row, &mut field),
+        Delimiter::Char(d) => fast_row_in::<false, LINE>(line, plan, d, row, &mut field),
     }
 }
 
@@ -1195,9 +1201,17 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: ColumnsMut) 
     let mut missing = 0;
     let (mut long, mut track) = (0u32, true);
     while start < bytes.len() {
-        if plan.dense && !track && !stopped {
+        if plan.dense && !stopped {
             let mut row = [0.0; N_SLOTS];
-            if let Some(len) = fast_line(&bytes[start..], plan, &mut row)
+            let rest = &bytes[start..];
+            let got = if track {
+                let got = fast_row_long::<true>(rest, plan, &mut row, &mut long);
+                track = long != 0;
+                got
+            } else {
+                fast_line(rest, plan, &mut row)
+            };
+            if let Some(len) = got
                 && len <= MAX_LINE_BYTES
             {
                 start += len + 1;
@@ -1229,7 +1243,7 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: ColumnsMut) 
             // then are they tracked.
             let fast = plan.fast
                 && if track {
-                    let ok = fast_row_long(line, plan, &mut row, &mut long);
+                    let ok = fast_row_long::<false>(line, plan, &mut row, &mut long).is_some();
                     track = long != 0;
                     ok
                 } else {
@@ -2484,9 +2498,11 @@ mod tests {
             "0.02 1 2 3",
             "0.02 1 2\r\n3 4 5 6\n",
         ];
+        // Full-precision rows first: the fields are then tracked as long.
+        let long = "0,0.06581494042221533,-0.18694549706722904,9.8524134944936\n0.01,1.5,-2.5,3.25\n";
         let texts = tails
             .iter()
-            .map(|t| format!("t,ax,ay,az\n{good}{t}"))
+            .flat_map(|t| [format!("t,ax,ay,az\n{good}{t}"), format!("t,ax,ay,az\n{long}{t}")])
             .chain(ws_tails.iter().map(|t| format!("{ws_good}{t}")));
         for text in texts {
             for skip in [false, true] {
