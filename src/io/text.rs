@@ -894,13 +894,42 @@ const POW10: [f64; 23] = [
     1e21, 1e22,
 ];
 
+/// Powers of ten up to 10⁷, for [`hinted_digits`].
+const TENS: [u64; 8] = [1, 10, 100, 1_000, 10_000, 100_000, 1_000_000, 10_000_000];
+
+/// The value of the `k` (1 to 7) decimal digits at `i` when exactly `k` digits stand there
+/// (the next byte is not one), read as one 8-byte word: what the digit loop would give.
+/// `k` is the count the same field had on the last row, so where the rows keep it (most
+/// sensors print a fixed number of decimals) the word is checked, not the digits counted.
+#[inline(always)]
+fn hinted_digits(b: &[u8], i: usize, k: u8) -> Option<u64> {
+    if !(1..=7).contains(&k) {
+        return None;
+    }
+    let word: [u8; 8] = b.get(i..i + 8)?.try_into().ok()?;
+    let w = u64::from_le_bytes(word);
+    let d = w.wrapping_sub(0x3030_3030_3030_3030);
+    // A byte's top bit is set when it is not a digit; a borrow or carry reaches only the
+    // bytes after the first that is not, so bytes 0..=k are exact.
+    let not_digit = (d | w.wrapping_add(0x4646_4646_4646_4646)) & 0x8080_8080_8080_8080;
+    let k = k as u32;
+    if not_digit & (u64::MAX >> (56 - 8 * k)) != 0x80 << (8 * k) {
+        return None;
+    }
+    // The k digits to the top bytes, zeros (leading zeros) below them, combined pairwise.
+    let mut v = d << (8 * (8 - k));
+    v = (v.wrapping_mul(10) + (v >> 8)) & 0x00FF_00FF_00FF_00FF;
+    v = (v.wrapping_mul(100) + (v >> 16)) & 0x0000_FFFF_0000_FFFF;
+    Some((v.wrapping_mul(10_000) + (v >> 32)) & 0xFFFF_FFFF)
+}
+
 /// A number at the start of `b`, and the bytes it took. Plain decimals of at most 15
 /// digits with a small exponent (what sensors print) take Clinger's exact path: the
 /// digits as an integer below 2⁵³ and one multiplication or division by an exact power
 /// of ten, which IEEE rounds correctly, so the value is the one `str::parse` gives.
 /// Anything else goes to `fast-float2`.
 #[inline(always)]
-fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
+fn parse_prefix(b: &[u8], hint: &mut u8) -> Option<(f64, usize)> {
     let n = b.len();
     let mut i = 0;
     let neg = match b.first() {
@@ -926,9 +955,15 @@ fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
     if i < n && b[i] == b'.' {
         i += 1;
         let start_frac = i;
-        while i < n && b[i].is_ascii_digit() {
-            mantissa = mantissa.wrapping_mul(10).wrapping_add((b[i] - b'0') as u64);
-            i += 1;
+        if let Some(v) = hinted_digits(b, i, *hint) {
+            mantissa = mantissa.wrapping_mul(TENS[*hint as usize]).wrapping_add(v);
+            i += *hint as usize;
+        } else {
+            while i < n && b[i].is_ascii_digit() {
+                mantissa = mantissa.wrapping_mul(10).wrapping_add((b[i] - b'0') as u64);
+                i += 1;
+            }
+            *hint = u8::try_from(i - start_frac).ok().filter(|k| (1..=7).contains(k)).unwrap_or(0);
         }
         // Counted once the loop is done: the loop itself keeps only `i`.
         frac_digits = i - start_frac;
@@ -975,8 +1010,8 @@ fn parse_prefix(b: &[u8]) -> Option<(f64, usize)> {
 /// [`parse_prefix`] as a call, for the long-field rows: inlined there, it made their loop
 /// 5 % more instructions (callgrind, 17-digit fields).
 #[inline(never)]
-fn parse_prefix_out_of_line(b: &[u8]) -> Option<(f64, usize)> {
-    parse_prefix(b)
+fn parse_prefix_out_of_line(b: &[u8], hint: &mut u8) -> Option<(f64, usize)> {
+    parse_prefix(b, hint)
 }
 
 /// What [`parse_prefix`] leaves to `fast-float2` (kept out of line, so that the exact
@@ -996,11 +1031,15 @@ fn parse_finite(b: &[u8]) -> Option<(f64, usize)> {
 /// The fast path of one data row: every wanted field a plain finite number where it
 /// stands; `false` sends the row to [`slow_row`].
 #[inline]
-fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
+fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS], hints: &mut [u8; N_SLOTS]) -> bool {
     // One loop per kind of delimiter, so that no byte asks which kind it is.
     match plan.delim {
-        Delimiter::Whitespace => fast_row_in::<true, false>(line, plan, b' ', row, |_, f| parse_prefix(f)).is_some(),
-        Delimiter::Char(d) => fast_row_in::<false, false>(line, plan, d, row, |_, f| parse_prefix(f)).is_some(),
+        Delimiter::Whitespace => {
+            fast_row_in::<true, false>(line, plan, b' ', row, |w, f| parse_prefix(f, &mut hints[w % N_SLOTS])).is_some()
+        }
+        Delimiter::Char(d) => {
+            fast_row_in::<false, false>(line, plan, d, row, |w, f| parse_prefix(f, &mut hints[w % N_SLOTS])).is_some()
+        }
     }
 }
 
@@ -1010,10 +1049,14 @@ fn fast_row(line: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> bool {
 /// is never scanned a second time. Gives the end (the newline's index, or the bytes'
 /// length), or `None`: then the line goes the general way, which decides it as before.
 #[inline]
-fn fast_line(rest: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS]) -> Option<usize> {
+fn fast_line(rest: &[u8], plan: &Plan, row: &mut [f64; N_SLOTS], hints: &mut [u8; N_SLOTS]) -> Option<usize> {
     match plan.delim {
-        Delimiter::Whitespace => fast_row_in::<true, true>(rest, plan, b' ', row, |_, f| parse_prefix(f)),
-        Delimiter::Char(d) => fast_row_in::<false, true>(rest, plan, d, row, |_, f| parse_prefix(f)),
+        Delimiter::Whitespace => {
+            fast_row_in::<true, true>(rest, plan, b' ', row, |w, f| parse_prefix(f, &mut hints[w % N_SLOTS]))
+        }
+        Delimiter::Char(d) => {
+            fast_row_in::<false, true>(rest, plan, d, row, |w, f| parse_prefix(f, &mut hints[w % N_SLOTS]))
+        }
     }
 }
 
@@ -1035,7 +1078,7 @@ fn fast_row_long<const LINE: bool>(
 ) -> Option<usize> {
     let mut field = |w: usize, f: &[u8]| {
         let bit = 1u32 << (w % 32);
-        let parsed = if *long & bit == 0 { parse_prefix_out_of_line(f) } else { parse_finite(f) };
+        let parsed = if *long & bit == 0 { parse_prefix_out_of_line(f, &mut 0) } else { parse_finite(f) };
         if parsed.is_some_and(|(_, used)| used >= LONG_FIELD) {
             *long |= bit;
         } else {
@@ -1200,6 +1243,8 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: ColumnsMut) 
     let mut stopped = false;
     let mut missing = 0;
     let (mut long, mut track) = (0u32, true);
+    // Each wanted field's count of decimals on the last row ([`hinted_digits`]).
+    let mut hints = [0u8; N_SLOTS];
     while start < bytes.len() {
         if plan.dense && !stopped {
             let mut row = [0.0; N_SLOTS];
@@ -1209,7 +1254,7 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: ColumnsMut) 
                 track = long != 0;
                 got
             } else {
-                fast_line(rest, plan, &mut row)
+                fast_line(rest, plan, &mut row, &mut hints)
             };
             if let Some(len) = got
                 && len <= MAX_LINE_BYTES
@@ -1247,7 +1292,7 @@ fn parse_chunk(bytes: &[u8], plan: &Plan, skip_bad: bool, mut cols: ColumnsMut) 
                     track = long != 0;
                     ok
                 } else {
-                    fast_row(line, plan, &mut row)
+                    fast_row(line, plan, &mut row, &mut hints)
                 };
             if fast { Ok(row) } else { slow_row(line, plan, &mut ranges) }
         };
@@ -2510,6 +2555,46 @@ mod tests {
                 let fast = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::default());
                 let slow = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::reference());
                 assert_eq!(format!("{fast:?}"), format!("{slow:?}"), "{text:?} (skip {skip})");
+            }
+        }
+    }
+
+    #[test]
+    fn decimals_that_change_from_row_to_row_read_as_on_the_plain_path() {
+        // A field's decimals are read as a word of the last row's count: rows with more,
+        // fewer, none, eight or more, an exponent right after them, a point after them.
+        let fields = [
+            "0.125",
+            "0.25",
+            "0.1255",
+            "0.12551",
+            "3.1250000",
+            "3.12500001",
+            "2.5e1",
+            "2.55e-1",
+            "7",
+            "7.",
+            "1.5.5",
+            "0.1234567",
+            "-0.1234567",
+            "+0.12345678",
+            "0.1234567e2",
+            "0.12x",
+            "0.123 ",
+        ];
+        let mut rng = rand::rngs::StdRng::seed_from_u64(11);
+        use rand::{Rng, SeedableRng};
+        for delim in [",", " "] {
+            let mut text = String::from(if delim == "," { "t,ax,ay,az\n" } else { "" });
+            for i in 0..3000 {
+                let f: Vec<&str> = (0..3).map(|_| fields[rng.random_range(0..fields.len())]).collect();
+                text.push_str(&format!("{}.{:03}{delim}{}\n", i / 1000, i % 1000, f.join(delim)));
+            }
+            for text in [text.clone(), text.trim_end().to_string()] {
+                let o = ReadOptions { skip_bad_lines: true, ..Default::default() };
+                let fast = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::default());
+                let slow = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::reference());
+                assert_eq!(format!("{fast:?}"), format!("{slow:?}"), "delimiter {delim:?}");
             }
         }
     }
