@@ -56,6 +56,7 @@ fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
     assert!((30..=40).contains(&poses), "{poses} poses captured; {:?}", h.state().notices);
     assert!(h.state().notices.iter().any(|n| n.text.contains("the stream ended")), "{:?}", h.state().notices);
     h.key_press(egui::Key::F);
+    h.step(); // (the key is taken by this frame: the fit waited for is the one it starts)
     assert!(step_until(&mut h, 3000, |a| a.fit_state == FitState::Done));
     assert_eq!(h.state().step, Step::Results);
 
@@ -394,7 +395,10 @@ fn a_six_axis_line_stream_calibrates_both_triads_in_the_wizard() {
     });
     h.step();
     assert!(h.state().poses.len() >= 28, "{} poses", h.state().poses.len());
+    // (The wizard may have fitted by itself once every target was held: the key is taken
+    // by the next frame, and its fit is the one waited for.)
     h.key_press(egui::Key::F);
+    h.step();
     assert!(step_until(&mut h, 3000, |a| a.fit_state == FitState::Done));
     let g = h.state().result.as_ref().unwrap().gyroscope.clone().expect("both triads");
     assert_eq!(g.input_units, plumb::calib::recording::GyroUnits::Rad, "found from the turns");

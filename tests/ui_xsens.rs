@@ -78,6 +78,7 @@ fn a_whole_calibration_from_an_xsens_mti() {
     }
     assert!(app.temperature().is_some_and(|(_, drift)| drift > 0.5), "the warm-up shows");
     h.key_press(egui::Key::F);
+    h.step(); // (the key is taken by this frame: the fit waited for is the one it starts)
     assert!(step_until(&mut h, 3000, |a| a.fit_state == FitState::Done));
     let result = h.state().result.clone().unwrap();
     assert!(result.fit.rms_after_mg < 2.0, "{} mg", result.fit.rms_after_mg);
