@@ -2301,6 +2301,13 @@ mod tests {
         read_recording_from(text.as_bytes(), "mem.csv", o)
     }
 
+    /// The fast reader gives what the plain one gives: the same recording or the same error.
+    fn same_on_both_paths(text: &str, o: &ReadOptions, what: &str) {
+        let fast = read_recording_from_engine(text.as_bytes(), "m", o, &Engine::default());
+        let slow = read_recording_from_engine(text.as_bytes(), "m", o, &Engine::reference());
+        assert_eq!(format!("{fast:?}"), format!("{slow:?}"), "{what}");
+    }
+
     #[test]
     fn printed_times_are_kept_as_ticks_and_others_as_seconds_bit_for_bit() {
         let parsed = |text: &str| -> Vec<u64> {
@@ -2552,9 +2559,7 @@ mod tests {
         for text in texts {
             for skip in [false, true] {
                 let o = ReadOptions { skip_bad_lines: skip, ..Default::default() };
-                let fast = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::default());
-                let slow = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::reference());
-                assert_eq!(format!("{fast:?}"), format!("{slow:?}"), "{text:?} (skip {skip})");
+                same_on_both_paths(&text, &o, &format!("{text:?} (skip {skip})"));
             }
         }
     }
@@ -2592,9 +2597,7 @@ mod tests {
             }
             for text in [text.clone(), text.trim_end().to_string()] {
                 let o = ReadOptions { skip_bad_lines: true, ..Default::default() };
-                let fast = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::default());
-                let slow = read_recording_from_engine(text.as_bytes(), "m", &o, &Engine::reference());
-                assert_eq!(format!("{fast:?}"), format!("{slow:?}"), "delimiter {delim:?}");
+                same_on_both_paths(&text, &o, &format!("delimiter {delim:?}"));
             }
         }
     }
