@@ -384,7 +384,9 @@ impl PlumbApp {
         if b >= log.times.len() || b <= a {
             return None;
         }
-        let times = crate::calib::recording::Times::compact(&log.times[a..=b]);
+        // One turn's times, as they are: ticks would check every time to save a few bytes
+        // of a line that lives for one call (and cost a division at every read).
+        let times = crate::calib::recording::Times::from_seconds(log.times[a..=b].to_vec());
         let rates: Vec<[f64; 3]> = log.rates[a..=b].iter().map(|r| r.map(f64::from)).collect();
         let tr = crate::calib::gyro::Transition {
             from: 0,
