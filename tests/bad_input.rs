@@ -86,7 +86,8 @@ fn ragged_rows_name_the_missing_column() {
     assert_eq!(code, 2);
     assert!(err.contains("ragged.csv:3:") && err.contains("column 4 is missing"), "{err}");
     // With --skip-bad-lines the row is counted and skipped (and the file is then too short to calibrate).
-    let r = read_recording(&p, &ReadOptions { skip_bad_lines: true, ..Default::default() }).expect("skip");
+    let r = read_recording(&p, &ReadOptions { skip_bad_lines: true, skip_plausibility: true, ..Default::default() })
+        .expect("skip");
     assert_eq!(r.len(), 2);
     assert!(r.notices.iter().any(|n| n.contains("skipped 1 bad line")));
 }
@@ -127,10 +128,11 @@ fn backwards_timestamps_need_a_rate() {
     let p = write(dir.path(), "back.csv", b"t,ax,ay,az\n0,1,2,3\n1,1,2,3\n0.5,1,2,3\n");
     let e = read_recording(&p, &ReadOptions::default()).expect_err("backwards").to_string();
     assert!(e.contains("timestamps go backwards") && e.contains("--rate"), "{e}");
-    let r = read_recording(&p, &ReadOptions { rate_hz: Some(10.0), ..Default::default() }).expect("with rate");
+    let lenient = ReadOptions { skip_plausibility: true, ..Default::default() };
+    let r = read_recording(&p, &ReadOptions { rate_hz: Some(10.0), ..lenient.clone() }).expect("with rate");
     assert_eq!(r.times.to_vec(), vec![0.0, 0.1, 0.2]);
     // Repeated (quantised) timestamps are fine: the rate comes from the overall span.
     let q = write(dir.path(), "quant.csv", b"t,ax,ay,az\n0,1,2,3\n0,1,2,3\n0.02,1,2,3\n0.02,1,2,3\n0.04,1,2,3\n");
-    let r = read_recording(&q, &ReadOptions::default()).expect("quantised");
+    let r = read_recording(&q, &lenient).expect("quantised");
     assert!((r.rate_hz - 100.0).abs() < 1e-9);
 }

@@ -174,7 +174,10 @@ fn apply_reads_a_file_the_way_calibrate_read_it() {
     );
     let norm = median_column(&cal, 4);
     assert!((norm / 9.80665 - 1.0).abs() < 0.01, "median norm {norm} m/s²");
-    assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Only the guesses of the reading, each a notice on its own line (the file has no header).
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.lines().all(|l| l.starts_with("plumb: notice: ")), "{err}");
+    assert!(err.contains("no header") && err.contains("states no unit"), "{err}");
 
     // A simulated file in g, with its gyroscope: both triads corrected.
     let g_file = dir.path().join("g.csv");
@@ -187,13 +190,21 @@ fn apply_reads_a_file_the_way_calibrate_read_it() {
     assert!((median_column(&cal, 4) / 9.80665 - 1.0).abs() < 0.01);
     assert!(std::fs::read_to_string(&cal).unwrap().contains("t,fx,fy,fz,norm,wx,wy,wz"));
 
-    // Told otherwise, the same file gives norms far from g, and that is said.
+    // Told otherwise, the same file reads 1 "m/s²" at rest: refused before anything is applied.
     let out = plumb().arg("apply").arg(&rg).arg(&g_file).args(["--units", "mps2", "--out"]).arg(&cal).output().unwrap();
-    assert!(
-        String::from_utf8_lossy(&out.stderr).contains("does not look like the recording"),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.code() == Some(2) && err.contains("not gravity"), "{err}");
+    // Read as it is anyway, the norms far from g are said.
+    let out = plumb()
+        .arg("apply")
+        .arg(&rg)
+        .arg(&g_file)
+        .args(["--units", "mps2", "--skip-plausibility", "--out"])
+        .arg(&cal)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("does not look like the recording"), "{err}");
 }
 
 /// m/s² data calibrated as g gives scales near 9.8: said, with the likely units.
@@ -201,7 +212,13 @@ fn apply_reads_a_file_the_way_calibrate_read_it() {
 fn scales_far_from_the_units_are_warned_about() {
     let dir = tempfile::tempdir().expect("tempdir");
     let rec = simulated(dir.path());
-    let v = calibrate_json(&rec, &["--units", "g"]);
+    // Physics refuses first: m/s² read as g is 9.8 g at rest, and the flag that overrides is named.
+    let out = plumb().arg("calibrate").arg(&rec).args(["--units", "g"]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("not gravity") && err.contains("--skip-plausibility"), "{err}");
+    // Read as it is, the fit still says the scales look like m/s².
+    let v = calibrate_json(&rec, &["--units", "g", "--skip-plausibility"]);
     let warnings = v["warnings"].to_string();
     assert!(warnings.contains("look like m/s²"), "{warnings}");
     let v = calibrate_json(&rec, &[]);

@@ -11,6 +11,7 @@ pub mod model;
 pub mod noise;
 pub mod pipeline;
 pub mod plan;
+pub mod reading;
 pub mod recording;
 pub mod simulate;
 pub mod stats;

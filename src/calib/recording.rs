@@ -142,13 +142,19 @@ pub struct Recording {
     pub read_units: Option<Units>,
     /// Things worth telling the user about how the file was read.
     pub notices: Vec<String>,
+    /// How the file was read, channel by channel, with the evidence for each role and
+    /// unit (`None` for samples that did not come from a file).
+    pub reading: Option<Box<super::reading::Reading>>,
 }
 
 /// The median step between consecutive times, over every `stride`-th step (a sample of a
 /// long time line); `None` with fewer than two times.
 pub fn median_step(times: &Times, stride: usize) -> Option<f64> {
+    if times.len() < 2 {
+        return None;
+    }
     let mut steps: Vec<f64> =
-        (0..times.len().checked_sub(1)?).step_by(stride.max(1)).map(|i| times.at(i + 1) - times.at(i)).collect();
+        (0..times.len() - 1).step_by(stride.max(1)).map(|i| times.at(i + 1) - times.at(i)).collect();
     let mid = steps.len() / 2;
     let (_, median, _) = steps.select_nth_unstable_by(mid, f64::total_cmp);
     Some(*median)

@@ -86,12 +86,48 @@ pub struct ReadArgs {
     /// Sample rate in Hz, when there is no time column or the timestamps go backwards.
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
+    /// Unit of the time column, when its header states none (default: told from the rate it
+    /// gives, with a notice; refused when more than one unit fits).
+    #[arg(long, value_enum, value_name = "UNIT")]
+    pub time_unit: Option<TimeUnitArg>,
+    /// The file has no time column, whatever its first column looks like: count samples at --rate.
+    #[arg(long, requires = "rate", conflicts_with = "time_col")]
+    pub no_time: bool,
+    /// Read the file as it is even where physics contradicts the reading (the accelerometer
+    /// does not read gravity at rest, or the roles look swapped).
+    #[arg(long)]
+    pub skip_plausibility: bool,
     /// Skip and count bad lines instead of stopping at the first.
     #[arg(long)]
     pub skip_bad_lines: bool,
     /// The sensor_msgs/Imu topic of a ROS 2 (MCAP) bag, when it has more than one.
     #[arg(long, value_name = "TOPIC")]
     pub topic: Option<String>,
+}
+
+/// A time unit on the command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TimeUnitArg {
+    /// seconds
+    S,
+    /// milliseconds
+    Ms,
+    /// microseconds
+    Us,
+    /// nanoseconds
+    Ns,
+}
+
+impl TimeUnitArg {
+    /// The factor to seconds.
+    pub fn factor(self) -> f64 {
+        match self {
+            TimeUnitArg::S => 1.0,
+            TimeUnitArg::Ms => 1e-3,
+            TimeUnitArg::Us => 1e-6,
+            TimeUnitArg::Ns => 1e-9,
+        }
+    }
 }
 
 /// Three column indices.
@@ -101,6 +137,9 @@ pub struct Cols(pub [usize; 3]);
 fn parse_cols(s: &str) -> Result<Cols, String> {
     let v: Result<Vec<usize>, _> = s.split(',').map(|p| p.trim().parse::<usize>()).collect();
     match v.as_deref() {
+        Ok([x, y, z]) if x == y || y == z || x == z => {
+            Err(format!("'{s}' names a column twice: give three different 0-based columns like 1,2,3"))
+        }
         Ok([x, y, z]) => Ok(Cols([*x, *y, *z])),
         _ => Err(format!("expected three 0-based column numbers like 1,2,3, got '{s}'")),
     }
@@ -113,6 +152,9 @@ impl ReadArgs {
             time_col: self.time_col,
             acc_cols: self.acc_cols.map(|c| c.0),
             rate_hz: self.rate,
+            time_unit: self.time_unit.map(TimeUnitArg::factor),
+            no_time: self.no_time,
+            skip_plausibility: self.skip_plausibility,
             units: self.units.map(Units::from).or(default_units),
             counts_per_g: self.counts_per_g,
             skip_bad_lines: self.skip_bad_lines,
@@ -130,6 +172,9 @@ impl ReadArgs {
             time_col: self.time_col.or(base.time_col),
             acc_cols: self.acc_cols.map(|c| c.0).or(base.acc_cols),
             rate_hz: self.rate.or(base.rate_hz),
+            time_unit: self.time_unit.map(TimeUnitArg::factor).or(base.time_unit),
+            no_time: self.no_time || base.no_time,
+            skip_plausibility: self.skip_plausibility || base.skip_plausibility,
             units: self.units.map(Units::from).or(base.units),
             counts_per_g: self.counts_per_g.or(base.counts_per_g),
             skip_bad_lines: self.skip_bad_lines,
@@ -147,10 +192,20 @@ impl ReadArgs {
 
     /// [`ReadArgs::read`] with the given options for the main file.
     pub fn read_with(&self, options: ReadOptions) -> Result<Recording, ReadError> {
+        let rec = self.read_both(options)?;
+        // What rests on a guess, said before anything is computed from it.
+        for n in rec.reading.iter().flat_map(|r| &r.notices) {
+            eprintln!("plumb: notice: {n}");
+        }
+        Ok(rec)
+    }
+
+    fn read_both(&self, options: ReadOptions) -> Result<Recording, ReadError> {
         let Some(g) = &self.gyro else { return read_recording(&self.file, &options) };
         let gyro_options = ReadOptions {
             units: Some(Units::Raw),
             rate_hz: self.rate,
+            time_unit: options.time_unit,
             skip_bad_lines: self.skip_bad_lines,
             ..Default::default()
         };

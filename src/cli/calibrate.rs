@@ -96,11 +96,7 @@ pub struct CalibrateArgs {
 
 pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     let gravity = a.gravity.gravity().map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))?;
-    for (name, v) in [("--init-static", a.init_static), ("--window", a.window), ("--min-still", a.min_still)] {
-        if !(v.is_finite() && v >= 0.0) {
-            return Err(Failure::bad_input(anyhow::anyhow!("{name} must be a number of seconds ≥ 0, got {v}")));
-        }
-    }
+    check_durations(a.init_static, a.window, a.min_still)?;
     let rec = a.read.read(None).map_err(Failure::bad_input)?;
     let mut notices = rec.notices.clone();
     if gravity.source == GravitySource::Standard {
@@ -133,9 +129,12 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         acc_cols: a.read.acc_cols.map(|c| c.0),
         gyro_cols: a.read.gyro_cols.map(|c| c.0),
         rate_hz: a.read.rate,
+        time_unit: a.read.time_unit.map(super::args::TimeUnitArg::factor),
+        no_time: a.read.no_time,
         gyro_file: a.read.gyro.as_ref().map(|g| g.display().to_string()),
         gyro_units: rec.gyro_units,
     });
+    file.reading = rec.reading.as_deref().cloned();
     match calibrate_recording_gyro(&rec, &cal, a.gyro_bias.into(), a.init_static, None) {
         None => {}
         Some(Ok(g)) => file.gyroscope = Some(Gyroscope::from_calibration(&g)),
@@ -144,6 +143,25 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         Some(Err(e)) => file.warnings.push(format!("gyroscope not calibrated: {e} (--no-gyro leaves it out)")),
     }
     emit(&file, a.out.as_deref(), a.json, rec.len(), rec.duration_s())
+}
+
+/// The detector's durations in range: a window and a still run are positive (a window of
+/// 0 s has no variance), the initial interval may be 0 (none).
+pub fn check_durations(init_static: f64, window: f64, min_still: f64) -> Result<(), Failure> {
+    for (name, v, lo_open, hi) in [
+        ("--init-static", init_static, false, 3600.0),
+        ("--window", window, true, 60.0),
+        ("--min-still", min_still, true, 600.0),
+    ] {
+        let low_ok = if lo_open { v > 0.0 } else { v >= 0.0 };
+        if !(v.is_finite() && low_ok && v <= hi) {
+            let lo = if lo_open { "> 0" } else { "≥ 0" };
+            return Err(Failure::bad_input(anyhow::anyhow!(
+                "{name} must be a number of seconds {lo} and ≤ {hi}, got {v}"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// Write the result file where asked, then print it (`json`) or the table.

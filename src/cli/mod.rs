@@ -7,6 +7,7 @@ mod args;
 mod calibrate;
 mod compare;
 mod export;
+mod inspect;
 mod noise;
 mod record;
 mod refit;
@@ -35,6 +36,9 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// How Plumb reads a file: each column's role and unit with the evidence, the time unit,
+    /// the rate, the first rows as read and the still intervals; nothing is computed from it.
+    Inspect(Box<inspect::InspectArgs>),
     /// Find the static poses in a recording and fit the accelerometer (and the gyroscope from the turns between them).
     Calibrate(Box<calibrate::CalibrateArgs>),
     /// Write a recording of a virtual IMU with known truth.
@@ -103,6 +107,7 @@ pub fn run(command: Command) -> i32 {
         // core steals their halves) instead of each being handed to the pool and waited
         // for, which costs a wake-up and a sleep per loop.
         Command::Calibrate(a) => rayon::scope(|_| calibrate::run(*a)),
+        Command::Inspect(a) => inspect::run(*a),
         Command::Simulate(a) => simulate::run(a),
         Command::Apply(a) => apply::run(a),
         Command::Compare(a) => compare::run(a),

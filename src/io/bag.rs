@@ -263,7 +263,37 @@ fn into_recording(
         rec.rate_hz,
         first.unwrap_or(0.0)
     ));
+    rec.reading = Some(Box::new(bag_reading(name, kind, chosen, &rec)));
     Ok(rec)
+}
+
+/// The reading of a bag: sensor_msgs/Imu states its units (REP 103: m/s², rad/s) and its
+/// stamps are seconds and nanoseconds, so nothing rests on a guess.
+fn bag_reading(name: &str, kind: &str, topic: &str, rec: &Recording) -> crate::calib::reading::Reading {
+    use crate::calib::reading::{Reading, TimeReading, TriadReading};
+    let triad = |field: &str, units: &str| TriadReading {
+        columns: None,
+        units: units.into(),
+        evidence: format!("sensor_msgs/Imu {field} on {topic} (the message defines its unit)"),
+        guessed: false,
+    };
+    Reading {
+        file: name.into(),
+        format: kind.into(),
+        rows: rec.len(),
+        rate_hz: rec.rate_hz,
+        rate_evidence: "the header stamps".into(),
+        duration_s: rec.duration_s(),
+        time: Some(TimeReading {
+            column: None,
+            unit: "s".into(),
+            evidence: "header.stamp (s and ns), the log time where a stamp is zero".into(),
+            guessed: false,
+        }),
+        accelerometer: Some(triad("linear_acceleration", "m/s^2")),
+        gyroscope: Some(triad("angular_velocity", "rad/s")),
+        ..Default::default()
+    }
 }
 
 /// Decode a ROS 1 `sensor_msgs/Imu` (little-endian, packed): `header` (`seq` u32,

@@ -41,6 +41,9 @@ pub struct ResultFile {
     /// How the recording was read, so that `apply`, `refit` and `export` read it the same way.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub input: Option<InputRecord>,
+    /// The reading of the file: each channel's columns, unit and the evidence for them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reading: Option<crate::calib::reading::Reading>,
     pub warnings: Vec<String>,
     #[serde(default)]
     pub notices: Vec<String>,
@@ -157,6 +160,12 @@ pub struct InputRecord {
     pub acc_cols: Option<[usize; 3]>,
     pub gyro_cols: Option<[usize; 3]>,
     pub rate_hz: Option<f64>,
+    /// The time column's factor to seconds, when given by `--time-unit`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_unit: Option<f64>,
+    /// Read with `--no-time`.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub no_time: bool,
     /// The gyroscope's own file, when it came in one.
     pub gyro_file: Option<String>,
     pub gyro_units: Option<GyroUnits>,
@@ -170,6 +179,8 @@ impl InputRecord {
             acc_cols: self.acc_cols,
             gyro_cols: self.gyro_cols,
             rate_hz: self.rate_hz,
+            time_unit: self.time_unit,
+            no_time: self.no_time,
             units: self.units,
             counts_per_g: self.counts_per_g,
             gyro_units: self.gyro_units,
@@ -406,6 +417,7 @@ impl ResultFile {
             detector: i.detector,
             gyroscope: None,
             input: None,
+            reading: None,
             warnings: i.fit.warnings.clone(),
             notices: i.notices,
             metadata: i.metadata,
@@ -462,6 +474,7 @@ impl ResultFile {
             detector: None,
             gyroscope: None,
             input: None,
+            reading: None,
             warnings: Vec::new(),
             notices: vec![how.into()],
             metadata: Metadata { source: source.into(), ..Default::default() }.stamped(),

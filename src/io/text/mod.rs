@@ -1,0 +1,373 @@
+//! Reading recordings from delimited text: CSV, TSV, semicolon-separated or
+//! whitespace-separated (the imu_tk `t x y z` format), into typed channels (time,
+//! accelerometer, gyroscope, temperature).
+//!
+//! One tokenizer serves every variant (and the live line protocol): the delimiter
+//! is taken from the first header or data line (`;` when a line has both `;` and `,`,
+//! then `,`, then tab; otherwise runs of spaces). With a single-character delimiter
+//! empty fields count, so column numbers stay true; surrounding spaces and quotes are
+//! trimmed. With `;` as the delimiter a decimal comma (`9,81`) is read as a decimal point.
+//!
+//! Lines before the data may be `#` or `//` comments, metadata (`Fs,100`, `rate: 200`)
+//! or a header. Header names are matched case-insensitively ignoring `_ - . [ ] ( )` and
+//! spaces: time `t`, `time`, `timestamp`, `time_s`, `sec`…; acceleration `ax`, `acc_x`,
+//! `accel_x`, `acceleration_x`, `accelerometer_x`, `x`…; gyroscope `gx`, `gyr_x`,
+//! `gyro_x`, `Gyr_X`, `wx`, `omega_x`, `rot_x`, `angular_velocity_x`…; temperature
+//! `temp`, `temperature`. A header-less file of 3 columns is read as `x y z`, of 4 to 6
+//! as `t x y z …`, of 7 or more as `t ax ay az gx gy gz …` (with a notice). When a header
+//! is there but its axis names are not recognised, the axes are taken by position from
+//! the columns that are not time, temperature or a counter, and a notice names them.
+//!
+//! # How it reads fast
+//! The file is read in blocks of [`Engine::block_bytes`] into one reused buffer (never
+//! whole, so memory does not grow with the file; a pipe or a gzip stream reads the same
+//! way); a big file's next block goes into a second buffer while the last one parses, and
+//! its last four blocks are read a quarter the size (the columns are nearly full by then:
+//! two full buffers beside them would be the read's peak).
+//! Line boundaries come from `memchr`; the complete lines of a block are split at line
+//! boundaries into one piece per core, each parsed on the rayon pool straight into its
+//! own share of the columns (one row per line at most: lines that give no row leave a gap,
+//! closed up afterwards), each field by Clinger's exact fast path or `fast-float2`. A row the fast path does not take as it stands (quotes, a decimal
+//! comma, a missing field, anything not a plain finite number) is parsed again by the
+//! plain tokenizer, which gives exactly the message and column it always gave, so the
+//! two paths agree on every value and every error (tests compare them on every
+//! recording and on mutated inputs). A long time line (a million rows or more) is then
+//! stored block by block into the recording's [`Times`]: as whole ticks of its last
+//! printed decimal while every time gives back its parsed value bit for bit (4 bytes a
+//! time instead of 8), else as f64; a shorter one is parsed straight into an f64 column.
+//! No memory map is used: a file that changes while it is read is read as the bytes
+//! `read(2)` returned, which is never undefined behaviour.
+
+use std::fs::File;
+use std::io::Read;
+use std::path::{Path, PathBuf};
+
+use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
+use crate::calib::model::norm3;
+use crate::calib::recording::{GyroUnits, Recording, Times, Units};
+use crate::calib::times::{TickCode, zeroed_room};
+
+/// Longest accepted line, bytes.
+mod columns;
+mod header;
+mod read;
+mod reading;
+mod roles;
+mod rows;
+#[cfg(test)]
+mod tests;
+mod timeline;
+mod timeunit;
+mod tokenize;
+mod units;
+
+use columns::*;
+use header::*;
+use read::*;
+pub use reading::at_rest_norms;
+use roles::*;
+pub use roles::{Layout, layout_from_header};
+use rows::*;
+use timeline::*;
+use timeunit::*;
+pub use timeunit::{PLAUSIBLE_RATE_HZ, USUAL_RATE_HZ, time_unit_name};
+use tokenize::*;
+pub use tokenize::{Delimiter, parse_number, split_fields};
+use units::*;
+
+/// Longest accepted line, bytes.
+pub const MAX_LINE_BYTES: usize = 64 * 1024;
+
+/// How to read a text recording.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReadOptions {
+    /// 0-based time column (overrides detection).
+    pub time_col: Option<usize>,
+    /// 0-based x, y, z acceleration columns (override detection).
+    pub acc_cols: Option<[usize; 3]>,
+    /// 0-based x, y, z gyroscope columns (override detection).
+    pub gyro_cols: Option<[usize; 3]>,
+    /// Do not read a gyroscope even when the file has one.
+    pub no_gyro: bool,
+    /// Units of the gyroscope values, when known.
+    pub gyro_units: Option<GyroUnits>,
+    /// Sample rate, Hz: used when there is no time column or the timestamps go backwards.
+    pub rate_hz: Option<f64>,
+    /// The time column's factor to seconds (1e-3 for ms, …), overriding the header and the
+    /// rate it gives.
+    pub time_unit: Option<f64>,
+    /// The file has no time column, whatever its first column looks like: use `rate_hz`.
+    pub no_time: bool,
+    /// Units of the values; `None` guesses from the magnitude of the readings.
+    pub units: Option<Units>,
+    /// Converts raw counts to m/s² at read time.
+    pub counts_per_g: Option<f64>,
+    /// Skip and count bad data lines instead of stopping at the first.
+    pub skip_bad_lines: bool,
+    /// Read the file as it is even where physics contradicts the reading (the accelerometer
+    /// does not read gravity at rest, the roles look swapped).
+    pub skip_plausibility: bool,
+    /// The IMU topic of a ROS bag (`None`: the only one there is).
+    pub topic: Option<String>,
+}
+
+/// A recording that could not be read.
+#[derive(Debug, thiserror::Error)]
+pub enum ReadError {
+    // Not a `source` field: the message carries the cause once, and `{:#}` would repeat it.
+    #[error("{path}: cannot read the file: {cause}")]
+    Io { path: String, cause: std::io::Error },
+    #[error("{path}:{line}:{column}: {message}")]
+    At { path: String, line: usize, column: usize, message: String },
+    #[error("{path}: {message}")]
+    File { path: String, message: String },
+    /// The file is fine, but cannot be read block by block (the streamed path): read it whole.
+    #[error("{path}: {message}")]
+    NotStreamed { path: String, message: String },
+}
+
+/// Rows handed over block by block (the streamed path): times (s; empty without a time
+/// column), accelerometer and gyroscope (empty without one) as read, before any conversion.
+pub type RowSink<'a> = dyn FnMut(&[f64], &[[f64; 3]], &[[f64; 3]]) + 'a;
+
+/// What a streamed read found: everything a read gives except the samples — the notices,
+/// the units (and the factor to m/s² the samples still need), the rate and the row count.
+#[derive(Debug, Clone)]
+pub struct Streamed {
+    /// The recording without its samples (its `acc` is a strided sample of the readings, converted).
+    pub meta: Recording,
+    pub rows: usize,
+    /// Multiply the rows' accelerometer values by this for the units `meta.units()` says.
+    pub acc_factor: f64,
+    /// Whether the rows have a gyroscope.
+    pub gyro: bool,
+}
+
+/// Read a plain text recording block by block, handing its rows to `sink` and keeping none:
+/// the same header, metadata, error and units handling as [`read_recording`], for files too
+/// long to hold. MT Manager exports timed by SampleTimeFine (their clock must be unwrapped
+/// whole), gzip files and bags give [`ReadError::NotStreamed`]: read those whole.
+pub fn stream_recording(path: &Path, options: &ReadOptions, sink: &mut RowSink) -> Result<Streamed, ReadError> {
+    let (name, file, magic) = open_sniffed(path)?;
+    let magic = &magic[..];
+    if magic.starts_with(b"\x89MCAP") || magic.starts_with(b"#ROSBAG") || magic.starts_with(&[0x1f, 0x8b]) {
+        return Err(ReadError::NotStreamed { path: name, message: "a bag or a gzip file is read whole".into() });
+    }
+    if let Some(what) = binary_kind(magic) {
+        return Err(ReadError::File { path: name, message: what });
+    }
+    let size = file.metadata().ok().map(|m| m.len());
+    let head = std::io::Cursor::new(magic.to_vec());
+    let mut state = StreamState { sink, sample: Vec::new(), stride: 0, rows: 0, acc_factor: 1.0 };
+    let meta = read_with_sink(head.chain(file), &name, options, &Engine::default(), size, Some(&mut state))?;
+    Ok(Streamed { gyro: meta.gyro.is_some(), meta, rows: state.rows, acc_factor: state.acc_factor })
+}
+
+/// How the reader runs: the defaults are the fast path; [`Engine::reference`] is the
+/// plain one-line-at-a-time tokenizer on one thread, kept to check the fast path against.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Engine {
+    /// Parse fields with `fast-float2` first (the plain tokenizer still decides every row it does not take).
+    pub fast_fields: bool,
+    /// Threads that parse the chunks of a block.
+    pub threads: usize,
+    /// Bytes read per block (at least twice [`MAX_LINE_BYTES`]).
+    pub block_bytes: usize,
+    /// A block at least this long is split over the threads.
+    pub parallel_min_bytes: usize,
+    /// With blocks at least this long (big files) the next block is read into a second
+    /// buffer while the last one parses.
+    pub read_ahead_min_block: usize,
+    /// A time column of at least this many rows is kept as ticks ([`Times`]), stored block
+    /// by block; a shorter one as f64 seconds, parsed straight into its column (there is
+    /// little memory to save, and ticks cost a check of every time).
+    pub ticks_from_rows: usize,
+}
+
+impl Default for Engine {
+    fn default() -> Self {
+        let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1).min(8);
+        Self {
+            fast_fields: true,
+            threads,
+            block_bytes: 8 << 20,
+            parallel_min_bytes: 256 << 10,
+            read_ahead_min_block: 4 << 20,
+            ticks_from_rows: 1 << 20,
+        }
+    }
+}
+
+impl Engine {
+    /// The plain path: every field through [`parse_number`], one thread, small blocks.
+    pub fn reference() -> Self {
+        Self {
+            fast_fields: false,
+            threads: 1,
+            block_bytes: 4 * MAX_LINE_BYTES,
+            parallel_min_bytes: usize::MAX,
+            read_ahead_min_block: usize::MAX,
+            ticks_from_rows: 1 << 20,
+        }
+    }
+}
+
+/// Read a recording from a file (gzip-compressed files are read through).
+pub fn read_recording(path: &Path, options: &ReadOptions) -> Result<Recording, ReadError> {
+    read_recording_engine(path, options, &Engine::default())
+}
+
+/// [`read_recording`] with a chosen [`Engine`].
+pub fn read_recording_engine(path: &Path, options: &ReadOptions, engine: &Engine) -> Result<Recording, ReadError> {
+    let (name, file, magic) = open_sniffed(path)?;
+    let magic = &magic[..];
+    if magic.starts_with(b"\x89MCAP") {
+        return super::bag::read_mcap(path, options.topic.as_deref());
+    }
+    if magic.starts_with(b"#ROSBAG") {
+        return super::bag::read_ros1(path, options.topic.as_deref());
+    }
+    if let Some(what) = binary_kind(magic) {
+        return Err(ReadError::File { path: name, message: what });
+    }
+    let size = file.metadata().ok().map(|m| m.len());
+    let head = std::io::Cursor::new(magic.to_vec());
+    if magic.starts_with(&[0x1f, 0x8b]) {
+        let plain = flate2::read::MultiGzDecoder::new(head.chain(file));
+        let mut rec = read_with(plain, &name, options, engine, None)?;
+        rec.notices.insert(0, format!("{name}: gzip-compressed; read through"));
+        return Ok(rec);
+    }
+    read_with(head.chain(file), &name, options, engine, size)
+}
+
+/// Open a file and read its first 16 bytes (what kind of file it is): its name for
+/// messages, the file after them, and the bytes.
+fn open_sniffed(path: &Path) -> Result<(String, File, Vec<u8>), ReadError> {
+    let name = path.display().to_string();
+    let io = |cause| ReadError::Io { path: name.clone(), cause };
+    let mut file = File::open(path).map_err(io)?;
+    let mut magic = [0u8; 16];
+    let n = read_full(&mut file, &mut magic).map_err(io)?;
+    Ok((name, file, magic[..n].to_vec()))
+}
+
+/// What a binary file is, from its first bytes, when it is one we can name.
+fn binary_kind(magic: &[u8]) -> Option<String> {
+    let known: [(&[u8], &str); 3] = [
+        (b"PK\x03\x04", "this is a zip archive: unpack it and give the recording inside"),
+        (b"\x89HDF", "this is an HDF5 file (MATLAB v7.3?): export it as text"),
+        (b"MATLAB 5.0", "this is a binary MATLAB file: save it with -ascii or export CSV"),
+    ];
+    known.iter().find(|(m, _)| magic.starts_with(m)).map(|(_, what)| what.to_string())
+}
+
+fn read_full(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..]) {
+            Ok(0) => break,
+            Ok(k) => n += k,
+            Err(e) if e.kind() == std::io::ErrorKind::Interrupted => {}
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(n)
+}
+
+/// Read a recording from any reader; `name` is used in messages.
+pub fn read_recording_from<R: Read + Send>(
+    reader: R,
+    name: &str,
+    options: &ReadOptions,
+) -> Result<Recording, ReadError> {
+    read_with(reader, name, options, &Engine::default(), None)
+}
+
+/// [`read_recording_from`] with a chosen [`Engine`].
+pub fn read_recording_from_engine<R: Read + Send>(
+    reader: R,
+    name: &str,
+    options: &ReadOptions,
+    engine: &Engine,
+) -> Result<Recording, ReadError> {
+    read_with(reader, name, options, engine, None)
+}
+
+/// Attach a gyroscope read from a file of its own (its three value columns read as the
+/// `acc` of `gyro`, unconverted) to `rec`, matched by time. The same time line is shared
+/// when the times agree sample for sample; otherwise the gyroscope keeps its own times.
+/// Files that do not overlap in time are an error; one that covers only part of the other
+/// is said in a notice (transitions outside it are left out by the gyroscope fit).
+pub fn attach_gyro(
+    rec: &mut Recording,
+    gyro: Recording,
+    name: &str,
+    units: Option<GyroUnits>,
+) -> Result<(), ReadError> {
+    let span = |t: &Times| (t.first().unwrap_or(0.0), t.last().unwrap_or(0.0));
+    let (a0, a1) = span(&rec.times);
+    let (g0, g1) = span(&gyro.times);
+    if g1 < a0 || g0 > a1 {
+        return Err(ReadError::File {
+            path: name.into(),
+            message: format!(
+                "the gyroscope file ({g0:.3}–{g1:.3} s) and the accelerometer's ({a0:.3}–{a1:.3} s) do not overlap in time: are they of the same recording?"
+            ),
+        });
+    }
+    let tol = 0.25 / rec.rate_hz.max(gyro.rate_hz).max(1e-9);
+    if g0 > a0 + tol || g1 < a1 - tol {
+        rec.notices.push(format!(
+            "{name}: the gyroscope covers {g0:.3}–{g1:.3} s of the accelerometer's {a0:.3}–{a1:.3} s; turns outside it cannot calibrate the gyroscope"
+        ));
+    }
+    let shared = gyro.times.close_to(&rec.times, tol);
+    rec.notices.push(format!(
+        "{name}: gyroscope, {} samples at {:.2} Hz{}",
+        gyro.len(),
+        gyro.rate_hz,
+        if shared { " on the accelerometer's time line" } else { ", on its own time line" }
+    ));
+    rec.gyro_times = if shared { None } else { Some(gyro.times) };
+    rec.gyro = Some(gyro.acc);
+    rec.gyro_units = units;
+    Ok(())
+}
+
+/// Write a recording as `t,ax,ay,az` CSV, with `gx,gy,gz` when it has a gyroscope on its
+/// time line (the form [`read_recording`] reads with no options), after a comment line
+/// naming what wrote it and its units.
+pub fn write_recording(path: &Path, rec: &Recording, by: &str, units: &str) -> std::io::Result<()> {
+    use std::io::Write;
+    let mut w = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(path)?);
+    let gyro = rec.gyro.as_ref().filter(|g| g.len() == rec.acc.len() && rec.gyro_times.is_none());
+    match (gyro, rec.gyro_units) {
+        (Some(_), u) => {
+            let gu = u.map(|u| u.label()).unwrap_or("unstated units");
+            writeln!(w, "# {by}; acceleration in {units}; angular rate in {gu}; time in s")?;
+            writeln!(w, "t,ax,ay,az,gx,gy,gz")?;
+        }
+        (None, _) => {
+            writeln!(w, "# {by}; acceleration in {units}; time in s")?;
+            writeln!(w, "t,ax,ay,az")?;
+        }
+    }
+    let mut line = String::with_capacity(128);
+    for (i, (t, a)) in rec.times.iter().zip(&rec.acc).enumerate() {
+        use std::fmt::Write as _;
+        line.clear();
+        let _ = write!(line, "{t:.5},{},{},{}", a[0], a[1], a[2]);
+        if let Some(g) = gyro.and_then(|g| g.get(i)) {
+            let _ = write!(line, ",{},{},{}", g[0], g[1], g[2]);
+        }
+        writeln!(w, "{line}")?;
+    }
+    w.flush()
+}
+
+/// Default output path beside an input, e.g. `rec.csv` → `rec.calibrated.csv`.
+pub fn sibling(path: &Path, suffix: &str) -> PathBuf {
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    path.with_file_name(format!("{stem}.{suffix}"))
+}
