@@ -136,3 +136,96 @@ fn backwards_timestamps_need_a_rate() {
     let r = read_recording(&q, &lenient).expect("quantised");
     assert!((r.rate_hz - 100.0).abs() < 1e-9);
 }
+
+/// Binary files are named for what they are, with what to do, never "a header but no data".
+#[test]
+fn binary_files_are_named_for_what_they_are() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut mat73 =
+        b"MATLAB 7.3 MAT-file, Platform: GLNXA64, Created on: Mon Jan  5 10:00:00 2026 HDF5 schema 1.00 .".to_vec();
+    mat73.resize(512, b' ');
+    mat73.extend(b"\x89HDF\r\n\x1a\n\0\0\0\0");
+    let elf = b"\x7fELF\x02\x01\x01\0\0\0\0\0\0\0\0\0\x03\0>\0\x01\0\0\0t,ax,ay,az\n".to_vec();
+    let png = b"\x89PNG\r\n\x1a\n\0\0\0\rIHDR\0\0\0\x10t,ax,ay,az\n".to_vec();
+    let hdf5 = b"\x89HDF\r\n\x1a\n\0\0\0\0\0\x08\x08\0".to_vec();
+    for (name, bytes, words) in [
+        ("rec.mat", mat73, "MATLAB v7.3"),
+        ("plumb", elf, "executable"),
+        ("shot.png", png, "PNG image"),
+        ("rec.h5", hdf5, "HDF5"),
+    ] {
+        let p = write(dir.path(), name, &bytes);
+        let (code, err) = calibrate(&p, &[]);
+        assert_eq!(code, 2, "{name}: {err}");
+        assert!(err.contains(name) && err.contains(words), "{name}: {err}");
+        assert!(!err.contains("no data rows"), "{name}: {err}");
+    }
+}
+
+/// `--window 0` has no variance, `--acc-cols 1,1,1` names one column three times: refused.
+#[test]
+fn out_of_range_durations_and_repeated_columns_are_refused() {
+    let xsens = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat");
+    for (args, words) in [
+        (&["--window", "0"][..], "--window must be"),
+        (&["--min-still=-1"][..], "--min-still must be"),
+        (&["--window", "nan"][..], "--window must be"),
+    ] {
+        let (code, err) = calibrate(&xsens, args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(words), "{args:?}: {err}");
+    }
+    let (code, err) = calibrate(&xsens, &["--acc-cols", "1,1,1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("names a column twice"), "{err}");
+    let (code, err) = calibrate(&xsens, &["--acc-cols", "1,2,3", "--time-col", "1"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("column 1 is chosen twice"), "{err}");
+}
+
+/// A time column in milliseconds (as Arduino `millis()` writes) with no unit in its header:
+/// read in ms with a notice, so the same poses are found as in seconds.
+#[test]
+fn a_millisecond_time_column_is_read_in_milliseconds() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sim = dir.path().join("sim.csv");
+    assert!(plumb().args(["simulate", "--seed", "3", "--out"]).arg(&sim).status().unwrap().success());
+    let text = std::fs::read_to_string(&sim).unwrap();
+    let mut ms = String::from("time,ax,ay,az\n");
+    for line in text.lines().filter(|l| l.starts_with(|c: char| c.is_ascii_digit())) {
+        let f: Vec<&str> = line.split(',').collect();
+        let t: f64 = f[0].parse().unwrap();
+        ms += &format!("{},{},{},{}\n", (t * 1000.0).round() as u64, f[1], f[2], f[3]);
+    }
+    let p = write(dir.path(), "millis.csv", ms.as_bytes());
+    let poses = |path: &Path| {
+        let out = plumb().arg("calibrate").arg(path).arg("--json").output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        (v["poses"].as_array().unwrap().len(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    let (want, _) = poses(&sim);
+    let (got, err) = poses(&p);
+    assert_eq!(got, want);
+    assert!(err.contains("read in ms"), "{err}");
+}
+
+/// As many poses as parameters leaves no degrees of freedom: no σ is printed as if it were
+/// known, and the warning says why in words.
+#[test]
+fn a_fit_with_no_degrees_of_freedom_prints_no_sigma() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let sim = dir.path().join("p9.csv");
+    assert!(plumb().args(["simulate", "--poses", "9", "--seed", "2", "--out"]).arg(&sim).status().unwrap().success());
+    let out = plumb().arg("calibrate").arg(&sim).arg("--no-gyro").output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(text.contains("no degrees of freedom") && text.contains("no uncertainty can be given"), "{text}");
+    for name in ["sx", "a_yz", "bz"] {
+        let row = text.lines().find(|l| l.starts_with(name)).unwrap();
+        assert!(row.contains("unknown") && !row.contains("0.000e0"), "{row}");
+    }
+    let out = plumb().arg("calibrate").arg(&sim).args(["--no-gyro", "--json"]).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["accelerometer"]["sigma"]["sx"].is_null(), "{}", v["accelerometer"]["sigma"]);
+}

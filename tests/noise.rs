@@ -104,10 +104,11 @@ fn kalibr_yaml_never_writes_zero_and_says_what_is_a_bound() {
     assert!(curve.starts_with("sensor,axis,tau_s,adev,lo,hi\n") && curve.contains("gyroscope,z,"), "{}", &curve[..200]);
 }
 
-/// The Xsens recording's first 50 s on the table: densities of the order of the MTi's
-/// datasheet (about 0.1 mg/√Hz and a few hundredths of °/s/√Hz).
+/// The Xsens recording's still start is 50 s: under the 60 s white noise needs, so N is not
+/// given, nothing else is seen, and the command refuses (exit 3) instead of printing a
+/// density read off too few clusters.
 #[test]
-fn xsens_still_start_gives_plausible_densities() {
+fn xsens_still_start_is_too_short_for_white_noise() {
     let out = plumb()
         .arg("noise")
         .arg(data("imu_tk_xsens/xsens_acc.mat"))
@@ -116,16 +117,10 @@ fn xsens_still_start_gives_plausible_densities() {
         .args(["--counts-per-g", "4060", "--gyro-units", "raw", "--between", "0,50", "--json"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    for axis in ["x", "y", "z"] {
-        let n = v["accelerometer"]["axes"][axis]["N"].as_f64().unwrap() / 9.80665e-6;
-        assert!((40.0..250.0).contains(&n), "acc {axis}: {n} µg/√Hz");
-        // Raw gyro counts: about 4778 counts per rad/s.
-        let g = (v["gyroscope"]["axes"][axis]["N"].as_f64().unwrap() / 4778.0).to_degrees();
-        assert!((0.005..0.1).contains(&g), "gyro {axis}: {g} °/s/√Hz");
-    }
-    assert_eq!(v["gyroscope"]["units"], "counts");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("too short") && err.contains("60 s"), "{err}");
+    assert!(out.stdout.is_empty());
 }
 
 #[test]

@@ -36,6 +36,9 @@
 
 use serde::{Deserialize, Serialize};
 
+/// The largest |log–log slope| beside the minimum for the curve to count as flat there.
+pub const FLAT_SLOPE: f64 = 0.25;
+
 /// √(2 ln 2 / π), the flicker-floor factor of IEEE 952.
 pub const FLICKER_FACTOR: f64 = 0.664;
 
@@ -234,9 +237,14 @@ pub struct AxisNoise {
     pub k: Option<f64>,
     /// K's interval, as N's.
     pub k_interval: Option<[f64; 2]>,
-    /// Bias instability, input units, and the τ (s) of the minimum.
+    /// Bias instability, input units, and the τ (s) of the minimum: only where the curve
+    /// is flat there (see [`coefficients`]).
     pub b: Option<f64>,
     pub tau_b: Option<f64>,
+    /// Where the curve turns up but has no flat part at its minimum: B is at most this
+    /// (the minimum / 0.664), said as "no flat region: B ≤ …".
+    #[serde(default)]
+    pub b_upper: Option<f64>,
     /// The longest cluster time reached, s.
     pub tau_max: f64,
 }
@@ -288,7 +296,11 @@ pub fn coefficients(curve: Curve) -> AxisNoise {
     // A minimum counts only where the curve turns up beyond the scatter of its estimates:
     // the last point's interval lies wholly above the minimum's.
     let interior = n_pts >= 3 && imin > 0 && imin + 1 < n_pts && curve.lo[n_pts - 1] > curve.hi[imin];
-    let (b, tau_b) = if interior { (Some(amin / FLICKER_FACTOR), Some(curve.tau[imin])) } else { (None, None) };
+    // Flat: the slopes on both sides of the minimum lie within ±¼ (a floor, not a V where
+    // the white noise's −½ meets the walk's +½ with no flicker floor between them).
+    let flat = interior && [imin - 1, imin].iter().all(|&i| slopes.get(i).is_some_and(|s| s.abs() <= FLAT_SLOPE));
+    let (b, tau_b) = if flat { (Some(amin / FLICKER_FACTOR), Some(curve.tau[imin])) } else { (None, None) };
+    let b_upper = (interior && !flat).then_some(amin / FLICKER_FACTOR);
     // K: a +½ stretch after the minimum.
     let walk: Vec<usize> = if interior {
         slopes
@@ -302,7 +314,7 @@ pub fn coefficients(curve: Curve) -> AxisNoise {
         Vec::new()
     };
     let (k, k_interval) = read(walk, &|i| (3.0 / curve.tau[i]).sqrt());
-    AxisNoise { curve, n, n_interval, k, k_interval, b, tau_b, tau_max }
+    AxisNoise { curve, n, n_interval, k, k_interval, b, tau_b, b_upper, tau_max }
 }
 
 /// The curve and coefficients of one axis at `ms` cluster sizes.

@@ -326,6 +326,11 @@ pub(crate) fn uncertainty<const N: usize>(
     let Some(inv_n) = normalised.try_inverse() else {
         return (sigma, corr, condition);
     };
+    if !residual_variance.is_finite() {
+        // No degrees of freedom left: the residual variance, and so every σ, is unknown
+        // (`f64::max` would turn a NaN variance into a σ of 0).
+        return (sigma, corr, condition);
+    }
     let cov = DMatrix::<f64>::from_fn(n, n, |r, c| inv_n[(r, c)] / (d[r] * d[c]) * residual_variance);
     for (k, &i) in active.iter().enumerate() {
         sigma[i] = cov[(k, k)].max(0.0).sqrt();
@@ -369,7 +374,11 @@ fn observability_warnings(outcome: &FitOutcome, means: &[[f64; 3]], g: f64, held
     let mut w = Vec::new();
     let n = means.len();
     let p_active = N_PARAMS - held.len();
-    if n.saturating_sub(p_active) < 6 {
+    if n <= p_active {
+        w.push(format!(
+            "no degrees of freedom: {n} poses for {p_active} parameters, so the fit passes through every pose exactly and no uncertainty can be given (σ unknown); capture more poses (30 are recommended)"
+        ));
+    } else if n.saturating_sub(p_active) < 6 {
         w.push(format!(
             "only {n} poses for {p_active} parameters ({} degrees of freedom): the uncertainties themselves are uncertain; 30 poses are recommended",
             n.saturating_sub(p_active)
@@ -424,7 +433,8 @@ fn observability_warnings(outcome: &FitOutcome, means: &[[f64; 3]], g: f64, held
     let ok = well_determined(outcome, g);
     let p = outcome.params.to_array();
     for i in 0..N_PARAMS {
-        if ok[i] || geometry_named[i] || held.contains(&i) {
+        // With no degrees of freedom every σ is unknown, which the first warning says once.
+        if ok[i] || geometry_named[i] || held.contains(&i) || n <= p_active {
             continue;
         }
         let s = outcome.sigma[i];

@@ -254,6 +254,9 @@ impl Stillness {
     }
 }
 
+/// The shortest recording N is read from, s: below it N is not given.
+pub const MIN_WHITE_NOISE_S: f64 = 60.0;
+
 /// The report from the sensors' curves, with the stillness warnings; `acc_to_mps2` converts
 /// the readings the stillness saw to m/s² (`None`: raw counts, no magnitude check).
 pub fn finish(
@@ -277,6 +280,19 @@ pub fn finish(
         if sd > 0.05 * STANDARD_GRAVITY_MPS2 {
             notices.push(format!(
                 "warning: the accelerometer's magnitude varies by {sd:.3} m/s² RMS: this recording is not still, and its Allan deviation describes the motion, not the sensor"
+            ));
+        }
+    }
+    let mut sensors = sensors;
+    if duration_s < MIN_WHITE_NOISE_S {
+        // Too few independent clusters near τ = 1 s for N to be more than a guess.
+        let seen = sensors.iter().any(|s| s.axes.iter().any(|a| a.n.is_some()));
+        for a in sensors.iter_mut().flat_map(|s| s.axes.iter_mut()) {
+            (a.n, a.n_interval) = (None, None);
+        }
+        if seen {
+            notices.push(format!(
+                "N not given: {duration_s:.1} s is under the {MIN_WHITE_NOISE_S:.0} s that white noise needs (record at least a minute still)"
             ));
         }
     }

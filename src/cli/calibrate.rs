@@ -145,6 +145,16 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     emit(&file, a.out.as_deref(), a.json, rec.len(), rec.duration_s())
 }
 
+/// A 1σ cell: the value, "held" for a parameter the fit did not estimate, or "unknown"
+/// when no degrees of freedom are left (no σ can be given).
+fn sigma_cell(s: f64, no_dof: bool) -> String {
+    match (s.is_finite(), no_dof) {
+        (true, _) => format!("{s:.3e}"),
+        (false, true) => "unknown".into(),
+        (false, false) => "held".into(),
+    }
+}
+
 /// The detector's durations in range: a window and a still run are positive (a window of
 /// 0 s has no variance), the initial interval may be 0 (none).
 pub fn check_durations(init_static: f64, window: f64, min_still: f64) -> Result<(), Failure> {
@@ -233,8 +243,9 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
     let _ = writeln!(s, "{:<6} {:>18} {:>14}  unit", "param", "value", "1σ");
     let p = f.accelerometer.params.to_array();
     let sg = f.accelerometer.sigma.to_array();
+    let no_dof = !f.fit.solve.residual_variance.is_finite();
     for i in 0..PARAM_NAMES.len() {
-        let sigma = if sg[i].is_finite() { format!("{:.3e}", sg[i]) } else { "held".to_string() };
+        let sigma = sigma_cell(sg[i], no_dof);
         let _ = writeln!(s, "{:<6} {:>18.9} {:>14}  {}", PARAM_NAMES[i], p[i], sigma, units.param_unit(i));
     }
     let _ = writeln!(s);
@@ -301,8 +312,9 @@ fn gyro_table(s: &mut String, g: &Gyroscope) {
     let _ = writeln!(s, "{:<6} {:>18} {:>14}  unit", "param", "value", "1σ");
     let p = g.params.to_array();
     let sg = g.sigma.to_array();
+    let no_dof = !g.fit.solve.residual_variance.is_finite();
     for i in 0..GYRO_PARAM_NAMES.len() {
-        let sigma = if sg[i].is_finite() { format!("{:.3e}", sg[i]) } else { "held".to_string() };
+        let sigma = sigma_cell(sg[i], no_dof);
         let _ = writeln!(s, "{:<6} {:>18.9} {:>14}  {}", GYRO_PARAM_NAMES[i], p[i], sigma, g.param_unit(i));
     }
     let _ = writeln!(

@@ -148,15 +148,36 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
     } else {
         format!("; {} bad lines, {} over-long lines", status.line.bad, status.line.too_long)
     };
+    // One count of dropped samples: an MTi's packet counter where there is one.
+    let dropped = status.xsens.as_ref().map_or(status.dropped_samples, |x| x.dropped_samples);
     super::out(&format!(
-        "Recorded {} samples at {rate:.1} Hz to {}{counts}, {} dropped samples, {} reconnects{last_error}\n",
+        "Recorded {} samples at {rate:.1} Hz to {}{counts}, {dropped} dropped samples, {} reconnects{last_error}\n",
         status.recorded,
         a.out.display(),
-        status.dropped_samples,
         status.reconnects,
     ));
     if let Some(x) = &status.xsens {
+        if x.product_code.is_none() && x.device_id.is_none() && x.frames == 0 {
+            return Err(Failure {
+                code: EXIT_SOURCE,
+                error: anyhow::anyhow!(
+                    "{}: the Xsens device never answered in {:.1} s (no device id, no frame){last_error}: is it an MTi, at this baud rate, and powered?",
+                    a.source,
+                    a.duration
+                ),
+            });
+        }
         super::out(&xsens_summary(x));
+    }
+    if status.recorded == 0 && n == 0 {
+        return Err(Failure {
+            code: EXIT_SOURCE,
+            error: anyhow::anyhow!(
+                "{}: no sample arrived in {:.1} s{last_error}: check that the device is connected and sending, and the address, port or baud rate",
+                a.source,
+                a.duration
+            ),
+        });
     }
     Ok(())
 }

@@ -148,7 +148,12 @@ fn mps2_params(r: &ResultFile, format: &'static str, o: &ExportOptions) -> Resul
             "{format}: offsets of up to {worst:.2} m/s² exceed 1 g, which no firmware calibration accepts.{hint}"
         )));
     }
-    if [out.sx, out.sy, out.sz].iter().any(|s| !(0.8..=1.25).contains(&s.abs())) {
+    if let Some((axis, s)) = ["x", "y", "z"].iter().zip([out.sx, out.sy, out.sz]).find(|(_, s)| *s < 0.0) {
+        return Err(ExportError::Refused(format!(
+            "{format}: the scale of {axis} is negative ({s:.4}): the fit found the mirrored solution of the same cost (an axis flipped, as a negative --initial-guess gives); no firmware takes a mirrored axis: calibrate again with a positive or no --initial-guess"
+        )));
+    }
+    if [out.sx, out.sy, out.sz].iter().any(|s| !(0.8..=1.25).contains(s)) {
         return Err(ExportError::Refused(format!(
             "{format}: scales {:.4}, {:.4}, {:.4} lie outside 0.8 … 1.25 (the firmware's correction 1/s is refused outside 0.8 … 1.2): check --counts-per-g",
             out.sx, out.sy, out.sz

@@ -65,8 +65,9 @@ pub fn describe(s: &SensorNoise, out: &mut String) {
             Some(v) => format!("{v:.3e}"),
             None => format!("not seen (τ up to {:.0} s)", n.tau_max),
         };
-        let b = match (n.b, n.tau_b) {
-            (Some(v), Some(t)) => format!("{v:.3e}{} at {t:.1} s", beside('B', v)),
+        let b = match (n.b, n.tau_b, n.b_upper) {
+            (Some(v), Some(t), _) => format!("{v:.3e}{} at {t:.1} s", beside('B', v)),
+            (_, _, Some(u)) => format!("no flat region: B ≤ {u:.3e}"),
             _ => format!("not seen (τ up to {:.0} s)", n.tau_max),
         };
         let fs = s.rate_hz.sqrt();
@@ -110,7 +111,7 @@ pub fn csv(r: &NoiseReport) -> String {
 pub fn axis_json(n: &AxisNoise, rate_hz: f64) -> Value {
     json!({
         "tau": n.curve.tau, "adev": n.curve.adev, "lo": n.curve.lo, "hi": n.curve.hi,
-        "N": n.n, "N_interval": n.n_interval, "K": n.k, "K_interval": n.k_interval, "B": n.b, "tau_B": n.tau_b,
+        "N": n.n, "N_interval": n.n_interval, "K": n.k, "K_interval": n.k_interval, "B": n.b, "tau_B": n.tau_b, "B_upper": n.b_upper,
         "N_discrete": n.n.map(|v| v * rate_hz.sqrt()), "K_discrete": n.k.map(|v| v / rate_hz.sqrt()),
     })
 }
@@ -158,8 +159,9 @@ pub fn html_section(r: &NoiseReport, source: &str) -> String {
             let show = |v: Option<f64>, w: char| {
                 v.map(|v| esc(&quoted(sensor, w, v))).unwrap_or_else(|| format!("not seen (τ ≤ {:.0} s)", n.tau_max))
             };
-            let b = match (n.b, n.tau_b) {
-                (Some(b), Some(t)) => format!("{} at {t:.1} s", esc(&quoted(sensor, 'B', b))),
+            let b = match (n.b, n.tau_b, n.b_upper) {
+                (Some(b), Some(t), _) => format!("{} at {t:.1} s", esc(&quoted(sensor, 'B', b))),
+                (_, _, Some(u)) => format!("no flat region: B ≤ {}", esc(&quoted(sensor, 'B', u))),
                 _ => show(None, 'B'),
             };
             let _ =

@@ -252,14 +252,40 @@ fn open_sniffed(path: &Path) -> Result<(String, File, Vec<u8>), ReadError> {
     Ok((name, file, magic[..n].to_vec()))
 }
 
-/// What a binary file is, from its first bytes, when it is one we can name.
+/// What a binary file is, from its first bytes, when it is not text: named, with what to
+/// do (gzip and bags are read, so they are not here).
 fn binary_kind(magic: &[u8]) -> Option<String> {
-    let known: [(&[u8], &str); 3] = [
-        (b"PK\x03\x04", "this is a zip archive: unpack it and give the recording inside"),
-        (b"\x89HDF", "this is an HDF5 file (MATLAB v7.3?): export it as text"),
-        (b"MATLAB 5.0", "this is a binary MATLAB file: save it with -ascii or export CSV"),
+    let known: [(&[u8], &str); 14] = [
+        (
+            b"PK\x03\x04",
+            "a zip archive (or an .xlsx workbook): unpack it and give the recording inside, or save the sheet as CSV",
+        ),
+        (b"\x89HDF\r\n\x1a\n", "an HDF5 file: export the samples as text (h5py or MATLAB can write CSV)"),
+        (
+            b"MATLAB 7.3",
+            "a MATLAB v7.3 MAT-file (HDF5 inside): export it as text, e.g. writematrix(data, 'rec.csv') in MATLAB, or read it with h5py and write CSV",
+        ),
+        (b"MATLAB ", "a binary MATLAB MAT-file: export it as text, e.g. writematrix(data, 'rec.csv'), or save -ascii"),
+        (b"\x7fELF", "an executable program (ELF), not a recording"),
+        (b"MZ", "a Windows program or library, not a recording"),
+        (b"\x89PNG\r\n\x1a\n", "a PNG image, not a recording"),
+        (b"\xff\xd8\xff", "a JPEG image, not a recording"),
+        (b"%PDF", "a PDF document, not a recording"),
+        (b"BZh", "a bzip2 file: unpack it (bunzip2) first"),
+        (b"\xfd7zXZ\x00", "an xz file: unpack it (unxz) first"),
+        (b"\x28\xb5\x2f\xfd", "a zstd file: unpack it (unzstd) first"),
+        (b"SQLite format 3\x00", "an SQLite database: export the table as CSV"),
+        (b"\xd0\xcf\x11\xe0", "an old Office file (.xls): save the sheet as CSV"),
     ];
-    known.iter().find(|(m, _)| magic.starts_with(m)).map(|(_, what)| what.to_string())
+    if let Some((_, what)) = known.iter().find(|(m, _)| magic.starts_with(m)) {
+        return Some(format!("this is {what}"));
+    }
+    if magic.starts_with(b"\xff\xfe") || magic.starts_with(b"\xfe\xff") {
+        return Some("this is UTF-16 text: save it as UTF-8 (or plain ASCII) text".into());
+    }
+    // gzip (read through) has NULs in its header.
+    (magic.contains(&0) && !magic.starts_with(&[0x1f, 0x8b]))
+        .then(|| "this is a binary file, not text: export the samples as CSV".to_string())
 }
 
 fn read_full(r: &mut impl Read, buf: &mut [u8]) -> std::io::Result<usize> {

@@ -411,7 +411,7 @@ fn gzip_is_read_through() {
     let mut z = flate2::write::GzEncoder::new(std::fs::File::create(&p).unwrap(), flate2::Compression::fast());
     z.write_all(b"t,ax,ay,az\n0,1,2,3\n1,4,5,6\n").unwrap();
     z.finish().unwrap();
-    let r = read_recording(&p, &Default::default()).unwrap();
+    let r = read_recording(&p, &lenient(&Default::default())).unwrap();
     assert_eq!(r.acc, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
     assert!(r.notices[0].contains("gzip"), "{:?}", r.notices);
 }

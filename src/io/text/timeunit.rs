@@ -190,7 +190,7 @@ mod tests {
         assert_eq!(decide(&[5.0; 20], 0).map(|c| c.factor), Ok(1.0));
         assert!(decide(&[], 0).is_ok_and(|c| c.notice.contains("too few")));
         // A column of IMU-like values with no IMU rate in any unit.
-        let e = decide(&ramp(1e7 * 3.0, 50, 0.0), 2).err().unwrap_or_default();
+        let e = decide(&ramp(1e-6, 50, 0.0), 2).err().unwrap_or_default();
         assert!(e.contains("--no-time") && e.contains("column 2"), "{e}");
     }
 }

@@ -93,7 +93,14 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     ui.label(RichText::new(format!("{:.6}", p[i] * k)).monospace());
                     let s = fit.sigma[i];
                     ui.label(
-                        RichText::new(if s.is_finite() { format!("{:.2e}", s * k) } else { "held".into() }).monospace(),
+                        RichText::new(if s.is_finite() {
+                            format!("{:.2e}", s * k)
+                        } else if fit.solve.residual_variance.is_finite() {
+                            "held".into()
+                        } else {
+                            "unknown".into()
+                        })
+                        .monospace(),
                     );
                     ui.label(unit(i, units));
                     ui.end_row();
