@@ -423,20 +423,8 @@ pub(super) fn read_with_sink<R: Read + Send>(
         rec.rate_hz = match time_line(&mut rec.notices, stats, st.rows, options, header.meta_rate, name)? {
             TimeLine::Uniform(r) | TimeLine::Column(r) => r,
         };
-        let acc_units = finish_units(&mut rec, options, declared_acc(&header), name)?;
-        st.acc_factor = acc_units.factor;
-        let raw: Vec<[f64; 3]> = rec.acc.iter().map(|v| v.map(|x| x / acc_units.factor)).collect();
-        check_physics(name, &raw, None, acc_units.units, !acc_units.guessed, options)?;
-        let inputs = ReadingInputs {
-            name,
-            header: &header,
-            layout: &layout,
-            delim: d.plan.delim,
-            options,
-            rows: st.rows,
-            acc_units: &acc_units,
-        };
-        rec.reading = Some(Box::new(build_reading(inputs, &rec)));
+        let rows = st.rows;
+        st.acc_factor = finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, name)?;
         return Ok(rec);
     }
     if layout.temp.is_some() {
@@ -474,27 +462,29 @@ pub(super) fn read_with_sink<R: Read + Send>(
     if header.stf {
         gaps_notice(&mut rec, name);
     }
-    // Physics on the values as read, before they are converted.
-    let units_stated = options.units.or(declared_acc(&header).map(|d| d.0)).is_some() || options.counts_per_g.is_some();
-    if let Some(u) = options.units.or(declared_acc(&header).map(|d| d.0)) {
-        check_physics(name, &rec.acc, rec.gyro.as_deref(), u, units_stated, options)?;
-    } else {
-        let typical = at_rest_norms(&rec.acc, None).map(|x| x.0).unwrap_or(0.0);
-        check_physics(name, &rec.acc, rec.gyro.as_deref(), Units::guess(typical), false, options)?;
-    }
-    let acc_units = finish_units(&mut rec, options, declared_acc(&header), name)?;
     let rows = rec.acc.len();
-    let inputs = ReadingInputs {
-        name,
-        header: &header,
-        layout: &layout,
-        delim: d.plan.delim,
-        options,
-        rows,
-        acc_units: &acc_units,
-    };
-    rec.reading = Some(Box::new(build_reading(inputs, &rec)));
+    finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, name)?;
     Ok(rec)
+}
+
+/// The accelerometer's unit (converting the samples), physics on the values as read, and
+/// the reading; returns the factor the samples were multiplied by. One pass finds where the
+/// IMU was stillest, for both the unit's guess and the check.
+fn finish_reading(
+    rec: &mut Recording,
+    header: &HeaderState,
+    layout: &Layout,
+    delim: Delimiter,
+    options: &ReadOptions,
+    rows: usize,
+    name: &str,
+) -> Result<f64, ReadError> {
+    let rest = at_rest_norms(&rec.acc, rec.gyro.as_deref());
+    let acc_units = finish_units(rec, options, declared_acc(header), rest.map(|r| r.0), name)?;
+    check_physics(name, rest, acc_units.units, !acc_units.guessed, options)?;
+    let inputs = ReadingInputs { name, header, layout, delim, options, rows, acc_units: &acc_units };
+    rec.reading = Some(Box::new(build_reading(inputs, rec)));
+    Ok(acc_units.factor)
 }
 
 /// The accelerometer's unit as the file states it: its header, else its comment line.

@@ -230,12 +230,12 @@ fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 }
 
 /// Physics before results: at rest the accelerometer must read gravity in its units, and
-/// the columns read as the gyroscope must not be the ones that do. `acc` is as read
-/// (before any conversion). The message names the flag that overrides the check.
+/// the columns read as the gyroscope must not be the ones that do. `at_rest` is
+/// [`at_rest_norms`] of the values as read (before any conversion). The message names the
+/// flag that overrides the check.
 pub(super) fn check_physics(
     name: &str,
-    acc: &[[f64; 3]],
-    gyro: Option<&[[f64; 3]]>,
+    at_rest: Option<(f64, Option<f64>)>,
     units: Units,
     units_stated: bool,
     options: &ReadOptions,
@@ -243,7 +243,7 @@ pub(super) fn check_physics(
     if options.skip_plausibility {
         return Ok(());
     }
-    let Some((a, g)) = at_rest_norms(acc, gyro) else { return Ok(()) };
+    let Some((a, g)) = at_rest else { return Ok(()) };
     let refuse = |m: String| {
         Err(ReadError::File { path: name.into(), message: format!("{m} (--skip-plausibility reads it as it is)") })
     };

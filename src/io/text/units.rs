@@ -12,12 +12,14 @@ pub(super) struct AccUnits {
 }
 
 /// The accelerometer's unit: a flag, else what the file states (`declared`: the unit and
-/// where it is said), else a guess from the magnitude at rest; converts g and counts with
-/// a counts-per-g to m/s². `rec.acc` is as read on entry.
+/// where it is said), else a guess from the magnitude at rest (`at_rest`, ‖acc‖ where the
+/// IMU was stillest); converts g and counts with a counts-per-g to m/s². `rec.acc` is as
+/// read on entry.
 pub(super) fn finish_units(
     rec: &mut Recording,
     options: &ReadOptions,
     declared: Option<(Units, String)>,
+    at_rest: Option<f64>,
     name: &str,
 ) -> Result<AccUnits, ReadError> {
     let declared = declared.filter(|_| options.units.is_none() && options.counts_per_g.is_none());
@@ -29,7 +31,7 @@ pub(super) fn finish_units(
         (None, _) if options.counts_per_g.is_some() => (Units::Raw, "the flag --counts-per-g".to_string(), false),
         (None, Some((u, why))) => (u, why, false),
         (None, None) => {
-            let typical = reading::at_rest_norms(&rec.acc, None).map(|x| x.0).unwrap_or(0.0);
+            let typical = at_rest.unwrap_or(0.0);
             let u = Units::guess(typical);
             rec.notices.push(format!(
                 "{name}: no unit stated for the accelerometer: taken as {} (at rest it reads {typical:.4}); give --units to say otherwise",
