@@ -225,7 +225,14 @@ fn a_fit_with_no_degrees_of_freedom_prints_no_sigma() {
         let row = text.lines().find(|l| l.starts_with(name)).unwrap();
         assert!(row.contains("unknown") && !row.contains("0.000e0"), "{row}");
     }
-    let out = plumb().arg("calibrate").arg(&sim).args(["--no-gyro", "--json"]).output().unwrap();
+    let result = dir.path().join("p9.json");
+    let out = plumb().arg("calibrate").arg(&sim).args(["--no-gyro", "--json", "--out"]).arg(&result).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["accelerometer"]["sigma"]["sx"].is_null(), "{}", v["accelerometer"]["sigma"]);
+    // The printable report says the same, not "held".
+    let html = dir.path().join("p9.html");
+    let out = plumb().arg("report").arg(&result).arg("--out").arg(&html).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = std::fs::read_to_string(&html).unwrap();
+    assert!(text.contains("unknown (no degrees of freedom)") && !text.contains("held (not estimated)"), "report");
 }

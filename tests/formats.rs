@@ -255,3 +255,52 @@ fn time_units_and_shuffled_columns_read_the_same_or_are_refused() {
     // Most are read; a unit that two rates fit is refused, never guessed wrong.
     assert!(read_same > 3 * refused, "read the same {read_same}, refused {refused}");
 }
+
+/// The README's pair (accelerometer and gyroscope in two files, no header): the reading
+/// names where the gyroscope came from, and the guesses of both files are said.
+#[test]
+fn a_gyroscope_in_its_own_file_is_in_the_reading_with_that_files_guesses() {
+    let exe = env!("CARGO_BIN_EXE_plumb");
+    let out = std::process::Command::new(exe)
+        .args(["inspect", "--json", "--units", "raw"])
+        .arg(data("imu_tk_xsens/xsens_acc.mat"))
+        .arg("--gyro")
+        .arg(data("imu_tk_xsens/xsens_gyro.mat"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["gyroscope"]["columns"], serde_json::json!([1, 2, 3]));
+    assert!(v["gyroscope"]["evidence"].as_str().unwrap().contains("xsens_gyro.mat (--gyro)"), "{}", v["gyroscope"]);
+    assert_eq!(v["gyroscope"]["guessed"], true);
+    let notices: Vec<&str> = v["notices"].as_array().unwrap().iter().map(|n| n.as_str().unwrap()).collect();
+    for file in ["xsens_acc.mat", "xsens_gyro.mat"] {
+        assert!(notices.iter().any(|n| n.contains(file) && n.contains("no header")), "{notices:?}");
+        assert!(notices.iter().any(|n| n.contains(file) && n.contains("states no unit")), "{notices:?}");
+    }
+    // The same guesses are printed on stderr, one line each.
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().filter(|l| l.starts_with("plumb: notice: ")).count(), notices.len(), "{err}");
+}
+
+/// Only what rests on a guess is a guess: PX4's log states its units but not its time's,
+/// a header-less file of three columns is read by position.
+#[test]
+fn the_guesses_of_a_reading_are_the_ones_it_made() {
+    let px4 = read_recording(
+        &data("formats/px4_ulog_csv/log_376_2018-11-1-10-18-58_sensor_combined_0.csv"),
+        &ReadOptions::default(),
+    )
+    .unwrap();
+    let notices = &px4.reading.as_deref().unwrap().notices;
+    assert_eq!(notices.len(), 1, "{notices:?}");
+    assert!(notices[0].contains("read in us"), "{notices:?}");
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("xyz.txt");
+    let rows: String = (0..50).map(|i| format!("0.{:02} 0.1 9.8\n", i % 7)).collect();
+    std::fs::write(&p, rows).unwrap();
+    let r = read_recording(&p, &ReadOptions { rate_hz: Some(100.0), ..Default::default() }).unwrap();
+    let notices = &r.reading.as_deref().unwrap().notices;
+    assert!(notices.iter().any(|n| n.contains("reading columns 1–3 as x, y, z")), "{notices:?}");
+    assert!(notices.iter().any(|n| n.contains("taken as m/s²")), "{notices:?}");
+}

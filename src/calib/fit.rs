@@ -301,6 +301,13 @@ pub(crate) fn describe_termination(t: &TerminationReason) -> String {
     }
 }
 
+/// The word shown for a 1σ that is not a number: "unknown" when the fit had no degrees of
+/// freedom left (its residual variance, and so every σ, is unknown), else "held" (the
+/// parameter was not estimated). Shared by every table of parameters.
+pub fn missing_sigma_word(residual_variance: f64) -> &'static str {
+    if residual_variance.is_finite() { "held" } else { "unknown" }
+}
+
 /// σ, correlation and condition number from the Jacobian at the solution (`N` columns),
 /// over the active parameters (held ones get NaN): `cov = σ² (JᵀJ)⁻¹`. Shared by the
 /// accelerometer's and the gyroscope's fits.

@@ -123,11 +123,11 @@ impl Reading {
         for (what, t) in [("accelerometer", &self.accelerometer), ("gyroscope", &self.gyroscope)] {
             match t {
                 Some(t) => out.push(format!(
-                    "{what}: {} in {} ({}{})",
+                    "{what}: {} {} ({}{})",
                     t.columns
                         .map(|c| format!("columns {}, {}, {}", c[0], c[1], c[2]))
                         .unwrap_or_else(|| "fields".into()),
-                    t.units,
+                    if t.units == "unstated" { "with no unit stated".to_string() } else { format!("in {}", t.units) },
                     t.evidence,
                     if t.guessed { "; a guess" } else { "" }
                 )),

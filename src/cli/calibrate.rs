@@ -145,14 +145,9 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     emit(&file, a.out.as_deref(), a.json, rec.len(), rec.duration_s())
 }
 
-/// A 1σ cell: the value, "held" for a parameter the fit did not estimate, or "unknown"
-/// when no degrees of freedom are left (no σ can be given).
-fn sigma_cell(s: f64, no_dof: bool) -> String {
-    match (s.is_finite(), no_dof) {
-        (true, _) => format!("{s:.3e}"),
-        (false, true) => "unknown".into(),
-        (false, false) => "held".into(),
-    }
+/// A 1σ cell: the value, or the word for a σ that is not a number.
+fn sigma_cell(s: f64, residual_variance: f64) -> String {
+    if s.is_finite() { format!("{s:.3e}") } else { crate::calib::fit::missing_sigma_word(residual_variance).into() }
 }
 
 /// The detector's durations in range: a window and a still run are positive (a window of
@@ -243,9 +238,8 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
     let _ = writeln!(s, "{:<6} {:>18} {:>14}  unit", "param", "value", "1σ");
     let p = f.accelerometer.params.to_array();
     let sg = f.accelerometer.sigma.to_array();
-    let no_dof = !f.fit.solve.residual_variance.is_finite();
     for i in 0..PARAM_NAMES.len() {
-        let sigma = sigma_cell(sg[i], no_dof);
+        let sigma = sigma_cell(sg[i], f.fit.solve.residual_variance);
         let _ = writeln!(s, "{:<6} {:>18.9} {:>14}  {}", PARAM_NAMES[i], p[i], sigma, units.param_unit(i));
     }
     let _ = writeln!(s);
@@ -312,9 +306,8 @@ fn gyro_table(s: &mut String, g: &Gyroscope) {
     let _ = writeln!(s, "{:<6} {:>18} {:>14}  unit", "param", "value", "1σ");
     let p = g.params.to_array();
     let sg = g.sigma.to_array();
-    let no_dof = !g.fit.solve.residual_variance.is_finite();
     for i in 0..GYRO_PARAM_NAMES.len() {
-        let sigma = sigma_cell(sg[i], no_dof);
+        let sigma = sigma_cell(sg[i], g.fit.solve.residual_variance);
         let _ = writeln!(s, "{:<6} {:>18.9} {:>14}  {}", GYRO_PARAM_NAMES[i], p[i], sigma, g.param_unit(i));
     }
     let _ = writeln!(

@@ -67,7 +67,7 @@ RMS of ‖f‖ − g over the poses: <b>{before:.3} mg before</b>, <b class="ok"
         after = r.fit.rms_after_mg
     );
     let (p, sg) = (r.accelerometer.params.to_array(), r.accelerometer.sigma.to_array());
-    param_rows(&mut s, &PARAM_NAMES, &p, &sg, |i| units.param_unit(i));
+    param_rows(&mut s, &PARAM_NAMES, &p, &sg, r.fit.solve.residual_variance, |i| units.param_unit(i));
     warning_list(&mut s, &r.warnings, "Every parameter is well determined by these poses.");
     if let Some(gy) = &r.gyroscope {
         gyro_section(&mut s, gy);
@@ -129,10 +129,22 @@ th {{ background: #eef1f5; }} td:first-child, th:first-child {{ text-align: left
     }
 }
 
-/// The rows of a parameter table (value, ± 1σ or "held", unit), and its end.
-fn param_rows(s: &mut String, names: &[&str], p: &[f64], sigma: &[f64], unit: impl Fn(usize) -> &'static str) {
+/// The rows of a parameter table (value, ± 1σ or the word for a σ that is not a number,
+/// unit), and its end; `residual_variance` is the fit's (NaN: no degrees of freedom).
+fn param_rows(
+    s: &mut String,
+    names: &[&str],
+    p: &[f64],
+    sigma: &[f64],
+    residual_variance: f64,
+    unit: impl Fn(usize) -> &'static str,
+) {
     for (i, name) in names.iter().enumerate() {
-        let sg = if sigma[i].is_finite() { format!("{:.3e}", sigma[i]) } else { "held (not estimated)".into() };
+        let sg = match crate::calib::fit::missing_sigma_word(residual_variance) {
+            _ if sigma[i].is_finite() => format!("{:.3e}", sigma[i]),
+            "held" => "held (not estimated)".into(),
+            word => format!("{word} (no degrees of freedom)"),
+        };
         let _ = writeln!(
             s,
             r#"<tr><td class="mono">{name}</td><td class="mono">{:.9}</td><td class="mono">{sg}</td><td>{}</td></tr>"#,
@@ -172,7 +184,7 @@ fn gyro_section(s: &mut String, g: &super::result_file::Gyroscope) {
         after = g.fit.rms_after_deg
     );
     let (p, sg) = (g.params.to_array(), g.sigma.to_array());
-    param_rows(s, &GYRO_PARAM_NAMES, &p, &sg, |i| g.input_units.param_unit(i));
+    param_rows(s, &GYRO_PARAM_NAMES, &p, &sg, g.fit.solve.residual_variance, |i| g.input_units.param_unit(i));
     warning_list(s, &g.warnings, "Every gyroscope parameter is well determined by these turns.");
     let before: Vec<f64> = g.transitions.iter().map(|t| t.residual_before_deg).collect();
     let after: Vec<f64> = g.transitions.iter().map(|t| t.residual_deg).collect();

@@ -31,6 +31,8 @@ pub(super) struct HeaderState<'o> {
     pub(super) evidence: Evidence,
     /// The time unit told from the values (their rate or their size), when none was stated.
     pub(super) time_guess: Option<String>,
+    /// The notices that say what rests on a guess (also in `notices`): the reading's own.
+    pub(super) guesses: Vec<String>,
 }
 
 /// What the lines before the data said, and where each decision came from.
@@ -63,6 +65,12 @@ pub(super) enum HeaderStep {
 }
 
 impl HeaderState<'_> {
+    /// Say something that rests on a guess: a notice, and one of the reading's guesses.
+    pub(super) fn guess(&mut self, notice: String) {
+        self.guesses.push(notice.clone());
+        self.notices.push(notice);
+    }
+
     pub(super) fn at(&self, line: usize, column: usize, message: String) -> ReadError {
         ReadError::At { path: self.name.clone(), line, column, message }
     }
@@ -265,7 +273,7 @@ impl HeaderState<'_> {
     /// Columns by position, for a first data row of `n` numbers with no recognised header.
     pub(super) fn positional(&mut self, line_no: usize, n: usize) -> Result<Layout, ReadError> {
         let o = self.options;
-        let name = &self.name;
+        let name = self.name.clone();
         if let Some(acc) = o.acc_cols {
             let time = o.time_col.map(|t| (t, 1.0));
             let gyro = if o.no_gyro { None } else { o.gyro_cols };
@@ -315,19 +323,22 @@ impl HeaderState<'_> {
                 said += &format!(", time = {}", col(t));
             }
             said += " (use --acc-cols/--gyro-cols/--time-col otherwise)";
-            self.notices.push(said);
+            self.guess(said);
             return Ok(layout);
         }
         self.evidence.positional = true;
         match n {
-            3 => Ok(Layout::acc_only(None, [0, 1, 2])),
+            3 => {
+                self.guess(format!("{name}: no header; reading columns 1–3 as x, y, z (use --acc-cols otherwise)"));
+                Ok(Layout::acc_only(None, [0, 1, 2]))
+            }
             4..=6 => {
-                self.notices.push(format!("{name}: no header; reading column 1 as time and columns 2–4 as x, y, z (use --time-col/--acc-cols otherwise)"));
+                self.guess(format!("{name}: no header; reading column 1 as time and columns 2–4 as x, y, z (use --time-col/--acc-cols otherwise)"));
                 Ok(Layout::acc_only(Some((0, 1.0)), [1, 2, 3]))
             }
             n if n >= 7 => {
                 let gyro = if o.no_gyro { None } else { Some(o.gyro_cols.unwrap_or([4, 5, 6])) };
-                self.notices.push(format!(
+                self.guess(format!(
                     "{name}: no header; reading column 1 as time, columns 2–4 as acceleration x, y, z{} (use --time-col/--acc-cols/--gyro-cols otherwise)",
                     if gyro.is_some() { " and columns 5–7 as gyroscope x, y, z" } else { "" }
                 ));

@@ -355,6 +355,26 @@ pub fn attach_gyro(
         gyro.rate_hz,
         if shared { " on the accelerometer's time line" } else { ", on its own time line" }
     ));
+    // The reading says where the gyroscope came from, with the other file's own guesses.
+    if let (Some(r), Some(g)) = (rec.reading.as_deref_mut(), gyro.reading.as_deref()) {
+        let columns = g.accelerometer.as_ref().and_then(|t| t.columns);
+        let roles = g.accelerometer.as_ref().map(|t| t.evidence.split(';').next().unwrap_or("").to_string());
+        r.gyroscope = Some(crate::calib::reading::TriadReading {
+            columns,
+            units: units.map(reading::gyro_units_word).unwrap_or("unstated").into(),
+            evidence: format!(
+                "the file {name} (--gyro), {}; unit from {}",
+                roles.unwrap_or_default(),
+                if units.is_some() {
+                    "the flag --gyro-units"
+                } else {
+                    "nothing: decided where it is used, with a notice"
+                }
+            ),
+            guessed: units.is_none() || g.accelerometer.as_ref().is_some_and(|t| t.guessed),
+        });
+        r.notices.extend(g.notices.iter().cloned());
+    }
     rec.gyro_times = if shared { None } else { Some(gyro.times) };
     rec.gyro = Some(gyro.acc);
     rec.gyro_units = units;

@@ -140,6 +140,7 @@ pub(super) fn read_with_sink<R: Read + Send>(
         comment_headers: 0,
         evidence: Evidence::default(),
         time_guess: None,
+        guesses: Vec::new(),
     };
     let mut data: Option<DataState> = None;
     // A big file's next block is read into a second buffer while this one parses (the
@@ -241,7 +242,7 @@ pub(super) fn read_with_sink<R: Read + Send>(
                                 let choice = decide(&values, *col)
                                     .map_err(|m| ReadError::File { path: name.into(), message: m })?;
                                 *factor = choice.factor;
-                                header.notices.push(format!("{name}: {}", choice.notice));
+                                header.guess(format!("{name}: {}", choice.notice));
                                 header.time_guess = Some(choice.evidence);
                             }
                         }
@@ -379,6 +380,7 @@ pub(super) fn read_with_sink<R: Read + Send>(
         return Err(ReadError::File { path: name.into(), message });
     };
     let mut rec = Recording { notices: std::mem::take(&mut header.notices), ..Default::default() };
+    let mut guesses = std::mem::take(&mut header.guesses);
     if d.bad_count > 0
         && let Some(b) = &d.first_bad
     {
@@ -410,9 +412,11 @@ pub(super) fn read_with_sink<R: Read + Send>(
     }
     if layout.gyro.is_some() && header.xsens && rec.gyro_units.is_none() {
         rec.gyro_units = Some(GyroUnits::Rad);
-        rec.notices.push(format!(
+        let said = format!(
             "{name}: rate of turn taken in rad/s, the unit MT Manager exports (give --gyro-units deg if it was exported in °/s)"
-        ));
+        );
+        guesses.push(said.clone());
+        rec.notices.push(said);
     }
     if let Some(st) = stream {
         // The streamed path: the time checks from the running figures, the units from the
@@ -424,7 +428,7 @@ pub(super) fn read_with_sink<R: Read + Send>(
             TimeLine::Uniform(r) | TimeLine::Column(r) => r,
         };
         let rows = st.rows;
-        st.acc_factor = finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, name)?;
+        st.acc_factor = finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, guesses, name)?;
         return Ok(rec);
     }
     if layout.temp.is_some() {
@@ -463,7 +467,7 @@ pub(super) fn read_with_sink<R: Read + Send>(
         gaps_notice(&mut rec, name);
     }
     let rows = rec.acc.len();
-    finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, name)?;
+    finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, guesses, name)?;
     Ok(rec)
 }
 
@@ -477,12 +481,14 @@ fn finish_reading(
     delim: Delimiter,
     options: &ReadOptions,
     rows: usize,
+    mut guesses: Vec<String>,
     name: &str,
 ) -> Result<f64, ReadError> {
     let rest = at_rest_norms(&rec.acc, rec.gyro.as_deref());
     let acc_units = finish_units(rec, options, declared_acc(header), rest.map(|r| r.0), name)?;
     check_physics(name, rest, acc_units.units, !acc_units.guessed, options)?;
-    let inputs = ReadingInputs { name, header, layout, delim, options, rows, acc_units: &acc_units };
+    guesses.extend(acc_units.guess.clone());
+    let inputs = ReadingInputs { name, header, layout, delim, options, rows, acc_units: &acc_units, guesses };
     rec.reading = Some(Box::new(build_reading(inputs, rec)));
     Ok(acc_units.factor)
 }

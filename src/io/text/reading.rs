@@ -14,10 +14,12 @@ pub(super) struct ReadingInputs<'a> {
     pub(super) rows: usize,
     /// The accelerometer's unit and where it came from.
     pub(super) acc_units: &'a AccUnits,
+    /// What rests on a guess, in the words of its notice.
+    pub(super) guesses: Vec<String>,
 }
 
 pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
-    let ReadingInputs { name, header, layout, delim, options: o, rows, acc_units } = i;
+    let ReadingInputs { name, header, layout, delim, options: o, rows, acc_units, guesses } = i;
     let ev = &header.evidence;
     let format = if header.xsens {
         "Xsens MT Manager export".to_string()
@@ -133,7 +135,6 @@ pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
         .and_then(|_| crate::calib::recording::median_step(&rec.times, (rec.times.len() / 20_000).max(1)))
         .filter(|m| *m > 0.0)
         .map(|m| 1.0 / m);
-    let notices = rec.notices.iter().filter(|n| is_guess_notice(n)).cloned().collect();
     Reading {
         file: name.to_string(),
         format,
@@ -148,16 +149,8 @@ pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
         accelerometer,
         gyroscope,
         temperature,
-        notices,
+        notices: guesses,
     }
-}
-
-/// Notices that say how a file was read on a guess (position, magnitude, a time unit told
-/// by its rate): the ones every command prints on standard error.
-pub(super) fn is_guess_notice(n: &str) -> bool {
-    ["states no unit", "by position", "no header;", "taken as", "taken in", "not recognised", "guessed"]
-        .iter()
-        .any(|w| n.contains(w))
 }
 
 fn gyro_unit_evidence(rec: &Recording, header: &HeaderState, o: &ReadOptions) -> (String, String, bool) {
@@ -178,7 +171,7 @@ fn gyro_unit_evidence(rec: &Recording, header: &HeaderState, o: &ReadOptions) ->
     (gyro_units_word(u).into(), why, false)
 }
 
-fn gyro_units_word(u: GyroUnits) -> &'static str {
+pub(super) fn gyro_units_word(u: GyroUnits) -> &'static str {
     match u {
         GyroUnits::Rad => "rad/s",
         GyroUnits::Deg => "deg/s",
@@ -273,14 +266,14 @@ pub(super) fn check_physics(
     } else {
         ""
     };
-    let said = if units_stated { "as stated" } else { "whatever the unit" };
+    let said = if units_stated { "as stated" } else { "in any unit" };
     refuse(format!(
         "at rest the accelerometer reads {a:.4} {}, not gravity ({} {said}){hint}",
         if units_stated { unit } else { "(no unit stated)" },
         if units_stated {
             format!("{lo:.1}–{hi:.1} {unit}")
         } else {
-            "about 9.8 m/s², 1 g or a few thousand counts".into()
+            "4.9–14.7 m/s², 0.5–1.5 g or at least 50 counts".into()
         }
     ))
 }

@@ -9,6 +9,8 @@ pub(super) struct AccUnits {
     pub(super) guessed: bool,
     /// Multiply the values as read by this for `rec.units`.
     pub(super) factor: f64,
+    /// The notice of a unit guessed from the magnitude.
+    pub(super) guess: Option<String>,
 }
 
 /// The accelerometer's unit: a flag, else what the file states (`declared`: the unit and
@@ -26,6 +28,7 @@ pub(super) fn finish_units(
     if let Some((u, why)) = &declared {
         rec.notices.push(format!("{name}: acceleration in {}, as {why} says", u.label()));
     }
+    let mut guess = None;
     let (units, evidence, guessed) = match (options.units, declared) {
         (Some(u), _) => (u, "the flag --units".to_string(), false),
         (None, _) if options.counts_per_g.is_some() => (Units::Raw, "the flag --counts-per-g".to_string(), false),
@@ -33,10 +36,12 @@ pub(super) fn finish_units(
         (None, None) => {
             let typical = at_rest.unwrap_or(0.0);
             let u = Units::guess(typical);
-            rec.notices.push(format!(
+            let said = format!(
                 "{name}: no unit stated for the accelerometer: taken as {} (at rest it reads {typical:.4}); give --units to say otherwise",
                 u.label()
-            ));
+            );
+            rec.notices.push(said.clone());
+            guess = Some(said);
             (u, format!("the magnitude at rest ({typical:.4})"), true)
         }
     };
@@ -58,7 +63,7 @@ pub(super) fn finish_units(
     } else {
         rec.units = Some(units);
     }
-    Ok(AccUnits { units, evidence, guessed, factor: factor.unwrap_or(1.0) })
+    Ok(AccUnits { units, evidence, guessed, factor: factor.unwrap_or(1.0), guess })
 }
 
 /// A unit of acceleration as the reading writes it.

@@ -35,7 +35,11 @@ pub fn show(ui: &mut Ui, g: &Gyroscope) {
             let (k, unit) = shown(i, g.input_units);
             ui.label(RichText::new(GYRO_PARAM_NAMES[i]).monospace());
             ui.label(RichText::new(format!("{:.6}", p[i] * k)).monospace());
-            let sigma = if s[i].is_finite() { format!("{:.2e}", s[i] * k) } else { "held".into() };
+            let sigma = if s[i].is_finite() {
+                format!("{:.2e}", s[i] * k)
+            } else {
+                crate::calib::fit::missing_sigma_word(g.fit.solve.residual_variance).into()
+            };
             ui.label(RichText::new(sigma).monospace());
             ui.label(unit);
             ui.end_row();

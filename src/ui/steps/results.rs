@@ -95,10 +95,8 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     ui.label(
                         RichText::new(if s.is_finite() {
                             format!("{:.2e}", s * k)
-                        } else if fit.solve.residual_variance.is_finite() {
-                            "held".into()
                         } else {
-                            "unknown".into()
+                            crate::calib::fit::missing_sigma_word(fit.solve.residual_variance).into()
                         })
                         .monospace(),
                     );
