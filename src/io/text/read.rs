@@ -428,7 +428,7 @@ pub(super) fn read_with_sink<R: Read + Send>(
             TimeLine::Uniform(r) | TimeLine::Column(r) => r,
         };
         let rows = st.rows;
-        st.acc_factor = finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, guesses, name)?;
+        st.acc_factor = finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, guesses)?;
         return Ok(rec);
     }
     if layout.temp.is_some() {
@@ -467,7 +467,7 @@ pub(super) fn read_with_sink<R: Read + Send>(
         gaps_notice(&mut rec, name);
     }
     let rows = rec.acc.len();
-    finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, guesses, name)?;
+    finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, guesses)?;
     Ok(rec)
 }
 
@@ -482,8 +482,8 @@ fn finish_reading(
     options: &ReadOptions,
     rows: usize,
     mut guesses: Vec<String>,
-    name: &str,
 ) -> Result<f64, ReadError> {
+    let name = header.name.as_str();
     let rest = at_rest_norms(&rec.acc, rec.gyro.as_deref());
     let acc_units = finish_units(rec, options, declared_acc(header), rest.map(|r| r.0), name)?;
     check_physics(name, rest, acc_units.units, !acc_units.guessed, options)?;
