@@ -346,3 +346,60 @@ fn a_resumed_device_session_keeps_its_gyroscope_samples() {
     let again = job.run(&acc).unwrap();
     assert_eq!(again.params, before.params);
 }
+
+/// "How the file is read" on the Source step shows the reading and lets the user give a
+/// column another role: the file is read again with it, and the columns follow.
+#[test]
+fn a_column_given_another_role_reads_the_file_again_with_it() {
+    use egui_kittest::kittest::NodeT;
+    use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
+    use plumb::ui::app::RoleChoice;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("imu.csv");
+    let rec = simulate_imu_session(
+        SimConfig { seed: 4, ..Default::default() },
+        random_truth(4),
+        random_gyro_truth(4),
+        Default::default(),
+        None,
+    );
+    plumb::io::text::write_recording(&file, &rec, "test", "m/s^2").unwrap();
+    let mut h = harness(app(settings(dir.path()), vec![Some(file.clone())]));
+    assert!(open_recording(&mut h), "analysis did not finish: {:?}", h.state().notices);
+    h.state_mut().handle(Action::Goto(Step::Source));
+    h.step();
+    h.get_by_label("How the file is read");
+    h.get_by_label_contains("accelerometer: columns 1, 2, 3 in m/s^2");
+    h.get_by_label("Columns and their roles (7)").click();
+    h.step();
+    let button = h.get_by_label("Read again with these roles");
+    assert!(button.accesskit_node().is_disabled(), "nothing changed yet");
+    // Leave the gyroscope out, and swap the accelerometer's x and y.
+    {
+        let edit = h.state_mut().reading_edit.as_mut().expect("the roles to edit");
+        edit.roles[1] = RoleChoice::Acc(1);
+        edit.roles[2] = RoleChoice::Acc(0);
+        for c in 4..7 {
+            edit.roles[c] = RoleChoice::Ignored;
+        }
+    }
+    h.step();
+    h.get_by_label("Read again with these roles").click();
+    h.step();
+    assert!(
+        step_until(&mut h, 3000, |a| a.analysing.is_none() && a.analysis.is_some() && a.fit.is_some()),
+        "{:?}",
+        h.state().notices
+    );
+    let a = h.state().analysis.as_ref().unwrap();
+    let r = a.recording.reading.as_deref().unwrap();
+    assert_eq!(r.accelerometer.as_ref().unwrap().columns, Some([2, 1, 3]));
+    assert!(r.gyroscope.is_none() && a.recording.gyro.is_none());
+    assert_eq!(h.state().settings.reading.acc_cols, Some([2, 1, 3]));
+    // A role given twice is said, and nothing is read.
+    h.state_mut().handle(Action::Goto(Step::Source));
+    h.step();
+    h.state_mut().reading_edit.as_mut().unwrap().roles[3] = RoleChoice::Acc(0);
+    h.step();
+    h.get_by_label_contains("acc x is given to columns");
+}

@@ -90,6 +90,32 @@ fn recording_view() {
     h.snapshot_options("recording", &options());
 }
 
+/// A public recording nobody made for Plumb (EuRoC's `mav0/imu0/data.csv`): read right and
+/// shown with its columns' roles, though a flight has no static poses to calibrate from.
+#[test]
+fn recording_read_from_a_public_dataset() {
+    use egui_kittest::kittest::Queryable;
+    let euroc =
+        std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/formats/euroc_mav0_imu0/data.csv");
+    let _ = std::fs::remove_dir_all("target/snapshot-sessions-e");
+    let mut s = fixed_settings();
+    s.sessions_dir = Some("target/snapshot-sessions-e".into());
+    let mut h = harness(app(s, vec![Some(euroc)]));
+    h.step();
+    h.get_by_label("Recording file").click();
+    h.step();
+    h.step();
+    h.get_by_label("Open recording…").click();
+    assert!(step_until(&mut h, 3000, |a| a.analysing.is_none() && a.reading.is_some()));
+    h.step();
+    h.get_by_label("Columns and their roles (7)").click();
+    h.get_by_label_contains("No calibration: no threshold gave a usable calibration");
+    freeze(&mut h);
+    h.step();
+    h.step();
+    h.snapshot_options("recording_euroc", &options());
+}
+
 #[test]
 fn results_with_both_triads() {
     use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};

@@ -28,7 +28,10 @@ mod connection;
 mod fitting;
 mod live;
 mod noise;
+mod reading;
 mod sessions;
+
+pub use reading::{ReadingChoice, ReadingEdit, RoleChoice, TimeUnitChoice};
 
 /// Poses needed before a fit may be started by hand.
 pub const MIN_POSES_FOR_FIT: usize = 12;
@@ -125,6 +128,8 @@ pub struct Settings {
     /// Draw live screens at 15 frames a second while the IMU moves and 5 while it is still
     /// (a GPU makes that cheap); otherwise 10 and 3, which a software renderer can afford.
     pub smooth_live_view: bool,
+    /// How the recording is read beyond its units: time unit, columns, gyroscope unit.
+    pub reading: ReadingChoice,
 }
 
 impl Default for Settings {
@@ -151,6 +156,7 @@ impl Default for Settings {
             export_format: "json".into(),
             device: Default::default(),
             smooth_live_view: false,
+            reading: ReadingChoice::default(),
         }
     }
 }
@@ -242,6 +248,8 @@ pub enum Action {
     ChooseSource(SourceKind),
     OpenRecording,
     LoadRecording(PathBuf),
+    /// Read the recording again with the roles and units chosen in "How the file is read".
+    ReadAgain(Box<ReadingChoice>),
     StartStillCheck,
     CaptureNow,
     SkipTarget,
@@ -337,6 +345,12 @@ pub struct PlumbApp {
     pub fit_before_mps2: Vec<f64>,
     pub result: Option<ResultFile>,
     pub analysis: Option<Box<Analysis>>,
+    /// How the last recording was read (kept when its calibration, or a later read, fails,
+    /// so that its roles can still be changed), and its roles as the user is editing them.
+    pub reading: Option<Box<crate::calib::reading::Reading>>,
+    pub reading_edit: Option<ReadingEdit>,
+    /// Why the last recording gave no calibration (or could not be read), shown on the Source step.
+    pub analysis_error: Option<String>,
     pub analysing: Option<(u64, f32, &'static str)>,
     pub verify: Vec<VerifyPose>,
     pub notices: Vec<Notice>,
@@ -399,6 +413,9 @@ impl PlumbApp {
             fit_before_mps2: Vec::new(),
             result: None,
             analysis: None,
+            reading: None,
+            reading_edit: None,
+            analysis_error: None,
             analysing: None,
             verify: Vec::new(),
             notices: Vec::new(),

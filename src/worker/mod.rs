@@ -138,6 +138,13 @@ pub struct Analysis {
 /// What the background thread reports.
 #[derive(Debug, Clone)]
 pub enum Event {
+    /// A recording of an analysis was read: how, before anything is computed from it (sent
+    /// whether or not the calibration that follows succeeds).
+    Read {
+        job: u64,
+        path: PathBuf,
+        reading: Box<crate::calib::reading::Reading>,
+    },
     FitProgress {
         job: u64,
         iteration: usize,
@@ -351,6 +358,9 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
             let _ = events.try_send(Event::AnalyseProgress { job, fraction: 0.0, stage: "reading" });
             wake();
             let result = read_recording(&path, &read).map_err(|e| e.to_string()).and_then(|recording| {
+                if let Some(r) = recording.reading.clone() {
+                    let _ = events.send(Event::Read { job, path: path.clone(), reading: r });
+                }
                 let _ =
                     events.try_send(Event::AnalyseProgress { job, fraction: 0.3, stage: "finding static intervals" });
                 wake();

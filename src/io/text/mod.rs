@@ -366,7 +366,7 @@ pub fn attach_gyro(
                 "the file {name} (--gyro), {}; unit from {}",
                 roles.unwrap_or_default(),
                 if units.is_some() {
-                    "the flag --gyro-units"
+                    "the unit given (--gyro-units)"
                 } else {
                     "nothing: decided where it is used, with a notice"
                 }

@@ -227,7 +227,7 @@ pub(super) fn read_with_sink<R: Read + Send>(
                     let mut layout = layout;
                     if let Some((col, factor)) = layout.time.as_mut() {
                         let stated = match (options.time_unit, &header.evidence.time_unit, header.declared_time_unit) {
-                            (Some(f), _, _) => Some((f, "the flag --time-unit".to_string())),
+                            (Some(f), _, _) => Some((f, "the unit given (--time-unit)".to_string())),
                             (None, Some(t), _) => Some(t.clone()),
                             (None, None, Some(f)) => Some((f, "the file's comment line".to_string())),
                             _ => None,

@@ -92,7 +92,7 @@ pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
     });
     let triad = |cols: [usize; 3], flag: bool, units: String, unit_why: &str, unit_guess: bool| {
         let roles = match by_name(flag) {
-            "flag" => "columns from a flag".to_string(),
+            "flag" => "columns given (--acc-cols, --gyro-cols)".to_string(),
             "position" => "columns by position (no header names them)".to_string(),
             _ => format!(
                 "header names {}",
@@ -122,7 +122,7 @@ pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
     });
     let temperature = layout.temp.map(|c| ChannelReading { column: c, evidence: "header name".into() });
     let rate_evidence = if o.rate_hz.is_some() {
-        "the flag --rate".to_string()
+        "the rate given (--rate)".to_string()
     } else if layout.time.is_none() || rec.times.len() != rec.acc.len() && header.meta_rate.is_some() {
         "the file's metadata".to_string()
     } else if header.stf {
@@ -158,7 +158,7 @@ fn gyro_unit_evidence(rec: &Recording, header: &HeaderState, o: &ReadOptions) ->
         return ("unstated".into(), "nothing: decided where it is used, with a notice".into(), true);
     };
     let why = if o.gyro_units.is_some() {
-        "the flag --gyro-units".to_string()
+        "the unit given (--gyro-units)".to_string()
     } else if let Some((_, names)) = &header.evidence.gyro_units {
         format!("the header {names}")
     } else if header.declared_gyro_units.is_some() {

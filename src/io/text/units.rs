@@ -30,8 +30,10 @@ pub(super) fn finish_units(
     }
     let mut guess = None;
     let (units, evidence, guessed) = match (options.units, declared) {
-        (Some(u), _) => (u, "the flag --units".to_string(), false),
-        (None, _) if options.counts_per_g.is_some() => (Units::Raw, "the flag --counts-per-g".to_string(), false),
+        (Some(u), _) => (u, "the unit given (--units)".to_string(), false),
+        (None, _) if options.counts_per_g.is_some() => {
+            (Units::Raw, "the counts per g given (--counts-per-g)".to_string(), false)
+        }
         (None, Some((u, why))) => (u, why, false),
         (None, None) => {
             let typical = at_rest.unwrap_or(0.0);

@@ -49,15 +49,37 @@ impl PlumbApp {
                 }
             }
             Action::OpenRecording => self.dialogs.request(DialogKind::OpenRecording, ""),
+            Action::ReadAgain(choice) => {
+                if let Some(path) = self.reading_edit.as_ref().map(|e| e.path.clone()) {
+                    self.settings.reading = *choice;
+                    self.handle(Action::LoadRecording(path));
+                }
+            }
             Action::LoadRecording(path) => {
                 self.settings.source = SourceKind::Recording;
                 self.sim = None;
                 self.disconnect_device();
-                let read = self.read_options();
+                if self.settings.last_recording.as_ref() != Some(&path) {
+                    // Columns belong to the file they were chosen for.
+                    self.settings.reading = self.settings.reading.for_another_file();
+                }
+                // Kept at once, so that a file refused for its time unit can be reopened
+                // after the unit is chosen; the reading of the same file stays until the new
+                // one arrives (a read refused for its roles can be mended from it).
+                if self.reading_edit.as_ref().is_some_and(|e| e.path != path) {
+                    self.reading = None;
+                    self.reading_edit = None;
+                }
+                self.settings.last_recording = Some(path.clone());
+                let read = self.settings.reading.apply(self.read_options());
                 let g = self.gravity().value;
                 let analyse = |job| Command::Analyse { job, path: path.clone(), read, g, options: Default::default() };
                 if let Some(job) = self.submit(analyse) {
                     self.analysing = Some((job, 0.0, "reading"));
+                    // What came of the last file is gone with its poses (its reading stays
+                    // until the new one arrives, to mend roles from).
+                    self.analysis = None;
+                    self.analysis_error = None;
                     self.poses.clear();
                     self.gyro_leave_out.clear();
                     self.fit = None;

@@ -91,6 +91,7 @@ impl PlumbApp {
     }
 
     pub(super) fn analysis_finished(&mut self, result: Result<Box<Analysis>, String>) {
+        self.analysis_error = None;
         match result {
             Ok(a) => {
                 self.poses = a
@@ -121,11 +122,14 @@ impl PlumbApp {
                 }
                 let fit = a.calibration.fit.clone();
                 self.settings.last_recording = Some(a.path.clone());
+                let asked = self.settings.reading.gyro_units;
+                self.reading_edit = a.recording.reading.as_deref().map(|r| ReadingEdit::new(a.path.clone(), r, asked));
                 self.analysis = Some(a);
                 // The analysis already fitted the poses: take its result as it is.
                 self.fit_finished(Ok(Box::new(fit)), None);
             }
             Err(e) => {
+                self.analysis_error = Some(e.clone());
                 self.notify(Level::Error, format!("{e}. Check the file, or set its units and rate on the Source step"))
             }
         }

@@ -136,6 +136,13 @@ impl PlumbApp {
                     self.fit_finished(result, gyro);
                 }
             }
+            Event::Read { job, path, reading } => {
+                if self.analysing.is_some_and(|a| a.0 == job) {
+                    let asked = self.settings.reading.gyro_units;
+                    self.reading_edit = Some(ReadingEdit::new(path, &reading, asked));
+                    self.reading = Some(reading);
+                }
+            }
             Event::AnalyseProgress { job, fraction, stage } => {
                 if self.analysing.is_some_and(|a| a.0 == job) {
                     self.analysing = Some((job, fraction, stage));

@@ -8,6 +8,7 @@ mod device;
 mod fit;
 mod gyro;
 mod noise;
+mod reading;
 mod results;
 mod source;
 mod still;

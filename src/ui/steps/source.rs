@@ -102,8 +102,28 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                             .response
                             .labelled_by(l.id);
                     });
+                    super::reading::time_unit(ui, app);
                     if let Some((_, f, stage)) = app.analysing {
                         ui.add(egui::ProgressBar::new(f).text(format!("analysing: {stage}")).show_percentage());
+                    }
+                    if let (Some(e), None) = (&app.analysis_error, &app.analysing) {
+                        // The file is named above: its path is not said again.
+                        let shown = app
+                            .settings
+                            .last_recording
+                            .as_ref()
+                            .and_then(|p| e.strip_prefix(&format!("{}: ", p.display())))
+                            .unwrap_or(e);
+                        let read = app.reading.as_deref().filter(|_| app.analysis.is_none()).map(|r| {
+                            format!("Read: {} rows, {:.1} s at {:.2} Hz. ", r.rows, r.duration_s, r.rate_hz)
+                        });
+                        // A left-aligned layout: the column's justified one would stretch the words.
+                        ui.with_layout(egui::Layout::top_down(egui::Align::LEFT), |ui| {
+                            ui.label(
+                                RichText::new(format!("{}No calibration: {shown}", read.unwrap_or_default()))
+                                    .color(theme::BAD),
+                            );
+                        });
                     }
                     if let Some(a) = &app.analysis {
                         ui.label(format!(
@@ -207,6 +227,10 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     .small()
                     .color(theme::GREY),
             );
+            if app.settings.source == SourceKind::Recording {
+                ui.add_space(10.0);
+                super::reading::show(ui, app, actions);
+            }
             if app.device.is_some() {
                 ui.add_space(10.0);
                 ui.label(RichText::new("The device").strong());

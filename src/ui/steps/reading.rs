@@ -1,0 +1,110 @@
+//! "How the file is read" on the Source step: the reading of the recording (each column's
+//! role and each channel's unit with the evidence, the guesses in orange), and lists to give
+//! a column another role, the time and the gyroscope another unit, then read it again.
+
+use egui::{RichText, Ui};
+
+use crate::calib::recording::GyroUnits;
+use crate::ui::app::{Action, PlumbApp, RoleChoice, TimeUnitChoice};
+use crate::ui::theme;
+
+/// The time unit's list (shown beside the accelerometer's units, also before a file is read).
+pub fn time_unit(ui: &mut Ui, app: &mut PlumbApp) {
+    ui.horizontal(|ui| {
+        let l = ui.label("Time unit");
+        let t = &mut app.settings.reading.time_unit;
+        egui::ComboBox::from_id_salt("time_unit")
+            .selected_text(t.label())
+            .show_ui(ui, |ui| {
+                for c in TimeUnitChoice::ALL {
+                    ui.selectable_value(t, c, c.label());
+                }
+            })
+            .response
+            .labelled_by(l.id);
+        if *t == TimeUnitChoice::NoTime {
+            let rate = app.settings.reading.rate_hz.get_or_insert(100.0);
+            super::number_field(ui, "rate", rate, 0.1..=100_000.0, 1.0, " Hz");
+        }
+    });
+}
+
+pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
+    let Some(reading) = app.reading.as_deref() else { return };
+    let Some(edit) = app.reading_edit.as_mut() else { return };
+    ui.label(RichText::new("How the file is read").strong());
+    let mut format = reading.format.clone();
+    if let Some(d) = &reading.delimiter {
+        format += &format!(", delimiter '{d}'");
+    }
+    ui.label(RichText::new(format).small().color(theme::GREY));
+    // The file line and the delimiter are said above; a guess is orange (the notices say the
+    // same with the command line's flags, which the lists below stand for here).
+    for line in reading.describe().into_iter().skip(1).filter(|l| !l.starts_with("delimiter")) {
+        let guess = line.ends_with("; a guess)");
+        ui.label(RichText::new(line).small().color(if guess { theme::WARN } else { theme::GREY }));
+    }
+    egui::CollapsingHeader::new(format!("Columns and their roles ({})", reading.columns.len()))
+        .id_salt("reading_roles")
+        .default_open(false)
+        .show(ui, |ui| roles(ui, reading, edit, &app.settings.reading, actions));
+}
+
+fn roles(
+    ui: &mut Ui,
+    reading: &crate::calib::reading::Reading,
+    edit: &mut crate::ui::app::ReadingEdit,
+    choice: &crate::ui::app::ReadingChoice,
+    actions: &mut Vec<Action>,
+) {
+    egui::ScrollArea::vertical().id_salt("reading_columns").max_height(260.0).show(ui, |ui| {
+        egui::Grid::new("reading_columns_grid").num_columns(4).striped(true).spacing([10.0, 3.0]).show(ui, |ui| {
+            for h in ["col", "header", "role", "evidence"] {
+                ui.label(RichText::new(h).small().color(theme::GREY));
+            }
+            ui.end_row();
+            for (c, role) in reading.columns.iter().zip(edit.roles.iter_mut()) {
+                ui.label(RichText::new(c.index.to_string()).monospace());
+                ui.label(RichText::new(c.name.as_deref().unwrap_or("—")).monospace());
+                egui::ComboBox::from_id_salt(("role", c.index))
+                    .selected_text(role.label())
+                    .width(80.0)
+                    .show_ui(ui, |ui| {
+                        for r in RoleChoice::ALL {
+                            ui.selectable_value(role, r, r.label());
+                        }
+                    })
+                    .response
+                    .on_hover_text(format!("column {}: {}", c.index, c.role));
+                let said = if c.role == role.label() { c.evidence.clone() } else { format!("was {}", c.role) };
+                ui.label(RichText::new(said).small().color(theme::GREY));
+                ui.end_row();
+            }
+        });
+    });
+    if edit.roles.iter().any(|r| matches!(r, RoleChoice::Gyro(_))) {
+        ui.horizontal(|ui| {
+            let l = ui.label("Gyroscope unit");
+            let name = |u: Option<GyroUnits>| u.map(|u| u.label()).unwrap_or("as stated, or from the turns");
+            egui::ComboBox::from_id_salt("gyro_units")
+                .selected_text(name(edit.gyro_units))
+                .show_ui(ui, |ui| {
+                    for u in [None, Some(GyroUnits::Rad), Some(GyroUnits::Deg), Some(GyroUnits::Raw)] {
+                        ui.selectable_value(&mut edit.gyro_units, u, name(u));
+                    }
+                })
+                .response
+                .labelled_by(l.id);
+        });
+    }
+    match edit.choice(choice) {
+        Ok(choice) => {
+            if ui.add_enabled(edit.changed(), egui::Button::new("Read again with these roles")).clicked() {
+                actions.push(Action::ReadAgain(Box::new(choice)));
+            }
+        }
+        Err(e) => {
+            ui.label(RichText::new(e).color(theme::BAD));
+        }
+    }
+}
