@@ -396,3 +396,30 @@ fn a_raw_gyroscope_recorded_with_its_sensitivity_calibrates_in_degrees_per_secon
         .unwrap();
     assert_eq!(bad.status.code(), Some(2), "{}", String::from_utf8_lossy(&bad.stderr));
 }
+
+/// A board's millis() replayed with no unit anywhere: the recording is in seconds, told from
+/// the steps as a file's would be, and the notice says so; never 1000 times too slow.
+#[test]
+fn record_tells_a_live_time_unit_from_its_steps_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let (src, out) = (dir.path().join("millis.csv"), dir.path().join("rec.csv"));
+    let text: String = (0..400).map(|i| format!("{},0.01,0.02,9.80\n", 20_000 + 2 * i)).collect();
+    std::fs::write(&src, text).unwrap();
+    let res = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .args(["record", &format!("replay:{}@8", src.display()), "--duration", "10", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(res.status.success(), "{}", String::from_utf8_lossy(&res.stderr));
+    let (stdout, stderr) = (String::from_utf8_lossy(&res.stdout), String::from_utf8_lossy(&res.stderr));
+    assert!(stdout.contains("Recorded 400 samples at 500.0 Hz"), "{stdout}");
+    assert!(stderr.contains("plumb: notice: time column 0 states no unit: read in ms, which gives 500 Hz"), "{stderr}");
+    let times: Vec<f64> = std::fs::read_to_string(&out)
+        .unwrap()
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with('t'))
+        .map(|l| l.split(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(times.len(), 400);
+    assert!((times[399] - times[0] - 0.798).abs() < 1e-9, "{} … {}", times[0], times[399]);
+}

@@ -234,9 +234,16 @@ fn millis_board(line: plumb::source::line::LineConfig) -> plumb::ui::device::Dev
 }
 
 #[test]
-fn a_time_column_in_milliseconds_read_as_seconds_is_pointed_out() {
+fn a_time_column_in_milliseconds_is_told_from_its_steps_or_pointed_out_when_set_wrong() {
     use plumb::source::line::LineConfig;
-    let w = millis_board(LineConfig::default()).time_warning().expect("a warning");
+    // Left to tell it, the parser reads the steps of 1 as ms (1 kHz, the usual IMU rate)
+    // and says so; the arrival rate agrees and nothing more is said.
+    let dev = millis_board(LineConfig::default());
+    assert!(dev.rate_hz().is_some_and(|r| r > 300.0), "{:?}", dev.rate_hz());
+    assert!(dev.status.line.notices.iter().any(|n| n.contains("read in ms")), "{:?}", dev.status.line.notices);
+    assert_eq!(dev.time_warning(), None);
+    // Told seconds, the times disagree with the arrival rate, and the panel says so.
+    let w = millis_board(LineConfig { time_scale: Some(1.0), ..Default::default() }).time_warning().expect("a warning");
     assert!(w.contains("set the time unit"), "{w}");
     // With the unit set, the times agree with the arrival rate and nothing is said.
     let dev = millis_board(LineConfig { time_scale: Some(1e-3), ..Default::default() });

@@ -41,7 +41,8 @@ pub struct RecordArgs {
     /// Column of the device time (0-based).
     #[arg(long, value_name = "N", alias = "time-col")]
     pub time_column: Option<usize>,
-    /// Unit of the device time (auto: from the header's name, else s).
+    /// Unit of the device time (auto: from the header's name, else told from the first 32
+    /// samples' steps as for a recording, with a notice; the host's clock when no unit fits).
     #[arg(long, value_enum, default_value = "auto")]
     pub time_unit: TimeUnit,
     /// Sensor x, y, z from the device's axes, e.g. `y,-x,z` for a board turned 90° about z.
@@ -141,6 +142,9 @@ pub fn run(a: RecordArgs) -> Result<(), Failure> {
     let status = status_cell.lock().map(|s| s.clone()).unwrap_or_default();
     let span = last - first.unwrap_or(last);
     let rate = if span > 0.0 && n > 1 { (n - 1) as f64 / span } else { 0.0 };
+    for n in &status.line.notices {
+        eprintln!("plumb: notice: {n}");
+    }
     let last_error = status.last_error.clone().map(|e| format!("; last error: {e}")).unwrap_or_default();
     let counts = if status.xsens.is_some() {
         // An MTi's own counts follow on the next lines; lines of text do not apply.

@@ -10,12 +10,17 @@ use std::collections::VecDeque;
 use serde::{Deserialize, Serialize};
 
 use crate::calib::gravity::STANDARD_GRAVITY_MPS2;
-use crate::io::text::{Delimiter, Layout, layout_from_header, parse_number, split_fields};
+use crate::io::text::{
+    Delimiter, Layout, header_states_time_unit, layout_from_header, parse_number, split_fields, time_unit_from_values,
+};
 
 /// Longest accepted live line, bytes.
 pub const MAX_LIVE_LINE: usize = 4096;
 /// Lines kept for the preview.
 pub const PREVIEW_LINES: usize = 8;
+/// Samples held back while the steps of a time column that states no unit tell its unit
+/// (by the recordings' rule, [`time_unit_from_values`]).
+pub const TIME_UNIT_SAMPLES: usize = 32;
 
 /// Units of a live stream.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -44,15 +49,17 @@ pub enum UnitsKind {
 /// Unit of a stream's time column.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
 pub enum TimeUnit {
-    // From the header's name (`t_ms`, `time_us`, …), else seconds.
+    /// From the header's name (`t_ms`, `time_us`, …), else told from the first samples'
+    /// steps as for a recording, with a notice.
     Auto,
     S,
     Ms,
     Us,
+    Ns,
 }
 
 impl TimeUnit {
-    pub const ALL: [TimeUnit; 4] = [TimeUnit::Auto, TimeUnit::S, TimeUnit::Ms, TimeUnit::Us];
+    pub const ALL: [TimeUnit; 5] = [TimeUnit::Auto, TimeUnit::S, TimeUnit::Ms, TimeUnit::Us, TimeUnit::Ns];
 
     pub fn label(self) -> &'static str {
         match self {
@@ -60,6 +67,7 @@ impl TimeUnit {
             TimeUnit::S => "s",
             TimeUnit::Ms => "ms",
             TimeUnit::Us => "µs",
+            TimeUnit::Ns => "ns",
         }
     }
 
@@ -70,6 +78,7 @@ impl TimeUnit {
             TimeUnit::S => Some(1.0),
             TimeUnit::Ms => Some(1e-3),
             TimeUnit::Us => Some(1e-6),
+            TimeUnit::Ns => Some(1e-9),
         }
     }
 }
@@ -127,7 +136,8 @@ impl std::fmt::Display for LiveUnits {
 pub struct LineConfig {
     pub time_col: Option<usize>,
     /// Seconds per unit of the time column (0.001 for a board printing milliseconds);
-    /// `None`: from the header's name (`t_ms`, `time_us`, …), else seconds.
+    /// `None`: from the header's name (`t_ms`, `time_us`, …), else told from the first
+    /// [`TIME_UNIT_SAMPLES`] samples' steps, with a notice.
     #[serde(default)]
     pub time_scale: Option<f64>,
     pub acc_cols: Option<[usize; 3]>,
@@ -218,6 +228,9 @@ pub struct LineStats {
     pub bad: u64,
     pub too_long: u64,
     pub last_error: Option<String>,
+    /// What the reading of the stream rests on a guess for (the time unit told from the
+    /// steps), one line each, as a recording's notices.
+    pub notices: Vec<String>,
 }
 
 /// Turns bytes into samples.
@@ -227,6 +240,13 @@ pub struct LineParser {
     buf: Vec<u8>,
     discarding: bool,
     layout: Option<Layout>,
+    /// The time column states its unit (the header or [`LineConfig::time_scale`]).
+    time_stated: bool,
+    /// The unit told from the steps: `Some(Some(f))` seconds per unit, `Some(None)` none
+    /// fits (the host's clock times the samples), `None` not told yet.
+    time_told: Option<Option<f64>>,
+    /// Samples waiting for the time unit, their times as sent.
+    held: Vec<LiveSample>,
     pub stats: LineStats,
     /// The last lines, raw (reused buffers; turned into text only when asked).
     preview: VecDeque<Vec<u8>>,
@@ -241,6 +261,9 @@ impl LineParser {
             buf: Vec::with_capacity(256),
             discarding: false,
             layout: None,
+            time_stated: false,
+            time_told: None,
+            held: Vec::new(),
             stats: LineStats::default(),
             preview: VecDeque::with_capacity(PREVIEW_LINES),
             ranges: Vec::with_capacity(16),
@@ -282,6 +305,43 @@ impl LineParser {
         }
     }
 
+    /// Samples are waiting for their time unit.
+    pub fn holding(&self) -> bool {
+        !self.held.is_empty()
+    }
+
+    /// Hand over the samples waiting for their time unit, timed by the host's clock (a
+    /// stream gone quiet before enough steps arrived; the end of a replay): the unit stays
+    /// untold until enough samples arrive.
+    pub fn release(&mut self, out: &mut Vec<LiveSample>) {
+        if self.held.len() >= TIME_UNIT_SAMPLES {
+            return self.tell_time_unit(out);
+        }
+        out.extend(self.held.drain(..).map(|s| LiveSample { device_time_s: None, ..s }));
+    }
+
+    /// Tell the time unit from the held samples' steps and hand them over in seconds.
+    fn tell_time_unit(&mut self, out: &mut Vec<LiveSample>) {
+        let values: Vec<f64> = self.held.iter().filter_map(|s| s.device_time_s).collect();
+        let column = self.layout.and_then(|l| l.time).map_or(0, |(c, _)| c);
+        let (factor, notice) = match time_unit_from_values(&values, column) {
+            Ok((f, notice)) => (Some(f), notice.replace("give --time-unit", "set the time unit (--time-unit)")),
+            Err(e) => (
+                None,
+                format!(
+                    "{}; until it is set the samples are timed by the host's clock",
+                    e.replace("give --time-unit", "set the time unit (--time-unit)")
+                ),
+            ),
+        };
+        self.time_told = Some(factor);
+        self.stats.notices.push(notice);
+        out.extend(self.held.drain(..).map(|s| LiveSample {
+            device_time_s: s.device_time_s.and_then(|t| factor.map(|f| in_seconds(t, f))),
+            ..s
+        }));
+    }
+
     fn bad(&mut self, why: String) {
         self.stats.bad += 1;
         self.stats.last_error = Some(why);
@@ -321,6 +381,7 @@ impl LineParser {
             let names: Vec<&[u8]> = (0..ranges.len()).filter_map(field).collect();
             if let Some(l) = layout_from_header(&names) {
                 self.layout = Some(self.apply(l));
+                self.time_stated = header_states_time_unit(&names) || self.config.time_scale.is_some();
                 return;
             }
             return self.bad(format!("not a row of numbers: '{}'", show(&line[..line.len().min(60)])));
@@ -336,6 +397,7 @@ impl LineParser {
                     n if n >= 7 => Layout { gyro: Some([4, 5, 6]), ..Layout::acc_only(Some((0, 1.0)), [1, 2, 3]) },
                     _ => return self.bad(format!("{n} numbers: a sample needs at least x, y, z")),
                 };
+                self.time_stated = self.config.time_scale.is_some();
                 *self.layout.insert(self.apply(guess))
             }
         };
@@ -349,7 +411,7 @@ impl LineParser {
         if acc.iter().any(|a| !a.is_finite()) {
             return self.bad("the axis remap names a column that does not exist".into());
         }
-        let device_time_s = layout.time.and_then(|(i, scale)| get(i).map(|t| t * scale));
+        let device_time_s = layout.time.and_then(|(i, scale)| get(i).map(|t| in_seconds(t, scale)));
         // The gyroscope on the same board: the same remap of its axes, its units kept.
         let per = match (self.config.gyro_units, self.config.gyro_counts_per_dps) {
             (Some(crate::calib::recording::GyroUnits::Raw), Some(c)) if c > 0.0 => c,
@@ -360,7 +422,20 @@ impl LineParser {
             Some(self.config.remap.map(|(i, s)| s * w.get(i).copied().unwrap_or(f64::NAN) / per))
         });
         self.stats.samples += 1;
-        out.push(LiveSample { device_time_s, acc_mps2: acc, gyro });
+        let sample = LiveSample { device_time_s, acc_mps2: acc, gyro };
+        if device_time_s.is_none() || self.time_stated {
+            return out.push(sample);
+        }
+        match self.time_told {
+            Some(f) => out
+                .push(LiveSample { device_time_s: device_time_s.and_then(|t| f.map(|f| in_seconds(t, f))), ..sample }),
+            None => {
+                self.held.push(sample);
+                if self.held.len() >= TIME_UNIT_SAMPLES {
+                    self.tell_time_unit(out);
+                }
+            }
+        }
     }
 
     fn apply(&self, mut l: Layout) -> Layout {
@@ -377,6 +452,14 @@ impl LineParser {
     }
 }
 
+/// A time in units of `factor` seconds, in seconds: divided by the whole number of units
+/// in a second where there is one (1500 ms is 1.5 s, 100 µs is 10⁻⁴ s, correctly rounded,
+/// as the text reader gives them), else multiplied.
+fn in_seconds(t: f64, factor: f64) -> f64 {
+    let per = (1.0 / factor).round();
+    if per > 1.0 && (per * factor - 1.0).abs() < 1e-12 { t / per } else { t * factor }
+}
+
 fn show(bytes: &[u8]) -> String {
     String::from_utf8_lossy(bytes).chars().map(|c| if c.is_control() { '·' } else { c }).collect()
 }
@@ -391,12 +474,14 @@ mod tests {
         for c in chunks {
             p.feed(c, &mut out);
         }
+        // As at the end of a replay.
+        p.release(&mut out);
         (out, p.stats)
     }
 
     #[test]
     fn clean_lines_split_across_chunks() {
-        let (s, st) = parse(LineConfig::default(), &[b"t,ax,ay,az\n0.01,1,2,", b"3\n0.02,4,5,6\n"]);
+        let (s, st) = parse(LineConfig::default(), &[b"t_s,ax,ay,az\n0.01,1,2,", b"3\n0.02,4,5,6\n"]);
         assert_eq!(s.len(), 2);
         assert_eq!(s[0].acc_mps2, [1.0, 2.0, 3.0]);
         assert_eq!(s[1].device_time_s, Some(0.02));
@@ -445,13 +530,66 @@ mod tests {
         // A board printing millis(): no header, four numbers.
         let ms = LineConfig { time_scale: Some(1e-3), ..Default::default() };
         let (s, _) = parse(ms, &[b"1500,0,0,9.8\n1501,0,0,9.8\n"]);
-        assert_eq!(s.iter().map(|x| x.device_time_s).collect::<Vec<_>>(), [Some(1500.0 * 1e-3), Some(1501.0 * 1e-3)]);
+        assert_eq!(s.iter().map(|x| x.device_time_s).collect::<Vec<_>>(), [Some(1.5), Some(1.501)]);
         // The header's name says so by itself.
         let (s, _) = parse(LineConfig::default(), &[b"t_ms,ax,ay,az\n250,0,0,9.8\n"]);
         assert_eq!(s[0].device_time_s, Some(0.25));
-        // Without either, seconds.
-        let (s, _) = parse(LineConfig::default(), &[b"250,0,0,9.8\n"]);
-        assert_eq!(s[0].device_time_s, Some(250.0));
+    }
+
+    /// `lines` lines of `t,0,0,9.8` with t = start + i·step, as one chunk.
+    fn ramp(header: &str, start: f64, step: f64, lines: usize) -> Vec<u8> {
+        let mut text = header.to_string();
+        for i in 0..lines {
+            text += &format!("{},0,0,9.8\n", start + i as f64 * step);
+        }
+        text.into_bytes()
+    }
+
+    #[test]
+    fn a_time_column_that_states_no_unit_is_told_from_its_steps_never_taken_as_seconds() {
+        // millis() at 1 kHz, no header: held until 32 samples tell the unit, then in seconds.
+        let mut p = LineParser::new(LineConfig::default());
+        let mut out = Vec::new();
+        p.feed(&ramp("", 1500.0, 1.0, TIME_UNIT_SAMPLES - 1), &mut out);
+        assert!(out.is_empty() && p.holding());
+        p.feed(&ramp("", 1531.0, 1.0, 5), &mut out);
+        assert_eq!(out.len(), TIME_UNIT_SAMPLES + 4);
+        assert_eq!(out[0].device_time_s, Some(1.5));
+        assert_eq!(out[35].device_time_s, Some(1.535));
+        assert!(p.stats.notices.len() == 1 && p.stats.notices[0].contains("read in ms"), "{:?}", p.stats.notices);
+        // A header `t` states no unit either; microsecond steps of 2500 (400 Hz).
+        let (s, st) = parse(LineConfig::default(), &[&ramp("t,ax,ay,az\n", 0.0, 2500.0, 40)]);
+        assert_eq!(s[4].device_time_s, Some(0.01));
+        assert!(st.notices[0].contains("read in us"), "{:?}", st.notices);
+        // Seconds are told as such (100 Hz).
+        let (s, st) = parse(LineConfig::default(), &[&ramp("", 0.0, 0.01, 40)]);
+        assert_eq!(s[1].device_time_s, Some(0.01));
+        assert!(st.notices[0].contains("read in s,"), "{:?}", st.notices);
+        // A step no unit settles (10 Hz in ms or 10 kHz in µs): timed by the host's clock, and said.
+        let (s, st) = parse(LineConfig::default(), &[&ramp("", 0.0, 100.0, 40)]);
+        assert!(s.len() == 40 && s.iter().all(|x| x.device_time_s.is_none()));
+        assert!(st.notices[0].contains("host's clock") && st.notices[0].contains("--time-unit"), "{:?}", st.notices);
+        // A unit that is set is used at once, with nothing said.
+        let us = LineConfig { time_scale: Some(1e-6), ..Default::default() };
+        let (s, st) = parse(us, &[&ramp("", 0.0, 100.0, 3)]);
+        assert_eq!(s[1].device_time_s, Some(1e-4));
+        assert!(st.notices.is_empty());
+    }
+
+    #[test]
+    fn held_samples_are_released_on_the_host_clock_and_the_unit_stays_untold() {
+        let mut p = LineParser::new(LineConfig::default());
+        let mut out = Vec::new();
+        p.feed(b"250,0,0,9.8\n", &mut out);
+        assert!(out.is_empty());
+        p.release(&mut out);
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].device_time_s, None);
+        assert!(p.stats.notices.is_empty() && !p.holding());
+        // Later samples are held again until they tell it.
+        p.feed(&ramp("", 251.0, 1.0, TIME_UNIT_SAMPLES), &mut out);
+        assert_eq!(out.len(), 1 + TIME_UNIT_SAMPLES);
+        assert_eq!(out[1].device_time_s, Some(0.251));
     }
 
     #[test]
@@ -490,7 +628,9 @@ mod tests {
         assert_eq!(config.stated_gyro_units(), Some(GyroUnits::Deg));
         let feed = |config: LineConfig| {
             let mut out = Vec::new();
-            LineParser::new(config).feed(b"0.01,0,0,9.8,131,262,-65.5\n", &mut out);
+            let mut p = LineParser::new(config);
+            p.feed(b"0.01,0,0,9.8,131,262,-65.5\n", &mut out);
+            p.release(&mut out);
             out[0].gyro
         };
         assert_eq!(feed(config), Some([2.0, -1.0, -0.5]));

@@ -135,6 +135,9 @@ enum Conn {
 const POLL: Duration = Duration::from_millis(100);
 /// A connection that delivers nothing this long counts as lost until data returns.
 pub const SILENT: Duration = Duration::from_secs(2);
+/// Longest a paused stream keeps samples waiting for their time unit (see
+/// [`LineParser::release`]).
+const HOLD_AT_MOST: Duration = Duration::from_millis(300);
 
 /// Samples held for a consumer that is behind (≈ 65 s at 1 kHz, 2 MB).
 pub const MAX_PENDING: usize = 65_536;
@@ -515,6 +518,12 @@ fn run_bytes(spec: SourceSpec, first: Conn, config: LineConfig, mut out: Outlet,
                 }
             }
             Ok(None) => {
+                // Samples waiting for their time unit are not kept from a stream that paused.
+                if parser.holding() && last_data.elapsed() >= HOLD_AT_MOST {
+                    parser.release(&mut batch);
+                    let now = start.elapsed().as_secs_f64();
+                    out.push(batch.drain(..).map(|s| TimedSample::from_line(&s, s.device_time_s.unwrap_or(now))));
+                }
                 // A stream can go quiet without closing (UDP, a board that hangs): that is
                 // a lost stream too, until data returns.
                 if !silent && last_data.elapsed() >= SILENT {
@@ -782,6 +791,9 @@ impl Paced for ReplayFile {
             };
             // At the end, a last line without its newline still counts.
             self.parser.feed(if more { &self.line } else { b"\n" }, &mut self.samples);
+            if !more {
+                self.parser.release(&mut self.samples);
+            }
             for s in self.samples.drain(..) {
                 let t = s.device_time_s.unwrap_or(self.count as f64 / REPLAY_RATE_WITHOUT_TIME_HZ);
                 self.count += 1;

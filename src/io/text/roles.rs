@@ -306,11 +306,16 @@ pub(super) fn header_roles(fields: &[&[u8]]) -> HeaderRoles {
 }
 
 /// The layout a header names, when it names the three acceleration columns.
-/// A time column whose name states no unit is taken in seconds here (the live line
-/// protocol times its lines by the host's clock where the device's are not in seconds).
+/// A time column whose name states no unit gets the factor 1 here; whether it stated one
+/// is [`header_states_time_unit`] (the live line protocol then tells the unit from the steps).
 pub fn layout_from_header(fields: &[&[u8]]) -> Option<Layout> {
     let h = header_roles(fields);
     Some(Layout { time: h.time.map(|(c, f)| (c, f.unwrap_or(1.0))), acc: h.acc?, gyro: h.gyro, temp: h.temp })
+}
+
+/// Whether a header's time column states its unit (`t_ms`, `timestamp [ns]`).
+pub fn header_states_time_unit(fields: &[&[u8]]) -> bool {
+    header_roles(fields).time.is_some_and(|(_, f)| f.is_some())
 }
 
 pub(super) fn metadata_rate(fields: &[&[u8]]) -> Option<f64> {

@@ -61,6 +61,13 @@ pub(super) fn sniff_column(region: &[u8], delim: Delimiter, col: usize, max_rows
     out
 }
 
+/// The unit of a time column that states none, from its first values, for the live line
+/// protocol (the same rule as files): (seconds per unit, the notice that says how it was
+/// told), or the reason no unit can be told.
+pub fn time_unit_from_values(values: &[f64], column: usize) -> Result<(f64, String), String> {
+    decide(values, column).map(|c| (c.factor, c.notice))
+}
+
 /// Decide the unit of a time column from its first values (see the module's rule).
 /// `column` is 0-based, for the messages.
 pub(super) fn decide(values: &[f64], column: usize) -> Result<TimeUnitChoice, String> {

@@ -282,6 +282,10 @@ pub fn status(ui: &mut Ui, app: &PlumbApp) {
         for w in [dev.time_warning(), dev.breaks_warning(), app.units_hint()].into_iter().flatten() {
             ui.label(RichText::new(w).color(theme::WARN));
         }
+        // What the reading of the stream rests on a guess for (the time unit told from its steps).
+        for n in &st.line.notices {
+            ui.label(RichText::new(format!("notice: {n}")).small().color(theme::WARN));
+        }
         error_and_recording(ui, dev);
         ui.add_space(4.0);
         ui.label(RichText::new("Last lines received").small().color(theme::GREY));
