@@ -279,3 +279,42 @@ fn simulate_takes_a_gyroscope_truth() {
     let out = plumb().args(["simulate", "--gyro-params", "1,2,3", "--out"]).arg(&rec).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// One name for one thing in the help: `--rate` is the sample rate wherever it is (the MTi's
+/// output rate is `--xsens-rate`), every list of sources names `xsens:`, every bag is a ROS 1
+/// or ROS 2 bag, and nothing says a unit is guessed from the turns where nothing is.
+#[test]
+fn the_help_texts_use_one_vocabulary() {
+    let help = |args: &[&str]| {
+        let out = plumb().args(args).arg("--help").output().expect("help");
+        assert!(out.status.success());
+        String::from_utf8(out.stdout).expect("utf-8")
+    };
+    let top = help(&[]);
+    let commands = ["inspect", "calibrate", "apply", "noise", "record", "simulate", "export", "compare", "report"];
+    for c in commands {
+        let h = help(&[c]);
+        // The option's description is the paragraph after its name.
+        if let Some(at) = h.find("--rate <") {
+            let said = h[at..].lines().nth(1).unwrap_or_default().trim().to_lowercase();
+            assert!(said.starts_with("sample rate"), "{c} --rate: {said}");
+        }
+        if h.contains(" bag") {
+            assert!(h.contains("ROS 1") && h.contains("ROS 2"), "{c} names bags without saying which");
+        }
+        assert!(!h.contains("guessed from the turns") && !h.contains("guesses them from the turns"), "{c}");
+        if c == "noise" || c == "inspect" || c == "apply" {
+            let at = h.find("--no-gyro").expect("--no-gyro");
+            let said = h[at..].lines().nth(1).unwrap_or_default();
+            assert!(!said.contains("calibrate the accelerometer only"), "{c} --no-gyro: {said}");
+        }
+    }
+    let record = help(&["record"]);
+    assert!(record.contains("--xsens-rate <HZ>"), "{record}");
+    for h in [&top, &record] {
+        for form in ["serial:", "udp:", "tcp:", "sim", "replay:", "xsens:"] {
+            assert!(h.contains(form), "a list of sources without {form}:\n{h}");
+        }
+    }
+    assert!(top.contains("Xsens MTi"), "{top}");
+}

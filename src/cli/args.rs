@@ -57,9 +57,11 @@ impl From<UnitsArg> for Units {
 /// How to read a recording.
 #[derive(Debug, Clone, Args)]
 pub struct ReadArgs {
-    /// The recording: CSV, TSV, semicolon- or whitespace-separated text (gzip too), or a ROS 2 MCAP bag.
+    /// The recording: CSV, TSV, semicolon- or whitespace-separated text (gzip too), or a ROS bag
+    /// (ROS 2 MCAP, or ROS 1 `.bag`).
     pub file: PathBuf,
-    /// Units of the values (default: guessed from their magnitude).
+    /// Units of the accelerometer values (default: from the header or the file's comment line,
+    /// else guessed from their magnitude at rest, with a notice).
     #[arg(long, value_enum)]
     pub units: Option<UnitsArg>,
     /// Convert raw counts to m/s² with this many counts per g.
@@ -74,20 +76,23 @@ pub struct ReadArgs {
     /// The gyroscope in a file of its own (`t x y z`, imu_tk's layout), matched by time.
     #[arg(long, value_name = "FILE")]
     pub gyro: Option<PathBuf>,
-    /// Units of the gyroscope values (default: guessed from the turns between poses, with a notice).
+    /// Units of the gyroscope values (default: from the header or the file's comment line; else
+    /// `calibrate` finds them from the turns between poses, with a notice, and `noise` needs them).
     #[arg(long, value_enum)]
     pub gyro_units: Option<GyroUnitsArg>,
     /// 0-based x,y,z gyroscope columns (default: detected from the header).
     #[arg(long, value_name = "X,Y,Z", value_parser = parse_cols, alias = "gyro-columns")]
     pub gyro_cols: Option<Cols>,
-    /// Ignore a gyroscope in the file: calibrate the accelerometer only.
+    /// Leave out a gyroscope the file has: only the accelerometer is read (calibrated, applied,
+    /// or analysed for noise).
     #[arg(long, conflicts_with = "gyro")]
     pub no_gyro: bool,
     /// Sample rate in Hz, when there is no time column or the timestamps go backwards.
     #[arg(long, value_name = "HZ")]
     pub rate: Option<f64>,
-    /// Unit of the time column, when its header states none (default: told from the rate it
-    /// gives, with a notice; refused when more than one unit fits).
+    /// Unit of the time column, when its header states none (default: epoch times by their
+    /// size, else the unit that gives an IMU's rate, with a notice; refused when two units
+    /// do and the usual band 5 Hz–10 kHz does not settle it).
     #[arg(long, value_enum, value_name = "UNIT")]
     pub time_unit: Option<TimeUnitArg>,
     /// The file has no time column, whatever its first column looks like: count samples at --rate.
@@ -100,7 +105,7 @@ pub struct ReadArgs {
     /// Skip and count bad lines instead of stopping at the first.
     #[arg(long)]
     pub skip_bad_lines: bool,
-    /// The sensor_msgs/Imu topic of a ROS 2 (MCAP) bag, when it has more than one.
+    /// The sensor_msgs/Imu topic of a ROS bag (ROS 2 MCAP or ROS 1), when it has more than one.
     #[arg(long, value_name = "TOPIC")]
     pub topic: Option<String>,
 }

@@ -29,7 +29,8 @@ pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
     /// Open the wizard connected to this source: serial:PORT@BAUD, udp:ADDR:PORT,
-    /// tcp:HOST:PORT, sim or `replay:FILE[@SPEED]` (units and columns as last set in the wizard).
+    /// tcp:HOST:PORT, sim, `replay:FILE[@SPEED]` or xsens:PORT[@BAUD] (an Xsens MTi) (units
+    /// and columns as last set in the wizard).
     #[arg(long, value_name = "SPEC")]
     pub source: Option<String>,
 }
@@ -51,7 +52,7 @@ pub enum Command {
     Export(export::ExportArgs),
     /// Write a printable HTML report of a result.
     Report(export::ReportArgs),
-    /// Record a live source (serial, UDP, TCP, sim, replay) into a file for `plumb calibrate`.
+    /// Record a live source (serial, UDP, TCP, sim, replay, Xsens MTi) into a file for `plumb calibrate`.
     Record(record::RecordArgs),
     /// Fit a session the wizard saved again, headless, with the wizard's exact numbers.
     Refit(refit::RefitArgs),

@@ -49,7 +49,8 @@ pub struct RecordArgs {
     #[arg(long, value_name = "AXES", allow_hyphen_values = true)]
     pub remap: Option<String>,
     /// Units of gyroscope columns (`gx,gy,gz` in the header, or numbers 5–7 of 7 or more):
-    /// written into the recording's header; otherwise its fit guesses them from the turns.
+    /// written into the recording's header; otherwise `plumb calibrate` finds them from the
+    /// turns between poses, with a notice.
     #[arg(long, value_enum, value_name = "UNITS")]
     pub gyro_units: Option<super::args::GyroUnitsArg>,
     /// Counts per °/s of a raw-count gyroscope (`--gyro-units raw`; the datasheet's
@@ -59,14 +60,20 @@ pub struct RecordArgs {
     /// What an Xsens MTi is set to send: its calibrated output, its raw counts, or what it sends already.
     #[arg(long, value_enum, default_value = "calibrated")]
     pub xsens_output: XsensOutput,
-    /// Output rate asked of an Xsens MTi, Hz (it answers with the rate it really set).
+    /// Output rate asked of an Xsens MTi, Hz (it answers with the rate it really set); the
+    /// rate of a line stream is its own, told from its time column.
     #[arg(long, value_name = "HZ", default_value_t = 100)]
-    pub rate: u16,
+    pub xsens_rate: u16,
 }
 
 /// How an Xsens MTi is set up from these options.
 pub fn xsens_options(a: &RecordArgs) -> XsensOptions {
-    XsensOptions { output: a.xsens_output, rate_hz: a.rate, raw_counts_per_g: a.counts_per_g, ..Default::default() }
+    XsensOptions {
+        output: a.xsens_output,
+        rate_hz: a.xsens_rate,
+        raw_counts_per_g: a.counts_per_g,
+        ..Default::default()
+    }
 }
 
 /// The line configuration these options give.
