@@ -188,3 +188,76 @@ fn a_still_file_is_analysed_and_a_moving_one_is_warned_about() {
     assert!(status.contains("nothing.csv") && status.contains("too short"), "{status}");
     assert!(h.state().notices.iter().any(|n| n.text.contains("too short")));
 }
+
+/// A still file timed in ms whose steps two units fit (100: 10 Hz in ms, 10 kHz in µs) is
+/// refused in words; the Noise screen's time-unit list settles it, and a file whose unit the
+/// steps tell is analysed with the notice that says so.
+#[test]
+fn the_noise_screen_reads_time_units_as_the_source_step_does() {
+    let dir = tempfile::tempdir().unwrap();
+    // A still simulated IMU at `rate`, its times rewritten in ms under a header that states
+    // no unit (the comment line keeps the units of the triads, not the time's).
+    let still_ms = |rate: &str| {
+        let sim = dir.path().join(format!("sim{rate}.csv"));
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+            .args([
+                "simulate",
+                "--poses",
+                "1",
+                "--initial-still",
+                "200",
+                "--pose-seconds",
+                "0",
+                "--rate",
+                rate,
+                "--out",
+            ])
+            .arg(&sim)
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        let text = std::fs::read_to_string(&sim).unwrap();
+        assert!(text.starts_with("# plumb simulate;") && text.lines().next().unwrap().ends_with("; time in s"));
+        let ms: String = text
+            .lines()
+            .map(|l| l.replace("; time in s", ""))
+            .map(|l| match l.split_once(',') {
+                Some((t, rest)) if t.parse::<f64>().is_ok() => {
+                    format!("{},{rest}\n", (t.parse::<f64>().unwrap() * 1e3).round())
+                }
+                _ => format!("{l}\n"),
+            })
+            .collect();
+        let file = dir.path().join(format!("still_ms_{rate}.csv"));
+        std::fs::write(&file, ms).unwrap();
+        file
+    };
+    let (ten, hundred) = (still_ms("10"), still_ms("100"));
+    let mut h = harness(noise_app(dir.path(), vec![Some(hundred), Some(ten.clone()), Some(ten)]));
+    h.step();
+    h.get_by_label("Noise (Allan deviation)").click();
+    h.step();
+    h.step();
+    // Steps of 10: 100 Hz in ms (in µs 100 kHz, the edge of what is plausible): read in ms, and said.
+    load(&mut h);
+    let s = h.state().noise_screen.as_ref().unwrap();
+    let r = s.report.clone().unwrap_or_else(|| panic!("no report: {:?}", s.status));
+    assert!((r.rate_hz - 100.0).abs() < 1e-6, "{} Hz", r.rate_hz);
+    assert!(r.notices[0].ends_with("still_ms_100.csv: time column 0 states no unit: read in ms, which gives 100 Hz (the only unit that gives an IMU's rate); give --time-unit s|ms|us|ns otherwise"), "{:?}", r.notices);
+    // Steps of 100: 10 Hz in ms or 10 kHz in µs, both usual: refused in words.
+    load(&mut h);
+    let s = h.state().noise_screen.as_ref().unwrap();
+    let status = s.status.clone().unwrap_or_default();
+    assert!(s.report.is_none() && status.contains("more than one fits") && status.contains("--time-unit"), "{status}");
+    h.get_by_label("Time unit").click();
+    h.step();
+    h.step();
+    h.get_by_label("ms").click();
+    h.step();
+    assert_eq!(h.state().settings.reading.time_unit, plumb::ui::app::TimeUnitChoice::Ms);
+    load(&mut h);
+    let s = h.state().noise_screen.as_ref().unwrap();
+    let r = s.report.clone().unwrap_or_else(|| panic!("no report: {:?}", s.status));
+    assert!((r.rate_hz - 10.0).abs() < 1e-6, "{} Hz", r.rate_hz);
+    assert!(r.duration_s > 150.0 && !r.notices.iter().any(|n| n.contains("states no unit")), "{:?}", r.notices);
+}

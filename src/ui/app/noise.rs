@@ -169,7 +169,8 @@ impl PlumbApp {
             self.notify(Level::Warning, "a noise run is recording: stop it before loading a file");
             return;
         }
-        let read = self.read_options();
+        // The Source step's choices (the time unit, a rate for a file without times) apply here too.
+        let read = self.settings.reading.apply(self.read_options());
         if let Some(job) =
             self.submit(|job| Command::Noise { job, input: NoiseInput::File { path: path.clone(), read } })
             && let Some(s) = self.noise_screen.as_mut()

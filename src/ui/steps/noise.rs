@@ -30,6 +30,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     let live = app.is_live();
     let rate = app.sample_rate_hz();
     let Some(s) = app.noise_screen.as_mut() else { return };
+    let reading = &mut app.settings.reading;
     egui::ScrollArea::vertical().show(ui, |ui| {
         ui.horizontal(|ui| {
             ui.heading("Noise — the random errors of a still IMU");
@@ -100,6 +101,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             {
                 actions.push(Action::NoiseLoad);
             }
+            ui.add_enabled_ui(!recording, |ui| super::reading::time_unit(ui, reading));
         });
         if let Some(run) = &s.run {
             let (done, target) = (run.elapsed_s(), run.info.target_s);

@@ -5,14 +5,15 @@
 use egui::{RichText, Ui};
 
 use crate::calib::recording::GyroUnits;
-use crate::ui::app::{Action, PlumbApp, RoleChoice, TimeUnitChoice};
+use crate::ui::app::{Action, PlumbApp, ReadingChoice, RoleChoice, TimeUnitChoice};
 use crate::ui::theme;
 
-/// The time unit's list (shown beside the accelerometer's units, also before a file is read).
-pub fn time_unit(ui: &mut Ui, app: &mut PlumbApp) {
+/// The time unit's list (shown beside the accelerometer's units, also before a file is
+/// read, and on the Noise screen: one choice for every file the wizard reads).
+pub fn time_unit(ui: &mut Ui, reading: &mut ReadingChoice) {
     ui.horizontal(|ui| {
         let l = ui.label("Time unit");
-        let t = &mut app.settings.reading.time_unit;
+        let t = &mut reading.time_unit;
         egui::ComboBox::from_id_salt("time_unit")
             .selected_text(t.label())
             .show_ui(ui, |ui| {
@@ -23,7 +24,7 @@ pub fn time_unit(ui: &mut Ui, app: &mut PlumbApp) {
             .response
             .labelled_by(l.id);
         if *t == TimeUnitChoice::NoTime {
-            let rate = app.settings.reading.rate_hz.get_or_insert(100.0);
+            let rate = reading.rate_hz.get_or_insert(100.0);
             super::number_field(ui, "rate", rate, 0.1..=100_000.0, 1.0, " Hz");
         }
     });

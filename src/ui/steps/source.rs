@@ -102,7 +102,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                             .response
                             .labelled_by(l.id);
                     });
-                    super::reading::time_unit(ui, app);
+                    super::reading::time_unit(ui, &mut app.settings.reading);
                     if let Some((_, f, stage)) = app.analysing {
                         ui.add(egui::ProgressBar::new(f).text(format!("analysing: {stage}")).show_percentage());
                     }
