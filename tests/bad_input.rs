@@ -236,3 +236,50 @@ fn a_fit_with_no_degrees_of_freedom_prints_no_sigma() {
     let text = std::fs::read_to_string(&html).unwrap();
     assert!(text.contains("unknown (no degrees of freedom)") && !text.contains("held (not estimated)"), "report");
 }
+
+/// Gyroscope columns before the accelerometer's in a file without a header: physics refuses
+/// the reading by position (the "accelerometer" reads 0 at rest, the "gyroscope" 9.8), `inspect`
+/// shows the reading it refused (which columns were taken as what) and exits 2, and the
+/// columns given by flag read it.
+#[test]
+fn swapped_triads_are_refused_by_physics_and_inspect_shows_the_reading() {
+    let dir = tempfile::tempdir().unwrap();
+    let text: String = (0..3000)
+        .map(|i| {
+            let n = |k: u32| ((i * 7919 + k * 104_729) % 1000) as f64 * 1e-5;
+            format!(
+                "{:.2} {:.5} {:.5} {:.5} {:.4} {:.4} {:.4}\n",
+                i as f64 / 100.0,
+                n(1),
+                n(2),
+                n(3),
+                0.1,
+                0.2,
+                9.8 + n(4)
+            )
+        })
+        .collect();
+    let file = write(dir.path(), "swapped.txt", text.as_bytes());
+    let (code, err) = calibrate(&file, &[]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("the roles look swapped") && err.contains("--acc-cols"), "{err}");
+    let out = plumb().arg("inspect").arg(&file).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("accelerometer: columns 1, 2, 3") && stdout.contains("refused as read"), "{stdout}");
+    let out = plumb().arg("inspect").arg(&file).arg("--json").output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["accelerometer"]["columns"], serde_json::json!([1, 2, 3]));
+    assert!(v["refused"].as_str().is_some_and(|r| r.contains("the roles look swapped")), "{v}");
+    let out = plumb()
+        .arg("inspect")
+        .arg(&file)
+        .args(["--time-col", "0", "--acc-cols", "4,5,6", "--gyro-cols", "1,2,3", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["accelerometer"]["columns"], serde_json::json!([4, 5, 6]));
+    assert!(v.get("refused").is_none());
+}

@@ -403,3 +403,69 @@ fn a_column_given_another_role_reads_the_file_again_with_it() {
     h.step();
     h.get_by_label_contains("acc x is given to columns");
 }
+
+/// A file whose columns physics refuses as read (no header, the gyroscope before the
+/// accelerometer): the Source step says why and opens the roles; swapping the triads reads
+/// and calibrates it. Nothing is computed from the refused reading.
+#[test]
+fn a_reading_refused_by_physics_can_be_given_other_roles() {
+    use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
+    use plumb::ui::app::RoleChoice;
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("board.txt");
+    let rec = simulate_imu_session(
+        SimConfig { seed: 5, ..Default::default() },
+        random_truth(5),
+        random_gyro_truth(5),
+        Default::default(),
+        None,
+    );
+    let g = rec.gyro.as_ref().unwrap();
+    let text: String = (0..rec.len())
+        .map(|i| {
+            let (a, w) = (rec.acc[i], g[i]);
+            format!("{:.5} {} {} {} {} {} {}\n", rec.times.at(i), w[0], w[1], w[2], a[0], a[1], a[2])
+        })
+        .collect();
+    std::fs::write(&file, text).unwrap();
+    let mut h = harness(app(settings(dir.path()), vec![Some(file.clone())]));
+    h.step();
+    h.get_by_label("Recording file").click();
+    h.step();
+    h.step();
+    h.get_by_label("Open recording…").click();
+    assert!(step_until(&mut h, 600, |a| a.analysing.is_none() && a.analysis_error.is_some()));
+    assert!(h.state().analysis.is_none() && h.state().fit.is_none());
+    let edit = h.state().reading_edit.clone().expect("the refused reading, to edit");
+    assert!(edit.refused.as_deref().is_some_and(|w| w.contains("the roles look swapped")), "{:?}", edit.refused);
+    h.state_mut().handle(Action::Goto(Step::Source));
+    h.step();
+    h.get_by_label_contains("Refused as read (the reason is at the left)");
+    h.get_by_label("Read it as it is (skip the physics check)");
+    // The roles are open: swap the triads.
+    {
+        let edit = h.state_mut().reading_edit.as_mut().unwrap();
+        for i in 0..3 {
+            edit.roles[1 + i] = RoleChoice::Gyro(i);
+            edit.roles[4 + i] = RoleChoice::Acc(i);
+        }
+    }
+    h.step();
+    // Below the fold of a 1400×880 window: scrolled to, as a user would.
+    h.get_by_label("Read again with these roles").scroll_to_me();
+    for _ in 0..20 {
+        h.step(); // the scroll is animated
+    }
+    h.get_by_label("Read again with these roles").click();
+    h.step();
+    assert!(
+        step_until(&mut h, 3000, |a| a.analysing.is_none() && a.fit.is_some()),
+        "{:?} {:?}",
+        h.state().analysis_error,
+        h.state().notices
+    );
+    let r = h.state().analysis.as_ref().unwrap().recording.reading.as_deref().unwrap();
+    assert_eq!(r.accelerometer.as_ref().unwrap().columns, Some([4, 5, 6]));
+    assert_eq!(r.gyroscope.as_ref().unwrap().columns, Some([1, 2, 3]));
+    assert!(h.state().reading_edit.as_ref().unwrap().refused.is_none());
+}

@@ -116,6 +116,45 @@ fn recording_read_from_a_public_dataset() {
     h.snapshot_options("recording_euroc", &options());
 }
 
+/// A file physics refuses as read (no header, the gyroscope's columns before the
+/// accelerometer's): why, and the roles open to change.
+#[test]
+fn recording_refused_by_physics() {
+    use egui_kittest::kittest::Queryable;
+    use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
+    let _ = std::fs::remove_dir_all("target/snapshot-sessions-r");
+    std::fs::create_dir_all("target/snapshot-sessions-r").unwrap();
+    let file = std::path::PathBuf::from("target/snapshot-sessions-r/board.txt");
+    let rec = simulate_imu_session(
+        SimConfig { seed: 5, ..Default::default() },
+        random_truth(5),
+        random_gyro_truth(5),
+        Default::default(),
+        None,
+    );
+    let g = rec.gyro.as_ref().unwrap();
+    let text: String = (0..rec.len())
+        .map(|i| {
+            let (a, w) = (rec.acc[i], g[i]);
+            format!("{:.5} {:.6} {:.6} {:.6} {:.5} {:.5} {:.5}\n", rec.times.at(i), w[0], w[1], w[2], a[0], a[1], a[2])
+        })
+        .collect();
+    std::fs::write(&file, text).unwrap();
+    let mut s = fixed_settings();
+    s.sessions_dir = Some("target/snapshot-sessions-r".into());
+    let mut h = harness(app(s, vec![Some(file)]));
+    h.step();
+    h.get_by_label("Recording file").click();
+    h.step();
+    h.step();
+    h.get_by_label("Open recording…").click();
+    assert!(step_until(&mut h, 3000, |a| a.analysing.is_none() && a.reading_edit.is_some()));
+    freeze(&mut h);
+    h.step();
+    h.step();
+    h.snapshot_options("recording_refused", &options());
+}
+
 #[test]
 fn results_with_both_triads() {
     use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};

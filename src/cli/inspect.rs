@@ -23,7 +23,26 @@ pub struct InspectArgs {
 }
 
 pub fn run(a: InspectArgs) -> Result<(), Failure> {
-    let rec = a.read.read(None).map_err(Failure::bad_input)?;
+    let rec = match a.read.read(None) {
+        Ok(rec) => rec,
+        // Refused by physics: the reading it was refused for is shown all the same (which
+        // columns were taken as what), then the refusal, exit 2.
+        Err(e) => {
+            if let Some(reading) = e.reading() {
+                if a.json {
+                    let mut v = serde_json::to_value(reading).map_err(Failure::bad_input)?;
+                    if let Some(o) = v.as_object_mut() {
+                        o.insert("refused".into(), serde_json::json!(e.to_string()));
+                    }
+                    let text = serde_json::to_string_pretty(&v).map_err(Failure::bad_input)?;
+                    super::out(&format!("{text}\n"));
+                } else {
+                    super::out(&format!("{}\nrefused as read:\n", reading_text(reading)));
+                }
+            }
+            return Err(Failure::bad_input(e));
+        }
+    };
     let still = still_intervals(&rec);
     let Some(reading) = rec.reading.as_deref() else {
         return Err(Failure::bad_input(anyhow::anyhow!("{}: no reading to show", a.read.file.display())));
@@ -38,21 +57,7 @@ pub fn run(a: InspectArgs) -> Result<(), Failure> {
         super::out(&format!("{text}\n"));
         return Ok(());
     }
-    let mut s = String::new();
-    for line in reading.describe() {
-        let _ = writeln!(s, "{line}");
-    }
-    let _ = writeln!(s, "\ncolumns:");
-    for c in &reading.columns {
-        let _ = writeln!(
-            s,
-            "  {:>2}  {:<28} {:<32} {}",
-            c.index,
-            c.name.as_deref().map(|n| format!("'{n}'")).unwrap_or_else(|| "—".into()),
-            c.role,
-            c.evidence
-        );
-    }
+    let mut s = reading_text(reading);
     let _ = writeln!(s, "\nfirst rows as read (time in s; accelerometer in {}):", rec.units().label());
     for i in 0..a.rows.min(rec.len()) {
         let acc = rec.acc[i];
@@ -75,6 +80,26 @@ pub fn run(a: InspectArgs) -> Result<(), Failure> {
     }
     super::out(&s);
     Ok(())
+}
+
+/// The reading in lines, and a table of the columns with their roles and evidence.
+fn reading_text(reading: &crate::calib::reading::Reading) -> String {
+    let mut s = String::new();
+    for line in reading.describe() {
+        let _ = writeln!(s, "{line}");
+    }
+    let _ = writeln!(s, "\ncolumns:");
+    for c in &reading.columns {
+        let _ = writeln!(
+            s,
+            "  {:>2}  {:<28} {:<32} {}",
+            c.index,
+            c.name.as_deref().map(|n| format!("'{n}'")).unwrap_or_else(|| "—".into()),
+            c.role,
+            c.evidence
+        );
+    }
+    s
 }
 
 /// The static poses `plumb calibrate` would fit, or why there are none.

@@ -144,6 +144,9 @@ pub enum Event {
         job: u64,
         path: PathBuf,
         reading: Box<crate::calib::reading::Reading>,
+        /// Why the file was refused as read (physics contradicts the reading), if it was:
+        /// the reading comes so that the user can give the columns other roles.
+        refused: Option<String>,
     },
     FitProgress {
         job: u64,
@@ -357,9 +360,16 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
         Command::Analyse { job, path, read, g, options } => {
             let _ = events.try_send(Event::AnalyseProgress { job, fraction: 0.0, stage: "reading" });
             wake();
-            let result = read_recording(&path, &read).map_err(|e| e.to_string()).and_then(|recording| {
+            let refused = |e: crate::io::text::ReadError| {
+                if let Some(r) = e.reading() {
+                    let (reading, refused) = (Box::new(r.clone()), Some(e.to_string()));
+                    let _ = events.send(Event::Read { job, path: path.clone(), reading, refused });
+                }
+                e.to_string()
+            };
+            let result = read_recording(&path, &read).map_err(refused).and_then(|recording| {
                 if let Some(r) = recording.reading.clone() {
-                    let _ = events.send(Event::Read { job, path: path.clone(), reading: r });
+                    let _ = events.send(Event::Read { job, path: path.clone(), reading: r, refused: None });
                 }
                 let _ =
                     events.try_send(Event::AnalyseProgress { job, fraction: 0.3, stage: "finding static intervals" });

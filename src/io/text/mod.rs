@@ -124,6 +124,21 @@ pub enum ReadError {
     /// The file is fine, but cannot be read block by block (the streamed path): read it whole.
     #[error("{path}: {message}")]
     NotStreamed { path: String, message: String },
+    /// The file reads, but physics contradicts the reading (the accelerometer does not read
+    /// gravity at rest, the roles look swapped): refused, with the reading it was refused
+    /// for, so that a user can give the columns other roles.
+    #[error("{path}: {message}")]
+    Refused { path: String, message: String, reading: Box<crate::calib::reading::Reading> },
+}
+
+impl ReadError {
+    /// The reading a refusal was made on, to show and change.
+    pub fn reading(&self) -> Option<&crate::calib::reading::Reading> {
+        match self {
+            ReadError::Refused { reading, .. } => Some(reading),
+            _ => None,
+        }
+    }
 }
 
 /// Rows handed over block by block (the streamed path): times (s; empty without a time

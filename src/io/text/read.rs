@@ -486,10 +486,13 @@ fn finish_reading(
     let name = header.name.as_str();
     let rest = at_rest_norms(&rec.acc, rec.gyro.as_deref());
     let acc_units = finish_units(rec, options, declared_acc(header), rest.map(|r| r.0), name)?;
-    check_physics(name, rest, acc_units.units, !acc_units.guessed, options)?;
     guesses.extend(acc_units.guess.clone());
     let inputs = ReadingInputs { name, header, layout, delim, options, rows, acc_units: &acc_units, guesses };
-    rec.reading = Some(Box::new(build_reading(inputs, rec)));
+    let reading = Box::new(build_reading(inputs, rec));
+    if let Err(message) = check_physics(rest, acc_units.units, !acc_units.guessed, name, options) {
+        return Err(ReadError::Refused { path: name.into(), message, reading });
+    }
+    rec.reading = Some(reading);
     Ok(acc_units.factor)
 }
 

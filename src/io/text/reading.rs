@@ -224,22 +224,20 @@ fn sub3(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
 
 /// Physics before results: at rest the accelerometer must read gravity in its units, and
 /// the columns read as the gyroscope must not be the ones that do. `at_rest` is
-/// [`at_rest_norms`] of the values as read (before any conversion). The message names the
-/// flag that overrides the check.
+/// [`at_rest_norms`] of the values as read (before any conversion); `name` is the file's
+/// (its words can say gyroscope). The message names the flag that overrides the check.
 pub(super) fn check_physics(
-    name: &str,
     at_rest: Option<(f64, Option<f64>)>,
     units: Units,
     units_stated: bool,
+    name: &str,
     options: &ReadOptions,
-) -> Result<(), ReadError> {
+) -> Result<(), String> {
     if options.skip_plausibility {
         return Ok(());
     }
     let Some((a, g)) = at_rest else { return Ok(()) };
-    let refuse = |m: String| {
-        Err(ReadError::File { path: name.into(), message: format!("{m} (--skip-plausibility reads it as it is)") })
-    };
+    let refuse = |m: String| Err(format!("{m} (--skip-plausibility reads it as it is)"));
     let gravity_like = |v: f64| (0.5..=1.5).contains(&v) || (4.9..=14.7).contains(&v);
     let lower = name.to_ascii_lowercase();
     if let Some(gv) = g

@@ -136,10 +136,11 @@ impl PlumbApp {
                     self.fit_finished(result, gyro);
                 }
             }
-            Event::Read { job, path, reading } => {
+            Event::Read { job, path, reading, refused } => {
                 if self.analysing.is_some_and(|a| a.0 == job) {
                     let asked = self.settings.reading.gyro_units;
-                    self.reading_edit = Some(ReadingEdit::new(path, &reading, asked));
+                    let edit = ReadingEdit::new(path, &reading, asked);
+                    self.reading_edit = Some(ReadingEdit { refused, ..edit });
                     self.reading = Some(reading);
                 }
             }

@@ -67,6 +67,8 @@ pub struct ReadingChoice {
     pub gyro_cols: Option<[usize; 3]>,
     pub no_gyro: bool,
     pub gyro_units: Option<GyroUnits>,
+    /// Read the file as it is where physics contradicts the reading (`--skip-plausibility`).
+    pub skip_plausibility: bool,
 }
 
 impl ReadingChoice {
@@ -82,6 +84,7 @@ impl ReadingChoice {
             gyro_cols: self.gyro_cols,
             no_gyro: self.no_gyro,
             gyro_units: self.gyro_units,
+            skip_plausibility: self.skip_plausibility,
             ..base
         }
     }
@@ -151,16 +154,28 @@ pub struct ReadingEdit {
     /// from the turns).
     pub gyro_units_read: Option<GyroUnits>,
     pub gyro_units: Option<GyroUnits>,
+    /// Why the file was refused as read (physics contradicts the reading), if it was.
+    pub refused: Option<String>,
+    /// Read it as it is all the same.
+    pub skip_plausibility: bool,
 }
 
 impl ReadingEdit {
     pub fn new(path: std::path::PathBuf, reading: &Reading, gyro_units: Option<GyroUnits>) -> Self {
         let read: Vec<RoleChoice> = reading.columns.iter().map(|c| RoleChoice::of(&c.role)).collect();
-        Self { path, roles: read.clone(), read, gyro_units_read: gyro_units, gyro_units }
+        Self {
+            path,
+            roles: read.clone(),
+            read,
+            gyro_units_read: gyro_units,
+            gyro_units,
+            refused: None,
+            skip_plausibility: false,
+        }
     }
 
     pub fn changed(&self) -> bool {
-        self.roles != self.read || self.gyro_units != self.gyro_units_read
+        self.roles != self.read || self.gyro_units != self.gyro_units_read || self.skip_plausibility
     }
 
     /// The columns the roles give, or what is wrong with them: each accelerometer axis once,
@@ -207,6 +222,7 @@ impl ReadingEdit {
             gyro_cols: gyro,
             no_gyro: gyro.is_none(),
             gyro_units: self.gyro_units,
+            skip_plausibility: self.skip_plausibility,
             ..base.clone()
         })
     }

@@ -45,9 +45,18 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
         let guess = line.ends_with("; a guess)");
         ui.label(RichText::new(line).small().color(if guess { theme::WARN } else { theme::GREY }));
     }
+    // Refused as read: why, and the roles open to change (or the file read as it is).
+    if edit.refused.is_some() {
+        ui.label(
+            RichText::new(
+                "Refused as read (the reason is at the left): give the columns other roles, or read it as it is.",
+            )
+            .color(theme::BAD),
+        );
+    }
     egui::CollapsingHeader::new(format!("Columns and their roles ({})", reading.columns.len()))
         .id_salt("reading_roles")
-        .default_open(false)
+        .default_open(edit.refused.is_some())
         .show(ui, |ui| roles(ui, reading, edit, &app.settings.reading, actions));
 }
 
@@ -97,6 +106,11 @@ fn roles(
                 .response
                 .labelled_by(l.id);
         });
+    }
+    if edit.refused.is_some() {
+        ui.checkbox(&mut edit.skip_plausibility, "Read it as it is (skip the physics check)").on_hover_text(
+            "the accelerometer's readings at rest are taken whatever they are: --skip-plausibility on the command line",
+        );
     }
     match edit.choice(choice) {
         Ok(choice) => {
