@@ -61,7 +61,8 @@ fn json_yaml_and_csv_carry_the_parameters() {
         lines.next().unwrap().split(',').take(9).collect::<Vec<_>>(),
         ["sx", "sy", "sz", "a_yz", "a_zy", "a_zx", "bx", "by", "bz"]
     );
-    // Held parameters (the gyroscope's bias) have an empty σ.
+    // Every σ is a number here: the gyroscope's bias, a mean of the still start, has the
+    // standard error of that mean.
     let values: Vec<f64> =
         lines.next().unwrap().split(',').map(|v| if v.is_empty() { f64::NAN } else { v.parse().unwrap() }).collect();
     assert_eq!(values.len(), 18 + 24);
@@ -69,7 +70,7 @@ fn json_yaml_and_csv_carry_the_parameters() {
     assert_eq!(values[9..18], r.accelerometer.sigma.to_array());
     let g = r.gyroscope.as_ref().expect("the simulated session has a gyroscope");
     assert_eq!(values[18..30], g.params.to_array());
-    assert!(values[39].is_nan() && values[30] == g.sigma.sx, "{:?}", &values[30..]);
+    assert!(values[39] == g.sigma.bx && values[39] > 0.0 && values[30] == g.sigma.sx, "{:?}", &values[30..]);
     assert!(csv.lines().next().unwrap().contains(",gyro_sx,") && csv.contains("sigma_gyro_bz"));
 }
 

@@ -37,8 +37,9 @@ fn truth_within_3_sigma_and_sigma_matches_the_spread() {
         let spread = (estimates.iter().map(|e| (e[i] - mean).powi(2)).sum::<f64>() / (runs - 1) as f64).sqrt();
         let reported = sigmas.iter().map(|s| s[i]).sum::<f64>() / runs as f64;
         let ratio = reported / spread;
+        // GUM Supplement 1's check of the linearised Type A uncertainty: within 20 %.
         assert!(
-            (0.7..=1.3).contains(&ratio),
+            (0.8..=1.2).contains(&ratio),
             "{}: reported σ {reported:.3e} vs spread {spread:.3e} (ratio {ratio:.2})",
             PARAM_NAMES[i]
         );

@@ -34,6 +34,10 @@ pub enum GravitySource {
 pub struct Gravity {
     pub value: f64,
     pub source: GravitySource,
+    /// The stated standard uncertainty of a given (measured) value, m/s² (`None`: not
+    /// stated; see [`crate::calib::uncertainty::gravity_u`] for what is taken then).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub u_mps2: Option<f64>,
 }
 
 impl Default for Gravity {
@@ -45,12 +49,12 @@ impl Default for Gravity {
 impl Gravity {
     /// Standard gravity.
     pub fn standard() -> Self {
-        Self { value: STANDARD_GRAVITY_MPS2, source: GravitySource::Standard }
+        Self { value: STANDARD_GRAVITY_MPS2, source: GravitySource::Standard, u_mps2: None }
     }
 
     /// A given magnitude in m/s².
     pub fn given(value_mps2: f64) -> Self {
-        Self { value: value_mps2, source: GravitySource::Given }
+        Self { value: value_mps2, source: GravitySource::Given, u_mps2: None }
     }
 
     /// WGS84 normal gravity at `latitude_deg` (−90…90) and `height_m` above the ellipsoid.
@@ -58,6 +62,7 @@ impl Gravity {
         Self {
             value: normal_gravity_mps2(latitude_deg, height_m),
             source: GravitySource::Wgs84 { latitude_deg, height_m },
+            u_mps2: None,
         }
     }
 
@@ -65,7 +70,10 @@ impl Gravity {
     pub fn describe(&self) -> String {
         match self.source {
             GravitySource::Standard => format!("{:.5} m/s² (standard gravity)", self.value),
-            GravitySource::Given => format!("{:.5} m/s² (given)", self.value),
+            GravitySource::Given => match self.u_mps2 {
+                Some(u) => format!("{} ± {u} m/s² (given, standard uncertainty)", self.value),
+                None => format!("{:.5} m/s² (given)", self.value),
+            },
             GravitySource::Wgs84 { latitude_deg, height_m } => {
                 format!("{:.5} m/s² (WGS84 normal gravity at {latitude_deg:.4}°, {height_m:.0} m)", self.value)
             }

@@ -780,6 +780,21 @@ fn parallel_map<R: Send>(items: &[Transition], f: impl Fn(&Transition) -> R + Sy
 }
 
 /// Mean of `gyro` over samples whose time lies in `[t0, t1]`.
+/// The sum of squared deviations from `mean` per axis, and the count, of the samples in
+/// `[t0, t1]` (for the standard error of a bias taken as a mean).
+fn squares_between(times: &Times, gyro: &[[f64; 3]], t0: f64, t1: f64, mean: [f64; 3]) -> ([f64; 3], usize) {
+    let a = times.partition_point(|t| t < t0);
+    let b = times.partition_point(|t| t <= t1);
+    let slice = gyro.get(a..b.max(a)).unwrap_or(&[]);
+    let mut s = [0.0; 3];
+    for v in slice {
+        for i in 0..3 {
+            s[i] += (v[i] - mean[i]).powi(2);
+        }
+    }
+    (s, slice.len())
+}
+
 fn mean_between(times: &Times, gyro: &[[f64; 3]], t0: f64, t1: f64) -> ([f64; 3], usize) {
     let a = times.partition_point(|t| t < t0);
     let b = times.partition_point(|t| t <= t1);
@@ -961,6 +976,30 @@ pub fn calibrate_gyro(
         }
         (GyroBiasMode::Fit, _) => (poses_mean().0, GyroBiasSource::Fitted),
     };
+    // A bias taken as a mean has the standard error of that mean (the samples' scatter,
+    // taken as white): its 1σ, where the fit does not estimate it.
+    let bias_sigma = {
+        let windows: Vec<(f64, f64)> = match bias_source {
+            GyroBiasSource::InitialStill { .. } => vec![(t0, t0 + options.init_static_s)],
+            GyroBiasSource::StaticPoses { .. } => intervals
+                .iter()
+                .map(|iv| {
+                    let t = |i: usize, d: f64| acc_times.get(i).unwrap_or(d);
+                    (t(iv.start_index, iv.t_start), t(iv.end_index, iv.t_end))
+                })
+                .collect(),
+            GyroBiasSource::Fitted => Vec::new(),
+        };
+        let (mut sq, mut n) = ([0.0; 3], 0usize);
+        for (a, b) in windows {
+            let (s, k) = squares_between(gyro_times, gyro, a, b, bias);
+            for i in 0..3 {
+                sq[i] += s[i];
+            }
+            n += k;
+        }
+        (n > 1).then(|| sq.map(|s| (s / (n - 1) as f64).sqrt() / (n as f64).sqrt()))
+    };
     let scale = match units.and_then(GyroUnits::per_rad_s) {
         Some(s) => s,
         None => {
@@ -1063,6 +1102,13 @@ pub fn calibrate_gyro(
         notices,
     };
     out.warnings.extend(observability_warnings(&out, &transitions, gyro_times, gyro, n_params));
+    if let Some(sem) = bias_sigma {
+        for i in 0..3 {
+            if out.sigma[9 + i].is_nan() {
+                out.sigma[9 + i] = sem[i];
+            }
+        }
+    }
     Ok(out)
 }
 

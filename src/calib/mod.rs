@@ -16,3 +16,4 @@ pub mod recording;
 pub mod simulate;
 pub mod stats;
 pub mod times;
+pub mod uncertainty;

@@ -226,9 +226,11 @@ impl ReadArgs {
 /// Local gravity.
 #[derive(Debug, Clone, Args)]
 pub struct GravityArgs {
-    /// Local gravity magnitude, m/s² (default: standard gravity 9.80665).
-    #[arg(long, value_name = "M/S2", conflicts_with = "latitude")]
-    pub gravity: Option<f64>,
+    /// Local gravity magnitude, m/s², with its standard uncertainty if known:
+    /// `9.78541±0.00002` or `9.78541+-0.00002` (default: standard gravity 9.80665, whose
+    /// spread over the Earth enters the scales' uncertainty).
+    #[arg(long, value_name = "M/S2[±U]", conflicts_with = "latitude", value_parser = parse_gravity, allow_hyphen_values = true)]
+    pub gravity: Option<(f64, Option<f64>)>,
     /// Latitude in degrees, for WGS84 normal gravity.
     #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
     pub latitude: Option<f64>,
@@ -241,8 +243,10 @@ impl GravityArgs {
     /// The gravity to use, or a message about a bad value.
     pub fn gravity(&self) -> Result<Gravity, String> {
         match (self.gravity, self.latitude) {
-            (Some(g), _) if g.is_finite() && (9.7..=9.9).contains(&g) => Ok(Gravity::given(g)),
-            (Some(g), _) => Err(format!("--gravity {g} m/s² is not a plausible local gravity (9.7 … 9.9)")),
+            (Some((g, u)), _) if g.is_finite() && (9.7..=9.9).contains(&g) => {
+                Ok(Gravity { u_mps2: u, ..Gravity::given(g) })
+            }
+            (Some((g, _)), _) => Err(format!("--gravity {g} m/s² is not a plausible local gravity (9.7 … 9.9)")),
             (None, Some(lat)) if (-90.0..=90.0).contains(&lat) => {
                 let h = self.height.unwrap_or(0.0);
                 if !(-500.0..=10_000.0).contains(&h) {
@@ -254,6 +258,28 @@ impl GravityArgs {
             (None, None) => Ok(Gravity::standard()),
         }
     }
+}
+
+/// A gravity value with an optional standard uncertainty after `±` or `+-`, m/s².
+pub fn parse_gravity(s: &str) -> Result<(f64, Option<f64>), String> {
+    let (v, u) = match s.split_once('±').or_else(|| s.split_once("+-")) {
+        Some((v, u)) => (v, Some(u)),
+        None => (s, None),
+    };
+    let value: f64 = v.trim().parse().map_err(|_| format!("'{}' is not a number of m/s²", v.trim()))?;
+    let u = match u {
+        None => None,
+        Some(u) => match u.trim().parse::<f64>() {
+            Ok(u) if u.is_finite() && u > 0.0 && u < 0.1 => Some(u),
+            _ => {
+                return Err(format!(
+                    "'{}' is not a standard uncertainty in m/s² (a positive number below 0.1)",
+                    u.trim()
+                ));
+            }
+        },
+    };
+    Ok((value, u))
 }
 
 /// Parse nine comma-separated values in the order of X.

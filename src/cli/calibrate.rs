@@ -92,6 +92,10 @@ pub struct CalibrateArgs {
     /// Free notes.
     #[arg(long, default_value = "")]
     pub notes: String,
+    /// When the calibration was made, for a recording fitted later: `2026-03-02` or
+    /// `2026-03-02T10:15:00Z` (default: now).
+    #[arg(long, value_name = "DATE", value_parser = crate::io::result_file::parse_date)]
+    pub date: Option<String>,
 }
 
 pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
@@ -116,6 +120,7 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         procedure: a.procedure,
         notes: a.notes,
         source: a.read.file.display().to_string(),
+        calibrated: a.date.unwrap_or_default(),
         ..Default::default()
     }
     .stamped();
@@ -142,12 +147,64 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         Some(Err(e)) if a.read.gyro.is_some() => return Err(Failure::no_calibration(e)),
         Some(Err(e)) => file.warnings.push(format!("gyroscope not calibrated: {e} (--no-gyro leaves it out)")),
     }
+    file.assess_uncertainty(crate::calib::uncertainty::interval_temperatures(&rec, &cal.intervals));
     emit(&file, a.out.as_deref(), a.json, rec.len(), rec.duration_s())
 }
 
 /// A 1σ cell: the value, or the word for a σ that is not a number.
 fn sigma_cell(s: f64, residual_variance: f64) -> String {
     if s.is_finite() { format!("{s:.3e}") } else { crate::calib::fit::missing_sigma_word(residual_variance).into() }
+}
+
+/// A parameter's expanded uncertainty U, or the word for its missing σ.
+fn expanded_cell(u: Option<&crate::io::result_file::Uncertainty>, name: &str, residual_variance: f64) -> String {
+    match u.and_then(|u| u.get(name)) {
+        Some(p) if p.expanded.is_finite() => format!("{:.3e}", p.expanded),
+        Some(_) => crate::calib::fit::missing_sigma_word(residual_variance).into(),
+        None => "—".into(),
+    }
+}
+
+/// The uncertainty budget: each term's standard uncertainty per parameter (the parameter's
+/// unit), the combined u, then what each term is.
+fn budget_table(s: &mut String, u: &crate::io::result_file::Uncertainty, names: &[&str], residual_variance: f64) {
+    // The terms in the order they first appear; a column each, headed by the name's first part.
+    let mut terms: Vec<&str> = Vec::new();
+    for n in names {
+        for t in u.get(*n).map(|p| p.budget.as_slice()).unwrap_or_default() {
+            if !terms.contains(&t.name.as_str()) {
+                terms.push(&t.name);
+            }
+        }
+    }
+    let head = |t: &str| t.split(':').next().unwrap_or(t).replace("resolution of the input", "resolution").to_string();
+    let _ = writeln!(
+        s,
+        "\nUncertainty budget (standard uncertainties in each parameter's unit; U = k·u, k = 2, about 95 %)"
+    );
+    let mut line = format!("{:<6}", "param");
+    for t in &terms {
+        let _ = write!(line, " {:>14}", head(t));
+    }
+    let _ = writeln!(s, "{line} {:>14}", "u");
+    for n in names {
+        let Some(p) = u.get(*n) else { continue };
+        let mut line = format!("{n:<6}");
+        for t in &terms {
+            let cell = match p.budget.iter().find(|b| b.name == *t) {
+                Some(b) if b.u.is_finite() => format!("{:.3e}", b.u),
+                Some(b) if b.name.starts_with("fit") => crate::calib::fit::missing_sigma_word(residual_variance).into(),
+                Some(_) => "not known".into(),
+                None => "—".into(),
+            };
+            let _ = write!(line, " {cell:>14}");
+        }
+        let total = if p.u.is_finite() { format!("{:.3e}", p.u) } else { "—".into() };
+        let _ = writeln!(s, "{line} {total:>14}");
+    }
+    for t in &terms {
+        let _ = writeln!(s, "  {t}");
+    }
 }
 
 /// The detector's durations in range: a window and a still run are positive (a window of
@@ -235,12 +292,18 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
         if f.fit.residual == Residual::Squared { "‖h‖² − g²" } else { "‖h‖ − g" }
     );
     let _ = writeln!(s);
-    let _ = writeln!(s, "{:<6} {:>18} {:>14}  unit", "param", "value", "1σ");
+    let _ = writeln!(s, "{:<6} {:>18} {:>14} {:>14}  unit", "param", "value", "1σ", "U (k=2)");
     let p = f.accelerometer.params.to_array();
     let sg = f.accelerometer.sigma.to_array();
+    let rv = f.fit.solve.residual_variance;
     for i in 0..PARAM_NAMES.len() {
-        let sigma = sigma_cell(sg[i], f.fit.solve.residual_variance);
-        let _ = writeln!(s, "{:<6} {:>18.9} {:>14}  {}", PARAM_NAMES[i], p[i], sigma, units.param_unit(i));
+        let (sigma, big_u) =
+            (sigma_cell(sg[i], rv), expanded_cell(f.accelerometer.uncertainty.as_ref(), PARAM_NAMES[i], rv));
+        let _ =
+            writeln!(s, "{:<6} {:>18.9} {:>14} {:>14}  {}", PARAM_NAMES[i], p[i], sigma, big_u, units.param_unit(i));
+    }
+    if let Some(u) = &f.accelerometer.uncertainty {
+        budget_table(&mut s, u, &PARAM_NAMES, rv);
     }
     let _ = writeln!(s);
     let _ = writeln!(
@@ -303,12 +366,17 @@ fn gyro_table(s: &mut String, g: &Gyroscope) {
         g.input_units.label(),
         g.bias_source.describe()
     );
-    let _ = writeln!(s, "{:<6} {:>18} {:>14}  unit", "param", "value", "1σ");
+    let _ = writeln!(s, "{:<6} {:>18} {:>14} {:>14}  unit", "param", "value", "1σ", "U (k=2)");
     let p = g.params.to_array();
     let sg = g.sigma.to_array();
+    let rv = g.fit.solve.residual_variance;
     for i in 0..GYRO_PARAM_NAMES.len() {
-        let sigma = sigma_cell(sg[i], g.fit.solve.residual_variance);
-        let _ = writeln!(s, "{:<6} {:>18.9} {:>14}  {}", GYRO_PARAM_NAMES[i], p[i], sigma, g.param_unit(i));
+        let (sigma, big_u) = (sigma_cell(sg[i], rv), expanded_cell(g.uncertainty.as_ref(), GYRO_PARAM_NAMES[i], rv));
+        let _ =
+            writeln!(s, "{:<6} {:>18.9} {:>14} {:>14}  {}", GYRO_PARAM_NAMES[i], p[i], sigma, big_u, g.param_unit(i));
+    }
+    if let Some(u) = &g.uncertainty {
+        budget_table(s, u, &GYRO_PARAM_NAMES, rv);
     }
     let _ = writeln!(
         s,

@@ -33,7 +33,9 @@ pub fn run(a: RefitArgs) -> Result<(), Failure> {
         Some(st) => st.source.clone(),
         None => format!("session {}", s.id),
     };
-    let metadata = crate::io::result_file::Metadata { source, ..s.metadata.clone() }.stamped();
+    // The poses were measured when the session was last saved, not now.
+    let calibrated = if s.metadata.calibrated.is_empty() { s.updated.clone() } else { s.metadata.calibrated.clone() };
+    let metadata = crate::io::result_file::Metadata { source, calibrated, ..s.metadata.clone() }.stamped();
     let mut file = ResultFile::from_poses(&poses, &out, s.gravity, s.units, metadata);
     // The gyroscope from the samples the session kept, as the wizard fitted it.
     if let Some(g) = &s.gyro {
@@ -42,6 +44,7 @@ pub fn run(a: RefitArgs) -> Result<(), Failure> {
             Err(e) => file.warnings.push(e),
         }
     }
+    file.assess_uncertainty(crate::calib::uncertainty::temperature_range(poses.iter().filter_map(|p| p.temp_c)));
     let samples = poses.iter().map(|p| p.raw.len()).sum();
     let span = poses.iter().map(|p| p.t_end - p.t_start).sum();
     super::calibrate::emit(&file, a.out.as_deref(), a.json, samples, span)

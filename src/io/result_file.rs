@@ -7,9 +7,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::calib::detect::{DetectOptions, Interval, NoiseLevel};
 use crate::calib::fit::{FitOutcome, Residual, SolveReport};
-use crate::calib::gravity::Gravity;
-use crate::calib::gyro::{GyroBiasSource, GyroCalibration, GyroParams, N_GYRO, TransitionRecord};
-use crate::calib::model::{N_PARAMS, Params};
+use crate::calib::gravity::{Gravity, STANDARD_GRAVITY_MPS2};
+use crate::calib::gyro::{GYRO_PARAM_NAMES, GyroBiasSource, GyroCalibration, GyroParams, N_GYRO, TransitionRecord};
+use crate::calib::model::{N_PARAMS, PARAM_NAMES, Params};
 use crate::calib::pipeline::{RecordingCalibration, SweepEntry};
 use crate::calib::recording::{GyroUnits, Units};
 
@@ -63,7 +63,14 @@ pub struct Accelerometer {
     /// (K T)⁻¹, row-major: what a firmware applies to (raw − b) to get m/s².
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub matrix: Option<[[f64; 3]; 3]>,
+    /// Per parameter: the combined standard uncertainty `u`, `k` and `U = k·u` in the
+    /// parameter's units, and the budget they come from (see [`crate::calib::uncertainty`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<Uncertainty>,
 }
+
+/// Each parameter's uncertainty, keyed by its name.
+pub type Uncertainty = std::collections::BTreeMap<String, crate::calib::uncertainty::ParamUncertainty>;
 
 /// The gyroscope section, shaped like the accelerometer's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -83,6 +90,9 @@ pub struct Gyroscope {
     pub warnings: Vec<String>,
     #[serde(default)]
     pub notices: Vec<String>,
+    /// As the accelerometer's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub uncertainty: Option<Uncertainty>,
 }
 
 /// How the gyroscope fit went.
@@ -116,6 +126,7 @@ impl Gyroscope {
             transitions: c.transitions.clone(),
             warnings: c.warnings.clone(),
             notices: c.notices.clone(),
+            uncertainty: None,
         }
     }
 
@@ -137,6 +148,7 @@ impl Gyroscope {
                 rms_after_deg: f64::NAN,
             },
             transitions: Vec::new(),
+            uncertainty: None,
             warnings: Vec::new(),
             notices: vec![format!("imported from {source} (no fit information)")],
         }
@@ -299,15 +311,35 @@ pub struct Metadata {
     /// RFC 3339 time of the fit.
     pub created: String,
     pub software: String,
+    /// RFC 3339 time of the calibration (the measurements): the fit's time unless a
+    /// calibration made earlier is fitted now (`plumb calibrate --date`).
+    pub calibrated: String,
 }
 
 impl Metadata {
-    /// Fill `created` and `software` with now and this version.
+    /// Fill `created` and `software` with now and this version (and `calibrated` with now
+    /// when it is not set).
     pub fn stamped(mut self) -> Self {
         self.created = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
         self.software = format!("plumb {}", env!("CARGO_PKG_VERSION"));
+        if self.calibrated.is_empty() {
+            self.calibrated = self.created.clone();
+        }
         self
     }
+}
+
+/// A calibration date as given (`2026-03-02`, `2026-03-02T10:15:00Z`, `2026-03-02 10:15`),
+/// in RFC 3339 (UTC); refused when it is not a date or lies in the future.
+pub fn parse_date(text: &str) -> Result<String, String> {
+    let t = text.trim();
+    let full = if t.len() == 10 { format!("{t}T00:00:00Z") } else { t.to_string() };
+    let when = humantime::parse_rfc3339_weak(&full)
+        .map_err(|e| format!("'{t}' is not a date (2026-03-02, or 2026-03-02T10:15:00Z): {e}"))?;
+    if when > std::time::SystemTime::now() {
+        return Err(format!("'{t}' lies in the future: a calibration date is when the measurements were made"));
+    }
+    Ok(humantime::format_rfc3339_seconds(when).to_string())
 }
 
 /// Everything needed to write a result file from a fit over poses.
@@ -393,7 +425,7 @@ impl ResultFile {
             .collect();
         let correlation = correlation_rows::<N_PARAMS>(&i.fit.correlation);
         let matrix = i.fit.params.correction_matrix().map(|m| rows3(&m));
-        Self {
+        let mut file = Self {
             format: FORMAT.into(),
             model: MODEL.into(),
             accelerometer: Accelerometer {
@@ -403,6 +435,7 @@ impl ResultFile {
                 input_units: i.units,
                 param_units: ParamUnits::for_units(i.units),
                 matrix,
+                uncertainty: None,
             },
             gravity: i.gravity,
             fit: FitSummary {
@@ -421,6 +454,57 @@ impl ResultFile {
             warnings: i.fit.warnings.clone(),
             notices: i.notices,
             metadata: i.metadata,
+        };
+        file.assess_uncertainty(None);
+        file
+    }
+
+    /// Each triad's uncertainty (GUM: the fit's Type A with the Type B terms of
+    /// [`crate::calib::uncertainty`]), from what the file holds — the parameters, their σ,
+    /// the poses, the gravity and its source, the input's units (whole counts have a
+    /// resolution of one count; counts converted at read time, one count at that many per
+    /// g) — and the IMU's temperature over the poses (°C, lowest and highest) where known.
+    /// Called again whenever a triad or the input is added to the file.
+    pub fn assess_uncertainty(&mut self, temperature_c: Option<(f64, f64)>) {
+        use crate::calib::uncertainty::{self, AccInputs, PoseStats, Resolution};
+        let acc = &self.accelerometer;
+        if acc.sigma.to_array().iter().all(|s| s.is_nan()) && self.poses.is_empty() {
+            return; // imported parameters: nothing to assess
+        }
+        let resolution = match (acc.input_units, self.input.as_ref().and_then(|i| i.counts_per_g)) {
+            (Units::Raw, _) => Some(Resolution { step: 1.0, what: "whole counts, a step of 1 count".into() }),
+            (_, Some(n)) => Some(Resolution {
+                step: STANDARD_GRAVITY_MPS2 / n,
+                what: format!("counts converted at {n} counts per g, a step of {:.3e} m/s²", STANDARD_GRAVITY_MPS2 / n),
+            }),
+            _ => None,
+        };
+        let poses: Vec<PoseStats> =
+            self.poses.iter().map(|p| PoseStats { mean: p.mean, std: p.std, samples: p.samples }).collect();
+        let sigma = acc.sigma.to_array();
+        let per = uncertainty::accelerometer(&AccInputs {
+            params: &acc.params,
+            sigma: &sigma,
+            poses: &poses,
+            gravity: &self.gravity,
+            residual: self.fit.residual,
+            resolution: resolution.as_ref(),
+            temperature_c,
+        });
+        self.accelerometer.uncertainty = Some(PARAM_NAMES.iter().map(|n| n.to_string()).zip(per).collect());
+        if let Some(g) = self.gyroscope.as_mut() {
+            let mean = g.bias_source != GyroBiasSource::Fitted;
+            let per = uncertainty::gyroscope(&g.sigma.to_array(), mean, temperature_c);
+            g.uncertainty = Some(GYRO_PARAM_NAMES.iter().map(|n| n.to_string()).zip(per).collect());
+        }
+        if let (Some(_), Some((lo, hi))) = (uncertainty::temperature_term(temperature_c), temperature_c) {
+            let w = format!(
+                "the expanded uncertainties U leave out temperature: the IMU's varied by {:.1} °C ({lo:.1}–{hi:.1} °C) over the poses, and Plumb has no model of its effect",
+                hi - lo
+            );
+            if !self.warnings.contains(&w) {
+                self.warnings.push(w);
+            }
         }
     }
 
@@ -460,6 +544,7 @@ impl ResultFile {
                 input_units: units,
                 param_units: ParamUnits::for_units(units),
                 matrix: params.correction_matrix().map(|m| rows3(&m)),
+                uncertainty: None,
             },
             gravity: Gravity::standard(),
             fit: FitSummary {

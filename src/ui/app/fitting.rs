@@ -38,6 +38,10 @@ impl PlumbApp {
                             (None, Some(Err(e))) => r.warnings.push(e.clone()),
                             (None, None) => {}
                         }
+                        r.assess_uncertainty(crate::calib::uncertainty::interval_temperatures(
+                            &a.recording,
+                            &a.calibration.intervals,
+                        ));
                         r
                     }
                     _ => {
@@ -49,6 +53,9 @@ impl PlumbApp {
                             Some(Err(e)) => r.warnings.push(e.clone()),
                             None => {}
                         }
+                        r.assess_uncertainty(crate::calib::uncertainty::temperature_range(
+                            poses.iter().filter_map(|p| p.temp_c),
+                        ));
                         r
                     }
                 };

@@ -25,8 +25,8 @@ fn shown(i: usize, units: GyroUnits) -> (f64, &'static str) {
 
 pub fn show(ui: &mut Ui, g: &Gyroscope) {
     ui.label(RichText::new("Gyroscope  (ω = (K T)⁻¹ (ω_m − b), ω in rad/s)").strong());
-    egui::Grid::new("gyro_params").num_columns(4).striped(true).spacing([18.0, 4.0]).show(ui, |ui| {
-        for h in ["", "value", "± 1σ", "unit"] {
+    egui::Grid::new("gyro_params").num_columns(5).striped(true).spacing([18.0, 4.0]).show(ui, |ui| {
+        for h in ["", "value", "± 1σ", "U (k = 2)", "unit"] {
             ui.label(RichText::new(h).color(theme::GREY));
         }
         ui.end_row();
@@ -41,6 +41,7 @@ pub fn show(ui: &mut Ui, g: &Gyroscope) {
                 crate::calib::fit::missing_sigma_word(g.fit.solve.residual_variance).into()
             };
             ui.label(RichText::new(sigma).monospace());
+            ui.label(RichText::new(super::expanded_text(g.uncertainty.as_ref(), GYRO_PARAM_NAMES[i], k)).monospace());
             ui.label(unit);
             ui.end_row();
         }

@@ -243,3 +243,12 @@ pub fn figure(ui: &mut Ui, label: &str, value: String, colour: Color32) {
         ui.label(RichText::new(value).size(20.0).strong().color(colour));
     });
 }
+
+/// A parameter's expanded uncertainty U in the table's display units (`k` converts from
+/// the parameter's own), or "—" where there is none.
+pub fn expanded_text(u: Option<&crate::io::result_file::Uncertainty>, name: &str, k: f64) -> String {
+    match u.and_then(|u| u.get(name)) {
+        Some(p) if p.expanded.is_finite() => format!("{:.2e}", p.expanded * k),
+        _ => "—".into(),
+    }
+}

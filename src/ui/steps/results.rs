@@ -76,8 +76,9 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
         ui.columns(2, |cols| {
             let ui = &mut cols[0];
             ui.label(RichText::new("Parameters  (f = (K T)⁻¹ (f_m − b))").strong());
-            egui::Grid::new("params").num_columns(4).striped(true).spacing([18.0, 4.0]).show(ui, |ui| {
-                for h in ["", "value", "± 1σ", "unit"] {
+            let big_u = result.accelerometer.uncertainty.as_ref();
+            egui::Grid::new("params").num_columns(5).striped(true).spacing([18.0, 4.0]).show(ui, |ui| {
+                for h in ["", "value", "± 1σ", "U (k = 2)", "unit"] {
                     ui.label(RichText::new(h).color(theme::GREY));
                 }
                 ui.end_row();
@@ -100,10 +101,25 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                         })
                         .monospace(),
                     );
+                    ui.label(RichText::new(super::expanded_text(big_u, PARAM_NAMES[i], k)).monospace());
                     ui.label(unit(i, units));
                     ui.end_row();
                 }
             });
+            if let Some(sx) = big_u.and_then(|u| u.get("sx")) {
+                // What the scales' U rests on beyond the fit: the gravity term above all.
+                let beyond: Vec<&str> =
+                    sx.budget.iter().skip(1).map(|t| t.name.split(':').next().unwrap_or(&t.name)).collect();
+                ui.label(
+                    RichText::new(format!(
+                        "U = k·u, k = 2 (about 95 %); u combines the fit's 1σ with {}.",
+                        if beyond.is_empty() { "nothing else".to_string() } else { beyond.join(", ") }
+                    ))
+                    .small()
+                    .color(theme::GREY),
+                )
+                .on_hover_text(sx.budget.iter().map(|t| t.name.clone()).collect::<Vec<_>>().join("\n"));
+            }
             ui.label(
                 RichText::new(format!(
                     "Gravity {}. Biases in mg of this gravity; misalignment signs as in T.",
