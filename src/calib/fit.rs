@@ -12,10 +12,12 @@
 //! Sign: the cost depends only on norms, so the sign of each scale factor is not
 //! observable; LM keeps the signs of the initial guess.
 
-use levenberg_marquardt::{LevenbergMarquardt, TerminationReason};
+use levenberg_marquardt::LevenbergMarquardt;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+pub use super::lm::SolveReport;
+use super::lm::describe_termination;
 use super::model::{N_PARAMS, PARAM_NAMES, Params, norm3};
 
 /// Which residual the cost sums.
@@ -70,41 +72,6 @@ pub enum FitError {
     Cancelled,
     #[error("the fit did not converge: {0}")]
     Failed(String),
-}
-
-/// How a Levenberg–Marquardt solve went; the accelerometer's and the gyroscope's fits and
-/// their result-file sections share it.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct SolveReport {
-    /// The cost at the solution (accelerometer: G = Σ r²; gyroscope: Σ‖r‖², dimensionless).
-    #[serde(with = "super::model::nan_as_null")]
-    pub cost: f64,
-    /// The cost per degree of freedom.
-    #[serde(with = "super::model::nan_as_null")]
-    pub residual_variance: f64,
-    /// LM iterations (Jacobian evaluations).
-    pub iterations: usize,
-    /// Residual evaluations.
-    pub evaluations: usize,
-    /// The solver's termination reason in words.
-    pub termination: String,
-    /// Condition number of the column-normalised JᵀJ.
-    #[serde(with = "super::model::nan_as_null")]
-    pub condition: f64,
-}
-
-impl SolveReport {
-    /// For parameters that were not fitted here (imported): no figures, `how` in words.
-    pub fn not_fitted(how: &str) -> Self {
-        Self {
-            cost: f64::NAN,
-            residual_variance: f64::NAN,
-            iterations: 0,
-            evaluations: 0,
-            termination: how.into(),
-            condition: f64::NAN,
-        }
-    }
 }
 
 /// The result of a fit.
@@ -279,26 +246,6 @@ pub fn fit(means: &[[f64; 3]], g: f64, options: &FitOptions) -> Result<FitOutcom
     };
     outcome.warnings = observability_warnings(&outcome, means, g, &held);
     Ok(outcome)
-}
-
-/// The solver's termination reason in words.
-pub(crate) fn describe_termination(t: &TerminationReason) -> String {
-    match t {
-        TerminationReason::Converged { ftol, xtol } => match (ftol, xtol) {
-            (true, true) => "converged (cost and parameters stopped changing)".into(),
-            (true, false) => "converged (cost stopped changing)".into(),
-            _ => "converged (parameters stopped changing)".into(),
-        },
-        TerminationReason::ResidualsZero => "converged (residuals are zero)".into(),
-        TerminationReason::Orthogonal => "converged (gradient vanished)".into(),
-        TerminationReason::LostPatience => "stopped: too many evaluations".into(),
-        TerminationReason::Numerical(what) => format!("numerical failure ({what})"),
-        TerminationReason::User(what) => format!("stopped ({what})"),
-        TerminationReason::NoImprovementPossible(what) => {
-            format!("no improvement possible ({what})")
-        }
-        other => format!("{other:?}"),
-    }
 }
 
 /// The word shown for a 1σ that is not a number: "unknown" when the fit had no degrees of

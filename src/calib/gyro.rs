@@ -39,7 +39,8 @@ use nalgebra::{DMatrix, DVector, Matrix3};
 use serde::{Deserialize, Serialize};
 
 use super::detect::Interval;
-use super::fit::{SolveReport, describe_termination, uncertainty};
+use super::fit::{SolveReport, uncertainty};
+use super::lm::describe_termination;
 use super::model::Params;
 use super::recording::{GyroUnits, Times};
 

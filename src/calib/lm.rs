@@ -6,8 +6,9 @@
 
 use std::cell::Cell;
 
-use levenberg_marquardt::LeastSquaresProblem;
+use levenberg_marquardt::{LeastSquaresProblem, TerminationReason};
 use nalgebra::{DMatrix, DVector, Dyn, OMatrix, OVector, storage::Owned};
+use serde::{Deserialize, Serialize};
 
 /// Residuals and Jacobian of a least-squares model.
 pub(crate) trait Model {
@@ -78,13 +79,13 @@ impl<'a, M: Model> Problem<'a, M> {
         cost: f64,
         residual_variance: f64,
         condition: f64,
-    ) -> super::fit::SolveReport {
-        super::fit::SolveReport {
+    ) -> SolveReport {
+        SolveReport {
             cost,
             residual_variance,
             iterations: self.iterations(),
             evaluations: lm.number_of_evaluations,
-            termination: super::fit::describe_termination(&lm.termination),
+            termination: describe_termination(&lm.termination),
             condition,
         }
     }
@@ -123,5 +124,60 @@ impl<M: Model> LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, M> {
             return None;
         }
         Some(full.select_columns(&self.active))
+    }
+}
+
+/// How a Levenberg–Marquardt solve went; the accelerometer's and the gyroscope's fits and
+/// their result-file sections share it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SolveReport {
+    /// The cost at the solution (accelerometer: G = Σ r²; gyroscope: Σ‖r‖², dimensionless).
+    #[serde(with = "super::model::nan_as_null")]
+    pub cost: f64,
+    /// The cost per degree of freedom.
+    #[serde(with = "super::model::nan_as_null")]
+    pub residual_variance: f64,
+    /// LM iterations (Jacobian evaluations).
+    pub iterations: usize,
+    /// Residual evaluations.
+    pub evaluations: usize,
+    /// The solver's termination reason in words.
+    pub termination: String,
+    /// Condition number of the column-normalised JᵀJ.
+    #[serde(with = "super::model::nan_as_null")]
+    pub condition: f64,
+}
+
+impl SolveReport {
+    /// For parameters that were not fitted here (imported): no figures, `how` in words.
+    pub fn not_fitted(how: &str) -> Self {
+        Self {
+            cost: f64::NAN,
+            residual_variance: f64::NAN,
+            iterations: 0,
+            evaluations: 0,
+            termination: how.into(),
+            condition: f64::NAN,
+        }
+    }
+}
+
+/// The solver's termination reason in words.
+pub(crate) fn describe_termination(t: &TerminationReason) -> String {
+    match t {
+        TerminationReason::Converged { ftol, xtol } => match (ftol, xtol) {
+            (true, true) => "converged (cost and parameters stopped changing)".into(),
+            (true, false) => "converged (cost stopped changing)".into(),
+            _ => "converged (parameters stopped changing)".into(),
+        },
+        TerminationReason::ResidualsZero => "converged (residuals are zero)".into(),
+        TerminationReason::Orthogonal => "converged (gradient vanished)".into(),
+        TerminationReason::LostPatience => "stopped: too many evaluations".into(),
+        TerminationReason::Numerical(what) => format!("numerical failure ({what})"),
+        TerminationReason::User(what) => format!("stopped ({what})"),
+        TerminationReason::NoImprovementPossible(what) => {
+            format!("no improvement possible ({what})")
+        }
+        other => format!("{other:?}"),
     }
 }

@@ -18,7 +18,7 @@
 use std::collections::BTreeMap;
 use std::path::Path;
 
-use super::text::ReadError;
+use super::read_error::ReadError;
 use crate::calib::recording::{GyroUnits, Recording, Units};
 
 /// The IMU message's schema names (ROS 2, and ROS 1 style).

@@ -5,6 +5,7 @@ pub mod comparison;
 pub mod export;
 pub mod noise;
 pub mod noise_run;
+pub mod read_error;
 pub mod report;
 pub mod result_file;
 pub mod session;

@@ -3,6 +3,7 @@
 
 pub mod line;
 pub mod run;
+pub mod sample;
 pub mod spec;
 pub mod virtual_mti;
 pub mod xbus;

@@ -16,27 +16,10 @@ use std::time::{Duration, Instant};
 use crossbeam_channel::{Receiver, Sender, bounded};
 
 use super::line::{LineConfig, LineParser, LineStats, LiveSample, LiveUnits, MAX_LIVE_LINE};
+pub use super::sample::TimedSample;
 use super::spec::SourceSpec;
 
-/// A sample with its time: the device's when it sends one, else the arrival time (s).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TimedSample {
-    pub t_s: f64,
-    pub acc_mps2: [f64; 3],
-    /// Angular rate, in the units the source states ([`Channels::gyro_units`]), when it has a gyroscope.
-    pub gyro: Option<[f64; 3]>,
-    /// Sensor temperature, °C.
-    pub temp_c: Option<f64>,
-    /// The device flagged this sample as clipped (a sensor at the end of its range).
-    pub clipped: bool,
-}
-
 impl TimedSample {
-    /// An accelerometer-only sample.
-    pub fn acc(t_s: f64, acc_mps2: [f64; 3]) -> Self {
-        Self { t_s, acc_mps2, gyro: None, temp_c: None, clipped: false }
-    }
-
     /// A line-protocol sample at time `t_s`.
     fn from_line(s: &LiveSample, t_s: f64) -> Self {
         Self { gyro: s.gyro, ..Self::acc(t_s, s.acc_mps2) }

@@ -22,7 +22,7 @@ use std::time::{Duration, Instant};
 use serde::{Deserialize, Serialize};
 
 use super::line::LiveUnits;
-use super::run::TimedSample;
+use super::sample::TimedSample;
 use super::xbus::{self, Decoder, Frame, Mtdata2, OutputConfig, did, mid};
 
 /// The count of an unsigned 16-bit raw output at zero input.

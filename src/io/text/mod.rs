@@ -61,6 +61,7 @@ mod timeunit;
 mod tokenize;
 mod units;
 
+pub use super::read_error::ReadError;
 use columns::*;
 use header::*;
 use read::*;
@@ -109,36 +110,6 @@ pub struct ReadOptions {
     pub skip_plausibility: bool,
     /// The IMU topic of a ROS bag (`None`: the only one there is).
     pub topic: Option<String>,
-}
-
-/// A recording that could not be read.
-#[derive(Debug, thiserror::Error)]
-pub enum ReadError {
-    // Not a `source` field: the message carries the cause once, and `{:#}` would repeat it.
-    #[error("{path}: cannot read the file: {cause}")]
-    Io { path: String, cause: std::io::Error },
-    #[error("{path}:{line}:{column}: {message}")]
-    At { path: String, line: usize, column: usize, message: String },
-    #[error("{path}: {message}")]
-    File { path: String, message: String },
-    /// The file is fine, but cannot be read block by block (the streamed path): read it whole.
-    #[error("{path}: {message}")]
-    NotStreamed { path: String, message: String },
-    /// The file reads, but physics contradicts the reading (the accelerometer does not read
-    /// gravity at rest, the roles look swapped): refused, with the reading it was refused
-    /// for, so that a user can give the columns other roles.
-    #[error("{path}: {message}")]
-    Refused { path: String, message: String, reading: Box<crate::calib::reading::Reading> },
-}
-
-impl ReadError {
-    /// The reading a refusal was made on, to show and change.
-    pub fn reading(&self) -> Option<&crate::calib::reading::Reading> {
-        match self {
-            ReadError::Refused { reading, .. } => Some(reading),
-            _ => None,
-        }
-    }
 }
 
 /// Rows handed over block by block (the streamed path): times (s; empty without a time
