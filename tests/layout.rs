@@ -59,9 +59,9 @@ fn resolve(names: &BTreeSet<String>, at: &str, path: &str) -> Option<String> {
         _ => return None,
     }
     (0..=parts.len())
+        .rev()
         .map(|i| base.iter().chain(&parts[..i]).copied().collect::<Vec<_>>().join("::"))
-        .filter(|m| names.contains(m))
-        .last()
+        .find(|m| names.contains(m))
 }
 
 #[test]
@@ -73,7 +73,7 @@ fn no_two_modules_import_each_other() {
         let set = uses.entry(m).or_default();
         let bytes = code.as_bytes();
         let mut i = 0;
-        while let Some(at) = code[i..].find(|c: char| c == 'c' || c == 's').map(|k| k + i) {
+        while let Some(at) = code[i..].find(['c', 's']).map(|k| k + i) {
             i = at + 1;
             if at > 0 && (bytes[at - 1].is_ascii_alphanumeric() || bytes[at - 1] == b'_') {
                 continue;
