@@ -141,3 +141,40 @@ fn a_turn_across_lost_gyroscope_samples_is_left_out_and_named() {
     assert_eq!(g.transitions.len(), clean.transitions.len() - 1);
     assert!((g.params.sx - clean.params.sx).abs() < 3.0 * clean.sigma[0]);
 }
+
+/// The rule on threads (`src/calib/mod.rs`): data-parallel loops run on the caller's rayon
+/// pool and combine their pieces in a fixed order, so one thread and four give the same bits.
+#[test]
+fn the_pipeline_gives_the_same_bits_on_one_thread_and_on_four() {
+    use plumb::calib::gyro::GyroBiasMode;
+    use plumb::calib::pipeline::calibrate_recording_gyro;
+    use plumb::calib::simulate::{random_gyro_truth, simulate_imu_session};
+    let config = SimConfig { seed: 8, rate_hz: 400.0, ..Default::default() };
+    let rec = simulate_imu_session(config, random_truth(8), random_gyro_truth(8), Script::default(), None);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let cal = calibrate_recording(&rec, config.gravity_mps2, &CalibrateOptions::default(), &|_| {}).unwrap();
+            let g = calibrate_recording_gyro(&rec, &cal, GyroBiasMode::Auto, 30.0, None).unwrap().unwrap();
+            let noise = plumb::calib::noise::analyse(&rec, None).unwrap();
+            (
+                cal.fit.params,
+                cal.fit.sigma,
+                cal.intervals.len(),
+                g.params,
+                g.sigma,
+                noise.sensors[0].axes[0].curve.adev.clone(),
+            )
+        })
+    };
+    let (one, four) = (run(1), run(4));
+    assert_eq!(one.0.to_array().map(f64::to_bits), four.0.to_array().map(f64::to_bits));
+    assert_eq!(one.1.map(f64::to_bits), four.1.map(f64::to_bits));
+    assert_eq!(one.2, four.2);
+    assert_eq!(one.3.to_array().map(f64::to_bits), four.3.to_array().map(f64::to_bits));
+    assert_eq!(one.4.map(f64::to_bits), four.4.map(f64::to_bits));
+    assert_eq!(
+        one.5.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+        four.5.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+    );
+}
