@@ -11,6 +11,7 @@
 
 pub mod allan;
 pub mod capture;
+pub mod conformity;
 pub mod detect;
 pub mod fit;
 pub mod gravity;

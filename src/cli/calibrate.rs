@@ -92,6 +92,10 @@ pub struct CalibrateArgs {
     /// Free notes.
     #[arg(long, default_value = "")]
     pub notes: String,
+    /// A device model's specification (TOML, see the README): each parameter judged pass,
+    /// conditional or fail with its U; exit 4 when any fails.
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<std::path::PathBuf>,
     /// When the calibration was made, for a recording fitted later: `2026-03-02` or
     /// `2026-03-02T10:15:00Z` (default: now).
     #[arg(long, value_name = "DATE", value_parser = crate::io::result_file::parse_date)]
@@ -101,6 +105,12 @@ pub struct CalibrateArgs {
 pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     let gravity = a.gravity.gravity().map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))?;
     check_durations(a.init_static, a.window, a.min_still)?;
+    let spec = match &a.spec {
+        Some(p) => {
+            Some((crate::io::spec::Spec::read(p).map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))?, p.clone()))
+        }
+        None => None,
+    };
     let rec = a.read.read(None).map_err(Failure::bad_input)?;
     let mut notices = rec.notices.clone();
     if gravity.source == GravitySource::Standard {
@@ -148,7 +158,51 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         Some(Err(e)) => file.warnings.push(format!("gyroscope not calibrated: {e} (--no-gyro leaves it out)")),
     }
     file.assess_uncertainty(crate::calib::uncertainty::interval_temperatures(&rec, &cal.intervals));
-    emit(&file, a.out.as_deref(), a.json, rec.len(), rec.duration_s())
+    if let Some((spec, path)) = &spec {
+        judge_against(&mut file, spec, path);
+    }
+    emit(&file, a.out.as_deref(), a.json, rec.len(), rec.duration_s())?;
+    conformity_exit(&file)
+}
+
+/// Judge a result against a specification, into the file (with a warning when the
+/// specification is for another model than the result's device).
+pub fn judge_against(file: &mut ResultFile, spec: &crate::io::spec::Spec, path: &std::path::Path) {
+    let c = spec.judge(file, &path.display().to_string());
+    let device = file.metadata.device.trim();
+    if !device.is_empty() && !device.eq_ignore_ascii_case(spec.model.trim()) {
+        file.warnings.push(format!(
+            "the specification {} is for the model '{}', the device is '{device}'",
+            path.display(),
+            spec.model
+        ));
+    }
+    file.conformity = Some(c);
+}
+
+/// Exit 4 when a parameter fails its specification; a conditional verdict alone is said, and exits 0.
+pub fn conformity_exit(file: &ResultFile) -> Result<(), Failure> {
+    use crate::calib::conformity::Verdict;
+    let Some(c) = &file.conformity else { return Ok(()) };
+    let fails: Vec<String> = c
+        .judgements
+        .iter()
+        .filter(|j| j.verdict == Verdict::Fail)
+        .map(|j| format!("{} {}", j.triad, j.param))
+        .collect();
+    if !fails.is_empty() {
+        return Err(Failure {
+            code: super::EXIT_NONCONFORMING,
+            error: anyhow::anyhow!("does not conform to {}: {} fail ({})", c.spec_file, fails.len(), fails.join(", ")),
+        });
+    }
+    let conditional = c.count(Verdict::Conditional);
+    if conditional > 0 {
+        eprintln!(
+            "plumb: {conditional} parameter(s) conditional: their interval ± U straddles the limit, so conformity cannot be stated for them (no parameter fails: exit 0)"
+        );
+    }
+    Ok(())
 }
 
 /// A 1σ cell: the value, or the word for a σ that is not a number.
@@ -341,6 +395,9 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
     }
     if let Some(g) = &f.gyroscope {
         gyro_table(&mut s, g);
+    }
+    if let Some(c) = &f.conformity {
+        s += &crate::io::spec::conformity_table(c);
     }
     for n in f.notices.iter().chain(f.gyroscope.iter().flat_map(|g| &g.notices)) {
         let _ = writeln!(s, "notice: {n}");

@@ -21,6 +21,8 @@ pub use args::{GravityArgs, ReadArgs};
 pub const EXIT_BAD_INPUT: i32 = 2;
 /// Exit code when no calibration is possible.
 pub const EXIT_NO_CALIBRATION: i32 = 3;
+/// Exit code when a parameter fails its specification (`calibrate --spec`, `noise --spec`).
+pub const EXIT_NONCONFORMING: i32 = 4;
 
 /// Plumb — multi-position calibration of MEMS IMUs (accelerometer and gyroscope). With no command it opens the wizard.
 #[derive(Debug, Parser)]

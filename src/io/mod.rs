@@ -9,4 +9,5 @@ pub mod read_error;
 pub mod report;
 pub mod result_file;
 pub mod session;
+pub mod spec;
 pub mod text;

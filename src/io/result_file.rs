@@ -48,6 +48,9 @@ pub struct ResultFile {
     #[serde(default)]
     pub notices: Vec<String>,
     pub metadata: Metadata,
+    /// The parameters judged against a specification (`plumb calibrate --spec`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conformity: Option<crate::calib::conformity::Conformity>,
 }
 
 /// The parameters and their uncertainty.
@@ -454,6 +457,7 @@ impl ResultFile {
             warnings: i.fit.warnings.clone(),
             notices: i.notices,
             metadata: i.metadata,
+            conformity: None,
         };
         file.assess_uncertainty(None);
         file
@@ -563,6 +567,7 @@ impl ResultFile {
             warnings: Vec::new(),
             notices: vec![how.into()],
             metadata: Metadata { source: source.into(), ..Default::default() }.stamped(),
+            conformity: None,
         }
     }
 
