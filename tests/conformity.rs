@@ -105,3 +105,38 @@ fn a_wrong_specification_is_refused_with_its_line_and_column() {
     assert!(out.status.success());
     assert!(String::from_utf8_lossy(&out.stdout).contains("is for the model 'MTi-300', the device is 'BMI088'"));
 }
+
+/// `plumb noise --spec`: each axis's N against the `[noise]` limits with its interval as U;
+/// a density over its limit fails (exit 4), the JSON carries the verdicts.
+#[test]
+fn noise_densities_are_judged_against_the_specification() {
+    let dir = tempfile::tempdir().unwrap();
+    let still = dir.path().join("still.csv");
+    assert!(
+        plumb()
+            .args(["simulate", "--poses", "1", "--pose-seconds", "0", "--initial-still", "300", "--out"])
+            .arg(&still)
+            .output()
+            .unwrap()
+            .status
+            .success()
+    );
+    // The simulator's 150 µg/√Hz and 0.01 (°/s)/√Hz: a wide accelerometer limit passes, a
+    // gyroscope limit of half its density fails.
+    let p = spec(
+        dir.path(),
+        "n.toml",
+        "model = \"sim\"\n[noise]\naccelerometer_ug_per_sqrt_hz = 200\ngyroscope_dps_per_sqrt_hz = 0.005\n",
+    );
+    let out = plumb().arg("noise").arg(&still).arg("--spec").arg(&p).arg("--json").output().unwrap();
+    assert_eq!(out.status.code(), Some(4), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let j = v["conformity"]["judgements"].as_array().unwrap();
+    assert_eq!(j.len(), 6);
+    for k in j {
+        let want = if k["triad"] == "accelerometer" { "pass" } else { "fail" };
+        assert_eq!(k["verdict"], want, "{k}");
+    }
+    let n = j[0]["deviation"].as_f64().unwrap();
+    assert!((n - 150.0).abs() < 10.0 && j[0]["unit"] == "µg/√Hz", "{}", j[0]);
+}

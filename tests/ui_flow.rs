@@ -469,3 +469,48 @@ fn a_reading_refused_by_physics_can_be_given_other_roles() {
     assert_eq!(r.gyroscope.as_ref().unwrap().columns, Some([1, 2, 3]));
     assert!(h.state().reading_edit.as_ref().unwrap().refused.is_none());
 }
+
+/// The Results screen judged against a device model's specification chosen there: a verdict
+/// beside each parameter's U, the rule, and the same verdicts as `plumb calibrate --spec`.
+#[test]
+fn results_are_judged_against_a_specification_chosen_on_the_results_screen() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("sim.csv");
+    assert!(
+        std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+            .args(["simulate", "--seed", "7", "--out"])
+            .arg(&rec)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let spec = dir.path().join("spec.toml");
+    std::fs::write(&spec, "model = \"sim\"\n[accelerometer]\nbias_mg = 20\nmisalignment_mrad = 7.7\n").unwrap();
+    let mut h = harness(app(settings(dir.path()), vec![Some(rec.clone()), Some(spec.clone())]));
+    assert!(open_recording(&mut h), "{:?}", h.state().notices);
+    h.step();
+    h.get_by_label("Specification…").click();
+    assert!(step_until(&mut h, 600, |a| a.result.as_ref().is_some_and(|r| r.conformity.is_some())));
+    h.step();
+    h.get_by_label_contains("Does not conform to sim: 1 fail, 1 conditional");
+    h.get_by_label_contains("Decision rule: guarded acceptance");
+    let wizard = h.state().result.as_ref().unwrap().conformity.clone().unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .arg("calibrate")
+        .arg(&rec)
+        .arg("--spec")
+        .arg(&spec)
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(4));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cli: plumb::calib::conformity::Conformity = serde_json::from_value(v["conformity"].clone()).unwrap();
+    let verdicts =
+        |c: &plumb::calib::conformity::Conformity| c.judgements.iter().map(|j| j.verdict).collect::<Vec<_>>();
+    assert_eq!(verdicts(&wizard), verdicts(&cli));
+    // Judged against none again.
+    h.get_by_label("✕").click();
+    h.step();
+    assert!(h.state().result.as_ref().unwrap().conformity.is_none());
+}

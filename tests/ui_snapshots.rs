@@ -172,9 +172,21 @@ fn results_with_both_triads() {
     plumb::io::text::write_recording(&file, &rec, "plumb simulate", "m/s^2").unwrap();
     let mut s = fixed_settings();
     s.sessions_dir = Some(dir.join("sessions"));
-    let mut h = harness_sized(app(s, vec![Some(file)]), egui::vec2(1280.0, 1500.0));
+    // Judged against a specification of the model: a verdict beside each U.
+    let spec = dir.join("MTi-G-700.toml");
+    std::fs::write(
+        &spec,
+        "model = \"MTi-G-700\"\n[accelerometer]\nbias_mg = 20\nscale_ppm = 25000\nmisalignment_mrad = 10\n[gyroscope]\nbias_dps = 0.5\nscale_ppm = 10000\nmisalignment_mrad = 10\n",
+    )
+    .unwrap();
+    let mut h = harness_sized(app(s, vec![Some(file), Some(spec)]), egui::vec2(1280.0, 1500.0));
     assert!(open_recording(&mut h));
     assert!(h.state().result.as_ref().is_some_and(|r| r.gyroscope.is_some()));
+    {
+        use egui_kittest::kittest::Queryable;
+        h.get_by_label("Specification…").click();
+    }
+    assert!(step_until(&mut h, 600, |a| a.result.as_ref().is_some_and(|r| r.conformity.is_some())));
     freeze(&mut h);
     h.step();
     h.step();

@@ -159,31 +159,23 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     }
     file.assess_uncertainty(crate::calib::uncertainty::interval_temperatures(&rec, &cal.intervals));
     if let Some((spec, path)) = &spec {
-        judge_against(&mut file, spec, path);
+        crate::io::spec::judge_into(&mut file, spec, path);
     }
     emit(&file, a.out.as_deref(), a.json, rec.len(), rec.duration_s())?;
     conformity_exit(&file)
 }
 
-/// Judge a result against a specification, into the file (with a warning when the
-/// specification is for another model than the result's device).
-pub fn judge_against(file: &mut ResultFile, spec: &crate::io::spec::Spec, path: &std::path::Path) {
-    let c = spec.judge(file, &path.display().to_string());
-    let device = file.metadata.device.trim();
-    if !device.is_empty() && !device.eq_ignore_ascii_case(spec.model.trim()) {
-        file.warnings.push(format!(
-            "the specification {} is for the model '{}', the device is '{device}'",
-            path.display(),
-            spec.model
-        ));
-    }
-    file.conformity = Some(c);
-}
-
 /// Exit 4 when a parameter fails its specification; a conditional verdict alone is said, and exits 0.
 pub fn conformity_exit(file: &ResultFile) -> Result<(), Failure> {
+    match &file.conformity {
+        Some(c) => conformity_exit_of(c),
+        None => Ok(()),
+    }
+}
+
+/// Exit 4 when a judgement fails; a conditional one alone is said, and exits 0.
+pub fn conformity_exit_of(c: &crate::calib::conformity::Conformity) -> Result<(), Failure> {
     use crate::calib::conformity::Verdict;
-    let Some(c) = &file.conformity else { return Ok(()) };
     let fails: Vec<String> = c
         .judgements
         .iter()

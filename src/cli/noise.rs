@@ -34,6 +34,10 @@ pub struct NoiseArgs {
     /// Use only the samples between these times, s (e.g. 0,50 for a still start).
     #[arg(long, value_name = "START,END", value_delimiter = ',')]
     pub between: Option<Vec<f64>>,
+    /// A device model's specification (TOML): each axis's white-noise density judged
+    /// against its `[noise]` limits with its interval; exit 4 when any fails.
+    #[arg(long, value_name = "FILE")]
+    pub spec: Option<PathBuf>,
 }
 
 /// Keep the samples with t in [t0, t1] (the gyroscope's by its own times).
@@ -111,6 +115,10 @@ fn noise_failure(name: &str, e: NoiseError) -> Failure {
 fn finish(a: &NoiseArgs, name: &str, report: noise::NoiseReport) -> Result<(), Failure> {
     let bad = |m: String| Failure::bad_input(anyhow::anyhow!(m));
     let mut notices = report.notices.clone();
+    let conformity = match &a.spec {
+        Some(p) => Some(crate::io::spec::Spec::read(p).map_err(bad)?.judge_noise(&report, &p.display().to_string())),
+        None => None,
+    };
     if let Some(path) = &a.csv {
         write_atomically(path, out::csv(&report).as_bytes())
             .map_err(|e| bad(format!("{}: cannot write: {e}", path.display())))?;
@@ -120,7 +128,11 @@ fn finish(a: &NoiseArgs, name: &str, report: noise::NoiseReport) -> Result<(), F
         write_atomically(path, text.as_bytes()).map_err(|e| bad(format!("{}: cannot write: {e}", path.display())))?;
     }
     if a.json {
-        super::out(&format!("{}\n", serde_json::to_string_pretty(&out::json(&report)).unwrap_or_default()));
+        let mut v = out::json(&report);
+        if let (Some(c), Some(o)) = (&conformity, v.as_object_mut()) {
+            o.insert("conformity".into(), serde_json::to_value(c).unwrap_or_default());
+        }
+        super::out(&format!("{}\n", serde_json::to_string_pretty(&v).unwrap_or_default()));
     } else {
         let mut text = out::text(&report, name);
         for n in &notices {
@@ -129,7 +141,13 @@ fn finish(a: &NoiseArgs, name: &str, report: noise::NoiseReport) -> Result<(), F
         if let Some(p) = &a.kalibr {
             let _ = writeln!(text, "\nKalibr imu.yaml written to {}", p.display());
         }
+        if let Some(c) = &conformity {
+            text += &crate::io::spec::conformity_table(c);
+        }
         super::out(&text);
     }
-    Ok(())
+    match &conformity {
+        Some(c) => super::calibrate::conformity_exit_of(c),
+        None => Ok(()),
+    }
 }

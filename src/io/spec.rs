@@ -148,6 +148,65 @@ impl Spec {
     }
 }
 
+/// Judge a result against a specification, into the file (with a warning when the
+/// specification is for another model than the result's device).
+pub fn judge_into(file: &mut ResultFile, spec: &Spec, path: &Path) {
+    let c = spec.judge(file, &path.display().to_string());
+    let device = file.metadata.device.trim();
+    if !device.is_empty() && !device.eq_ignore_ascii_case(spec.model.trim()) {
+        file.warnings.push(format!(
+            "the specification {} is for the model '{}', the device is '{device}'",
+            path.display(),
+            spec.model
+        ));
+    }
+    file.conformity = Some(c);
+}
+
+impl Spec {
+    /// Judge a noise analysis's white-noise densities N (per axis, its U the half-width of
+    /// its interval of about 95 %) against the `[noise]` limits: µg/√Hz for the
+    /// accelerometer, (°/s)/√Hz for the gyroscope.
+    pub fn judge_noise(&self, report: &crate::calib::noise::NoiseReport, spec_file: &str) -> Conformity {
+        let rule = self.decision_rule;
+        let mut out = Vec::new();
+        let limits = self.noise.clone().unwrap_or_default();
+        for sensor in &report.sensors {
+            let (limit, unit, k) = match (sensor.is_gyro(), sensor.units.as_str()) {
+                (false, "m/s²") => (limits.accelerometer_ug_per_sqrt_hz, "µg/√Hz", Some(1e6 / STANDARD_GRAVITY_MPS2)),
+                (true, "rad/s") => (limits.gyroscope_dps_per_sqrt_hz, "(°/s)/√Hz", Some(180.0 / std::f64::consts::PI)),
+                (g, _) => {
+                    (if g { limits.gyroscope_dps_per_sqrt_hz } else { limits.accelerometer_ug_per_sqrt_hz }, "", None)
+                }
+            };
+            for (axis, a) in ["x", "y", "z"].iter().zip(&sensor.axes) {
+                let triad = if sensor.is_gyro() { "gyroscope" } else { "accelerometer" };
+                let param = format!("N_{axis}");
+                let Some(k) = k else {
+                    out.push(one(triad, &param, f64::NAN, f64::NAN, limit, unit, rule, Some("not in SI units")));
+                    continue;
+                };
+                let (n, u) = match (a.n, a.n_interval) {
+                    (Some(n), Some([lo, hi])) => (n * k, (hi - n).max(n - lo) * k),
+                    (Some(n), None) => (n * k, f64::NAN),
+                    (None, _) => {
+                        out.push(one(triad, &param, f64::NAN, f64::NAN, limit, unit, rule, Some("N not seen")));
+                        continue;
+                    }
+                };
+                out.push(one(triad, &param, n, u, limit, unit, rule, None));
+            }
+        }
+        Conformity {
+            model: self.model.clone(),
+            spec_file: spec_file.into(),
+            decision_rule: rule,
+            rule: rule.describe().into(),
+            judgements: out,
+        }
+    }
+}
+
 const RAW_WHY: &str = "raw counts: no nominal sensitivity or zero to judge against";
 
 #[allow(clippy::too_many_arguments)]
@@ -182,11 +241,8 @@ fn one(
 pub fn conformity_table(c: &Conformity) -> String {
     use std::fmt::Write as _;
     let mut s = format!("\nConformity to {} ({})\nDecision rule: {}\n", c.model, c.spec_file, c.rule);
-    let _ = writeln!(
-        s,
-        "{:<14} {:<6} {:>14} {:>12} {:>10}  {:<5} verdict",
-        "triad", "param", "deviation", "U", "limit", "unit"
-    );
+    let _ =
+        writeln!(s, "{:<14} {:<6} {:>14} {:>12} {:>10}  {:<5} verdict", "triad", "param", "x", "U", "limit", "unit");
     let cell = |v: f64| if v.is_finite() { format!("{v:.4}") } else { "—".into() };
     for j in c.judgements.iter().filter(|j| j.limit.is_finite()) {
         let note = if j.note.is_empty() { String::new() } else { format!(" ({})", j.note) };

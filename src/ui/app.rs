@@ -276,6 +276,10 @@ pub enum Action {
     ExportCompare(DialogKind),
     /// Export the result in a format, or the report.
     ExportAs(DialogKind),
+    /// Choose a device model's specification to judge the results against.
+    ChooseSpec,
+    /// Judge the results against no specification.
+    ClearSpec,
     ToggleHelp,
     SetSimDirection([f64; 3]),
     /// Open the live device set up in the settings.
@@ -344,6 +348,8 @@ pub struct PlumbApp {
     pub fit: Option<FitOutcome>,
     pub fit_before_mps2: Vec<f64>,
     pub result: Option<ResultFile>,
+    /// The device model's specification the results are judged against, and its file.
+    pub spec: Option<(crate::io::spec::Spec, PathBuf)>,
     pub analysis: Option<Box<Analysis>>,
     /// How the last recording was read (kept when its calibration, or a later read, fails,
     /// so that its roles can still be changed), and its roles as the user is editing them.
@@ -412,6 +418,7 @@ impl PlumbApp {
             fit: None,
             fit_before_mps2: Vec::new(),
             result: None,
+            spec: None,
             analysis: None,
             reading: None,
             reading_edit: None,

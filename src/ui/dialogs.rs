@@ -21,6 +21,8 @@ pub enum DialogKind {
     SaveReport,
     /// A still recording or bag for the Noise screen.
     OpenNoiseRecording,
+    /// A device model's specification (TOML).
+    OpenSpec,
     /// Kalibr's imu.yaml.
     SaveKalibr,
     /// The Allan deviation curves as CSV.
@@ -83,6 +85,11 @@ impl Dialogs for NativeDialogs {
                 DialogKind::OpenNoiseRecording => d
                     .set_title("Open a still recording or bag")
                     .add_filter("recordings and bags", &["csv", "tsv", "txt", "mat", "dat", "log", "gz", "bag", "mcap"])
+                    .add_filter("all files", &["*"])
+                    .pick_file(),
+                DialogKind::OpenSpec => d
+                    .set_title("Open a device model's specification")
+                    .add_filter("specification", &["toml"])
                     .add_filter("all files", &["*"])
                     .pick_file(),
                 DialogKind::SaveKalibr => {

@@ -47,6 +47,8 @@ pub enum Command {
     ResumeNoise { job: u64, csv: PathBuf },
     /// Look for the newest unfinished noise run in a folder (its side files are read).
     FindNoiseRun { job: u64, dir: PathBuf },
+    /// Read a device model's specification.
+    ReadSpec { job: u64, path: PathBuf },
     /// Look for the newest unfinished session (with poses) in a folder.
     FindUnfinishedSession { job: u64, dir: PathBuf },
 }
@@ -193,6 +195,11 @@ pub enum Event {
     UnfinishedSessionFound {
         job: u64,
         offer: Option<(PathBuf, Box<crate::io::session::SessionFile>)>,
+    },
+    /// A specification read, or why it could not be.
+    SpecRead {
+        path: PathBuf,
+        result: Result<Box<crate::io::spec::Spec>, String>,
     },
     /// The newest unfinished noise run of a folder: its recording and its side file's figures.
     NoiseRunFound {
@@ -345,6 +352,11 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
         Command::FindUnfinishedSession { job, dir } => {
             let offer = crate::io::session::unfinished_session(&dir).map(|(p, s)| (p, Box::new(s)));
             let _ = events.send(Event::UnfinishedSessionFound { job, offer });
+            wake();
+        }
+        Command::ReadSpec { job: _, path } => {
+            let result = crate::io::spec::Spec::read(&path).map(Box::new);
+            let _ = events.send(Event::SpecRead { path, result });
             wake();
         }
         Command::FindNoiseRun { job, dir } => {

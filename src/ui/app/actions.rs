@@ -267,6 +267,13 @@ impl PlumbApp {
                 };
                 self.dialogs.request(kind, &name);
             }
+            Action::ChooseSpec => self.dialogs.request(DialogKind::OpenSpec, ""),
+            Action::ClearSpec => {
+                self.spec = None;
+                if let Some(r) = self.result.as_mut() {
+                    r.conformity = None;
+                }
+            }
             Action::ExportCompare(kind) => {
                 let ext = if kind == DialogKind::SaveCompareCsv { "csv" } else { "md" };
                 self.dialogs.request(kind, &format!("comparison.{ext}"));

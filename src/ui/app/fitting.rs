@@ -2,6 +2,13 @@
 
 use super::*;
 impl PlumbApp {
+    /// Judge the result against the chosen specification, if there is one.
+    pub(super) fn judge_result(&mut self) {
+        if let (Some(r), Some((spec, path))) = (self.result.as_mut(), &self.spec) {
+            crate::io::spec::judge_into(r, spec, path);
+        }
+    }
+
     pub(super) fn fit_finished(
         &mut self,
         result: Result<Box<FitOutcome>, FitError>,
@@ -62,6 +69,7 @@ impl PlumbApp {
                 let before = result.poses.iter().map(|p| p.residual_before).collect();
                 self.fit_before_mps2 = before;
                 self.result = Some(result);
+                self.judge_result();
                 self.fit = Some(*out);
                 self.fit_state = FitState::Done;
                 self.session.status = SessionStatus::Fitted;

@@ -136,6 +136,14 @@ impl PlumbApp {
                     self.fit_finished(result, gyro);
                 }
             }
+            Event::SpecRead { path, result } => match result {
+                Ok(spec) => {
+                    self.notify(Level::Info, format!("results judged against {} ({})", spec.model, path.display()));
+                    self.spec = Some((*spec, path));
+                    self.judge_result();
+                }
+                Err(e) => self.notify(Level::Error, e),
+            },
             Event::Read { job, path, reading, refused } => {
                 if self.analysing.is_some_and(|a| a.0 == job) {
                     let asked = self.settings.reading.gyro_units;
@@ -189,6 +197,10 @@ impl PlumbApp {
                 (DialogKind::OpenReplay, Some(p)) => self.settings.device.replay_path = p.display().to_string(),
                 (DialogKind::OpenRecording, Some(p)) => self.handle(Action::LoadRecording(p)),
                 (DialogKind::OpenNoiseRecording, Some(p)) => self.load_noise_file(p),
+                (DialogKind::OpenSpec, Some(path)) => {
+                    // A small file, but file work belongs to the worker.
+                    self.submit(|job| Command::ReadSpec { job, path });
+                }
                 (kind @ (DialogKind::SaveKalibr | DialogKind::SaveNoiseCsv | DialogKind::SaveNoiseReport), Some(p)) => {
                     let text = self.noise_export(kind);
                     self.write_and_tell(&p, text);

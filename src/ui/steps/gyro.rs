@@ -23,11 +23,14 @@ fn shown(i: usize, units: GyroUnits) -> (f64, &'static str) {
     }
 }
 
-pub fn show(ui: &mut Ui, g: &Gyroscope) {
+pub fn show(ui: &mut Ui, g: &Gyroscope, conformity: Option<&crate::calib::conformity::Conformity>) {
     ui.label(RichText::new("Gyroscope  (ω = (K T)⁻¹ (ω_m − b), ω in rad/s)").strong());
-    egui::Grid::new("gyro_params").num_columns(5).striped(true).spacing([18.0, 4.0]).show(ui, |ui| {
+    egui::Grid::new("gyro_params").num_columns(6).striped(true).spacing([18.0, 4.0]).show(ui, |ui| {
         for h in ["", "value", "± 1σ", "U (k = 2)", "unit"] {
             ui.label(RichText::new(h).color(theme::GREY));
+        }
+        if conformity.is_some_and(|c| c.judgements.iter().any(|j| j.triad == "gyroscope")) {
+            ui.label(RichText::new("verdict").color(theme::GREY));
         }
         ui.end_row();
         let (p, s) = (g.params.to_array(), g.sigma.to_array());
@@ -43,6 +46,7 @@ pub fn show(ui: &mut Ui, g: &Gyroscope) {
             ui.label(RichText::new(sigma).monospace());
             ui.label(RichText::new(super::expanded_text(g.uncertainty.as_ref(), GYRO_PARAM_NAMES[i], k)).monospace());
             ui.label(unit);
+            super::verdict_cell(ui, conformity, "gyroscope", GYRO_PARAM_NAMES[i]);
             ui.end_row();
         }
     });

@@ -252,3 +252,37 @@ pub fn expanded_text(u: Option<&crate::io::result_file::Uncertainty>, name: &str
         _ => "—".into(),
     }
 }
+
+/// A parameter's verdict against the specification (coloured), where it was judged.
+pub fn verdict_cell(ui: &mut Ui, c: Option<&crate::calib::conformity::Conformity>, triad: &str, param: &str) {
+    use crate::calib::conformity::Verdict;
+    let Some(j) = c.and_then(|c| c.judgements.iter().find(|j| j.triad == triad && j.param == param)) else { return };
+    let colour = match j.verdict {
+        Verdict::Pass => theme::OK,
+        Verdict::Conditional => theme::WARN,
+        Verdict::Fail => theme::BAD,
+        Verdict::NotJudged => theme::GREY,
+    };
+    let limit = if j.limit.is_finite() { format!("|x| ≤ {} {}", j.limit, j.unit) } else { String::new() };
+    let hover = [limit, j.note.clone()].into_iter().filter(|s| !s.is_empty()).collect::<Vec<_>>().join("; ");
+    let r = ui.label(RichText::new(j.verdict.word()).color(colour));
+    if !hover.is_empty() {
+        r.on_hover_text(hover);
+    }
+}
+
+/// The decision rule and the verdicts summed up, under the parameters.
+pub fn conformity_summary(ui: &mut Ui, c: &crate::calib::conformity::Conformity) {
+    use crate::calib::conformity::Verdict;
+    let (pass, cond, fail) = (c.count(Verdict::Pass), c.count(Verdict::Conditional), c.count(Verdict::Fail));
+    let (text, colour) = match (fail, cond) {
+        (0, 0) => (format!("Conforms to {}: {pass} pass.", c.model), theme::OK),
+        (0, _) => (
+            format!("{pass} pass, {cond} conditional against {}: conformity cannot be stated for those.", c.model),
+            theme::WARN,
+        ),
+        _ => (format!("Does not conform to {}: {fail} fail, {cond} conditional, {pass} pass.", c.model), theme::BAD),
+    };
+    ui.label(RichText::new(text).color(colour));
+    ui.label(RichText::new(format!("Decision rule: {}.", c.rule)).small().color(theme::GREY));
+}

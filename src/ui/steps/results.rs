@@ -37,15 +37,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 ui.spinner();
                 ui.label("re-fitting…");
             }
-        });
-        ui.horizontal(|ui| {
-            figure(ui, "RMS of ‖f‖ − g before", format!("{:.2} mg", result.fit.rms_before_mg), theme::GREY);
-            ui.add_space(24.0);
-            figure(ui, "after", format!("{:.3} mg", result.fit.rms_after_mg), theme::OK);
-            ui.add_space(24.0);
-            figure(ui, "poses", format!("{}", result.poses.len()), ui.visuals().strong_text_color());
-            ui.add_space(24.0);
-            figure(ui, "fit", format!("{} iterations", fit.solve.iterations), ui.visuals().strong_text_color());
+            // The actions on the heading's line: the figures below keep their room.
             ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
                 if ui.button("Verify  ▶").clicked() {
                     actions.push(Action::Goto(crate::ui::app::Step::Verify));
@@ -55,6 +47,16 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 }
                 if ui.button("Export report…").clicked() {
                     actions.push(Action::ExportAs(crate::ui::dialogs::DialogKind::SaveReport));
+                }
+                if app.spec.is_some() && ui.button("✕").on_hover_text("judge against no specification").clicked() {
+                    actions.push(Action::ClearSpec);
+                }
+                if ui
+                    .button("Specification…")
+                    .on_hover_text("judge each parameter against a device model's specification (TOML), with its U")
+                    .clicked()
+                {
+                    actions.push(Action::ChooseSpec);
                 }
                 let format = crate::io::export::Format::parse(&app.settings.export_format)
                     .unwrap_or(crate::io::export::Format::Json);
@@ -72,14 +74,27 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 );
             });
         });
+        ui.horizontal(|ui| {
+            figure(ui, "RMS of ‖f‖ − g before", format!("{:.2} mg", result.fit.rms_before_mg), theme::GREY);
+            ui.add_space(24.0);
+            figure(ui, "after", format!("{:.3} mg", result.fit.rms_after_mg), theme::OK);
+            ui.add_space(24.0);
+            figure(ui, "poses", format!("{}", result.poses.len()), ui.visuals().strong_text_color());
+            ui.add_space(24.0);
+            figure(ui, "fit", format!("{} iterations", fit.solve.iterations), ui.visuals().strong_text_color());
+        });
         ui.add_space(6.0);
         ui.columns(2, |cols| {
             let ui = &mut cols[0];
             ui.label(RichText::new("Parameters  (f = (K T)⁻¹ (f_m − b))").strong());
             let big_u = result.accelerometer.uncertainty.as_ref();
-            egui::Grid::new("params").num_columns(5).striped(true).spacing([18.0, 4.0]).show(ui, |ui| {
+            let conformity = result.conformity.as_ref();
+            egui::Grid::new("params").num_columns(6).striped(true).spacing([18.0, 4.0]).show(ui, |ui| {
                 for h in ["", "value", "± 1σ", "U (k = 2)", "unit"] {
                     ui.label(RichText::new(h).color(theme::GREY));
+                }
+                if conformity.is_some() {
+                    ui.label(RichText::new("verdict").color(theme::GREY));
                 }
                 ui.end_row();
                 let p = fit.params.to_array();
@@ -103,6 +118,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     );
                     ui.label(RichText::new(super::expanded_text(big_u, PARAM_NAMES[i], k)).monospace());
                     ui.label(unit(i, units));
+                    super::verdict_cell(ui, conformity, "accelerometer", PARAM_NAMES[i]);
                     ui.end_row();
                 }
             });
@@ -128,6 +144,9 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 .small()
                 .color(theme::GREY),
             );
+            if let Some(c) = conformity {
+                super::conformity_summary(ui, c);
+            }
             ui.add_space(6.0);
             if fit.warnings.is_empty() {
                 ui.label(RichText::new("✓ every parameter is well determined by these poses").color(theme::OK));
@@ -143,7 +162,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             plots::residuals(ui, "residuals_after", "after", &after, theme::ORANGE, 140.0);
             if let Some(g) = &result.gyroscope {
                 ui.add_space(10.0);
-                super::gyro::show(ui, g);
+                super::gyro::show(ui, g, result.conformity.as_ref());
                 super::gyro::turns(ui, app, g, actions);
             }
 
