@@ -8,7 +8,9 @@ use std::process::Command;
 use plumb::io::text::{ReadOptions, read_recording, read_recording_from};
 
 fn plumb() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_plumb"))
+    let mut c = Command::new(env!("CARGO_BIN_EXE_plumb"));
+    c.env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"));
+    c
 }
 
 fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {

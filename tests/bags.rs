@@ -11,7 +11,9 @@ use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulat
 use plumb::io::bag::encode_imu;
 
 fn plumb() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_plumb"))
+    let mut c = Command::new(env!("CARGO_BIN_EXE_plumb"));
+    c.env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"));
+    c
 }
 
 /// Write `rec` as a bag: its samples on each of `imu_topics`, plus an unrelated topic.

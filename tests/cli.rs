@@ -9,7 +9,9 @@ use plumb::calib::model::{PARAM_NAMES, Params};
 use plumb::io::result_file::ResultFile;
 
 fn plumb() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_plumb"))
+    let mut c = Command::new(env!("CARGO_BIN_EXE_plumb"));
+    c.env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"));
+    c
 }
 
 /// `plumb calibrate FILE ARGS… --json`, asserting success; the parsed result file.

@@ -115,6 +115,7 @@ fn record_binary_through_socat() {
     let mut socat = socat_pair(&a, &b);
     let out = dir.path().join("rec.csv");
     let rec = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .args(["record", &format!("serial:{}@115200", b.display()), "--duration", "1.5", "--out"])
         .arg(&out)
         .stdout(std::process::Stdio::piped())
@@ -146,11 +147,13 @@ fn a_port_that_does_not_exist_is_an_error_in_words() {
         .unwrap();
     assert!(e.to_string().contains("no such serial port /dev/ttyPLUMB-none"), "{e}");
     let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .args(["record", "serial:/dev/ttyPLUMB-none@9600", "--duration", "1", "--out", "/dev/null"])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(4));
     let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .args(["record", "udp:nowhere", "--duration", "1", "--out", "/dev/null"])
         .output()
         .unwrap();
@@ -221,6 +224,7 @@ fn record_replays_a_file_headless_and_calibrate_reads_the_result() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("rec.csv");
     let res = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .arg("record")
         .arg(format!("replay:{}@1000", xsens().display()))
         .args(["--units", "counts", "--counts-per-g", "4070", "--zero", "32768", "--duration", "30", "--out"])
@@ -232,6 +236,7 @@ fn record_replays_a_file_headless_and_calibrate_reads_the_result() {
     assert!(text.contains("Recorded 51175 samples at 100.0 Hz"), "{text}");
     let calibrate = |file: &std::path::Path| -> serde_json::Value {
         let cal = Command::new(env!("CARGO_BIN_EXE_plumb"))
+            .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
             .args(["calibrate", "--gravity", "9.81744", "--json"])
             .arg(file)
             .output()
@@ -250,7 +255,13 @@ fn record_replays_a_file_headless_and_calibrate_reads_the_result() {
 
 #[test]
 fn bad_record_options_are_usage_errors() {
-    let run = |args: &[&str]| Command::new(env!("CARGO_BIN_EXE_plumb")).args(args).output().unwrap();
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_plumb"))
+            .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
+            .args(args)
+            .output()
+            .unwrap()
+    };
     let out = run(&["record", "sim", "--duration", "1", "--out", "/dev/null", "--remap", "x,x,z"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("each of x, y and z must appear once"));
@@ -263,6 +274,7 @@ fn bad_record_options_are_usage_errors() {
     std::fs::write(dir.path().join("file"), "").unwrap();
     let blocked = dir.path().join("file").join("rec.csv");
     let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .args(["record", "sim", "--duration", "1", "--out"])
         .arg(&blocked)
         .output()
@@ -363,7 +375,11 @@ fn a_replayed_file_without_times_or_a_last_newline_is_played_whole_at_100_hz() {
 fn a_raw_gyroscope_recorded_with_its_sensitivity_calibrates_in_degrees_per_second() {
     let dir = tempfile::tempdir().unwrap();
     let (sim, out) = (dir.path().join("raw.csv"), dir.path().join("rec.csv"));
-    let plumb = || Command::new(env!("CARGO_BIN_EXE_plumb"));
+    let plumb = || {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_plumb"));
+        c.env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"));
+        c
+    };
     let s = plumb()
         .args(["simulate", "--seed", "4", "--units", "raw", "--counts-per-g", "16384", "--gyro-counts-per-dps", "16.4"])
         .arg("--out")
@@ -406,6 +422,7 @@ fn record_tells_a_live_time_unit_from_its_steps_and_says_so() {
     let text: String = (0..400).map(|i| format!("{},0.01,0.02,9.80\n", 20_000 + 2 * i)).collect();
     std::fs::write(&src, text).unwrap();
     let res = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .args(["record", &format!("replay:{}@8", src.display()), "--duration", "10", "--out"])
         .arg(&out)
         .output()

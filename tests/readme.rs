@@ -109,6 +109,8 @@ fn the_readme_examples_run_in_order_and_leave_the_checkout_clean() {
     let path = format!("{}:{}", bin.parent().unwrap().display(), std::env::var("PATH").unwrap_or_default());
     let demo = root.join("demo");
     let _ = std::fs::remove_dir_all(&demo);
+    // The data folder (catalogue) of these runs, fresh too.
+    let _ = std::fs::remove_dir_all(concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home-readme"));
     let before = git_status(&root);
     let mut written: BTreeMap<String, usize> = BTreeMap::new();
     let mut ran = 0;
@@ -131,7 +133,14 @@ fn the_readme_examples_run_in_order_and_leave_the_checkout_clean() {
                 panic!("README.md:{}: `{}` overwrites {w}, written at line {first}", ex.line, ex.command);
             }
         }
-        let out = Command::new("sh").arg("-c").arg(&ex.command).current_dir(&root).env("PATH", &path).output().unwrap();
+        let out = Command::new("sh")
+            .arg("-c")
+            .arg(&ex.command)
+            .current_dir(&root)
+            .env("PATH", &path)
+            .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home-readme"))
+            .output()
+            .unwrap();
         let said = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
         assert_eq!(
             out.status.code(),

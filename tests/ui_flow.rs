@@ -279,6 +279,7 @@ fn six_axis_recording_calibrates_both_triads() {
     h.get_by_label("Gyroscope  (ω = (K T)⁻¹ (ω_m − b), ω in rad/s)");
     // The same numbers as the command line.
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .arg("calibrate")
         .arg(&file)
         .arg("--json")
@@ -478,6 +479,7 @@ fn results_are_judged_against_a_specification_chosen_on_the_results_screen() {
     let rec = dir.path().join("sim.csv");
     assert!(
         std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+            .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
             .args(["simulate", "--seed", "7", "--out"])
             .arg(&rec)
             .status()
@@ -496,6 +498,7 @@ fn results_are_judged_against_a_specification_chosen_on_the_results_screen() {
     h.get_by_label_contains("Decision rule: guarded acceptance");
     let wizard = h.state().result.as_ref().unwrap().conformity.clone().unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .arg("calibrate")
         .arg(&rec)
         .arg("--spec")

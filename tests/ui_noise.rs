@@ -146,6 +146,7 @@ fn a_still_file_is_analysed_and_a_moving_one_is_warned_about() {
     let dir = tempfile::tempdir().unwrap();
     let still = dir.path().join("still.csv");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .args(["simulate", "--poses", "1", "--initial-still", "300", "--pose-seconds", "0", "--out"])
         .arg(&still)
         .output()
@@ -153,6 +154,7 @@ fn a_still_file_is_analysed_and_a_moving_one_is_warned_about() {
     assert!(out.status.success());
     let moving = dir.path().join("moving.csv");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .args(["simulate", "--initial-still", "60", "--out"])
         .arg(&moving)
         .output()
@@ -169,6 +171,7 @@ fn a_still_file_is_analysed_and_a_moving_one_is_warned_about() {
     let r = h.state().noise_screen.as_ref().unwrap().report.clone().unwrap();
     // The same numbers as the command line on the same file.
     let cli = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .arg("noise")
         .arg(&still)
         .arg("--json")
@@ -200,6 +203,7 @@ fn the_noise_screen_reads_time_units_as_the_source_step_does() {
     let still_ms = |rate: &str| {
         let sim = dir.path().join(format!("sim{rate}.csv"));
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+            .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
             .args([
                 "simulate",
                 "--poses",

@@ -15,7 +15,9 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 
 fn plumb() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_plumb"))
+    let mut c = Command::new(env!("CARGO_BIN_EXE_plumb"));
+    c.env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"));
+    c
 }
 
 /// Standard gravity where the true g is anywhere on Earth (rectangular over 9.780–9.832):

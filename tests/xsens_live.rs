@@ -286,6 +286,7 @@ fn plumb_record_from_an_mti_writes_a_file_calibrate_fits_both_triads_from() {
     let file = dir.path().join("mti.csv");
     let duration = rec.times.last().unwrap() / 25.0 + 2.0;
     let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .args(["record", &format!("xsens:{}@921600", line.b.display()), "--duration", &format!("{duration:.1}")])
         .arg("--out")
         .arg(&file)
@@ -297,7 +298,12 @@ fn plumb_record_from_an_mti_writes_a_file_calibrate_fits_both_triads_from() {
     assert!(stdout.contains("0 bad frames") && stdout.contains("put back as found"), "{stdout}");
     assert!(stdout.contains("temperature"), "{stdout}");
     assert!(mti.state().finished);
-    let out = Command::new(env!("CARGO_BIN_EXE_plumb")).args(["calibrate", "--json"]).arg(&file).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
+        .args(["calibrate", "--json"])
+        .arg(&file)
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(r["accelerometer"]["params"].is_object(), "{r}");

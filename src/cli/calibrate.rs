@@ -283,6 +283,14 @@ pub fn emit(
     if let Some(out) = out {
         file.write(out)
             .map_err(|e| Failure::bad_input(anyhow::anyhow!("{}: cannot write the result file: {e}", out.display())))?;
+        // Every result written goes into the catalogue of calibrations; a catalogue that
+        // cannot be opened costs a warning, never the result.
+        if let Err(e) =
+            crate::io::catalogue::Catalogue::open(&crate::io::home::catalogue_path(), &crate::io::home::sessions_dir())
+                .and_then(|mut c| c.register(out))
+        {
+            eprintln!("plumb: warning: the result is not in the catalogue: {e}");
+        }
     }
     if json {
         super::out(&format!("{}\n", file.to_json()));

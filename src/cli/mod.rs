@@ -7,6 +7,7 @@ mod args;
 mod calibrate;
 mod compare;
 mod export;
+mod history;
 mod inspect;
 mod noise;
 mod record;
@@ -60,6 +61,14 @@ pub enum Command {
     Refit(refit::RefitArgs),
     /// The noise of a still recording: Allan deviation, N, K, B per axis, Kalibr's imu.yaml.
     Noise(Box<noise::NoiseArgs>),
+    /// Every calibration of a device from the catalogue: each parameter over time with its U,
+    /// the drift per year, the changes its uncertainties do not explain (E_n), the due date.
+    History(history::HistoryArgs),
+    /// The devices whose calibration is due (last calibration + their interval).
+    Due(history::DueArgs),
+    /// The catalogue of calibrations (SQLite, in PLUMB_HOME): add a folder, refresh it, set a
+    /// device's calibration interval.
+    Catalogue(history::CatalogueArgs),
     /// Play a virtual Xsens MTi on one end of a serial line (a socat pty pair), streaming a
     /// simulated session: try the Xsens path, or measure it, without hardware.
     #[command(name = "virtual-mti")]
@@ -120,6 +129,9 @@ pub fn run(command: Command) -> i32 {
         Command::Refit(a) => refit::run(a),
         Command::Noise(a) => noise::run(*a),
         Command::VirtualMti(a) => record::run_virtual_mti(a),
+        Command::History(a) => history::history(a),
+        Command::Due(a) => history::due(a),
+        Command::Catalogue(a) => history::catalogue(a),
     };
     match result {
         Ok(()) => 0,

@@ -1,8 +1,10 @@
 //! Readers and writers of files.
 
 pub mod bag;
+pub mod catalogue;
 pub mod comparison;
 pub mod export;
+pub mod home;
 pub mod noise;
 pub mod noise_run;
 pub mod read_error;

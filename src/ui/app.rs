@@ -171,13 +171,9 @@ impl Settings {
         }
     }
 
-    /// The sessions folder (the platform data folder unless set).
+    /// The sessions folder (`PLUMB_HOME`'s, or the platform data folder's, unless set).
     pub fn sessions_dir(&self) -> PathBuf {
-        self.sessions_dir.clone().unwrap_or_else(|| {
-            directories::ProjectDirs::from("org", "Plumb", "plumb")
-                .map(|d| d.data_dir().join("sessions"))
-                .unwrap_or_else(|| PathBuf::from("plumb-sessions"))
-        })
+        self.sessions_dir.clone().unwrap_or_else(crate::io::home::sessions_dir)
     }
 }
 

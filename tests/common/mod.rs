@@ -148,6 +148,7 @@ pub fn space_in_each_new_orientation(h: &mut Harness<'static, PlumbApp>) {
 /// `plumb refit --json SESSION`: the result file a headless refit of a saved session gives.
 pub fn refit(session: &Path) -> plumb::io::result_file::ResultFile {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
         .args(["refit", "--json"])
         .arg(session)
         .output()
