@@ -238,7 +238,7 @@ pub(super) fn read_with_sink<R: Read + Send>(
                                 header.evidence.time_unit = Some((f, why));
                             }
                             None => {
-                                let values = sniff_column(&buf[pos..region_end], delim, *col, 2000);
+                                let values = sniff_column(&buf[pos..region_end], delim, *col, SNIFF_ROWS);
                                 let choice = decide(&values, *col)
                                     .map_err(|m| ReadError::File { path: name.into(), message: m })?;
                                 *factor = choice.factor;

@@ -15,6 +15,10 @@ pub const PLAUSIBLE_RATE_HZ: (f64, f64) = (1.0, 100_000.0);
 /// The band of rates IMUs are run at, Hz: it settles a step that two units make plausible.
 pub const USUAL_RATE_HZ: (f64, f64) = (5.0, 10_000.0);
 
+/// How many first rows tell a time column's unit: enough for a robust median step and the
+/// spread of the steps, few enough to cost nothing beside the read (the plain tokenizer).
+pub(super) const SNIFF_ROWS: usize = 256;
+
 /// The time units, with their factors to seconds.
 pub(super) const TIME_UNITS: [(&str, f64); 4] = [("s", 1.0), ("ms", 1e-3), ("us", 1e-6), ("ns", 1e-9)];
 
