@@ -523,7 +523,8 @@ mod tests {
         assert!((en["bz"] - 0.01 / 0.005).abs() < 1e-12, "{en:?}");
         let d = drift_per_year(&[a, b]);
         assert!((d["bz"] - 0.01 * YEAR_S / (365.0 * 86_400.0)).abs() < 1e-9, "{d:?}");
-        assert_eq!(shown("bz", "m/s²", 0.0980665, true), (10.0, "mg"));
+        let (mg, unit) = shown("bz", "m/s²", 0.0980665, true);
+        assert!((mg - 10.0).abs() < 1e-12 && unit == "mg", "{mg} {unit}");
         let (ppm, u) = shown("sx", "(m/s²)/(m/s²)", 1.0001, false);
         assert!((ppm - 100.0).abs() < 1e-6 && u == "ppm");
         let (ppm, _) = shown("gyro_sx", "(°/s)/(rad/s)", 57.29577951308232 * 1.001, false);
