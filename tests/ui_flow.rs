@@ -517,3 +517,45 @@ fn results_are_judged_against_a_specification_chosen_on_the_results_screen() {
     h.step();
     assert!(h.state().result.as_ref().unwrap().conformity.is_none());
 }
+
+/// The History screen: the catalogue's devices, a device's calibrations, a parameter over
+/// time with its U, the change its uncertainties do not explain, from results written by
+/// `plumb calibrate --out` (the catalogue and its lists in the data folder).
+#[test]
+fn the_history_screen_shows_a_devices_calibrations_from_the_catalogue() {
+    let dir = tempfile::tempdir().unwrap();
+    let home = dir.path().join("home");
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+            .env("PLUMB_HOME", &home)
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    for (i, (bz, date)) in [(0.2, "2025-03-01"), (0.2196, "2026-03-01")].iter().enumerate() {
+        let rec = dir.path().join(format!("s{i}.csv")).display().to_string();
+        let res = dir.path().join(format!("r{i}.json")).display().to_string();
+        let p = format!("1.01,0.99,1.005,0.002,-0.001,0.003,0.1,-0.05,{bz}");
+        run(&["simulate", "--seed", &(i + 1).to_string(), "--params", &p, "--out", &rec]);
+        run(&["calibrate", &rec, "--no-gyro", "--device", "BMI088", "--serial", "B-17", "--date", date, "--out", &res]);
+    }
+    let mut s = settings(&dir.path().join("sessions"));
+    s.catalogue = Some(home.join("catalogue.sqlite"));
+    let mut h = harness(app(s, vec![]));
+    h.step();
+    h.get_by_label("Device history").click();
+    assert!(step_until(&mut h, 600, |a| a.history.as_ref().is_some_and(|x| x.loading.is_none() && x.data.is_some())));
+    h.step();
+    let d = h.state().history.as_ref().unwrap().data.clone().unwrap();
+    assert_eq!(d.serial, "B-17");
+    assert_eq!(d.entries.len(), 2);
+    h.get_by_label_contains("bx over time");
+    h.state_mut().history.as_mut().unwrap().param = "bz".into();
+    h.step();
+    h.get_by_label_contains("⚠ bz moved by +");
+    h.get_by_label_contains("next due 2027-03-01");
+    h.get_by_label("Close").click();
+    h.step();
+    assert!(h.state().history.is_none());
+}

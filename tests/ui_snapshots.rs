@@ -155,6 +155,64 @@ fn recording_refused_by_physics() {
     h.snapshot_options("recording_refused", &options());
 }
 
+/// The History screen: four calibrations of one device, years ago (so that it is overdue,
+/// and stays so), its z bias moved at the last one.
+#[test]
+fn history_screen() {
+    use egui_kittest::kittest::Queryable;
+    let dir = std::path::Path::new("target/snapshot-history");
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir).unwrap();
+    let home = std::fs::canonicalize(dir).unwrap().join("home");
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+            .env("PLUMB_HOME", &home)
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    let dates = ["2019-03-04", "2019-09-02", "2020-03-02", "2020-09-07"];
+    for (i, date) in dates.iter().enumerate() {
+        let bz = if i == 3 { 0.2196 } else { 0.2 + 0.0003 * i as f64 };
+        let rec = dir.join(format!("s{i}.csv")).display().to_string();
+        let res = dir.join(format!("r{i}.json")).display().to_string();
+        let p = format!("1.01,0.99,1.005,0.002,-0.001,0.003,0.1,-0.05,{bz}");
+        run(&["simulate", "--seed", &(i + 1).to_string(), "--params", &p, "--out", &rec]);
+        run(&[
+            "calibrate",
+            &rec,
+            "--no-gyro",
+            "--device",
+            "MTi-G-700",
+            "--serial",
+            "0370A1",
+            "--operator",
+            "J. E.",
+            "--procedure",
+            "hand",
+            "--date",
+            date,
+            "--latitude",
+            "-26.3",
+            "--out",
+            &res,
+        ]);
+    }
+    let mut s = fixed_settings();
+    s.sessions_dir = Some(dir.join("sessions"));
+    s.catalogue = Some(home.join("catalogue.sqlite"));
+    let mut h = harness(app(s, vec![]));
+    h.step();
+    h.get_by_label("Device history").click();
+    assert!(step_until(&mut h, 600, |a| a.history.as_ref().is_some_and(|x| x.loading.is_none() && x.data.is_some())));
+    h.state_mut().history.as_mut().unwrap().param = "bz".into();
+    freeze(&mut h);
+    h.step();
+    h.step();
+    h.snapshot_options("history", &options());
+}
+
 #[test]
 fn results_with_both_triads() {
     use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};

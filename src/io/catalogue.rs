@@ -236,6 +236,18 @@ impl Catalogue {
         )
     }
 
+    /// Every device (serial) with its model and its number of calibrations.
+    pub fn devices(&self) -> Result<Vec<(String, String, usize)>, String> {
+        let mut q = self
+            .conn
+            .prepare("SELECT serial, MAX(model), COUNT(*) FROM calibrations WHERE serial != '' GROUP BY serial ORDER BY serial")
+            .map_err(|e| e.to_string())?;
+        let rows = q
+            .query_map([], |r| Ok((r.get::<_, String>(0)?, r.get::<_, String>(1)?, r.get::<_, i64>(2)? as usize)))
+            .map_err(|e| e.to_string())?;
+        rows.collect::<Result<_, _>>().map_err(|e| e.to_string())
+    }
+
     /// The calibration interval of a device, days.
     pub fn interval_days(&self, serial: &str) -> f64 {
         self.conn
@@ -428,6 +440,30 @@ mod erased {
         fn json(&self) -> String {
             serde_json::to_string(self).unwrap_or_else(|_| "{}".into())
         }
+    }
+}
+
+/// A device's history as the wizard's History screen shows it (loaded on its worker).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct HistoryData {
+    /// (serial, model, calibrations), by serial.
+    pub devices: Vec<(String, String, usize)>,
+    pub serial: String,
+    /// That device's calibrations, oldest first.
+    pub entries: Vec<Entry>,
+    pub interval_days: f64,
+    /// The catalogue's file.
+    pub db: PathBuf,
+}
+
+impl HistoryData {
+    pub fn load(db: &Path, sessions: &Path, serial: Option<String>) -> Result<Self, String> {
+        let mut c = Catalogue::open(db, sessions)?;
+        c.refresh()?;
+        let devices = c.devices()?;
+        let serial = serial.or_else(|| devices.first().map(|d| d.0.clone())).unwrap_or_default();
+        let entries = if serial.is_empty() { Vec::new() } else { c.history(&serial)? };
+        Ok(Self { devices, interval_days: c.interval_days(&serial), serial, entries, db: db.to_path_buf() })
     }
 }
 

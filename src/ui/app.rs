@@ -114,6 +114,8 @@ pub struct Settings {
     /// A verify turn passes when the calibrated gyroscope's direction is within this, degrees.
     pub verify_turn_tolerance_deg: f64,
     pub sessions_dir: Option<PathBuf>,
+    /// The catalogue of calibrations (`PLUMB_HOME`'s, or the platform data folder's, unless set).
+    pub catalogue: Option<PathBuf>,
     pub metadata: Metadata,
     /// The virtual hand follows the guidance by itself.
     pub sim_follows: bool,
@@ -147,6 +149,7 @@ impl Default for Settings {
             verify_tolerance_mg: 5.0,
             verify_turn_tolerance_deg: 0.5,
             sessions_dir: None,
+            catalogue: None,
             metadata: Metadata::default(),
             sim_follows: true,
             sim_seed: 1,
@@ -169,6 +172,11 @@ impl Settings {
             GravityMode::Value => Gravity::given(self.gravity_mps2),
             GravityMode::Latitude => Gravity::wgs84(self.latitude_deg, self.height_m),
         }
+    }
+
+    /// The catalogue's file (`PLUMB_HOME`'s, or the platform data folder's, unless set).
+    pub fn catalogue_path(&self) -> PathBuf {
+        self.catalogue.clone().unwrap_or_else(crate::io::home::catalogue_path)
     }
 
     /// The sessions folder (`PLUMB_HOME`'s, or the platform data folder's, unless set).
@@ -274,6 +282,10 @@ pub enum Action {
     ExportAs(DialogKind),
     /// Choose a device model's specification to judge the results against.
     ChooseSpec,
+    /// Open the History screen (the catalogue's devices), show a device's history, close it.
+    OpenHistory,
+    HistoryDevice(String),
+    CloseHistory,
     /// Judge the results against no specification.
     ClearSpec,
     ToggleHelp,
@@ -344,6 +356,8 @@ pub struct PlumbApp {
     pub fit: Option<FitOutcome>,
     pub fit_before_mps2: Vec<f64>,
     pub result: Option<ResultFile>,
+    /// The History screen, when open.
+    pub history: Option<crate::ui::history::HistoryScreen>,
     /// The device model's specification the results are judged against, and its file.
     pub spec: Option<(crate::io::spec::Spec, PathBuf)>,
     pub analysis: Option<Box<Analysis>>,
@@ -415,6 +429,7 @@ impl PlumbApp {
             fit_before_mps2: Vec::new(),
             result: None,
             spec: None,
+            history: None,
             analysis: None,
             reading: None,
             reading_edit: None,

@@ -9,6 +9,7 @@ pub mod app;
 pub mod compare;
 pub mod device;
 pub mod dialogs;
+pub mod history;
 pub mod noise;
 pub mod plots;
 pub mod sphere;

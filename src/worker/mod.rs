@@ -49,6 +49,9 @@ pub enum Command {
     FindNoiseRun { job: u64, dir: PathBuf },
     /// Read a device model's specification.
     ReadSpec { job: u64, path: PathBuf },
+    /// Open the catalogue (brought up to its files), list its devices and the history of
+    /// one (`None`: the first).
+    LoadHistory { job: u64, db: PathBuf, sessions: PathBuf, serial: Option<String> },
     /// Look for the newest unfinished session (with poses) in a folder.
     FindUnfinishedSession { job: u64, dir: PathBuf },
 }
@@ -195,6 +198,11 @@ pub enum Event {
     UnfinishedSessionFound {
         job: u64,
         offer: Option<(PathBuf, Box<crate::io::session::SessionFile>)>,
+    },
+    /// The catalogue's devices and one device's history.
+    HistoryLoaded {
+        job: u64,
+        result: Result<Box<crate::io::catalogue::HistoryData>, String>,
     },
     /// A specification read, or why it could not be.
     SpecRead {
@@ -352,6 +360,11 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
         Command::FindUnfinishedSession { job, dir } => {
             let offer = crate::io::session::unfinished_session(&dir).map(|(p, s)| (p, Box::new(s)));
             let _ = events.send(Event::UnfinishedSessionFound { job, offer });
+            wake();
+        }
+        Command::LoadHistory { job, db, sessions, serial } => {
+            let result = crate::io::catalogue::HistoryData::load(&db, &sessions, serial).map(Box::new);
+            let _ = events.send(Event::HistoryLoaded { job, result });
             wake();
         }
         Command::ReadSpec { job: _, path } => {

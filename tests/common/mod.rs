@@ -16,7 +16,12 @@ use plumb::ui::{Clock, theme};
 pub const FRAME_S: f64 = 0.1;
 
 pub fn settings(sessions: &Path) -> Settings {
-    Settings { sessions_dir: Some(sessions.to_path_buf()), ..Default::default() }
+    // The catalogue beside the sessions: no test touches the user's data folder.
+    Settings {
+        sessions_dir: Some(sessions.to_path_buf()),
+        catalogue: Some(sessions.join("catalogue.sqlite")),
+        ..Default::default()
+    }
 }
 
 pub fn app(settings: Settings, answers: Vec<Option<PathBuf>>) -> PlumbApp {

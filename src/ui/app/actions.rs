@@ -242,9 +242,19 @@ impl PlumbApp {
                 let dir = self.settings.sessions_dir();
                 let loading = self.submit(|job| Command::LoadSessions { job, dir });
                 self.compare = Some(super::super::compare::CompareScreen { loading, ..Default::default() });
+                self.history = None;
                 self.show_noise = false;
             }
             Action::CloseCompare => self.compare = None,
+            Action::OpenHistory => {
+                self.compare = None;
+                self.show_noise = false;
+                let screen = self.history.take().unwrap_or_default();
+                self.history = Some(screen);
+                self.load_history(None);
+            }
+            Action::HistoryDevice(serial) => self.load_history(Some(serial)),
+            Action::CloseHistory => self.history = None,
             Action::CompareGroupByProcedure => {
                 if let Some(c) = self.compare.as_mut() {
                     c.group_by_procedure();
@@ -365,6 +375,15 @@ impl PlumbApp {
                     format!("{} / {MIN_VERIFY_POSES} poses", self.verify.len()),
                 )
             }
+        }
+    }
+
+    /// Ask the worker for the catalogue's devices and a device's history.
+    fn load_history(&mut self, serial: Option<String>) {
+        let (db, sessions) = (self.settings.catalogue_path(), self.settings.sessions_dir());
+        let job = self.submit(|job| Command::LoadHistory { job, db, sessions, serial });
+        if let Some(h) = self.history.as_mut() {
+            h.loading = job;
         }
     }
 }

@@ -136,6 +136,21 @@ impl PlumbApp {
                     self.fit_finished(result, gyro);
                 }
             }
+            Event::HistoryLoaded { job, result } => {
+                if let Some(h) = self.history.as_mut().filter(|h| h.loading == Some(job)) {
+                    h.loading = None;
+                    match result {
+                        Ok(d) => {
+                            h.error = None;
+                            if !d.entries.iter().any(|e| e.params.contains_key(&h.param)) {
+                                h.param = "bx".into();
+                            }
+                            h.data = Some(*d);
+                        }
+                        Err(e) => h.error = Some(e),
+                    }
+                }
+            }
             Event::SpecRead { path, result } => match result {
                 Ok(spec) => {
                     self.notify(Level::Info, format!("results judged against {} ({})", spec.model, path.display()));

@@ -27,6 +27,7 @@ impl PlumbApp {
                 }
                 self.show_noise = true;
                 self.compare = None;
+                self.history = None;
             }
             Action::CloseNoise => {
                 if self.noise_screen.as_ref().is_some_and(|s| s.recording()) {

@@ -7,6 +7,7 @@ mod compare;
 mod device;
 mod fit;
 mod gyro;
+mod history;
 mod noise;
 mod reading;
 mod results;
@@ -41,6 +42,10 @@ pub fn frame(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     }
     if app.compare.is_some() {
         egui::CentralPanel::default().show(ui, |ui| compare::show(ui, app, actions));
+        return;
+    }
+    if app.history.is_some() {
+        egui::CentralPanel::default().show(ui, |ui| history::show(ui, app, actions));
         return;
     }
     if app.show_noise && app.noise_screen.is_some() {
@@ -137,6 +142,13 @@ fn step_list(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
     field(ui, "Noise floor", &app.noise.map(|n| format!("{:.4} m/s² rms", n.rms())).unwrap_or_default());
     ui.with_layout(Layout::bottom_up(Align::Min), |ui| {
         ui.add_space(8.0);
+        if ui
+            .button("Device history")
+            .on_hover_text("every calibration of a device from the catalogue: each parameter over time with its U, E_n, the due date")
+            .clicked()
+        {
+            actions.push(if app.history.is_some() { Action::CloseHistory } else { Action::OpenHistory });
+        }
         if ui.button("Compare sessions").on_hover_text("compare saved calibrations, e.g. by hand vs by robot").clicked()
         {
             actions.push(if app.compare.is_some() { Action::CloseCompare } else { Action::OpenCompare });
