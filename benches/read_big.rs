@@ -48,7 +48,8 @@ fn main() {
         let path = dir.path().join(if csv { "big.csv" } else { "big.txt" });
         write_file(&path, size, csv);
         let bytes = std::fs::metadata(&path).unwrap().len() as f64;
-        let o = ReadOptions { units: Some(Units::Mps2), ..Default::default() };
+        // The CSV holds m/s², the whitespace file imu_tk's raw counts (around 32768).
+        let o = ReadOptions { units: Some(if csv { Units::Mps2 } else { Units::Raw }), ..Default::default() };
         for (label, engine) in
             [("one core", Engine { threads: 1, ..Engine::default() }), ("all cores", Engine::default())]
         {
