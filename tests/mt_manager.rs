@@ -6,10 +6,10 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
+use common::plumb_command;
 
 use std::fmt::Write as _;
 use std::path::Path;
-use std::process::Command;
 
 use plumb::calib::recording::{GyroUnits, Recording};
 use plumb::calib::simulate::{Script, SimConfig, random_truth, simulate_session};
@@ -120,12 +120,7 @@ fn a_2022_export_takes_its_time_from_sample_time_fine_and_calibrates_both_triads
     let r = read_recording(&file, &ReadOptions::default()).unwrap();
     assert!((r.rate_hz - 100.0).abs() < 0.1);
     assert!(r.times.to_vec().windows(2).all(|w| w[1] > w[0]));
-    let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
-        .args(["calibrate", "--json"])
-        .arg(&file)
-        .output()
-        .unwrap();
+    let out = plumb_command().args(["calibrate", "--json"]).arg(&file).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     // The same session straight from the simulator gives the same accelerometer result, to
@@ -159,12 +154,7 @@ fn without_sample_time_fine_the_header_rate_is_used_or_asked_for() {
     let new = write(dir.path(), "new_nostf.txt", &export(&rec, Style::New2022, false));
     let e = read_recording(&new, &ReadOptions::default()).unwrap_err().to_string();
     assert!(e.contains("no SampleTimeFine") && e.contains("--rate"), "{e}");
-    let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
-        .arg("calibrate")
-        .arg(&new)
-        .output()
-        .unwrap();
+    let out = plumb_command().arg("calibrate").arg(&new).output().unwrap();
     assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
     assert!(String::from_utf8_lossy(&out.stderr).contains("new_nostf.txt"));
     let r = read_recording(&new, &ReadOptions { rate_hz: Some(100.0), ..Default::default() }).unwrap();
@@ -197,14 +187,8 @@ fn a_still_export_read_block_by_block_keeps_its_rad_per_second() {
     let rec = simulate_session(c, random_truth(c.seed), Script { poses: 1, pose_s: 0.0, initial_still_s: 120.0 }, None);
     let file = write(dir.path(), "MT_still.txt", &export(&rec, Style::Old, false));
     let run = |stream: &str| {
-        let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
-            .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
-            .env("PLUMB_NOISE_STREAM", stream)
-            .arg("noise")
-            .arg(&file)
-            .arg("--json")
-            .output()
-            .unwrap();
+        let out =
+            plumb_command().env("PLUMB_NOISE_STREAM", stream).arg("noise").arg(&file).arg("--json").output().unwrap();
         assert!(out.status.success(), "PLUMB_NOISE_STREAM={stream}: {}", String::from_utf8_lossy(&out.stderr));
         serde_json::from_slice::<serde_json::Value>(&out.stdout).unwrap()
     };

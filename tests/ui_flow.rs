@@ -278,13 +278,7 @@ fn six_axis_recording_calibrates_both_triads() {
     assert!(g.warnings.is_empty(), "{:?}", g.warnings);
     h.get_by_label("Gyroscope  (ω = (K T)⁻¹ (ω_m − b), ω in rad/s)");
     // The same numbers as the command line.
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
-        .arg("calibrate")
-        .arg(&file)
-        .arg("--json")
-        .output()
-        .unwrap();
+    let out = plumb_command().arg("calibrate").arg(&file).arg("--json").output().unwrap();
     let cli: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let cli_sx = cli["gyroscope"]["params"]["sx"].as_f64().unwrap();
     assert_eq!(cli_sx, g.params.sx, "wizard and CLI differ");
@@ -410,25 +404,10 @@ fn a_column_given_another_role_reads_the_file_again_with_it() {
 /// and calibrates it. Nothing is computed from the refused reading.
 #[test]
 fn a_reading_refused_by_physics_can_be_given_other_roles() {
-    use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
     use plumb::ui::app::RoleChoice;
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("board.txt");
-    let rec = simulate_imu_session(
-        SimConfig { seed: 5, ..Default::default() },
-        random_truth(5),
-        random_gyro_truth(5),
-        Default::default(),
-        None,
-    );
-    let g = rec.gyro.as_ref().unwrap();
-    let text: String = (0..rec.len())
-        .map(|i| {
-            let (a, w) = (rec.acc[i], g[i]);
-            format!("{:.5} {} {} {} {} {} {}\n", rec.times.at(i), w[0], w[1], w[2], a[0], a[1], a[2])
-        })
-        .collect();
-    std::fs::write(&file, text).unwrap();
+    write_swapped_triads(&file, 5);
     let mut h = harness(app(settings(dir.path()), vec![Some(file.clone())]));
     h.step();
     h.get_by_label("Recording file").click();
@@ -477,15 +456,7 @@ fn a_reading_refused_by_physics_can_be_given_other_roles() {
 fn results_are_judged_against_a_specification_chosen_on_the_results_screen() {
     let dir = tempfile::tempdir().unwrap();
     let rec = dir.path().join("sim.csv");
-    assert!(
-        std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
-            .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
-            .args(["simulate", "--seed", "7", "--out"])
-            .arg(&rec)
-            .status()
-            .unwrap()
-            .success()
-    );
+    assert!(plumb_command().args(["simulate", "--seed", "7", "--out"]).arg(&rec).status().unwrap().success());
     let spec = dir.path().join("spec.toml");
     std::fs::write(&spec, "model = \"sim\"\n[accelerometer]\nbias_mg = 20\nmisalignment_mrad = 7.7\n").unwrap();
     let mut h = harness(app(settings(dir.path()), vec![Some(rec.clone()), Some(spec.clone())]));
@@ -497,15 +468,7 @@ fn results_are_judged_against_a_specification_chosen_on_the_results_screen() {
     h.get_by_label_contains("Does not conform to sim: 1 fail, 1 conditional");
     h.get_by_label_contains("Decision rule: guarded acceptance");
     let wizard = h.state().result.as_ref().unwrap().conformity.clone().unwrap();
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
-        .arg("calibrate")
-        .arg(&rec)
-        .arg("--spec")
-        .arg(&spec)
-        .arg("--json")
-        .output()
-        .unwrap();
+    let out = plumb_command().arg("calibrate").arg(&rec).arg("--spec").arg(&spec).arg("--json").output().unwrap();
     assert_eq!(out.status.code(), Some(4));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let cli: plumb::calib::conformity::Conformity = serde_json::from_value(v["conformity"].clone()).unwrap();

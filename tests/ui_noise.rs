@@ -145,20 +145,14 @@ fn load(h: &mut egui_kittest::Harness<'static, PlumbApp>) {
 fn a_still_file_is_analysed_and_a_moving_one_is_warned_about() {
     let dir = tempfile::tempdir().unwrap();
     let still = dir.path().join("still.csv");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
+    let out = plumb_command()
         .args(["simulate", "--poses", "1", "--initial-still", "300", "--pose-seconds", "0", "--out"])
         .arg(&still)
         .output()
         .unwrap();
     assert!(out.status.success());
     let moving = dir.path().join("moving.csv");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
-        .args(["simulate", "--initial-still", "60", "--out"])
-        .arg(&moving)
-        .output()
-        .unwrap();
+    let out = plumb_command().args(["simulate", "--initial-still", "60", "--out"]).arg(&moving).output().unwrap();
     assert!(out.status.success());
     let nothing = dir.path().join("nothing.csv");
     std::fs::write(&nothing, "t,ax,ay,az\n0,0,0,9.8\n0.01,0,0,9.8\n").unwrap();
@@ -170,13 +164,7 @@ fn a_still_file_is_analysed_and_a_moving_one_is_warned_about() {
     load(&mut h);
     let r = h.state().noise_screen.as_ref().unwrap().report.clone().unwrap();
     // The same numbers as the command line on the same file.
-    let cli = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
-        .arg("noise")
-        .arg(&still)
-        .arg("--json")
-        .output()
-        .unwrap();
+    let cli = plumb_command().arg("noise").arg(&still).arg("--json").output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&cli.stdout).unwrap();
     for (i, ax) in ["x", "y", "z"].iter().enumerate() {
         assert_eq!(r.accelerometer().unwrap().axes[i].n, v["accelerometer"]["axes"][ax]["N"].as_f64());
@@ -202,8 +190,7 @@ fn the_noise_screen_reads_time_units_as_the_source_step_does() {
     // no unit (the comment line keeps the units of the triads, not the time's).
     let still_ms = |rate: &str| {
         let sim = dir.path().join(format!("sim{rate}.csv"));
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
-            .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
+        let out = plumb_command()
             .args([
                 "simulate",
                 "--poses",

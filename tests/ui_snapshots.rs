@@ -121,25 +121,11 @@ fn recording_read_from_a_public_dataset() {
 #[test]
 fn recording_refused_by_physics() {
     use egui_kittest::kittest::Queryable;
-    use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
+
     let _ = std::fs::remove_dir_all("target/snapshot-sessions-r");
     std::fs::create_dir_all("target/snapshot-sessions-r").unwrap();
     let file = std::path::PathBuf::from("target/snapshot-sessions-r/board.txt");
-    let rec = simulate_imu_session(
-        SimConfig { seed: 5, ..Default::default() },
-        random_truth(5),
-        random_gyro_truth(5),
-        Default::default(),
-        None,
-    );
-    let g = rec.gyro.as_ref().unwrap();
-    let text: String = (0..rec.len())
-        .map(|i| {
-            let (a, w) = (rec.acc[i], g[i]);
-            format!("{:.5} {:.6} {:.6} {:.6} {:.5} {:.5} {:.5}\n", rec.times.at(i), w[0], w[1], w[2], a[0], a[1], a[2])
-        })
-        .collect();
-    std::fs::write(&file, text).unwrap();
+    write_swapped_triads(&file, 5);
     let mut s = fixed_settings();
     s.sessions_dir = Some("target/snapshot-sessions-r".into());
     let mut h = harness(app(s, vec![Some(file)]));

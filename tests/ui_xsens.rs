@@ -7,7 +7,6 @@
 
 mod common;
 
-use std::process::Command;
 use std::time::Duration;
 
 use common::*;
@@ -108,12 +107,7 @@ fn a_whole_calibration_from_an_xsens_mti() {
     let _ = socat.wait();
     let text = std::fs::read_to_string(&file).unwrap();
     assert!(text.lines().nth(1) == Some("t,ax,ay,az,gx,gy,gz,temp"), "{}", &text[..300]);
-    let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
-        .args(["calibrate", "--json"])
-        .arg(&file)
-        .output()
-        .unwrap();
+    let out = plumb_command().args(["calibrate", "--json"]).arg(&file).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(j["gyroscope"]["params"]["sx"].as_f64().is_some_and(|s| (s - 1.0).abs() < 0.05), "{}", j["gyroscope"]);

@@ -6,10 +6,11 @@
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
 mod common;
+use common::plumb_command;
 
 use common::{have_socat, socat_pair};
 use std::path::PathBuf;
-use std::process::{Child, Command};
+use std::process::Child;
 use std::time::{Duration, Instant};
 
 use plumb::calib::recording::Recording;
@@ -285,8 +286,7 @@ fn plumb_record_from_an_mti_writes_a_file_calibrate_fits_both_triads_from() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("mti.csv");
     let duration = rec.times.last().unwrap() / 25.0 + 2.0;
-    let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
+    let out = plumb_command()
         .args(["record", &format!("xsens:{}@921600", line.b.display()), "--duration", &format!("{duration:.1}")])
         .arg("--out")
         .arg(&file)
@@ -298,12 +298,7 @@ fn plumb_record_from_an_mti_writes_a_file_calibrate_fits_both_triads_from() {
     assert!(stdout.contains("0 bad frames") && stdout.contains("put back as found"), "{stdout}");
     assert!(stdout.contains("temperature"), "{stdout}");
     assert!(mti.state().finished);
-    let out = Command::new(env!("CARGO_BIN_EXE_plumb"))
-        .env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"))
-        .args(["calibrate", "--json"])
-        .arg(&file)
-        .output()
-        .unwrap();
+    let out = plumb_command().args(["calibrate", "--json"]).arg(&file).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(r["accelerometer"]["params"].is_object(), "{r}");

@@ -161,3 +161,32 @@ pub fn refit(session: &Path) -> plumb::io::result_file::ResultFile {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
 }
+
+/// The built `plumb` with a data folder (catalogue) of the tests' own: no test touches the
+/// user's.
+pub fn plumb_command() -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"));
+    c.env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"));
+    c
+}
+
+/// A simulated six-axis session written without a header, the gyroscope's columns (1–3)
+/// before the accelerometer's (4–6): what physics refuses as read by position.
+pub fn write_swapped_triads(file: &Path, seed: u64) {
+    use plumb::calib::simulate::{SimConfig, random_gyro_truth, random_truth, simulate_imu_session};
+    let rec = simulate_imu_session(
+        SimConfig { seed, ..Default::default() },
+        random_truth(seed),
+        random_gyro_truth(seed),
+        Default::default(),
+        None,
+    );
+    let g = rec.gyro.as_ref().unwrap();
+    let text: String = (0..rec.len())
+        .map(|i| {
+            let (a, w) = (rec.acc[i], g[i]);
+            format!("{:.5} {:.6} {:.6} {:.6} {:.5} {:.5} {:.5}\n", rec.times.at(i), w[0], w[1], w[2], a[0], a[1], a[2])
+        })
+        .collect();
+    std::fs::write(file, text).unwrap();
+}
