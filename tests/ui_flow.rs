@@ -488,21 +488,7 @@ fn results_are_judged_against_a_specification_chosen_on_the_results_screen() {
 fn the_history_screen_shows_a_devices_calibrations_from_the_catalogue() {
     let dir = tempfile::tempdir().unwrap();
     let home = dir.path().join("home");
-    let run = |args: &[&str]| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
-            .env("PLUMB_HOME", &home)
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    };
-    for (i, (bz, date)) in [(0.2, "2025-03-01"), (0.2196, "2026-03-01")].iter().enumerate() {
-        let rec = dir.path().join(format!("s{i}.csv")).display().to_string();
-        let res = dir.path().join(format!("r{i}.json")).display().to_string();
-        let p = format!("1.01,0.99,1.005,0.002,-0.001,0.003,0.1,-0.05,{bz}");
-        run(&["simulate", "--seed", &(i + 1).to_string(), "--params", &p, "--out", &rec]);
-        run(&["calibrate", &rec, "--no-gyro", "--device", "BMI088", "--serial", "B-17", "--date", date, "--out", &res]);
-    }
+    calibrate_series(dir.path(), &home, "BMI088", "B-17", &["2025-03-01", "2026-03-01"], &[0.2, 0.2196]);
     let mut s = settings(&dir.path().join("sessions"));
     s.catalogue = Some(home.join("catalogue.sqlite"));
     let mut h = harness(app(s, vec![]));

@@ -150,41 +150,8 @@ fn history_screen() {
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).unwrap();
     let home = std::fs::canonicalize(dir).unwrap().join("home");
-    let run = |args: &[&str]| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
-            .env("PLUMB_HOME", &home)
-            .args(args)
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    };
     let dates = ["2019-03-04", "2019-09-02", "2020-03-02", "2020-09-07"];
-    for (i, date) in dates.iter().enumerate() {
-        let bz = if i == 3 { 0.2196 } else { 0.2 + 0.0003 * i as f64 };
-        let rec = dir.join(format!("s{i}.csv")).display().to_string();
-        let res = dir.join(format!("r{i}.json")).display().to_string();
-        let p = format!("1.01,0.99,1.005,0.002,-0.001,0.003,0.1,-0.05,{bz}");
-        run(&["simulate", "--seed", &(i + 1).to_string(), "--params", &p, "--out", &rec]);
-        run(&[
-            "calibrate",
-            &rec,
-            "--no-gyro",
-            "--device",
-            "MTi-G-700",
-            "--serial",
-            "0370A1",
-            "--operator",
-            "J. E.",
-            "--procedure",
-            "hand",
-            "--date",
-            date,
-            "--latitude",
-            "-26.3",
-            "--out",
-            &res,
-        ]);
-    }
+    calibrate_series(dir, &home, "MTi-G-700", "0370A1", &dates, &[0.2, 0.2003, 0.2006, 0.2196]);
     let mut s = fixed_settings();
     s.sessions_dir = Some(dir.join("sessions"));
     s.catalogue = Some(home.join("catalogue.sqlite"));

@@ -190,3 +190,41 @@ pub fn write_swapped_triads(file: &Path, seed: u64) {
         .collect();
     std::fs::write(file, text).unwrap();
 }
+
+/// One simulated IMU calibrated once per date by `plumb calibrate --out` into `dir` (the
+/// catalogue in `home`), its z bias `bz[i]` m/s² at each: a device's history.
+pub fn calibrate_series(dir: &Path, home: &Path, device: &str, serial: &str, dates: &[&str], bz: &[f64]) {
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_plumb"))
+            .env("PLUMB_HOME", home)
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    };
+    for (i, (date, bz)) in dates.iter().zip(bz).enumerate() {
+        let rec = dir.join(format!("s{i}.csv")).display().to_string();
+        let res = dir.join(format!("r{i}.json")).display().to_string();
+        let p = format!("1.01,0.99,1.005,0.002,-0.001,0.003,0.1,-0.05,{bz}");
+        run(&["simulate", "--seed", &(i + 1).to_string(), "--params", &p, "--out", &rec]);
+        run(&[
+            "calibrate",
+            &rec,
+            "--no-gyro",
+            "--device",
+            device,
+            "--serial",
+            serial,
+            "--operator",
+            "J. E.",
+            "--procedure",
+            "hand",
+            "--date",
+            date,
+            "--latitude",
+            "-26.3",
+            "--out",
+            &res,
+        ]);
+    }
+}
