@@ -285,3 +285,15 @@ fn swapped_triads_are_refused_by_physics_and_inspect_shows_the_reading() {
     assert_eq!(v["accelerometer"]["columns"], serde_json::json!([4, 5, 6]));
     assert!(v.get("refused").is_none());
 }
+
+/// `--rate` is a sample rate: positive and at most 1 MHz, else refused in words (exit 2).
+#[test]
+fn a_rate_out_of_range_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = write(dir.path(), "xyz.txt", b"0.1 0.2 9.8\n0.1 0.2 9.8\n0.1 0.2 9.8\n");
+    for rate in ["0", "-5", "1e9", "NaN"] {
+        let (code, err) = calibrate(&file, &[&format!("--rate={rate}")]);
+        assert_eq!(code, 2, "--rate {rate}: {err}");
+        assert!(err.contains("--rate must be a positive number of Hz up to 1000000 (1 MHz)"), "{err}");
+    }
+}

@@ -14,6 +14,8 @@ pub(super) struct TimeStats {
     pub(super) repeats: usize,
 }
 
+/// The highest sample rate `--rate` takes, Hz: ten times the highest an IMU is run at.
+pub(super) const MAX_RATE_HZ: f64 = 1e6;
 impl TimeStats {
     pub(super) fn add(&mut self, times: impl IntoIterator<Item = f64>) {
         for t in times {
@@ -138,11 +140,11 @@ pub(super) fn time_line(
     name: &str,
 ) -> Result<TimeLine, ReadError> {
     if let Some(r) = options.rate_hz
-        && !(r.is_finite() && r > 0.0)
+        && !(r.is_finite() && r > 0.0 && r <= MAX_RATE_HZ)
     {
         return Err(ReadError::File {
             path: name.into(),
-            message: format!("--rate must be a positive number of Hz, got {r}"),
+            message: format!("--rate must be a positive number of Hz up to {MAX_RATE_HZ} (1 MHz), got {r}"),
         });
     }
     if stats.n != n || n == 0 {
