@@ -73,6 +73,58 @@ pub fn readable(v: f64) -> String {
     if (-4..6).contains(&e) { format!("{v:.*}", (5 - e).max(0) as usize) } else { format!("{v:.5e}") }
 }
 
+/// `v` to `sig` significant digits, fixed-point where that reads well.
+fn significant(v: f64, sig: i32) -> String {
+    if !v.is_finite() {
+        return "—".into();
+    }
+    if v == 0.0 {
+        return "0".into();
+    }
+    let e = v.abs().log10().floor() as i32;
+    // Rounded to its significant digits first, so that 12 908 shows as 12 900.
+    let unit = 10f64.powi(e - sig + 1);
+    let r = (v / unit).round() * unit;
+    if (-4..6).contains(&e) {
+        format!("{r:.*}", (sig - 1 - e).max(0) as usize)
+    } else {
+        format!("{v:.*e}", (sig - 1).max(0) as usize)
+    }
+}
+
+/// The nominal value of a dimensionless scale (1, or 180/π for a gyroscope in °/s), whose
+/// spreads are shown in ppm of it; `None` for every other parameter.
+pub fn ppm_nominal(p: &ParamLabel) -> Option<f64> {
+    let scale = matches!(p.name.trim_start_matches("gyro "), "sx" | "sy" | "sz");
+    match p.unit.as_str() {
+        "(m/s²)/(m/s²)" | "(rad/s)/(rad/s)" if scale => Some(1.0),
+        "(°/s)/(rad/s)" if scale => Some(180.0 / std::f64::consts::PI),
+        _ => None,
+    }
+}
+
+/// Table 1's cells of a parameter in a group of `n`: the mean to the digits its standard
+/// error (sd/√n) supports (two significant digits of it), the standard deviation and the
+/// repeatability to three significant digits — in ppm of the nominal value for a
+/// dimensionless scale. The same on screen, in the text tables and in the exports.
+pub fn summary_cells(p: &ParamLabel, s: &crate::calib::stats::Summary, n: usize) -> [String; 3] {
+    let se = s.sd / (n.max(1) as f64).sqrt();
+    let mean = if se.is_finite() && se > 0.0 && s.mean.is_finite() {
+        let decimals = (1 - se.log10().floor() as i32).clamp(0, 12) as usize;
+        format!("{:.*}", decimals, s.mean)
+    } else {
+        readable(s.mean)
+    };
+    match ppm_nominal(p) {
+        Some(nominal) => [
+            mean,
+            format!("{} ppm", significant(s.sd / nominal * 1e6, 3)),
+            format!("{} ppm", significant(s.repeatability / nominal * 1e6, 3)),
+        ],
+        None => [mean, significant(s.sd, 3), significant(s.repeatability, 3)],
+    }
+}
+
 fn num(v: Option<f64>) -> Value {
     v.filter(|x| x.is_finite()).map(Value::from).unwrap_or(Value::Null)
 }
@@ -159,8 +211,8 @@ fn tables(c: &Comparison, alpha: f64) -> Tables {
     let t1_rows = (0..c.params.len())
         .map(|i| {
             let mut row = vec![c.params[i].name.clone(), c.params[i].unit.clone()];
-            for s in &c.summaries {
-                row.extend([readable(s[i].mean), readable(s[i].sd), readable(s[i].repeatability)]);
+            for (g, s) in c.summaries.iter().enumerate() {
+                row.extend(summary_cells(&c.params[i], &s[i], c.values[g].len()));
             }
             row
         })
@@ -306,9 +358,24 @@ mod tests {
         let v = to_json(&c, 0.05);
         assert_eq!(v["groups"]["robot"]["n"], 3);
         assert!(v["tests"][0]["params"]["sx"]["t_p"].as_f64().unwrap() < 0.05);
-        // Numbers as people read them, not 1.009999e0.
-        assert!(text.lines().nth(1).unwrap().starts_with("sx,(m/s²)/(m/s²),1.00000,0.00100"), "{text}");
+        // Numbers as people read them, not 1.009999e0: the mean to the digits its standard
+        // error supports (0.001/√3 = 0.00058: five decimals), a scale's spreads in ppm to
+        // three significant digits (t(0.975, 2)·1000 ppm = 4303 → 4300).
+        assert!(text.lines().nth(1).unwrap().starts_with("sx,(m/s²)/(m/s²),1.00000,1000 ppm,4300 ppm,"), "{text}");
+        assert!(text.lines().nth(4).unwrap().starts_with("a_yz,mrad,0.0000,0.00400,0.0172,"), "{text}");
         assert!(!text.contains("e0"), "{text}");
+    }
+
+    #[test]
+    fn significant_digits_and_ppm() {
+        assert_eq!(significant(12_908.0, 3), "12900");
+        assert_eq!(significant(0.0171234, 3), "0.0171");
+        assert_eq!(significant(4.95346e-6 * 1e6, 3), "4.95");
+        let sx =
+            ParamLabel { name: "gyro sx".into(), unit: "(°/s)/(rad/s)".into(), scale: 1.0, file_unit: String::new() };
+        assert_eq!(ppm_nominal(&sx), Some(180.0 / std::f64::consts::PI));
+        let bx = ParamLabel { name: "bx".into(), unit: "mg".into(), scale: 1.0, file_unit: String::new() };
+        assert_eq!(ppm_nominal(&bx), None);
     }
 
     #[test]

@@ -7,7 +7,7 @@ use egui_plot::{Line, Plot, PlotPoints, Points};
 
 use crate::calib::stats::Comparison;
 use crate::io::comparison::p_text;
-use crate::io::comparison::readable;
+use crate::io::comparison::summary_cells;
 use crate::ui::app::{Action, PlumbApp};
 use crate::ui::compare::{CompareScreen, SortKey};
 use crate::ui::dialogs::DialogKind;
@@ -138,10 +138,10 @@ fn table1(ui: &mut Ui, c: &Comparison) {
             for (i, p) in c.params.iter().enumerate() {
                 ui.label(RichText::new(&p.name).monospace());
                 ui.label(&p.unit);
-                for s in &c.summaries {
-                    ui.label(RichText::new(readable(s[i].mean)).monospace());
-                    ui.label(RichText::new(readable(s[i].sd)).monospace());
-                    ui.label(RichText::new(readable(s[i].repeatability)).monospace());
+                for (g, s) in c.summaries.iter().enumerate() {
+                    for cell in summary_cells(p, &s[i], c.values[g].len()) {
+                        ui.label(RichText::new(cell).monospace());
+                    }
                 }
                 ui.end_row();
             }
