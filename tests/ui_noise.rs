@@ -252,3 +252,66 @@ fn the_noise_screen_reads_time_units_as_the_source_step_does() {
     assert!((r.rate_hz - 10.0).abs() < 1e-6, "{} Hz", r.rate_hz);
     assert!(r.duration_s > 150.0 && !r.notices.iter().any(|n| n.contains("states no unit")), "{:?}", r.notices);
 }
+
+/// imu_tk's pair on the Noise screen (the accelerometer's file, then the gyroscope's, its
+/// unit from the list): the same N, axis by axis, as `plumb noise --gyro` on the same files.
+#[test]
+fn the_noise_screen_opens_an_accelerometer_and_gyroscope_pair() {
+    let dir = tempfile::tempdir().unwrap();
+    // A still simulated IMU written as imu_tk's two files (`t x y z`, no header): the
+    // accelerometer in m/s², the gyroscope in rad/s.
+    let sim = dir.path().join("still.csv");
+    let out = common::plumb_command()
+        .args(["simulate", "--poses", "1", "--initial-still", "200", "--pose-seconds", "0", "--out"])
+        .arg(&sim)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&sim).unwrap();
+    let rows: Vec<Vec<&str>> =
+        text.lines().filter(|l| l.starts_with(|c: char| c.is_ascii_digit())).map(|l| l.split(',').collect()).collect();
+    let write = |name: &str, cols: [usize; 4]| {
+        let p = dir.path().join(name);
+        let body: String =
+            rows.iter().map(|r| format!("{} {} {} {}\n", r[cols[0]], r[cols[1]], r[cols[2]], r[cols[3]])).collect();
+        std::fs::write(&p, body).unwrap();
+        p
+    };
+    let (acc, gyro) = (write("acc.txt", [0, 1, 2, 3]), write("gyro.txt", [0, 4, 5, 6]));
+    let mut s = common::settings(dir.path());
+    s.units = plumb::ui::app::UnitsChoice::Mps2;
+    s.reading.gyro_units = Some(plumb::calib::recording::GyroUnits::Rad);
+    let mut h = harness(noise_app_with(s, vec![Some(acc.clone()), Some(gyro.clone())]));
+    h.step();
+    h.get_by_label("Noise (Allan deviation)").click();
+    h.step();
+    h.step();
+    h.get_by_label("Load a pair…").click();
+    h.step();
+    h.step();
+    let done = |a: &PlumbApp| {
+        a.noise_screen.as_ref().is_some_and(|s| s.job.is_none() && (s.report.is_some() || s.status.is_some()))
+    };
+    assert!(run_until(&mut h, Duration::from_secs(30), |_| {}, done));
+    let s = h.state().noise_screen.as_ref().unwrap();
+    let r = s.report.clone().unwrap_or_else(|| panic!("no report: {:?}", s.status));
+    assert!(r.gyroscope().is_some() && s.source.contains(" + "), "{}", s.source);
+    let cli = common::plumb_command()
+        .arg("noise")
+        .arg(&acc)
+        .arg("--gyro")
+        .arg(&gyro)
+        .args(["--units", "mps2", "--gyro-units", "rad", "--json"])
+        .output()
+        .unwrap();
+    assert!(cli.status.success(), "{}", String::from_utf8_lossy(&cli.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&cli.stdout).unwrap();
+    for (i, ax) in ["x", "y", "z"].iter().enumerate() {
+        assert_eq!(r.gyroscope().unwrap().axes[i].n, v["gyroscope"]["axes"][ax]["N"].as_f64(), "gyro {ax}");
+        assert_eq!(r.accelerometer().unwrap().axes[i].n, v["accelerometer"]["axes"][ax]["N"].as_f64(), "acc {ax}");
+    }
+}
+
+fn noise_app_with(s: plumb::ui::app::Settings, answers: Vec<Option<PathBuf>>) -> PlumbApp {
+    PlumbApp::new(s, Clock::virtual_steps(1.0), Box::new(ScriptedDialogs::new(answers)), None)
+}

@@ -8,7 +8,7 @@ use crate::calib::gravity::Gravity;
 use crate::calib::model::{N_PARAMS, Params};
 use crate::calib::recording::Recording;
 use crate::calib::recording::{GyroUnits, Units};
-use crate::io::text::{ReadError, ReadOptions, attach_gyro, read_recording};
+use crate::io::text::{ReadError, ReadOptions, read_pair, read_recording};
 
 /// Units on the command line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -206,20 +206,10 @@ impl ReadArgs {
     }
 
     fn read_both(&self, options: ReadOptions) -> Result<Recording, ReadError> {
-        let Some(g) = &self.gyro else { return read_recording(&self.file, &options) };
-        let gyro_options = ReadOptions {
-            units: Some(Units::Raw),
-            rate_hz: self.rate,
-            time_unit: options.time_unit,
-            skip_bad_lines: self.skip_bad_lines,
-            ..Default::default()
-        };
-        // The two files at once on the pool's threads (each parse splits its blocks too:
-        // whichever file finishes first lends its core to the other's pieces).
-        let (rec, gyro) = rayon::join(|| read_recording(&self.file, &options), || read_recording(g, &gyro_options));
-        let mut rec = rec?;
-        attach_gyro(&mut rec, gyro?, &g.display().to_string(), options.gyro_units)?;
-        Ok(rec)
+        match &self.gyro {
+            Some(g) => read_pair(&self.file, g, &options),
+            None => read_recording(&self.file, &options),
+        }
     }
 }
 

@@ -310,6 +310,8 @@ pub enum Action {
     NoiseDiscardResume,
     /// Choose a still recording or bag to analyse.
     NoiseLoad,
+    /// Load an accelerometer file and its gyroscope file (imu_tk's pair) on the Noise screen.
+    NoiseLoadPair,
     /// Export imu.yaml, the curves or the report.
     NoiseExport(DialogKind),
 }

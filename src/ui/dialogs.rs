@@ -23,6 +23,9 @@ pub enum DialogKind {
     OpenNoiseRecording,
     /// A device model's specification (TOML).
     OpenSpec,
+    /// The accelerometer's file of a pair (imu_tk's layout), then the gyroscope's.
+    OpenNoisePairAcc,
+    OpenNoisePairGyro,
     /// Kalibr's imu.yaml.
     SaveKalibr,
     /// The Allan deviation curves as CSV.
@@ -85,6 +88,15 @@ impl Dialogs for NativeDialogs {
                 DialogKind::OpenNoiseRecording => d
                     .set_title("Open a still recording or bag")
                     .add_filter("recordings and bags", &["csv", "tsv", "txt", "mat", "dat", "log", "gz", "bag", "mcap"])
+                    .add_filter("all files", &["*"])
+                    .pick_file(),
+                DialogKind::OpenNoisePairAcc | DialogKind::OpenNoisePairGyro => d
+                    .set_title(if kind == DialogKind::OpenNoisePairAcc {
+                        "The accelerometer's file (1 of 2)"
+                    } else {
+                        "The gyroscope's file (2 of 2)"
+                    })
+                    .add_filter("recordings", &["csv", "tsv", "txt", "mat", "dat", "log", "gz"])
                     .add_filter("all files", &["*"])
                     .pick_file(),
                 DialogKind::OpenSpec => d

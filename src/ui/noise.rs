@@ -30,6 +30,8 @@ pub struct NoiseScreen {
     pub looking: Option<u64>,
     /// The rostopic written into Kalibr's imu.yaml.
     pub rostopic: String,
+    /// The accelerometer's file of a pair, while the gyroscope's is being chosen.
+    pub pair_acc: Option<PathBuf>,
 }
 
 impl Default for NoiseScreen {
@@ -49,6 +51,7 @@ impl Default for NoiseScreen {
             resume_offer: None,
             looking: None,
             rostopic: "/imu0".into(),
+            pair_acc: None,
         }
     }
 }

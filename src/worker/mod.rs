@@ -60,7 +60,12 @@ pub enum Command {
 #[derive(Debug, Clone)]
 pub enum NoiseInput {
     Live(Box<crate::io::noise_run::Snapshot>),
-    File { path: PathBuf, read: ReadOptions },
+    /// A recording, and the gyroscope's file of its own when there is one (imu_tk's pair).
+    File {
+        path: PathBuf,
+        gyro: Option<PathBuf>,
+        read: ReadOptions,
+    },
 }
 
 /// The gyroscope of a live session: its samples on the wizard's time line and each fitted
@@ -342,8 +347,12 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
             let started = std::time::Instant::now();
             let result = match input {
                 NoiseInput::Live(snapshot) => snapshot.analyse().map_err(|e| e.to_string()),
-                NoiseInput::File { path, read } => {
-                    read_recording(&path, &read).map_err(|e| e.to_string()).and_then(|rec| {
+                NoiseInput::File { path, gyro, read } => {
+                    let rec = match &gyro {
+                        Some(g) => crate::io::text::read_pair(&path, g, &read),
+                        None => read_recording(&path, &read),
+                    };
+                    rec.map_err(|e| e.to_string()).and_then(|rec| {
                         crate::calib::noise::analyse(&rec, None).map_err(|e| format!("{}: {e}", path.display()))
                     })
                 }

@@ -306,6 +306,24 @@ pub fn read_recording_from_engine<R: Read + Send>(
     read_with(reader, name, options, engine, None)
 }
 
+/// imu_tk's layout: the accelerometer in `acc`, read with `options`, and the gyroscope in a
+/// file of its own (`t x y z`, its values as they are, in `options.gyro_units`), matched by
+/// time. The two files are read at once on the pool's threads (each parse splits its blocks
+/// too: whichever finishes first lends its core to the other's pieces).
+pub fn read_pair(acc: &Path, gyro: &Path, options: &ReadOptions) -> Result<Recording, ReadError> {
+    let gyro_options = ReadOptions {
+        units: Some(crate::calib::recording::Units::Raw),
+        rate_hz: options.rate_hz,
+        time_unit: options.time_unit,
+        skip_bad_lines: options.skip_bad_lines,
+        ..Default::default()
+    };
+    let (rec, g) = rayon::join(|| read_recording(acc, options), || read_recording(gyro, &gyro_options));
+    let mut rec = rec?;
+    attach_gyro(&mut rec, g?, &gyro.display().to_string(), options.gyro_units)?;
+    Ok(rec)
+}
+
 /// Attach a gyroscope read from a file of its own (its three value columns read as the
 /// `acc` of `gyro`, unconverted) to `rec`, matched by time. The same time line is shared
 /// when the times agree sample for sample; otherwise the gyroscope keeps its own times.

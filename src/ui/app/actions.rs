@@ -305,6 +305,7 @@ impl PlumbApp {
             | Action::NoiseResume
             | Action::NoiseDiscardResume
             | Action::NoiseLoad
+            | Action::NoiseLoadPair
             | Action::NoiseExport(_)) => self.noise_action(a),
         }
     }

@@ -211,7 +211,20 @@ impl PlumbApp {
                 (_, None) => self.notify(Level::Info, "no file chosen"),
                 (DialogKind::OpenReplay, Some(p)) => self.settings.device.replay_path = p.display().to_string(),
                 (DialogKind::OpenRecording, Some(p)) => self.handle(Action::LoadRecording(p)),
-                (DialogKind::OpenNoiseRecording, Some(p)) => self.load_noise_file(p),
+                (DialogKind::OpenNoiseRecording, Some(p)) => self.load_noise_file(p, None),
+                // A pair: the accelerometer's file, then the gyroscope's.
+                (DialogKind::OpenNoisePairAcc, Some(p)) => {
+                    if let Some(s) = self.noise_screen.as_mut() {
+                        s.pair_acc = Some(p);
+                    }
+                    self.dialogs.request(DialogKind::OpenNoisePairGyro, "");
+                }
+                (DialogKind::OpenNoisePairGyro, Some(g)) => {
+                    match self.noise_screen.as_mut().and_then(|s| s.pair_acc.take()) {
+                        Some(acc) => self.load_noise_file(acc, Some(g)),
+                        None => self.notify(Level::Warning, "choose the accelerometer's file first"),
+                    }
+                }
                 (DialogKind::OpenSpec, Some(path)) => {
                     // A small file, but file work belongs to the worker.
                     self.submit(|job| Command::ReadSpec { job, path });

@@ -55,6 +55,7 @@ impl PlumbApp {
                 }
             }
             Action::NoiseLoad => self.dialogs.request(DialogKind::OpenNoiseRecording, ""),
+            Action::NoiseLoadPair => self.dialogs.request(DialogKind::OpenNoisePairAcc, ""),
             Action::NoiseExport(kind) => {
                 let name = match kind {
                     DialogKind::SaveKalibr => "imu.yaml",
@@ -164,22 +165,27 @@ impl PlumbApp {
         }
     }
 
-    /// Analyse a recording or bag chosen on the Noise screen.
-    pub(super) fn load_noise_file(&mut self, path: PathBuf) {
+    /// Analyse a recording or bag chosen on the Noise screen (with the gyroscope's file of
+    /// its own when the pair was asked for).
+    pub(super) fn load_noise_file(&mut self, path: PathBuf, gyro: Option<PathBuf>) {
         if self.noise_screen.as_ref().is_some_and(|s| s.recording()) {
             self.notify(Level::Warning, "a noise run is recording: stop it before loading a file");
             return;
         }
         // The Source step's choices (the time unit, a rate for a file without times) apply here too.
         let read = self.settings.reading.apply(self.read_options());
-        if let Some(job) =
-            self.submit(|job| Command::Noise { job, input: NoiseInput::File { path: path.clone(), read } })
-            && let Some(s) = self.noise_screen.as_mut()
+        if let Some(job) = self.submit(|job| Command::Noise {
+            job,
+            input: NoiseInput::File { path: path.clone(), gyro: gyro.clone(), read },
+        }) && let Some(s) = self.noise_screen.as_mut()
         {
             s.run = None;
             s.report = None;
             s.job = Some(job);
-            s.source = path.display().to_string();
+            s.source = match &gyro {
+                Some(g) => format!("{} + {}", path.display(), g.display()),
+                None => path.display().to_string(),
+            };
             s.status = Some(format!("reading {}", path.display()));
         }
     }

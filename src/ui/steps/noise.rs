@@ -101,7 +101,15 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             {
                 actions.push(Action::NoiseLoad);
             }
+            if ui
+                .add_enabled(!recording, egui::Button::new("Load a pair…"))
+                .on_hover_text("the accelerometer's file, then the gyroscope's (imu_tk's layout, as plumb noise --gyro)")
+                .clicked()
+            {
+                actions.push(Action::NoiseLoadPair);
+            }
             ui.add_enabled_ui(!recording, |ui| super::reading::time_unit(ui, reading));
+            ui.add_enabled_ui(!recording, |ui| super::reading::gyro_unit(ui, reading));
         });
         if let Some(run) = &s.run {
             let (done, target) = (run.elapsed_s(), run.info.target_s);

@@ -30,6 +30,23 @@ pub fn time_unit(ui: &mut Ui, reading: &mut ReadingChoice) {
     });
 }
 
+/// The gyroscope unit's list (a still recording cannot tell it: the Noise screen asks).
+pub fn gyro_unit(ui: &mut Ui, reading: &mut ReadingChoice) {
+    ui.horizontal(|ui| {
+        let l = ui.label("Gyroscope");
+        let name = |u: Option<GyroUnits>| u.map(|u| u.label()).unwrap_or("as stated");
+        egui::ComboBox::from_id_salt("noise_gyro_units")
+            .selected_text(name(reading.gyro_units))
+            .show_ui(ui, |ui| {
+                for u in [None, Some(GyroUnits::Rad), Some(GyroUnits::Deg), Some(GyroUnits::Raw)] {
+                    ui.selectable_value(&mut reading.gyro_units, u, name(u));
+                }
+            })
+            .response
+            .labelled_by(l.id);
+    });
+}
+
 pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     let Some(reading) = app.reading.as_deref() else { return };
     let Some(edit) = app.reading_edit.as_mut() else { return };
