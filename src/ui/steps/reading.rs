@@ -32,14 +32,19 @@ pub fn time_unit(ui: &mut Ui, reading: &mut ReadingChoice) {
 
 /// The gyroscope unit's list (a still recording cannot tell it: the Noise screen asks).
 pub fn gyro_unit(ui: &mut Ui, reading: &mut ReadingChoice) {
+    gyro_units_list(ui, "noise_gyro_units", "Gyroscope", "as stated", &mut reading.gyro_units);
+}
+
+/// A list of the gyroscope's units, `unset` naming what `None` means where it is shown.
+fn gyro_units_list(ui: &mut Ui, id: &str, label: &str, unset: &'static str, value: &mut Option<GyroUnits>) {
     ui.horizontal(|ui| {
-        let l = ui.label("Gyroscope");
-        let name = |u: Option<GyroUnits>| u.map(|u| u.label()).unwrap_or("as stated");
-        egui::ComboBox::from_id_salt("noise_gyro_units")
-            .selected_text(name(reading.gyro_units))
+        let l = ui.label(label);
+        let name = |u: Option<GyroUnits>| u.map(|u| u.label()).unwrap_or(unset);
+        egui::ComboBox::from_id_salt(id)
+            .selected_text(name(*value))
             .show_ui(ui, |ui| {
                 for u in [None, Some(GyroUnits::Rad), Some(GyroUnits::Deg), Some(GyroUnits::Raw)] {
-                    ui.selectable_value(&mut reading.gyro_units, u, name(u));
+                    ui.selectable_value(value, u, name(u));
                 }
             })
             .response
@@ -110,19 +115,7 @@ fn roles(
         });
     });
     if edit.roles.iter().any(|r| matches!(r, RoleChoice::Gyro(_))) {
-        ui.horizontal(|ui| {
-            let l = ui.label("Gyroscope unit");
-            let name = |u: Option<GyroUnits>| u.map(|u| u.label()).unwrap_or("as stated, or from the turns");
-            egui::ComboBox::from_id_salt("gyro_units")
-                .selected_text(name(edit.gyro_units))
-                .show_ui(ui, |ui| {
-                    for u in [None, Some(GyroUnits::Rad), Some(GyroUnits::Deg), Some(GyroUnits::Raw)] {
-                        ui.selectable_value(&mut edit.gyro_units, u, name(u));
-                    }
-                })
-                .response
-                .labelled_by(l.id);
-        });
+        gyro_units_list(ui, "gyro_units", "Gyroscope unit", "as stated, or from the turns", &mut edit.gyro_units);
     }
     if edit.refused.is_some() {
         ui.checkbox(&mut edit.skip_plausibility, "Read it as it is (skip the physics check)").on_hover_text(
