@@ -192,7 +192,8 @@ pub fn accelerometer(i: &AccInputs) -> Vec<ParamUncertainty> {
             if k < 3 {
                 budget.push(Term { name: g_words.clone(), u: p[k].abs() * ug / g });
             }
-            if let Some((u, r)) = &res {
+            // A held parameter has no resolution term (nor any other: it was not estimated).
+            if let Some((u, r)) = res.as_ref().filter(|(u, _)| u[k].is_finite()) {
                 budget.push(Term { name: format!("resolution of the input: {}", r.what), u: u[k] });
             }
             if let Some(t) = &temp {
@@ -253,7 +254,7 @@ pub fn gyroscope(sigma: &[f64], bias_is_a_mean: bool, temperature_c: Option<(f64
         .enumerate()
         .map(|(i, &s)| {
             let name = if bias_is_a_mean && i >= 9 {
-                "fit: the still samples' scatter (Type A, the standard error of the mean the bias is)"
+                "bias mean: the still samples' scatter (Type A, the standard error of the mean the bias is)"
             } else {
                 "fit: the turns' scatter (Type A, from the covariance)"
             };

@@ -239,13 +239,17 @@ fn budget_table(s: &mut String, u: &crate::io::result_file::Uncertainty, names: 
         for t in &terms {
             let cell = match p.budget.iter().find(|b| b.name == *t) {
                 Some(b) if b.u.is_finite() => format!("{:.3e}", b.u),
-                Some(b) if b.name.starts_with("fit") => crate::calib::fit::missing_sigma_word(residual_variance).into(),
+                Some(_) if t == &terms[0] => crate::calib::fit::missing_sigma_word(residual_variance).into(),
                 Some(_) => "not known".into(),
                 None => "—".into(),
             };
             let _ = write!(line, " {cell:>14}");
         }
-        let total = if p.u.is_finite() { format!("{:.3e}", p.u) } else { "—".into() };
+        let total = if p.u.is_finite() {
+            format!("{:.3e}", p.u)
+        } else {
+            crate::calib::fit::missing_sigma_word(residual_variance).into()
+        };
         let _ = writeln!(s, "{line} {total:>14}");
     }
     for t in &terms {
