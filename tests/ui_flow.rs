@@ -508,3 +508,26 @@ fn the_history_screen_shows_a_devices_calibrations_from_the_catalogue() {
     h.step();
     assert!(h.state().history.is_none());
 }
+
+/// A measured g with its standard uncertainty, given on the Source step: the result records
+/// it and the scales' U rest on it (the gravity term is |s|·u(g)/g).
+#[test]
+fn a_measured_gravity_with_its_uncertainty_enters_the_scales_u() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("sim.csv");
+    assert!(plumb_command().args(["simulate", "--seed", "7", "--out"]).arg(&rec).status().unwrap().success());
+    let mut s = settings(dir.path());
+    s.gravity_mode = plumb::ui::app::GravityMode::Value;
+    s.gravity_u_mps2 = 2e-5;
+    let mut h = harness(app(s, vec![Some(rec)]));
+    assert!(open_recording(&mut h), "{:?}", h.state().notices);
+    let r = h.state().result.clone().unwrap();
+    assert_eq!(r.gravity.u_mps2, Some(2e-5));
+    let sx = &r.accelerometer.uncertainty.as_ref().unwrap()["sx"];
+    let term = sx.budget.iter().find(|t| t.name.starts_with("local gravity")).unwrap();
+    assert!(term.name.contains("stated uncertainty"), "{}", term.name);
+    assert!((term.u - r.accelerometer.params.sx.abs() * 2e-5 / 9.80665).abs() < 1e-15, "{}", term.u);
+    h.state_mut().handle(Action::Goto(Step::Source));
+    h.step();
+    h.get_by_label("± u");
+}

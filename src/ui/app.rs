@@ -106,6 +106,8 @@ pub struct Settings {
     pub rate_hz: f64,
     pub gravity_mode: GravityMode,
     pub gravity_mps2: f64,
+    /// The stated standard uncertainty of a measured `gravity_mps2`, m/s² (0: none stated).
+    pub gravity_u_mps2: f64,
     pub latitude_deg: f64,
     pub height_m: f64,
     pub capture: CaptureSettings,
@@ -142,6 +144,7 @@ impl Default for Settings {
             rate_hz: 100.0,
             gravity_mode: GravityMode::Standard,
             gravity_mps2: 9.80665,
+            gravity_u_mps2: 0.0,
             latitude_deg: 45.0,
             height_m: 0.0,
             capture: CaptureSettings::default(),
@@ -169,7 +172,10 @@ impl Settings {
     pub fn gravity(&self) -> Gravity {
         match self.gravity_mode {
             GravityMode::Standard => Gravity::standard(),
-            GravityMode::Value => Gravity::given(self.gravity_mps2),
+            GravityMode::Value => Gravity {
+                u_mps2: (self.gravity_u_mps2 > 0.0).then_some(self.gravity_u_mps2),
+                ..Gravity::given(self.gravity_mps2)
+            },
             GravityMode::Latitude => Gravity::wgs84(self.latitude_deg, self.height_m),
         }
     }

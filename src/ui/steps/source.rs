@@ -184,7 +184,19 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 GravityMode::Standard => {}
                 GravityMode::Value => {
                     ui.horizontal(|ui| {
-                        number_field(ui, "g", &mut app.settings.gravity_mps2, 9.7..=9.9, 0.0001, " m/s²")
+                        number_field(ui, "g", &mut app.settings.gravity_mps2, 9.7..=9.9, 0.0001, " m/s²");
+                        // A measured g's standard uncertainty (0: none stated: the rounding of
+                        // its last digit is taken), for the scales' U.
+                        let l = ui.label("± u");
+                        ui.add(
+                            egui::DragValue::new(&mut app.settings.gravity_u_mps2)
+                                .range(0.0..=0.01)
+                                .speed(1e-6)
+                                .max_decimals(6)
+                                .suffix(" m/s²"),
+                        )
+                        .labelled_by(l.id)
+                        .on_hover_text("the measured value's standard uncertainty (1σ); 0 when none is stated");
                     });
                 }
                 GravityMode::Latitude => {
