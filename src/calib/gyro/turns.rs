@@ -121,32 +121,25 @@ pub fn cost(p: &GyroParams, transitions: &[Transition], times: &Times, gyro: &[[
         .sum()
 }
 
-/// Mean of `gyro` over samples whose time lies in `[t0, t1]`.
+/// The samples of `gyro` whose time lies in `[t0, t1]`.
+fn between<'a>(times: &Times, gyro: &'a [[f64; 3]], t0: f64, t1: f64) -> &'a [[f64; 3]] {
+    let a = times.partition_point(|t| t < t0);
+    let b = times.partition_point(|t| t <= t1);
+    gyro.get(a..b.max(a)).unwrap_or(&[])
+}
+
 /// The sum of squared deviations from `mean` per axis, and the count, of the samples in
 /// `[t0, t1]` (for the standard error of a bias taken as a mean).
 pub(super) fn squares_between(times: &Times, gyro: &[[f64; 3]], t0: f64, t1: f64, mean: [f64; 3]) -> ([f64; 3], usize) {
-    let a = times.partition_point(|t| t < t0);
-    let b = times.partition_point(|t| t <= t1);
-    let slice = gyro.get(a..b.max(a)).unwrap_or(&[]);
-    let mut s = [0.0; 3];
-    for v in slice {
-        for i in 0..3 {
-            s[i] += (v[i] - mean[i]).powi(2);
-        }
-    }
+    let slice = between(times, gyro, t0, t1);
+    let s = slice.iter().fold([0.0; 3], |s, v| std::array::from_fn(|i| s[i] + (v[i] - mean[i]).powi(2)));
     (s, slice.len())
 }
 
+/// Mean of `gyro` over samples whose time lies in `[t0, t1]`, and their count.
 pub(super) fn mean_between(times: &Times, gyro: &[[f64; 3]], t0: f64, t1: f64) -> ([f64; 3], usize) {
-    let a = times.partition_point(|t| t < t0);
-    let b = times.partition_point(|t| t <= t1);
-    let slice = gyro.get(a..b.max(a)).unwrap_or(&[]);
-    let mut s = [0.0; 3];
-    for v in slice {
-        for i in 0..3 {
-            s[i] += v[i];
-        }
-    }
+    let slice = between(times, gyro, t0, t1);
+    let s = slice.iter().fold([0.0; 3], |s, v| std::array::from_fn(|i| s[i] + v[i]));
     let n = slice.len().max(1) as f64;
     (s.map(|v| v / n), slice.len())
 }
