@@ -7,7 +7,9 @@ use std::path::PathBuf;
 use clap::{Args, Subcommand};
 
 use super::Failure;
-use crate::io::catalogue::{Catalogue, Entry, drift_per_year, epoch_s, normalised_errors, shown};
+use crate::io::catalogue::{
+    Catalogue, Entry, day, drift_per_year, normalised_errors, param_order, shown, unexplained_changes,
+};
 
 #[derive(Debug, Args)]
 pub struct HistoryArgs {
@@ -77,18 +79,6 @@ pub fn catalogue(a: CatalogueArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// The date part of an RFC 3339 time.
-fn day(date: &str) -> &str {
-    date.get(..10).unwrap_or(date)
-}
-
-/// When a device falls due: its last calibration plus its interval.
-fn due_date(last: &Entry, interval_days: f64) -> Option<(f64, String)> {
-    let t = epoch_s(&last.date)? + interval_days * 86_400.0;
-    let when = std::time::UNIX_EPOCH + std::time::Duration::from_secs_f64(t.max(0.0));
-    Some((t, humantime::format_rfc3339_seconds(when).to_string()))
-}
-
 pub fn history(a: HistoryArgs) -> Result<(), Failure> {
     let c = open()?;
     let entries = c.history(&a.serial).map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))?;
@@ -140,11 +130,10 @@ pub fn history_text(c: &Catalogue, serial: &str, entries: &[Entry]) -> String {
         day(&entries[0].date),
         day(&last.date)
     );
-    if let Some((t, when)) = due_date(last, interval) {
-        let now = epoch_s(&humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string()).unwrap_or(0.0);
-        let left = (t - now) / 86_400.0;
+    if let Some(d) = crate::io::catalogue::due(last, interval) {
+        let left = d.days_left;
         let said = if left < 0.0 { format!("overdue by {:.0} days", -left) } else { format!("in {left:.0} days") };
-        let _ = writeln!(s, "next due {} ({said}; interval {interval:.0} days)", day(&when));
+        let _ = writeln!(s, "next due {} ({said}; interval {interval:.0} days)", day(&d.date));
     }
     let _ = writeln!(s);
     for (i, e) in entries.iter().enumerate() {
@@ -155,15 +144,8 @@ pub fn history_text(c: &Catalogue, serial: &str, entries: &[Entry]) -> String {
     }
     let drift = drift_per_year(entries);
     let _ = writeln!(s, "\n{:<10} value ± U at each calibration, then the drift per year", "param");
-    // In the order of X, then X_g.
-    let order = |k: &str| {
-        let acc = crate::calib::model::PARAM_NAMES.iter().position(|n| *n == k);
-        let gyro =
-            k.strip_prefix("gyro_").and_then(|g| crate::calib::gyro::GYRO_PARAM_NAMES.iter().position(|n| *n == g));
-        acc.or(gyro.map(|g| 100 + g)).unwrap_or(usize::MAX)
-    };
     let mut keys: Vec<(&String, &String)> = last.units.iter().collect();
-    keys.sort_by_key(|(k, _)| order(k));
+    keys.sort_by_key(|(k, _)| param_order(k));
     for (k, unit) in keys {
         let mut line = format!("{k:<10}");
         let mut shown_unit = "";
@@ -179,20 +161,7 @@ pub fn history_text(c: &Catalogue, serial: &str, entries: &[Entry]) -> String {
         }
         let _ = writeln!(s, "{line}  ({shown_unit})");
     }
-    let mut moved = Vec::new();
-    for w in entries.windows(2) {
-        for (k, en) in normalised_errors(&w[0], &w[1]) {
-            if en.abs() > 1.0 {
-                let unit = w[1].units.get(&k).map(String::as_str).unwrap_or("");
-                let (d, u) = shown(&k, unit, w[1].params[&k] - w[0].params[&k], true);
-                moved.push(format!(
-                    "{k} moved by {d:+.3} {u} from {} to {}, E_n {en:.1}",
-                    day(&w[0].date),
-                    day(&w[1].date)
-                ));
-            }
-        }
-    }
+    let moved: Vec<String> = unexplained_changes(entries).iter().map(|c| c.describe()).collect();
     if moved.is_empty() && entries.len() > 1 {
         let _ = writeln!(s, "\nEvery change between calibrations lies within their uncertainties (|E_n| ≤ 1).");
     }
@@ -208,16 +177,14 @@ pub fn history_text(c: &Catalogue, serial: &str, entries: &[Entry]) -> String {
 pub fn due(a: DueArgs) -> Result<(), Failure> {
     let c = open()?;
     let last = c.last_by_device().map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))?;
-    let now = epoch_s(&humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string()).unwrap_or(0.0);
-    let horizon = now + a.within.map_or(0.0, |d| d.as_secs_f64());
+    let horizon_days = a.within.map_or(0.0, |d| d.as_secs_f64() / 86_400.0);
     let mut s = String::new();
     let mut n = 0;
     for e in &last {
-        let interval = c.interval_days(&e.serial);
-        let Some((t, when)) = due_date(e, interval) else { continue };
-        if t <= horizon {
+        let Some(d) = crate::io::catalogue::due(e, c.interval_days(&e.serial)) else { continue };
+        let (left, when) = (d.days_left, d.date);
+        if left <= horizon_days {
             n += 1;
-            let left = (t - now) / 86_400.0;
             let said =
                 if left < 0.0 { format!("overdue by {:.0} days", -left) } else { format!("due in {left:.0} days") };
             let _ = writeln!(s, "{:<14} {:<16} last {}  due {}  {said}", e.serial, e.model, day(&e.date), day(&when));

@@ -409,7 +409,6 @@ fn store(tx: &rusqlite::Transaction, path: &Path, mtime: i64, entry: Option<&Ent
     .map_err(|e| e.to_string())?;
     tx.execute("DELETE FROM calibrations WHERE path = ?1", params![key]).map_err(|e| e.to_string())?;
     let Some(e) = entry else { return Ok(()) };
-    let json = |v: &dyn erased::Json| v.json();
     tx.execute(
         "INSERT INTO calibrations (path, kind, model, serial, operator, procedure, date, certificate, params, expanded, units)
          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
@@ -431,16 +430,9 @@ fn store(tx: &rusqlite::Transaction, path: &Path, mtime: i64, entry: Option<&Ent
     Ok(())
 }
 
-mod erased {
-    /// A map written as a JSON object.
-    pub trait Json {
-        fn json(&self) -> String;
-    }
-    impl<V: serde::Serialize> Json for std::collections::BTreeMap<String, V> {
-        fn json(&self) -> String {
-            serde_json::to_string(self).unwrap_or_else(|_| "{}".into())
-        }
-    }
+/// A map as a JSON object.
+fn json<V: Serialize>(m: &BTreeMap<String, V>) -> String {
+    serde_json::to_string(m).unwrap_or_else(|_| "{}".into())
 }
 
 /// A device's history as the wizard's History screen shows it (loaded on its worker).
@@ -452,6 +444,11 @@ pub struct HistoryData {
     /// That device's calibrations, oldest first.
     pub entries: Vec<Entry>,
     pub interval_days: f64,
+    /// Figured once when loaded, not at every frame: the due date, each parameter's drift
+    /// per year (its own unit) and the changes the uncertainties do not explain.
+    pub due: Option<Due>,
+    pub drift: BTreeMap<String, f64>,
+    pub changes: Vec<Change>,
     /// The catalogue's file.
     pub db: PathBuf,
 }
@@ -463,7 +460,17 @@ impl HistoryData {
         let devices = c.devices()?;
         let serial = serial.or_else(|| devices.first().map(|d| d.0.clone())).unwrap_or_default();
         let entries = if serial.is_empty() { Vec::new() } else { c.history(&serial)? };
-        Ok(Self { devices, interval_days: c.interval_days(&serial), serial, entries, db: db.to_path_buf() })
+        let interval_days = c.interval_days(&serial);
+        Ok(Self {
+            devices,
+            due: entries.last().and_then(|e| due(e, interval_days)),
+            drift: drift_per_year(&entries),
+            changes: unexplained_changes(&entries),
+            interval_days,
+            serial,
+            entries,
+            db: db.to_path_buf(),
+        })
     }
 }
 
@@ -505,6 +512,81 @@ pub fn normalised_errors(before: &Entry, after: &Entry) -> BTreeMap<String, f64>
 /// Seconds since the Unix epoch of an RFC 3339 date.
 pub fn epoch_s(date: &str) -> Option<f64> {
     humantime::parse_rfc3339_weak(date).ok()?.duration_since(std::time::UNIX_EPOCH).ok().map(|d| d.as_secs_f64())
+}
+
+/// The date part of an RFC 3339 time.
+pub fn day(date: &str) -> &str {
+    date.get(..10).unwrap_or(date)
+}
+
+/// Seconds since the Unix epoch, now.
+pub fn now_s() -> f64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// A parameter key's place in the tables: the order of X, then X_g (`gyro_` keys).
+pub fn param_order(k: &str) -> usize {
+    let acc = crate::calib::model::PARAM_NAMES.iter().position(|n| *n == k);
+    let gyro = k.strip_prefix("gyro_").and_then(|g| crate::calib::gyro::GYRO_PARAM_NAMES.iter().position(|n| *n == g));
+    acc.or(gyro.map(|g| 100 + g)).unwrap_or(usize::MAX)
+}
+
+/// When a device falls due: its last calibration plus its interval.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Due {
+    /// The due date, RFC 3339.
+    pub date: String,
+    /// Days from now (negative: overdue).
+    pub days_left: f64,
+}
+
+pub fn due(last: &Entry, interval_days: f64) -> Option<Due> {
+    let t = epoch_s(&last.date)? + interval_days * 86_400.0;
+    let when = std::time::UNIX_EPOCH + std::time::Duration::from_secs_f64(t.max(0.0));
+    Some(Due { date: humantime::format_rfc3339_seconds(when).to_string(), days_left: (t - now_s()) / 86_400.0 })
+}
+
+/// A change between two consecutive calibrations that their uncertainties do not explain
+/// (|E_n| > 1), the difference in the unit people read it in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Change {
+    pub param: String,
+    pub from: String,
+    pub to: String,
+    pub delta: f64,
+    pub unit: &'static str,
+    pub en: f64,
+}
+
+impl Change {
+    /// "bz moved by +2.003 mg from 2025-04-10 to 2025-07-10, E_n 25.5".
+    pub fn describe(&self) -> String {
+        format!(
+            "{} moved by {:+.3} {} from {} to {}, E_n {:.1}",
+            self.param,
+            self.delta,
+            self.unit,
+            day(&self.from),
+            day(&self.to),
+            self.en
+        )
+    }
+}
+
+/// Every change between consecutive calibrations with |E_n| > 1, in date order.
+pub fn unexplained_changes(entries: &[Entry]) -> Vec<Change> {
+    let mut out = Vec::new();
+    for w in entries.windows(2) {
+        let mut en: Vec<(String, f64)> =
+            normalised_errors(&w[0], &w[1]).into_iter().filter(|(_, e)| e.abs() > 1.0).collect();
+        en.sort_by_key(|(k, _)| param_order(k));
+        for (k, en) in en {
+            let unit = w[1].units.get(&k).map(String::as_str).unwrap_or("");
+            let (delta, unit) = shown(&k, unit, w[1].params[&k] - w[0].params[&k], true);
+            out.push(Change { param: k, from: w[0].date.clone(), to: w[1].date.clone(), delta, unit, en });
+        }
+    }
+    out
 }
 
 /// Seconds in a year (365.25 days).

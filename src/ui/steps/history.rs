@@ -4,17 +4,13 @@
 use egui::{RichText, Ui};
 use egui_plot::{Line, Plot, PlotPoints, Points};
 
-use crate::io::catalogue::{YEAR_S, drift_per_year, epoch_s, normalised_errors, shown};
+use crate::io::catalogue::{YEAR_S, day, epoch_s, param_order, shown};
 use crate::ui::app::{Action, PlumbApp};
 use crate::ui::theme;
 
 /// A date as a decimal year, for the plot's axis.
 fn year(date: &str) -> Option<f64> {
     epoch_s(date).map(|t| 1970.0 + t / YEAR_S)
-}
-
-fn day(date: &str) -> &str {
-    date.get(..10).unwrap_or(date)
 }
 
 pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
@@ -70,13 +66,7 @@ fn body(ui: &mut Ui, h: &mut crate::ui::history::HistoryScreen, actions: &mut Ve
         let Some(last) = d.entries.last() else { return };
         let l = ui.label("Parameter");
         let mut keys: Vec<&String> = last.params.keys().collect();
-        let order = |k: &str| {
-            let acc = crate::calib::model::PARAM_NAMES.iter().position(|n| *n == k);
-            let g =
-                k.strip_prefix("gyro_").and_then(|g| crate::calib::gyro::GYRO_PARAM_NAMES.iter().position(|n| *n == g));
-            acc.or(g.map(|g| 100 + g)).unwrap_or(usize::MAX)
-        };
-        keys.sort_by_key(|k| order(k));
+        keys.sort_by_key(|k| param_order(k));
         egui::ComboBox::from_id_salt("history_param")
             .selected_text(h.param.clone())
             .show_ui(ui, |ui| {
@@ -86,18 +76,12 @@ fn body(ui: &mut Ui, h: &mut crate::ui::history::HistoryScreen, actions: &mut Ve
             })
             .response
             .labelled_by(l.id);
-        if let Some(t) = epoch_s(&last.date) {
-            let due = t + d.interval_days * 86_400.0;
-            let now =
-                std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |x| x.as_secs_f64());
-            let when = humantime::format_rfc3339_seconds(
-                std::time::UNIX_EPOCH + std::time::Duration::from_secs_f64(due.max(0.0)),
-            );
-            let left = (due - now) / 86_400.0;
+        if let Some(due) = &d.due {
+            let left = due.days_left;
             let (text, colour, hover) = if left < 0.0 {
-                (format!("overdue since {}", day(&when.to_string())), theme::BAD, format!("{:.0} days ago", -left))
+                (format!("overdue since {}", day(&due.date)), theme::BAD, format!("{:.0} days ago", -left))
             } else {
-                (format!("next due {}", day(&when.to_string())), theme::GREY, format!("in {left:.0} days"))
+                (format!("next due {}", day(&due.date)), theme::GREY, format!("in {left:.0} days"))
             };
             ui.label(RichText::new(text).color(colour))
                 .on_hover_text(format!("{hover}; interval {:.0} days (plumb catalogue interval)", d.interval_days));
@@ -136,7 +120,7 @@ fn body(ui: &mut Ui, h: &mut crate::ui::history::HistoryScreen, actions: &mut Ve
             );
         },
     );
-    if let Some(dr) = drift_per_year(&d.entries).get(&param) {
+    if let Some(dr) = d.drift.get(&param) {
         ui.label(
             RichText::new(format!(
                 "drift {:+.3} {shown_unit} per year (least squares)",
@@ -146,17 +130,8 @@ fn body(ui: &mut Ui, h: &mut crate::ui::history::HistoryScreen, actions: &mut Ve
         );
     }
     // Changes the uncertainties do not explain.
-    for w in d.entries.windows(2) {
-        for (k, en) in normalised_errors(&w[0], &w[1]) {
-            if en.abs() > 1.0 {
-                let u = w[1].units.get(&k).map(String::as_str).unwrap_or("");
-                let (delta, su) = shown(&k, u, w[1].params[&k] - w[0].params[&k], true);
-                ui.label(
-                    RichText::new(format!("⚠ {k} moved by {delta:+.3} {su} since {}, E_n {en:.1}", day(&w[0].date)))
-                        .color(theme::BAD),
-                );
-            }
-        }
+    for c in &d.changes {
+        ui.label(RichText::new(format!("⚠ {}", c.describe())).color(theme::BAD));
     }
     ui.add_space(6.0);
     ui.label(RichText::new(format!("{} calibration(s)", d.entries.len())).strong());
