@@ -142,3 +142,28 @@ fn noise_densities_are_judged_against_the_specification() {
     let n = j[0]["deviation"].as_f64().unwrap();
     assert!((n - 150.0).abs() < 10.0 && j[0]["unit"] == "µg/√Hz", "{}", j[0]);
 }
+
+/// Raw counts (the Xsens recording): scales and biases have no nominal to judge against —
+/// no figure is shown for them, and the summary says how many were not judged.
+#[test]
+fn raw_counts_are_not_judged_and_the_summary_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat");
+    let p = spec(
+        dir.path(),
+        "mti.toml",
+        "model = \"MTi\"\n[accelerometer]\nbias_mg = 20\nscale_ppm = 5000\nmisalignment_mrad = 30\n",
+    );
+    let out = plumb()
+        .arg("calibrate")
+        .arg(&data)
+        .args(["--units", "raw", "--gravity", "9.81744", "--spec"])
+        .arg(&p)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("3 pass, 0 conditional, 0 fail, 6 with a limit not judged: conforms"), "{text}");
+    let sx = text.lines().find(|l| l.starts_with("accelerometer  sx")).unwrap();
+    assert!(sx.contains("—") && sx.contains("not judged (raw counts"), "{sx}");
+}

@@ -96,6 +96,12 @@ impl Conformity {
     pub fn count(&self, v: Verdict) -> usize {
         self.judgements.iter().filter(|j| j.verdict == v).count()
     }
+
+    /// The parameters the specification has a limit for that could not be judged (raw
+    /// counts): a "conforms" covers the others only, and says so.
+    pub fn unjudged(&self) -> usize {
+        self.judgements.iter().filter(|j| j.verdict == Verdict::NotJudged && j.limit.is_finite()).count()
+    }
 }
 
 /// Judge |deviation| (± U) against `limit` by `rule`. A U that is not known (a held

@@ -122,10 +122,10 @@ pub fn history_text(c: &Catalogue, serial: &str, entries: &[Entry]) -> String {
     let mut s = String::new();
     let last = &entries[entries.len() - 1];
     let interval = c.interval_days(serial);
+    let model = if last.model.is_empty() { "(model not recorded)" } else { last.model.as_str() };
     let _ = writeln!(
         s,
-        "{} {serial}: {} calibration(s), {} … {}",
-        last.model,
+        "{model} {serial}: {} calibration(s), {} … {}",
         entries.len(),
         day(&entries[0].date),
         day(&last.date)

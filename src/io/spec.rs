@@ -220,6 +220,9 @@ fn one(
     rule: DecisionRule,
     not_judged: Option<&str>,
 ) -> Judgement {
+    // A parameter that cannot be judged shows no figure: a raw count's "deviation" from a
+    // nominal it does not have would be a number wrong without a word.
+    let (deviation, expanded) = if not_judged.is_some() { (f64::NAN, f64::NAN) } else { (deviation, expanded) };
     let (verdict, note) = match (limit, not_judged) {
         (None, _) => (Verdict::NotJudged, "no limit in the specification".to_string()),
         (Some(_), Some(why)) => (Verdict::NotJudged, why.to_string()),
@@ -259,7 +262,10 @@ pub fn conformity_table(c: &Conformity) -> String {
         );
     }
     let (pass, cond, fail) = (c.count(Verdict::Pass), c.count(Verdict::Conditional), c.count(Verdict::Fail));
-    let _ = writeln!(s, "{pass} pass, {cond} conditional, {fail} fail{}", summary(c));
+    // Those with a limit that could not be judged are said: "conforms" covers the others only.
+    let unjudged = c.unjudged();
+    let unjudged = if unjudged > 0 { format!(", {unjudged} with a limit not judged") } else { String::new() };
+    let _ = writeln!(s, "{pass} pass, {cond} conditional, {fail} fail{unjudged}{}", summary(c));
     s
 }
 

@@ -296,5 +296,14 @@ pub fn conformity_summary(ui: &mut Ui, c: &crate::calib::conformity::Conformity)
         _ => (format!("Does not conform to {}: {fail} fail, {cond} conditional, {pass} pass.", c.model), theme::BAD),
     };
     ui.label(RichText::new(text).color(colour));
+    if c.unjudged() > 0 {
+        ui.label(
+            RichText::new(format!(
+                "{} parameter(s) with a limit not judged: raw counts have no nominal sensitivity or zero.",
+                c.unjudged()
+            ))
+            .color(theme::WARN),
+        );
+    }
     ui.label(RichText::new(format!("Decision rule: {}.", c.rule)).small().color(theme::GREY));
 }
