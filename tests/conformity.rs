@@ -141,6 +141,11 @@ fn noise_densities_are_judged_against_the_specification() {
     }
     let n = j[0]["deviation"].as_f64().unwrap();
     assert!((n - 150.0).abs() < 10.0 && j[0]["unit"] == "µg/√Hz", "{}", j[0]);
+    // A wrong specification is refused before the analysis, with its line.
+    let bad = spec(dir.path(), "bad.toml", "model = \"sim\"\n[noise]\ngyro_density = 1\n");
+    let out = plumb().arg("noise").arg(&still).arg("--spec").arg(&bad).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bad.toml:3:1"), "{}", String::from_utf8_lossy(&out.stderr));
 }
 
 /// Raw counts (the Xsens recording): scales and biases have no nominal to judge against —

@@ -70,6 +70,11 @@ pub const STREAM_ABOVE_BYTES: u64 = 128 << 20;
 pub fn run(a: NoiseArgs) -> Result<(), Failure> {
     let bad = |m: String| Failure::bad_input(anyhow::anyhow!(m));
     let name = a.read.file.display().to_string();
+    // A wrong specification is said before hours of samples are analysed, not after.
+    let spec = match &a.spec {
+        Some(p) => Some(crate::io::spec::Spec::read(p).map_err(bad)?),
+        None => None,
+    };
     let big = std::fs::metadata(&a.read.file).is_ok_and(|m| m.is_file() && m.len() > STREAM_ABOVE_BYTES);
     // PLUMB_NOISE_STREAM=1 or 0 chooses the path whatever the size (the tests compare them).
     let stream = match std::env::var("PLUMB_NOISE_STREAM").as_deref() {
@@ -79,7 +84,7 @@ pub fn run(a: NoiseArgs) -> Result<(), Failure> {
     };
     if stream && a.between.is_none() && a.read.gyro.is_none() {
         match out::analyse_streamed(&a.read.file, &a.read.options(None), a.tau.as_deref()) {
-            Ok(report) => return finish(&a, &name, report),
+            Ok(report) => return finish(&a, &name, report, spec.as_ref()),
             Err(out::StreamedError::Read(crate::io::text::ReadError::NotStreamed { .. })) => {}
             Err(out::StreamedError::Read(e)) => return Err(Failure::bad_input(e)),
             Err(out::StreamedError::Noise(e)) => return Err(noise_failure(&name, e)),
@@ -99,7 +104,7 @@ pub fn run(a: NoiseArgs) -> Result<(), Failure> {
         }
     }
     let report = noise::analyse(&rec, a.tau.as_deref()).map_err(|e| noise_failure(&name, e))?;
-    finish(&a, &name, report)
+    finish(&a, &name, report, spec.as_ref())
 }
 
 fn noise_failure(name: &str, e: NoiseError) -> Failure {
@@ -112,12 +117,17 @@ fn noise_failure(name: &str, e: NoiseError) -> Failure {
 }
 
 /// Write the files asked for and print the report.
-fn finish(a: &NoiseArgs, name: &str, report: noise::NoiseReport) -> Result<(), Failure> {
+fn finish(
+    a: &NoiseArgs,
+    name: &str,
+    report: noise::NoiseReport,
+    spec: Option<&crate::io::spec::Spec>,
+) -> Result<(), Failure> {
     let bad = |m: String| Failure::bad_input(anyhow::anyhow!(m));
     let mut notices = report.notices.clone();
-    let conformity = match &a.spec {
-        Some(p) => Some(crate::io::spec::Spec::read(p).map_err(bad)?.judge_noise(&report, &p.display().to_string())),
-        None => None,
+    let conformity = match (spec, &a.spec) {
+        (Some(s), Some(p)) => Some(s.judge_noise(&report, &p.display().to_string())),
+        _ => None,
     };
     if let Some(path) = &a.csv {
         write_atomically(path, out::csv(&report).as_bytes())
