@@ -247,6 +247,8 @@ pub struct LineParser {
     time_told: Option<Option<f64>>,
     /// Samples waiting for the time unit, their times as sent.
     held: Vec<LiveSample>,
+    /// Held samples were handed over untimed once (and said).
+    released_untold: bool,
     pub stats: LineStats,
     /// The last lines, raw (reused buffers; turned into text only when asked).
     preview: VecDeque<Vec<u8>>,
@@ -264,6 +266,7 @@ impl LineParser {
             time_stated: false,
             time_told: None,
             held: Vec::new(),
+            released_untold: false,
             stats: LineStats::default(),
             preview: VecDeque::with_capacity(PREVIEW_LINES),
             ranges: Vec::with_capacity(16),
@@ -316,6 +319,14 @@ impl LineParser {
     pub fn release(&mut self, out: &mut Vec<LiveSample>) {
         if self.held.len() >= TIME_UNIT_SAMPLES {
             return self.tell_time_unit(out);
+        }
+        if !self.held.is_empty() && !self.released_untold {
+            // Said once: these samples' own times are not used.
+            self.released_untold = true;
+            self.stats.notices.push(format!(
+                "{} sample(s) came before their time column's unit could be told (it takes {TIME_UNIT_SAMPLES}): timed by the host's clock; set the time unit (--time-unit) to use the device's",
+                self.held.len()
+            ));
         }
         out.extend(self.held.drain(..).map(|s| LiveSample { device_time_s: None, ..s }));
     }
@@ -585,7 +596,12 @@ mod tests {
         p.release(&mut out);
         assert_eq!(out.len(), 1);
         assert_eq!(out[0].device_time_s, None);
-        assert!(p.stats.notices.is_empty() && !p.holding());
+        assert!(!p.holding());
+        assert!(
+            p.stats.notices.len() == 1 && p.stats.notices[0].contains("timed by the host's clock"),
+            "{:?}",
+            p.stats.notices
+        );
         // Later samples are held again until they tell it.
         p.feed(&ramp("", 251.0, 1.0, TIME_UNIT_SAMPLES), &mut out);
         assert_eq!(out.len(), 1 + TIME_UNIT_SAMPLES);
