@@ -175,7 +175,7 @@ impl LiveBuffer {
             self.samples.pop_front();
         }
         self.pushes += 1;
-        if self.pushes % 4096 == 0 {
+        if self.pushes.is_multiple_of(4096) {
             self.reanchor();
         }
         let still = self.in_window >= self.window

@@ -106,7 +106,7 @@ pub fn decode_imu(data: &[u8]) -> Option<ImuMessage> {
 pub fn encode_imu(stamp_s: f64, frame_id: &str, gyro: [f64; 3], acc: [f64; 3]) -> Vec<u8> {
     let mut b = vec![0x00, 0x01, 0x00, 0x00];
     let pad = |b: &mut Vec<u8>, n: usize| {
-        while (b.len() - 4) % n != 0 {
+        while !(b.len() - 4).is_multiple_of(n) {
             b.push(0);
         }
     };

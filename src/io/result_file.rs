@@ -51,6 +51,16 @@ pub struct ResultFile {
     /// The parameters judged against a specification (`plumb calibrate --spec`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub conformity: Option<crate::calib::conformity::Conformity>,
+    /// The conditions of the measurements, where the recording tells them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub conditions: Option<Conditions>,
+}
+
+/// The conditions of the measurements.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Conditions {
+    /// The IMU's own temperature over the poses, lowest and highest, °C.
+    pub imu_temperature_c: [f64; 2],
 }
 
 /// The parameters and their uncertainty.
@@ -458,6 +468,7 @@ impl ResultFile {
             notices: i.notices,
             metadata: i.metadata,
             conformity: None,
+            conditions: None,
         };
         file.assess_uncertainty(None);
         file
@@ -471,6 +482,9 @@ impl ResultFile {
     /// Called again whenever a triad or the input is added to the file.
     pub fn assess_uncertainty(&mut self, temperature_c: Option<(f64, f64)>) {
         use crate::calib::uncertainty::{self, AccInputs, PoseStats, Resolution};
+        if let Some((lo, hi)) = temperature_c {
+            self.conditions = Some(Conditions { imu_temperature_c: [lo, hi] });
+        }
         let acc = &self.accelerometer;
         if acc.sigma.to_array().iter().all(|s| s.is_nan()) && self.poses.is_empty() {
             return; // imported parameters: nothing to assess
@@ -568,6 +582,7 @@ impl ResultFile {
             notices: vec![how.into()],
             metadata: Metadata { source: source.into(), ..Default::default() }.stamped(),
             conformity: None,
+            conditions: None,
         }
     }
 
@@ -595,6 +610,34 @@ impl ResultFile {
             ));
         }
         Ok(file)
+    }
+}
+
+/// How the Results screen and the certificate show accelerometer parameter `i` read in
+/// `units`: (factor from the file's unit, unit) — misalignments in mrad, m/s² biases in mg
+/// of the gravity in use `g`, scales and counts as they are.
+pub fn acc_shown(i: usize, units: Units, g: f64) -> (f64, &'static str) {
+    match (i, units) {
+        (0..=2, Units::Raw) => (1.0, "counts/(m/s²)"),
+        (0..=2, _) => (1.0, "—"),
+        (3..=5, _) => (1000.0, "mrad"),
+        (_, Units::Raw) => (1.0, "counts"),
+        (_, Units::G) => (1000.0, "mg"),
+        _ => (1000.0 / g, "mg"),
+    }
+}
+
+/// As [`acc_shown`], for gyroscope parameter `i`: misalignments in mrad, biases of a rad/s
+/// or °/s sensor in °/s.
+pub fn gyro_shown(i: usize, units: GyroUnits) -> (f64, &'static str) {
+    match (i, units) {
+        (0..=2, GyroUnits::Raw) => (1.0, "counts/(rad/s)"),
+        (0..=2, GyroUnits::Deg) => (1.0, "(°/s)/(rad/s)"),
+        (0..=2, GyroUnits::Rad) => (1.0, "—"),
+        (3..=8, _) => (1000.0, "mrad"),
+        (_, GyroUnits::Rad) => (180.0 / std::f64::consts::PI, "°/s"),
+        (_, GyroUnits::Deg) => (1.0, "°/s"),
+        (_, GyroUnits::Raw) => (1.0, "counts"),
     }
 }
 

@@ -313,12 +313,12 @@ impl Item<'_> {
     pub fn floats(&self) -> Vec<f64> {
         let mut p = Precision::of(self.id);
         let n = self.data.len();
-        if n % p.bytes() != 0 {
-            p = if n % 8 == 0 && n % 6 != 0 && n % 4 != 0 {
+        if !n.is_multiple_of(p.bytes()) {
+            p = if n.is_multiple_of(8) && !n.is_multiple_of(6) && !n.is_multiple_of(4) {
                 Precision::Float64
-            } else if n % 4 == 0 {
+            } else if n.is_multiple_of(4) {
                 Precision::Float32
-            } else if n % 6 == 0 {
+            } else if n.is_multiple_of(6) {
                 Precision::Fp1632
             } else {
                 return Vec::new();
@@ -479,7 +479,7 @@ pub fn encode_output_config(config: &[(u16, u16)]) -> Vec<u8> {
 
 /// Decode an OutputConfiguration payload; `None` if it is not whole pairs.
 pub fn decode_output_config(data: &[u8]) -> Option<OutputConfig> {
-    (data.len() % 4 == 0).then(|| {
+    data.len().is_multiple_of(4).then(|| {
         data.chunks_exact(4).map(|c| (u16::from_be_bytes([c[0], c[1]]), u16::from_be_bytes([c[2], c[3]]))).collect()
     })
 }

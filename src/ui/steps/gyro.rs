@@ -5,23 +5,10 @@
 use egui::{RichText, Ui};
 
 use crate::calib::gyro::GYRO_PARAM_NAMES;
-use crate::calib::recording::GyroUnits;
 use crate::io::result_file::Gyroscope;
 use crate::ui::{plots, theme};
 
-/// Display factor and unit of gyroscope parameter `i`: misalignments in mrad, biases of
-/// a rad/s or °/s sensor in °/s.
-fn shown(i: usize, units: GyroUnits) -> (f64, &'static str) {
-    match (i, units) {
-        (0..=2, GyroUnits::Raw) => (1.0, "counts/(rad/s)"),
-        (0..=2, GyroUnits::Deg) => (1.0, "(°/s)/(rad/s)"),
-        (0..=2, GyroUnits::Rad) => (1.0, "—"),
-        (3..=8, _) => (1000.0, "mrad"),
-        (_, GyroUnits::Rad) => (180.0 / std::f64::consts::PI, "°/s"),
-        (_, GyroUnits::Deg) => (1.0, "°/s"),
-        (_, GyroUnits::Raw) => (1.0, "counts"),
-    }
-}
+use crate::io::result_file::gyro_shown as shown;
 
 pub fn show(ui: &mut Ui, g: &Gyroscope, conformity: Option<&crate::calib::conformity::Conformity>) {
     ui.label(RichText::new("Gyroscope  (ω = (K T)⁻¹ (ω_m − b), ω in rad/s)").strong());

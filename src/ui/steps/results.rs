@@ -6,22 +6,10 @@ use egui::{RichText, Ui, vec2};
 
 use super::figure;
 use crate::calib::model::PARAM_NAMES;
-use crate::calib::recording::Units;
 use crate::io::result_file::mg;
 use crate::ui::app::{Action, FitState, PlumbApp};
 use crate::ui::sphere::{self, Marker};
 use crate::ui::{plots, theme};
-
-/// Unit of parameter `i` for readings in `units`.
-pub fn unit(i: usize, units: Units) -> &'static str {
-    match (i, units) {
-        (0..=2, Units::Raw) => "counts/(m/s²)",
-        (0..=2, _) => "—",
-        (3..=5, _) => "mrad",
-        (_, Units::Raw) => "counts",
-        _ => "mg",
-    }
-}
 
 pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     let (Some(fit), Some(result)) = (app.fit.clone(), app.result.clone()) else {
@@ -100,11 +88,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 let p = fit.params.to_array();
                 for i in 0..9 {
                     // Display: misalignments in mrad; m/s² biases in mg.
-                    let k = match (i, units) {
-                        (3..=5, _) => 1000.0,
-                        (6..=8, Units::Mps2) => 1000.0 / g,
-                        _ => 1.0,
-                    };
+                    let (k, unit) = crate::io::result_file::acc_shown(i, units, g);
                     ui.label(RichText::new(PARAM_NAMES[i]).monospace());
                     ui.label(RichText::new(format!("{:.6}", p[i] * k)).monospace());
                     let s = fit.sigma[i];
@@ -117,7 +101,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                         .monospace(),
                     );
                     ui.label(RichText::new(super::expanded_text(big_u, PARAM_NAMES[i], k)).monospace());
-                    ui.label(unit(i, units));
+                    ui.label(unit);
                     super::verdict_cell(ui, conformity, "accelerometer", PARAM_NAMES[i]);
                     ui.end_row();
                 }
