@@ -5,6 +5,7 @@
 mod apply;
 mod args;
 mod calibrate;
+mod certificate;
 mod compare;
 mod export;
 mod history;
@@ -69,6 +70,10 @@ pub enum Command {
     /// The catalogue of calibrations (SQLite, in PLUMB_HOME): add a folder, refresh it, set a
     /// device's calibration interval.
     Catalogue(history::CatalogueArgs),
+    /// A calibration certificate (PDF) of a result: the lab, a sequential number, the item,
+    /// the method, the conditions, every triad's values with U (k = 2), the budget, the
+    /// coverage, the conformity, the traceability, the signatures.
+    Certificate(Box<certificate::CertificateArgs>),
     /// Play a virtual Xsens MTi on one end of a serial line (a socat pty pair), streaming a
     /// simulated session: try the Xsens path, or measure it, without hardware.
     #[command(name = "virtual-mti")]
@@ -130,6 +135,7 @@ pub fn run(command: Command) -> i32 {
         Command::Noise(a) => noise::run(*a),
         Command::VirtualMti(a) => record::run_virtual_mti(a),
         Command::History(a) => history::history(a),
+        Command::Certificate(a) => certificate::run(*a),
         Command::Due(a) => history::due(a),
         Command::Catalogue(a) => history::catalogue(a),
     };

@@ -214,6 +214,29 @@ impl Catalogue {
                 }
             }
         }
+        // The certificates: from the register (the record), into each calibration's row.
+        let register = crate::io::certificate::Register::at(&self.home.join("certificates.jsonl"));
+        let stamp =
+            format!("{}:{}", mtime_ns(&register.path), std::fs::metadata(&register.path).map_or(0, |m| m.len()));
+        let applied: Option<String> = tx
+            .query_row("SELECT value FROM meta WHERE key = 'register'", [], |r| r.get(0))
+            .optional()
+            .map_err(|e| e.to_string())?;
+        if !parsed.is_empty() || applied.as_deref() != Some(stamp.as_str()) {
+            match register.read() {
+                Ok(issued) => {
+                    let mut q = tx
+                        .prepare("UPDATE calibrations SET certificate = ?1 WHERE path = ?2")
+                        .map_err(|e| e.to_string())?;
+                    for c in &issued {
+                        q.execute(params![c.number, c.result]).map_err(|e| e.to_string())?;
+                    }
+                }
+                Err(e) => report.errors.push(e),
+            }
+            tx.execute("INSERT OR REPLACE INTO meta (key, value) VALUES ('register', ?1)", params![stamp])
+                .map_err(|e| e.to_string())?;
+        }
         tx.execute(
             "INSERT OR REPLACE INTO meta (key, value) VALUES ('refreshed', ?1)",
             params![humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string()],

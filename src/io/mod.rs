@@ -2,11 +2,13 @@
 
 pub mod bag;
 pub mod catalogue;
+pub mod certificate;
 pub mod comparison;
 pub mod export;
 pub mod home;
 pub mod noise;
 pub mod noise_run;
+pub mod pdf;
 pub mod read_error;
 pub mod report;
 pub mod result_file;
