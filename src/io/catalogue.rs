@@ -215,7 +215,7 @@ impl Catalogue {
             }
         }
         // The certificates: from the register (the record), into each calibration's row.
-        let register = crate::io::certificate::Register::at(&self.home.join("certificates.jsonl"));
+        let register = crate::io::register::Register::at(&self.home.join("certificates.jsonl"));
         let stamp =
             format!("{}:{}", mtime_ns(&register.path), std::fs::metadata(&register.path).map_or(0, |m| m.len()));
         let applied: Option<String> = tx

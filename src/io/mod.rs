@@ -10,6 +10,7 @@ pub mod noise;
 pub mod noise_run;
 pub mod pdf;
 pub mod read_error;
+pub mod register;
 pub mod report;
 pub mod result_file;
 pub mod session;

@@ -3,7 +3,7 @@
 //!
 //! - [`Lab`]: the laboratory's settings (`lab.toml`: `name`, `address`, `accreditation`,
 //!   `logo`, and the optional `prefix`, `traceability`, `[signatory]`).
-//! - [`register`]: the register of issued certificates, `certificates.jsonl` in the data
+//! - [`crate::io::register`]: the register of issued certificates, `certificates.jsonl` in the data
 //!   folder — one JSON line per certificate, never rewritten — from which each lab's next
 //!   sequential number comes and which the catalogue indexes.
 //! - [`document`]: the PDF itself.
@@ -14,15 +14,15 @@
 //! overwritten.
 
 pub mod document;
-pub mod register;
 
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
 use super::pdf::Image;
+use super::register;
+pub use super::register::{Issued, Register};
 use super::result_file::ResultFile;
-pub use register::{Issued, Register};
 
 /// The laboratory, as `lab.toml` states it.
 #[derive(Debug, Clone, Deserialize)]
@@ -240,6 +240,48 @@ pub fn issue(
             customer: request.customer.clone(),
         })
     })
+}
+
+/// The wizard's certificate of the result it holds: the result is written beside the PDF
+/// (`cert.pdf` → `cert.json`, the record the certificate is of, indexed by the catalogue
+/// at `catalogue`), then the certificate is issued from the register beside the catalogue.
+/// A result file left there by an earlier try of the same result is used again; one of
+/// another result is not replaced.
+pub fn issue_from_wizard(
+    result: &ResultFile,
+    lab_path: &Path,
+    request: &Request,
+    out: &Path,
+    catalogue: &Path,
+    sessions: &Path,
+) -> Result<Issued, String> {
+    let lab = Lab::read(lab_path)?;
+    let record = out.with_extension("json");
+    let wrote = match ResultFile::read(&record) {
+        Ok(old) if register::Identity::of(&old) == register::Identity::of(result) => false,
+        Ok(_) => {
+            return Err(format!("{}: exists and holds another result; choose another name", record.display()));
+        }
+        Err(_) if record.exists() => return Err(format!("{}: exists; choose another name", record.display())),
+        Err(_) => {
+            result.write(&record).map_err(|e| format!("{}: {e}", record.display()))?;
+            true
+        }
+    };
+    let register = Register::at(&catalogue.parent().unwrap_or(Path::new(".")).join("certificates.jsonl"));
+    let issued = issue(&record, result, &lab, request, out, &register);
+    match &issued {
+        Ok(_) => {
+            let mut c = super::catalogue::Catalogue::open(catalogue, sessions)?;
+            c.register(&record)?;
+            c.refresh()?;
+        }
+        Err(_) if wrote => {
+            let _ = std::fs::remove_file(&record);
+        }
+        Err(_) => {}
+    }
+    issued
 }
 
 /// Write `bytes` to a file that must not exist yet (through a temporary file, then a
