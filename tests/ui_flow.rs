@@ -481,6 +481,58 @@ fn results_are_judged_against_a_specification_chosen_on_the_results_screen() {
     assert!(h.state().result.as_ref().unwrap().conformity.is_none());
 }
 
+/// The Results screen's certificate: the lab's settings chosen, the customer typed, the PDF
+/// issued on the worker with the next number of the register beside the catalogue, the
+/// result it is of written beside it; a second issue of the same result is refused with the
+/// first one's number, an amendment gets the next.
+#[test]
+fn a_certificate_is_issued_from_the_results_screen() {
+    let dir = tempfile::tempdir().unwrap();
+    let rec = dir.path().join("sim.csv");
+    assert!(plumb_command().args(["simulate", "--seed", "7", "--out"]).arg(&rec).status().unwrap().success());
+    let lab = dir.path().join("lab.toml");
+    std::fs::write(&lab, "name = \"Plumb Test Lab\"\nprefix = \"PTL\"\n").unwrap();
+    let (first, second, third) = (dir.path().join("c1.pdf"), dir.path().join("c2.pdf"), dir.path().join("c3.pdf"));
+    let answers = vec![Some(rec), Some(lab), Some(first.clone()), Some(second.clone()), Some(third.clone())];
+    let mut s = settings(dir.path());
+    s.metadata.serial = "SIM-7".into();
+    let mut h = harness(app(s, answers));
+    assert!(open_recording(&mut h), "{:?}", h.state().notices);
+    h.step();
+    h.get_by_label("Certificate…").click();
+    h.step();
+    assert!(h.state().certificate.is_some(), "step {:?}", h.state().step);
+    h.step();
+    h.get_by_label("Choose…").click();
+    assert!(step_until(&mut h, 100, |a| a.settings.lab.is_some()));
+    h.state_mut().settings.customer = "ACME Robotics; Springfield".into();
+    h.step();
+    let said = |h: &mut egui_kittest::Harness<'static, plumb::ui::app::PlumbApp>| {
+        h.get_by_label("Issue certificate…").click();
+        assert!(step_until(h, 600, |a| a.certificate.as_ref().is_some_and(|f| f.said.is_some())));
+        h.step();
+        h.state_mut().certificate.as_mut().unwrap().said.take().unwrap()
+    };
+    let ok = said(&mut h).expect("issued");
+    assert!(ok.contains("PTL-00001") && ok.contains("c1.pdf"), "{ok}");
+    assert!(first.exists() && dir.path().join("c1.json").exists());
+    let text = {
+        let d = lopdf::Document::load(&first).unwrap();
+        let pages: Vec<u32> = d.get_pages().keys().copied().collect();
+        d.extract_text(&pages).unwrap()
+    };
+    assert!(text.contains("PTL-00001") && text.contains("ACME Robotics") && text.contains("SIM-7"), "{text}");
+    let refused = said(&mut h).unwrap_err();
+    assert!(refused.contains("certificate PTL-00001 was issued for this result"), "{refused}");
+    assert!(!second.exists() && !dir.path().join("c2.json").exists());
+    h.get_by_label("amends this result's certificate").click();
+    h.step();
+    let amended = said(&mut h).expect("amended");
+    assert!(amended.contains("PTL-00002") && amended.contains("replacing PTL-00001"), "{amended}");
+    let register = std::fs::read_to_string(dir.path().join("certificates.jsonl")).unwrap();
+    assert_eq!(register.lines().count(), 2);
+}
+
 /// The History screen: the catalogue's devices, a device's calibrations, a parameter over
 /// time with its U, the change its uncertainties do not explain, from results written by
 /// `plumb calibrate --out` (the catalogue and its lists in the data folder).

@@ -297,3 +297,34 @@ fn noise_screen_live_run() {
     h.step();
     h.snapshot_options("noise_live", &options());
 }
+
+#[test]
+fn results_certificate_panel() {
+    // The Results screen at 1280×720 with the certificate panel open, just after an issue.
+    let dir = std::path::Path::new("target/snapshot-certificate");
+    let _ = std::fs::remove_dir_all(dir);
+    std::fs::create_dir_all(dir).unwrap();
+    let rec = dir.join("sim.csv");
+    assert!(plumb_command().args(["simulate", "--seed", "7", "--out"]).arg(&rec).status().unwrap().success());
+    let lab = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/lab.example.toml");
+    let mut s = fixed_settings();
+    s.sessions_dir = Some(dir.join("sessions"));
+    s.catalogue = Some(dir.join("sessions/catalogue.sqlite"));
+    s.lab = Some(lab);
+    s.customer = "ACME Robotics Ltd.; 1 Main Street, Springfield".into();
+    let mut h =
+        harness_sized(app(s, vec![Some(rec), Some(dir.join("certificate-0370A1.pdf"))]), egui::vec2(1280.0, 720.0));
+    assert!(open_recording(&mut h));
+    h.state_mut().handle(plumb::ui::app::Action::OpenCertificate);
+    h.step();
+    {
+        use egui_kittest::kittest::Queryable;
+        h.get_by_label("Issue certificate…").click();
+    }
+    assert!(step_until(&mut h, 600, |a| a.certificate.as_ref().is_some_and(|f| f.said.is_some())));
+    assert!(matches!(&h.state().certificate.as_ref().unwrap().said, Some(Ok(t)) if t.contains("PML-00001")));
+    freeze(&mut h);
+    h.step();
+    h.step();
+    h.snapshot_options("results_certificate", &options());
+}

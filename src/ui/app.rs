@@ -134,6 +134,10 @@ pub struct Settings {
     pub smooth_live_view: bool,
     /// How the recording is read beyond its units: time unit, columns, gyroscope unit.
     pub reading: ReadingChoice,
+    /// The lab's settings for certificates (`None`: lab.toml in the data folder).
+    pub lab: Option<PathBuf>,
+    /// The last customer a certificate was issued to.
+    pub customer: String,
 }
 
 impl Default for Settings {
@@ -163,6 +167,8 @@ impl Default for Settings {
             device: Default::default(),
             smooth_live_view: false,
             reading: ReadingChoice::default(),
+            lab: None,
+            customer: String::new(),
         }
     }
 }
@@ -189,6 +195,23 @@ impl Settings {
     pub fn sessions_dir(&self) -> PathBuf {
         self.sessions_dir.clone().unwrap_or_else(crate::io::home::sessions_dir)
     }
+
+    /// The lab's settings for certificates.
+    pub fn lab_path(&self) -> PathBuf {
+        self.lab.clone().unwrap_or_else(crate::io::certificate::home_lab_path)
+    }
+}
+
+/// The Results screen's certificate panel: who it is for, whether it amends, and what the
+/// last issue said.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CertificateForm {
+    pub amend: bool,
+    pub reason: String,
+    /// The job of the certificate being issued.
+    pub issuing: Option<u64>,
+    /// The last issue's outcome: the number and file, or why not.
+    pub said: Option<Result<String, String>>,
 }
 
 /// Wall-clock time, or virtual time that advances a fixed step per frame (tests).
@@ -294,6 +317,11 @@ pub enum Action {
     CloseHistory,
     /// Judge the results against no specification.
     ClearSpec,
+    /// The certificate panel: open, close, choose the lab's settings, issue (a file dialog).
+    OpenCertificate,
+    CloseCertificate,
+    ChooseLab,
+    IssueCertificate,
     ToggleHelp,
     SetSimDirection([f64; 3]),
     /// Open the live device set up in the settings.
@@ -366,6 +394,8 @@ pub struct PlumbApp {
     pub result: Option<ResultFile>,
     /// The History screen, when open.
     pub history: Option<crate::ui::history::HistoryScreen>,
+    /// The certificate panel of the Results screen, when open.
+    pub certificate: Option<CertificateForm>,
     /// The device model's specification the results are judged against, and its file.
     pub spec: Option<(crate::io::spec::Spec, PathBuf)>,
     pub analysis: Option<Box<Analysis>>,
@@ -438,6 +468,7 @@ impl PlumbApp {
             result: None,
             spec: None,
             history: None,
+            certificate: None,
             analysis: None,
             reading: None,
             reading_edit: None,

@@ -32,6 +32,10 @@ pub enum DialogKind {
     SaveNoiseCsv,
     /// The report with the noise section.
     SaveNoiseReport,
+    /// The lab's settings for certificates (lab.toml).
+    OpenLab,
+    /// A calibration certificate (PDF).
+    SaveCertificate,
 }
 
 /// A source of dialog answers.
@@ -104,6 +108,14 @@ impl Dialogs for NativeDialogs {
                     .add_filter("specification", &["toml"])
                     .add_filter("all files", &["*"])
                     .pick_file(),
+                DialogKind::OpenLab => d
+                    .set_title("Open the lab's settings")
+                    .add_filter("lab settings", &["toml"])
+                    .add_filter("all files", &["*"])
+                    .pick_file(),
+                DialogKind::SaveCertificate => {
+                    d.set_title("Save the certificate").set_file_name(&name).add_filter("PDF", &["pdf"]).save_file()
+                }
                 DialogKind::SaveKalibr => {
                     d.set_title("Save Kalibr's imu.yaml").set_file_name(&name).add_filter("YAML", &["yaml"]).save_file()
                 }

@@ -54,6 +54,16 @@ pub enum Command {
     LoadHistory { job: u64, db: PathBuf, sessions: PathBuf, serial: Option<String> },
     /// Look for the newest unfinished session (with poses) in a folder.
     FindUnfinishedSession { job: u64, dir: PathBuf },
+    /// Issue a certificate of the wizard's result (see [`crate::io::certificate::issue_from_wizard`]).
+    IssueCertificate {
+        job: u64,
+        result: Box<crate::io::result_file::ResultFile>,
+        lab: PathBuf,
+        request: crate::io::certificate::Request,
+        out: PathBuf,
+        catalogue: PathBuf,
+        sessions: PathBuf,
+    },
 }
 
 /// What the Noise screen analyses.
@@ -208,6 +218,12 @@ pub enum Event {
     HistoryLoaded {
         job: u64,
         result: Result<Box<crate::io::catalogue::HistoryData>, String>,
+    },
+    /// A certificate issued, or why not.
+    CertificateIssued {
+        job: u64,
+        out: PathBuf,
+        result: Result<crate::io::certificate::Issued, String>,
     },
     /// A specification read, or why it could not be.
     SpecRead {
@@ -374,6 +390,12 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
         Command::LoadHistory { job, db, sessions, serial } => {
             let result = crate::io::catalogue::HistoryData::load(&db, &sessions, serial).map(Box::new);
             let _ = events.send(Event::HistoryLoaded { job, result });
+            wake();
+        }
+        Command::IssueCertificate { job, result, lab, request, out, catalogue, sessions } => {
+            let result =
+                crate::io::certificate::issue_from_wizard(&result, &lab, &request, &out, &catalogue, &sessions);
+            let _ = events.send(Event::CertificateIssued { job, out, result });
             wake();
         }
         Command::ReadSpec { job: _, path } => {

@@ -278,6 +278,15 @@ impl PlumbApp {
                 self.dialogs.request(kind, &name);
             }
             Action::ChooseSpec => self.dialogs.request(DialogKind::OpenSpec, ""),
+            Action::OpenCertificate => self.certificate = Some(Default::default()),
+            Action::CloseCertificate => self.certificate = None,
+            Action::ChooseLab => self.dialogs.request(DialogKind::OpenLab, ""),
+            Action::IssueCertificate => {
+                let serial = self.settings.metadata.serial.trim();
+                let name =
+                    if serial.is_empty() { "certificate.pdf".to_string() } else { format!("certificate-{serial}.pdf") };
+                self.dialogs.request(DialogKind::SaveCertificate, &name);
+            }
             Action::ClearSpec => {
                 self.spec = None;
                 if let Some(r) = self.result.as_mut() {
@@ -385,6 +394,36 @@ impl PlumbApp {
         let job = self.submit(|job| Command::LoadHistory { job, db, sessions, serial });
         if let Some(h) = self.history.as_mut() {
             h.loading = job;
+        }
+    }
+
+    /// Ask the worker to issue a certificate of the result to `out`.
+    pub(super) fn issue_certificate(&mut self, out: PathBuf) {
+        let Some(result) = self.result.clone() else {
+            self.notify(Level::Warning, "no result to certify yet: run the fit first");
+            return;
+        };
+        let Some(form) = self.certificate.clone() else { return };
+        let request = crate::io::certificate::Request {
+            customer: self.settings.customer.clone(),
+            amend: form.amend.then_some(None),
+            reason: if form.amend { form.reason.clone() } else { String::new() },
+            issued: None,
+        };
+        let (lab, catalogue, sessions) =
+            (self.settings.lab_path(), self.settings.catalogue_path(), self.settings.sessions_dir());
+        let job = self.submit(|job| Command::IssueCertificate {
+            job,
+            result: Box::new(result),
+            lab,
+            request,
+            out,
+            catalogue,
+            sessions,
+        });
+        if let Some(f) = self.certificate.as_mut() {
+            f.issuing = job;
+            f.said = None;
         }
     }
 }

@@ -151,6 +151,25 @@ impl PlumbApp {
                     }
                 }
             }
+            Event::CertificateIssued { job, out, result } => {
+                let said = match result {
+                    Ok(c) => {
+                        let replaces = c.replaces.map(|n| format!(", replacing {n}")).unwrap_or_default();
+                        let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                        let text = format!("Certificate {}{replaces} written to {name}", c.number);
+                        self.notify(Level::Info, text.clone());
+                        Ok(text)
+                    }
+                    Err(e) => {
+                        self.notify(Level::Error, format!("no certificate: {e}"));
+                        Err(e)
+                    }
+                };
+                if let Some(f) = self.certificate.as_mut().filter(|f| f.issuing == Some(job)) {
+                    f.issuing = None;
+                    f.said = Some(said);
+                }
+            }
             Event::SpecRead { path, result } => match result {
                 Ok(spec) => {
                     self.notify(Level::Info, format!("results judged against {} ({})", spec.model, path.display()));
@@ -225,6 +244,8 @@ impl PlumbApp {
                         None => self.notify(Level::Warning, "choose the accelerometer's file first"),
                     }
                 }
+                (DialogKind::OpenLab, Some(path)) => self.settings.lab = Some(path),
+                (DialogKind::SaveCertificate, Some(out)) => self.issue_certificate(out),
                 (DialogKind::OpenSpec, Some(path)) => {
                     // A small file, but file work belongs to the worker.
                     self.submit(|job| Command::ReadSpec { job, path });

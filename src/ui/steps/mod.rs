@@ -121,25 +121,6 @@ fn step_list(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
     }
     ui.add_space(14.0);
     ui.separator();
-    let m = &app.settings.metadata;
-    let field = |ui: &mut Ui, k: &str, v: &str| {
-        ui.label(RichText::new(k).small().color(theme::GREY));
-        ui.label(if v.is_empty() { "—" } else { v });
-        ui.add_space(4.0);
-    };
-    field(ui, "Device", format!("{} {}", m.device, m.serial).trim());
-    field(
-        ui,
-        "Operator · procedure",
-        &[m.operator.as_str(), m.procedure.as_str()]
-            .iter()
-            .filter(|s| !s.is_empty())
-            .copied()
-            .collect::<Vec<_>>()
-            .join(" · "),
-    );
-    field(ui, "Gravity", &app.gravity().describe());
-    field(ui, "Noise floor", &app.noise.map(|n| format!("{:.4} m/s² rms", n.rms())).unwrap_or_default());
     ui.with_layout(Layout::bottom_up(Align::Min), |ui| {
         ui.add_space(8.0);
         if ui
@@ -172,6 +153,31 @@ fn step_list(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
         if ui.button("Help (F1)").clicked() {
             actions.push(Action::ToggleHelp);
         }
+        // What is left above the buttons: the session's particulars, scrolled rather than
+        // drawn under the buttons when the window is short (1280×720).
+        ui.with_layout(Layout::top_down(Align::Min), |ui| {
+            egui::ScrollArea::vertical().id_salt("session_fields").auto_shrink([false, false]).show(ui, |ui| {
+                    let m = &app.settings.metadata;
+                    let field = |ui: &mut Ui, k: &str, v: &str| {
+                        ui.label(RichText::new(k).small().color(theme::GREY));
+                        ui.label(if v.is_empty() { "—" } else { v });
+                        ui.add_space(4.0);
+                    };
+                    field(ui, "Device", format!("{} {}", m.device, m.serial).trim());
+                    field(
+                        ui,
+                        "Operator · procedure",
+                        &[m.operator.as_str(), m.procedure.as_str()]
+                            .iter()
+                            .filter(|s| !s.is_empty())
+                            .copied()
+                            .collect::<Vec<_>>()
+                            .join(" · "),
+                    );
+                    field(ui, "Gravity", &app.gravity().describe());
+                    field(ui, "Noise floor", &app.noise.map(|n| format!("{:.4} m/s² rms", n.rms())).unwrap_or_default());
+            });
+        });
     });
 }
 

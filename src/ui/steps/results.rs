@@ -33,6 +33,13 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 if ui.button("Save session…").clicked() {
                     actions.push(Action::SaveSession);
                 }
+                if ui
+                    .button("Certificate…")
+                    .on_hover_text("a calibration certificate (PDF) with U and k, numbered by the lab's register")
+                    .clicked()
+                {
+                    actions.push(Action::OpenCertificate);
+                }
                 if ui.button("Export report…").clicked() {
                     actions.push(Action::ExportAs(crate::ui::dialogs::DialogKind::SaveReport));
                 }
@@ -62,6 +69,9 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 );
             });
         });
+        if app.certificate.is_some() {
+            certificate_panel(ui, app, actions);
+        }
         ui.horizontal(|ui| {
             figure(ui, "RMS of ‖f‖ − g before", format!("{:.2} mg", result.fit.rms_before_mg), theme::GREY);
             ui.add_space(24.0);
@@ -211,4 +221,78 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             );
         });
     });
+}
+
+/// The certificate panel: the lab's settings, the customer, an amendment and its reason,
+/// and what the last issue said.
+fn certificate_panel(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
+    let lab = app.settings.lab_path();
+    let lab_name = lab.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let Some(form) = app.certificate.as_mut() else { return };
+    egui::Frame::group(ui.style()).show(ui, |ui| {
+        ui.horizontal(|ui| {
+            ui.label(RichText::new("Calibration certificate").strong());
+            ui.label(
+                RichText::new("PDF with every triad's values, U (k = 2) and budget; numbered by the lab's register")
+                    .small()
+                    .color(theme::GREY),
+            );
+            ui.with_layout(egui::Layout::right_to_left(egui::Align::Center), |ui| {
+                if ui.button("Close").clicked() {
+                    actions.push(Action::CloseCertificate);
+                }
+            });
+        });
+        egui::Grid::new("certificate_form").num_columns(2).spacing([12.0, 6.0]).show(ui, |ui| {
+            ui.label("Lab settings");
+            ui.horizontal(|ui| {
+                let found = lab.exists();
+                ui.label(
+                    RichText::new(if found { lab_name.clone() } else { format!("{lab_name} (not found)") })
+                        .monospace()
+                        .color(if found { ui.visuals().text_color() } else { theme::WARN }),
+                )
+                .on_hover_text("name, address, accreditation, logo (PNG), prefix, traceability, [signatory]");
+                if ui.button("Choose…").clicked() {
+                    actions.push(Action::ChooseLab);
+                }
+            });
+            ui.end_row();
+            ui.label("Customer");
+            ui.add(
+                egui::TextEdit::singleline(&mut app.settings.customer).hint_text("name; address").desired_width(360.0),
+            );
+            ui.end_row();
+            ui.label("");
+            ui.horizontal(|ui| {
+                ui.checkbox(&mut form.amend, "amends this result's certificate");
+                if form.amend {
+                    ui.add(egui::TextEdit::singleline(&mut form.reason).hint_text("why").desired_width(220.0));
+                }
+            });
+            ui.end_row();
+        });
+        ui.horizontal(|ui| {
+            let ready = !app.settings.customer.trim().is_empty() && form.issuing.is_none();
+            if ui.add_enabled(ready, egui::Button::new("Issue certificate…")).clicked() {
+                actions.push(Action::IssueCertificate);
+            }
+            if form.issuing.is_some() {
+                ui.spinner();
+                ui.label("issuing…");
+            } else if app.settings.customer.trim().is_empty() {
+                ui.label(RichText::new("a certificate names its customer").small().color(theme::GREY));
+            }
+            match &form.said {
+                Some(Ok(t)) => {
+                    ui.label(RichText::new(format!("✓ {t}")).color(theme::OK));
+                }
+                Some(Err(e)) => {
+                    ui.label(RichText::new(format!("⚠ {e}")).color(theme::BAD));
+                }
+                None => {}
+            }
+        });
+    });
+    ui.add_space(4.0);
 }
