@@ -83,6 +83,29 @@ fn benches(c: &mut Criterion) {
         b.iter(|| fit(black_box(&means), STANDARD_GRAVITY_MPS2, &FitOptions::default()).map(|o| o.solve.cost))
     });
 
+    // The vector estimator on the same 30 poses with their listed directions (the mount at
+    // the identity, the start from the data), and the whole known-orientation fit (the norm
+    // fit, the match, the vector fit).
+    let ups = targets(30);
+    let start = plumb::calib::fit::initial_guess(&means, STANDARD_GRAVITY_MPS2).unwrap();
+    c.bench_function("vector_fit_30_poses", |b| {
+        b.iter(|| {
+            plumb::calib::vector::fit_vector(black_box(&means), &ups, STANDARD_GRAVITY_MPS2, &start)
+                .map(|v| v.solve.cost)
+        })
+    });
+    let known = plumb::calib::known::KnownOptions {
+        list: plumb::calib::orientations::PoseList::built_in("robot30").unwrap(),
+        how: plumb::calib::orientations::Match::Order,
+        estimator: plumb::calib::known::Estimator::Both,
+        residual: Default::default(),
+    };
+    c.bench_function("known_fit_30_poses_norm_and_vector", |b| {
+        b.iter(|| {
+            plumb::calib::known::fit_known(black_box(&means), STANDARD_GRAVITY_MPS2, &known).map(|v| v.0.solve.cost)
+        })
+    });
+
     // The Xsens pair: each stage alone, then both triads end to end.
     let raw = ReadOptions { units: Some(Units::Raw), ..Default::default() };
     let gyro_path = xsens().with_file_name("xsens_gyro.mat");

@@ -72,6 +72,9 @@ pub enum FitError {
     Cancelled,
     #[error("the fit did not converge: {0}")]
     Failed(String),
+    /// The poses do not fit the list of known orientations (how, in words).
+    #[error("{0}")]
+    PoseList(String),
 }
 
 /// The result of a fit.

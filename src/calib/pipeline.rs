@@ -138,6 +138,48 @@ pub fn calibrate_recording(
     options: &CalibrateOptions,
     progress: &dyn Fn(f32),
 ) -> Result<RecordingCalibration, CalibrateError> {
+    let fit_one = |means: &[[f64; 3]]| {
+        fit::fit(
+            means,
+            g,
+            &FitOptions { residual: options.residual, initial_guess: options.initial_guess, progress: None },
+        )
+    };
+    sweep(rec, g, options, progress, &fit_one)
+}
+
+/// [`calibrate_recording`] for poses of known orientation: every pose set of the sweep is
+/// matched to the list and fitted by [`super::known::fit_known`]; the kept set's outcome
+/// (both estimates, the match, the closed form) comes back beside the calibration.
+pub fn calibrate_recording_known(
+    rec: &Recording,
+    g: f64,
+    options: &CalibrateOptions,
+    known: &super::known::KnownOptions,
+    progress: &dyn Fn(f32),
+) -> Result<(RecordingCalibration, super::known::KnownOutcome), CalibrateError> {
+    let fit_one = |means: &[[f64; 3]]| super::known::fit_known(means, g, known).map(|(f, _)| f);
+    let cal = sweep(rec, g, options, progress, &fit_one)?;
+    let means: Vec<[f64; 3]> = cal.intervals.iter().map(|iv| iv.mean).collect();
+    let (_, outcome) = super::known::fit_known(&means, g, known).map_err(|error| CalibrateError::NoFit {
+        k: cal.k,
+        poses: means.len(),
+        error,
+    })?;
+    Ok((cal, outcome))
+}
+
+/// A fit of one pose set's means.
+type PoseFit<'a> = dyn Fn(&[[f64; 3]]) -> Result<FitOutcome, FitError> + Sync + 'a;
+
+/// The detector sweep over k, each pose set fitted by `fit_one`, the best set kept.
+fn sweep(
+    rec: &Recording,
+    g: f64,
+    options: &CalibrateOptions,
+    progress: &dyn Fn(f32),
+    fit_one: &PoseFit<'_>,
+) -> Result<RecordingCalibration, CalibrateError> {
     let w = detect::window_samples(options.detect.window_s, rec.rate_hz);
     if rec.len() < 2 * w {
         return Err(CalibrateError::TooShort(rec.len()));
@@ -161,11 +203,7 @@ pub fn calibrate_recording(
     let pose_sets = detect::static_intervals_for(&rec.acc, &rec.times, w, &thresholds, min_samples);
     let candidate = |(k, intervals): (f64, Vec<Interval>)| {
         let means: Vec<[f64; 3]> = intervals.iter().map(|iv| iv.mean).collect();
-        let fit = fit::fit(
-            &means,
-            g,
-            &FitOptions { residual: options.residual, initial_guess: options.initial_guess, progress: None },
-        );
+        let fit = fit_one(&means);
         let covered = fit.as_ref().map(|f| half_axes_covered(&f.params, &means)).unwrap_or([false; 6]);
         Candidate { k, intervals, fit, covered }
     };

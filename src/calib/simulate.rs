@@ -574,11 +574,27 @@ pub fn simulate_imu_session(
     script: Script,
     counts_per_g: Option<f64>,
 ) -> Recording {
+    let order = visiting_order(&targets(script.poses));
+    let home = order.first().copied().unwrap_or([0.0, 0.0, 1.0]);
+    simulate_imu_session_at(config, truth, gyro_truth, &order, home, script, counts_per_g)
+}
+
+/// [`simulate_imu_session`] through given directions in the sensor frame, in their order
+/// (a robot's program, or a fixture's list turned by its mount), after an initial still at
+/// `home` (a pose of its own unless it is the first direction); `script.poses` is not used.
+pub fn simulate_imu_session_at(
+    config: SimConfig,
+    truth: Params,
+    gyro_truth: GyroParams,
+    order: &[[f64; 3]],
+    home: [f64; 3],
+    script: Script,
+    counts_per_g: Option<f64>,
+) -> Recording {
     let mut sim = Simulator::with_gyro(config, truth, gyro_truth);
     let hold = ((script.pose_s + 1.5) * config.rate_hz).round() as usize;
     let mv = (config.move_s * config.rate_hz).round() as usize;
     let initial = (script.initial_still_s * config.rate_hz).round() as usize;
-    let order = visiting_order(&targets(script.poses));
     let total = initial + order.len() * (hold + mv);
     let mut rec = Recording {
         rate_hz: config.rate_hz,
@@ -605,21 +621,21 @@ pub fn simulate_imu_session(
             });
         }
     };
-    // The IMU lies on the table in the first orientation (for the default targets, +z up).
-    if initial > 0
-        && let Some(first) = order.first()
-    {
-        sim.place(*first);
+    // The IMU lies still at home first; when home is the first direction, that still is
+    // the first pose's beginning (for the default targets, +z up).
+    if initial > 0 {
+        sim.place(home);
     }
     for _ in 0..initial {
         push(&mut sim, &mut rec);
     }
     for (i, d) in order.iter().enumerate() {
-        if i > 0 || initial == 0 {
+        let stays = i == 0 && initial > 0 && super::plan::angle_deg(home, *d) < 0.5;
+        if !stays {
             sim.move_to(*d);
-        }
-        for _ in 0..(if i > 0 || initial == 0 { mv } else { 0 }) {
-            push(&mut sim, &mut rec);
+            for _ in 0..mv {
+                push(&mut sim, &mut rec);
+            }
         }
         for _ in 0..hold {
             push(&mut sim, &mut rec);

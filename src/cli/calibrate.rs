@@ -96,10 +96,39 @@ pub struct CalibrateArgs {
     /// conditional or fail with its U; exit 4 when any fails.
     #[arg(long, value_name = "FILE")]
     pub spec: Option<std::path::PathBuf>,
+    /// Poses of known orientation (a robot's program, a fixture's faces): a built-in set (6,
+    /// 12, 18, 24, robot30) or a CSV of one row per pose, `ux,uy,uz` (the up direction in the
+    /// fixture's frame) or `roll,pitch` in degrees. Adds the vector estimator and the mount
+    /// rotation Q.
+    #[arg(long, value_name = "LIST")]
+    pub orientations: Option<String>,
+    /// How the poses are matched to the list: in capture order (a robot), or by nearest
+    /// direction after a first fit (a cube turned by hand).
+    #[arg(long = "match", value_enum, default_value = "order", requires = "orientations")]
+    pub match_by: MatchArg,
+    /// The estimate the result keeps: norm (‖f‖ = g), vector (f = g Q u, with the mount), or
+    /// both computed side by side and the vector kept.
+    #[arg(long, value_enum, default_value = "both", requires = "orientations")]
+    pub estimator: EstimatorArg,
     /// When the calibration was made, for a recording fitted later: `2026-03-02` or
     /// `2026-03-02T10:15:00Z` (default: now).
     #[arg(long, value_name = "DATE", value_parser = crate::io::result_file::parse_date)]
     pub date: Option<String>,
+}
+
+/// `--match`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MatchArg {
+    Order,
+    Nearest,
+}
+
+/// `--estimator`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum EstimatorArg {
+    Norm,
+    Vector,
+    Both,
 }
 
 pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
@@ -122,7 +151,31 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         ResidualArg::Norm => Residual::Norm,
     };
     let options = CalibrateOptions { detect, residual, initial_guess: a.initial_guess, ..Default::default() };
-    let cal = calibrate_recording(&rec, gravity.value, &options, &|_| {}).map_err(Failure::no_calibration)?;
+    let known = match &a.orientations {
+        Some(list) => Some(crate::calib::known::KnownOptions {
+            list: crate::calib::orientations::PoseList::read(list)
+                .map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))?,
+            how: match a.match_by {
+                MatchArg::Order => crate::calib::orientations::Match::Order,
+                MatchArg::Nearest => crate::calib::orientations::Match::Nearest,
+            },
+            estimator: match a.estimator {
+                EstimatorArg::Norm => crate::calib::known::Estimator::Norm,
+                EstimatorArg::Vector => crate::calib::known::Estimator::Vector,
+                EstimatorArg::Both => crate::calib::known::Estimator::Both,
+            },
+            residual,
+        }),
+        None => None,
+    };
+    let (cal, known_outcome) = match &known {
+        Some(k) => {
+            let (cal, o) = crate::calib::pipeline::calibrate_recording_known(&rec, gravity.value, &options, k, &|_| {})
+                .map_err(Failure::no_calibration)?;
+            (cal, Some(o))
+        }
+        None => (calibrate_recording(&rec, gravity.value, &options, &|_| {}).map_err(Failure::no_calibration)?, None),
+    };
     let metadata = Metadata {
         device: a.device,
         serial: a.serial,
@@ -150,6 +203,9 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         gyro_units: rec.gyro_units,
     });
     file.reading = rec.reading.as_deref().cloned();
+    if let (Some(k), Some(o)) = (&known, &known_outcome) {
+        file.attach_known(o, k);
+    }
     match calibrate_recording_gyro(&rec, &cal, a.gyro_bias.into(), a.init_static, None) {
         None => {}
         Some(Ok(g)) => file.gyroscope = Some(Gyroscope::from_calibration(&g)),
@@ -397,6 +453,7 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
             crate::io::result_file::mg(pose.residual, f.gravity.value)
         );
     }
+    known_table(&mut s, f);
     if let Some(g) = &f.gyroscope {
         gyro_table(&mut s, g);
     }
@@ -416,6 +473,65 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
         }
     }
     s
+}
+
+/// A known-orientation calibration: the mount Q, both estimates of the same poses side by
+/// side (± 1σ), the closed form, and the vector residual per pose.
+fn known_table(s: &mut String, f: &ResultFile) {
+    let (Some(e), Some(o)) = (&f.estimates, &f.orientations) else { return };
+    let _ = writeln!(s);
+    let _ = writeln!(
+        s,
+        "Orientations {} ({} poses, matched {}); the accelerometer above is the {} estimate",
+        o.list,
+        o.poses.iter().filter(|p| p.listed.is_some()).count(),
+        match o.matched_by {
+            crate::calib::orientations::Match::Order => "in order",
+            crate::calib::orientations::Match::Nearest => "by nearest direction",
+        },
+        f.estimator.as_deref().unwrap_or("norm")
+    );
+    if let Some(m) = &f.mount {
+        let _ = writeln!(
+            s,
+            "Mount Q (fixture → sensor, Q = R_z(yaw) R_y(pitch) R_x(roll))  roll {:+.3} ± {:.3} mrad   pitch {:+.3} ± {:.3} mrad   yaw {:+.3} ± {:.3} mrad",
+            m.roll, m.sigma.roll, m.pitch, m.sigma.pitch, m.yaw, m.sigma.yaw
+        );
+    }
+    let _ = writeln!(s, "{:<6} {:>18} {:>12} {:>18} {:>12}  unit", "param", "norm", "1σ", "vector", "1σ");
+    let units = f.accelerometer.input_units;
+    let cell = |x: Option<&crate::io::result_file::Estimate>, i: usize| match x {
+        Some(e) => (format!("{:.9}", e.params.to_array()[i]), format!("{:.3e}", e.sigma.to_array()[i])),
+        None => ("—".into(), "—".into()),
+    };
+    for (i, name) in PARAM_NAMES.iter().enumerate() {
+        let (n, ns) = cell(e.norm.as_ref(), i);
+        let (v, vs) = cell(e.vector.as_ref(), i);
+        let _ = writeln!(s, "{name:<6} {n:>18} {ns:>12} {v:>18} {vs:>12}  {}", units.param_unit(i));
+    }
+    if let Some(why) = &e.norm_note {
+        let _ = writeln!(s, "norm: none — {why}");
+    }
+    if let Some(c) = &e.closed_form {
+        let _ = writeln!(
+            s,
+            "Six-position closed form  scale {:.9} {:.9} {:.9}   bias {:.6} {:.6} {:.6}",
+            c.scale.x, c.scale.y, c.scale.z, c.bias.x, c.bias.y, c.bias.z
+        );
+    }
+    let _ = writeln!(s, "{:>4} {:>6}  {:<28} {:>10} {:>10}", "pose", "listed", "", "‖r‖ mg", "angle mrad");
+    for p in &o.poses {
+        let listed = p.listed.map(|l| l.to_string()).unwrap_or_else(|| "—".into());
+        let num = |v: f64| if v.is_finite() { format!("{v:.4}") } else { "—".into() };
+        let _ = writeln!(
+            s,
+            "{:>4} {listed:>6}  {:<28} {:>10} {:>10}",
+            p.pose,
+            p.label,
+            num(p.residual_mg),
+            num(p.residual_mrad)
+        );
+    }
 }
 
 /// The gyroscope's parameters and its turns.

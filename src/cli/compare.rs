@@ -12,8 +12,16 @@ use clap::{ArgAction, Args};
 #[derive(Debug, Args)]
 pub struct CompareArgs {
     /// A group: its name, then its result files (give --group at least twice).
-    #[arg(id = "group", long = "group", num_args = 2.., value_names = ["NAME", "FILE"], action = ArgAction::Append, required = true)]
+    #[arg(id = "group", long = "group", num_args = 2.., value_names = ["NAME", "FILE"], action = ArgAction::Append, required_unless_present = "by")]
     pub group_values: Vec<String>,
+    /// Group the FILEs by what their results record instead: `procedure` (hand, robot, …;
+    /// the paper's comparison) or `estimator` (each result of a pose list counts twice, its
+    /// norm and its vector estimate of the same poses).
+    #[arg(long, value_enum, conflicts_with = "group", requires = "files")]
+    pub by: Option<GroupBy>,
+    /// The result files, with --by.
+    #[arg(value_name = "FILE")]
+    pub files: Vec<PathBuf>,
     /// The groups as given, one `[NAME, FILE…]` per `--group` (filled from the matches).
     #[arg(skip)]
     pub groups: Vec<Vec<String>>,
@@ -31,8 +39,74 @@ pub struct CompareArgs {
     pub force: bool,
 }
 
-pub fn run(a: CompareArgs) -> Result<(), Failure> {
+/// `--by`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum GroupBy {
+    Procedure,
+    Estimator,
+}
+
+/// The groups of `--by`: each file's procedure, or each of its estimates.
+fn grouped(by: GroupBy, files: &[PathBuf]) -> Result<Vec<Vec<String>>, String> {
+    let mut groups: std::collections::BTreeMap<String, Vec<String>> = Default::default();
+    for f in files {
+        let r = ResultFile::read(f)?;
+        let keys: Vec<String> = match by {
+            GroupBy::Procedure => {
+                vec![if r.metadata.procedure.trim().is_empty() {
+                    "unlabelled".into()
+                } else {
+                    r.metadata.procedure.clone()
+                }]
+            }
+            GroupBy::Estimator => match &r.estimates {
+                Some(e) => [("norm", e.norm.is_some()), ("vector", e.vector.is_some())]
+                    .iter()
+                    .filter(|(_, has)| *has)
+                    .map(|(k, _)| k.to_string())
+                    .collect(),
+                None => vec![r.estimator.clone().unwrap_or_else(|| "norm".into())],
+            },
+        };
+        for k in keys {
+            // The estimate rides on the path: `file#norm`, read back below.
+            let tag = if by == GroupBy::Estimator { format!("{}#{k}", f.display()) } else { f.display().to_string() };
+            groups.entry(k).or_default().push(tag);
+        }
+    }
+    Ok(groups.into_iter().map(|(name, files)| std::iter::once(name).chain(files).collect()).collect())
+}
+
+/// A result file, or one of its estimates (`file#norm`, `file#vector`) in its place.
+fn read_result(tag: &str) -> Result<(PathBuf, ResultFile), String> {
+    if let Some((path, which)) = tag.rsplit_once('#').filter(|(_, w)| matches!(*w, "norm" | "vector")) {
+        let mut r = ResultFile::read(std::path::Path::new(path))?;
+        let e = r.estimates.as_ref().and_then(|e| if which == "norm" { e.norm.clone() } else { e.vector.clone() });
+        if let Some(e) = e {
+            r.accelerometer.params = e.params;
+            r.accelerometer.sigma = e.sigma;
+            r.accelerometer.uncertainty = None;
+            r.estimator = Some(which.into());
+        }
+        return Ok((PathBuf::from(tag), r));
+    }
+    let path = PathBuf::from(tag);
+    ResultFile::read(&path).map(|r| (path, r))
+}
+
+pub fn run(mut a: CompareArgs) -> Result<(), Failure> {
     let bad = |m: String| Failure::bad_input(anyhow::anyhow!(m));
+    if let Some(by) = a.by {
+        a.groups = grouped(by, &a.files).map_err(bad)?;
+        if a.groups.len() < 2 {
+            return Err(bad(format!(
+                "--by {}: the files make {} group(s) ({}); comparing needs two",
+                if by == GroupBy::Procedure { "procedure" } else { "estimator" },
+                a.groups.len(),
+                a.groups.iter().map(|g| g[0].clone()).collect::<Vec<_>>().join(", ")
+            )));
+        }
+    }
     if a.groups.len() < 2 {
         return Err(bad("give at least two groups: --group NAME FILE… --group NAME FILE…".into()));
     }
@@ -45,8 +119,7 @@ pub fn run(a: CompareArgs) -> Result<(), Failure> {
         let (name, files) = g.split_first().ok_or_else(|| bad("--group needs a name and files".into()))?;
         let mut results = Vec::new();
         for f in files {
-            let path = PathBuf::from(f);
-            let r = ResultFile::read(&path).map_err(bad)?;
+            let (path, r) = read_result(f).map_err(bad)?;
             let key = (r.metadata.device.clone(), r.accelerometer.input_units.name().to_string());
             match &first {
                 None => first = Some((key.0, key.1, path.clone())),

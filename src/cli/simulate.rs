@@ -75,6 +75,27 @@ pub struct SimulateArgs {
     /// Largest turn about the vertical in a move between poses, degrees.
     #[arg(long, value_name = "DEG", default_value_t = 45.0)]
     pub yaw: f64,
+    /// A robot or fixture session: the poses of this list (a built-in set — 6, 12, 18, 24,
+    /// robot30 — or a CSV of `ux,uy,uz` or `roll,pitch` rows), in its order, after a still
+    /// start flat on the table (+z up in the fixture's frame), each held exactly (no hand
+    /// tremor); `--poses` is then not used.
+    #[arg(long, value_name = "LIST")]
+    pub orientations: Option<String>,
+    /// The fixture's rotation into the sensor frame, roll,pitch,yaw in mrad
+    /// (Q = R_z(yaw) R_y(pitch) R_x(roll)); written to the truth file as `mount`.
+    #[arg(long, value_name = "R,P,Y", value_parser = parse_mount, allow_hyphen_values = true, requires = "orientations")]
+    pub mount: Option<[f64; 3]>,
+}
+
+fn parse_mount(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>().map_err(|_| format!("'{p}' is not a number")))
+        .collect::<Result<_, _>>()?;
+    match v[..] {
+        [r, p, y] if v.iter().all(|x| x.is_finite()) => Ok([r, p, y]),
+        _ => Err(format!("--mount takes roll,pitch,yaw in mrad (three numbers), got '{s}'")),
+    }
 }
 
 pub fn run(a: SimulateArgs) -> Result<(), Failure> {
@@ -122,7 +143,27 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
     };
     let script = Script { poses: a.poses, pose_s: a.pose_seconds, initial_still_s: a.initial_still };
     let gyro_truth = a.gyro_params.unwrap_or_else(|| random_gyro_truth(a.seed));
-    let mut rec = simulate_imu_session(config, truth, gyro_truth, script, raw.then_some(a.counts_per_g));
+    let mount = a.mount.unwrap_or([0.0; 3]);
+    let (mut rec, poses) = match &a.orientations {
+        Some(list) => {
+            let list = crate::calib::orientations::PoseList::read(list).map_err(bad)?;
+            let q = crate::calib::vector::rotation(mount[0] * 1e-3, mount[1] * 1e-3, mount[2] * 1e-3);
+            let turn = |u: [f64; 3]| -> [f64; 3] { (q * nalgebra::Vector3::from(u)).into() };
+            let dirs: Vec<[f64; 3]> = list.ups.iter().map(|u| turn(*u)).collect();
+            // A robot or a fixture holds its poses still: no hand tremor.
+            let rec = crate::calib::simulate::simulate_imu_session_at(
+                SimConfig { tremor_deg: 0.0, ..config },
+                truth,
+                gyro_truth,
+                &dirs,
+                turn([0.0, 0.0, 1.0]),
+                script,
+                raw.then_some(a.counts_per_g),
+            );
+            (rec, list.len())
+        }
+        None => (simulate_imu_session(config, truth, gyro_truth, script, raw.then_some(a.counts_per_g)), a.poses),
+    };
     if matches!(a.units, UnitsArg::G) {
         rec.acc.iter_mut().for_each(|v| v.iter_mut().for_each(|x| *x /= STANDARD_GRAVITY_MPS2));
     }
@@ -153,6 +194,11 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
             "bias_instability_ug": a.bias_instability,
             "rate_hz": a.rate,
         });
+        let mut json = json;
+        if a.orientations.is_some() {
+            json["mount"] = serde_json::json!({ "roll": mount[0], "pitch": mount[1], "yaw": mount[2], "unit": "mrad" });
+            json["orientations"] = serde_json::json!(a.orientations);
+        }
         let text = serde_json::to_string_pretty(&json).unwrap_or_default();
         write_atomically(p, text.as_bytes()).map_err(|e| bad(format!("{}: cannot write: {e}", p.display())))?;
     }
@@ -160,7 +206,7 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
         "Wrote {} samples ({:.1} s, {} poses) to {}\n",
         rec.len(),
         rec.duration_s(),
-        a.poses,
+        poses,
         a.out.display()
     ));
     Ok(())

@@ -54,6 +54,105 @@ pub struct ResultFile {
     /// The conditions of the measurements, where the recording tells them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub conditions: Option<Conditions>,
+    /// The estimator whose parameters `accelerometer` holds: `norm` or `vector` (with a
+    /// pose list, `plumb calibrate --orientations`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<String>,
+    /// The rotation Q of the fixture into the sensor frame (the vector estimator's).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mount: Option<MountRecord>,
+    /// Both estimates of the same poses, and the six-position closed form.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimates: Option<Estimates>,
+    /// The pose list and each pose's match and vector residual.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub orientations: Option<OrientationsRecord>,
+}
+
+/// Roll, pitch and yaw, mrad.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Angles {
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub roll: f64,
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub pitch: f64,
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub yaw: f64,
+}
+
+/// Q = R_z(yaw) R_y(pitch) R_x(roll), mapping fixture-frame vectors into the sensor frame:
+/// its angles and their 1σ in mrad, and the matrix (row-major).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MountRecord {
+    pub roll: f64,
+    pub pitch: f64,
+    pub yaw: f64,
+    pub sigma: Angles,
+    pub matrix: [[f64; 3]; 3],
+}
+
+/// One estimate: the parameters and their 1σ (units as `accelerometer`'s).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    pub params: Params,
+    pub sigma: Params,
+}
+
+/// Per axis x, y, z.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Axes {
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub x: f64,
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub y: f64,
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub z: f64,
+}
+
+impl From<[f64; 3]> for Axes {
+    fn from(v: [f64; 3]) -> Self {
+        Self { x: v[0], y: v[1], z: v[2] }
+    }
+}
+
+/// The six-position test's closed form: scale (input units per m/s²) and bias (input units).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClosedForm {
+    pub scale: Axes,
+    pub bias: Axes,
+}
+
+/// Both estimates of the same poses; `norm` null with `norm_note` saying why.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Estimates {
+    pub norm: Option<Estimate>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub norm_note: Option<String>,
+    pub vector: Option<Estimate>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub closed_form: Option<ClosedForm>,
+}
+
+/// The pose list a calibration was matched to.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OrientationsRecord {
+    pub list: String,
+    #[serde(rename = "match")]
+    pub matched_by: crate::calib::orientations::Match,
+    pub poses: Vec<ListedPose>,
+}
+
+/// One pose: its number (from 1), the list's pose it was matched to (from 1; null for the
+/// still start) and its vector residual ‖h − g Q u‖ in mg and the angle in mrad.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ListedPose {
+    pub pose: usize,
+    pub listed: Option<usize>,
+    pub label: String,
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub residual_mg: f64,
+    #[serde(with = "crate::calib::model::nan_as_null")]
+    pub residual_mrad: f64,
 }
 
 /// The conditions of the measurements.
@@ -469,6 +568,10 @@ impl ResultFile {
             metadata: i.metadata,
             conformity: None,
             conditions: None,
+            estimator: None,
+            mount: None,
+            estimates: None,
+            orientations: None,
         };
         file.assess_uncertainty(None);
         file
@@ -583,7 +686,55 @@ impl ResultFile {
             metadata: Metadata { source: source.into(), ..Default::default() }.stamped(),
             conformity: None,
             conditions: None,
+            estimator: None,
+            mount: None,
+            estimates: None,
+            orientations: None,
         }
+    }
+
+    /// A known-orientation calibration's sections: the estimator kept, the mount, both
+    /// estimates and the closed form, the list and each pose's match and vector residual.
+    pub fn attach_known(&mut self, k: &crate::calib::known::KnownOutcome, o: &crate::calib::known::KnownOptions) {
+        self.estimator = Some(o.estimator.kept().into());
+        let estimate = |p: Params, s: &[f64]| Estimate {
+            params: p,
+            sigma: Params::from_array(std::array::from_fn(|i| s.get(i).copied().unwrap_or(f64::NAN))),
+        };
+        if let Some(v) = &k.vector {
+            let m = |i: usize| v.mount[i] * 1e3;
+            let s = |i: usize| v.sigma[N_PARAMS + i] * 1e3;
+            self.mount = Some(MountRecord {
+                roll: m(0),
+                pitch: m(1),
+                yaw: m(2),
+                sigma: Angles { roll: s(0), pitch: s(1), yaw: s(2) },
+                matrix: rows3(&v.q),
+            });
+        }
+        self.estimates = Some(Estimates {
+            norm: k.norm.as_ref().ok().map(|f| estimate(f.params, &f.sigma)),
+            norm_note: k.norm.as_ref().err().cloned(),
+            vector: k.vector.as_ref().map(|v| estimate(v.params, &v.sigma[..N_PARAMS])),
+            closed_form: k.closed_form.map(|(scale, bias)| ClosedForm { scale: scale.into(), bias: bias.into() }),
+        });
+        let mut residuals = k.vector.iter().flat_map(|v| v.residuals.iter());
+        let poses = k
+            .matched
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let r = m.and_then(|_| residuals.next());
+                ListedPose {
+                    pose: i + 1,
+                    listed: m.map(|j| j + 1),
+                    label: m.map(|j| o.list.labels[j].clone()).unwrap_or_else(|| "still start".into()),
+                    residual_mg: r.map_or(f64::NAN, |r| r.mg),
+                    residual_mrad: r.map_or(f64::NAN, |r| r.mrad),
+                }
+            })
+            .collect();
+        self.orientations = Some(OrientationsRecord { list: o.list.name.clone(), matched_by: o.how, poses });
     }
 
     /// Pretty JSON text.

@@ -1,0 +1,176 @@
+//! A calibration from poses of known orientation: the captured poses matched to a pose
+//! list ([`super::orientations`]), then the vector estimator ([`super::vector`]) and the
+//! norm estimator on the same poses, side by side; the six-position closed form as a
+//! cross-check; and the poses that do not sit where the list says, named.
+
+use serde::{Deserialize, Serialize};
+
+use super::fit::{self, FitError, FitOptions, FitOutcome, Residual};
+use super::model::{N_PARAMS, Params};
+use super::orientations::{Match, PoseList, match_poses};
+use super::plan::normalize;
+use super::vector::{N_VECTOR, VectorFit, closed_form_six, fit_vector};
+
+/// Which estimate the result holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Estimator {
+    Norm,
+    Vector,
+    /// Both computed, the vector one kept (the default with a pose list).
+    #[default]
+    Both,
+}
+
+impl Estimator {
+    /// The estimate the result holds.
+    pub fn kept(self) -> &'static str {
+        match self {
+            Estimator::Norm => "norm",
+            Estimator::Vector | Estimator::Both => "vector",
+        }
+    }
+}
+
+/// What a known-orientation calibration runs with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KnownOptions {
+    pub list: PoseList,
+    pub how: Match,
+    pub estimator: Estimator,
+    pub residual: Residual,
+}
+
+/// A pose more than this far from its listed direction is named, degrees.
+pub const OFF_LIST_DEG: f64 = 5.0;
+
+/// Everything a known-orientation calibration found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KnownOutcome {
+    /// The list's pose of each captured pose (`None`: the still start, not a list pose).
+    pub matched: Vec<Option<usize>>,
+    pub vector: Option<VectorFit>,
+    /// The norm estimate of the same poses, or why there is none (fewer than nine poses).
+    pub norm: Result<FitOutcome, String>,
+    /// The six-position closed form (scale, bias per axis), for the six-position set.
+    pub closed_form: Option<([f64; 3], [f64; 3])>,
+    pub warnings: Vec<String>,
+}
+
+/// Fit the poses' means (input units) against the list: the norm fit first (its
+/// directions match a cube's poses), the match, then the vector fit; `Err` when the list
+/// does not fit the poses.
+pub fn fit_known(means: &[[f64; 3]], g: f64, o: &KnownOptions) -> Result<(FitOutcome, KnownOutcome), FitError> {
+    let norm = fit::fit(means, g, &FitOptions { residual: o.residual, ..Default::default() });
+    let start = match &norm {
+        Ok(f) => f.params,
+        Err(_) => fit::initial_guess(means, g)?,
+    };
+    let directions: Vec<[f64; 3]> = means.iter().map(|m| normalize(start.apply(*m))).collect();
+    let matched = match_poses(&o.list, &directions, o.how).map_err(FitError::PoseList)?;
+    let used: Vec<usize> = (0..means.len()).filter(|k| matched[*k].is_some()).collect();
+    let used_means: Vec<[f64; 3]> = used.iter().map(|k| means[*k]).collect();
+    let ups: Vec<[f64; 3]> = used.iter().filter_map(|k| matched[*k].map(|i| o.list.ups[i])).collect();
+    // The norm estimate of the same poses as the vector one.
+    let norm_same = if used.len() == means.len() {
+        norm.clone()
+    } else {
+        fit::fit(&used_means, g, &FitOptions { residual: o.residual, ..Default::default() })
+    };
+    let vector = fit_vector(&used_means, &ups, g, &norm_same.as_ref().map(|f| f.params).unwrap_or(start))?;
+    // Each pose against its listed direction, through Q.
+    let mut warnings = Vec::new();
+    let mut off = Vec::new();
+    for (j, &k) in used.iter().enumerate() {
+        let h = nalgebra::Vector3::from(vector.params.apply(means[k]));
+        let listed = matched[k].unwrap_or(0);
+        let angle = |i: usize| h.angle(&(vector.q * nalgebra::Vector3::from(o.list.ups[i]))).to_degrees();
+        let a = angle(listed);
+        if a > OFF_LIST_DEG {
+            let nearest = (0..o.list.len()).min_by(|x, y| angle(*x).total_cmp(&angle(*y))).unwrap_or(listed);
+            off.push(if nearest != listed && angle(nearest) < OFF_LIST_DEG {
+                format!(
+                    "pose {} looks like the list's pose {} ({}), not its pose {} ({a:.1}° away)",
+                    k + 1,
+                    nearest + 1,
+                    o.list.labels[nearest],
+                    listed + 1
+                )
+            } else {
+                format!("pose {} is {a:.1}° from the list's pose {} ({})", k + 1, listed + 1, o.list.labels[listed])
+            });
+        }
+        let _ = j;
+    }
+    if off.len() * 3 > used.len() {
+        return Err(FitError::PoseList(format!(
+            "the list {} does not fit these poses: {} of {} poses lie more than {OFF_LIST_DEG}° from their listed direction ({})",
+            o.list.name,
+            off.len(),
+            used.len(),
+            off.iter().take(3).cloned().collect::<Vec<_>>().join("; ")
+        )));
+    }
+    warnings.extend(off);
+    if matched.first() == Some(&None) {
+        warnings.push(
+            "pose 1 (the still start before the list's first pose) is not a list pose: left out of the vector fit"
+                .into(),
+        );
+    }
+    let closed_form = o.list.six_position_axes().map(|axes| {
+        let ordered: Vec<[f64; 3]> = (0..6)
+            .map(|i| used.iter().position(|k| matched[*k] == Some(i)).map(|j| used_means[j]).unwrap_or([f64::NAN; 3]))
+            .collect();
+        closed_form_six(&ordered, axes, g)
+    });
+    let norm_for_record = norm_same.clone().map_err(|e| e.to_string());
+    let chosen = match o.estimator {
+        Estimator::Norm => {
+            let mut f = norm_same.map_err(|e| FitError::Failed(format!("the norm estimator: {e}")))?;
+            f.norm_errors_mps2 = fit::norm_errors(&f.params, means, g);
+            f
+        }
+        Estimator::Vector | Estimator::Both => as_outcome(&vector, means, g, &norm_same),
+    };
+    let mut chosen = chosen;
+    chosen.warnings.extend(warnings.iter().cloned());
+    Ok((chosen, KnownOutcome { matched, vector: Some(vector), norm: norm_for_record, closed_form, warnings }))
+}
+
+/// The vector fit as the accelerometer's outcome: X with its σ and correlations (the
+/// 9×9 block of the 12×12), the solve, and ‖h‖ − g of every pose.
+fn as_outcome(v: &VectorFit, means: &[[f64; 3]], g: f64, norm: &Result<FitOutcome, FitError>) -> FitOutcome {
+    let mut sigma = [f64::NAN; N_PARAMS];
+    sigma.copy_from_slice(&v.sigma[..N_PARAMS]);
+    let correlation: [[f64; N_PARAMS]; N_PARAMS] =
+        std::array::from_fn(|r| std::array::from_fn(|c| v.correlation[r][c]));
+    let mut warnings = Vec::new();
+    // The vector fit pins every parameter down with the mount; say where σ is large.
+    let p: Params = v.params;
+    let ok = |i: usize| v.sigma[i].is_finite();
+    if !(0..N_VECTOR).all(ok) {
+        warnings.push("the vector fit could not give every parameter a σ: the poses may lie in one plane".into());
+    }
+    if let Ok(n) = norm {
+        let worse: Vec<&str> = (6..9)
+            .filter(|&i| v.sigma[i] > n.sigma[i] * 1.0001 && n.sigma[i].is_finite())
+            .map(|i| super::model::PARAM_NAMES[i])
+            .collect();
+        if !worse.is_empty() {
+            warnings.push(format!(
+                "the vector fit's σ of {} is larger than the norm fit's: the listed directions may be less exact than the poses",
+                worse.join(", ")
+            ));
+        }
+    }
+    FitOutcome {
+        params: p,
+        sigma,
+        correlation,
+        solve: v.solve.clone(),
+        norm_errors_mps2: fit::norm_errors(&p, means, g),
+        held: Vec::new(),
+        warnings,
+    }
+}
