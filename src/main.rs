@@ -12,14 +12,17 @@ fn main() {
                 eprintln!("plumb: error: {e}");
                 plumb::cli::EXIT_BAD_INPUT
             }
-            Ok(source) => open_window(source),
+            Ok(source) => open_window(source, cli.capture.map(Into::into)),
         },
     };
     std::process::exit(code);
 }
 
-fn open_window(source: Option<plumb::source::spec::SourceSpec>) -> i32 {
-    match plumb::ui::run(source) {
+fn open_window(
+    source: Option<plumb::source::spec::SourceSpec>,
+    capture: Option<plumb::calib::capture::CaptureMode>,
+) -> i32 {
+    match plumb::ui::run(source, capture) {
         Ok(()) => 0,
         Err(e) => {
             eprintln!(

@@ -426,3 +426,64 @@ fn a_six_axis_line_stream_calibrates_both_triads_in_the_wizard() {
         &text[..300]
     );
 }
+
+/// Free capture on a replayed recording: after "Next" nothing is clicked — every static
+/// interval the detector finds in the file is captured by itself (the same count as
+/// `plumb calibrate` on it), and the fit starts by itself when the stream ends.
+#[test]
+fn free_capture_takes_every_still_interval_of_a_replayed_recording_by_itself() {
+    let dir = tempfile::tempdir().unwrap();
+    let xsens = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat");
+    let mut s = settings(dir.path());
+    s.source = SourceKind::Device;
+    s.gravity_mode = GravityMode::Value;
+    s.gravity_mps2 = 9.81744;
+    s.still_check_s = 5.0;
+    s.capture.mode = plumb::calib::capture::CaptureMode::Free;
+    // This recording returns to some orientations (within 2°): each still interval counts.
+    s.capture.min_separation_deg = 0.0;
+    s.device.kind = DeviceKind::Replay;
+    s.device.replay_path = xsens.display().to_string();
+    s.device.replay_speed = 40.0;
+    s.device.units = UnitsKind::Counts;
+    s.device.counts_per_g = COUNTS_PER_G;
+    s.device.counts_zero = 32768.0;
+    let mut h = harness(app(s, vec![]));
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    assert!(run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 50));
+    h.get_by_label("Next: still check  ▶").click();
+    h.step();
+    // No input from here on.
+    assert!(
+        run_until(&mut h, Duration::from_secs(60), |_| {}, |a| a.fit_state == FitState::Done),
+        "{} poses, {:?}",
+        h.state().poses.len(),
+        h.state().notices
+    );
+    h.step();
+    assert_eq!(h.state().step, Step::Results);
+    assert_eq!(h.state().settings.metadata.procedure, "robot", "the procedure label defaults from the mode");
+    let rec = plumb::io::text::read_recording(&xsens, &Default::default()).unwrap();
+    let cli = plumb::calib::pipeline::calibrate_recording(&rec, 9.81744, &Default::default(), &|_| {}).unwrap();
+    assert_eq!(h.state().poses.len(), cli.intervals.len(), "free capture against the detector");
+    // Each pose lies within the detector's interval of the same number.
+    for (p, iv) in h.state().poses.iter().zip(&cli.intervals) {
+        assert!(
+            p.t_start >= iv.t_start - 1.0 && p.t_end <= iv.t_end + 1.0,
+            "{:?} vs {:?}",
+            (p.t_start, p.t_end),
+            (iv.t_start, iv.t_end)
+        );
+    }
+    assert!(h.state().result.as_ref().unwrap().fit.rms_after_mg < 0.3);
+    // The mode is saved with the session.
+    assert!(h.state_mut().wait_for_writes(Duration::from_secs(10)));
+    let saved = std::fs::read_to_string(h.state().session.path_in(dir.path())).unwrap();
+    assert!(
+        saved.contains("\"capture_mode\":\"free\"") || saved.contains("\"capture_mode\": \"free\""),
+        "the session records its capture mode: {}",
+        &saved[..saved.len().min(400)]
+    );
+}

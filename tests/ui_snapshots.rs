@@ -328,3 +328,23 @@ fn results_certificate_panel() {
     h.step();
     h.snapshot_options("results_certificate", &options());
 }
+
+#[test]
+fn capture_free_mode() {
+    // Free capture with the simulator at 1280×720: no targets to follow, the poses so far on
+    // the sphere and the hint at the emptiest region; the virtual hand goes there by itself.
+    let dir = std::path::Path::new("target/snapshot-sessions-free");
+    let _ = std::fs::remove_dir_all(dir);
+    let mut s = fixed_settings();
+    s.sessions_dir = Some(dir.to_path_buf());
+    s.capture.mode = plumb::calib::capture::CaptureMode::Free;
+    s.metadata.procedure = "robot".into();
+    let mut h = harness_sized(app(s, vec![]), egui::vec2(1280.0, 720.0));
+    to_capture(&mut h);
+    assert!(step_until(&mut h, 3000, |a| a.poses.len() == 12), "{} poses", h.state().poses.len());
+    assert!(step_until(&mut h, 200, |a| a.sim.as_ref().is_some_and(|s| !s.is_holding())));
+    h.step();
+    freeze(&mut h);
+    h.step();
+    h.snapshot_options("capture_free", &options());
+}

@@ -33,10 +33,41 @@ pub enum TargetOrder {
     Nearest,
 }
 
+/// How poses are captured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CaptureMode {
+    /// Towards Plumb's targets, one after the other (a hand).
+    #[default]
+    Guided,
+    /// Every still interval of at least the capture time, at least the minimum separation
+    /// from every captured pose, with no targets (a robot, a fixture, a replayed recording).
+    Free,
+}
+
+impl CaptureMode {
+    /// The procedure label a session in this mode gets by default.
+    pub fn default_procedure(self) -> &'static str {
+        match self {
+            CaptureMode::Guided => "hand",
+            CaptureMode::Free => "robot",
+        }
+    }
+
+    pub fn word(self) -> &'static str {
+        match self {
+            CaptureMode::Guided => "guided",
+            CaptureMode::Free => "free",
+        }
+    }
+}
+
 /// Capture settings.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct CaptureSettings {
+    /// Guided towards targets, or free.
+    pub mode: CaptureMode,
     /// Auto-capture when the reading is within this angle of the next target, degrees.
     pub tolerance_deg: f64,
     /// Still time averaged into a pose, s.
@@ -56,6 +87,7 @@ pub struct CaptureSettings {
 impl Default for CaptureSettings {
     fn default() -> Self {
         Self {
+            mode: CaptureMode::Guided,
             tolerance_deg: 12.0,
             capture_s: 2.0,
             min_separation_deg: 8.0,
@@ -114,6 +146,12 @@ pub struct LiveBuffer {
     threshold: f64,
     /// Time of the last sample the device flagged as clipped: no still window holds it.
     last_clip: Option<f64>,
+    /// Free capture: still runs of at least this long (s), from this time on, are noted.
+    note_runs: Option<(f64, f64)>,
+    /// The current still run has been noted.
+    run_noted: bool,
+    /// Still runs noted since the last take: (start, end) s.
+    runs: Vec<(f64, f64)>,
 }
 
 impl LiveBuffer {
@@ -137,7 +175,25 @@ impl LiveBuffer {
             still_since: None,
             threshold: f64::INFINITY,
             last_clip: None,
+            note_runs: None,
+            run_noted: false,
+            runs: Vec::new(),
         }
+    }
+
+    /// Note every still run that lasts `seconds` (counted from `from` at the earliest), as
+    /// the samples arrive, whatever the frame rate (free capture); `None` stops.
+    pub fn note_still_runs(&mut self, runs: Option<(f64, f64)>) {
+        if self.note_runs != runs {
+            self.note_runs = runs;
+            self.run_noted = false;
+            self.runs.clear();
+        }
+    }
+
+    /// The still runs noted since the last call: (start, end) s, each `seconds` long or more.
+    pub fn take_still_runs(&mut self) -> Vec<(f64, f64)> {
+        std::mem::take(&mut self.runs)
     }
 
     /// Add a sample the device flagged as clipped: the stillness starts again after it, so
@@ -186,6 +242,17 @@ impl LiveBuffer {
             (true, None) => Some(self.window_start_time()),
             (false, _) => None,
         };
+        match (self.still_since, self.note_runs) {
+            (None, _) => self.run_noted = false,
+            (Some(since), Some((seconds, from))) if !self.run_noted => {
+                let start = since.max(from);
+                if t - start >= seconds {
+                    self.runs.push((start, t));
+                    self.run_noted = true;
+                }
+            }
+            _ => {}
+        }
     }
 
     fn add(&mut self, v: [f64; 3], sign: f64) {
@@ -272,6 +339,7 @@ impl LiveBuffer {
         for (t, v) in &self.samples {
             b.push(*t, *v);
         }
+        (b.note_runs, b.run_noted) = (self.note_runs, self.run_noted);
         b
     }
 

@@ -37,6 +37,26 @@ pub struct Cli {
     /// and columns as last set in the wizard).
     #[arg(long, value_name = "SPEC")]
     pub source: Option<String>,
+    /// Open the wizard capturing `guided` (towards its targets, by hand) or `free` (every
+    /// still interval, with no targets: a robot, a fixture, a replayed recording).
+    #[arg(long, value_enum, value_name = "MODE")]
+    pub capture: Option<CaptureArg>,
+}
+
+/// `--capture`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum CaptureArg {
+    Guided,
+    Free,
+}
+
+impl From<CaptureArg> for crate::calib::capture::CaptureMode {
+    fn from(c: CaptureArg) -> Self {
+        match c {
+            CaptureArg::Guided => Self::Guided,
+            CaptureArg::Free => Self::Free,
+        }
+    }
 }
 
 #[derive(Debug, Subcommand)]

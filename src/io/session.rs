@@ -76,6 +76,9 @@ pub struct SessionFile {
     pub units: Units,
     pub gravity: Gravity,
     pub capture: CaptureSettings,
+    /// Guided towards targets, or free (every still interval): `capture.mode`, named here too.
+    #[serde(default)]
+    pub capture_mode: crate::calib::capture::CaptureMode,
     pub noise: Option<NoiseFloor>,
     pub poses: Vec<Pose>,
     #[serde(default)]
@@ -208,6 +211,7 @@ mod tests {
             units: Units::Mps2,
             gravity: Gravity::standard(),
             capture: CaptureSettings::default(),
+            capture_mode: Default::default(),
             noise: None,
             poses: vec![Pose::from_samples(0.0, 2.0, vec![[0.0, 0.0, 9.8]; 4], Some(4))],
             skipped: vec![false; 30],

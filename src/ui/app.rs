@@ -434,6 +434,8 @@ pub struct PlumbApp {
     hand_goal: Option<[f64; 3]>,
     verify_hand: usize,
     auto_fit_done: bool,
+    /// Free capture: the stream time from which still runs may be poses (after the still check).
+    free_since: Option<f64>,
     frame_count: u64,
 }
 
@@ -495,6 +497,7 @@ impl PlumbApp {
             hand_goal: None,
             verify_hand: 0,
             auto_fit_done: false,
+            free_since: None,
             frame_count: 0,
             settings,
         };
@@ -842,6 +845,7 @@ fn new_session(settings: &Settings, current: &str) -> SessionFile {
         units: Units::Mps2,
         gravity: settings.gravity(),
         capture: settings.capture,
+        capture_mode: settings.capture.mode,
         noise: None,
         poses: Vec::new(),
         skipped: vec![false; 30],

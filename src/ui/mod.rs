@@ -19,7 +19,10 @@ pub mod theme;
 pub use app::{Clock, PlumbApp, Settings, Step};
 
 /// Open the wizard window, connected to `source` when one is given.
-pub fn run(source: Option<crate::source::spec::SourceSpec>) -> eframe::Result {
+pub fn run(
+    source: Option<crate::source::spec::SourceSpec>,
+    capture: Option<crate::calib::capture::CaptureMode>,
+) -> eframe::Result {
     let options = eframe::NativeOptions {
         viewport: egui::ViewportBuilder::default()
             .with_title("Plumb")
@@ -32,7 +35,11 @@ pub fn run(source: Option<crate::source::spec::SourceSpec>) -> eframe::Result {
         options,
         Box::new(|cc| {
             theme::apply(&cc.egui_ctx);
-            let settings: Settings = cc.storage.and_then(|s| eframe::get_value(s, eframe::APP_KEY)).unwrap_or_default();
+            let mut settings: Settings =
+                cc.storage.and_then(|s| eframe::get_value(s, eframe::APP_KEY)).unwrap_or_default();
+            if let Some(mode) = capture {
+                settings.capture.mode = mode;
+            }
             let ctx = cc.egui_ctx.clone();
             let mut app = PlumbApp::new(
                 settings,

@@ -207,14 +207,16 @@ pub fn show(ui: &mut Ui, view: &mut SphereView, scene: &Scene, size: Vec2) -> eg
         painter.add(Shape::convex_polygon(vec![tip, shaft_end + side, shaft_end - side], c, Stroke::NONE));
     }
     if scene.legend {
-        legend(&painter, rect);
+        // Free capture has no targets: no pending ones, and the ring marks the emptiest region.
+        let targets = scene.markers.iter().any(|(_, m)| matches!(m, Marker::Pending | Marker::CoveredTarget));
+        legend(&painter, rect, targets);
     }
     response
 }
 
-fn legend(painter: &egui::Painter, rect: Rect) {
+fn legend(painter: &egui::Painter, rect: Rect, targets: bool) {
     let x = rect.right() - 150.0;
-    let mut y = rect.bottom() - 92.0;
+    let mut y = rect.bottom() - if targets { 92.0 } else { 74.0 };
     let font = FontId::proportional(12.0);
     let row = |y: f32, draw: &dyn Fn(Pos2), text: &str| {
         draw(pos2(x, y));
@@ -228,21 +230,23 @@ fn legend(painter: &egui::Painter, rect: Rect) {
         "gravity (live)",
     );
     y += 18.0;
-    row(
-        y,
-        &|p| {
-            painter.circle_stroke(p, 5.0, Stroke::new(1.5, theme::PENDING));
-        },
-        "pending target",
-    );
-    y += 18.0;
+    if targets {
+        row(
+            y,
+            &|p| {
+                painter.circle_stroke(p, 5.0, Stroke::new(1.5, theme::PENDING));
+            },
+            "pending target",
+        );
+        y += 18.0;
+    }
     row(
         y,
         &|p| {
             painter.circle_stroke(p, 7.0, Stroke::new(2.0, theme::NEXT));
             painter.circle_filled(p, 2.5, theme::NEXT);
         },
-        "next target",
+        if targets { "next target" } else { "emptiest region" },
     );
     y += 18.0;
     row(

@@ -384,6 +384,10 @@ impl PlumbApp {
             self.choose_next();
         }
         let s = self.settings.capture;
+        if s.mode == crate::calib::capture::CaptureMode::Free {
+            return self.update_free_capture();
+        }
+        self.buffer.note_still_runs(None);
         if s.auto_capture
             && let (Some(next), Some(up)) = (&self.next, self.live_up())
             && angle_deg(up, self.targets[next.index]) <= s.tolerance_deg
@@ -393,6 +397,64 @@ impl PlumbApp {
         }
         let pending = self.target_states().iter().filter(|t| **t == TargetState::Pending).count();
         if pending == 0
+            && !self.auto_fit_done
+            && self.poses.len() >= MIN_POSES_FOR_FIT
+            && self.fit_state == FitState::Idle
+        {
+            self.auto_fit_done = true;
+            self.handle(Action::StartFit);
+        }
+    }
+
+    /// Free capture: every still run of the capture time, as the samples arrived (whatever
+    /// the frame rate), at least the minimum separation from every captured pose, is a pose
+    /// (its last `capture_s` seconds); the fit starts by itself when the stream ends, or when
+    /// the session has as many poses as targets and the IMU holds still at one of them.
+    fn update_free_capture(&mut self) {
+        let s = self.settings.capture;
+        if self.settings.metadata.procedure.trim().is_empty() {
+            self.settings.metadata.procedure = s.mode.default_procedure().into();
+        }
+        if !s.auto_capture {
+            self.buffer.note_still_runs(None);
+            return;
+        }
+        // The still check's samples are not a pose: runs count from its end on.
+        let Some(last) = self.buffer.last_time() else { return };
+        let from = *self.free_since.get_or_insert(last);
+        self.buffer.note_still_runs(Some((s.capture_s, from)));
+        let mut added = false;
+        for (a, b) in self.buffer.take_still_runs() {
+            let start = (b - s.capture_s).max(a);
+            let raw: Vec<[f64; 3]> = self.buffer.since(start).filter(|(t, _)| *t <= b).map(|(_, v)| *v).collect();
+            if raw.len() < 3 {
+                continue;
+            }
+            let mut pose = Pose::from_samples(start, b, raw, None);
+            if check_separation(&self.poses, pose.direction(), s.min_separation_deg).is_err() {
+                continue; // a pose already captured, held again
+            }
+            pose.temp_c = self.mean_temp(start, b);
+            pose.target = self.nearest_target(pose.direction(), s.tolerance_deg);
+            if !self.gyro_log.times.is_empty() {
+                self.gyro_log.poses.push(pose.t_start);
+            }
+            self.poses.push(pose);
+            added = true;
+        }
+        if added {
+            self.last_refusal = None;
+            self.choose_next();
+            self.autosave();
+        }
+        let ended = self.device.as_ref().is_some_and(|d| d.status.finished);
+        // A replay ends by itself; a live device that keeps streaming is done when the
+        // session has as many poses as targets and the IMU holds still at the last.
+        let replay =
+            self.device.as_ref().is_some_and(|d| matches!(d.spec, crate::source::spec::SourceSpec::Replay { .. }));
+        let holding =
+            !replay && self.poses.len() >= self.targets.len() && self.buffer.still_for_s() >= 3.0 * s.capture_s;
+        if (ended || holding)
             && !self.auto_fit_done
             && self.poses.len() >= MIN_POSES_FOR_FIT
             && self.fit_state == FitState::Idle
@@ -527,6 +589,22 @@ impl PlumbApp {
     }
 
     pub(super) fn choose_next(&mut self) {
+        if self.settings.capture.mode == crate::calib::capture::CaptureMode::Free {
+            // No targets to follow: the hint names the emptiest part of the sphere.
+            let dirs: Vec<[f64; 3]> = self.poses.iter().filter(|p| !p.excluded).map(|p| p.direction()).collect();
+            self.next = self
+                .targets
+                .iter()
+                .enumerate()
+                .map(|(i, t)| (i, dirs.iter().map(|d| angle_deg(*t, *d)).fold(180.0, f64::min)))
+                .max_by(|a, b| a.1.total_cmp(&b.1))
+                .map(|(index, gap)| crate::calib::capture::NextTarget {
+                    index,
+                    angle_deg: gap,
+                    reason: format!("the emptiest part of the sphere: {gap:.0}° from every pose"),
+                });
+            return;
+        }
         let states = self.target_states();
         let pending: Vec<usize> = (0..self.targets.len()).filter(|i| states[*i] == TargetState::Pending).collect();
         let up = self.live_up().unwrap_or([0.0, 0.0, 1.0]);

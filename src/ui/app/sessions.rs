@@ -6,6 +6,7 @@ impl PlumbApp {
         self.session.metadata = self.settings.metadata.clone();
         self.session.gravity = self.gravity();
         self.session.capture = self.settings.capture;
+        self.session.capture_mode = self.settings.capture.mode;
         self.session.units = self.units();
         self.session.noise = self.noise;
         self.session.poses = self.poses.clone();
@@ -72,6 +73,7 @@ impl PlumbApp {
         self.fit_state = FitState::Idle;
         self.verify.clear();
         self.auto_fit_done = false;
+        self.free_since = None;
         self.step = Step::Source;
     }
 

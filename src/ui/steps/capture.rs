@@ -11,6 +11,7 @@ use crate::ui::sphere::{self, Marker};
 use crate::ui::{plots, theme};
 
 pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
+    let free = app.settings.capture.mode == crate::calib::capture::CaptureMode::Free;
     let states = app.target_states();
     let mut markers: Vec<([f64; 3], Marker)> = app
         .targets
@@ -29,6 +30,8 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             };
             (*t, m)
         })
+        // Free capture follows no targets: only the emptiest region's ring is drawn.
+        .filter(|(_, m)| !free || matches!(m, Marker::Next))
         .collect();
     markers.extend(app.poses.iter().map(|p| (p.direction(), Marker::Pose(theme::CAPTURED))));
     let plot_h = 210.0;
@@ -86,8 +89,13 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
         });
         ui.vertical(|ui| {
             ui.set_width(w * 0.4 - 6.0);
-            ui.label(
-                RichText::new("Rate of turn — the turns between poses calibrate the gyroscope").color(theme::GREY),
+            // One line, as the plot beside it has: a wrapped title would push the axis off a
+            // 720-pixel screen.
+            ui.add(
+                egui::Label::new(
+                    RichText::new("Rate of turn — the turns between poses calibrate the gyroscope").color(theme::GREY),
+                )
+                .truncate(),
             );
             plots::rate_of_turn(ui, &app.gyro_log, now, 10.0, unit, scale, plot_h);
         });
@@ -97,10 +105,19 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
 fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
     let total = app.targets.len();
     let n = app.poses.len();
-    ui.label(RichText::new(format!("Pose {} of {total}", (n + 1).min(total))).size(22.0).strong());
+    let free = app.settings.capture.mode == crate::calib::capture::CaptureMode::Free;
+    if free {
+        ui.label(RichText::new(format!("Free capture — {n} poses")).size(22.0).strong());
+    } else {
+        ui.label(RichText::new(format!("Pose {} of {total}", (n + 1).min(total))).size(22.0).strong());
+    }
     ui.add(
-        egui::ProgressBar::new(n as f32 / total as f32)
-            .text(format!("{n} / {total} captured"))
+        egui::ProgressBar::new((n as f32 / total as f32).min(1.0))
+            .text(if free {
+                format!("{n} captured · a session aims at {total}")
+            } else {
+                format!("{n} / {total} captured")
+            })
             .desired_width(ui.available_width()),
     );
     ui.add_space(8.0);
@@ -120,6 +137,12 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
     }
     let up = app.live_up();
     match (&app.next, up) {
+        (Some(next), Some(_)) if app.settings.capture.mode == crate::calib::capture::CaptureMode::Free => {
+            ui.label(RichText::new("Hold each orientation still; each is taken by itself").size(17.0));
+            ui.label(
+                RichText::new(format!("still empty: around the ringed direction, {}", next.reason)).color(theme::GREY),
+            );
+        }
         (Some(next), Some(up)) => {
             let to_go = angle_deg(up, app.targets[next.index]);
             let on = to_go <= app.settings.capture.tolerance_deg;
@@ -145,14 +168,23 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
     ui.add_space(8.0);
     stillness_meter(ui, app);
     ui.label(
-        RichText::new(if app.settings.capture.auto_capture {
-            format!(
-                "Auto-capture: hold still {:.1} s within {:.0}° of the target",
-                app.settings.capture.capture_s, app.settings.capture.tolerance_deg
-            )
-        } else {
-            "Auto-capture is off: press Space to capture".into()
-        })
+        RichText::new(
+            if app.settings.capture.auto_capture
+                && app.settings.capture.mode == crate::calib::capture::CaptureMode::Free
+            {
+                format!(
+                    "Free capture: every still {:.1} s at least {:.0}° from the poses so far is taken",
+                    app.settings.capture.capture_s, app.settings.capture.min_separation_deg
+                )
+            } else if app.settings.capture.auto_capture {
+                format!(
+                    "Auto-capture: hold still {:.1} s within {:.0}° of the target",
+                    app.settings.capture.capture_s, app.settings.capture.tolerance_deg
+                )
+            } else {
+                "Auto-capture is off: press Space to capture".into()
+            },
+        )
         .small()
         .color(theme::GREY),
     );
@@ -183,7 +215,7 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
         if ui.add(b("Capture now", "Space")).clicked() {
             actions.push(Action::CaptureNow);
         }
-        if ui.add_enabled(app.next.is_some(), b("Skip target", "S")).clicked() {
+        if !free && ui.add_enabled(app.next.is_some(), b("Skip target", "S")).clicked() {
             actions.push(Action::SkipTarget);
         }
         if ui.add_enabled(n > 0, b("Undo last", "Ctrl+Z")).clicked() {

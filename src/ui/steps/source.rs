@@ -164,7 +164,23 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     );
                     ui.end_row();
                 });
-                ui.checkbox(&mut c.auto_capture, "Auto-capture when on target and still");
+                ui.horizontal(|ui| {
+                    use crate::calib::capture::CaptureMode;
+                    ui.label("Capture");
+                    ui.radio_value(&mut c.mode, CaptureMode::Guided, "guided")
+                        .on_hover_text("towards Plumb's targets, one after the other: by hand");
+                    ui.radio_value(&mut c.mode, CaptureMode::Free, "free").on_hover_text(
+                        "every still interval far enough from the poses so far, with no targets: a robot, a fixture, a replayed recording",
+                    );
+                });
+                ui.checkbox(
+                    &mut c.auto_capture,
+                    if c.mode == crate::calib::capture::CaptureMode::Free {
+                        "Auto-capture every still interval"
+                    } else {
+                        "Auto-capture when on target and still"
+                    },
+                );
                 ui.checkbox(&mut app.settings.smooth_live_view, "Smooth live view (15 frames a second; more CPU)")
                     .on_hover_text("off: 10 frames a second while the IMU moves and 3 while it is still, which a software renderer can afford");
                 ui.horizontal(|ui| {
