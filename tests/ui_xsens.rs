@@ -112,3 +112,50 @@ fn a_whole_calibration_from_an_xsens_mti() {
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(j["gyroscope"]["params"]["sx"].as_f64().is_some_and(|s| (s - 1.0).abs() < 0.05), "{}", j["gyroscope"]);
 }
+
+/// Free capture from the virtual MTi: after "Next" nothing is pressed — its poses are taken
+/// by themselves, the fit starts when the session has its poses and the MTi holds still (or
+/// goes quiet), and the Results step shows both triads.
+#[test]
+fn free_capture_from_an_xsens_mti_needs_no_click() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("mti"), dir.path().join("ttyMTi"));
+    if !have_socat() {
+        return;
+    }
+    let mut socat = socat_pair(&a, &b);
+    let c = SimConfig::default();
+    let script = Script { initial_still_s: 12.0, ..Default::default() };
+    let rec = simulate_session(c, random_truth(c.seed), script, None);
+    let mut o = VirtualMtiOptions::new(rec);
+    o.speed = 12.0;
+    let mti = VirtualMti::spawn(&a, o).unwrap();
+    let mut s = settings(&dir.path().join("sessions"));
+    s.source = SourceKind::Device;
+    s.still_check_s = 4.0;
+    s.capture.mode = plumb::calib::capture::CaptureMode::Free;
+    s.device.kind = DeviceKind::Xsens;
+    s.device.serial_port = b.display().to_string();
+    s.device.xsens_baud = 921_600;
+    let mut h = harness(app(s, vec![]));
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    assert!(run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 50));
+    h.get_by_label("Next: still check  ▶").click();
+    h.step();
+    assert!(
+        run_until(&mut h, Duration::from_secs(60), |_| {}, |a| a.fit_state == FitState::Done),
+        "{} poses; {:?}",
+        h.state().poses.len(),
+        h.state().notices
+    );
+    h.step();
+    let app = h.state();
+    assert_eq!(app.step, Step::Results);
+    assert!((30..=31).contains(&app.poses.len()), "{} poses (30 and the still start)", app.poses.len());
+    assert!(app.result.as_ref().is_some_and(|r| r.gyroscope.is_some() && r.fit.rms_after_mg < 2.0));
+    drop(mti);
+    let _ = socat.kill();
+    let _ = socat.wait();
+}

@@ -420,9 +420,10 @@ impl PlumbApp {
             return;
         }
         // The still check's samples are not a pose: runs count from its end on.
-        let Some(last) = self.buffer.last_time() else { return };
-        let from = *self.free_since.get_or_insert(last);
-        self.buffer.note_still_runs(Some((s.capture_s, from)));
+        if let Some(last) = self.buffer.last_time() {
+            let from = *self.free_since.get_or_insert(last);
+            self.buffer.note_still_runs(Some((s.capture_s, from)));
+        }
         let mut added = false;
         for (a, b) in self.buffer.take_still_runs() {
             let start = (b - s.capture_s).max(a);
@@ -448,12 +449,13 @@ impl PlumbApp {
             self.autosave();
         }
         let ended = self.device.as_ref().is_some_and(|d| d.status.finished);
-        // A replay ends by itself; a live device that keeps streaming is done when the
-        // session has as many poses as targets and the IMU holds still at the last.
+        // A replay ends by itself; a live device is done when the session has as many poses
+        // as targets and the IMU holds still at the last, or its stream has gone quiet.
         let replay =
             self.device.as_ref().is_some_and(|d| matches!(d.spec, crate::source::spec::SourceSpec::Replay { .. }));
-        let holding =
-            !replay && self.poses.len() >= self.targets.len() && self.buffer.still_for_s() >= 3.0 * s.capture_s;
+        let holding = !replay
+            && self.poses.len() >= self.targets.len()
+            && (self.buffer.still_for_s() >= 3.0 * s.capture_s || self.device_down().is_some());
         if (ended || holding)
             && !self.auto_fit_done
             && self.poses.len() >= MIN_POSES_FOR_FIT
