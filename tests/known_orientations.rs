@@ -160,6 +160,37 @@ fn the_command_line_writes_the_mount_and_both_estimates() {
     let poses = r["orientations"]["poses"].as_array().unwrap();
     assert_eq!(poses.len(), 19, "the still start and 18 poses");
     assert!(poses[0]["listed"].is_null() && poses[1]["residual_mg"].is_f64());
+    // The report and the certificate say how the result was reached, with the mount.
+    let html = dir.path().join("r.html");
+    assert!(plumb().arg("report").arg(&out).arg("--out").arg(&html).status().unwrap().success());
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(page.contains("Known orientations") && page.contains("Mount Q"), "the report has the list's section");
+    let lab = dir.path().join("lab.toml");
+    std::fs::write(&lab, "name = \"Test Lab\"\n").unwrap();
+    let pdf = dir.path().join("c.pdf");
+    let o = plumb()
+        .arg("certificate")
+        .arg(&out)
+        .arg("--lab")
+        .arg(&lab)
+        .args(["--customer", "C", "--out"])
+        .arg(&pdf)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let d = lopdf::Document::load(&pdf).unwrap();
+    let text = d
+        .extract_text(&d.get_pages().keys().copied().collect::<Vec<_>>())
+        .unwrap()
+        .split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ");
+    let (roll, sigma) = (r["mount"]["roll"].as_f64().unwrap(), r["mount"]["sigma"]["roll"].as_f64().unwrap());
+    let (v, u) = plumb::io::certificate::with_uncertainty(roll, 2.0 * sigma);
+    assert!(
+        text.contains("vector (f = g·Q u at every pose") && text.contains(&format!("roll {v} ± {u} mrad")),
+        "{text}"
+    );
     // A list that is not one: a clear message, exit 2.
     let o = plumb().arg("calibrate").arg(&rec).args(["--orientations", "nine"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));

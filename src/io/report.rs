@@ -69,6 +69,7 @@ RMS of ‖f‖ − g over the poses: <b>{before:.3} mg before</b>, <b class="ok"
     let (p, sg) = (r.accelerometer.params.to_array(), r.accelerometer.sigma.to_array());
     param_rows(&mut s, &PARAM_NAMES, &p, &sg, r.fit.solve.residual_variance, |i| units.param_unit(i));
     warning_list(&mut s, &r.warnings, "Every parameter is well determined by these poses.");
+    known_section(&mut s, r);
     if let Some(gy) = &r.gyroscope {
         gyro_section(&mut s, gy);
     }
@@ -150,6 +151,62 @@ fn param_rows(
             r#"<tr><td class="mono">{name}</td><td class="mono">{:.9}</td><td class="mono">{sg}</td><td>{}</td></tr>"#,
             p[i],
             unit(i)
+        );
+    }
+    s.push_str("</table>\n");
+}
+
+/// Poses of known orientation: the list, the mount Q, both estimates of the same poses and
+/// the vector residual per pose.
+fn known_section(s: &mut String, r: &ResultFile) {
+    let (Some(e), Some(o)) = (&r.estimates, &r.orientations) else { return };
+    let _ = write!(
+        s,
+        r#"<h2>Known orientations</h2>
+<p>Pose list <b>{}</b>, matched {}; the parameters above are the <b>{}</b> estimate.</p>
+"#,
+        esc(&o.list),
+        if o.matched_by == crate::calib::orientations::Match::Order {
+            "in capture order"
+        } else {
+            "by nearest direction"
+        },
+        esc(r.estimator.as_deref().unwrap_or("norm"))
+    );
+    if let Some(m) = &r.mount {
+        let _ = writeln!(
+            s,
+            r#"<p>Mount Q (fixture → sensor, Q = R<sub>z</sub>(yaw) R<sub>y</sub>(pitch) R<sub>x</sub>(roll)): roll <span class="mono">{:+.3} ± {:.3}</span> mrad, pitch <span class="mono">{:+.3} ± {:.3}</span> mrad, yaw <span class="mono">{:+.3} ± {:.3}</span> mrad (± 1σ).</p>"#,
+            m.roll, m.sigma.roll, m.pitch, m.sigma.pitch, m.yaw, m.sigma.yaw
+        );
+    }
+    s.push_str("<table><tr><th>parameter</th><th>norm</th><th>± 1σ</th><th>vector</th><th>± 1σ</th></tr>\n");
+    let cell = |x: Option<&super::result_file::Estimate>, i: usize| match x {
+        Some(e) => (format!("{:.9}", e.params.to_array()[i]), format!("{:.3e}", e.sigma.to_array()[i])),
+        None => ("—".into(), "—".into()),
+    };
+    for (i, name) in PARAM_NAMES.iter().enumerate() {
+        let ((n, ns), (v, vs)) = (cell(e.norm.as_ref(), i), cell(e.vector.as_ref(), i));
+        let _ = writeln!(
+            s,
+            r#"<tr><td class="mono">{name}</td><td class="mono">{n}</td><td class="mono">{ns}</td><td class="mono">{v}</td><td class="mono">{vs}</td></tr>"#
+        );
+    }
+    s.push_str("</table>\n");
+    if let Some(why) = &e.norm_note {
+        let _ = writeln!(s, r#"<p class="small">No norm estimate: {}.</p>"#, esc(why));
+    }
+    s.push_str(r#"<table class="poses"><tr><th>pose</th><th>listed</th><th>listed direction</th><th>‖h − g Q u‖ (mg)</th><th>angle (mrad)</th></tr>"#);
+    for p in &o.poses {
+        let num = |v: f64| if v.is_finite() { format!("{v:.4}") } else { "—".into() };
+        let _ = write!(
+            s,
+            r#"<tr><td>{}</td><td>{}</td><td>{}</td><td class="mono">{}</td><td class="mono">{}</td></tr>"#,
+            p.pose,
+            p.listed.map(|l| l.to_string()).unwrap_or_else(|| "—".into()),
+            esc(&p.label),
+            num(p.residual_mg),
+            num(p.residual_mrad)
         );
     }
     s.push_str("</table>\n");

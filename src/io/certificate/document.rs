@@ -355,7 +355,31 @@ fn item_method_conditions(l: &mut Layout) {
     }
     l.y += 3.0;
     l.kv("Procedure", &or_not_recorded(&m.procedure));
-    l.kv("Estimator", "norm of the specific force (‖f‖ = g at every pose)");
+    match (&r.estimator.as_deref(), &r.orientations, &r.mount) {
+        (Some("vector"), Some(o), Some(q)) => {
+            l.kv(
+                "Estimator",
+                &format!(
+                    "vector (f = g·Q u at every pose, the orientations of the list {} matched {}), the norm estimate of the same poses beside it",
+                    o.list,
+                    if o.matched_by == crate::calib::orientations::Match::Order { "in order" } else { "by nearest direction" }
+                ),
+            );
+            let (roll, pitch, yaw) = (
+                with_uncertainty(q.roll, 2.0 * q.sigma.roll),
+                with_uncertainty(q.pitch, 2.0 * q.sigma.pitch),
+                with_uncertainty(q.yaw, 2.0 * q.sigma.yaw),
+            );
+            l.kv(
+                "Mount",
+                &format!(
+                    "fixture to sensor, Q = R_z(yaw) R_y(pitch) R_x(roll): roll {} ± {} mrad, pitch {} ± {} mrad, yaw {} ± {} mrad (U, k = 2, from the fit alone)",
+                    roll.0, roll.1, pitch.0, pitch.1, yaw.0, yaw.1
+                ),
+            );
+        }
+        _ => l.kv("Estimator", "norm of the specific force (‖f‖ = g at every pose)"),
+    }
     l.kv("Poses", &n.to_string());
     l.kv("Operator", &or_not_recorded(&m.operator));
     l.kv(
