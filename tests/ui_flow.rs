@@ -583,3 +583,33 @@ fn a_measured_gravity_with_its_uncertainty_enters_the_scales_u() {
     h.step();
     h.get_by_label("± u");
 }
+
+/// A pose list in the wizard: the targets are the list's poses, in its order ("pose 7 of 18
+/// in the list 18 — edge +x−y up"), the virtual hand holds them one after the other, and
+/// each captured pose counts for its listed one.
+#[test]
+fn a_pose_list_gives_the_targets_in_its_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut s = settings(dir.path());
+    s.pose_list = "18".into();
+    let mut h = harness(app(s, vec![]));
+    to_capture(&mut h);
+    assert_eq!(h.state().targets.len(), 18);
+    let reason = h.state().next.as_ref().map(|n| n.reason.clone()).unwrap_or_default();
+    assert!(reason.contains("pose 1 of 18 in the list 18 — +x up"), "{reason}");
+    h.step();
+    h.get_by_label_contains("pose 1 of 18 in the list 18");
+    assert!(step_until(&mut h, 4000, |a| a.poses.len() == 7), "{} poses", h.state().poses.len());
+    let targets: Vec<Option<usize>> = h.state().poses.iter().map(|p| p.target).collect();
+    assert_eq!(targets, (0..7).map(Some).collect::<Vec<_>>(), "captured in the list's order");
+    let reason = h.state().next.as_ref().map(|n| n.reason.clone()).unwrap_or_default();
+    assert!(reason.contains("pose 8 of 18") && reason.contains("edge +x−y up"), "{reason}");
+    // A list that is not one: said, and the still check does not start.
+    let mut s = settings(dir.path());
+    s.pose_list = "nineteen".into();
+    let mut h = harness(app(s, vec![]));
+    h.step();
+    h.state_mut().handle(plumb::ui::app::Action::StartStillCheck);
+    assert!(h.state().notices.iter().any(|n| n.text.contains("neither a built-in set")), "{:?}", h.state().notices);
+    assert_ne!(h.state().step, plumb::ui::app::Step::StillCheck);
+}

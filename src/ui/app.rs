@@ -134,6 +134,9 @@ pub struct Settings {
     pub smooth_live_view: bool,
     /// How the recording is read beyond its units: time unit, columns, gyroscope unit.
     pub reading: ReadingChoice,
+    /// Known orientations for capture: a built-in set (6, 12, 18, 24, robot30) or a CSV
+    /// file's path; empty: the wizard's own 30 targets.
+    pub pose_list: String,
     /// The lab's settings for certificates (`None`: lab.toml in the data folder).
     pub lab: Option<PathBuf>,
     /// The last customer a certificate was issued to.
@@ -167,6 +170,7 @@ impl Default for Settings {
             device: Default::default(),
             smooth_live_view: false,
             reading: ReadingChoice::default(),
+            pose_list: String::new(),
             lab: None,
             customer: String::new(),
         }
@@ -383,6 +387,8 @@ pub struct PlumbApp {
     /// everything it captured, as a device's does.
     sim_offset_s: f64,
     pub targets: Vec<[f64; 3]>,
+    /// The pose list the targets come from, when there is one (each target's words).
+    pub pose_list: Option<crate::calib::orientations::PoseList>,
     pub skipped: Vec<bool>,
     pub poses: Vec<Pose>,
     pub noise: Option<NoiseFloor>,
@@ -459,6 +465,7 @@ impl PlumbApp {
             gyro_trimmed_at: f64::NEG_INFINITY,
             sim_offset_s: 0.0,
             targets: icosidodecahedron(),
+            pose_list: None,
             skipped: vec![false; 30],
             poses: Vec::new(),
             noise: None,

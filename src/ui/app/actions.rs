@@ -106,6 +106,23 @@ impl PlumbApp {
                         "no samples from the device yet: check the port, the baud rate and the preview",
                     );
                 }
+                // The targets: the wizard's own, or the known orientations of a pose list.
+                let list = self.settings.pose_list.trim().to_string();
+                if list.is_empty() {
+                    self.pose_list = None;
+                    self.targets = crate::calib::plan::icosidodecahedron();
+                } else {
+                    match crate::calib::orientations::PoseList::read(&list) {
+                        Ok(l) => {
+                            self.targets = l.ups.clone();
+                            self.pose_list = Some(l);
+                        }
+                        Err(e) => return self.notify(Level::Error, e),
+                    }
+                }
+                if self.poses.is_empty() {
+                    self.skipped = vec![false; self.targets.len()];
+                }
                 self.step = Step::StillCheck;
                 self.still_check = Some(StillCheck { started_s: self.buffer.last_time().unwrap_or(0.0) });
             }

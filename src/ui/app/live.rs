@@ -591,6 +591,24 @@ impl PlumbApp {
     }
 
     pub(super) fn choose_next(&mut self) {
+        // With a pose list, the list's order: the first pose not yet captured or skipped
+        // (in free mode, the one after as many as were captured).
+        if let Some(list) = &self.pose_list {
+            let states = self.target_states();
+            let free = self.settings.capture.mode == crate::calib::capture::CaptureMode::Free;
+            let index = if free {
+                Some(self.poses.len()).filter(|i| *i < list.len())
+            } else {
+                (0..list.len()).find(|i| states[*i] == TargetState::Pending)
+            };
+            let up = self.live_up().unwrap_or([0.0, 0.0, 1.0]);
+            self.next = index.map(|i| crate::calib::capture::NextTarget {
+                index: i,
+                angle_deg: angle_deg(up, self.targets[i]),
+                reason: format!("is pose {} of {} in the list {} — {}", i + 1, list.len(), list.name, list.labels[i]),
+            });
+            return;
+        }
         if self.settings.capture.mode == crate::calib::capture::CaptureMode::Free {
             // No targets to follow: the hint names the emptiest part of the sphere.
             let dirs: Vec<[f64; 3]> = self.poses.iter().filter(|p| !p.excluded).map(|p| p.direction()).collect();

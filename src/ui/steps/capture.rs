@@ -139,9 +139,11 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
     match (&app.next, up) {
         (Some(next), Some(_)) if app.settings.capture.mode == crate::calib::capture::CaptureMode::Free => {
             ui.label(RichText::new("Hold each orientation still; each is taken by itself").size(17.0));
-            ui.label(
-                RichText::new(format!("still empty: around the ringed direction, {}", next.reason)).color(theme::GREY),
-            );
+            let hint = match &app.pose_list {
+                Some(_) => format!("next: {}", next.reason.trim_start_matches("is ")),
+                None => format!("still empty: around the ringed direction, {}", next.reason),
+            };
+            ui.label(RichText::new(hint).color(theme::GREY));
         }
         (Some(next), Some(up)) => {
             let to_go = angle_deg(up, app.targets[next.index]);

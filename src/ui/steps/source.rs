@@ -173,6 +173,19 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                         "every still interval far enough from the poses so far, with no targets: a robot, a fixture, a replayed recording",
                     );
                 });
+                ui.horizontal(|ui| {
+                    ui.label("Pose list").on_hover_text(
+                        "known orientations (a robot's program, a fixture's faces): the targets in the list's order; a CSV file of ux,uy,uz or roll,pitch rows can be typed too",
+                    );
+                    let shown = if app.settings.pose_list.is_empty() { "none (30 targets)".to_string() } else { app.settings.pose_list.clone() };
+                    egui::ComboBox::from_id_salt("pose_list").selected_text(shown).show_ui(ui, |ui| {
+                        ui.selectable_value(&mut app.settings.pose_list, String::new(), "none (30 targets)");
+                        for name in crate::calib::orientations::BUILT_IN {
+                            ui.selectable_value(&mut app.settings.pose_list, name.to_string(), name);
+                        }
+                    });
+                    ui.add(egui::TextEdit::singleline(&mut app.settings.pose_list).hint_text("or a CSV file").desired_width(160.0));
+                });
                 ui.checkbox(
                     &mut c.auto_capture,
                     if c.mode == crate::calib::capture::CaptureMode::Free {
