@@ -173,9 +173,14 @@ fn a_device_that_drops_mid_capture_keeps_the_poses_and_carries_on_when_it_return
     assert!(h.state().notices.iter().any(|n| n.text.starts_with("disconnected:")), "{:?}", h.state().notices);
     h.get_by_label("Disconnected");
     assert_eq!(h.state().step, Step::Capture);
+    // The last 10 s stay on the plot, greyed, with when the data stopped.
+    let stale = h.state().stale.clone().expect("the last samples are kept on screen");
+    assert!(stale.buffer.len() > 10 && stale.since.ends_with(" UTC"), "{stale:?}");
+    h.get_by_label_contains("no data since");
     // The board comes back: the source reconnects by itself and samples flow again.
     go_tx.send(()).unwrap();
     assert!(run_until(&mut h, Duration::from_secs(10), |_| {}, |a| a.device_down().is_none() && !a.buffer.is_empty()));
+    assert!(h.state().stale.is_none(), "live samples again, not the greyed ones");
     assert!(h.state().notices.iter().any(|n| n.text.contains("the device is back")));
     assert_eq!(h.state().device.as_ref().unwrap().status.reconnects, 1);
     assert_eq!(h.state().poses.len(), 1);

@@ -400,6 +400,8 @@ pub struct PlumbApp {
     pub result: Option<ResultFile>,
     /// The History screen, when open.
     pub history: Option<crate::ui::history::HistoryScreen>,
+    /// The last samples of a device that went quiet, greyed on the live plots until data returns.
+    pub stale: Option<crate::ui::plots::Stale>,
     /// The certificate panel of the Results screen, when open.
     pub certificate: Option<CertificateForm>,
     /// The device model's specification the results are judged against, and its file.
@@ -478,6 +480,7 @@ impl PlumbApp {
             spec: None,
             history: None,
             certificate: None,
+            stale: None,
             analysis: None,
             reading: None,
             reading_edit: None,

@@ -2,7 +2,7 @@
 //! shaded, and the per-pose residuals before and after calibration.
 
 use egui::{Color32, Ui};
-use egui_plot::{Bar, BarChart, Corner, Legend, Line, Plot, PlotPoints, Span};
+use egui_plot::{Bar, BarChart, Corner, Legend, Line, Plot, PlotPoints, Span, VLine};
 
 use super::theme;
 use crate::calib::capture::LiveBuffer;
@@ -47,7 +47,37 @@ fn last_seconds<'a>(id: &'a str, seconds: f64, unit: &'a str, height: f32) -> Pl
 
 /// The last `seconds` of the live buffer, time relative to now; `spans` are captured
 /// intervals (absolute times).
-pub fn live(ui: &mut Ui, buffer: &LiveBuffer, seconds: f64, spans: &[(f64, f64)], unit: &str, height: f32) {
+/// The last samples of a device that went quiet, kept on screen (greyed) until data returns,
+/// with the wall-clock time they stopped.
+#[derive(Debug, Clone)]
+pub struct Stale {
+    pub buffer: LiveBuffer,
+    /// "12:04:31 UTC".
+    pub since: String,
+}
+
+pub fn live(
+    ui: &mut Ui,
+    buffer: &LiveBuffer,
+    stale: Option<&Stale>,
+    seconds: f64,
+    spans: &[(f64, f64)],
+    unit: &str,
+    height: f32,
+) {
+    if let Some(st) = stale.filter(|_| buffer.is_empty()) {
+        // No data: the last samples greyed, 0 = when they stopped.
+        let now = st.buffer.last_time().unwrap_or(0.0);
+        let (t, v): (Vec<f64>, Vec<[f64; 3]>) = st.buffer.since(now - seconds).map(|s| (s.0, s.1)).unzip();
+        let [x, y, z, n] = lines(|i| t[i], &v, now);
+        last_seconds("live_plot", seconds, unit, height).show(ui, |p| {
+            for (line, k) in [(x, 0.55), (y, 0.45), (z, 0.35), (n, 0.65)] {
+                p.line(line.color(theme::GREY.gamma_multiply(k)));
+            }
+            p.vline(VLine::new(format!("no data since {}", st.since), 0.0).color(theme::BAD).width(2.0));
+        });
+        return;
+    }
     let now = buffer.last_time().unwrap_or(0.0);
     let (t, v): (Vec<f64>, Vec<[f64; 3]>) = buffer.since(now - seconds).map(|s| (s.0, s.1)).unzip();
     let [x, y, z, n] = lines(|i| t[i], &v, now);

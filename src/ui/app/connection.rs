@@ -161,6 +161,9 @@ impl PlumbApp {
 
     pub(super) fn pump_device(&mut self) {
         self.drain_device();
+        if self.stale.is_some() && !self.buffer.is_empty() {
+            self.stale = None; // data again
+        }
         let Some(dev) = self.device.as_mut() else { return };
         if let Some(rate) = dev.rate_hz()
             && (rate / self.buffer.rate_hz() - 1.0).abs() > RATE_SLACK
@@ -176,6 +179,10 @@ impl PlumbApp {
         match change {
             Change::Lost(why) => {
                 // Nothing captured is touched; the stillness starts afresh when data returns.
+                // The last samples stay on screen, greyed, with the time they stopped.
+                let clock = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
+                let since = format!("{} UTC", clock.get(11..19).unwrap_or(&clock));
+                self.stale = Some(crate::ui::plots::Stale { buffer: self.buffer.clone(), since });
                 self.buffer = self.buffer.emptied();
                 if self.still_check.is_some() {
                     self.still_check = Some(StillCheck { started_s: f64::NAN });

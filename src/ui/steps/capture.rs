@@ -71,7 +71,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     let now = app.buffer.last_time().unwrap_or(0.0);
     if !app.has_live_gyro() {
         ui.label(RichText::new("Last 10 s  (captured intervals shaded)").color(theme::GREY));
-        plots::live(ui, &app.buffer, 10.0, &spans, app.units().label(), plot_h);
+        plots::live(ui, &app.buffer, app.stale.as_ref(), 10.0, &spans, app.units().label(), plot_h);
         return;
     }
     // With a gyroscope: the rate of turn beside the acceleration, on the same 10 s.
@@ -85,7 +85,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
         ui.vertical(|ui| {
             ui.set_width(w * 0.6 - 6.0);
             ui.label(RichText::new("Last 10 s  (captured intervals shaded)").color(theme::GREY));
-            plots::live(ui, &app.buffer, 10.0, &spans, app.units().label(), plot_h);
+            plots::live(ui, &app.buffer, app.stale.as_ref(), 10.0, &spans, app.units().label(), plot_h);
         });
         ui.vertical(|ui| {
             ui.set_width(w * 0.4 - 6.0);

@@ -239,7 +239,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             if app.device.is_some() {
                 ui.add_space(10.0);
                 ui.label(RichText::new("Last 10 s from the device").strong());
-                plots::live(ui, &app.buffer, 10.0, &[], "m/s²", 230.0);
+                plots::live(ui, &app.buffer, app.stale.as_ref(), 10.0, &[], "m/s²", 230.0);
             }
 
             let ui = &mut cols[1];

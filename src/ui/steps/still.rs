@@ -91,5 +91,5 @@ pub fn show(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
         }
     }
     ui.add_space(12.0);
-    plots::live(ui, &app.buffer, 10.0, &[], "m/s²", 300.0);
+    plots::live(ui, &app.buffer, app.stale.as_ref(), 10.0, &[], "m/s²", 300.0);
 }

@@ -69,5 +69,5 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
         }
     });
     ui.add_space(8.0);
-    plots::live(ui, &app.buffer, 10.0, &[], "m/s²", 220.0);
+    plots::live(ui, &app.buffer, app.stale.as_ref(), 10.0, &[], "m/s²", 220.0);
 }
