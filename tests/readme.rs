@@ -1,5 +1,7 @@
-//! The README followed top to bottom, as a newcomer would: every `sh` block in order, from the
-//! repository's root, with the built `plumb` on the PATH, writing into a fresh `demo/`.
+//! The README and its pages (`docs/`) followed top to bottom, as a newcomer would: every `sh`
+//! block in order — the README's, then the command line's page and the others — from the
+//! repository's root, with the built `plumb` on the PATH, writing into a fresh `demo/`; and
+//! every link between them leads to a file and a heading or anchor that exists.
 //!
 //! Each command must succeed (or exit with the code its `# exits N` comment gives) and print
 //! what its `# → …` comment says (whitespace runs count
@@ -17,6 +19,8 @@ use std::process::Command;
 /// One command of the README: its line number, its text (continuations joined), what its
 /// comment says it prints (`# → text`) and its exit code (`# exits N`, else 0).
 struct Example {
+    /// The page and the line.
+    file: &'static str,
     line: usize,
     command: String,
     expect: Option<String>,
@@ -24,7 +28,7 @@ struct Example {
 }
 
 /// The `sh` blocks' commands, in order.
-fn examples(readme: &str) -> Vec<Example> {
+fn examples(file: &'static str, readme: &str) -> Vec<Example> {
     let mut out = Vec::new();
     let mut in_sh = false;
     let mut pending: Option<(usize, String)> = None;
@@ -60,7 +64,7 @@ fn examples(readme: &str) -> Vec<Example> {
             comment = rest.trim().to_string();
         }
         let expect = comment.strip_prefix("→ ").map(|e| e.trim().to_string());
-        out.push(Example { line: start, command, expect, code });
+        out.push(Example { file, line: start, command, expect, code });
     }
     out
 }
@@ -99,11 +103,73 @@ fn git_status(root: &Path) -> Option<String> {
     out.status.success().then(|| String::from_utf8_lossy(&out.stdout).into_owned())
 }
 
+/// The README and its pages, in the order a newcomer reads them.
+const PAGES: [&str; 5] = ["README.md", "docs/cli.md", "docs/files.md", "docs/figures.md", "docs/tests.md"];
+
+/// The anchors of a page: its headings (GitHub's way: lower case, punctuation dropped,
+/// spaces to '-') and its `<a id>`s.
+fn anchors(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for line in text.lines() {
+        if let Some(h) = line.strip_prefix('#').map(|h| h.trim_start_matches('#').trim()) {
+            let slug: String = h
+                .to_lowercase()
+                .chars()
+                .filter(|c| c.is_alphanumeric() || *c == ' ' || *c == '-' || *c == '_')
+                .map(|c| if c == ' ' { '-' } else { c })
+                .collect();
+            out.push(slug);
+        }
+        let mut rest = line;
+        while let Some(at) = rest.find("<a id=\"") {
+            let tail = &rest[at + 7..];
+            let end = tail.find('"').unwrap_or(0);
+            out.push(tail[..end].to_string());
+            rest = &tail[end..];
+        }
+    }
+    out
+}
+
+#[test]
+fn every_link_between_the_pages_leads_somewhere() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut checked = 0;
+    for page in PAGES {
+        let text = std::fs::read_to_string(root.join(page)).unwrap();
+        let dir = Path::new(page).parent().unwrap_or(Path::new(""));
+        let mut rest = text.as_str();
+        while let Some(at) = rest.find("](") {
+            let tail = &rest[at + 2..];
+            let end = tail.find(')').unwrap_or(tail.len());
+            let link = &tail[..end];
+            rest = &tail[end..];
+            if link.starts_with("http") || link.contains(' ') {
+                continue;
+            }
+            let (file, anchor) = link.split_once('#').unwrap_or((link, ""));
+            let target = if file.is_empty() { root.join(page) } else { root.join(dir).join(file) };
+            assert!(target.exists(), "{page}: the link ({link}) leads to no file");
+            if !anchor.is_empty() {
+                let t = std::fs::read_to_string(&target).unwrap();
+                assert!(
+                    anchors(&t).iter().any(|a| a == anchor),
+                    "{page}: the link ({link}) leads to no heading or anchor"
+                );
+            }
+            checked += 1;
+        }
+    }
+    assert!(checked > 20, "{checked} links checked");
+}
+
 #[test]
 fn the_readme_examples_run_in_order_and_leave_the_checkout_clean() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
-    let examples = examples(&readme);
+    let mut examples = Vec::new();
+    for page in PAGES {
+        examples.extend(self::examples(page, &std::fs::read_to_string(root.join(page)).unwrap()));
+    }
     assert!(examples.len() >= 30, "only {} examples found", examples.len());
     let bin = PathBuf::from(env!("CARGO_BIN_EXE_plumb"));
     let path = format!("{}:{}", bin.parent().unwrap().display(), std::env::var("PATH").unwrap_or_default());
@@ -122,15 +188,16 @@ fn the_readme_examples_run_in_order_and_leave_the_checkout_clean() {
         for r in &reads {
             assert!(
                 root.join(r).exists() || written.contains_key(r),
-                "README.md:{}: `{}` reads {r}, which is neither shipped nor made by an earlier example",
+                "{}:{}: `{}` reads {r}, which is neither shipped nor made by an earlier example",
+                ex.file,
                 ex.line,
                 ex.command
             );
         }
         for w in &writes {
-            assert!(w.starts_with("demo/"), "README.md:{}: `{}` writes {w} outside demo/", ex.line, ex.command);
+            assert!(w.starts_with("demo/"), "{}:{}: `{}` writes {w} outside demo/", ex.file, ex.line, ex.command);
             if let Some(first) = written.insert(w.clone(), ex.line) {
-                panic!("README.md:{}: `{}` overwrites {w}, written at line {first}", ex.line, ex.command);
+                panic!("{}:{}: `{}` overwrites {w}, written at line {first}", ex.file, ex.line, ex.command);
             }
         }
         let out = Command::new("sh")
@@ -145,7 +212,8 @@ fn the_readme_examples_run_in_order_and_leave_the_checkout_clean() {
         assert_eq!(
             out.status.code(),
             Some(ex.code),
-            "README.md:{}: `{}` exits {:?}, not {}:\n{said}",
+            "{}:{}: `{}` exits {:?}, not {}:\n{said}",
+            ex.file,
             ex.line,
             ex.command,
             out.status.code(),
@@ -153,10 +221,16 @@ fn the_readme_examples_run_in_order_and_leave_the_checkout_clean() {
         );
         if let Some(e) = &ex.expect {
             let flat = said.split_whitespace().collect::<Vec<_>>().join(" ");
-            assert!(flat.contains(e.as_str()), "README.md:{}: `{}` does not print '{e}':\n{said}", ex.line, ex.command);
+            assert!(
+                flat.contains(e.as_str()),
+                "{}:{}: `{}` does not print '{e}':\n{said}",
+                ex.file,
+                ex.line,
+                ex.command
+            );
         }
         for w in writes.iter().filter(|w| !w.contains('$') && ex.code == 0) {
-            assert!(root.join(w).exists(), "README.md:{}: `{}` did not write {w}", ex.line, ex.command);
+            assert!(root.join(w).exists(), "{}:{}: `{}` did not write {w}", ex.file, ex.line, ex.command);
         }
         ran += 1;
     }

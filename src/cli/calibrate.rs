@@ -92,7 +92,7 @@ pub struct CalibrateArgs {
     /// Free notes.
     #[arg(long, default_value = "")]
     pub notes: String,
-    /// A device model's specification (TOML, see the README): each parameter judged pass,
+    /// A device model's specification (TOML, see docs/cli.md): each parameter judged pass,
     /// conditional or fail with its U; exit 4 when any fails.
     #[arg(long, value_name = "FILE")]
     pub spec: Option<std::path::PathBuf>,
