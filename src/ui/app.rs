@@ -206,6 +206,15 @@ impl Settings {
     }
 }
 
+/// The last samples of a device that went quiet, kept on screen (greyed) until data returns,
+/// with the wall-clock time they stopped.
+#[derive(Debug, Clone)]
+pub struct Stale {
+    pub buffer: LiveBuffer,
+    /// "12:04:31 UTC".
+    pub since: String,
+}
+
 /// The Results screen's certificate panel: who it is for, whether it amends, and what the
 /// last issue said.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -401,7 +410,7 @@ pub struct PlumbApp {
     /// The History screen, when open.
     pub history: Option<crate::ui::history::HistoryScreen>,
     /// The last samples of a device that went quiet, greyed on the live plots until data returns.
-    pub stale: Option<crate::ui::plots::Stale>,
+    pub stale: Option<Stale>,
     /// The certificate panel of the Results screen, when open.
     pub certificate: Option<CertificateForm>,
     /// The device model's specification the results are judged against, and its file.

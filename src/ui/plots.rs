@@ -7,6 +7,7 @@ use egui_plot::{Bar, BarChart, Corner, Legend, Line, Plot, PlotPoints, Span, VLi
 use super::theme;
 use crate::calib::capture::LiveBuffer;
 use crate::calib::recording::Recording;
+use crate::ui::app::Stale;
 
 /// Most points drawn per line (longer series are decimated by taking every n-th).
 const MAX_POINTS: usize = 1500;
@@ -47,15 +48,6 @@ fn last_seconds<'a>(id: &'a str, seconds: f64, unit: &'a str, height: f32) -> Pl
 
 /// The last `seconds` of the live buffer, time relative to now; `spans` are captured
 /// intervals (absolute times).
-/// The last samples of a device that went quiet, kept on screen (greyed) until data returns,
-/// with the wall-clock time they stopped.
-#[derive(Debug, Clone)]
-pub struct Stale {
-    pub buffer: LiveBuffer,
-    /// "12:04:31 UTC".
-    pub since: String,
-}
-
 pub fn live(
     ui: &mut Ui,
     buffer: &LiveBuffer,

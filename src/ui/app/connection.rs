@@ -182,7 +182,7 @@ impl PlumbApp {
                 // The last samples stay on screen, greyed, with the time they stopped.
                 let clock = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string();
                 let since = format!("{} UTC", clock.get(11..19).unwrap_or(&clock));
-                self.stale = Some(crate::ui::plots::Stale { buffer: self.buffer.clone(), since });
+                self.stale = Some(Stale { buffer: self.buffer.clone(), since });
                 self.buffer = self.buffer.emptied();
                 if self.still_check.is_some() {
                     self.still_check = Some(StillCheck { started_s: f64::NAN });
