@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # CPU the real window costs under Xvfb with software rendering: the Source screen left
 # idle (the simulator behind it), and the device panel drawing a 1 kHz stream (a recording
-# replayed in real time), and the capture screen on that stream. Needs Xvfb and xdotool.
+# replayed in real time), and the capture screen on that stream, guided and free. Needs Xvfb
+# and xdotool.
 # Prints the share of one core over 15 s for each.
 set -euo pipefail
 source "$(dirname "$0")/bench_common.sh"
@@ -26,8 +27,8 @@ measure "device panel, 1 kHz replayed stream" "$bin" --source "replay:$tmp/khz.c
 # start, then capture by itself, measured from 14 s to 29 s of the stream. Once with the IMU
 # held still all that time (a 60 s still start), once in a capture rhythm (a pose every
 # 3.5 s: 2 s held, then a turn).
-capture() { # label, recording
-  "$bin" --source "replay:$2@1" >/dev/null 2>&1 & local pid=$!
+capture() { # label, recording, then the wizard's other options (--capture free)
+  "$bin" --source "replay:$2@1" "${@:3}" >/dev/null 2>&1 & local pid=$!
   sleep 1.5
   xdotool mousemove --window "$(xdotool search --name Plumb | head -1)" 524 495 click 1
   sleep 13
@@ -39,3 +40,6 @@ capture() { # label, recording
 "$bin" simulate --rate 1000 --pose-seconds 2 --initial-still 12 --out "$tmp/rhythm.csv" >/dev/null
 capture "capture screen, 1 kHz, IMU held still" "$tmp/still.csv"
 capture "capture screen, 1 kHz, a pose every 3.5 s" "$tmp/rhythm.csv"
+# Free capture (every still interval a pose, no targets) on the same stream, beside the
+# guided capture above: it should cost no measurable CPU more.
+capture "capture screen, 1 kHz, a pose every 3.5 s, free" "$tmp/rhythm.csv" --capture free
