@@ -604,6 +604,19 @@ fn a_pose_list_gives_the_targets_in_its_order() {
     assert_eq!(targets, (0..7).map(Some).collect::<Vec<_>>(), "captured in the list's order");
     let reason = h.state().next.as_ref().map(|n| n.reason.clone()).unwrap_or_default();
     assert!(reason.contains("pose 8 of 18") && reason.contains("edge +x−y up"), "{reason}");
+    // All 18, then the fit: the norm estimate kept, the vector estimate and the mount beside it.
+    assert!(step_until(&mut h, 8000, |a| a.poses.len() == 18), "{} poses", h.state().poses.len());
+    h.state_mut().handle(plumb::ui::app::Action::StartFit);
+    assert!(step_until(&mut h, 3000, |a| a.fit_state == plumb::ui::app::FitState::Done));
+    h.step();
+    let r = h.state().result.clone().unwrap();
+    assert_eq!(r.estimator.as_deref(), Some("norm"));
+    let m = r.mount.clone().expect("the mount from the listed poses");
+    // The virtual hand holds each pose within a few degrees: the mount is small.
+    assert!(m.roll.abs() < 50.0 && m.pitch.abs() < 50.0 && m.yaw.abs() < 50.0, "{m:?}");
+    assert_eq!(r.orientations.as_ref().unwrap().poses.len(), 18);
+    assert_eq!(r.accelerometer.params, h.state().fit.as_ref().unwrap().params);
+    h.get_by_label_contains("Mount Q (fixture → sensor, from the list 18)");
     // A list that is not one: said, and the still check does not start.
     let mut s = settings(dir.path());
     s.pose_list = "nineteen".into();

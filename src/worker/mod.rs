@@ -32,6 +32,9 @@ pub enum Command {
         /// A live session's gyroscope, calibrated from the turns between its poses once the
         /// accelerometer is fitted.
         gyro: Option<Box<GyroJob>>,
+        /// With a pose list: each pose's listed up direction (fixture frame), for the vector
+        /// estimator beside the norm fit (poses with none are left out of it).
+        ups: Option<Vec<Option<[f64; 3]>>>,
     },
     /// Read a recording and calibrate it.
     Analyse { job: u64, path: PathBuf, read: ReadOptions, g: f64, options: CalibrateOptions },
@@ -178,6 +181,8 @@ pub enum Event {
         result: Result<Box<FitOutcome>, FitError>,
         /// The gyroscope, when the fit carried one.
         gyro: Option<Result<Box<crate::calib::gyro::GyroCalibration>, String>>,
+        /// The vector estimate of the listed poses, when the fit had a pose list.
+        vector: Option<Result<Box<crate::calib::vector::VectorFit>, String>>,
     },
     AnalyseProgress {
         job: u64,
@@ -331,7 +336,7 @@ impl Drop for Worker {
 
 fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn()) {
     match cmd {
-        Command::Fit { job, means, g, residual, initial_guess, gyro } => {
+        Command::Fit { job, means, g, residual, initial_guess, gyro, ups } => {
             let progress = |iteration: usize, cost: f64| {
                 if events.try_send(Event::FitProgress { job, iteration, cost }).is_ok() {
                     wake();
@@ -345,7 +350,19 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
                 (Ok(out), Some(job)) => Some(rayon::scope(|_| job.run(&out.params)).map(Box::new)),
                 _ => None,
             };
-            let _ = events.send(Event::FitDone { job, result: result.map(Box::new), gyro });
+            let vector = match (&result, ups) {
+                (Ok(out), Some(ups)) => {
+                    let (m, u): (Vec<[f64; 3]>, Vec<[f64; 3]>) =
+                        means.iter().zip(&ups).filter_map(|(m, u)| u.map(|u| (*m, u))).unzip();
+                    Some(
+                        crate::calib::vector::fit_vector(&m, &u, g, &out.params)
+                            .map(Box::new)
+                            .map_err(|e| format!("the vector estimate: {e}")),
+                    )
+                }
+                _ => None,
+            };
+            let _ = events.send(Event::FitDone { job, result: result.map(Box::new), gyro, vector });
             wake();
         }
         Command::SaveSession { dir, mut session } => {
@@ -486,6 +503,7 @@ mod tests {
                 residual: Residual::Squared,
                 initial_guess: None,
                 gyro: None,
+                ups: None,
             })
             .expect("queued");
         let mut done = None;

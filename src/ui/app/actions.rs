@@ -189,7 +189,21 @@ impl PlumbApp {
                 // reproduces this fit to the last digit.
                 // A live device's gyroscope is fitted from the turns between these poses.
                 let gyro = self.gyro_job();
-                let fit = |job| Command::Fit { job, means, g, residual: Residual::Squared, initial_guess: None, gyro };
+                // With a pose list, each pose's listed direction (guided: its target; free:
+                // the list's order) for the vector estimator beside the norm fit.
+                let ups = self.pose_list.as_ref().map(|list| {
+                    let free = self.settings.capture.mode == crate::calib::capture::CaptureMode::Free;
+                    self.fit_poses()
+                        .iter()
+                        .enumerate()
+                        .map(|(k, p)| {
+                            let i = if free { Some(k) } else { p.target };
+                            i.and_then(|i| list.ups.get(i).copied())
+                        })
+                        .collect()
+                });
+                let fit =
+                    |job| Command::Fit { job, means, g, residual: Residual::Squared, initial_guess: None, gyro, ups };
                 if let Some(job) = self.submit(fit) {
                     self.fit_state = FitState::Running { job, iteration: 0, cost: 0.0 };
                     if self.step != Step::Results {

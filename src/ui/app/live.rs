@@ -131,9 +131,10 @@ impl PlumbApp {
                     self.fit_state = FitState::Running { job, iteration, cost };
                 }
             }
-            Event::FitDone { job, result, gyro } => {
+            Event::FitDone { job, result, gyro, vector } => {
                 if matches!(self.fit_state, FitState::Running { job: j, .. } if j == job) {
                     self.fit_finished(result, gyro);
+                    self.attach_vector(vector);
                 }
             }
             Event::HistoryLoaded { job, result } => {

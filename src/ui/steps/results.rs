@@ -138,6 +138,15 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 .small()
                 .color(theme::GREY),
             );
+            if let (Some(m), Some(o)) = (&result.mount, &result.orientations) {
+                ui.label(
+                    RichText::new(format!(
+                        "Mount Q (fixture → sensor, from the list {}): roll {:+.3} ± {:.3}, pitch {:+.3} ± {:.3}, yaw {:+.3} ± {:.3} mrad (1σ) — the vector estimate of the listed poses; the parameters above are the norm estimate.",
+                        o.list, m.roll, m.sigma.roll, m.pitch, m.sigma.pitch, m.yaw, m.sigma.yaw
+                    ))
+                    .small(),
+                );
+            }
             if let Some(c) = conformity {
                 super::conformity_summary(ui, c);
             }
