@@ -18,17 +18,16 @@ use plumb::ui::device::DeviceKind;
 
 const COUNTS_PER_G: f64 = 4070.0;
 
-#[test]
-fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
-    let dir = tempfile::tempdir().unwrap();
+/// The imu_tk Xsens recording (raw counts) replayed at 40× as a device, with its local
+/// gravity and a 5 s still check; every still interval kept (it returns to some
+/// orientations within 2°, and each one counts, as the command line's detector has it).
+fn xsens_replay(dir: &std::path::Path) -> (std::path::PathBuf, plumb::ui::Settings) {
     let xsens = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat");
-    let mut s = settings(dir.path());
+    let mut s = settings(dir);
     s.source = SourceKind::Device;
     s.gravity_mode = GravityMode::Value;
     s.gravity_mps2 = 9.81744;
     s.still_check_s = 5.0;
-    s.capture.auto_capture = false;
-    // This recording returns to some orientations (within 2°): every one is kept, as the CLI does.
     s.capture.min_separation_deg = 0.0;
     s.device.kind = DeviceKind::Replay;
     s.device.replay_path = xsens.display().to_string();
@@ -36,12 +35,16 @@ fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
     s.device.units = UnitsKind::Counts;
     s.device.counts_per_g = COUNTS_PER_G;
     s.device.counts_zero = 32768.0;
+    (xsens, s)
+}
+
+#[test]
+fn a_replayed_recording_is_calibrated_through_the_wizard_like_the_cli_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let (xsens, mut s) = xsens_replay(dir.path());
+    s.capture.auto_capture = false;
     let mut h = harness(app(s, vec![]));
-    h.step();
-    h.get_by_label("Connect").click();
-    h.step();
-    assert!(h.state().device.is_some(), "{:?}", h.state().notices);
-    assert!(run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 50));
+    connect(&mut h);
     h.get_by_label("Next: still check  ▶").click();
     h.step();
     assert_eq!(h.state().step, Step::StillCheck);
@@ -438,37 +441,11 @@ fn a_six_axis_line_stream_calibrates_both_triads_in_the_wizard() {
 #[test]
 fn free_capture_takes_every_still_interval_of_a_replayed_recording_by_itself() {
     let dir = tempfile::tempdir().unwrap();
-    let xsens = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/imu_tk_xsens/xsens_acc.mat");
-    let mut s = settings(dir.path());
-    s.source = SourceKind::Device;
-    s.gravity_mode = GravityMode::Value;
-    s.gravity_mps2 = 9.81744;
-    s.still_check_s = 5.0;
+    let (xsens, mut s) = xsens_replay(dir.path());
     s.capture.mode = plumb::calib::capture::CaptureMode::Free;
-    // This recording returns to some orientations (within 2°): each still interval counts.
-    s.capture.min_separation_deg = 0.0;
-    s.device.kind = DeviceKind::Replay;
-    s.device.replay_path = xsens.display().to_string();
-    s.device.replay_speed = 40.0;
-    s.device.units = UnitsKind::Counts;
-    s.device.counts_per_g = COUNTS_PER_G;
-    s.device.counts_zero = 32768.0;
     let mut h = harness(app(s, vec![]));
-    h.step();
-    h.get_by_label("Connect").click();
-    h.step();
-    assert!(run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 50));
-    h.get_by_label("Next: still check  ▶").click();
-    h.step();
-    // No input from here on.
-    assert!(
-        run_until(&mut h, Duration::from_secs(60), |_| {}, |a| a.fit_state == FitState::Done),
-        "{} poses, {:?}",
-        h.state().poses.len(),
-        h.state().notices
-    );
-    h.step();
-    assert_eq!(h.state().step, Step::Results);
+    connect(&mut h);
+    hands_off_to_results(&mut h);
     assert_eq!(h.state().settings.metadata.procedure, "robot", "the procedure label defaults from the mode");
     let rec = plumb::io::text::read_recording(&xsens, &Default::default()).unwrap();
     let cli = plumb::calib::pipeline::calibrate_recording(&rec, 9.81744, &Default::default(), &|_| {}).unwrap();

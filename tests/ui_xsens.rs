@@ -16,6 +16,27 @@ use plumb::source::virtual_mti::{Faults, VirtualMti, VirtualMtiOptions};
 use plumb::ui::app::{Action, FitState, SourceKind, Step};
 use plumb::ui::device::DeviceKind;
 
+/// A simulated session for the virtual MTi, played 12 times faster, after 12 s still.
+fn session_at_12x() -> (SimConfig, VirtualMtiOptions) {
+    let c = SimConfig::default();
+    let script = Script { initial_still_s: 12.0, ..Default::default() };
+    let rec = simulate_session(c, random_truth(c.seed), script, None);
+    let mut o = VirtualMtiOptions::new(rec);
+    o.speed = 12.0;
+    (c, o)
+}
+
+/// The wizard set up for an MTi on `port` (the pty's other end), with a 4 s still check.
+fn mti_settings(sessions: &std::path::Path, port: &std::path::Path) -> plumb::ui::Settings {
+    let mut s = settings(sessions);
+    s.source = SourceKind::Device;
+    s.still_check_s = 4.0;
+    s.device.kind = DeviceKind::Xsens;
+    s.device.serial_port = port.display().to_string();
+    s.device.xsens_baud = 921_600;
+    s
+}
+
 #[test]
 fn a_whole_calibration_from_an_xsens_mti() {
     let dir = tempfile::tempdir().unwrap();
@@ -24,11 +45,7 @@ fn a_whole_calibration_from_an_xsens_mti() {
         return;
     }
     let mut socat = socat_pair(&a, &b);
-    let c = SimConfig::default();
-    let script = Script { initial_still_s: 12.0, ..Default::default() };
-    let rec = simulate_session(c, random_truth(c.seed), script, None);
-    let mut o = VirtualMtiOptions::new(rec.clone());
-    o.speed = 12.0;
+    let (c, mut o) = session_at_12x();
     // Four seconds of clipping flags over one of the held orientations.
     let clip = (40.0, 44.0);
     // And damage: one frame in 97 garbled, flipped or cut.
@@ -36,24 +53,10 @@ fn a_whole_calibration_from_an_xsens_mti() {
     let initial = o.initial_config.clone();
     let mti = VirtualMti::spawn(&a, o).unwrap();
 
-    let sessions = dir.path().join("sessions");
-    let mut s = settings(&sessions);
-    s.source = SourceKind::Device;
-    s.still_check_s = 4.0;
+    let mut s = mti_settings(&dir.path().join("sessions"), &b);
     s.capture.auto_capture = false;
-    s.device.kind = DeviceKind::Xsens;
-    s.device.serial_port = b.display().to_string();
-    s.device.xsens_baud = 921_600;
     let mut h = harness(app(s, vec![]));
-    h.step();
-    h.get_by_label("Connect").click();
-    h.step();
-    assert!(h.state().device.is_some(), "{:?}", h.state().notices);
-    assert!(
-        run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 50),
-        "{:?}",
-        h.state().device.as_ref().map(|d| d.status.clone())
-    );
+    connect(&mut h);
     // The device panel names the MTi.
     h.step();
     assert!(h.query_by_label_contains("MTi-300-2A5G4").is_some(), "the panel names the device");
@@ -124,35 +127,14 @@ fn free_capture_from_an_xsens_mti_needs_no_click() {
         return;
     }
     let mut socat = socat_pair(&a, &b);
-    let c = SimConfig::default();
-    let script = Script { initial_still_s: 12.0, ..Default::default() };
-    let rec = simulate_session(c, random_truth(c.seed), script, None);
-    let mut o = VirtualMtiOptions::new(rec);
-    o.speed = 12.0;
+    let (_, o) = session_at_12x();
     let mti = VirtualMti::spawn(&a, o).unwrap();
-    let mut s = settings(&dir.path().join("sessions"));
-    s.source = SourceKind::Device;
-    s.still_check_s = 4.0;
+    let mut s = mti_settings(&dir.path().join("sessions"), &b);
     s.capture.mode = plumb::calib::capture::CaptureMode::Free;
-    s.device.kind = DeviceKind::Xsens;
-    s.device.serial_port = b.display().to_string();
-    s.device.xsens_baud = 921_600;
     let mut h = harness(app(s, vec![]));
-    h.step();
-    h.get_by_label("Connect").click();
-    h.step();
-    assert!(run_until(&mut h, Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 50));
-    h.get_by_label("Next: still check  ▶").click();
-    h.step();
-    assert!(
-        run_until(&mut h, Duration::from_secs(60), |_| {}, |a| a.fit_state == FitState::Done),
-        "{} poses; {:?}",
-        h.state().poses.len(),
-        h.state().notices
-    );
-    h.step();
+    connect(&mut h);
+    hands_off_to_results(&mut h);
     let app = h.state();
-    assert_eq!(app.step, Step::Results);
     assert!((30..=31).contains(&app.poses.len()), "{} poses (30 and the still start)", app.poses.len());
     assert!(app.result.as_ref().is_some_and(|r| r.gyroscope.is_some() && r.fit.rms_after_mg < 2.0));
     drop(mti);

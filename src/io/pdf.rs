@@ -171,6 +171,26 @@ fn face_name(face: Face) -> Name<'static> {
     }
 }
 
+/// A shape's colours: its fill and outline (a thin line).
+fn colours(c: &mut Content, fill: Option<Rgb>, stroke: Option<Rgb>) {
+    c.set_line_width(0.6);
+    if let Some(f) = fill {
+        c.set_fill_rgb(f[0], f[1], f[2]);
+    }
+    if let Some(s) = stroke {
+        c.set_stroke_rgb(s[0], s[1], s[2]);
+    }
+}
+
+/// Fill and/or outline the path just drawn.
+fn paint(c: &mut Content, fill: Option<Rgb>, stroke: Option<Rgb>) {
+    match (fill, stroke) {
+        (Some(_), Some(_)) => c.fill_nonzero_and_stroke(),
+        (Some(_), None) => c.fill_nonzero(),
+        (None, _) => c.stroke(),
+    };
+}
+
 fn zlib(bytes: &[u8]) -> Vec<u8> {
     use std::io::Write;
     let mut e = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
@@ -283,19 +303,9 @@ impl Document {
     #[allow(clippy::too_many_arguments)]
     pub fn rect(&mut self, page: usize, x: f32, y: f32, w: f32, h: f32, fill: Option<Rgb>, stroke: Option<Rgb>) {
         let c = &mut self.pages[page];
-        c.set_line_width(0.6);
-        if let Some(f) = fill {
-            c.set_fill_rgb(f[0], f[1], f[2]);
-        }
-        if let Some(s) = stroke {
-            c.set_stroke_rgb(s[0], s[1], s[2]);
-        }
+        colours(c, fill, stroke);
         c.rect(x, PAGE_HEIGHT - y - h, w, h);
-        match (fill, stroke) {
-            (Some(_), Some(_)) => c.fill_nonzero_and_stroke(),
-            (Some(_), None) => c.fill_nonzero(),
-            (None, _) => c.stroke(),
-        };
+        paint(c, fill, stroke);
     }
 
     /// A circle, filled and/or outlined (four Bézier arcs).
@@ -303,13 +313,7 @@ impl Document {
         const K: f32 = 0.552_284_8; // 4/3 (√2 − 1)
         let (x, y) = (centre[0], PAGE_HEIGHT - centre[1]);
         let c = &mut self.pages[page];
-        c.set_line_width(0.6);
-        if let Some(f) = fill {
-            c.set_fill_rgb(f[0], f[1], f[2]);
-        }
-        if let Some(s) = stroke {
-            c.set_stroke_rgb(s[0], s[1], s[2]);
-        }
+        colours(c, fill, stroke);
         let k = K * r;
         c.move_to(x + r, y);
         c.cubic_to(x + r, y + k, x + k, y + r, x, y + r);
@@ -317,11 +321,7 @@ impl Document {
         c.cubic_to(x - r, y - k, x - k, y - r, x, y - r);
         c.cubic_to(x + k, y - r, x + r, y - k, x + r, y);
         c.close_path();
-        match (fill, stroke) {
-            (Some(_), Some(_)) => c.fill_nonzero_and_stroke(),
-            (Some(_), None) => c.fill_nonzero(),
-            (None, _) => c.stroke(),
-        };
+        paint(c, fill, stroke);
     }
 
     /// An image in the box with top left (x, y), `w` wide and `h` high.

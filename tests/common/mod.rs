@@ -112,6 +112,36 @@ pub fn run_until(
     done(h.state())
 }
 
+/// Click Connect on the Source step and wait until the device's samples arrive.
+pub fn connect(h: &mut Harness<'static, PlumbApp>) {
+    use egui_kittest::kittest::Queryable;
+    h.step();
+    h.get_by_label("Connect").click();
+    h.step();
+    assert!(h.state().device.is_some(), "{:?}", h.state().notices);
+    assert!(
+        run_until(h, std::time::Duration::from_secs(5), |_| {}, |a| a.buffer.len() > 50),
+        "{:?}",
+        h.state().device.as_ref().map(|d| d.status.clone())
+    );
+}
+
+/// "Next: still check", then no input at all until the fit is done (free capture): the
+/// Results step must be where it ends.
+pub fn hands_off_to_results(h: &mut Harness<'static, PlumbApp>) {
+    use egui_kittest::kittest::Queryable;
+    h.get_by_label("Next: still check  ▶").click();
+    h.step();
+    assert!(
+        run_until(h, std::time::Duration::from_secs(60), |_| {}, |a| a.fit_state == FitState::Done),
+        "{} poses; {:?}",
+        h.state().poses.len(),
+        h.state().notices
+    );
+    h.step();
+    assert_eq!(h.state().step, Step::Results);
+}
+
 /// Whether socat is installed (CI must have it; elsewhere its tests are skipped, saying so).
 pub fn have_socat() -> bool {
     let ok = std::process::Command::new("socat").arg("-V").output().is_ok();
