@@ -257,8 +257,16 @@ pub fn match_poses(list: &PoseList, directions: &[[f64; 3]], how: Match) -> Resu
             if let Some((i, _)) = used.iter().enumerate().find(|(_, c)| **c > 1) {
                 let poses: Vec<String> =
                     out.iter().enumerate().filter(|(_, m)| **m == Some(i)).map(|(k, _)| (k + 1).to_string()).collect();
+                let more = if n > list.len() {
+                    format!(
+                        " ({n} still intervals were found for a list of {}: a longer --min-still leaves out the short ones, or the list can name every pose)",
+                        list.len()
+                    )
+                } else {
+                    String::new()
+                };
                 return Err(format!(
-                    "poses {} all match the list's pose {} ({}): the match is ambiguous",
+                    "poses {} all match the list's pose {} ({}): the match is ambiguous{more}",
                     poses.join(", "),
                     i + 1,
                     list.labels[i]
