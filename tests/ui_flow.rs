@@ -617,6 +617,12 @@ fn a_pose_list_gives_the_targets_in_its_order() {
     assert_eq!(r.orientations.as_ref().unwrap().poses.len(), 18);
     assert_eq!(r.accelerometer.params, h.state().fit.as_ref().unwrap().params);
     h.get_by_label_contains("Mount Q (fixture → sensor, from the list 18)");
+    // The saved session keeps its list: a headless refit gives the same mount and estimates.
+    assert!(h.state_mut().wait_for_writes(std::time::Duration::from_secs(10)));
+    let cli = refit(&h.state().session.path_in(dir.path()));
+    assert_eq!(cli.mount, r.mount);
+    assert_eq!(cli.estimates, r.estimates);
+    assert_eq!(cli.orientations, r.orientations);
     // A list that is not one: said, and the still check does not start.
     let mut s = settings(dir.path());
     s.pose_list = "nineteen".into();

@@ -41,6 +41,13 @@ pub struct KnownOptions {
     pub residual: Residual,
 }
 
+impl KnownOptions {
+    /// A wizard session's: its list matched by target or order, the norm estimate kept.
+    pub fn wizard(list: PoseList) -> Self {
+        Self { list, how: Match::Order, estimator: Estimator::Norm, residual: Residual::Squared }
+    }
+}
+
 /// A pose more than this far from its listed direction is named, degrees.
 pub const OFF_LIST_DEG: f64 = 5.0;
 
@@ -173,4 +180,26 @@ fn as_outcome(v: &VectorFit, means: &[[f64; 3]], g: f64, norm: &Result<FitOutcom
         held: Vec::new(),
         warnings,
     }
+}
+
+/// The vector estimate of poses whose listed pose each already knows (a wizard session: its
+/// target, or its place in a free session's order), beside the norm fit `norm` the result
+/// keeps: the outcome [`crate::io::result_file::ResultFile::attach_known`] writes.
+pub fn listed_outcome(
+    norm: &FitOutcome,
+    means: &[[f64; 3]],
+    matched: Vec<Option<usize>>,
+    list: &PoseList,
+    g: f64,
+) -> Result<KnownOutcome, String> {
+    let (m, u): (Vec<[f64; 3]>, Vec<[f64; 3]>) =
+        means.iter().zip(&matched).filter_map(|(m, i)| i.and_then(|i| list.ups.get(i)).map(|u| (*m, *u))).unzip();
+    let vector = fit_vector(&m, &u, g, &norm.params).map_err(|e| format!("the vector estimate: {e}"))?;
+    Ok(KnownOutcome { matched, vector: Some(vector), norm: Ok(norm.clone()), closed_form: None, warnings: Vec::new() })
+}
+
+/// Which listed pose each of a wizard session's poses is: in guided capture its target, in
+/// free capture its place in the order.
+pub fn wizard_matches(targets: &[Option<usize>], free: bool, list_len: usize) -> Vec<Option<usize>> {
+    targets.iter().enumerate().map(|(k, t)| if free { Some(k).filter(|k| *k < list_len) } else { *t }).collect()
 }

@@ -44,6 +44,19 @@ pub fn run(a: RefitArgs) -> Result<(), Failure> {
             Err(e) => file.warnings.push(e),
         }
     }
+    // A pose-list session: the vector estimate beside the norm fit, as the wizard has it.
+    if let Some(name) = &s.pose_list {
+        let list = crate::calib::orientations::PoseList::read(name).map_err(|e| {
+            Failure::bad_input(anyhow::anyhow!("{}: the session's pose list: {e}", a.session.display()))
+        })?;
+        let free = s.capture_mode == crate::calib::capture::CaptureMode::Free;
+        let targets: Vec<Option<usize>> = poses.iter().map(|p| p.target).collect();
+        let matched = crate::calib::known::wizard_matches(&targets, free, list.len());
+        match crate::calib::known::listed_outcome(&out, &means, matched, &list, s.gravity.value) {
+            Ok(k) => file.attach_known(&k, &crate::calib::known::KnownOptions::wizard(list)),
+            Err(e) => file.warnings.push(e),
+        }
+    }
     file.assess_uncertainty(crate::calib::uncertainty::temperature_range(poses.iter().filter_map(|p| p.temp_c)));
     let samples = poses.iter().map(|p| p.raw.len()).sum();
     let span = poses.iter().map(|p| p.t_end - p.t_start).sum();

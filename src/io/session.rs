@@ -79,6 +79,10 @@ pub struct SessionFile {
     /// Guided towards targets, or free (every still interval): `capture.mode`, named here too.
     #[serde(default)]
     pub capture_mode: crate::calib::capture::CaptureMode,
+    /// The pose list the targets came from (a built-in set's name or a file's path), so that
+    /// `plumb refit` gives the vector estimate beside the norm fit, as the wizard did.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose_list: Option<String>,
     pub noise: Option<NoiseFloor>,
     pub poses: Vec<Pose>,
     #[serde(default)]
@@ -212,6 +216,7 @@ mod tests {
             gravity: Gravity::standard(),
             capture: CaptureSettings::default(),
             capture_mode: Default::default(),
+            pose_list: None,
             noise: None,
             poses: vec![Pose::from_samples(0.0, 2.0, vec![[0.0, 0.0, 9.8]; 4], Some(4))],
             skipped: vec![false; 30],

@@ -865,6 +865,7 @@ fn new_session(settings: &Settings, current: &str) -> SessionFile {
         gravity: settings.gravity(),
         capture: settings.capture,
         capture_mode: settings.capture.mode,
+        pose_list: None,
         noise: None,
         poses: Vec::new(),
         skipped: vec![false; 30],

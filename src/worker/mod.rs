@@ -32,9 +32,9 @@ pub enum Command {
         /// A live session's gyroscope, calibrated from the turns between its poses once the
         /// accelerometer is fitted.
         gyro: Option<Box<GyroJob>>,
-        /// With a pose list: each pose's listed up direction (fixture frame), for the vector
-        /// estimator beside the norm fit (poses with none are left out of it).
-        ups: Option<Vec<Option<[f64; 3]>>>,
+        /// With a pose list: the list and each pose's listed pose, for the vector estimator
+        /// beside the norm fit (poses with none are left out of it).
+        known: Option<Box<(crate::calib::orientations::PoseList, Vec<Option<usize>>)>>,
     },
     /// Read a recording and calibrate it.
     Analyse { job: u64, path: PathBuf, read: ReadOptions, g: f64, options: CalibrateOptions },
@@ -181,8 +181,8 @@ pub enum Event {
         result: Result<Box<FitOutcome>, FitError>,
         /// The gyroscope, when the fit carried one.
         gyro: Option<Result<Box<crate::calib::gyro::GyroCalibration>, String>>,
-        /// The vector estimate of the listed poses, when the fit had a pose list.
-        vector: Option<Result<Box<crate::calib::vector::VectorFit>, String>>,
+        /// The vector estimate of the listed poses (and the list), when the fit had one.
+        vector: Option<Result<Box<(crate::calib::known::KnownOutcome, crate::calib::orientations::PoseList)>, String>>,
     },
     AnalyseProgress {
         job: u64,
@@ -336,7 +336,7 @@ impl Drop for Worker {
 
 fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn()) {
     match cmd {
-        Command::Fit { job, means, g, residual, initial_guess, gyro, ups } => {
+        Command::Fit { job, means, g, residual, initial_guess, gyro, known } => {
             let progress = |iteration: usize, cost: f64| {
                 if events.try_send(Event::FitProgress { job, iteration, cost }).is_ok() {
                     wake();
@@ -350,14 +350,12 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
                 (Ok(out), Some(job)) => Some(rayon::scope(|_| job.run(&out.params)).map(Box::new)),
                 _ => None,
             };
-            let vector = match (&result, ups) {
-                (Ok(out), Some(ups)) => {
-                    let (m, u): (Vec<[f64; 3]>, Vec<[f64; 3]>) =
-                        means.iter().zip(&ups).filter_map(|(m, u)| u.map(|u| (*m, u))).unzip();
+            let vector = match (&result, known) {
+                (Ok(out), Some(k)) => {
+                    let (list, matched) = *k;
                     Some(
-                        crate::calib::vector::fit_vector(&m, &u, g, &out.params)
-                            .map(Box::new)
-                            .map_err(|e| format!("the vector estimate: {e}")),
+                        crate::calib::known::listed_outcome(out, &means, matched, &list, g)
+                            .map(|o| Box::new((o, list))),
                     )
                 }
                 _ => None,
@@ -503,7 +501,7 @@ mod tests {
                 residual: Residual::Squared,
                 initial_guess: None,
                 gyro: None,
-                ups: None,
+                known: None,
             })
             .expect("queued");
         let mut done = None;

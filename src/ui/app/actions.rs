@@ -189,21 +189,15 @@ impl PlumbApp {
                 // reproduces this fit to the last digit.
                 // A live device's gyroscope is fitted from the turns between these poses.
                 let gyro = self.gyro_job();
-                // With a pose list, each pose's listed direction (guided: its target; free:
-                // the list's order) for the vector estimator beside the norm fit.
-                let ups = self.pose_list.as_ref().map(|list| {
+                // With a pose list, each pose's listed pose (guided: its target; free: the
+                // list's order) for the vector estimator beside the norm fit.
+                let known = self.pose_list.as_ref().map(|list| {
                     let free = self.settings.capture.mode == crate::calib::capture::CaptureMode::Free;
-                    self.fit_poses()
-                        .iter()
-                        .enumerate()
-                        .map(|(k, p)| {
-                            let i = if free { Some(k) } else { p.target };
-                            i.and_then(|i| list.ups.get(i).copied())
-                        })
-                        .collect()
+                    let targets: Vec<Option<usize>> = self.fit_poses().iter().map(|p| p.target).collect();
+                    Box::new((list.clone(), crate::calib::known::wizard_matches(&targets, free, list.len())))
                 });
                 let fit =
-                    |job| Command::Fit { job, means, g, residual: Residual::Squared, initial_guess: None, gyro, ups };
+                    |job| Command::Fit { job, means, g, residual: Residual::Squared, initial_guess: None, gyro, known };
                 if let Some(job) = self.submit(fit) {
                     self.fit_state = FitState::Running { job, iteration: 0, cost: 0.0 };
                     if self.step != Step::Results {

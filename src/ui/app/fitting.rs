@@ -11,33 +11,15 @@ impl PlumbApp {
 
     /// The vector estimate of a pose-list session beside the norm fit the result keeps: the
     /// mount Q, both estimates and each pose's vector residual.
-    pub(super) fn attach_vector(&mut self, vector: Option<Result<Box<crate::calib::vector::VectorFit>, String>>) {
-        let (Some(list), Some(r), Some(fit)) = (self.pose_list.clone(), self.result.as_mut(), self.fit.as_ref()) else {
-            return;
-        };
+    pub(super) fn attach_vector(
+        &mut self,
+        vector: Option<Result<Box<(crate::calib::known::KnownOutcome, crate::calib::orientations::PoseList)>, String>>,
+    ) {
+        let Some(r) = self.result.as_mut() else { return };
         match vector {
-            Some(Ok(v)) => {
-                let free = self.settings.capture.mode == crate::calib::capture::CaptureMode::Free;
-                let kept: Vec<&Pose> = self.poses.iter().filter(|p| !p.excluded).collect();
-                let matched: Vec<Option<usize>> = kept
-                    .iter()
-                    .enumerate()
-                    .map(|(k, p)| if free { Some(k).filter(|k| *k < list.len()) } else { p.target })
-                    .collect();
-                let outcome = crate::calib::known::KnownOutcome {
-                    matched,
-                    vector: Some(*v),
-                    norm: Ok(fit.clone()),
-                    closed_form: None,
-                    warnings: Vec::new(),
-                };
-                let options = crate::calib::known::KnownOptions {
-                    list,
-                    how: crate::calib::orientations::Match::Order,
-                    estimator: crate::calib::known::Estimator::Norm,
-                    residual: Residual::Squared,
-                };
-                r.attach_known(&outcome, &options);
+            Some(Ok(k)) => {
+                let (outcome, list) = *k;
+                r.attach_known(&outcome, &crate::calib::known::KnownOptions::wizard(list));
             }
             Some(Err(e)) => r.warnings.push(e),
             None => {}

@@ -7,6 +7,7 @@ impl PlumbApp {
         self.session.gravity = self.gravity();
         self.session.capture = self.settings.capture;
         self.session.capture_mode = self.settings.capture.mode;
+        self.session.pose_list = self.pose_list.as_ref().map(|_| self.settings.pose_list.trim().to_string());
         self.session.units = self.units();
         self.session.noise = self.noise;
         self.session.poses = self.poses.clone();

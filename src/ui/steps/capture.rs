@@ -13,9 +13,17 @@ use crate::ui::{plots, theme};
 pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     let free = app.settings.capture.mode == crate::calib::capture::CaptureMode::Free;
     let states = app.target_states();
+    // A pose list's directions are the fixture's: drawn in the sensor frame through the
+    // mount Q once a fit has estimated it (before that, Q is taken as the identity).
+    let q = app.pose_list.as_ref().and(app.result.as_ref()).and_then(|r| r.mount.as_ref()).map(|m| m.matrix);
+    let in_sensor_frame = |t: [f64; 3]| match q {
+        Some(q) => std::array::from_fn(|r| q[r][0] * t[0] + q[r][1] * t[1] + q[r][2] * t[2]),
+        None => t,
+    };
     let mut markers: Vec<([f64; 3], Marker)> = app
         .targets
         .iter()
+        .map(|t| in_sensor_frame(*t))
         .zip(&states)
         .enumerate()
         .map(|(i, (t, s))| {
@@ -28,7 +36,7 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                     TargetState::Skipped => Marker::Skipped,
                 }
             };
-            (*t, m)
+            (t, m)
         })
         // Free capture follows no targets: only the emptiest region's ring is drawn.
         .filter(|(_, m)| !free || matches!(m, Marker::Next))
