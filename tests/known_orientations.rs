@@ -252,3 +252,31 @@ fn compare_groups_by_estimator_and_by_procedure() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("comparing needs two"));
 }
+
+/// A wizard session's poses matched by their targets or their order (`listed_outcome`): a
+/// robot that skipped a pose shifts the rest and the vector estimate is refused; two poses
+/// swapped are named.
+#[test]
+fn a_wizard_list_out_of_step_is_named_or_refused() {
+    use plumb::calib::known::listed_outcome;
+    let list = PoseList::built_in("robot30").unwrap();
+    let truth = random_truth(5);
+    let mut rng = <rand::rngs::StdRng as rand::SeedableRng>::seed_from_u64(5);
+    let means = plumb::calib::simulate::pose_means(&truth, &list.ups, G, 0.01, 300, &mut rng);
+    let norm = plumb::calib::fit::fit(&means, G, &Default::default()).unwrap();
+    let in_order: Vec<Option<usize>> = (0..30).map(Some).collect();
+    let k = listed_outcome(&norm, &means, in_order.clone(), &list, G).unwrap();
+    assert!(k.warnings.is_empty(), "{:?}", k.warnings);
+    let mut swapped = in_order.clone();
+    swapped.swap(6, 7);
+    let k = listed_outcome(&norm, &means, swapped, &list, G).unwrap();
+    let said = k.warnings.join("\n");
+    assert!(
+        said.contains("pose 7 looks like the list's pose 7") && said.contains("pose 8 looks like the list's pose 8"),
+        "{said}"
+    );
+    // Pose 10 skipped: every later pose is matched one too early.
+    let shifted: Vec<Option<usize>> = (0..30).map(|k| Some(if k < 10 { k } else { (k + 1) % 30 })).collect();
+    let e = listed_outcome(&norm, &means, shifted, &list, G).unwrap_err();
+    assert!(e.contains("does not fit these poses"), "{e}");
+}

@@ -85,39 +85,8 @@ pub fn fit_known(means: &[[f64; 3]], g: f64, o: &KnownOptions) -> Result<(FitOut
         fit::fit(&used_means, g, &FitOptions { residual: o.residual, ..Default::default() })
     };
     let vector = fit_vector(&used_means, &ups, g, &norm_same.as_ref().map(|f| f.params).unwrap_or(start))?;
-    // Each pose against its listed direction, through Q.
+    let off = off_list(means, &matched, &o.list, &vector).map_err(FitError::PoseList)?;
     let mut warnings = Vec::new();
-    let mut off = Vec::new();
-    for (j, &k) in used.iter().enumerate() {
-        let h = nalgebra::Vector3::from(vector.params.apply(means[k]));
-        let listed = matched[k].unwrap_or(0);
-        let angle = |i: usize| h.angle(&(vector.q * nalgebra::Vector3::from(o.list.ups[i]))).to_degrees();
-        let a = angle(listed);
-        if a > OFF_LIST_DEG {
-            let nearest = (0..o.list.len()).min_by(|x, y| angle(*x).total_cmp(&angle(*y))).unwrap_or(listed);
-            off.push(if nearest != listed && angle(nearest) < OFF_LIST_DEG {
-                format!(
-                    "pose {} looks like the list's pose {} ({}), not its pose {} ({a:.1}° away)",
-                    k + 1,
-                    nearest + 1,
-                    o.list.labels[nearest],
-                    listed + 1
-                )
-            } else {
-                format!("pose {} is {a:.1}° from the list's pose {} ({})", k + 1, listed + 1, o.list.labels[listed])
-            });
-        }
-        let _ = j;
-    }
-    if off.len() * 3 > used.len() {
-        return Err(FitError::PoseList(format!(
-            "the list {} does not fit these poses: {} of {} poses lie more than {OFF_LIST_DEG}° from their listed direction ({})",
-            o.list.name,
-            off.len(),
-            used.len(),
-            off.iter().take(3).cloned().collect::<Vec<_>>().join("; ")
-        )));
-    }
     warnings.extend(off);
     if matched.first() == Some(&None) {
         warnings.push(
@@ -143,6 +112,49 @@ pub fn fit_known(means: &[[f64; 3]], g: f64, o: &KnownOptions) -> Result<(FitOut
     let mut chosen = chosen;
     chosen.warnings.extend(warnings.iter().cloned());
     Ok((chosen, KnownOutcome { matched, vector: Some(vector), norm: norm_for_record, closed_form, warnings }))
+}
+
+/// Each listed pose against its listed direction through the fitted Q: those more than
+/// [`OFF_LIST_DEG`] off, in words ("pose 9 looks like the list's pose 7 …"); `Err` when more
+/// than a third are — the list does not fit these poses.
+fn off_list(
+    means: &[[f64; 3]],
+    matched: &[Option<usize>],
+    list: &PoseList,
+    vector: &VectorFit,
+) -> Result<Vec<String>, String> {
+    let mut off = Vec::new();
+    let mut used = 0;
+    for (k, listed) in matched.iter().enumerate() {
+        let Some(listed) = *listed else { continue };
+        used += 1;
+        let h = nalgebra::Vector3::from(vector.params.apply(means[k]));
+        let angle = |i: usize| h.angle(&(vector.q * nalgebra::Vector3::from(list.ups[i]))).to_degrees();
+        let a = angle(listed);
+        if a > OFF_LIST_DEG {
+            let nearest = (0..list.len()).min_by(|x, y| angle(*x).total_cmp(&angle(*y))).unwrap_or(listed);
+            off.push(if nearest != listed && angle(nearest) < OFF_LIST_DEG {
+                format!(
+                    "pose {} looks like the list's pose {} ({}), not its pose {} ({a:.1}° away)",
+                    k + 1,
+                    nearest + 1,
+                    list.labels[nearest],
+                    listed + 1
+                )
+            } else {
+                format!("pose {} is {a:.1}° from the list's pose {} ({})", k + 1, listed + 1, list.labels[listed])
+            });
+        }
+    }
+    if off.len() * 3 > used {
+        return Err(format!(
+            "the list {} does not fit these poses: {} of {used} poses lie more than {OFF_LIST_DEG}° from their listed direction ({})",
+            list.name,
+            off.len(),
+            off.iter().take(3).cloned().collect::<Vec<_>>().join("; ")
+        ));
+    }
+    Ok(off)
 }
 
 /// The vector fit as the accelerometer's outcome: X with its σ and correlations (the
@@ -195,7 +207,9 @@ pub fn listed_outcome(
     let (m, u): (Vec<[f64; 3]>, Vec<[f64; 3]>) =
         means.iter().zip(&matched).filter_map(|(m, i)| i.and_then(|i| list.ups.get(i)).map(|u| (*m, *u))).unzip();
     let vector = fit_vector(&m, &u, g, &norm.params).map_err(|e| format!("the vector estimate: {e}"))?;
-    Ok(KnownOutcome { matched, vector: Some(vector), norm: Ok(norm.clone()), closed_form: None, warnings: Vec::new() })
+    // A robot that skipped a pose shifts the rest: said, or refused, never fitted silently.
+    let warnings = off_list(means, &matched, list, &vector).map_err(|e| format!("no vector estimate: {e}"))?;
+    Ok(KnownOutcome { matched, vector: Some(vector), norm: Ok(norm.clone()), closed_form: None, warnings })
 }
 
 /// Which listed pose each of a wizard session's poses is: in guided capture its target, in

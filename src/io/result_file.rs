@@ -697,6 +697,11 @@ impl ResultFile {
     /// estimates and the closed form, the list and each pose's match and vector residual.
     pub fn attach_known(&mut self, k: &crate::calib::known::KnownOutcome, o: &crate::calib::known::KnownOptions) {
         self.estimator = Some(o.estimator.kept().into());
+        for w in &k.warnings {
+            if !self.warnings.contains(w) {
+                self.warnings.push(w.clone());
+            }
+        }
         let estimate = |p: Params, s: &[f64]| Estimate {
             params: p,
             sigma: Params::from_array(std::array::from_fn(|i| s.get(i).copied().unwrap_or(f64::NAN))),
