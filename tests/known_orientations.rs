@@ -160,6 +160,12 @@ fn the_command_line_writes_the_mount_and_both_estimates() {
     let poses = r["orientations"]["poses"].as_array().unwrap();
     assert_eq!(poses.len(), 19, "the still start and 18 poses");
     assert!(poses[0]["listed"].is_null() && poses[1]["residual_mg"].is_f64());
+    // Exports carry the estimate the result keeps (the vector one).
+    let csv = plumb().arg("export").arg(&out).args(["--to", "csv"]).output().unwrap();
+    let text = String::from_utf8_lossy(&csv.stdout);
+    let first: f64 = text.lines().nth(1).unwrap().split(',').next().unwrap().parse().unwrap();
+    assert_eq!(first, r["estimates"]["vector"]["params"]["sx"].as_f64().unwrap());
+    assert_ne!(first, r["estimates"]["norm"]["params"]["sx"].as_f64().unwrap());
     // The report and the certificate say how the result was reached, with the mount.
     let html = dir.path().join("r.html");
     assert!(plumb().arg("report").arg(&out).arg("--out").arg(&html).status().unwrap().success());
