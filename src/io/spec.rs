@@ -66,22 +66,28 @@ pub struct NoiseSpec {
     pub gyroscope_dps_per_sqrt_hz: Option<f64>,
 }
 
+/// A TOML settings file (`what` names it in the messages) read into `T`; an error names the
+/// file, line and column (a typo in a key is refused where the type denies unknown fields).
+pub fn read_toml<T: serde::de::DeserializeOwned>(path: &Path, what: &str) -> Result<T, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read {what}: {e}", path.display()))?;
+    toml::from_str(&text).map_err(|e| {
+        let at = e
+            .span()
+            .map(|s| {
+                let start = s.start.min(text.len());
+                let line = text[..start].matches('\n').count() + 1;
+                let column = start - text[..start].rfind('\n').map_or(0, |i| i + 1) + 1;
+                format!(":{line}:{column}")
+            })
+            .unwrap_or_default();
+        format!("{}{at}: {}", path.display(), e.message())
+    })
+}
+
 impl Spec {
     /// Read a specification; the error names the file, line and column.
     pub fn read(path: &Path) -> Result<Spec, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("{}: cannot read the specification: {e}", path.display()))?;
-        let spec: Spec = toml::from_str(&text).map_err(|e| {
-            let at = e
-                .span()
-                .map(|s| {
-                    let line = text[..s.start].matches('\n').count() + 1;
-                    let column = s.start - text[..s.start].rfind('\n').map_or(0, |i| i + 1) + 1;
-                    format!(":{line}:{column}")
-                })
-                .unwrap_or_default();
-            format!("{}{at}: {}", path.display(), e.message())
-        })?;
+        let spec: Spec = read_toml(path, "the specification")?;
         let limits = [
             spec.accelerometer.as_ref().map(|a| [a.bias_mg, a.scale_ppm, a.misalignment_mrad]),
             spec.gyroscope.as_ref().map(|g| [g.bias_dps, g.scale_ppm, g.misalignment_mrad]),

@@ -65,18 +65,7 @@ pub struct Lab {
 impl Lab {
     /// Read and check `lab.toml` (and its logo).
     pub fn read(path: &Path) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("{}: cannot read the lab's settings: {e}", path.display()))?;
-        let file: LabFile = toml::from_str(&text).map_err(|e| {
-            let at = e
-                .span()
-                .map(|s| {
-                    let line = text[..s.start.min(text.len())].matches('\n').count() + 1;
-                    format!(":{line}")
-                })
-                .unwrap_or_default();
-            format!("{}{at}: {}", path.display(), e.message())
-        })?;
+        let file: LabFile = super::spec::read_toml(path, "the lab's settings")?;
         if file.name.trim().is_empty() {
             return Err(format!("{}: `name` is empty: a certificate names its laboratory", path.display()));
         }
@@ -368,7 +357,7 @@ mod tests {
         assert_eq!(lab.number(7), "PML-00007");
         std::fs::write(&p, "name = \"X\"\nadress = \"typo\"\n").unwrap();
         let e = Lab::read(&p).unwrap_err();
-        assert!(e.contains("lab.toml:2") && e.contains("adress"), "{e}");
+        assert!(e.contains("lab.toml:2:1") && e.contains("adress"), "{e}");
         std::fs::write(&p, "name = \"X\"\nlogo = \"missing.png\"\n").unwrap();
         assert!(Lab::read(&p).unwrap_err().contains("missing.png"));
         std::fs::write(dir.path().join("not.png"), b"GIF89a").unwrap();
