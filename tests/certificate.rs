@@ -208,7 +208,7 @@ fn every_number_on_the_certificate_is_the_result_files() {
     assert_eq!(all[at + 4], a_zy.verdict.word());
     // The budget names the gravity term, and the temperature it could not size.
     assert!(joined.contains("local gravity: the given value's stated uncertainty"), "{joined}");
-    assert!(joined.contains("temperature"), "{joined}");
+    assert!(joined.contains("temperature: the IMU's varied by"), "{joined}");
     // No folder of this machine is printed.
     assert!(!joined.contains(&dir.path().display().to_string()), "a path is printed");
 }

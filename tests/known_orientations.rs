@@ -96,7 +96,7 @@ fn a_wrong_list_is_refused_or_named() {
     swapped.labels.swap(6, 7);
     let (cal, k) = calibrate_recording_known(&rec, G, &detect, &options(swapped), &|_| {}).unwrap();
     let said = k.warnings.join("\n");
-    assert!(said.contains("pose 8 looks like the list's pose 8") || said.contains("pose 8 looks like"), "{said}");
+    assert!(said.contains("pose 8 looks like the list's pose 8"), "{said}");
     assert!(said.contains("pose 9 looks like the list's pose 7"), "{said}");
     assert!(cal.fit.warnings.iter().any(|w| w.contains("looks like")), "the result's warnings say it too");
     // Another fixture's list: more than a third of the poses off, refused.

@@ -77,17 +77,14 @@ pub fn fit_known(means: &[[f64; 3]], g: f64, o: &KnownOptions) -> Result<(FitOut
     let matched = match_poses(&o.list, &directions, o.how).map_err(FitError::PoseList)?;
     let used: Vec<usize> = (0..means.len()).filter(|k| matched[*k].is_some()).collect();
     let used_means: Vec<[f64; 3]> = used.iter().map(|k| means[*k]).collect();
-    let ups: Vec<[f64; 3]> = used.iter().filter_map(|k| matched[*k].map(|i| o.list.ups[i])).collect();
     // The norm estimate of the same poses as the vector one.
     let norm_same = if used.len() == means.len() {
         norm.clone()
     } else {
         fit::fit(&used_means, g, &FitOptions { residual: o.residual, ..Default::default() })
     };
-    let vector = fit_vector(&used_means, &ups, g, &norm_same.as_ref().map(|f| f.params).unwrap_or(start))?;
-    let off = off_list(means, &matched, &o.list, &vector).map_err(FitError::PoseList)?;
-    let mut warnings = Vec::new();
-    warnings.extend(off);
+    let start = norm_same.as_ref().map(|f| f.params).unwrap_or(start);
+    let (vector, mut warnings) = vector_of_listed(means, &matched, &o.list, g, &start)?;
     if matched.first() == Some(&None) {
         warnings.push(
             "pose 1 (the still start before the list's first pose) is not a list pose: left out of the vector fit"
@@ -103,7 +100,7 @@ pub fn fit_known(means: &[[f64; 3]], g: f64, o: &KnownOptions) -> Result<(FitOut
     let norm_for_record = norm_same.clone().map_err(|e| e.to_string());
     let chosen = match o.estimator {
         Estimator::Norm => {
-            let mut f = norm_same.map_err(|e| FitError::Failed(format!("the norm estimator: {e}")))?;
+            let mut f = norm_same?;
             f.norm_errors_mps2 = fit::norm_errors(&f.params, means, g);
             f
         }
@@ -112,6 +109,24 @@ pub fn fit_known(means: &[[f64; 3]], g: f64, o: &KnownOptions) -> Result<(FitOut
     let mut chosen = chosen;
     chosen.warnings.extend(warnings.iter().cloned());
     Ok((chosen, KnownOutcome { matched, vector: Some(vector), norm: norm_for_record, closed_form, warnings }))
+}
+
+/// The vector fit of the poses that have a listed pose (`matched`), from `start`, and the
+/// poses that do not sit where the list says, named; `Err` when the fit fails or the list
+/// does not fit the poses. Shared by the command line's and the wizard's paths.
+fn vector_of_listed(
+    means: &[[f64; 3]],
+    matched: &[Option<usize>],
+    list: &PoseList,
+    g: f64,
+    start: &Params,
+) -> Result<(VectorFit, Vec<String>), FitError> {
+    let (m, u): (Vec<[f64; 3]>, Vec<[f64; 3]>) =
+        means.iter().zip(matched).filter_map(|(m, i)| i.and_then(|i| list.ups.get(i)).map(|u| (*m, *u))).unzip();
+    let vector = fit_vector(&m, &u, g, start)?;
+    // A robot that skipped a pose shifts the rest: said, or refused, never fitted silently.
+    let off = off_list(means, matched, list, &vector).map_err(FitError::PoseList)?;
+    Ok((vector, off))
 }
 
 /// Each listed pose against its listed direction through the fitted Q: those more than
@@ -178,7 +193,7 @@ fn as_outcome(v: &VectorFit, means: &[[f64; 3]], g: f64, norm: &Result<FitOutcom
             .collect();
         if !worse.is_empty() {
             warnings.push(format!(
-                "the vector fit's σ of {} is larger than the norm fit's: the listed directions may be less exact than the poses",
+                "the vector fit's σ of {} is larger than the norm fit's on these poses: the mount's three angles take information from them too; the norm estimate is beside it (estimates.norm)",
                 worse.join(", ")
             ));
         }
@@ -204,11 +219,8 @@ pub fn listed_outcome(
     list: &PoseList,
     g: f64,
 ) -> Result<KnownOutcome, String> {
-    let (m, u): (Vec<[f64; 3]>, Vec<[f64; 3]>) =
-        means.iter().zip(&matched).filter_map(|(m, i)| i.and_then(|i| list.ups.get(i)).map(|u| (*m, *u))).unzip();
-    let vector = fit_vector(&m, &u, g, &norm.params).map_err(|e| format!("the vector estimate: {e}"))?;
-    // A robot that skipped a pose shifts the rest: said, or refused, never fitted silently.
-    let warnings = off_list(means, &matched, list, &vector).map_err(|e| format!("no vector estimate: {e}"))?;
+    let (vector, warnings) =
+        vector_of_listed(means, &matched, list, g, &norm.params).map_err(|e| format!("no vector estimate: {e}"))?;
     Ok(KnownOutcome { matched, vector: Some(vector), norm: Ok(norm.clone()), closed_form: None, warnings })
 }
 
