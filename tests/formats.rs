@@ -301,6 +301,6 @@ fn the_guesses_of_a_reading_are_the_ones_it_made() {
     std::fs::write(&p, rows).unwrap();
     let r = read_recording(&p, &ReadOptions { rate_hz: Some(100.0), ..Default::default() }).unwrap();
     let notices = &r.reading.as_deref().unwrap().notices;
-    assert!(notices.iter().any(|n| n.contains("reading columns 1–3 as x, y, z")), "{notices:?}");
+    assert!(notices.iter().any(|n| n.contains("reading columns 0, 1, 2 as x, y, z")), "{notices:?}");
     assert!(notices.iter().any(|n| n.contains("taken as m/s²")), "{notices:?}");
 }

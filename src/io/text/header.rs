@@ -309,7 +309,7 @@ impl HeaderState<'_> {
             {
                 layout.gyro = o.gyro_cols.or(Some([gx, gy, gz]));
             }
-            let col = |i: usize| format!("'{}' (column {})", header.get(i).map(String::as_str).unwrap_or("?"), i + 1);
+            let col = |i: usize| format!("'{}' (column {i})", header.get(i).map(String::as_str).unwrap_or("?"));
             let mut said = format!(
                 "{name}: the header's axis names are not recognised; columns chosen by position: x = {}, y = {}, z = {}",
                 col(x),
@@ -322,25 +322,25 @@ impl HeaderState<'_> {
             if let Some((t, _)) = layout.time {
                 said += &format!(", time = {}", col(t));
             }
-            said += " (use --acc-cols/--gyro-cols/--time-col otherwise)";
+            said += " (columns counted from 0, as --acc-cols/--gyro-cols/--time-col count; use them otherwise)";
             self.guess(said);
             return Ok(layout);
         }
         self.evidence.positional = true;
         match n {
             3 => {
-                self.guess(format!("{name}: no header; reading columns 1–3 as x, y, z (use --acc-cols otherwise)"));
+                self.guess(format!("{name}: no header; reading columns 0, 1, 2 as x, y, z (counted from 0, as --acc-cols counts; use it otherwise)"));
                 Ok(Layout::acc_only(None, [0, 1, 2]))
             }
             4..=6 => {
-                self.guess(format!("{name}: no header; reading column 1 as time and columns 2–4 as x, y, z (use --time-col/--acc-cols otherwise)"));
+                self.guess(format!("{name}: no header; reading column 0 as time and columns 1, 2, 3 as x, y, z (counted from 0, as --time-col/--acc-cols count; use them otherwise)"));
                 Ok(Layout::acc_only(Some((0, 1.0)), [1, 2, 3]))
             }
             n if n >= 7 => {
                 let gyro = if o.no_gyro { None } else { Some(o.gyro_cols.unwrap_or([4, 5, 6])) };
                 self.guess(format!(
-                    "{name}: no header; reading column 1 as time, columns 2–4 as acceleration x, y, z{} (use --time-col/--acc-cols/--gyro-cols otherwise)",
-                    if gyro.is_some() { " and columns 5–7 as gyroscope x, y, z" } else { "" }
+                    "{name}: no header; reading column 0 as time, columns 1, 2, 3 as acceleration x, y, z{} (counted from 0, as --time-col/--acc-cols/--gyro-cols count; use them otherwise)",
+                    if gyro.is_some() { " and columns 4, 5, 6 as gyroscope x, y, z" } else { "" }
                 ));
                 Ok(Layout { time: Some((0, 1.0)), acc: [1, 2, 3], gyro, temp: None })
             }

@@ -254,7 +254,7 @@ fn unknown_axis_names_are_chosen_by_position_and_said() {
     assert_eq!(r.acc[0], [1.0, 2.0, 9.0]);
     assert_eq!(r.temp_c, Some(vec![25.0, 25.0]));
     let said = r.notices.first().cloned().unwrap_or_default();
-    assert!(said.contains("x = 'a1' (column 3)") && said.contains("time = 'time'"), "{said}");
+    assert!(said.contains("x = 'a1' (column 2)") && said.contains("time = 'time'"), "{said}");
 }
 
 #[test]
