@@ -209,6 +209,8 @@ fn every_number_on_the_certificate_is_the_result_files() {
     // The budget names the gravity term, and the temperature it could not size.
     assert!(joined.contains("local gravity: the given value's stated uncertainty"), "{joined}");
     assert!(joined.contains("temperature: the IMU's varied by"), "{joined}");
+    // What the reading assumed is stated, the recording by its file name.
+    assert!(joined.contains("How the recording was read") && joined.contains("warm.csv:"), "{joined}");
     // No folder of this machine is printed.
     assert!(!joined.contains(&dir.path().display().to_string()), "a path is printed");
 }

@@ -694,6 +694,25 @@ fn remarks_traceability_signatures(l: &mut Layout) {
     for w in warnings {
         l.para(&format!("• {w}"), 8.5, BLACK);
     }
+    // What the reading of the recording assumed (a unit guessed, standard gravity, …): a
+    // certificate states it, with the recording named by its file name only.
+    let files: Vec<&str> = std::iter::once(r.metadata.source.as_str())
+        .chain(r.input.as_ref().and_then(|i| i.gyro_file.as_deref()))
+        .filter(|f| !f.is_empty())
+        .collect();
+    let notices: Vec<String> = r
+        .notices
+        .iter()
+        .chain(r.gyroscope.iter().flat_map(|g| g.notices.iter()))
+        .map(|n| files.iter().fold(n.clone(), |n, f| n.replace(f, &file_name(f))))
+        .collect();
+    if !notices.is_empty() {
+        l.y += 2.0;
+        l.para("How the recording was read (as Plumb states it):", 8.5, BLACK);
+        for n in &notices {
+            l.para(&format!("• {n}"), 8.0, GREY);
+        }
+    }
     l.para(
         "The results relate only to the item calibrated, at the time and in the conditions of the calibration.",
         8.5,
