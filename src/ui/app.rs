@@ -219,6 +219,9 @@ pub struct Stale {
 /// last issue said.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CertificateForm {
+    /// Whether the lab's settings file was there when the panel opened or it was chosen
+    /// (looked at then, not at every frame).
+    pub lab_found: bool,
     pub amend: bool,
     pub reason: String,
     /// The job of the certificate being issued.

@@ -303,7 +303,10 @@ impl PlumbApp {
                 self.dialogs.request(kind, &name);
             }
             Action::ChooseSpec => self.dialogs.request(DialogKind::OpenSpec, ""),
-            Action::OpenCertificate => self.certificate = Some(Default::default()),
+            Action::OpenCertificate => {
+                let lab_found = self.settings.lab_path().is_file();
+                self.certificate = Some(crate::ui::app::CertificateForm { lab_found, ..Default::default() });
+            }
             Action::CloseCertificate => self.certificate = None,
             Action::ChooseLab => self.dialogs.request(DialogKind::OpenLab, ""),
             Action::IssueCertificate => {

@@ -245,7 +245,12 @@ impl PlumbApp {
                         None => self.notify(Level::Warning, "choose the accelerometer's file first"),
                     }
                 }
-                (DialogKind::OpenLab, Some(path)) => self.settings.lab = Some(path),
+                (DialogKind::OpenLab, Some(path)) => {
+                    if let Some(f) = self.certificate.as_mut() {
+                        f.lab_found = path.is_file();
+                    }
+                    self.settings.lab = Some(path);
+                }
                 (DialogKind::SaveCertificate, Some(out)) => self.issue_certificate(out),
                 (DialogKind::OpenSpec, Some(path)) => {
                     // A small file, but file work belongs to the worker.

@@ -255,7 +255,7 @@ fn certificate_panel(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>)
         egui::Grid::new("certificate_form").num_columns(2).spacing([12.0, 6.0]).show(ui, |ui| {
             ui.label("Lab settings");
             ui.horizontal(|ui| {
-                let found = lab.exists();
+                let found = form.lab_found;
                 ui.label(
                     RichText::new(if found { lab_name.clone() } else { format!("{lab_name} (not found)") })
                         .monospace()
