@@ -18,6 +18,7 @@ pub mod gravity;
 pub mod gyro;
 pub mod known;
 pub(crate) mod lm;
+pub mod mag;
 pub mod model;
 pub mod noise;
 pub mod orientations;

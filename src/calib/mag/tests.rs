@@ -1,0 +1,313 @@
+use nalgebra::{Matrix3, Rotation3, Vector3};
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use rand_distr::{Distribution, StandardNormal};
+
+use super::fit::{EllipsoidModel, linear_sphere};
+use super::*;
+use crate::calib::lm::Model;
+
+fn px4() -> Vec<[f64; 3]> {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/px4_mag/mag.csv");
+    let text = std::fs::read_to_string(p).expect("PX4's test recording");
+    text.lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|f| f.trim().parse().expect("a number")).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
+#[test]
+fn px4s_test_recording_gives_px4s_expected_values() {
+    let pts = px4();
+    assert_eq!(pts.len(), 231);
+    let sphere = fit::sphere(&pts).expect("sphere");
+    let want = [-0.18, 0.05, -0.58];
+    for a in 0..3 {
+        assert!((sphere.offset[a] - want[a]).abs() < 0.01, "sphere offset {a}: {:?}", sphere.offset);
+    }
+    assert!((sphere.radius - 0.4).abs() < 0.1, "radius {}", sphere.radius);
+    // Our converged reference (the data's README): 0.36243 G, (−0.18863, 0.04655, −0.57841).
+    assert!((sphere.radius - 0.36243).abs() < 5e-5, "radius {}", sphere.radius);
+    let e = fit::ellipsoid(&pts, &sphere).expect("ellipsoid");
+    let diag = [e.params.s_xx, e.params.s_yy, e.params.s_zz];
+    let want_diag = [1.0, 1.06, 0.94];
+    for a in 0..3 {
+        assert!((diag[a] - want_diag[a]).abs() < 0.01, "diagonal {diag:?}");
+    }
+    let off = [e.params.bx, e.params.by, e.params.bz];
+    for a in 0..3 {
+        assert!((off[a] - want[a]).abs() < 0.01, "ellipsoid offset {off:?}");
+    }
+    assert!((e.params.s_xy - 0.01266).abs() < 2e-4 && (e.params.s_yz - 0.01363).abs() < 2e-4, "{:?}", e.params);
+    // The whole calibration keeps every point (already spread out) and reports ~29 % gaps.
+    let cal = calibrate(&pts, &[], &MagOptions { units: Some(MagUnits::Gauss), ..Default::default() }).expect("cal");
+    assert_eq!(cal.used, 231);
+    assert!((cal.coverage.gaps - 29.0).abs() < 2.0, "gaps {}", cal.coverage.gaps);
+    assert!((cal.coverage.fit_error - 3.1).abs() < 0.3, "fit error {}", cal.coverage.fit_error);
+    assert!((cal.coverage.variance - 3.1).abs() < 0.5, "variance {}", cal.coverage.variance);
+    assert!(cal.soft_iron, "29 % gaps still fits soft iron");
+    assert!(cal.warnings.iter().any(|w| w.contains("coverage")), "{:?}", cal.warnings);
+    assert!(!cal.aligned);
+}
+
+#[test]
+fn px4s_naive_start_goes_through_a_negative_radius_and_ours_does_not() {
+    let pts = px4();
+    // PX4's start: radius 0.2 G about the origin. One Gauss–Newton step from there.
+    let model = super::fit::SphereModel { points: &pts };
+    let x0 = [0.2, 0.0, 0.0, 0.0];
+    let (j, _) = model.jacobian(&x0).expect("jacobian");
+    let r = model.residuals(&x0).expect("residuals");
+    // PX4's first step: damping 1 on JᵀJ.
+    let a = j.transpose() * &j + nalgebra::DMatrix::<f64>::identity(4, 4);
+    let step = a.lu().solve(&(-(j.transpose() * r))).expect("step");
+    assert!(x0[0] + step[0] < 0.0, "the naive first step's radius: {}", x0[0] + step[0]);
+    let (_, r) = linear_sphere(&pts).expect("linear");
+    assert!(r > 0.3 && r < 0.45, "the linear start's radius {r}");
+}
+
+#[test]
+fn jacobians_match_numerics() {
+    let pts = px4();
+    let x = [1.02, 0.97, 1.05, 0.03, -0.02, 0.01, -0.2, 0.04, -0.6];
+    let m = EllipsoidModel { points: &pts[..40], radius: 0.36 };
+    let (j, _) = m.jacobian(&x).expect("jacobian");
+    for c in 0..9 {
+        let h = 1e-6;
+        let mut xp = x;
+        xp[c] += h;
+        let mut xm = x;
+        xm[c] -= h;
+        let rp = m.residuals(&xp).expect("r");
+        let rm = m.residuals(&xm).expect("r");
+        for r in 0..40 {
+            let num = (rp[r] - rm[r]) / (2.0 * h);
+            assert!((num - j[(r, c)]).abs() < 1e-7, "ellipsoid d r{r}/d x{c}: {num} vs {}", j[(r, c)]);
+        }
+    }
+    // The alignment's.
+    let mut rng = StdRng::seed_from_u64(3);
+    let up: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
+    let mm: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
+    let a = super::align::AlignModel { up, m: mm };
+    let x = [0.3, -0.2, 0.5, 0.4];
+    let (j, _) = a.jacobian(&x).expect("jacobian");
+    for c in 0..4 {
+        let h = 1e-6;
+        let mut xp = x;
+        xp[c] += h;
+        let mut xm = x;
+        xm[c] -= h;
+        let (rp, rm) = (a.residuals(&xp).expect("r"), a.residuals(&xm).expect("r"));
+        for r in 0..10 {
+            let num = (rp[r] - rm[r]) / (2.0 * h);
+            assert!((num - j[(r, c)]).abs() < 1e-7, "alignment d r{r}/d x{c}: {num} vs {}", j[(r, c)]);
+        }
+    }
+}
+
+fn random_unit(rng: &mut StdRng) -> Vector3<f64> {
+    loop {
+        let v = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+        if v.norm() > 0.1 && v.norm() <= 1.0 {
+            return v.normalize();
+        }
+    }
+}
+
+/// A random truth: S near identity (symmetric), R of a few degrees, b of a few tenths of the field.
+pub(crate) fn random_truth(rng: &mut StdRng) -> MagParams {
+    let mut u = |a: f64| rng.random_range(-a..a);
+    MagParams::from_array([
+        1.0 + u(0.1),
+        1.0 + u(0.1),
+        1.0 + u(0.1),
+        u(0.05),
+        u(0.05),
+        u(0.05),
+        u(0.05),
+        u(0.05),
+        u(0.05),
+        u(20.0),
+        u(20.0),
+        u(20.0),
+    ])
+}
+
+/// Raw readings of a field `n` (world, µT) for body attitudes `att` (world→body), with truth
+/// S, R, b (µT input, S relative to radius `|n|`), noise σ µT.
+fn readings(truth: &MagParams, n: Vector3<f64>, att: &[Rotation3<f64>], sigma: f64, rng: &mut StdRng) -> Vec<[f64; 3]> {
+    let s_inv = truth.s_matrix().try_inverse().expect("S invertible");
+    let r = truth.r_matrix();
+    att.iter()
+        .map(|a| {
+            let body = a * n;
+            let mag = r.transpose() * body;
+            let raw = s_inv * mag + truth.offset();
+            let z: [f64; 3] = std::array::from_fn(|_| StandardNormal.sample(rng));
+            [raw.x + sigma * z[0], raw.y + sigma * z[1], raw.z + sigma * z[2]]
+        })
+        .collect()
+}
+
+fn random_rotation(rng: &mut StdRng) -> Rotation3<f64> {
+    let axis = random_unit(rng);
+    Rotation3::new(axis * rng.random_range(0.0..std::f64::consts::PI))
+}
+
+#[test]
+fn the_truth_of_s_b_and_r_is_within_3_sigma_for_90_percent_of_seeds() {
+    // Inclination 64°, 48 µT: Vienna-like.
+    let f = 48.0;
+    let inc = 64f64.to_radians();
+    let n = Vector3::new(f * inc.cos(), 0.0, -f * inc.sin()); // z up in the world: the field points down
+    let mut inside = 0usize;
+    let mut total = 0usize;
+    let seeds = 40;
+    for seed in 0..seeds {
+        let mut rng = StdRng::seed_from_u64(100 + seed);
+        let truth = random_truth(&mut rng);
+        // 600 turning points and 30 still poses.
+        let att: Vec<Rotation3<f64>> = (0..600).map(|_| random_rotation(&mut rng)).collect();
+        let pts = readings(&truth, n, &att, 0.15, &mut rng);
+        let poses: Vec<Rotation3<f64>> = (0..30).map(|_| random_rotation(&mut rng)).collect();
+        let pose_raw = readings(&truth, n, &poses, 0.02, &mut rng);
+        let statics: Vec<StaticPair> = poses
+            .iter()
+            .zip(&pose_raw)
+            .enumerate()
+            .map(|(i, (a, raw))| {
+                let up = a * Vector3::z();
+                StaticPair { up: [up.x, up.y, up.z], raw: *raw, t_start: i as f64, t_end: i as f64 + 1.0 }
+            })
+            .collect();
+        let mut all = pts.clone();
+        all.extend(&pose_raw);
+        let cal = calibrate(&all, &statics, &MagOptions { units: Some(MagUnits::Ut), ..Default::default() })
+            .expect("calibrates");
+        assert!(cal.soft_iron && cal.aligned, "{:?}", cal.warnings);
+        // S is relative to the fitted radius: the truth scaled by it.
+        let scale = cal.field.radius / f;
+        let t = truth.to_array();
+        let got = cal.params.to_array();
+        for i in 0..N_MAG {
+            let want = if i < 6 { t[i] * scale } else { t[i] };
+            total += 1;
+            if (got[i] - want).abs() <= 3.0 * cal.sigma[i] {
+                inside += 1;
+            }
+        }
+        assert!((cal.field.inclination_deg.expect("inclination") - 64.0).abs() < 0.5);
+    }
+    let share = inside as f64 / total as f64;
+    assert!(share >= 0.9, "{inside} of {total} within 3σ");
+}
+
+#[test]
+fn one_hemisphere_gives_the_coverage_warning_and_no_soft_iron_claim() {
+    let mut rng = StdRng::seed_from_u64(7);
+    let truth = random_truth(&mut rng);
+    let n = Vector3::new(20.0, 0.0, -45.0);
+    // Only attitudes whose field lies in the upper half (z > 0 in the magnetometer frame).
+    let mut att = Vec::new();
+    while att.len() < 400 {
+        let a = random_rotation(&mut rng);
+        if (truth.r_matrix().transpose() * (a * n)).z > 5.0 {
+            att.push(a);
+        }
+    }
+    let pts = readings(&truth, n, &att, 0.1, &mut rng);
+    let cal = calibrate(&pts, &[], &MagOptions::default()).expect("hard iron at least");
+    assert!(!cal.soft_iron, "gaps {}", cal.coverage.gaps);
+    assert!(cal.coverage.gaps > 35.0);
+    assert!(cal.sigma[..6].iter().all(|s| s.is_nan()));
+    assert!(cal.warnings.iter().any(|w| w.contains("hard iron only")), "{:?}", cal.warnings);
+    assert!(cal.warnings.iter().any(|w| w.contains("gaps failed")), "{:?}", cal.warnings);
+    // The matrix leaves S out.
+    let m = cal.matrix();
+    assert!((m - Matrix3::identity() * cal.k).norm() < 1e-12);
+}
+
+#[test]
+fn a_still_stretch_is_thinned_and_a_spread_recording_kept() {
+    let mut rng = StdRng::seed_from_u64(9);
+    let truth = random_truth(&mut rng);
+    let n = Vector3::new(20.0, 0.0, -45.0);
+    let att: Vec<Rotation3<f64>> = (0..500).map(|_| random_rotation(&mut rng)).collect();
+    let mut pts = readings(&truth, n, &att, 0.1, &mut rng);
+    assert_eq!(coverage::thin(&pts, CELL_CAP).len(), pts.len());
+    let still = readings(&truth, n, &[att[0]; 20_000], 0.1, &mut rng);
+    pts.extend(still);
+    let kept = coverage::thin(&pts, CELL_CAP);
+    assert!(kept.len() < 600, "kept {}", kept.len());
+    let cal = calibrate(&pts, &[], &MagOptions::default()).expect("cal");
+    assert!(cal.notices.iter().any(|n| n.contains("kept for the fit")));
+    // The still stretch did not pull the centre: b within 0.5 µT of the truth.
+    assert!((cal.params.offset() - truth.offset()).norm() < 0.5, "{:?} vs {:?}", cal.params.offset(), truth.offset());
+}
+
+#[test]
+fn bad_input_is_refused_with_the_reason() {
+    assert!(matches!(check_points(&[[0.1, 0.2, 0.3]; 10]), Err(MagError::TooFewPoints { found: 10 })));
+    assert!(matches!(check_points(&[[0.0; 3]; 50]), Err(MagError::Constant { .. })));
+    let mut pts = px4();
+    pts[17][1] = f64::NAN;
+    assert!(matches!(check_points(&pts), Err(MagError::NonFinite { index: 17 })));
+    // A "z" that is really a temperature: 24–25 °C while x and y swing by tenths of a gauss.
+    let pts: Vec<[f64; 3]> = px4().iter().enumerate().map(|(i, p)| [p[0], p[1], 24.0 + i as f64 * 1e-5]).collect();
+    let e = check_points(&pts).expect_err("a dead axis");
+    assert!(e.to_string().contains("z column hardly changes"), "{e}");
+    // A temperature that drifts as much as the field swings: not a sphere.
+    let pts: Vec<[f64; 3]> = px4().iter().enumerate().map(|(i, p)| [p[0], p[1], 24.0 + i as f64 * 4e-3]).collect();
+    let e = calibrate(&pts, &[], &MagOptions::default()).expect_err("not a sphere");
+    assert!(matches!(e, MagError::NotASphere { .. }), "{e}");
+    let e = calibrate(
+        &px4(),
+        &[],
+        &MagOptions {
+            expected: Some(Expected { f_ut: 0.0, inclination_deg: None, source: "given".into() }),
+            ..Default::default()
+        },
+    )
+    .expect_err("zero field");
+    assert!(e.to_string().contains("positive"), "{e}");
+}
+
+#[test]
+fn wmm_matches_the_models_published_test_values() {
+    // WMM2025_TestValues.txt (NOAA): year, height km, lat, lon, D, I, H, X, Y, Z, F (nT).
+    let cases = [
+        (2025, 1, 1, 28.0, 89.0, -121.0, -99.77, 88.47, 1504.298146, 56194.288771, 56214.419888),
+        (2025, 1, 1, 65.0, 43.0, 93.0, 0.50, 64.10, 24300.764692, 50037.923998, 55626.621348),
+        (2025, 1, 1, 51.0, -33.0, 109.0, -5.49, -67.50, 21838.046477, -52710.003920, 57054.752538),
+        (2025, 1, 1, 18.0, 0.0, 21.0, 1.29, -26.06, 29282.246275, -14316.722540, 32594.761714),
+    ];
+    for (y, m, d, h_km, lat, lon, dec, inc, h, z, f) in cases {
+        let e = EarthField::at(lat, lon, h_km * 1000.0, &format!("{y}-{m:02}-{d:02}")).expect("field");
+        assert!((e.f_ut * 1000.0 - f).abs() < 2.0, "F {} vs {f}", e.f_ut * 1000.0);
+        assert!((e.h_ut * 1000.0 - h).abs() < 2.0, "H {} vs {h}", e.h_ut * 1000.0);
+        assert!((e.z_ut * 1000.0 - z).abs() < 2.0, "Z {} vs {z}", e.z_ut * 1000.0);
+        assert!((e.inclination_deg - inc).abs() < 0.01, "I {} vs {inc}", e.inclination_deg);
+        assert!((e.declination_deg - dec).abs() < 0.01, "D {} vs {dec}", e.declination_deg);
+        assert_eq!(e.model, "WMM2025");
+    }
+    assert!(EarthField::at(48.0, 200.0, 0.0, "2026-01-01").is_err());
+    assert!(EarthField::at(48.0, 16.0, 0.0, "2035-01-01").is_err());
+    assert!((field::parse_field("48.2uT").expect("uT") - 48.2).abs() < 1e-12);
+    assert!((field::parse_field("0.482 G").expect("G") - 48.2).abs() < 1e-9);
+    assert!((field::parse_field("482mG").expect("mG") - 48.2).abs() < 1e-9);
+    assert!(field::parse_field("0uT").is_err());
+}
+
+#[test]
+fn units_are_guessed_from_the_radius() {
+    assert_eq!(MagUnits::guess(0.36), Some(MagUnits::Gauss));
+    assert_eq!(MagUnits::guess(48.0), Some(MagUnits::Ut));
+    assert_eq!(MagUnits::guess(480.0), Some(MagUnits::MilliGauss));
+    assert_eq!(MagUnits::guess(48_000.0), Some(MagUnits::Nt));
+    assert_eq!(MagUnits::guess(4.8e-5), Some(MagUnits::Tesla));
+    assert_eq!(MagUnits::guess(3000.0), None);
+}
