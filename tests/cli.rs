@@ -86,7 +86,7 @@ fn raw_count_simulation_reads_with_no_options() {
     let out = plumb().arg("calibrate").arg(&rec).arg("--json").output().expect("calibrate");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("--json prints JSON");
-    assert_eq!(v["format"], "plumb.calibration/2");
+    assert_eq!(v["format"], "plumb.calibration/3");
     assert_eq!(v["accelerometer"]["input_units"], "raw");
     let sx = v["accelerometer"]["params"]["sx"].as_f64().expect("sx");
     assert!((sx / (16384.0 / 9.80665) - 1.0).abs() < 0.03, "sx = {sx} counts per m/s²");

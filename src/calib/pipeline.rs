@@ -315,3 +315,43 @@ pub fn calibrate_recording_gyro(
     };
     Some(calibrate_gyro(&cal.fit.params, &cal.intervals, &rec.times, times, gyro, rec.gyro_units, &options, progress))
 }
+
+/// The magnetometer of a recording, when it has one: every sample (thinned in the fit) for
+/// the hard and soft iron, and the still moments for the alignment — the accelerometer's
+/// calibrated poses when `acc` is given, else the still intervals its raw samples show (their
+/// direction is all the alignment uses), none without an accelerometer.
+pub fn calibrate_recording_mag(
+    rec: &Recording,
+    acc: Option<&RecordingCalibration>,
+    detect_options: &detect::DetectOptions,
+    options: &super::mag::MagOptions,
+) -> Option<Result<super::mag::MagCalibration, super::mag::MagError>> {
+    let (mag_times, mag) = rec.mag_channel()?;
+    let mut options = options.clone();
+    if options.units.is_none() {
+        options.units = rec.mag_units;
+    }
+    let intervals: Vec<(Interval, [f64; 3])> = match acc {
+        Some(c) => c.intervals.iter().map(|iv| (iv.clone(), c.fit.params.apply(iv.mean))).collect(),
+        None if rec.acc.len() >= 3 => {
+            let w = detect::window_samples(detect_options.window_s, rec.rate_hz);
+            let noise = detect::noise_level(&rec.acc, rec.rate_hz, detect_options);
+            let min_samples = (detect_options.min_still_s * rec.rate_hz).ceil() as usize;
+            let sets = detect::static_intervals_for(&rec.acc, &rec.times, w, &[4.0 * noise.value], min_samples);
+            sets.into_iter().next().unwrap_or_default().into_iter().map(|iv| (iv.clone(), iv.mean)).collect()
+        }
+        None => Vec::new(),
+    };
+    let statics: Vec<super::mag::StaticPair> = intervals
+        .iter()
+        .filter_map(|(iv, up)| {
+            let (a, b) = (mag_times.partition_point(|t| t < iv.t_start), mag_times.partition_point(|t| t <= iv.t_end));
+            let seg = mag.get(a..b.min(mag.len()))?;
+            if seg.is_empty() {
+                return None;
+            }
+            Some(super::mag::StaticPair { up: *up, raw: detect::mean(seg), t_start: iv.t_start, t_end: iv.t_end })
+        })
+        .collect();
+    Some(super::mag::calibrate(mag, &statics, &options))
+}

@@ -40,6 +40,9 @@ pub struct Reading {
     pub accelerometer: Option<TriadReading>,
     pub gyroscope: Option<TriadReading>,
     pub temperature: Option<ChannelReading>,
+    /// The magnetometer, when the file has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub magnetometer: Option<TriadReading>,
     /// The assumptions that rest on a guess, one sentence each.
     pub notices: Vec<String>,
 }
@@ -120,7 +123,11 @@ impl Reading {
                 "  the median step gives {m:.3} Hz: the time line has gaps (samples missing) or uneven steps"
             ));
         }
-        for (what, t) in [("accelerometer", &self.accelerometer), ("gyroscope", &self.gyroscope)] {
+        for (what, t) in [
+            ("accelerometer", &self.accelerometer),
+            ("gyroscope", &self.gyroscope),
+            ("magnetometer", &self.magnetometer),
+        ] {
             match t {
                 Some(t) => out.push(format!(
                     "{what}: {} {} ({}{})",
@@ -131,6 +138,7 @@ impl Reading {
                     t.evidence,
                     if t.guessed { "; a guess" } else { "" }
                 )),
+                None if what == "magnetometer" => {}
                 None => out.push(format!("{what}: none")),
             }
         }

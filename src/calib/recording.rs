@@ -133,6 +133,14 @@ pub struct Recording {
     pub gyro_units: Option<GyroUnits>,
     /// Temperature, °C, at the same times, when the source has it.
     pub temp_c: Option<Vec<f64>>,
+    /// Magnetometer readings [x, y, z], in their input units (never converted), when the
+    /// source has them. A file with a magnetometer alone has them and no `acc`.
+    pub mag: Option<Vec<[f64; 3]>>,
+    /// Times of `mag`, s, when it has a time line of its own (a second file or a bag topic);
+    /// `None`: the same times as `acc` (or, with no `acc`, as `times`).
+    pub mag_times: Option<Times>,
+    /// Units of `mag` when stated (`None`: guessed from the field's radius where calibrated).
+    pub mag_units: Option<crate::calib::mag::MagUnits>,
     /// Sample rate, Hz (from the overall time span, a metadata line or given).
     pub rate_hz: f64,
     /// Units of `acc`: `Mps2` or `Raw`.
@@ -183,6 +191,12 @@ impl Recording {
     pub fn gyro_channel(&self) -> Option<(&Times, &[[f64; 3]])> {
         let g = self.gyro.as_deref()?;
         Some((self.gyro_times.as_ref().unwrap_or(&self.times), g))
+    }
+
+    /// The magnetometer's samples with their times, when there is a magnetometer.
+    pub fn mag_channel(&self) -> Option<(&Times, &[[f64; 3]])> {
+        let m = self.mag.as_deref()?;
+        Some((self.mag_times.as_ref().unwrap_or(&self.times), m))
     }
 
     /// The units of `acc`, m/s² unless known to be raw.

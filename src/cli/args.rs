@@ -108,6 +108,26 @@ pub struct ReadArgs {
     /// The sensor_msgs/Imu topic of a ROS bag (ROS 2 MCAP or ROS 1), when it has more than one.
     #[arg(long, value_name = "TOPIC")]
     pub topic: Option<String>,
+    /// The magnetometer in a file of its own (`t mx my mz`, or `mx,my,mz` with no time), matched
+    /// by time.
+    #[arg(long, value_name = "FILE")]
+    pub mag: Option<PathBuf>,
+    /// Units of the magnetometer values: uT, nT, G, mG, T or raw (default: from the header, else
+    /// guessed from the field's radius, with a notice).
+    #[arg(long, value_name = "UNIT", value_parser = parse_mag_units)]
+    pub mag_units: Option<crate::calib::mag::MagUnits>,
+    /// 0-based x,y,z magnetometer columns (default: detected from the header: mx, mag_x, Mag_X, hx…).
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_cols)]
+    pub mag_cols: Option<Cols>,
+    /// Leave out a magnetometer the file has.
+    #[arg(long, conflicts_with = "mag")]
+    pub no_mag: bool,
+}
+
+/// `--mag-units`.
+pub fn parse_mag_units(s: &str) -> Result<crate::calib::mag::MagUnits, String> {
+    crate::calib::mag::MagUnits::parse(s)
+        .ok_or_else(|| format!("'{s}' is not a unit of magnetic field: uT, nT, G, mG, T or raw"))
 }
 
 /// A time unit on the command line.
@@ -167,6 +187,9 @@ impl ReadArgs {
             no_gyro: self.no_gyro,
             gyro_units: self.gyro_units.map(GyroUnits::from),
             topic: self.topic.clone(),
+            mag_cols: self.mag_cols.map(|c| c.0),
+            no_mag: self.no_mag,
+            mag_units: self.mag_units,
         }
     }
 
@@ -187,6 +210,9 @@ impl ReadArgs {
             no_gyro: self.no_gyro,
             gyro_units: self.gyro_units.map(GyroUnits::from).or(base.gyro_units),
             topic: self.topic.clone().or_else(|| base.topic.clone()),
+            mag_cols: self.mag_cols.map(|c| c.0).or(base.mag_cols),
+            no_mag: self.no_mag || base.no_mag,
+            mag_units: self.mag_units.or(base.mag_units),
         }
     }
 
@@ -206,10 +232,15 @@ impl ReadArgs {
     }
 
     fn read_both(&self, options: ReadOptions) -> Result<Recording, ReadError> {
-        match &self.gyro {
-            Some(g) => read_pair(&self.file, g, &options),
-            None => read_recording(&self.file, &options),
+        let mut rec = match &self.gyro {
+            Some(g) => read_pair(&self.file, g, &options)?,
+            None => read_recording(&self.file, &options)?,
+        };
+        if let Some(m) = &self.mag {
+            let mag = crate::io::text::read_mag_file(m, &options)?;
+            crate::io::text::attach_mag(&mut rec, mag, &m.display().to_string(), options.mag_units)?;
         }
+        Ok(rec)
     }
 }
 

@@ -53,6 +53,8 @@ pub struct CalibrateArgs {
     pub read: ReadArgs,
     #[command(flatten)]
     pub gravity: GravityArgs,
+    #[command(flatten)]
+    pub mag: super::mag::MagArgs,
     /// Residual of the cost.
     #[arg(long, value_enum, default_value = "squared")]
     pub residual: ResidualArg,
@@ -140,7 +142,19 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         }
         None => None,
     };
+    a.mag.check()?;
     let rec = a.read.read(None).map_err(Failure::bad_input)?;
+    let expected = a.mag.expected(a.gravity.latitude, a.gravity.height, a.date.as_deref())?;
+    let mag_options = crate::calib::mag::MagOptions { units: rec.mag_units, expected, cell_cap: 0 };
+    if rec.mag.is_some() && (rec.acc.is_empty() || a.mag.only == ["mag"]) {
+        return run_mag_only(&a, &rec, &mag_options);
+    }
+    if a.mag.only == ["mag"] {
+        return Err(Failure::bad_input(anyhow::anyhow!(
+            "{}: --only mag, but the recording has no magnetometer (its columns: mx, mag_x, Mag_X, hx…, or --mag-cols, or --mag FILE)",
+            a.read.file.display()
+        )));
+    }
     let mut notices = rec.notices.clone();
     if gravity.source == GravitySource::Standard {
         notices.push("no local gravity given: using standard gravity 9.80665 m/s² (give --gravity or --latitude for a better absolute scale)".into());
@@ -213,12 +227,81 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         Some(Err(e)) if a.read.gyro.is_some() => return Err(Failure::no_calibration(e)),
         Some(Err(e)) => file.warnings.push(format!("gyroscope not calibrated: {e} (--no-gyro leaves it out)")),
     }
+    if a.mag.wants("mag") {
+        let detect = &file.detector.as_ref().map(|d| d.options).unwrap_or(detect);
+        match crate::calib::pipeline::calibrate_recording_mag(&rec, Some(&cal), detect, &mag_options) {
+            None => {}
+            Some(Ok(m)) => file.magnetometer = Some(crate::io::result_mag::Magnetometer::from_calibration(&m)),
+            Some(Err(e)) if a.read.mag.is_some() || a.mag.only.iter().any(|o| o == "mag") => {
+                return Err(Failure::no_calibration(e));
+            }
+            Some(Err(e)) => file.warnings.push(format!("magnetometer not calibrated: {e} (--no-mag leaves it out)")),
+        }
+    }
     file.assess_uncertainty(crate::calib::uncertainty::interval_temperatures(&rec, &cal.intervals));
     if let Some((spec, path)) = &spec {
         crate::io::spec::judge_into(&mut file, spec, path);
     }
     emit(&file, a.out.as_deref(), a.json, rec.len(), rec.duration_s())?;
     conformity_exit(&file)
+}
+
+/// A magnetometer alone (a file with no accelerometer, or `--only mag`): its table, or its
+/// result (`plumb.calibration/3` with a `magnetometer` section and no accelerometer).
+fn run_mag_only(
+    a: &CalibrateArgs,
+    rec: &crate::calib::recording::Recording,
+    options: &crate::calib::mag::MagOptions,
+) -> Result<(), Failure> {
+    let detect = DetectOptions { window_s: a.window, min_still_s: a.min_still, init_static_s: a.init_static };
+    let cal = crate::calib::pipeline::calibrate_recording_mag(rec, None, &detect, options)
+        .ok_or_else(|| Failure::bad_input(anyhow::anyhow!("{}: no magnetometer", a.read.file.display())))?
+        .map_err(|e| Failure::no_calibration(anyhow::anyhow!("{}: {e}", a.read.file.display())))?;
+    let metadata = crate::io::result_file::Metadata {
+        device: a.device.clone(),
+        serial: a.serial.clone(),
+        operator: a.operator.clone(),
+        procedure: a.procedure.clone(),
+        notes: a.notes.clone(),
+        source: a.read.file.display().to_string(),
+        calibrated: a.date.clone().unwrap_or_default(),
+        ..Default::default()
+    }
+    .stamped();
+    let file = crate::io::result_mag::MagResultFile {
+        format: crate::io::result_file::FORMAT.into(),
+        magnetometer: crate::io::result_mag::Magnetometer::from_calibration(&cal),
+        metadata,
+        reading: rec.reading.as_deref().cloned(),
+        notices: rec.notices.clone(),
+    };
+    if let Some(out) = &a.out {
+        file.write(out)
+            .map_err(|e| Failure::bad_input(anyhow::anyhow!("{}: cannot write the result file: {e}", out.display())))?;
+    }
+    if a.json {
+        super::out(&format!("{}\n", file.to_json()));
+        return Ok(());
+    }
+    let m = rec.mag.as_ref().map(|m| m.len()).unwrap_or(0);
+    let mut s = format!("Recording   {} — {m} magnetometer samples\n", file.metadata.source);
+    super::mag::mag_table(&mut s, &file.magnetometer);
+    for n in &rec.notices {
+        let _ = writeln!(s, "notice: {n}");
+    }
+    if file.magnetometer.warnings.is_empty() {
+        let _ = writeln!(s, "\nNo warnings.");
+    } else {
+        let _ = writeln!(s, "\nWarnings:");
+        for w in &file.magnetometer.warnings {
+            let _ = writeln!(s, "  - {w}");
+        }
+    }
+    if let Some(out) = &a.out {
+        let _ = writeln!(s, "\nResult written to {}", out.display());
+    }
+    super::out(&s);
+    Ok(())
 }
 
 /// Exit 4 when a parameter fails its specification; a conditional verdict alone is said, and exits 0.
@@ -457,13 +540,21 @@ pub fn table(f: &ResultFile, samples: usize, duration_s: f64) -> String {
     if let Some(g) = &f.gyroscope {
         gyro_table(&mut s, g);
     }
+    if let Some(m) = &f.magnetometer {
+        super::mag::mag_table(&mut s, m);
+    }
     if let Some(c) = &f.conformity {
         s += &crate::io::spec::conformity_table(c);
     }
     for n in f.notices.iter().chain(f.gyroscope.iter().flat_map(|g| &g.notices)) {
         let _ = writeln!(s, "notice: {n}");
     }
-    let warnings: Vec<&String> = f.warnings.iter().chain(f.gyroscope.iter().flat_map(|g| &g.warnings)).collect();
+    let warnings: Vec<&String> = f
+        .warnings
+        .iter()
+        .chain(f.gyroscope.iter().flat_map(|g| &g.warnings))
+        .chain(f.magnetometer.iter().flat_map(|m| &m.warnings))
+        .collect();
     if warnings.is_empty() {
         let _ = writeln!(s, "\nNo observability warnings.");
     } else {

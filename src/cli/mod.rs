@@ -10,6 +10,7 @@ mod compare;
 mod export;
 mod history;
 mod inspect;
+mod mag;
 mod noise;
 mod record;
 mod refit;
@@ -94,6 +95,9 @@ pub enum Command {
     /// the method, the conditions, every triad's values with U (k = 2), the budget, the
     /// coverage, the conformity, the traceability, the signatures.
     Certificate(Box<certificate::CertificateArgs>),
+    /// The Earth's magnetic field at a place and date (World Magnetic Model): F, H, Z,
+    /// inclination, declination, with the model's 1σ.
+    Field(mag::FieldArgs),
     /// Play a virtual Xsens MTi on one end of a serial line (a socat pty pair), streaming a
     /// simulated session: try the Xsens path, or measure it, without hardware.
     #[command(name = "virtual-mti")]
@@ -158,6 +162,7 @@ pub fn run(command: Command) -> i32 {
         Command::Certificate(a) => certificate::run(*a),
         Command::Due(a) => history::due(a),
         Command::Catalogue(a) => history::catalogue(a),
+        Command::Field(a) => mag::run_field(a),
     };
     match result {
         Ok(()) => 0,

@@ -13,6 +13,7 @@ pub mod read_error;
 pub mod register;
 pub mod report;
 pub mod result_file;
+pub mod result_mag;
 pub mod session;
 pub mod spec;
 pub mod text;

@@ -1,5 +1,5 @@
-//! The result file, `"format": "plumb.calibration/2"` (JSON; version 1 files, which have
-//! no gyroscope section, read too). See the README for every field.
+//! The result file, `"format": "plumb.calibration/3"` (JSON; versions 1, without a
+//! gyroscope section, and 2, without a magnetometer section, read too). See the README for every field.
 
 use std::path::Path;
 
@@ -14,9 +14,9 @@ use crate::calib::pipeline::{RecordingCalibration, SweepEntry};
 use crate::calib::recording::{GyroUnits, Units};
 
 /// Format tag of result files.
-pub const FORMAT: &str = "plumb.calibration/2";
+pub const FORMAT: &str = "plumb.calibration/3";
 /// Earlier format tags that still read.
-pub const FORMATS_READ: [&str; 2] = ["plumb.calibration/1", FORMAT];
+pub const FORMATS_READ: [&str; 3] = ["plumb.calibration/1", "plumb.calibration/2", FORMAT];
 
 /// The gyroscope's model, written into result files that have one.
 pub const GYRO_MODEL: &str = "w = (K T)^-1 (w_m - b); K = diag(sx, sy, sz); T = [[1, -a_yz, a_zy], [a_xz, 1, -a_zx], [-a_xy, a_yx, 1]]; w in rad/s; misalignments in rad; b in input units";
@@ -38,6 +38,9 @@ pub struct ResultFile {
     /// The gyroscope triad, when the recording had one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gyroscope: Option<Gyroscope>,
+    /// The magnetometer triad, when the recording had one (format 3).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub magnetometer: Option<crate::io::result_mag::Magnetometer>,
     /// How the recording was read, so that `apply`, `refit` and `export` read it the same way.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub input: Option<InputRecord>,
@@ -561,6 +564,7 @@ impl ResultFile {
             poses,
             detector: i.detector,
             gyroscope: None,
+            magnetometer: None,
             input: None,
             reading: None,
             warnings: i.fit.warnings.clone(),
@@ -679,6 +683,7 @@ impl ResultFile {
             poses: Vec::new(),
             detector: None,
             gyroscope: None,
+            magnetometer: None,
             input: None,
             reading: None,
             warnings: Vec::new(),

@@ -156,7 +156,8 @@ pub fn judge_poses(cal: &mut MagCalibration, statics: &[StaticPair]) {
                 t_end: p.t_end,
                 magnitude: crate::calib::model::norm3(m),
                 magnitude_raw: crate::calib::model::norm3(p.raw),
-                inclination_deg: if cal.aligned { inclination_deg(p.up, m) } else { f64::NAN },
+                // Without R the magnetometer's own axes stand in for the body's.
+                inclination_deg: inclination_deg(p.up, m),
                 disturbed: None,
             }
         })

@@ -183,7 +183,7 @@ pub fn sphere_from(points: &[[f64; 3]], start: [f64; 4]) -> Result<Sphere, MagEr
     let (x, jac, solve, _) = self::solve(SphereModel { points }, &start)?;
     let (sigma, _, _) = crate::calib::fit::uncertainty::<9>(&pad(&jac, 9), &[0, 1, 2, 3], solve.residual_variance);
     let radius = x[0].abs();
-    if !(radius > 0.0) {
+    if radius.is_nan() || radius <= 0.0 {
         return Err(MagError::Failed("the sphere has no radius".into()));
     }
     let rms = (solve.cost / points.len() as f64).sqrt();

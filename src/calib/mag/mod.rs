@@ -186,7 +186,7 @@ impl MagUnits {
 
     /// From a name as written on the command line or in a header (`uT`, `µT`, `gauss`, …).
     pub fn parse(s: &str) -> Option<MagUnits> {
-        let t = s.trim().replace('µ', "u").replace('μ', "u");
+        let t = s.trim().replace(['µ', 'μ'], "u");
         Some(match t.to_ascii_lowercase().as_str() {
             "ut" | "microtesla" => MagUnits::Ut,
             "nt" | "nanotesla" => MagUnits::Nt,
@@ -415,10 +415,19 @@ pub fn calibrate(raw: &[[f64; 3]], statics: &[StaticPair], options: &MagOptions)
         ));
     }
     let sphere = fit::sphere(&points)?;
-    let ellipsoid = fit::ellipsoid(&points, &sphere)?;
-    let ellipsoid_rms = crate::calib::fit::rms(&ellipsoid.residuals) / sphere.radius;
-    if ellipsoid_rms > NOT_A_SPHERE {
-        return Err(MagError::NotASphere { percent: ellipsoid_rms * 100.0 });
+    let sphere_residuals: Vec<f64> = points
+        .iter()
+        .map(|p| crate::calib::model::norm3(std::array::from_fn(|a| p[a] - sphere.offset[a])) - sphere.radius)
+        .collect();
+    // The ellipsoid; where it cannot be fitted (directions missing), the sphere's hard iron.
+    let ellipsoid = fit::ellipsoid(&points, &sphere);
+    let best_rms = match &ellipsoid {
+        Ok(e) => crate::calib::fit::rms(&e.residuals),
+        Err(_) => sphere.rms,
+    } / sphere.radius;
+    let limit = if ellipsoid.is_ok() { NOT_A_SPHERE } else { 2.5 * NOT_A_SPHERE };
+    if best_rms > limit {
+        return Err(MagError::NotASphere { percent: best_rms * 100.0 });
     }
     let radius = sphere.radius;
 
@@ -452,38 +461,52 @@ pub fn calibrate(raw: &[[f64; 3]], statics: &[StaticPair], options: &MagOptions)
         }
     };
 
-    let mut params = ellipsoid.params;
-    let mut sigma = ellipsoid.sigma;
-    let soft_points: Vec<[f64; 3]> = points.iter().map(|p| params.soft(*p)).collect();
-    let coverage = coverage::Coverage::of(&soft_points, radius, &ellipsoid.residuals);
     let mut warnings = Vec::new();
-
-    // Soft iron is claimed only when the coverage holds it.
-    let soft_iron = coverage.gaps <= coverage::GAPS_HARD_IRON_ONLY;
-    if !soft_iron {
-        warnings.push(format!(
-            "coverage too thin for soft iron ({:.0} % gaps, above {:.0} %): hard iron only — S is kept as fitted but not claimed (no σ, not exported); turn the IMU through the missing directions",
-            coverage.gaps,
-            coverage::GAPS_HARD_IRON_ONLY
-        ));
-        // The hard iron of the sphere, which does not lean on the missing directions' shape.
-        params.bx = sphere.offset[0];
-        params.by = sphere.offset[1];
-        params.bz = sphere.offset[2];
-        for i in 0..6 {
-            sigma[i] = f64::NAN;
+    let soft = ellipsoid.as_ref().ok().map(|e| {
+        let pts: Vec<[f64; 3]> = points.iter().map(|p| e.params.soft(*p)).collect();
+        let c = coverage::Coverage::of(&pts, radius, &e.residuals);
+        (pts, c)
+    });
+    let soft_iron = soft.as_ref().is_some_and(|(_, c)| c.gaps <= coverage::GAPS_HARD_IRON_ONLY);
+    let (mut params, mut sigma, residuals, coverage, solve) = match (&ellipsoid, soft) {
+        (Ok(e), Some((pts, c))) if soft_iron => {
+            if c.gaps >= coverage::GAPS_FULL {
+                warnings.push(format!(
+                    "coverage: {:.0} % gaps (a full pass has under {:.0} %): soft iron fitted, but directions are missing — {}",
+                    c.gaps,
+                    coverage::GAPS_FULL,
+                    coverage::missing_words(&pts)
+                ));
+            }
+            (e.params, e.sigma, e.residuals.clone(), c, e.solve.clone())
         }
-        for i in 0..3 {
-            sigma[9 + i] = sphere.sigma_offset[i];
+        (fitted, soft) => {
+            // Hard iron only: the sphere's centre, which does not lean on the shape of the
+            // directions that are missing; S kept as fitted (when it could be) but not claimed.
+            let centred: Vec<[f64; 3]> =
+                points.iter().map(|p| std::array::from_fn(|a| p[a] - sphere.offset[a])).collect();
+            let c = coverage::Coverage::of(&centred, radius, &sphere_residuals);
+            let why = match (fitted, &soft) {
+                (Ok(_), Some((_, sc))) => {
+                    format!("{:.0} % gaps, above {:.0} %", sc.gaps, coverage::GAPS_HARD_IRON_ONLY)
+                }
+                (Err(e), _) => format!("{:.0} % gaps; the ellipsoid cannot be fitted: {e}", c.gaps),
+                _ => String::new(),
+            };
+            warnings.push(format!(
+                "coverage too thin for soft iron ({why}): hard iron only — S is {} but not claimed (no σ, not exported); {}",
+                if fitted.is_ok() { "kept as fitted" } else { "the identity" },
+                coverage::missing_words(&centred)
+            ));
+            let mut p = fitted.as_ref().map(|e| e.params).unwrap_or_default();
+            p.bx = sphere.offset[0];
+            p.by = sphere.offset[1];
+            p.bz = sphere.offset[2];
+            let mut s = [f64::NAN; N_MAG];
+            s[9..].copy_from_slice(&sphere.sigma_offset);
+            (p, s, sphere_residuals.clone(), c, sphere.solve.clone())
         }
-    } else if coverage.gaps >= coverage::GAPS_FULL {
-        warnings.push(format!(
-            "coverage: {:.0} % gaps (a full pass has under {:.0} %): soft iron fitted, but directions are missing — {}",
-            coverage.gaps,
-            coverage::GAPS_FULL,
-            coverage::missing_words(&soft_points)
-        ));
-    }
+    };
 
     // Alignment.
     let mut aligned = false;
@@ -495,9 +518,7 @@ pub fn calibrate(raw: &[[f64; 3]], statics: &[StaticPair], options: &MagOptions)
                 params.r_x = a.r[0];
                 params.r_y = a.r[1];
                 params.r_z = a.r[2];
-                for i in 0..3 {
-                    sigma[6 + i] = a.sigma[i];
-                }
+                sigma[6..9].copy_from_slice(&a.sigma);
                 aligned = true;
                 warnings.extend(a.warnings);
             }
@@ -505,7 +526,7 @@ pub fn calibrate(raw: &[[f64; 3]], statics: &[StaticPair], options: &MagOptions)
         }
     }
 
-    let rms_in: f64 = crate::calib::fit::rms(&ellipsoid.residuals);
+    let rms_in: f64 = crate::calib::fit::rms(&residuals);
     let rms_percent = rms_in / radius * 100.0;
     let rms_out = rms_in * k;
     let rms_before_percent = sphere.rms / radius * 100.0;
@@ -538,7 +559,7 @@ pub fn calibrate(raw: &[[f64; 3]], statics: &[StaticPair], options: &MagOptions)
         rms_before_percent,
         checks: Vec::new(),
         poses: Vec::new(),
-        solve: ellipsoid.solve,
+        solve,
         warnings,
         notices,
         used: points.len(),
@@ -597,12 +618,17 @@ pub fn acceptance(cal: &MagCalibration) -> Vec<Check> {
     });
     checks.push(Check {
         name: "gaps".into(),
-        passed: cal.coverage.gaps < coverage::GAPS_FULL,
+        passed: cal.coverage.gaps <= coverage::GAPS_HARD_IRON_ONLY,
         detail: format!(
-            "{:.1} %, below {:.0} % for a full pass ({:.0} % and above: hard iron only)",
+            "{:.1} %, at most {:.0} % for soft iron (under {:.0} % a full pass{})",
             cal.coverage.gaps,
+            coverage::GAPS_HARD_IRON_ONLY,
             coverage::GAPS_FULL,
-            coverage::GAPS_HARD_IRON_ONLY
+            if cal.coverage.gaps < coverage::GAPS_FULL || cal.coverage.gaps > coverage::GAPS_HARD_IRON_ONLY {
+                ""
+            } else {
+                "; fitted with a coverage warning"
+            }
         ),
     });
     checks

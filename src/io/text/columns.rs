@@ -2,8 +2,8 @@
 
 use super::*;
 
-/// Number of channel slots in a row: time, acc x y z, gyro x y z, temperature.
-pub(super) const N_SLOTS: usize = 8;
+/// Number of channel slots in a row: time, acc x y z, gyro x y z, temperature, mag x y z.
+pub(super) const N_SLOTS: usize = 11;
 
 /// The channels being filled: each present column as long as the rows it has room for,
 /// the first `rows` of them filled. The room is zeroed memory that the system hands out
@@ -35,6 +35,7 @@ pub(super) struct Columns {
     pub(super) acc: Vec<[f64; 3]>,
     pub(super) gyro: Vec<[f64; 3]>,
     pub(super) temp: Vec<f64>,
+    pub(super) mag: Vec<[f64; 3]>,
     pub(super) rows: usize,
 }
 
@@ -51,6 +52,7 @@ pub(super) struct ColumnsMut<'a> {
     pub(super) acc: &'a mut [[f64; 3]],
     pub(super) gyro: &'a mut [[f64; 3]],
     pub(super) temp: &'a mut [f64],
+    pub(super) mag: &'a mut [[f64; 3]],
     /// Rows written.
     pub(super) n: usize,
 }
@@ -75,6 +77,9 @@ impl ColumnsMut<'_> {
         }
         if layout.temp.is_some() {
             self.temp[n] = row[7];
+        }
+        if layout.mag.is_some() {
+            self.mag[n] = [row[8], row[9], row[10]];
         }
         self.n += 1;
     }
@@ -122,6 +127,7 @@ impl Columns {
         grow(&mut self.acc, true, len, rows, [0.0; 3]);
         grow(&mut self.gyro, layout.gyro.is_some(), len, rows, [0.0; 3]);
         grow(&mut self.temp, layout.temp.is_some(), len, rows, 0.0);
+        grow(&mut self.mag, layout.mag.is_some(), len, rows, [0.0; 3]);
     }
 
     /// The room after the filled rows, cut into consecutive shares of `lens` rows.
@@ -150,11 +156,12 @@ impl Columns {
         let acc = cut(&mut self.acc, from, lens);
         let gyro = cut(&mut self.gyro, from, lens);
         let temp = cut(&mut self.temp, from, lens);
+        let mag = cut(&mut self.mag, from, lens);
         times
             .into_iter()
             .zip(ticks)
-            .zip(acc.into_iter().zip(gyro.into_iter().zip(temp)))
-            .map(|((times, ticks), (acc, (gyro, temp)))| ColumnsMut {
+            .zip(acc.into_iter().zip(gyro.into_iter().zip(temp.into_iter().zip(mag))))
+            .map(|((times, ticks), (acc, (gyro, (temp, mag))))| ColumnsMut {
                 times,
                 ticks,
                 code,
@@ -163,6 +170,7 @@ impl Columns {
                 acc,
                 gyro,
                 temp,
+                mag,
                 n: 0,
             })
             .collect()
@@ -187,6 +195,7 @@ impl Columns {
             shift(&mut self.acc, from, count, to);
             shift(&mut self.gyro, from, count, to);
             shift(&mut self.temp, from, count, to);
+            shift(&mut self.mag, from, count, to);
         }
         self.rows += count;
     }
@@ -247,7 +256,7 @@ impl Columns {
         let rows = self.rows;
         self.temp.truncate(rows);
         self.temp.shrink_to_fit();
-        for v in [&mut self.acc, &mut self.gyro] {
+        for v in [&mut self.acc, &mut self.gyro, &mut self.mag] {
             v.truncate(rows);
             v.shrink_to_fit();
         }

@@ -21,6 +21,9 @@ pub(super) struct HeaderState<'o> {
     pub(super) xsens: bool,
     /// The time column is SampleTimeFine.
     pub(super) stf: bool,
+    /// The file has a magnetometer and no accelerometer: the field's columns fill the
+    /// triad's slots and are moved to the magnetometer once read.
+    pub(super) mag_only: bool,
     /// The time unit a comment line states (Plumb's own files: "time in s").
     pub(super) declared_time_unit: Option<f64>,
     /// A `#` comment line that reads as a header, and how many such lines there were: the
@@ -52,6 +55,8 @@ pub(super) struct Evidence {
     pub(super) acc_units: Option<(Units, String)>,
     /// The gyroscope's unit as the header states it.
     pub(super) gyro_units: Option<(GyroUnits, String)>,
+    /// The magnetometer's unit as the header states it.
+    pub(super) mag_units: Option<(crate::calib::mag::MagUnits, String)>,
     /// Fields in the first data row.
     pub(super) n_fields: usize,
 }
@@ -200,10 +205,18 @@ impl HeaderState<'_> {
             if !self.header_seen {
                 let h = header_roles(&names);
                 // Explicit columns make any line wide enough a header; otherwise it must name x, y, z.
-                let acc = match o.acc_cols {
+                let mut acc = match o.acc_cols {
                     Some(a) => (names.len() > a.iter().copied().max().unwrap_or(0)).then_some(a),
                     None => h.acc,
                 };
+                // A magnetometer and no accelerometer (PX4's `mx,my,mz`): read the field alone.
+                let mag_named = if o.no_mag { None } else { o.mag_cols.or(h.mag) };
+                if acc.is_none() && o.acc_cols.is_none() && h.gyro.is_none() {
+                    if let Some(m) = mag_named {
+                        self.mag_only = true;
+                        acc = Some(m);
+                    }
+                }
                 if let Some(acc) = acc {
                     self.header_seen = true;
                     self.xsens |= h.xsens;
@@ -221,10 +234,17 @@ impl HeaderState<'_> {
                         self.evidence.gyro_units =
                             triad_unit(&written, &h.units, g, "rate of turn", gyro_unit_of).map_err(at)?;
                     }
+                    let mag = if self.mag_only { None } else { mag_named };
+                    if let Some(m) = if self.mag_only { Some(acc) } else { mag } {
+                        let at = |m: String| self.at(line_no, 1, m);
+                        self.evidence.mag_units =
+                            triad_unit(&written, &h.units, m, "magnetic field", mag_unit_of).map_err(at)?;
+                    }
                     self.evidence.names = Some(written);
                     self.evidence.n_fields = names.len();
                     self.evidence.roles = h.roles.clone();
-                    let layout = Layout { time: h.time.map(|(c, f)| (c, f.unwrap_or(1.0))), acc, gyro, temp: h.temp };
+                    let layout =
+                        Layout { time: h.time.map(|(c, f)| (c, f.unwrap_or(1.0))), acc, gyro, temp: h.temp, mag };
                     let layout = apply_overrides(layout, o, names.len()).map_err(|m| self.at(line_no, 1, m))?;
                     return Ok(HeaderStep::Layout { layout, delim: header_delim, data: false });
                 }
@@ -277,7 +297,8 @@ impl HeaderState<'_> {
         if let Some(acc) = o.acc_cols {
             let time = o.time_col.map(|t| (t, 1.0));
             let gyro = if o.no_gyro { None } else { o.gyro_cols };
-            return Ok(Layout { time, acc, gyro, temp: None });
+            let mag = if o.no_mag { None } else { o.mag_cols };
+            return Ok(Layout { time, acc, gyro, temp: None, mag });
         }
         if let Some(header) = self.header.clone() {
             // Skip the columns the header names as time, temperature or a counter.
@@ -302,8 +323,13 @@ impl HeaderState<'_> {
             if let Some((c, Some(f))) = h.time {
                 self.evidence.time_unit = Some((f, format!("the header '{}'", header[c])));
             }
-            let mut layout =
-                Layout { time: h.time.map(|(c, f)| (c, f.unwrap_or(1.0))), acc: [x, y, z], gyro: None, temp: h.temp };
+            let mut layout = Layout {
+                time: h.time.map(|(c, f)| (c, f.unwrap_or(1.0))),
+                acc: [x, y, z],
+                gyro: None,
+                temp: h.temp,
+                mag: None,
+            };
             if !o.no_gyro
                 && let [_, _, _, gx, gy, gz, ..] = free[..]
             {
@@ -342,7 +368,7 @@ impl HeaderState<'_> {
                     "{name}: no header; reading column 0 as time, columns 1, 2, 3 as acceleration x, y, z{} (counted from 0, as --time-col/--acc-cols/--gyro-cols count; use them otherwise)",
                     if gyro.is_some() { " and columns 4, 5, 6 as gyroscope x, y, z" } else { "" }
                 ));
-                Ok(Layout { time: Some((0, 1.0)), acc: [1, 2, 3], gyro, temp: None })
+                Ok(Layout { time: Some((0, 1.0)), acc: [1, 2, 3], gyro, temp: None, mag: None })
             }
             _ => Err(self.at(line_no, 1, format!("a data row needs at least 3 numbers (x, y, z), this one has {n}"))),
         }
@@ -361,6 +387,14 @@ pub(super) fn apply_overrides(mut l: Layout, options: &ReadOptions, n_fields: us
     if options.no_gyro {
         l.gyro = None;
     }
+    if let Some(m) = options.mag_cols
+        && !options.no_mag
+    {
+        l.mag = Some(m);
+    }
+    if options.no_mag {
+        l.mag = None;
+    }
     if let Some(t) = options.time_col {
         l.time = Some((t, l.time.map(|x| x.1).unwrap_or(1.0)));
     }
@@ -376,6 +410,8 @@ pub(super) fn apply_overrides(mut l: Layout, options: &ReadOptions, n_fields: us
     roles.extend(l.acc.iter().enumerate().map(|(i, &c)| (c, format!("acc {}", XYZ[i]))));
     roles.extend(l.gyro.iter().flat_map(|g| g.iter().enumerate().map(|(i, &c)| (c, format!("gyro {}", XYZ[i])))));
     roles.extend(l.temp.iter().map(|&c| (c, "temperature".to_string())));
+    roles
+        .extend(l.mag.iter().flat_map(|g| g.iter().enumerate().map(|(i, &c)| (c, format!("magnetometer {}", XYZ[i])))));
     for (c, _) in &roles {
         if *c >= n_fields {
             return Err(format!("column {c} (0-based) does not exist: the first row has {n_fields} fields"));
@@ -384,7 +420,7 @@ pub(super) fn apply_overrides(mut l: Layout, options: &ReadOptions, n_fields: us
     for (i, (c, role)) in roles.iter().enumerate() {
         if let Some((_, other)) = roles[..i].iter().find(|(o, _)| o == c) {
             return Err(format!(
-                "column {c} is chosen twice, as {other} and as {role}: each column can have one role (check --acc-cols, --gyro-cols, --time-col)"
+                "column {c} is chosen twice, as {other} and as {role}: each column can have one role (check --acc-cols, --gyro-cols, --mag-cols, --time-col)"
             ));
         }
     }

@@ -90,6 +90,13 @@ pub struct ReadOptions {
     pub gyro_cols: Option<[usize; 3]>,
     /// Do not read a gyroscope even when the file has one.
     pub no_gyro: bool,
+    /// 0-based x, y, z magnetometer columns (override detection).
+    pub mag_cols: Option<[usize; 3]>,
+    /// Do not read a magnetometer even when the file has one.
+    pub no_mag: bool,
+    /// Units of the magnetometer values, when known (else stated by the header or guessed
+    /// from the field's radius where it is calibrated).
+    pub mag_units: Option<crate::calib::mag::MagUnits>,
     /// Units of the gyroscope values, when known.
     pub gyro_units: Option<GyroUnits>,
     /// Sample rate, Hz: used when there is no time column or the timestamps go backwards.
@@ -382,6 +389,71 @@ pub fn attach_gyro(
     rec.gyro_times = if shared { None } else { Some(gyro.times) };
     rec.gyro = Some(gyro.acc);
     rec.gyro_units = units;
+    Ok(())
+}
+
+/// A magnetometer's file read alone: its field columns (named `mx`, `mag_x`… or, with none
+/// named, the file's three value columns), unconverted, as a recording whose `mag` holds them.
+pub fn read_mag_file(path: &Path, options: &ReadOptions) -> Result<Recording, ReadError> {
+    let o = ReadOptions {
+        units: Some(Units::Raw),
+        skip_plausibility: true,
+        no_gyro: true,
+        rate_hz: options.rate_hz,
+        time_unit: options.time_unit,
+        skip_bad_lines: options.skip_bad_lines,
+        mag_units: options.mag_units,
+        ..Default::default()
+    };
+    let mut m = read_recording(path, &o)?;
+    if m.mag.is_none() {
+        // `t x y z`: the value columns were read as the triad.
+        m.mag = Some(std::mem::take(&mut m.acc));
+        m.mag_units = options.mag_units;
+    } else if !m.acc.is_empty() {
+        m.acc.clear();
+    }
+    Ok(m)
+}
+
+/// Attach a magnetometer read from a file of its own to `rec`, matched by time (the same
+/// time line when the times agree, else its own); a file without times must have as many
+/// samples as `rec`.
+pub fn attach_mag(
+    rec: &mut Recording,
+    mag: Recording,
+    name: &str,
+    units: Option<crate::calib::mag::MagUnits>,
+) -> Result<(), ReadError> {
+    let samples = mag.mag.clone().unwrap_or_default();
+    let span = |t: &Times| (t.first().unwrap_or(0.0), t.last().unwrap_or(0.0));
+    let (a0, a1) = span(&rec.times);
+    let (m0, m1) = span(&mag.times);
+    if m1 < a0 || m0 > a1 {
+        return Err(ReadError::File {
+            path: name.into(),
+            message: format!(
+                "the magnetometer file ({m0:.3}–{m1:.3} s) and the recording ({a0:.3}–{a1:.3} s) do not overlap in time: are they of the same recording?"
+            ),
+        });
+    }
+    let tol = 0.25 / rec.rate_hz.max(mag.rate_hz).max(1e-9);
+    let shared = mag.times.close_to(&rec.times, tol);
+    rec.notices.push(format!(
+        "{name}: magnetometer, {} samples at {:.2} Hz{}",
+        samples.len(),
+        mag.rate_hz,
+        if shared { " on the recording's time line" } else { ", on its own time line" }
+    ));
+    if let (Some(r), Some(g)) = (rec.reading.as_deref_mut(), mag.reading.as_deref()) {
+        let mut t = g.magnetometer.clone().or_else(|| g.accelerometer.clone()).unwrap_or_default();
+        t.evidence = format!("the file {name} (--mag), {}", t.evidence);
+        r.magnetometer = Some(t);
+        r.notices.extend(g.notices.iter().cloned());
+    }
+    rec.mag_times = if shared { None } else { Some(mag.times) };
+    rec.mag_units = units.or(mag.mag_units);
+    rec.mag = Some(samples);
     Ok(())
 }
 

@@ -135,6 +135,7 @@ pub(super) fn read_with_sink<R: Read + Send>(
         declared_acc_units: None,
         xsens: false,
         stf: false,
+        mag_only: false,
         declared_time_unit: None,
         comment_header: None,
         comment_headers: 0,
@@ -399,8 +400,11 @@ pub(super) fn read_with_sink<R: Read + Send>(
             d.missing
         ));
     }
-    let (Columns { acc, gyro, mut temp, .. }, mut times, mut stats) = d.cols.into_filled();
+    let (Columns { acc, gyro, mut temp, mag, .. }, mut times, mut stats) = d.cols.into_filled();
     rec.acc = acc;
+    if layout.mag.is_some() {
+        rec.mag = Some(mag);
+    }
     // The gyroscope's units (its samples too, which the streamed path has handed over).
     if layout.gyro.is_some() {
         rec.gyro = Some(gyro);
@@ -417,6 +421,12 @@ pub(super) fn read_with_sink<R: Read + Send>(
         );
         guesses.push(said.clone());
         rec.notices.push(said);
+    }
+    if header.mag_only && stream.is_some() {
+        return Err(ReadError::File {
+            path: name.into(),
+            message: "a file with a magnetometer and no accelerometer cannot be read as a stream: calibrate it with plumb calibrate".into(),
+        });
     }
     if let Some(st) = stream {
         // The streamed path: the time checks from the running figures, the units from the
@@ -456,6 +466,18 @@ pub(super) fn read_with_sink<R: Read + Send>(
             message: "this MT Manager export has no SampleTimeFine column and its header states no update rate: give the sample rate with --rate HZ".into(),
         });
     }
+    let numbered;
+    let options = if header.mag_only && layout.time.is_none() && options.rate_hz.is_none() && header.meta_rate.is_none()
+    {
+        // A magnetometer alone needs no time: its samples are numbered.
+        rec.notices.push(format!(
+            "{name}: no time column: the magnetometer's samples are numbered (1 per second); a magnetometer-only calibration needs no time"
+        ));
+        numbered = ReadOptions { rate_hz: Some(1.0), ..options.clone() };
+        &numbered
+    } else {
+        options
+    };
     finish_times(&mut rec, times, stats, options, header.meta_rate, name)?;
     if header.stf && options.rate_hz.is_none() {
         // A device clock: its step is the rate, whatever samples the export lacks.
@@ -467,7 +489,15 @@ pub(super) fn read_with_sink<R: Read + Send>(
         gaps_notice(&mut rec, name);
     }
     let rows = rec.acc.len();
+    if header.mag_only {
+        finish_mag_only(&mut rec, &header, &layout, d.plan.delim, options, rows, guesses);
+        return Ok(rec);
+    }
+    finish_mag_units(&mut rec, &header, options);
     finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, guesses)?;
+    if let (Some(r), Some(m)) = (rec.reading.as_deref_mut(), layout.mag) {
+        r.magnetometer = Some(mag_reading(&rec.mag_units, m, &header, options));
+    }
     Ok(rec)
 }
 
@@ -494,6 +524,65 @@ fn finish_reading(
     }
     rec.reading = Some(reading);
     Ok(acc_units.factor)
+}
+
+/// The magnetometer's unit: the flag, else the header's (else decided where it is calibrated,
+/// from the field's radius).
+fn finish_mag_units(rec: &mut Recording, header: &HeaderState, options: &ReadOptions) {
+    if rec.mag.is_some() {
+        rec.mag_units = options.mag_units.or(header.evidence.mag_units.as_ref().map(|u| u.0));
+    }
+}
+
+/// The magnetometer's part of the reading.
+fn mag_reading(
+    units: &Option<crate::calib::mag::MagUnits>,
+    cols: [usize; 3],
+    header: &HeaderState,
+    options: &ReadOptions,
+) -> crate::calib::reading::TriadReading {
+    let roles = if options.mag_cols.is_some() { "the columns given (--mag-cols)" } else { "header names" };
+    let unit_why = if options.mag_units.is_some() {
+        "the unit given (--mag-units)".to_string()
+    } else if let Some((_, names)) = &header.evidence.mag_units {
+        format!("the header {names}")
+    } else {
+        "nothing yet: guessed from the field's radius where it is calibrated, with a notice".to_string()
+    };
+    crate::calib::reading::TriadReading {
+        columns: Some(cols),
+        units: units.map(|u| u.name()).unwrap_or("unstated").into(),
+        evidence: format!("{roles}; unit from {unit_why}"),
+        guessed: units.is_none(),
+    }
+}
+
+/// A file with a magnetometer and no accelerometer: the triad read into `acc` moves to `mag`,
+/// and the reading says so (no accelerometer unit, no physics check of gravity).
+fn finish_mag_only(
+    rec: &mut Recording,
+    header: &HeaderState,
+    layout: &Layout,
+    delim: Delimiter,
+    options: &ReadOptions,
+    rows: usize,
+    guesses: Vec<String>,
+) {
+    let name = header.name.as_str();
+    rec.mag = Some(std::mem::take(&mut rec.acc));
+    rec.mag_units = options.mag_units.or(header.evidence.mag_units.as_ref().map(|u| u.0));
+    rec.notices.push(format!("{name}: a magnetometer alone (no accelerometer, no gyroscope): {rows} samples"));
+    let acc_units = AccUnits { units: Units::Raw, evidence: String::new(), guessed: false, factor: 1.0, guess: None };
+    let inputs = ReadingInputs { name, header, layout, delim, options, rows, acc_units: &acc_units, guesses };
+    let mut reading = build_reading(inputs, rec);
+    reading.accelerometer = None;
+    reading.magnetometer = Some(mag_reading(&rec.mag_units, layout.acc, header, options));
+    for c in reading.columns.iter_mut() {
+        if c.role.starts_with("acc ") {
+            c.role = c.role.replacen("acc ", "magnetometer ", 1);
+        }
+    }
+    rec.reading = Some(Box::new(reading));
 }
 
 /// The accelerometer's unit as the file states it: its header, else its comment line.

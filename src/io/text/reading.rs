@@ -149,6 +149,7 @@ pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
         accelerometer,
         gyroscope,
         temperature,
+        magnetometer: None,
         notices: guesses,
     }
 }

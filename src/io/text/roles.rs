@@ -199,7 +199,7 @@ pub(super) fn role_of(name: &[u8]) -> Role {
         "rateofturn",
         "imugyro",
     ];
-    const MAG: [&str; 8] = ["m", "mag", "magn", "magnetometer", "magneticfield", "compass", "imumag", "field"];
+    const MAG: [&str; 9] = ["m", "mag", "magn", "magnetometer", "magneticfield", "compass", "imumag", "field", "h"];
     if let Some(last) = n.chars().last()
         && let Some(axis) = axis_of(last)
     {
@@ -238,16 +238,18 @@ pub struct Layout {
     pub acc: [usize; 3],
     pub gyro: Option<[usize; 3]>,
     pub temp: Option<usize>,
+    /// The magnetometer's x, y, z columns.
+    pub mag: Option<[usize; 3]>,
 }
 
 impl Layout {
     /// Acceleration columns only, with an optional time column.
     pub fn acc_only(time: Option<(usize, f64)>, acc: [usize; 3]) -> Self {
-        Self { time, acc, gyro: None, temp: None }
+        Self { time, acc, gyro: None, temp: None, mag: None }
     }
 
     /// (column, slot) of every channel, sorted by column; slots are
-    /// 0 time, 1–3 acc, 4–6 gyro, 7 temperature.
+    /// 0 time, 1–3 acc, 4–6 gyro, 7 temperature, 8–10 magnetometer.
     pub(super) fn wanted(&self) -> Vec<(usize, usize)> {
         let mut w: Vec<(usize, usize)> = Vec::with_capacity(N_SLOTS);
         if let Some((t, _)) = self.time {
@@ -259,6 +261,9 @@ impl Layout {
         }
         if let Some(t) = self.temp {
             w.push((t, 7));
+        }
+        if let Some(m) = self.mag {
+            w.extend(m.iter().enumerate().map(|(i, &c)| (c, 8 + i)));
         }
         w.sort_unstable();
         w
@@ -279,6 +284,7 @@ pub(super) struct HeaderRoles {
     pub(super) acc: Option<[usize; 3]>,
     pub(super) gyro: Option<[usize; 3]>,
     pub(super) temp: Option<usize>,
+    pub(super) mag: Option<[usize; 3]>,
 }
 
 pub(super) fn header_roles(fields: &[&[u8]]) -> HeaderRoles {
@@ -286,6 +292,7 @@ pub(super) fn header_roles(fields: &[&[u8]]) -> HeaderRoles {
     let units: Vec<Option<String>> = fields.iter().map(|f| name_parts(f).unit).collect();
     let mut acc = [None; 3];
     let mut gyro = [None; 3];
+    let mut mag = [None; 3];
     let mut axis = [None; 3];
     let mut time = None;
     let mut temp = None;
@@ -294,6 +301,7 @@ pub(super) fn header_roles(fields: &[&[u8]]) -> HeaderRoles {
             Role::Time(s) if time.is_none() => time = Some((i, s)),
             Role::Acc(a) if acc[a].is_none() => acc[a] = Some(i),
             Role::Gyro(a) if gyro[a].is_none() => gyro[a] = Some(i),
+            Role::Mag(a) if mag[a].is_none() => mag[a] = Some(i),
             Role::Axis(a) if axis[a].is_none() => axis[a] = Some(i),
             Role::Temp if temp.is_none() => temp = Some(i),
             _ => {}
@@ -302,7 +310,17 @@ pub(super) fn header_roles(fields: &[&[u8]]) -> HeaderRoles {
     let pick = |v: [Option<usize>; 3]| -> Option<[usize; 3]> { Some([v[0]?, v[1]?, v[2]?]) };
     let stf = time.is_some_and(|(i, _)| name_parts(fields[i]).words == "sampletimefine");
     let xsens = fields.iter().any(|f| matches!(normalise(f).as_str(), "sampletimefine" | "packetcounter"));
-    HeaderRoles { acc: pick(acc).or_else(|| pick(axis)), gyro: pick(gyro), time, temp, roles, units, stf, xsens }
+    HeaderRoles {
+        acc: pick(acc).or_else(|| pick(axis)),
+        gyro: pick(gyro),
+        mag: pick(mag),
+        time,
+        temp,
+        roles,
+        units,
+        stf,
+        xsens,
+    }
 }
 
 /// The layout a header names, when it names the three acceleration columns.
@@ -310,7 +328,13 @@ pub(super) fn header_roles(fields: &[&[u8]]) -> HeaderRoles {
 /// is [`header_states_time_unit`] (the live line protocol then tells the unit from the steps).
 pub fn layout_from_header(fields: &[&[u8]]) -> Option<Layout> {
     let h = header_roles(fields);
-    Some(Layout { time: h.time.map(|(c, f)| (c, f.unwrap_or(1.0))), acc: h.acc?, gyro: h.gyro, temp: h.temp })
+    Some(Layout {
+        time: h.time.map(|(c, f)| (c, f.unwrap_or(1.0))),
+        acc: h.acc?,
+        gyro: h.gyro,
+        temp: h.temp,
+        mag: h.mag,
+    })
 }
 
 /// Whether a header's time column states its unit (`t_ms`, `timestamp [ns]`).

@@ -104,6 +104,10 @@ pub(super) fn gyro_unit_of(unit: &str) -> Option<GyroUnits> {
     }
 }
 
+pub(super) fn mag_unit_of(unit: &str) -> Option<crate::calib::mag::MagUnits> {
+    crate::calib::mag::MagUnits::parse(unit)
+}
+
 /// The unit a triad's three header names state, with the names as its evidence: `None`
 /// when none states one; an error when they disagree or one is not a unit of this quantity.
 pub(super) fn triad_unit<U: Copy + PartialEq>(

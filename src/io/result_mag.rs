@@ -1,0 +1,163 @@
+//! The result file's `magnetometer` section, and the result of a magnetometer alone (a file
+//! with no accelerometer, such as PX4's test recording): the same section with the metadata.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::calib::lm::SolveReport;
+use crate::calib::mag::{Check, Coverage, MagCalibration, MagParams, MagUnits, PoseField};
+
+/// The magnetometer's model, written into every result that has one.
+pub const MAG_MODEL: &str = "m = M (m_raw - b), M = R S; S symmetric (soft iron, relative to the fitted radius: |S (m_raw - b)| = radius in input units); R = exp([r]x) rotates the magnetometer into the accelerometer's (body) frame, r in rad; b the hard-iron offset in input units, subtracted; matrix = k R S maps (m_raw - b) to the field in output_unit";
+
+/// The field: what was expected, from where, and what was measured.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FieldRecord {
+    /// Expected total intensity, µT (`null`: unknown; the output is then in units of the radius
+    /// for raw input).
+    pub expected_ut: Option<f64>,
+    pub source: String,
+    /// The fitted radius, input units.
+    pub radius: f64,
+    /// The fitted radius, µT (`null` for raw input).
+    pub radius_ut: Option<f64>,
+    /// Measured inclination (median over the still poses), degrees.
+    pub inclination_deg: Option<f64>,
+    pub expected_inclination_deg: Option<f64>,
+}
+
+/// The magnetometer's section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Magnetometer {
+    pub model: String,
+    /// `s_xx s_yy s_zz s_xy s_xz s_yz r_x r_y r_z bx by bz`.
+    pub params: MagParams,
+    /// 1σ (`null` where undetermined: S without the coverage to claim it, R without still moments).
+    pub sigma: MagParams,
+    /// k·R·S (row-major), S left out when soft iron is not claimed: maps (m_raw − b) to the field.
+    pub matrix: [[f64; 3]; 3],
+    /// k, the factor from input units (about the radius) to `output_unit`.
+    pub k: f64,
+    pub input_units: MagUnits,
+    /// `µT`, or `radius` (raw input with no expected field).
+    pub output_unit: String,
+    /// Whether S is claimed (coverage thick enough); `false`: hard iron only, S not exported.
+    pub soft_iron: bool,
+    /// Whether R was estimated (an accelerometer's still moments).
+    pub aligned: bool,
+    pub field: FieldRecord,
+    /// MotionCal's metrics on the calibrated points, %.
+    pub coverage: Coverage,
+    /// RMS of the radius residual: in the output unit, as % of the radius, and before (the raw
+    /// points about the sphere's centre), %.
+    pub rms: f64,
+    pub rms_percent: f64,
+    pub rms_before_percent: f64,
+    /// The sphere fit (PX4's first step): radius and offset, input units.
+    pub sphere_radius: f64,
+    pub sphere_offset: [f64; 3],
+    pub checks: Vec<Check>,
+    /// Each still pose's field.
+    #[serde(default)]
+    pub poses: Vec<PoseField>,
+    pub solve: SolveReport,
+    /// Samples given and kept for the fit.
+    pub samples: usize,
+    pub samples_fitted: usize,
+    pub warnings: Vec<String>,
+    pub notices: Vec<String>,
+}
+
+impl Magnetometer {
+    /// The section of a calibration.
+    pub fn from_calibration(c: &MagCalibration) -> Self {
+        let m = c.matrix();
+        Magnetometer {
+            model: MAG_MODEL.into(),
+            params: c.params,
+            sigma: MagParams::from_array(c.sigma),
+            matrix: std::array::from_fn(|r| std::array::from_fn(|k| m[(r, k)])),
+            k: c.k,
+            input_units: c.units,
+            output_unit: c.output_unit.into(),
+            soft_iron: c.soft_iron,
+            aligned: c.aligned,
+            field: FieldRecord {
+                expected_ut: c.field.expected_ut,
+                source: c.field.source.clone(),
+                radius: c.field.radius,
+                radius_ut: c.field.radius_ut,
+                inclination_deg: c.field.inclination_deg,
+                expected_inclination_deg: c.field.expected_inclination_deg,
+            },
+            coverage: c.coverage,
+            rms: c.rms_out,
+            rms_percent: c.rms_percent,
+            rms_before_percent: c.rms_before_percent,
+            sphere_radius: c.sphere_radius,
+            sphere_offset: c.sphere_offset,
+            checks: c.checks.clone(),
+            poses: c.poses.clone(),
+            solve: c.solve.clone(),
+            samples: c.given,
+            samples_fitted: c.used,
+            warnings: c.warnings.clone(),
+            notices: c.notices.clone(),
+        }
+    }
+
+    /// The calibrated field of a raw sample (body frame, `output_unit`).
+    pub fn apply(&self, raw: [f64; 3]) -> [f64; 3] {
+        let v = [raw[0] - self.params.bx, raw[1] - self.params.by, raw[2] - self.params.bz];
+        std::array::from_fn(|r| (0..3).map(|k| self.matrix[r][k] * v[k]).sum())
+    }
+
+    /// The radius residual RMS in µT, when the output is in µT.
+    pub fn rms_ut(&self) -> Option<f64> {
+        (self.output_unit == "µT").then_some(self.rms)
+    }
+}
+
+/// The result of a magnetometer alone (no accelerometer in the recording).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MagResultFile {
+    pub format: String,
+    pub magnetometer: Magnetometer,
+    pub metadata: crate::io::result_file::Metadata,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reading: Option<crate::calib::reading::Reading>,
+    #[serde(default)]
+    pub notices: Vec<String>,
+}
+
+impl MagResultFile {
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+
+    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        std::fs::write(path, self.to_json() + "\n")
+    }
+}
+
+/// The magnetometer of a result file, whichever kind it is (a whole calibration with a
+/// `magnetometer` section, or a magnetometer alone), with the file's source.
+pub fn read_magnetometer(path: &Path) -> Result<(Magnetometer, String), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| format!("{}:{}:{}: not a Plumb result file: {e}", path.display(), e.line(), e.column()))?;
+    if v.get("accelerometer").is_some() {
+        let f = crate::io::result_file::ResultFile::read(path)?;
+        let source = f.metadata.source.clone();
+        return f.magnetometer.map(|m| (m, source)).ok_or_else(|| {
+            format!("{}: this result has no magnetometer section (its recording had no magnetometer)", path.display())
+        });
+    }
+    let f: MagResultFile = serde_json::from_value(v)
+        .map_err(|e| format!("{}: not a Plumb result file (no accelerometer, no magnetometer): {e}", path.display()))?;
+    if f.format != crate::io::result_file::FORMAT {
+        return Err(format!("{}: format '{}' is not '{}'", path.display(), f.format, crate::io::result_file::FORMAT));
+    }
+    Ok((f.magnetometer, f.metadata.source))
+}
