@@ -81,6 +81,47 @@ pub struct SimConfig {
     pub bias_instability_ug: f64,
     /// Gyroscope bias instability (B), °/h (0: none).
     pub gyro_bias_instability_dph: f64,
+    /// A magnetometer, when simulated.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mag: Option<MagSim>,
+}
+
+/// A simulated magnetometer: its truth (S relative to the field's intensity, R, b in µT), the
+/// Earth's field in the world frame (x north, y east, z up; µT) and its white noise, µT.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct MagSim {
+    pub truth: crate::calib::mag::MagParams,
+    pub field_world_ut: [f64; 3],
+    pub noise_ut: f64,
+}
+
+impl MagSim {
+    /// A field of intensity `f_ut` and inclination `inclination_deg` (down positive), pointing north.
+    pub fn field(f_ut: f64, inclination_deg: f64) -> [f64; 3] {
+        let i = inclination_deg.to_radians();
+        [f_ut * i.cos(), 0.0, -f_ut * i.sin()]
+    }
+}
+
+/// A magnetometer truth drawn from `seed`: S within 10 % of the identity (off-diagonals within
+/// ±0.05), R within ±3°, b within ±20 µT.
+pub fn random_mag_truth(seed: u64) -> crate::calib::mag::MagParams {
+    let mut rng = StdRng::seed_from_u64(seed ^ 0x6d61_6700_0001);
+    let mut u = |a: f64| rng.random_range(-a..a);
+    crate::calib::mag::MagParams::from_array([
+        1.0 + u(0.1),
+        1.0 + u(0.1),
+        1.0 + u(0.1),
+        u(0.05),
+        u(0.05),
+        u(0.05),
+        u(0.05),
+        u(0.05),
+        u(0.05),
+        u(20.0),
+        u(20.0),
+        u(20.0),
+    ])
 }
 
 impl Default for SimConfig {
@@ -100,6 +141,7 @@ impl Default for SimConfig {
             bias_walk_ug_per_rt_s: 0.0,
             bias_instability_ug: 0.0,
             gyro_bias_instability_dph: 0.0,
+            mag: None,
         }
     }
 }
@@ -231,6 +273,12 @@ pub struct Simulator {
     dragged: Option<[f64; 3]>,
     /// When the hand first picked the IMU up off the table (sample index): no tremor before.
     picked_up: Option<u64>,
+    /// The sensor's attitude (body → world), integrated from the true rate and held to the
+    /// accelerometer's up direction: the magnetometer's field comes from it.
+    attitude: nalgebra::UnitQuaternion<f64>,
+    mag_rng: StdRng,
+    /// The magnetometer's last reading, µT.
+    last_mag: Option<[f64; 3]>,
 }
 
 impl Simulator {
@@ -258,7 +306,15 @@ impl Simulator {
             slow: SlowErrors::new(&config),
             dragged: None,
             picked_up: None,
+            attitude: nalgebra::UnitQuaternion::identity(),
+            mag_rng: StdRng::seed_from_u64(config.seed ^ 0x6d61_6700_0002),
+            last_mag: None,
         }
+    }
+
+    /// The magnetometer's reading of the last sample (µT), when one is simulated.
+    pub fn last_mag(&self) -> Option<[f64; 3]> {
+        self.last_mag
     }
 
     /// The true parameters.
@@ -298,9 +354,38 @@ impl Simulator {
         self.hand = Hand::Moving { from: self.dir, to, axis, angle, yaw, start: self.index, samples };
     }
 
+    /// The magnetometer's reading at the attitude whose up direction (body frame) is `up`,
+    /// then the attitude carried on by the rate `w` over `dt`.
+    fn mag_reading(&mut self, ms: &MagSim, up: [f64; 3], w: [f64; 3], dt: f64) -> [f64; 3] {
+        use nalgebra::{UnitQuaternion, Vector3};
+        // Hold the integrated attitude to the accelerometer's up: the tilt is exact, only the
+        // heading may drift (which keeps the dip angle).
+        let u_int = self.attitude.inverse() * Vector3::z();
+        let d = Vector3::from(up).normalize();
+        if let Some(fix) = UnitQuaternion::rotation_between(&d, &u_int) {
+            self.attitude *= fix;
+        }
+        let body = self.attitude.inverse() * Vector3::from(ms.field_world_ut);
+        let t = &ms.truth;
+        let raw = t.s_matrix().try_inverse().unwrap_or_else(nalgebra::Matrix3::identity)
+            * (t.r_matrix().transpose() * body)
+            + t.offset();
+        self.attitude *= UnitQuaternion::from_scaled_axis(Vector3::from(w) * dt);
+        let n = ms.noise_ut.max(0.0);
+        std::array::from_fn(|i| {
+            let z: f64 = StandardNormal.sample(&mut self.mag_rng);
+            raw[i] + n * z
+        })
+    }
+
     /// Put the IMU down in an up-direction before any sample (no turn is seen).
     pub fn place(&mut self, dir: [f64; 3]) {
         self.dir = normalize(dir);
+        self.attitude =
+            nalgebra::UnitQuaternion::rotation_between(&nalgebra::Vector3::from(self.dir), &nalgebra::Vector3::z())
+                .unwrap_or_else(|| {
+                    nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI)
+                });
         self.hand = Hand::Holding;
         self.dragged = None;
     }
@@ -374,6 +459,9 @@ impl Simulator {
         let w_body = mat_vec(&back, w_hand);
         let w_tremor = mat_vec(&right_jacobian(tau), tau_rate);
         let w: [f64; 3] = std::array::from_fn(|i| w_body[i] + w_tremor[i]);
+        if let Some(ms) = self.config.mag {
+            self.last_mag = Some(self.mag_reading(&ms, d, w, dt));
+        }
         let noise = self.config.gyro_noise_dps_per_rt_hz.to_radians() * self.config.rate_hz.sqrt();
         let walk = self.config.gyro_bias_walk_dps_per_rt_s.to_radians() * dt.sqrt();
         let mut gm = self.gyro_truth.distort(w);
@@ -601,6 +689,8 @@ pub fn simulate_imu_session_at(
         units: Some(if counts_per_g.is_some() { Units::Raw } else { Units::Mps2 }),
         gyro: Some(Vec::with_capacity(total)),
         gyro_units: Some(if counts_per_g.is_some() { GyroUnits::Raw } else { GyroUnits::Rad }),
+        mag: config.mag.map(|_| Vec::with_capacity(total)),
+        mag_units: config.mag.map(|_| crate::calib::mag::MagUnits::Ut),
         ..Default::default()
     };
     rec.times.reserve(total);
@@ -619,6 +709,9 @@ pub fn simulate_imu_session_at(
                 Some(c) => w.map(|v| (v * c).round()),
                 None => w,
             });
+        }
+        if let (Some(m), Some(v)) = (rec.mag.as_mut(), sim.last_mag()) {
+            m.push(v);
         }
     };
     // The IMU lies still at home first; when home is the first direction, that still is

@@ -85,6 +85,19 @@ pub struct SimulateArgs {
     /// (Q = R_z(yaw) R_y(pitch) R_x(roll)); written to the truth file as `mount`.
     #[arg(long, value_name = "R,P,Y", value_parser = parse_mount, allow_hyphen_values = true, requires = "orientations")]
     pub mount: Option<[f64; 3]>,
+    /// Add a magnetometer (µT, columns mx,my,mz) with hard and soft iron and an alignment drawn
+    /// from the seed; its truth goes to the truth file's `magnetometer` section.
+    #[arg(long)]
+    pub mag: bool,
+    /// The Earth's field the magnetometer sees: total intensity, µT.
+    #[arg(long, value_name = "UT", default_value_t = 48.0, requires = "mag")]
+    pub mag_field: f64,
+    /// Its inclination, degrees (down positive).
+    #[arg(long, value_name = "DEG", default_value_t = 64.0, requires = "mag", allow_hyphen_values = true)]
+    pub mag_inclination: f64,
+    /// The magnetometer's white noise, µT per sample.
+    #[arg(long, value_name = "UT", default_value_t = 0.1, requires = "mag")]
+    pub mag_noise: f64,
 }
 
 fn parse_mount(s: &str) -> Result<[f64; 3], String> {
@@ -139,8 +152,19 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
         bias_instability_ug: a.bias_instability,
         gyro_bias_instability_dph: a.gyro_bias_instability,
         yaw_deg: a.yaw,
+        mag: a.mag.then(|| crate::calib::simulate::MagSim {
+            truth: crate::calib::simulate::random_mag_truth(a.seed),
+            field_world_ut: crate::calib::simulate::MagSim::field(a.mag_field, a.mag_inclination),
+            noise_ut: a.mag_noise,
+        }),
         ..Default::default()
     };
+    if a.mag && !(a.mag_field.is_finite() && a.mag_field > 0.0 && a.mag_noise.is_finite() && a.mag_noise >= 0.0) {
+        return Err(bad(format!(
+            "--mag-field must be positive and --mag-noise non-negative, got {} and {}",
+            a.mag_field, a.mag_noise
+        )));
+    }
     let script = Script { poses: a.poses, pose_s: a.pose_seconds, initial_still_s: a.initial_still };
     let gyro_truth = a.gyro_params.unwrap_or_else(|| random_gyro_truth(a.seed));
     let mount = a.mount.unwrap_or([0.0; 3]);
@@ -195,6 +219,17 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
             "rate_hz": a.rate,
         });
         let mut json = json;
+        if let Some(m) = &config.mag {
+            json["magnetometer"] = serde_json::json!({
+                "params": m.truth,
+                "input_units": "uT",
+                "field_world_ut": m.field_world_ut,
+                "field_ut": a.mag_field,
+                "inclination_deg": a.mag_inclination,
+                "noise_ut": m.noise_ut,
+                "convention": "raw = (R S)^-1 m + b; S relative to the field's intensity; world x north, y east, z up",
+            });
+        }
         if a.orientations.is_some() {
             json["mount"] = serde_json::json!({ "roll": mount[0], "pitch": mount[1], "yaw": mount[2], "unit": "mrad" });
             json["orientations"] = serde_json::json!(a.orientations);

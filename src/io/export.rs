@@ -276,6 +276,11 @@ pub fn export(r: &ResultFile, format: Format, o: &ExportOptions) -> Result<Expor
                 }
                 warnings.push(gw);
             }
+            if let Some(m) = &r.magnetometer {
+                let (mt, mw) = crate::io::export_mag::ardupilot(m, o.imu.unwrap_or(1)).map_err(ExportError::Refused)?;
+                t += &mt;
+                warnings.extend(mw);
+            }
             t
         }
         Format::Px4 => {
@@ -299,6 +304,11 @@ pub fn export(r: &ResultFile, format: Format, o: &ExportOptions) -> Result<Expor
                     let _ = writeln!(t, "1\t1\tCAL_GYRO{idx}_{axis}OFF\t{v:.9}\t9");
                 }
                 warnings.push(gw);
+            }
+            if let Some(m) = &r.magnetometer {
+                let (mt, mw) = crate::io::export_mag::px4(m, idx).map_err(ExportError::Refused)?;
+                t += &mt;
+                warnings.extend(mw);
             }
             t
         }
@@ -531,6 +541,10 @@ fn c_header(r: &ResultFile) -> Result<String, ExportError> {
             "    for (int i = 0; i < 3; ++i) w[i] = PLUMB_GYRO_M[i][0] * u[0] + PLUMB_GYRO_M[i][1] * u[1] + PLUMB_GYRO_M[i][2] * u[2];"
         );
         let _ = writeln!(s, "}}");
+    }
+    if let Some(m) = &r.magnetometer {
+        s += "\n";
+        s += &crate::io::export_mag::c_header_part(m);
     }
     let _ = writeln!(s, "\n#endif /* PLUMB_IMU_CALIBRATION_H */");
     Ok(s)

@@ -5,6 +5,7 @@ pub mod catalogue;
 pub mod certificate;
 pub mod comparison;
 pub mod export;
+pub mod export_mag;
 pub mod home;
 pub mod noise;
 pub mod noise_run;

@@ -464,15 +464,20 @@ pub fn write_recording(path: &Path, rec: &Recording, by: &str, units: &str) -> s
     use std::io::Write;
     let mut w = std::io::BufWriter::with_capacity(1 << 16, std::fs::File::create(path)?);
     let gyro = rec.gyro.as_ref().filter(|g| g.len() == rec.acc.len() && rec.gyro_times.is_none());
+    let mag = rec.mag.as_ref().filter(|m| m.len() == rec.acc.len() && rec.mag_times.is_none());
+    // The magnetometer's unit is in its header names (`mx[uT]`), which the reader takes.
+    let mag_unit = rec.mag_units.map(|u| u.name()).unwrap_or("raw");
+    let mag_head = if mag.is_some() { format!(",mx[{mag_unit}],my[{mag_unit}],mz[{mag_unit}]") } else { String::new() };
+    let mag_said = if mag.is_some() { format!("; magnetic field in {mag_unit}") } else { String::new() };
     match (gyro, rec.gyro_units) {
         (Some(_), u) => {
             let gu = u.map(|u| u.label()).unwrap_or("unstated units");
-            writeln!(w, "# {by}; acceleration in {units}; angular rate in {gu}; time in s")?;
-            writeln!(w, "t,ax,ay,az,gx,gy,gz")?;
+            writeln!(w, "# {by}; acceleration in {units}; angular rate in {gu}{mag_said}; time in s")?;
+            writeln!(w, "t,ax,ay,az,gx,gy,gz{mag_head}")?;
         }
         (None, _) => {
-            writeln!(w, "# {by}; acceleration in {units}; time in s")?;
-            writeln!(w, "t,ax,ay,az")?;
+            writeln!(w, "# {by}; acceleration in {units}{mag_said}; time in s")?;
+            writeln!(w, "t,ax,ay,az{mag_head}")?;
         }
     }
     let mut line = String::with_capacity(128);
@@ -482,6 +487,9 @@ pub fn write_recording(path: &Path, rec: &Recording, by: &str, units: &str) -> s
         let _ = write!(line, "{t:.5},{},{},{}", a[0], a[1], a[2]);
         if let Some(g) = gyro.and_then(|g| g.get(i)) {
             let _ = write!(line, ",{},{},{}", g[0], g[1], g[2]);
+        }
+        if let Some(m) = mag.and_then(|m| m.get(i)) {
+            let _ = write!(line, ",{},{},{}", m[0], m[1], m[2]);
         }
         writeln!(w, "{line}")?;
     }
