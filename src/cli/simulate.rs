@@ -72,9 +72,10 @@ pub struct SimulateArgs {
     /// Counts per °/s of the gyroscope for --units raw.
     #[arg(long, value_name = "N", default_value_t = 16.4)]
     pub gyro_counts_per_dps: f64,
-    /// Largest turn about the vertical in a move between poses, degrees.
-    #[arg(long, value_name = "DEG", default_value_t = 45.0)]
-    pub yaw: f64,
+    /// Largest turn about the vertical in a move between poses, degrees (default 45; 180 with
+    /// --mag, so that the turns sweep the field around the sensor as a hand does).
+    #[arg(long, value_name = "DEG")]
+    pub yaw: Option<f64>,
     /// A robot or fixture session: the poses of this list (a built-in set — 6, 12, 18, 24,
     /// robot30 — or a CSV of `ux,uy,uz` or `roll,pitch` rows), in its order, after a still
     /// start flat on the table (+z up in the fixture's frame), each held exactly (no hand
@@ -129,7 +130,7 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
         ("--bias-walk", a.bias_walk),
         ("--bias-instability", a.bias_instability),
         ("--gyro-bias-instability", a.gyro_bias_instability),
-        ("--yaw", a.yaw),
+        ("--yaw", a.yaw.unwrap_or(0.0)),
     ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(bad(format!("{n} must be a non-negative number, got {v}")));
@@ -151,7 +152,7 @@ pub fn run(a: SimulateArgs) -> Result<(), Failure> {
         bias_walk_ug_per_rt_s: a.bias_walk,
         bias_instability_ug: a.bias_instability,
         gyro_bias_instability_dph: a.gyro_bias_instability,
-        yaw_deg: a.yaw,
+        yaw_deg: a.yaw.unwrap_or(if a.mag { 180.0 } else { 45.0 }),
         mag: a.mag.then(|| crate::calib::simulate::MagSim {
             truth: crate::calib::simulate::random_mag_truth(a.seed),
             field_world_ut: crate::calib::simulate::MagSim::field(a.mag_field, a.mag_inclination),

@@ -1,0 +1,240 @@
+//! The magnetometer end to end: PX4's own test recording, a real 9-axis file, the simulator's
+//! truth, the firmware formulas of the exports, `plumb field`, and bad input.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use plumb::io::export_mag::{ardupilot_apply, parse_params, px4_apply};
+
+fn plumb() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_plumb"));
+    c.env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"));
+    c
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let o = plumb().args(args).output().unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn data(rel: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel)
+}
+
+fn px4_points() -> Vec<[f64; 3]> {
+    std::fs::read_to_string(data("px4_mag/mag.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|f| f.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}
+
+fn arr(v: &serde_json::Value) -> [f64; 3] {
+    [v[0].as_f64().unwrap(), v[1].as_f64().unwrap(), v[2].as_f64().unwrap()]
+}
+
+#[test]
+fn px4s_test_recording_reads_alone_and_gives_px4s_values() {
+    let (code, out, err) = run(&["calibrate", data("px4_mag/mag.csv").to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["format"], "plumb.calibration/3");
+    let m = &v["magnetometer"];
+    assert_eq!(m["input_units"], "gauss");
+    assert_eq!(m["samples"], 231);
+    let off = arr(&m["sphere_offset"]);
+    for (a, want) in [-0.18, 0.05, -0.58].iter().enumerate() {
+        assert!((off[a] - want).abs() < 0.01, "sphere offset {off:?}");
+    }
+    assert!((m["sphere_radius"].as_f64().unwrap() - 0.4).abs() < 0.1);
+    let p = &m["params"];
+    for (k, want) in [("s_xx", 1.0), ("s_yy", 1.06), ("s_zz", 0.94), ("bx", -0.18), ("by", 0.05), ("bz", -0.58)] {
+        assert!((p[k].as_f64().unwrap() - want).abs() < 0.01, "{k} = {}", p[k]);
+    }
+    // The units were guessed from the radius, and said so; the coverage (~29 %) was warned of.
+    assert!(m["notices"].to_string().contains("guessed as G"), "{}", m["notices"]);
+    let gaps = m["coverage"]["gaps"].as_f64().unwrap();
+    assert!((gaps - 29.0).abs() < 2.0, "gaps {gaps}");
+    assert!(m["warnings"].to_string().contains("coverage"));
+    assert_eq!(m["soft_iron"], true);
+    assert!(m["sigma"]["r_x"].is_null(), "no accelerometer: no alignment");
+}
+
+#[test]
+fn the_exports_reproduce_s_times_raw_minus_b_through_each_firmwares_formula() {
+    let dir = tempfile::tempdir().unwrap();
+    let res = dir.path().join("px4mag.json");
+    let (code, _, err) = run(&["calibrate", data("px4_mag/mag.csv").to_str().unwrap(), "--out", res.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let (m, _) = plumb::io::result_mag::read_magnetometer(&res).unwrap();
+    let radius_g = m.field.radius; // input in Gauss
+    let (code, px4, err) = run(&["export", res.to_str().unwrap(), "--to", "px4"]);
+    assert_eq!(code, 0, "{err}");
+    let (code, ap, err) = run(&["export", res.to_str().unwrap(), "--to", "ardupilot"]);
+    assert_eq!(code, 0, "{err}");
+    let (px4, ap) = (parse_params(&px4), parse_params(&ap));
+    assert_eq!(px4.len(), 9, "{px4:?}");
+    assert_eq!(ap.len(), 9, "{ap:?}");
+    // ArduPilot adds its offsets: the sign flips, and the unit is mG.
+    let ofs_x = ap.iter().find(|(n, _)| n == "COMPASS_OFS_X").unwrap().1;
+    assert!((ofs_x + m.params.bx * 1000.0).abs() < 1e-5, "{ofs_x}");
+    for raw in px4_points() {
+        let want = m.params.soft(raw);
+        let got = px4_apply(&px4, 0, raw);
+        let got_ap = ardupilot_apply(&ap, 1, raw.map(|v| v * 1000.0));
+        for a in 0..3 {
+            assert!((got[a] - want[a]).abs() < 1e-6 * radius_g, "PX4 {got:?} vs {want:?}");
+            assert!((got_ap[a] / 1000.0 - want[a]).abs() < 1e-6 * radius_g, "ArduPilot {got_ap:?} vs {want:?}");
+        }
+    }
+    // The C header carries all three matrices.
+    let (code, h, _) = run(&["export", res.to_str().unwrap(), "--to", "c-header"]);
+    assert_eq!(code, 0);
+    for name in ["PLUMB_MAG_S", "PLUMB_MAG_R", "PLUMB_MAG_M", "PLUMB_MAG_BIAS"] {
+        assert!(h.contains(name), "{h}");
+    }
+}
+
+fn simulate(dir: &Path, seed: u64) -> (PathBuf, serde_json::Value) {
+    let rec = dir.join(format!("sim{seed}.csv"));
+    let truth = dir.join(format!("sim{seed}.truth.json"));
+    let (code, _, err) = run(&[
+        "simulate",
+        "--mag",
+        "--seed",
+        &seed.to_string(),
+        "--out",
+        rec.to_str().unwrap(),
+        "--truth",
+        truth.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    (rec, serde_json::from_str(&std::fs::read_to_string(truth).unwrap()).unwrap())
+}
+
+#[test]
+fn a_simulated_nine_axis_session_gives_back_its_truth_and_exports_beside_the_other_triads() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, truth) = simulate(dir.path(), 5);
+    let out = dir.path().join("r.json");
+    let (code, table, err) =
+        run(&["calibrate", rec.to_str().unwrap(), "--field", "48uT", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(table.contains("Magnetometer") && table.contains("Coverage"), "{table}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert!(v["accelerometer"].is_object() && v["gyroscope"].is_object());
+    let m = &v["magnetometer"];
+    assert_eq!(m["aligned"], true);
+    assert_eq!(m["field"]["expected_ut"], 48.0);
+    let t = &truth["magnetometer"]["params"];
+    let radius = m["field"]["radius"].as_f64().unwrap();
+    let scale = radius / 48.0;
+    for k in ["s_xx", "s_yy", "s_zz", "s_xy", "s_xz", "s_yz", "r_x", "r_y", "r_z", "bx", "by", "bz"] {
+        let want = t[k].as_f64().unwrap() * if k.starts_with('s') { scale } else { 1.0 };
+        let got = m["params"][k].as_f64().unwrap();
+        let sigma = m["sigma"][k].as_f64().unwrap();
+        assert!((got - want).abs() < 5.0 * sigma + 1e-4, "{k}: {got} vs {want} (σ {sigma})");
+    }
+    let inc = m["field"]["inclination_deg"].as_f64().unwrap();
+    assert!((inc - 64.0).abs() < 0.3, "inclination {inc}");
+    // The calibrated field is in µT scaled to the 48 µT given.
+    let res = plumb::io::result_file::ResultFile::read(&out).unwrap();
+    let mag = res.magnetometer.unwrap();
+    let raw = [mag.params.bx + 30.0, mag.params.by, mag.params.bz + 30.0];
+    let n: f64 = mag.apply(raw).iter().map(|x| x * x).sum::<f64>().sqrt();
+    assert!(n > 20.0 && n < 80.0, "{n}");
+    // PX4's export carries the accelerometer's and the magnetometer's parameters, and says
+    // that it drops R.
+    let (code, px4, err) = run(&["export", out.to_str().unwrap(), "--to", "px4"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(px4.contains("CAL_ACC0_XOFF") && px4.contains("CAL_MAG0_XODIAG"), "{px4}");
+    assert!(err.contains("R (") && err.contains("dropped"), "{err}");
+    // --only mag: the magnetometer alone, aligned by the accelerometer's still moments.
+    let (code, out, err) = run(&["calibrate", rec.to_str().unwrap(), "--only", "mag", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v.get("accelerometer").is_none());
+    assert_eq!(v["magnetometer"]["aligned"], true);
+}
+
+#[test]
+fn a_real_nine_axis_file_reads_its_magnetometer_in_the_headers_unit() {
+    let f = data("formats/other_vendor/sensor_data.csv");
+    let (code, out, err) = run(&["inspect", f.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(out.contains("magnetometer: columns 7, 8, 9 in uT"), "{out}");
+    let (code, out, err) = run(&["calibrate", f.to_str().unwrap(), "--only", "mag", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let m = &v["magnetometer"];
+    assert_eq!(m["input_units"], "ut");
+    // Turned over a fifth of the sphere: hard iron only, said so, S not claimed.
+    assert_eq!(m["soft_iron"], false);
+    assert!(m["sigma"]["s_xx"].is_null());
+    assert!(m["warnings"].to_string().contains("hard iron only"), "{}", m["warnings"]);
+    let r = m["field"]["radius"].as_f64().unwrap();
+    assert!((20.0..70.0).contains(&r), "{r}");
+}
+
+#[test]
+fn plumb_field_gives_the_models_test_values() {
+    // WMM2025_TestValues.txt: 2025.0, 28 km, 89° N, 121° W: F 56214.42 nT, I 88.47°, D −99.77°.
+    let (code, out, err) =
+        run(&["field", "--latitude", "89", "--longitude=-121", "--height", "28000", "--date", "2025-01-01", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!((v["f_ut"].as_f64().unwrap() - 56.214_42).abs() < 0.002, "{v}");
+    assert!((v["inclination_deg"].as_f64().unwrap() - 88.47).abs() < 0.01);
+    assert!((v["declination_deg"].as_f64().unwrap() + 99.77).abs() < 0.01);
+    let (code, _, err) = run(&["field", "--latitude", "95", "--longitude", "0"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("latitude"), "{err}");
+}
+
+#[test]
+fn bad_magnetometer_input_is_refused_with_a_message() {
+    let dir = tempfile::tempdir().unwrap();
+    // Ten samples.
+    let few = dir.path().join("few.csv");
+    let text: String = std::iter::once("mx,my,mz\n".to_string())
+        .chain(px4_points()[..10].iter().map(|p| format!("{},{},{}\n", p[0], p[1], p[2])))
+        .collect();
+    std::fs::write(&few, text).unwrap();
+    let (code, _, err) = run(&["calibrate", few.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("10 magnetometer samples") && err.contains("at least 30"), "{err}");
+    // A NaN.
+    let nan = dir.path().join("nan.csv");
+    let mut lines: Vec<String> = px4_points().iter().map(|p| format!("{},{},{}", p[0], p[1], p[2])).collect();
+    lines[40] = "0.1,NaN,0.2".into();
+    std::fs::write(&nan, format!("mx,my,mz\n{}\n", lines.join("\n"))).unwrap();
+    let (code, _, err) = run(&["calibrate", nan.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("nan.csv") && (err.contains("NaN") || err.contains("not a finite")), "{err}");
+    // A zero field given.
+    let (code, _, err) = run(&["calibrate", data("px4_mag/mag.csv").to_str().unwrap(), "--field", "0uT"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--field") && err.contains("positive"), "{err}");
+    // A "magnetometer" z column that is really a temperature.
+    let temp = dir.path().join("temp.csv");
+    let rows: Vec<String> =
+        px4_points().iter().enumerate().map(|(i, p)| format!("{},{},{}", p[0], p[1], 24.0 + i as f64 * 1e-5)).collect();
+    std::fs::write(&temp, format!("mx,my,mz\n{}\n", rows.join("\n"))).unwrap();
+    let (code, _, err) = run(&["calibrate", temp.to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("z column hardly changes"), "{err}");
+    // An unknown unit.
+    let (code, _, err) = run(&["calibrate", data("px4_mag/mag.csv").to_str().unwrap(), "--mag-units", "furlong"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("furlong"), "{err}");
+}
