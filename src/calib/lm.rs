@@ -123,6 +123,10 @@ impl<M: Model> LeastSquaresProblem<f64, Dyn, Dyn> for Problem<'_, M> {
             self.cancelled.set(true);
             return None;
         }
+        // Every parameter estimated (the magnetometer's fits): the Jacobian as it is, not copied.
+        if self.active.len() == full.ncols() && self.active.iter().enumerate().all(|(k, &i)| k == i) {
+            return Some(full);
+        }
         Some(full.select_columns(&self.active))
     }
 }

@@ -77,7 +77,7 @@ pub enum NoiseInput {
     File {
         path: PathBuf,
         gyro: Option<PathBuf>,
-        read: ReadOptions,
+        read: Box<ReadOptions>,
     },
 }
 

@@ -159,8 +159,8 @@ fn solve<M: Model>(model: M, start: &[f64]) -> Result<(Vec<f64>, DMatrix<f64>, S
     let rows = jac.nrows();
     let dof = rows.saturating_sub(n);
     let rv = if dof > 0 { cost / dof as f64 } else { f64::NAN };
-    let (_, _, condition) = crate::calib::fit::uncertainty::<9>(&pad(&jac, 9), &(0..n).collect::<Vec<_>>(), rv);
-    let rep = problem.report(&report, cost, rv, condition);
+    // The condition is filled in by the caller, with the σ, from the same JᵀJ.
+    let rep = problem.report(&report, cost, rv, f64::NAN);
     Ok((x, jac, rep, dof))
 }
 
@@ -180,8 +180,10 @@ pub fn sphere(points: &[[f64; 3]]) -> Result<Sphere, MagError> {
 
 /// The sphere from a given start `[R, bx, by, bz]`.
 pub fn sphere_from(points: &[[f64; 3]], start: [f64; 4]) -> Result<Sphere, MagError> {
-    let (x, jac, solve, _) = self::solve(SphereModel { points }, &start)?;
-    let (sigma, _, _) = crate::calib::fit::uncertainty::<9>(&pad(&jac, 9), &[0, 1, 2, 3], solve.residual_variance);
+    let (x, jac, mut solve, _) = self::solve(SphereModel { points }, &start)?;
+    let (sigma, _, condition) =
+        crate::calib::fit::uncertainty::<9>(&pad(&jac, 9), &[0, 1, 2, 3], solve.residual_variance);
+    solve.condition = condition;
     let radius = x[0].abs();
     if radius.is_nan() || radius <= 0.0 {
         return Err(MagError::Failed("the sphere has no radius".into()));
@@ -201,8 +203,10 @@ pub fn sphere_from(points: &[[f64; 3]], start: [f64; 4]) -> Result<Sphere, MagEr
 pub fn ellipsoid(points: &[[f64; 3]], sphere: &Sphere) -> Result<Ellipsoid, MagError> {
     let start = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0, sphere.offset[0], sphere.offset[1], sphere.offset[2]];
     let model = EllipsoidModel { points, radius: sphere.radius };
-    let (x, jac, solve, _) = self::solve(model, &start)?;
-    let (s9, _, _) = crate::calib::fit::uncertainty::<9>(&jac, &(0..9).collect::<Vec<_>>(), solve.residual_variance);
+    let (x, jac, mut solve, _) = self::solve(model, &start)?;
+    let (s9, _, condition) =
+        crate::calib::fit::uncertainty::<9>(&jac, &(0..9).collect::<Vec<_>>(), solve.residual_variance);
+    solve.condition = condition;
     let params = MagParams::from_array([x[0], x[1], x[2], x[3], x[4], x[5], 0.0, 0.0, 0.0, x[6], x[7], x[8]]);
     let s = params.s_matrix();
     if s.symmetric_eigenvalues().iter().any(|e| *e <= 0.0) {

@@ -211,11 +211,13 @@ impl HeaderState<'_> {
                 };
                 // A magnetometer and no accelerometer (PX4's `mx,my,mz`): read the field alone.
                 let mag_named = if o.no_mag { None } else { o.mag_cols.or(h.mag) };
-                if acc.is_none() && o.acc_cols.is_none() && h.gyro.is_none() {
-                    if let Some(m) = mag_named {
-                        self.mag_only = true;
-                        acc = Some(m);
-                    }
+                if acc.is_none()
+                    && o.acc_cols.is_none()
+                    && h.gyro.is_none()
+                    && let Some(m) = mag_named
+                {
+                    self.mag_only = true;
+                    acc = Some(m);
                 }
                 if let Some(acc) = acc {
                     self.header_seen = true;

@@ -176,7 +176,7 @@ impl PlumbApp {
         let read = self.settings.reading.apply(self.read_options());
         if let Some(job) = self.submit(|job| Command::Noise {
             job,
-            input: NoiseInput::File { path: path.clone(), gyro: gyro.clone(), read },
+            input: NoiseInput::File { path: path.clone(), gyro: gyro.clone(), read: Box::new(read) },
         }) && let Some(s) = self.noise_screen.as_mut()
         {
             s.run = None;
