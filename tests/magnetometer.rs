@@ -76,7 +76,7 @@ fn the_exports_reproduce_s_times_raw_minus_b_through_each_firmwares_formula() {
     let res = dir.path().join("px4mag.json");
     let (code, _, err) = run(&["calibrate", data("px4_mag/mag.csv").to_str().unwrap(), "--out", res.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
-    let (m, _) = plumb::io::result_mag::read_magnetometer(&res).unwrap();
+    let (m, _) = plumb::io::result_file::read_magnetometer(&res).unwrap();
     let radius_g = m.field.radius; // input in Gauss
     let (code, px4, err) = run(&["export", res.to_str().unwrap(), "--to", "px4"]);
     assert_eq!(code, 0, "{err}");

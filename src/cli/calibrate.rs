@@ -268,7 +268,7 @@ fn run_mag_only(
         ..Default::default()
     }
     .stamped();
-    let file = crate::io::result_mag::MagResultFile {
+    let file = crate::io::result_file::MagResultFile {
         format: crate::io::result_file::FORMAT.into(),
         magnetometer: crate::io::result_mag::Magnetometer::from_calibration(&cal),
         metadata,

@@ -128,7 +128,7 @@ fn run_mag_only(a: &ExportArgs) -> Result<(), Failure> {
     let bad = |m: String| Failure::bad_input(anyhow::anyhow!(m));
     let text =
         std::fs::read_to_string(&a.input).map_err(|e| bad(format!("{}: cannot read: {e}", a.input.display())))?;
-    let (m, _) = crate::io::result_mag::read_magnetometer(&a.input).map_err(bad)?;
+    let (m, _) = crate::io::result_file::read_magnetometer(&a.input).map_err(bad)?;
     let (out, warnings) = match a.to {
         Format::Px4 => {
             let idx = match a.imu.unwrap_or(1) {

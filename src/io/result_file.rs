@@ -823,3 +823,46 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     })
 }
+
+/// The result of a magnetometer alone (no accelerometer in the recording).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MagResultFile {
+    pub format: String,
+    pub magnetometer: crate::io::result_mag::Magnetometer,
+    pub metadata: Metadata,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reading: Option<crate::calib::reading::Reading>,
+    #[serde(default)]
+    pub notices: Vec<String>,
+}
+
+impl MagResultFile {
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+
+    pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        std::fs::write(path, self.to_json() + "\n")
+    }
+}
+
+/// The magnetometer of a result file, whichever kind it is (a whole calibration with a
+/// `magnetometer` section, or a magnetometer alone), with the file's source.
+pub fn read_magnetometer(path: &Path) -> Result<(crate::io::result_mag::Magnetometer, String), String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
+    let v: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| format!("{}:{}:{}: not a Plumb result file: {e}", path.display(), e.line(), e.column()))?;
+    if v.get("accelerometer").is_some() {
+        let f = ResultFile::read(path)?;
+        let source = f.metadata.source.clone();
+        return f.magnetometer.map(|m| (m, source)).ok_or_else(|| {
+            format!("{}: this result has no magnetometer section (its recording had no magnetometer)", path.display())
+        });
+    }
+    let f: MagResultFile = serde_json::from_value(v)
+        .map_err(|e| format!("{}: not a Plumb result file (no accelerometer, no magnetometer): {e}", path.display()))?;
+    if f.format != FORMAT {
+        return Err(format!("{}: format '{}' is not '{}'", path.display(), f.format, FORMAT));
+    }
+    Ok((f.magnetometer, f.metadata.source))
+}

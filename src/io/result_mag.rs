@@ -1,7 +1,5 @@
-//! The result file's `magnetometer` section, and the result of a magnetometer alone (a file
-//! with no accelerometer, such as PX4's test recording): the same section with the metadata.
-
-use std::path::Path;
+//! The result file's `magnetometer` section (the result of a magnetometer alone, with no
+//! accelerometer, is [`crate::io::result_file::MagResultFile`]).
 
 use serde::{Deserialize, Serialize};
 
@@ -117,47 +115,4 @@ impl Magnetometer {
     pub fn rms_ut(&self) -> Option<f64> {
         (self.output_unit == "µT").then_some(self.rms)
     }
-}
-
-/// The result of a magnetometer alone (no accelerometer in the recording).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MagResultFile {
-    pub format: String,
-    pub magnetometer: Magnetometer,
-    pub metadata: crate::io::result_file::Metadata,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub reading: Option<crate::calib::reading::Reading>,
-    #[serde(default)]
-    pub notices: Vec<String>,
-}
-
-impl MagResultFile {
-    pub fn to_json(&self) -> String {
-        serde_json::to_string_pretty(self).unwrap_or_default()
-    }
-
-    pub fn write(&self, path: &Path) -> std::io::Result<()> {
-        std::fs::write(path, self.to_json() + "\n")
-    }
-}
-
-/// The magnetometer of a result file, whichever kind it is (a whole calibration with a
-/// `magnetometer` section, or a magnetometer alone), with the file's source.
-pub fn read_magnetometer(path: &Path) -> Result<(Magnetometer, String), String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
-    let v: serde_json::Value = serde_json::from_str(&text)
-        .map_err(|e| format!("{}:{}:{}: not a Plumb result file: {e}", path.display(), e.line(), e.column()))?;
-    if v.get("accelerometer").is_some() {
-        let f = crate::io::result_file::ResultFile::read(path)?;
-        let source = f.metadata.source.clone();
-        return f.magnetometer.map(|m| (m, source)).ok_or_else(|| {
-            format!("{}: this result has no magnetometer section (its recording had no magnetometer)", path.display())
-        });
-    }
-    let f: MagResultFile = serde_json::from_value(v)
-        .map_err(|e| format!("{}: not a Plumb result file (no accelerometer, no magnetometer): {e}", path.display()))?;
-    if f.format != crate::io::result_file::FORMAT {
-        return Err(format!("{}: format '{}' is not '{}'", path.display(), f.format, crate::io::result_file::FORMAT));
-    }
-    Ok((f.magnetometer, f.metadata.source))
 }
