@@ -56,7 +56,7 @@ fn px4s_test_recording_reads_alone_and_gives_px4s_values() {
     for (a, want) in [-0.18, 0.05, -0.58].iter().enumerate() {
         assert!((off[a] - want).abs() < 0.01, "sphere offset {off:?}");
     }
-    assert!((m["sphere_radius"].as_f64().unwrap() - 0.4).abs() < 0.1);
+    assert!((m["field"]["radius"].as_f64().unwrap() - 0.4).abs() < 0.1, "the sphere's radius");
     let p = &m["params"];
     for (k, want) in [("s_xx", 1.0), ("s_yy", 1.06), ("s_zz", 0.94), ("bx", -0.18), ("by", 0.05), ("bz", -0.58)] {
         assert!((p[k].as_f64().unwrap() - want).abs() < 0.01, "{k} = {}", p[k]);

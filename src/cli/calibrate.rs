@@ -145,7 +145,12 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     a.mag.check()?;
     let rec = a.read.read(None).map_err(Failure::bad_input)?;
     let expected = a.mag.expected(a.gravity.latitude, a.gravity.height, a.date.as_deref())?;
-    let mag_options = crate::calib::mag::MagOptions { units: rec.mag_units, expected, cell_cap: 0 };
+    let mag_options = crate::calib::mag::MagOptions {
+        units: rec.mag_units,
+        expected,
+        no_expected: a.mag.no_expected(a.gravity.latitude),
+        ..Default::default()
+    };
     if rec.mag.is_some() && (rec.acc.is_empty() || a.mag.only == ["mag"]) {
         return run_mag_only(&a, &rec, &mag_options);
     }

@@ -96,6 +96,14 @@ impl MagArgs {
         Ok(())
     }
 
+    /// Why there is no expected field, in words, when there is none.
+    pub fn no_expected(&self, latitude: Option<f64>) -> String {
+        match latitude {
+            Some(_) => "unknown (--latitude without --longitude: no World Magnetic Model field)".into(),
+            None => "unknown (no --field, no --latitude/--longitude)".into(),
+        }
+    }
+
     /// The expected field: given, from the place, or unknown.
     pub fn expected(
         &self,

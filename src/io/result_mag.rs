@@ -4,26 +4,10 @@
 use serde::{Deserialize, Serialize};
 
 use crate::calib::lm::SolveReport;
-use crate::calib::mag::{Check, Coverage, MagCalibration, MagParams, MagUnits, PoseField};
+use crate::calib::mag::{Check, Coverage, FieldSummary, MagCalibration, MagParams, MagUnits, PoseField};
 
 /// The magnetometer's model, written into every result that has one.
 pub const MAG_MODEL: &str = "m = M (m_raw - b), M = R S; S symmetric (soft iron, relative to the fitted radius: |S (m_raw - b)| = radius in input units); R = exp([r]x) rotates the magnetometer into the accelerometer's (body) frame, r in rad; b the hard-iron offset in input units, subtracted; matrix = k R S maps (m_raw - b) to the field in output_unit";
-
-/// The field: what was expected, from where, and what was measured.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct FieldRecord {
-    /// Expected total intensity, µT (`null`: unknown; the output is then in units of the radius
-    /// for raw input).
-    pub expected_ut: Option<f64>,
-    pub source: String,
-    /// The fitted radius, input units.
-    pub radius: f64,
-    /// The fitted radius, µT (`null` for raw input).
-    pub radius_ut: Option<f64>,
-    /// Measured inclination (median over the still poses), degrees.
-    pub inclination_deg: Option<f64>,
-    pub expected_inclination_deg: Option<f64>,
-}
 
 /// The magnetometer's section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -44,7 +28,9 @@ pub struct Magnetometer {
     pub soft_iron: bool,
     /// Whether R was estimated (an accelerometer's still moments).
     pub aligned: bool,
-    pub field: FieldRecord,
+    /// What was expected (µT, or `null`: unknown), from where, and what was measured (the
+    /// fitted radius in input units and in µT, the median inclination of the still poses).
+    pub field: FieldSummary,
     /// MotionCal's metrics on the calibrated points, %.
     pub coverage: Coverage,
     /// RMS of the radius residual: in the output unit, as % of the radius, and before (the raw
@@ -52,8 +38,7 @@ pub struct Magnetometer {
     pub rms: f64,
     pub rms_percent: f64,
     pub rms_before_percent: f64,
-    /// The sphere fit (PX4's first step): radius and offset, input units.
-    pub sphere_radius: f64,
+    /// The sphere fit's offset (PX4's first step), input units; its radius is `field.radius`.
     pub sphere_offset: [f64; 3],
     pub checks: Vec<Check>,
     /// Each still pose's field.
@@ -81,19 +66,11 @@ impl Magnetometer {
             output_unit: c.output_unit.into(),
             soft_iron: c.soft_iron,
             aligned: c.aligned,
-            field: FieldRecord {
-                expected_ut: c.field.expected_ut,
-                source: c.field.source.clone(),
-                radius: c.field.radius,
-                radius_ut: c.field.radius_ut,
-                inclination_deg: c.field.inclination_deg,
-                expected_inclination_deg: c.field.expected_inclination_deg,
-            },
+            field: c.field.clone(),
             coverage: c.coverage,
             rms: c.rms_out,
             rms_percent: c.rms_percent,
             rms_before_percent: c.rms_before_percent,
-            sphere_radius: c.sphere_radius,
             sphere_offset: c.sphere_offset,
             checks: c.checks.clone(),
             poses: c.poses.clone(),

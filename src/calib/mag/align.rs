@@ -111,9 +111,7 @@ pub fn fit(statics: &[StaticPair], params: &MagParams, soft: bool) -> Result<Ali
     let (jac, cost) = problem.full_jacobian().ok_or("the Jacobian is not finite")?;
     let dof = n.saturating_sub(4);
     let rv = if dof > 0 { cost / dof as f64 } else { f64::NAN };
-    let mut j9 = DMatrix::zeros(jac.nrows(), 9);
-    j9.view_mut((0, 0), (jac.nrows(), 4)).copy_from(&jac);
-    let (sigma, _, _) = crate::calib::fit::uncertainty::<9>(&j9, &[0, 1, 2, 3], rv);
+    let (sigma, _, _) = crate::calib::fit::uncertainty::<4>(&jac, &[0, 1, 2, 3], rv);
     let mut warnings = Vec::new();
     if n < 12 {
         warnings.push(format!("the magnetometer's alignment rests on {n} still moments: its σ is rough"));
@@ -145,30 +143,36 @@ pub const POSE_MAGNITUDE_LIMIT: f64 = 0.05;
 pub const POSE_DIP_LIMIT_DEG: f64 = 3.0;
 
 /// Each static pose's |m| and dip against the session's median and the expected field; a
-/// pose more than 5 % or 3° off is named. Fills `cal.poses` and the measured inclination.
+/// pose more than 5 % or 3° off is named, and so is a session whose inclination is 3° off the
+/// expected one. Fills `cal.poses` and the measured inclination. A pose's |m| is compared with
+/// F as measured (`‖R S (raw − b)‖` in µT by the input's unit), not as scaled to F by `k`,
+/// which would make every pose agree with F by construction.
 pub fn judge_poses(cal: &mut MagCalibration, statics: &[StaticPair]) {
-    let mut poses: Vec<PoseField> = statics
+    let unit_ut = cal.units.to_ut();
+    let mut poses: Vec<(PoseField, Option<f64>)> = statics
         .iter()
         .map(|p| {
             let m = cal.calibrate(p.raw);
-            PoseField {
+            let magnitude = crate::calib::model::norm3(m);
+            let pose = PoseField {
                 t_start: p.t_start,
                 t_end: p.t_end,
-                magnitude: crate::calib::model::norm3(m),
+                magnitude,
                 magnitude_raw: crate::calib::model::norm3(p.raw),
                 // Without R the magnetometer's own axes stand in for the body's.
                 inclination_deg: inclination_deg(p.up, m),
                 disturbed: None,
-            }
+            };
+            (pose, unit_ut.map(|u| magnitude / cal.k * u))
         })
         .collect();
-    let med_m = median(&mut poses.iter().map(|p| p.magnitude).collect::<Vec<_>>());
-    let mut dips: Vec<f64> = poses.iter().map(|p| p.inclination_deg).filter(|d| d.is_finite()).collect();
+    let med_m = median(&mut poses.iter().map(|p| p.0.magnitude).collect::<Vec<_>>());
+    let mut dips: Vec<f64> = poses.iter().map(|p| p.0.inclination_deg).filter(|d| d.is_finite()).collect();
     let med_d = median(&mut dips);
     cal.field.inclination_deg = med_d;
-    let expected_f = if cal.output_unit == "µT" { cal.field.expected_ut } else { None };
+    let expected_f = cal.field.expected_ut;
     let expected_i = cal.field.expected_inclination_deg;
-    for (i, p) in poses.iter_mut().enumerate() {
+    for (i, (p, physical_ut)) in poses.iter_mut().enumerate() {
         let mut said = Vec::new();
         if let Some(med) = med_m {
             let off = p.magnitude / med - 1.0;
@@ -180,13 +184,13 @@ pub fn judge_poses(cal: &mut MagCalibration, statics: &[StaticPair]) {
                 ));
             }
         }
-        if let Some(f) = expected_f {
-            let off = p.magnitude / f - 1.0;
+        if let (Some(f), Some(ut)) = (expected_f, *physical_ut) {
+            let off = ut / f - 1.0;
             if off.abs() > POSE_MAGNITUDE_LIMIT && said.is_empty() {
                 said.push(format!(
-                    "field {:.0} % {} than expected",
+                    "field {:.0} % {} than expected ({ut:.1} µT against {f:.1} µT)",
                     off.abs() * 100.0,
-                    if off > 0.0 { "high" } else { "low" }
+                    if off > 0.0 { "higher" } else { "lower" }
                 ));
             }
         }
@@ -205,7 +209,15 @@ pub fn judge_poses(cal: &mut MagCalibration, statics: &[StaticPair]) {
             p.disturbed = Some(format!("pose {}: {} — near steel or a magnet?", i + 1, said.join(", ")));
         }
     }
-    let disturbed: Vec<String> = poses.iter().filter_map(|p| p.disturbed.clone()).collect();
-    cal.warnings.extend(disturbed);
-    cal.poses = poses;
+    cal.warnings.extend(poses.iter().filter_map(|p| p.0.disturbed.clone()));
+    if let (Some(m), Some(e)) = (med_d, expected_i)
+        && (m - e).abs() > POSE_DIP_LIMIT_DEG
+    {
+        cal.warnings.push(format!(
+            "the measured inclination ({m:.2}°) is {:.1}° off the expected ({e:.2}°): the place or date given, a local anomaly, or {}",
+            m - e,
+            if cal.aligned { "steel near the whole session" } else { "the magnetometer's axes not aligned to the accelerometer's (R not estimated)" }
+        ));
+    }
+    cal.poses = poses.into_iter().map(|p| p.0).collect();
 }

@@ -5,7 +5,9 @@
 //! 15 down to 42.84°, a tropical zone of 34 down to the equator, and the same mirrored south.
 //! On the calibrated points (here `S (x − b)`, the points about the fitted centre):
 //! - **gaps**: Σ over the 100 regions of 1 for an empty region, 0.2 for one point, 0.01 for
-//!   two — in % since there are 100;
+//!   two — in % since there are 100. It is taken of the directions about the sphere's centre
+//!   (before S), so that one figure both decides whether soft iron can be claimed and is
+//!   reported, whichever way that goes;
 //! - **variance**: the standard deviation of ‖m‖ over its mean, %;
 //! - **wobble**: the distance of the mean of the regions' centroids, each less its ideal
 //!   point on the sphere, from the centre, over the radius, % (a lopsided coverage or a wrong
@@ -94,40 +96,36 @@ pub fn gaps_of(h: &[usize; 100]) -> f64 {
 }
 
 impl Coverage {
-    /// The metrics of calibrated points `m` (about the centre), the fitted `radius` and the
-    /// fit's residuals.
-    pub fn of(m: &[[f64; 3]], radius: f64, residuals: &[f64]) -> Coverage {
-        let h = histogram(m);
-        let gaps = gaps_of(&h);
-        let mags: Vec<f64> = m.iter().map(|p| crate::calib::model::norm3(*p)).collect();
+    /// The metrics of calibrated points `m` (about the centre), with the `gaps` of the
+    /// directions turned through (see [`super::calibrate`]), the fitted `radius` and the fit's
+    /// residuals. One pass: each point's region once.
+    pub fn of(m: &[[f64; 3]], gaps: f64, radius: f64, residuals: &[f64]) -> Coverage {
+        let mut count = [0usize; 100];
+        let mut sums = [[0.0f64; 3]; 100];
+        let mut mags = Vec::with_capacity(m.len());
+        for p in m {
+            let r = region(*p);
+            count[r] += 1;
+            for a in 0..3 {
+                sums[r][a] += p[a];
+            }
+            mags.push(crate::calib::model::norm3(*p));
+        }
         let n = mags.len().max(1) as f64;
         let mean = mags.iter().sum::<f64>() / n;
         let var = mags.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
         let variance = var.sqrt() / mean * 100.0;
-        let mut sums = [[0.0f64; 3]; 100];
-        for p in m {
-            let r = region(*p);
-            for a in 0..3 {
-                sums[r][a] += p[a];
-            }
-        }
         let mut off = [0.0f64; 3];
         let mut filled = 0usize;
-        for r in 0..100 {
-            if h[r] > 0 {
-                let id = ideal(r);
-                for a in 0..3 {
-                    off[a] += sums[r][a] / h[r] as f64 - id[a] * mean;
-                }
-                filled += 1;
+        for r in (0..100).filter(|&r| count[r] > 0) {
+            let id = ideal(r);
+            for a in 0..3 {
+                off[a] += sums[r][a] / count[r] as f64 - id[a] * mean;
             }
+            filled += 1;
         }
-        let wobble = if filled == 0 {
-            100.0
-        } else {
-            let o: [f64; 3] = off.map(|v| v / filled as f64);
-            crate::calib::model::norm3(o) / mean * 100.0
-        };
+        let wobble =
+            if filled == 0 { 100.0 } else { crate::calib::model::norm3(off.map(|v| v / filled as f64)) / mean * 100.0 };
         let fit_error = crate::calib::fit::rms(residuals) / radius * 100.0;
         Coverage { gaps, variance, wobble, fit_error }
     }

@@ -27,7 +27,7 @@ pub struct EarthField {
     pub z_sigma_ut: f64,
     pub inclination_sigma_deg: f64,
     pub declination_sigma_deg: f64,
-    /// The model used: `WMM2025` or `WMM2020`.
+    /// The model used: `WMM2025` or `WMM2020`, the epoch of the date.
     pub model: String,
     pub latitude_deg: f64,
     pub longitude_deg: f64,
@@ -80,7 +80,8 @@ impl EarthField {
             z_sigma_ut: ut(g.z_uncertainty()),
             inclination_sigma_deg: deg(g.inclination_uncertainty()),
             declination_sigma_deg: deg(g.declination_uncertainty()),
-            model: if y >= 2025 { "WMM2025" } else { "WMM2020" }.into(),
+            // The crate picks the model of the date's five-year epoch.
+            model: format!("WMM{}", y / 5 * 5),
             latitude_deg,
             longitude_deg,
             height_m,

@@ -13,14 +13,14 @@ use nalgebra::{DMatrix, DVector, Matrix4, Vector3, Vector4};
 use super::{MagCalibration, MagError, MagParams, N_MAG};
 use crate::calib::lm::{Model, Problem, SolveReport, describe_termination};
 
-/// The sphere: centre, radius, their 1σ and the RMS of the residuals (input units).
+/// The sphere: centre, radius, their 1σ and each point's residual (input units).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sphere {
     pub offset: [f64; 3],
     pub radius: f64,
     pub sigma_offset: [f64; 3],
     pub sigma_radius: f64,
-    pub rms: f64,
+    pub residuals: Vec<f64>,
     pub solve: SolveReport,
 }
 
@@ -144,9 +144,18 @@ impl Model for EllipsoidModel<'_> {
     }
 }
 
-fn solve<M: Model>(model: M, start: &[f64]) -> Result<(Vec<f64>, DMatrix<f64>, SolveReport, usize), MagError> {
-    let n = start.len();
-    let problem = Problem::new(model, start, (0..n).collect(), None);
+/// A solve's outcome: the solution, its residuals, the 1σ of each parameter and the report.
+struct Solved<const N: usize> {
+    x: Vec<f64>,
+    residuals: Vec<f64>,
+    sigma: [f64; N],
+    report: SolveReport,
+}
+
+/// Levenberg–Marquardt over every parameter of `model` from `start` (`N` parameters), with σ
+/// and the condition of JᵀJ at the solution.
+fn solve<M: Model, const N: usize>(model: M, start: &[f64; N]) -> Result<Solved<N>, MagError> {
+    let problem = Problem::new(model, start, (0..N).collect(), None);
     let (problem, report) = LevenbergMarquardt::new().with_patience(200).minimize(problem);
     if !report.termination.was_successful() {
         return Err(MagError::Failed(describe_termination(&report.termination)));
@@ -156,19 +165,11 @@ fn solve<M: Model>(model: M, start: &[f64]) -> Result<(Vec<f64>, DMatrix<f64>, S
         return Err(MagError::Failed("the solution is not finite".into()));
     }
     let (jac, cost) = problem.full_jacobian().ok_or_else(|| MagError::Failed("the Jacobian is not finite".into()))?;
-    let rows = jac.nrows();
-    let dof = rows.saturating_sub(n);
+    let residuals: Vec<f64> = problem.model.residuals(&x).map(|r| r.iter().copied().collect()).unwrap_or_default();
+    let dof = jac.nrows().saturating_sub(N);
     let rv = if dof > 0 { cost / dof as f64 } else { f64::NAN };
-    // The condition is filled in by the caller, with the σ, from the same JᵀJ.
-    let rep = problem.report(&report, cost, rv, f64::NAN);
-    Ok((x, jac, rep, dof))
-}
-
-/// `j` widened to `cols` columns with zeros (so one const-generic helper serves 4 and 9).
-fn pad(j: &DMatrix<f64>, cols: usize) -> DMatrix<f64> {
-    let mut out = DMatrix::zeros(j.nrows(), cols);
-    out.view_mut((0, 0), (j.nrows(), j.ncols())).copy_from(j);
-    out
+    let (sigma, _, condition) = crate::calib::fit::uncertainty::<N>(&jac, &(0..N).collect::<Vec<_>>(), rv);
+    Ok(Solved { x, residuals, sigma, report: problem.report(&report, cost, rv, condition) })
 }
 
 /// The sphere through `points` (input units).
@@ -180,21 +181,17 @@ pub fn sphere(points: &[[f64; 3]]) -> Result<Sphere, MagError> {
 
 /// The sphere from a given start `[R, bx, by, bz]`.
 pub fn sphere_from(points: &[[f64; 3]], start: [f64; 4]) -> Result<Sphere, MagError> {
-    let (x, jac, mut solve, _) = self::solve(SphereModel { points }, &start)?;
-    let (sigma, _, condition) =
-        crate::calib::fit::uncertainty::<9>(&pad(&jac, 9), &[0, 1, 2, 3], solve.residual_variance);
-    solve.condition = condition;
+    let Solved { x, residuals, sigma, report: solve } = self::solve(SphereModel { points }, &start)?;
     let radius = x[0].abs();
     if radius.is_nan() || radius <= 0.0 {
         return Err(MagError::Failed("the sphere has no radius".into()));
     }
-    let rms = (solve.cost / points.len() as f64).sqrt();
     Ok(Sphere {
         offset: [x[1], x[2], x[3]],
         radius,
         sigma_offset: [sigma[1], sigma[2], sigma[3]],
         sigma_radius: sigma[0],
-        rms,
+        residuals,
         solve,
     })
 }
@@ -203,21 +200,13 @@ pub fn sphere_from(points: &[[f64; 3]], start: [f64; 4]) -> Result<Sphere, MagEr
 pub fn ellipsoid(points: &[[f64; 3]], sphere: &Sphere) -> Result<Ellipsoid, MagError> {
     let start = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0, sphere.offset[0], sphere.offset[1], sphere.offset[2]];
     let model = EllipsoidModel { points, radius: sphere.radius };
-    let (x, jac, mut solve, _) = self::solve(model, &start)?;
-    let (s9, _, condition) =
-        crate::calib::fit::uncertainty::<9>(&jac, &(0..9).collect::<Vec<_>>(), solve.residual_variance);
-    solve.condition = condition;
+    let Solved { x, residuals, sigma: s9, report: solve } = self::solve(model, &start)?;
     let params = MagParams::from_array([x[0], x[1], x[2], x[3], x[4], x[5], 0.0, 0.0, 0.0, x[6], x[7], x[8]]);
-    let s = params.s_matrix();
-    if s.symmetric_eigenvalues().iter().any(|e| *e <= 0.0) {
+    if params.s_matrix().symmetric_eigenvalues().iter().any(|e| *e <= 0.0) {
         return Err(MagError::Failed(
             "the soft-iron matrix is not positive definite (the points are not an ellipsoid about one centre)".into(),
         ));
     }
-    let residuals: Vec<f64> = EllipsoidModel { points, radius: sphere.radius }
-        .residuals(&x)
-        .map(|r| r.iter().copied().collect())
-        .unwrap_or_default();
     let mut sigma = [f64::NAN; N_MAG];
     sigma[..6].copy_from_slice(&s9[..6]);
     sigma[9..].copy_from_slice(&s9[6..]);

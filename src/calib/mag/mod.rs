@@ -244,14 +244,27 @@ pub struct Expected {
 }
 
 /// How to calibrate the magnetometer.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct MagOptions {
     /// The units of the raw values (decided by the reader or the user).
     pub units: Option<MagUnits>,
     /// The expected field, when known.
     pub expected: Option<Expected>,
-    /// At most this many points per thinning cell (0: [`CELL_CAP`]).
+    /// Why there is no expected field, in words (the result's `field.source` then).
+    pub no_expected: String,
+    /// At most this many points per thinning cell.
     pub cell_cap: usize,
+}
+
+impl Default for MagOptions {
+    fn default() -> Self {
+        Self {
+            units: None,
+            expected: None,
+            no_expected: "unknown (no --field, no place given)".into(),
+            cell_cap: CELL_CAP,
+        }
+    }
 }
 
 /// A static sample for the alignment: the accelerometer's up direction (calibrated, body
@@ -327,8 +340,7 @@ pub struct MagCalibration {
     pub output_unit: &'static str,
     pub field: FieldSummary,
     pub coverage: Coverage,
-    /// The sphere fit's radius and offset, input units (PX4's first step).
-    pub sphere_radius: f64,
+    /// The sphere fit's offset, input units (PX4's first step; its radius is `field.radius`).
     pub sphere_offset: [f64; 3],
     /// RMS of ‖S (raw − b)‖ − radius, in the output unit and as % of the radius.
     pub rms_out: f64,
@@ -344,8 +356,6 @@ pub struct MagCalibration {
     /// Points used (after thinning) and points given.
     pub used: usize,
     pub given: usize,
-    /// The thinned points, raw (for the plots).
-    pub points: Vec<[f64; 3]>,
 }
 
 impl MagCalibration {
@@ -361,11 +371,6 @@ impl MagCalibration {
         let v = self.matrix() * (Vector3::from(raw) - self.params.offset());
         [v.x, v.y, v.z]
     }
-
-    /// Whether every acceptance check passed.
-    pub fn accepted(&self) -> bool {
-        self.checks.iter().all(|c| c.passed)
-    }
 }
 
 /// Why the magnetometer could not be calibrated.
@@ -375,7 +380,7 @@ pub enum MagError {
         "{found} magnetometer samples: a calibration needs at least {MIN_POINTS}, spread over the sphere (turn the IMU through every direction)"
     )]
     TooFewPoints { found: usize },
-    #[error("magnetometer sample {index} is not a finite number (NaN or infinite)")]
+    #[error("magnetometer sample {} (counted from 1) is not a finite number (NaN or infinite)", index + 1)]
     NonFinite { index: usize },
     #[error(
         "the magnetometer reads a constant field (every axis varies by less than {range:.3e}): it was not turned, or the columns are not a magnetometer"
@@ -404,53 +409,33 @@ pub fn calibrate(raw: &[[f64; 3]], statics: &[StaticPair], options: &MagOptions)
     {
         return Err(MagError::BadField(e.f_ut));
     }
-    let cap = if options.cell_cap == 0 { CELL_CAP } else { options.cell_cap };
     let mut notices = Vec::new();
-    let points = coverage::thin(raw, cap);
+    let points = coverage::thin(raw, options.cell_cap);
     if points.len() < raw.len() {
         notices.push(format!(
-            "magnetometer: {} of {} samples kept for the fit (at most {cap} per cell of the sphere, evenly in time), so that still stretches do not outweigh the turns",
+            "magnetometer: {} of {} samples kept for the fit (at most {} per cell of the sphere, evenly in time), so that still stretches do not outweigh the turns",
             points.len(),
-            raw.len()
+            raw.len(),
+            options.cell_cap
         ));
     }
     let sphere = fit::sphere(&points)?;
-    let sphere_residuals: Vec<f64> = points
-        .iter()
-        .map(|p| crate::calib::model::norm3(std::array::from_fn(|a| p[a] - sphere.offset[a])) - sphere.radius)
-        .collect();
+    let radius = sphere.radius;
+    // The directions turned through, about the sphere's centre: their gaps decide whether
+    // soft iron can be claimed, and are the gaps reported either way.
+    let centred: Vec<[f64; 3]> = points.iter().map(|p| std::array::from_fn(|a| p[a] - sphere.offset[a])).collect();
+    let gaps = coverage::gaps_of(&coverage::histogram(&centred));
     // The ellipsoid; where it cannot be fitted (directions missing), the sphere's hard iron.
     let ellipsoid = fit::ellipsoid(&points, &sphere);
     let best_rms = match &ellipsoid {
         Ok(e) => crate::calib::fit::rms(&e.residuals),
-        Err(_) => sphere.rms,
-    } / sphere.radius;
+        Err(_) => crate::calib::fit::rms(&sphere.residuals),
+    } / radius;
     let limit = if ellipsoid.is_ok() { NOT_A_SPHERE } else { 2.5 * NOT_A_SPHERE };
     if best_rms > limit {
         return Err(MagError::NotASphere { percent: best_rms * 100.0 });
     }
-    let radius = sphere.radius;
-
-    // Units: as given or guessed from the radius.
-    let units = match options.units {
-        Some(u) => u,
-        None => match MagUnits::guess(radius) {
-            Some(u) => {
-                notices.push(format!(
-                    "magnetometer units guessed as {} from the field's radius ({radius:.4} = {:.1} µT, the Earth's field is {EARTH_MIN_UT:.0}–{EARTH_MAX_UT:.0} µT); give --mag-units otherwise",
-                    u.name(),
-                    radius * u.to_ut().unwrap_or(1.0)
-                ));
-                u
-            }
-            None => {
-                notices.push(format!(
-                    "magnetometer values read as raw counts: the field's radius ({radius:.4}) is the Earth's field in no unit (µT, G, mG, nT, T); give --mag-units otherwise"
-                ));
-                MagUnits::Raw
-            }
-        },
-    };
+    let units = decide_units(options.units, radius, &mut notices);
     let radius_ut = units.to_ut().map(|k| radius * k);
     let (k, output_unit) = match (&options.expected, units.to_ut()) {
         (Some(e), _) => (e.f_ut / radius, "µT"),
@@ -462,49 +447,47 @@ pub fn calibrate(raw: &[[f64; 3]], statics: &[StaticPair], options: &MagOptions)
     };
 
     let mut warnings = Vec::new();
-    let soft = ellipsoid.as_ref().ok().map(|e| {
-        let pts: Vec<[f64; 3]> = points.iter().map(|p| e.params.soft(*p)).collect();
-        let c = coverage::Coverage::of(&pts, radius, &e.residuals);
-        (pts, c)
-    });
-    let soft_iron = soft.as_ref().is_some_and(|(_, c)| c.gaps <= coverage::GAPS_HARD_IRON_ONLY);
-    let (mut params, mut sigma, residuals, coverage, solve) = match (&ellipsoid, soft) {
-        (Ok(e), Some((pts, c))) if soft_iron => {
-            if c.gaps >= coverage::GAPS_FULL {
+    let soft_iron = ellipsoid.is_ok() && gaps <= coverage::GAPS_HARD_IRON_ONLY;
+    let (mut params, mut sigma, residuals, coverage, solve) = match &ellipsoid {
+        Ok(e) if soft_iron => {
+            let pts: Vec<[f64; 3]> = points.iter().map(|p| e.params.soft(*p)).collect();
+            if gaps >= coverage::GAPS_FULL {
                 warnings.push(format!(
-                    "coverage: {:.0} % gaps (a full pass has under {:.0} %): soft iron fitted, but directions are missing — {}",
-                    c.gaps,
+                    "coverage: {gaps:.0} % gaps (a full pass has under {:.0} %): soft iron fitted, but directions are missing — {}",
                     coverage::GAPS_FULL,
                     coverage::missing_words(&pts)
                 ));
             }
-            (e.params, e.sigma, e.residuals.clone(), c, e.solve.clone())
+            (
+                e.params,
+                e.sigma,
+                e.residuals.clone(),
+                coverage::Coverage::of(&pts, gaps, radius, &e.residuals),
+                e.solve.clone(),
+            )
         }
-        (fitted, soft) => {
+        fitted => {
             // Hard iron only: the sphere's centre, which does not lean on the shape of the
             // directions that are missing; S kept as fitted (when it could be) but not claimed.
-            let centred: Vec<[f64; 3]> =
-                points.iter().map(|p| std::array::from_fn(|a| p[a] - sphere.offset[a])).collect();
-            let c = coverage::Coverage::of(&centred, radius, &sphere_residuals);
-            let why = match (fitted, &soft) {
-                (Ok(_), Some((_, sc))) => {
-                    format!("{:.0} % gaps, above {:.0} %", sc.gaps, coverage::GAPS_HARD_IRON_ONLY)
-                }
-                (Err(e), _) => format!("{:.0} % gaps; the ellipsoid cannot be fitted: {e}", c.gaps),
-                _ => String::new(),
-            };
+            let mut why = Vec::new();
+            if gaps > coverage::GAPS_HARD_IRON_ONLY {
+                why.push(format!("gaps failed: {gaps:.0} % gaps, above {:.0} %", coverage::GAPS_HARD_IRON_ONLY));
+            }
+            if fitted.is_err() {
+                why.push("the ellipsoid does not converge on the directions turned through".to_string());
+            }
             warnings.push(format!(
-                "coverage too thin for soft iron ({why}): hard iron only — S is {} but not claimed (no σ, not exported); {}",
+                "{}: coverage too thin for soft iron, hard iron only — S is {} but not claimed (no σ, not exported); {}",
+                why.join("; "),
                 if fitted.is_ok() { "kept as fitted" } else { "the identity" },
                 coverage::missing_words(&centred)
             ));
             let mut p = fitted.as_ref().map(|e| e.params).unwrap_or_default();
-            p.bx = sphere.offset[0];
-            p.by = sphere.offset[1];
-            p.bz = sphere.offset[2];
+            [p.bx, p.by, p.bz] = sphere.offset;
             let mut s = [f64::NAN; N_MAG];
             s[9..].copy_from_slice(&sphere.sigma_offset);
-            (p, s, sphere_residuals.clone(), c, sphere.solve.clone())
+            let c = coverage::Coverage::of(&centred, gaps, radius, &sphere.residuals);
+            (p, s, sphere.residuals.clone(), c, sphere.solve.clone())
         }
     };
 
@@ -515,9 +498,7 @@ pub fn calibrate(raw: &[[f64; 3]], statics: &[StaticPair], options: &MagOptions)
     } else {
         match align::fit(statics, &params, soft_iron) {
             Ok(a) => {
-                params.r_x = a.r[0];
-                params.r_y = a.r[1];
-                params.r_z = a.r[2];
+                [params.r_x, params.r_y, params.r_z] = a.r;
                 sigma[6..9].copy_from_slice(&a.sigma);
                 aligned = true;
                 warnings.extend(a.warnings);
@@ -527,10 +508,6 @@ pub fn calibrate(raw: &[[f64; 3]], statics: &[StaticPair], options: &MagOptions)
     }
 
     let rms_in: f64 = crate::calib::fit::rms(&residuals);
-    let rms_percent = rms_in / radius * 100.0;
-    let rms_out = rms_in * k;
-    let rms_before_percent = sphere.rms / radius * 100.0;
-
     let mut cal = MagCalibration {
         params,
         sigma,
@@ -541,22 +518,17 @@ pub fn calibrate(raw: &[[f64; 3]], statics: &[StaticPair], options: &MagOptions)
         output_unit,
         field: FieldSummary {
             expected_ut: options.expected.as_ref().map(|e| e.f_ut),
-            source: options
-                .expected
-                .as_ref()
-                .map(|e| e.source.clone())
-                .unwrap_or_else(|| "unknown (no --field, no place given)".into()),
+            source: options.expected.as_ref().map(|e| e.source.clone()).unwrap_or_else(|| options.no_expected.clone()),
             radius,
             radius_ut,
             inclination_deg: None,
             expected_inclination_deg: options.expected.as_ref().and_then(|e| e.inclination_deg),
         },
         coverage,
-        sphere_radius: sphere.radius,
         sphere_offset: sphere.offset,
-        rms_out,
-        rms_percent,
-        rms_before_percent,
+        rms_out: rms_in * k,
+        rms_percent: rms_in / radius * 100.0,
+        rms_before_percent: crate::calib::fit::rms(&sphere.residuals) / radius * 100.0,
         checks: Vec::new(),
         poses: Vec::new(),
         solve,
@@ -564,18 +536,38 @@ pub fn calibrate(raw: &[[f64; 3]], statics: &[StaticPair], options: &MagOptions)
         notices,
         used: points.len(),
         given: raw.len(),
-        points,
     };
     align::judge_poses(&mut cal, statics);
     cal.checks = acceptance(&cal);
-    for c in cal.checks.iter().filter(|c| !c.passed) {
-        let w = format!("{} failed: {}", c.name, c.detail);
-        if !cal.warnings.contains(&w) {
-            cal.warnings.push(w);
-        }
+    // A failing check is a warning; the gaps' is said above with what it costs.
+    for c in cal.checks.iter().filter(|c| !c.passed && c.name != "gaps") {
+        cal.warnings.push(format!("{} failed: {}", c.name, c.detail));
     }
     cal.warnings.extend(fit::observability_warnings(&cal));
     Ok(cal)
+}
+
+/// The units: as given, else guessed from the field's radius (with a notice).
+fn decide_units(given: Option<MagUnits>, radius: f64, notices: &mut Vec<String>) -> MagUnits {
+    if let Some(u) = given {
+        return u;
+    }
+    match MagUnits::guess(radius) {
+        Some(u) => {
+            notices.push(format!(
+                "magnetometer units guessed as {} from the field's radius ({radius:.4} = {:.1} µT, the Earth's field is {EARTH_MIN_UT:.0}–{EARTH_MAX_UT:.0} µT); give --mag-units otherwise",
+                u.name(),
+                radius * u.to_ut().unwrap_or(1.0)
+            ));
+            u
+        }
+        None => {
+            notices.push(format!(
+                "magnetometer values read as raw counts: the field's radius ({radius:.4}) is the Earth's field in no unit (µT, G, mG, nT, T); give --mag-units otherwise"
+            ));
+            MagUnits::Raw
+        }
+    }
 }
 
 /// The acceptance checks, each by name.
@@ -601,16 +593,19 @@ pub fn acceptance(cal: &MagCalibration) -> Vec<Check> {
     }
     let diag = [p.s_xx, p.s_yy, p.s_zz];
     let off = [p.s_xy, p.s_xz, p.s_yz];
-    checks.push(Check {
-        name: "soft-iron diagonal".into(),
-        passed: diag.iter().all(|d| *d > 0.2 && *d < 5.0),
-        detail: format!("({:.4}, {:.4}, {:.4}), each within (0.2, 5)", diag[0], diag[1], diag[2]),
-    });
-    checks.push(Check {
-        name: "soft-iron off-diagonal".into(),
-        passed: off.iter().all(|d| d.abs() <= 1.0),
-        detail: format!("({:.4}, {:.4}, {:.4}), each within ±1", off[0], off[1], off[2]),
-    });
+    // S is judged only where it is claimed.
+    if cal.soft_iron {
+        checks.push(Check {
+            name: "soft-iron diagonal".into(),
+            passed: diag.iter().all(|d| *d > 0.2 && *d < 5.0),
+            detail: format!("({:.4}, {:.4}, {:.4}), each within (0.2, 5)", diag[0], diag[1], diag[2]),
+        });
+        checks.push(Check {
+            name: "soft-iron off-diagonal".into(),
+            passed: off.iter().all(|d| d.abs() <= 1.0),
+            detail: format!("({:.4}, {:.4}, {:.4}), each within ±1", off[0], off[1], off[2]),
+        });
+    }
     checks.push(Check {
         name: "fit error".into(),
         passed: cal.coverage.fit_error < coverage::FIT_ERROR_LIMIT,
@@ -653,7 +648,8 @@ pub fn check_points(raw: &[[f64; 3]]) -> Result<(), MagError> {
     let range: [f64; 3] = std::array::from_fn(|a| hi[a] - lo[a]);
     let biggest = range.iter().copied().fold(0.0, f64::max);
     let scale = (0..3).map(|a| lo[a].abs().max(hi[a].abs())).fold(0.0, f64::max);
-    if biggest <= 1e-9 * scale.max(f64::MIN_POSITIVE) || biggest == 0.0 {
+    // Nothing moves beyond the last digits the values carry.
+    if biggest <= 1e-9 * scale {
         return Err(MagError::Constant { range: biggest });
     }
     for a in 0..3 {

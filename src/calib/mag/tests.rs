@@ -56,15 +56,23 @@ fn px4s_test_recording_gives_px4s_expected_values() {
 #[test]
 fn px4s_naive_start_goes_through_a_negative_radius_and_ours_does_not() {
     let pts = px4();
-    // PX4's start: radius 0.2 G about the origin. One Gauss–Newton step from there.
+    // PX4's start: radius 0.2 G about the origin. Its `lm_sphere_fit_iteration` tries the
+    // damping λ = 1 and λ/10 on JᵀJ + λI and keeps the step of lower cost (both beat the
+    // start's cost of 1e30).
     let model = super::fit::SphereModel { points: &pts };
     let x0 = [0.2, 0.0, 0.0, 0.0];
     let (j, _) = model.jacobian(&x0).expect("jacobian");
     let r = model.residuals(&x0).expect("residuals");
-    // PX4's first step: damping 1 on JᵀJ.
-    let a = j.transpose() * &j + nalgebra::DMatrix::<f64>::identity(4, 4);
-    let step = a.lu().solve(&(-(j.transpose() * r))).expect("step");
-    assert!(x0[0] + step[0] < 0.0, "the naive first step's radius: {}", x0[0] + step[0]);
+    let step = |lambda: f64| {
+        let a = j.transpose() * &j + nalgebra::DMatrix::<f64>::identity(4, 4) * lambda;
+        let d = a.lu().solve(&(-(j.transpose() * &r))).expect("step");
+        let x: Vec<f64> = (0..4).map(|i| x0[i] + d[i]).collect();
+        let cost = model.residuals(&x).expect("residuals").norm();
+        (x, cost)
+    };
+    let ((x1, c1), (x2, c2)) = (step(1.0), step(0.1));
+    let first = if c2 < c1 { x2 } else { x1 };
+    assert!(first[0] < 0.0, "PX4's first step's radius: {}", first[0]);
     let (_, r) = linear_sphere(&pts).expect("linear");
     assert!(r > 0.3 && r < 0.45, "the linear start's radius {r}");
 }
@@ -118,25 +126,6 @@ fn random_unit(rng: &mut StdRng) -> Vector3<f64> {
     }
 }
 
-/// A random truth: S near identity (symmetric), R of a few degrees, b of a few tenths of the field.
-pub(crate) fn random_truth(rng: &mut StdRng) -> MagParams {
-    let mut u = |a: f64| rng.random_range(-a..a);
-    MagParams::from_array([
-        1.0 + u(0.1),
-        1.0 + u(0.1),
-        1.0 + u(0.1),
-        u(0.05),
-        u(0.05),
-        u(0.05),
-        u(0.05),
-        u(0.05),
-        u(0.05),
-        u(20.0),
-        u(20.0),
-        u(20.0),
-    ])
-}
-
 /// Raw readings of a field `n` (world, µT) for body attitudes `att` (world→body), with truth
 /// S, R, b (µT input, S relative to radius `|n|`), noise σ µT.
 fn readings(truth: &MagParams, n: Vector3<f64>, att: &[Rotation3<f64>], sigma: f64, rng: &mut StdRng) -> Vec<[f64; 3]> {
@@ -154,8 +143,9 @@ fn readings(truth: &MagParams, n: Vector3<f64>, att: &[Rotation3<f64>], sigma: f
 }
 
 fn random_rotation(rng: &mut StdRng) -> Rotation3<f64> {
-    let axis = random_unit(rng);
-    Rotation3::new(axis * rng.random_range(0.0..std::f64::consts::PI))
+    // Uniform over the rotations (Haar measure): a unit quaternion of four normal components.
+    let q: [f64; 4] = std::array::from_fn(|_| StandardNormal.sample(rng));
+    nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[0], q[1], q[2], q[3])).to_rotation_matrix()
 }
 
 #[test]
@@ -169,7 +159,7 @@ fn the_truth_of_s_b_and_r_is_within_3_sigma_for_90_percent_of_seeds() {
     let seeds = 40;
     for seed in 0..seeds {
         let mut rng = StdRng::seed_from_u64(100 + seed);
-        let truth = random_truth(&mut rng);
+        let truth = crate::calib::simulate::random_mag_truth(100 + seed);
         // 600 turning points and 30 still poses.
         let att: Vec<Rotation3<f64>> = (0..600).map(|_| random_rotation(&mut rng)).collect();
         let pts = readings(&truth, n, &att, 0.15, &mut rng);
@@ -209,7 +199,7 @@ fn the_truth_of_s_b_and_r_is_within_3_sigma_for_90_percent_of_seeds() {
 #[test]
 fn one_hemisphere_gives_the_coverage_warning_and_no_soft_iron_claim() {
     let mut rng = StdRng::seed_from_u64(7);
-    let truth = random_truth(&mut rng);
+    let truth = crate::calib::simulate::random_mag_truth(7);
     let n = Vector3::new(20.0, 0.0, -45.0);
     // Only attitudes whose field lies in the upper half (z > 0 in the magnetometer frame).
     let mut att = Vec::new();
@@ -234,7 +224,7 @@ fn one_hemisphere_gives_the_coverage_warning_and_no_soft_iron_claim() {
 #[test]
 fn a_still_stretch_is_thinned_and_a_spread_recording_kept() {
     let mut rng = StdRng::seed_from_u64(9);
-    let truth = random_truth(&mut rng);
+    let truth = crate::calib::simulate::random_mag_truth(9);
     let n = Vector3::new(20.0, 0.0, -45.0);
     let att: Vec<Rotation3<f64>> = (0..500).map(|_| random_rotation(&mut rng)).collect();
     let mut pts = readings(&truth, n, &att, 0.1, &mut rng);
