@@ -238,3 +238,86 @@ fn bad_magnetometer_input_is_refused_with_a_message() {
     assert_ne!(code, 0);
     assert!(err.contains("furlong"), "{err}");
 }
+
+#[test]
+fn a_magnetometer_alone_is_read_as_it_is_and_said_so() {
+    let px4 = data("px4_mag/mag.csv");
+    let (code, out, err) = run(&["inspect", px4.to_str().unwrap(), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v["accelerometer"].is_null(), "{v}");
+    assert!(v["rate_evidence"].as_str().unwrap().contains("numbered"), "{}", v["rate_evidence"]);
+    assert_eq!(v["magnetometer"]["units"], "unstated");
+    assert_eq!(v["columns"][0]["role"], "magnetometer x");
+    // Its columns named by the flag are the same columns, not a second role for them.
+    let (code, out, err) = run(&["inspect", px4.to_str().unwrap(), "--mag-cols", "0,1,2", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["columns"][2]["evidence"], "flag");
+    // Commands that need an accelerometer say what the file is.
+    let dir = tempfile::tempdir().unwrap();
+    let res = dir.path().join("m.json");
+    assert_eq!(run(&["calibrate", px4.to_str().unwrap(), "--out", res.to_str().unwrap()]).0, 0);
+    let (code, _, err) = run(&["report", res.to_str().unwrap(), "--out", dir.path().join("r.html").to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("magnetometer alone") && err.contains("plumb export"), "{err}");
+}
+
+#[test]
+fn a_pose_far_from_the_expected_field_is_named_and_the_only_flag_is_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, _) = simulate(dir.path(), 3);
+    let r = rec.to_str().unwrap();
+    // The simulator's field is 48 µT: against 60 µT every pose is 20 % low, as measured
+    // (the output scaled to F would agree with 60 by construction).
+    let (code, out, err) = run(&["calibrate", r, "--field", "60uT", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let w = v["magnetometer"]["warnings"].to_string();
+    assert!(w.contains("20 % lower than expected (48.0 µT against 60.0 µT)"), "{w}");
+    let (code, out, _) = run(&["calibrate", r, "--field", "48uT", "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(!v["magnetometer"]["warnings"].to_string().contains("than expected"));
+    // --only: the gyroscope needs the accelerometer; acc alone leaves the others out.
+    let (code, _, err) = run(&["calibrate", r, "--only", "gyro"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--only acc,gyro"), "{err}");
+    let (code, out, err) = run(&["calibrate", r, "--only", "acc", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!(v.get("gyroscope").is_none() && v.get("magnetometer").is_none());
+    // A 9-axis file whose accelerometer gives no calibration points to its magnetometer.
+    let (code, _, err) = run(&["calibrate", data("formats/other_vendor/sensor_data.csv").to_str().unwrap()]);
+    assert_ne!(code, 0);
+    assert!(err.contains("--only mag"), "{err}");
+}
+
+#[test]
+fn a_magnetometer_file_of_its_own_is_matched_by_time_or_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let (rec, _) = simulate(dir.path(), 4);
+    let text = std::fs::read_to_string(&rec).unwrap();
+    let rows: Vec<Vec<&str>> =
+        text.lines().filter(|l| !l.starts_with('#')).skip(1).map(|l| l.split(',').collect()).collect();
+    let acc = dir.path().join("acc.csv");
+    let mag = dir.path().join("mag.txt");
+    let short = dir.path().join("short.csv");
+    std::fs::write(&acc, rows.iter().map(|r| format!("{},{},{},{}\n", r[0], r[1], r[2], r[3])).collect::<String>())
+        .unwrap();
+    std::fs::write(&mag, rows.iter().map(|r| format!("{} {} {} {}\n", r[0], r[7], r[8], r[9])).collect::<String>())
+        .unwrap();
+    let short_rows: String = rows[..500].iter().map(|r| format!("{},{},{}\n", r[7], r[8], r[9])).collect();
+    std::fs::write(&short, format!("mx,my,mz\n{short_rows}")).unwrap();
+    let (code, out, err) =
+        run(&["inspect", acc.to_str().unwrap(), "--mag", mag.to_str().unwrap(), "--units", "mps2", "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    // Its unit is the magnetometer's (unstated here), not the counts its columns were read as.
+    assert_eq!(v["magnetometer"]["units"], "unstated", "{}", v["magnetometer"]);
+    assert!(v["magnetometer"]["evidence"].as_str().unwrap().contains("--mag"));
+    let (code, _, err) =
+        run(&["calibrate", acc.to_str().unwrap(), "--mag", short.to_str().unwrap(), "--units", "mps2"]);
+    assert_ne!(code, 0);
+    assert!(err.contains("no time column and 500 samples"), "{err}");
+}

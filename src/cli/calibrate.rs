@@ -151,10 +151,10 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         no_expected: a.mag.no_expected(a.gravity.latitude),
         ..Default::default()
     };
-    if rec.mag.is_some() && (rec.acc.is_empty() || a.mag.only == ["mag"]) {
+    if rec.mag.is_some() && (rec.acc.is_empty() || a.mag.mag_alone()) {
         return run_mag_only(&a, &rec, &mag_options);
     }
-    if a.mag.only == ["mag"] {
+    if a.mag.mag_alone() {
         return Err(Failure::bad_input(anyhow::anyhow!(
             "{}: --only mag, but the recording has no magnetometer (its columns: mx, mag_x, Mag_X, hx…, or --mag-cols, or --mag FILE)",
             a.read.file.display()
@@ -187,13 +187,20 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         }),
         None => None,
     };
+    // A recording whose accelerometer gives no calibration may still have a magnetometer.
+    let no_calibration = |e: crate::calib::pipeline::CalibrateError| match rec.mag {
+        Some(_) => {
+            Failure::no_calibration(anyhow::anyhow!("{e} (the recording's magnetometer calibrates alone: --only mag)"))
+        }
+        None => Failure::no_calibration(e),
+    };
     let (cal, known_outcome) = match &known {
         Some(k) => {
             let (cal, o) = crate::calib::pipeline::calibrate_recording_known(&rec, gravity.value, &options, k, &|_| {})
-                .map_err(Failure::no_calibration)?;
+                .map_err(no_calibration)?;
             (cal, Some(o))
         }
-        None => (calibrate_recording(&rec, gravity.value, &options, &|_| {}).map_err(Failure::no_calibration)?, None),
+        None => (calibrate_recording(&rec, gravity.value, &options, &|_| {}).map_err(no_calibration)?, None),
     };
     let metadata = Metadata {
         device: a.device,
@@ -225,7 +232,9 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     if let (Some(k), Some(o)) = (&known, &known_outcome) {
         file.attach_known(o, k);
     }
-    match calibrate_recording_gyro(&rec, &cal, a.gyro_bias.into(), a.init_static, None) {
+    let gyro =
+        a.mag.wants("gyro").then(|| calibrate_recording_gyro(&rec, &cal, a.gyro_bias.into(), a.init_static, None));
+    match gyro.flatten() {
         None => {}
         Some(Ok(g)) => file.gyroscope = Some(Gyroscope::from_calibration(&g)),
         // A gyroscope asked for by name must calibrate; one that came with the file is reported.
@@ -233,8 +242,7 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         Some(Err(e)) => file.warnings.push(format!("gyroscope not calibrated: {e} (--no-gyro leaves it out)")),
     }
     if a.mag.wants("mag") {
-        let detect = &file.detector.as_ref().map(|d| d.options).unwrap_or(detect);
-        match crate::calib::pipeline::calibrate_recording_mag(&rec, Some(&cal), detect, &mag_options) {
+        match crate::calib::pipeline::calibrate_recording_mag(&rec, Some(&cal), &detect, &mag_options) {
             None => {}
             Some(Ok(m)) => file.magnetometer = Some(crate::io::result_mag::Magnetometer::from_calibration(&m)),
             Some(Err(e)) if a.read.mag.is_some() || a.mag.only.iter().any(|o| o == "mag") => {

@@ -124,30 +124,25 @@ fn write_out(out: &Option<PathBuf>, text: &str) -> Result<(), Failure> {
 }
 
 /// A result of a magnetometer alone: the formats that carry a magnetometer.
-fn run_mag_only(a: &ExportArgs) -> Result<(), Failure> {
+fn run_mag_only(a: &ExportArgs, f: &crate::io::result_file::MagResultFile) -> Result<(), Failure> {
     let bad = |m: String| Failure::bad_input(anyhow::anyhow!(m));
-    let text =
-        std::fs::read_to_string(&a.input).map_err(|e| bad(format!("{}: cannot read: {e}", a.input.display())))?;
-    let (m, _) = crate::io::result_file::read_magnetometer(&a.input).map_err(bad)?;
+    let m = &f.magnetometer;
     let (out, warnings) = match a.to {
         Format::Px4 => {
             let idx = match a.imu.unwrap_or(1) {
                 n @ 1..=4 => n - 1,
                 n => return Err(bad(format!("--imu {n}: PX4 has magnetometers 1 … 4"))),
             };
-            let (t, w) = crate::io::export_mag::px4(&m, idx).map_err(bad)?;
+            let (t, w) = crate::io::export_mag::px4(m, idx).map_err(bad)?;
             (format!("# Onboard parameters for Vehicle 1\n#\n# Vehicle-Id Component-Id Name Value Type\n{t}"), w)
         }
-        Format::Ardupilot => crate::io::export_mag::ardupilot(&m, a.imu.unwrap_or(1)).map_err(bad)?,
-        Format::Json => (text, Vec::new()),
-        Format::Yaml => {
-            let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
-            (serde_yaml_ng::to_string(&v).map_err(|e| bad(e.to_string()))?, Vec::new())
-        }
+        Format::Ardupilot => crate::io::export_mag::ardupilot(m, a.imu.unwrap_or(1)).map_err(bad)?,
+        Format::Json => (f.to_json() + "\n", Vec::new()),
+        Format::Yaml => (serde_yaml_ng::to_string(f).map_err(|e| bad(e.to_string()))?, Vec::new()),
         Format::CHeader => (
             format!(
                 "/* Plumb magnetometer calibration — generated, do not edit. */\n#ifndef PLUMB_MAG_CALIBRATION_H\n#define PLUMB_MAG_CALIBRATION_H\n\n{}#endif /* PLUMB_MAG_CALIBRATION_H */\n",
-                crate::io::export_mag::c_header_part(&m)
+                crate::io::export_mag::c_header_part(m)
             ),
             Vec::new(),
         ),
@@ -166,15 +161,15 @@ fn run_mag_only(a: &ExportArgs) -> Result<(), Failure> {
 }
 
 pub fn run(a: ExportArgs) -> Result<(), Failure> {
-    if a.from == FromArg::Plumb
-        && let Ok(text) = std::fs::read_to_string(&a.input)
-        && let Ok(v) = serde_json::from_str::<serde_json::Value>(&text)
-        && v.get("accelerometer").is_none()
-        && v.get("magnetometer").is_some()
-    {
-        return run_mag_only(&a);
-    }
-    let r = load(&a)?;
+    let r = match a.from {
+        FromArg::Plumb => {
+            match crate::io::result_file::read_any(&a.input).map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))? {
+                crate::io::result_file::AnyResult::MagnetometerAlone(f) => return run_mag_only(&a, &f),
+                crate::io::result_file::AnyResult::Calibration(r) => *r,
+            }
+        }
+        FromArg::Imutk => load(&a)?,
+    };
     let options = ExportOptions {
         imu: a.imu,
         counts_per_g: a.counts_per_g,

@@ -58,18 +58,37 @@ pub fn run(a: InspectArgs) -> Result<(), Failure> {
         return Ok(());
     }
     let mut s = reading_text(reading);
-    let _ = writeln!(s, "\nfirst rows as read (time in s; accelerometer in {}):", rec.units().label());
+    let mag_unit = rec.mag_units.map(|u| u.label()).unwrap_or("its unit, not yet decided");
+    // The magnetometer's samples beside the others' when they share the time line.
+    let mag = rec.mag.as_ref().filter(|_| rec.mag_times.is_none());
+    if rec.acc.is_empty() {
+        let _ = writeln!(s, "\nfirst rows as read (magnetometer in {mag_unit}):");
+        for (i, m) in mag.into_iter().flatten().take(a.rows).enumerate() {
+            let _ = writeln!(s, "  {:>6}  {:>12.6} {:>12.6} {:>12.6}", i + 1, m[0], m[1], m[2]);
+        }
+    } else {
+        let _ = writeln!(s, "\nfirst rows as read (time in s; accelerometer in {}):", rec.units().label());
+    }
     for i in 0..a.rows.min(rec.len()) {
         let acc = rec.acc[i];
         let _ = write!(s, "  {:>14.6}  {:>12.6} {:>12.6} {:>12.6}", rec.times.at(i), acc[0], acc[1], acc[2]);
         if let Some(g) = rec.gyro.as_ref().filter(|_| rec.gyro_times.is_none()).and_then(|g| g.get(i)) {
             let _ = write!(s, "   gyro {:>11.6} {:>11.6} {:>11.6}", g[0], g[1], g[2]);
         }
+        if let Some(m) = mag.and_then(|m| m.get(i)) {
+            let _ = write!(s, "   mag ({mag_unit}) {:>10.4} {:>10.4} {:>10.4}", m[0], m[1], m[2]);
+        }
         let _ = writeln!(s);
     }
     match &still {
         Ok(n) => {
             let _ = writeln!(s, "\nstill intervals the detector sees (as plumb calibrate): {n}");
+        }
+        Err(_) if rec.acc.is_empty() => {
+            let _ = writeln!(
+                s,
+                "\nno accelerometer: no still intervals (a magnetometer alone calibrates from all its samples)"
+            );
         }
         Err(e) => {
             let _ = writeln!(s, "\nthe detector: {e}");

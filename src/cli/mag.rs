@@ -86,12 +86,23 @@ impl MagArgs {
         self.only.is_empty() || self.only.iter().any(|o| o == t)
     }
 
+    /// Whether the magnetometer alone is asked for (`--only mag`).
+    pub fn mag_alone(&self) -> bool {
+        !self.only.is_empty() && self.only.iter().all(|o| o == "mag")
+    }
+
     /// The triads named, checked.
     pub fn check(&self) -> Result<(), Failure> {
         for o in &self.only {
             if !["acc", "gyro", "mag"].contains(&o.as_str()) {
                 return Err(Failure::bad_input(anyhow::anyhow!("--only {o}: the triads are acc, gyro and mag")));
             }
+        }
+        if self.wants("gyro") && !self.wants("acc") {
+            return Err(Failure::bad_input(anyhow::anyhow!(
+                "--only {}: the gyroscope is calibrated from the turns between the accelerometer's poses; name acc too (--only acc,gyro)",
+                self.only.join(",")
+            )));
         }
         Ok(())
     }

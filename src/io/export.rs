@@ -277,9 +277,7 @@ pub fn export(r: &ResultFile, format: Format, o: &ExportOptions) -> Result<Expor
                 warnings.push(gw);
             }
             if let Some(m) = &r.magnetometer {
-                let (mt, mw) = crate::io::export_mag::ardupilot(m, o.imu.unwrap_or(1)).map_err(ExportError::Refused)?;
-                t += &mt;
-                warnings.extend(mw);
+                mag_block(crate::io::export_mag::ardupilot(m, o.imu.unwrap_or(1)), &mut t, &mut warnings);
             }
             t
         }
@@ -306,9 +304,7 @@ pub fn export(r: &ResultFile, format: Format, o: &ExportOptions) -> Result<Expor
                 warnings.push(gw);
             }
             if let Some(m) = &r.magnetometer {
-                let (mt, mw) = crate::io::export_mag::px4(m, idx).map_err(ExportError::Refused)?;
-                t += &mt;
-                warnings.extend(mw);
+                mag_block(crate::io::export_mag::px4(m, idx), &mut t, &mut warnings);
             }
             t
         }
@@ -322,6 +318,18 @@ pub fn export(r: &ResultFile, format: Format, o: &ExportOptions) -> Result<Expor
         }
     };
     Ok(Exported { text, warnings })
+}
+
+/// The magnetometer's lines after the other triads', or, where it cannot be written (raw
+/// counts), a warning that it is left out: the accelerometer's parameters stand on their own.
+fn mag_block(block: Result<(String, Vec<String>), String>, text: &mut String, warnings: &mut Vec<String>) {
+    match block {
+        Ok((t, w)) => {
+            *text += &t;
+            warnings.extend(w);
+        }
+        Err(why) => warnings.push(format!("the magnetometer is left out: {why}")),
+    }
 }
 
 /// The imu_tk `.calib` text: misalignment rows, blank, scale rows, blank, biases.

@@ -761,8 +761,25 @@ impl ResultFile {
     pub fn read(path: &Path) -> Result<Self, String> {
         let text =
             std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
-        let file: ResultFile = serde_json::from_str(&text)
-            .map_err(|e| format!("{}:{}:{}: not a Plumb result file: {e}", path.display(), e.line(), e.column()))?;
+        let file: ResultFile = serde_json::from_str(&text).map_err(|e| {
+            if serde_json::from_str::<serde_json::Value>(&text).is_ok_and(|v| is_magnetometer_alone(&v)) {
+                magnetometer_alone_message(path)
+            } else {
+                format!("{}:{}:{}: not a Plumb result file: {e}", path.display(), e.line(), e.column())
+            }
+        })?;
+        Self::checked(file, path)
+    }
+
+    /// A result file from its parsed JSON.
+    fn from_value(v: serde_json::Value, path: &Path) -> Result<Self, String> {
+        let file: ResultFile =
+            serde_json::from_value(v).map_err(|e| format!("{}: not a Plumb result file: {e}", path.display()))?;
+        Self::checked(file, path)
+    }
+
+    /// `file` when its format is one Plumb reads.
+    fn checked(file: ResultFile, path: &Path) -> Result<Self, String> {
         if !FORMATS_READ.contains(&file.format.as_str()) {
             return Err(format!(
                 "{}: format '{}' is not '{FORMAT}' (nor an earlier version)",
@@ -772,6 +789,14 @@ impl ResultFile {
         }
         Ok(file)
     }
+}
+
+/// What a command that needs an accelerometer says of a magnetometer's result alone.
+fn magnetometer_alone_message(path: &Path) -> String {
+    format!(
+        "{}: the result of a magnetometer alone (its recording had no accelerometer): `plumb export` takes it (px4, ardupilot, json, yaml, c-header); this command needs a result with an accelerometer",
+        path.display()
+    )
 }
 
 /// How the Results screen and the certificate show accelerometer parameter `i` read in
@@ -846,23 +871,47 @@ impl MagResultFile {
     }
 }
 
-/// The magnetometer of a result file, whichever kind it is (a whole calibration with a
-/// `magnetometer` section, or a magnetometer alone), with the file's source.
-pub fn read_magnetometer(path: &Path) -> Result<(crate::io::result_mag::Magnetometer, String), String> {
+/// A result file of either kind: a whole calibration, or a magnetometer alone.
+#[derive(Debug, Clone, PartialEq)]
+pub enum AnyResult {
+    Calibration(Box<ResultFile>),
+    MagnetometerAlone(Box<MagResultFile>),
+}
+
+/// Whether a result's JSON is that of a magnetometer alone (no accelerometer section).
+fn is_magnetometer_alone(v: &serde_json::Value) -> bool {
+    v.get("accelerometer").is_none() && v.get("magnetometer").is_some()
+}
+
+/// Read a result file of either kind (read and parsed once).
+pub fn read_any(path: &Path) -> Result<AnyResult, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read the file: {e}", path.display()))?;
     let v: serde_json::Value = serde_json::from_str(&text)
         .map_err(|e| format!("{}:{}:{}: not a Plumb result file: {e}", path.display(), e.line(), e.column()))?;
-    if v.get("accelerometer").is_some() {
-        let f = ResultFile::read(path)?;
-        let source = f.metadata.source.clone();
-        return f.magnetometer.map(|m| (m, source)).ok_or_else(|| {
-            format!("{}: this result has no magnetometer section (its recording had no magnetometer)", path.display())
-        });
+    if !is_magnetometer_alone(&v) {
+        return ResultFile::from_value(v, path).map(|f| AnyResult::Calibration(Box::new(f)));
     }
-    let f: MagResultFile = serde_json::from_value(v)
-        .map_err(|e| format!("{}: not a Plumb result file (no accelerometer, no magnetometer): {e}", path.display()))?;
+    let f: MagResultFile =
+        serde_json::from_value(v).map_err(|e| format!("{}: not a Plumb result file: {e}", path.display()))?;
     if f.format != FORMAT {
-        return Err(format!("{}: format '{}' is not '{}'", path.display(), f.format, FORMAT));
+        return Err(format!("{}: format '{}' is not '{FORMAT}'", path.display(), f.format));
     }
-    Ok((f.magnetometer, f.metadata.source))
+    Ok(AnyResult::MagnetometerAlone(Box::new(f)))
+}
+
+/// The magnetometer of a result file, whichever kind it is (a whole calibration with a
+/// `magnetometer` section, or a magnetometer alone), with the file's source.
+pub fn read_magnetometer(path: &Path) -> Result<(crate::io::result_mag::Magnetometer, String), String> {
+    match read_any(path)? {
+        AnyResult::MagnetometerAlone(f) => Ok((f.magnetometer, f.metadata.source)),
+        AnyResult::Calibration(f) => {
+            let source = f.metadata.source.clone();
+            f.magnetometer.map(|m| (m, source)).ok_or_else(|| {
+                format!(
+                    "{}: this result has no magnetometer section (its recording had no magnetometer)",
+                    path.display()
+                )
+            })
+        }
+    }
 }

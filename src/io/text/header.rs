@@ -247,6 +247,14 @@ impl HeaderState<'_> {
                     self.evidence.roles = h.roles.clone();
                     let layout =
                         Layout { time: h.time.map(|(c, f)| (c, f.unwrap_or(1.0))), acc, gyro, temp: h.temp, mag };
+                    // A magnetometer alone: its columns (--mag-cols or its names) are the triad's.
+                    let alone;
+                    let o = if self.mag_only {
+                        alone = ReadOptions { mag_cols: None, ..o.clone() };
+                        &alone
+                    } else {
+                        o
+                    };
                     let layout = apply_overrides(layout, o, names.len()).map_err(|m| self.at(line_no, 1, m))?;
                     return Ok(HeaderStep::Layout { layout, delim: header_delim, data: false });
                 }

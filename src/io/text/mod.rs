@@ -426,10 +426,22 @@ pub fn attach_mag(
     units: Option<crate::calib::mag::MagUnits>,
 ) -> Result<(), ReadError> {
     let samples = mag.mag.clone().unwrap_or_default();
+    // Without a time column of its own, a file matches only sample for sample.
+    let untimed = mag.reading.as_deref().is_some_and(|r| r.time.is_none());
+    if untimed && samples.len() != rec.acc.len() {
+        return Err(ReadError::File {
+            path: name.into(),
+            message: format!(
+                "the magnetometer file has no time column and {} samples against the recording's {}: it can be matched only sample for sample (give it a time column)",
+                samples.len(),
+                rec.acc.len()
+            ),
+        });
+    }
     let span = |t: &Times| (t.first().unwrap_or(0.0), t.last().unwrap_or(0.0));
     let (a0, a1) = span(&rec.times);
     let (m0, m1) = span(&mag.times);
-    if m1 < a0 || m0 > a1 {
+    if !untimed && (m1 < a0 || m0 > a1) {
         return Err(ReadError::File {
             path: name.into(),
             message: format!(
@@ -438,7 +450,8 @@ pub fn attach_mag(
         });
     }
     let tol = 0.25 / rec.rate_hz.max(mag.rate_hz).max(1e-9);
-    let shared = mag.times.close_to(&rec.times, tol);
+    let shared = untimed || mag.times.close_to(&rec.times, tol);
+    let units = units.or(mag.mag_units);
     rec.notices.push(format!(
         "{name}: magnetometer, {} samples at {:.2} Hz{}",
         samples.len(),
@@ -446,13 +459,26 @@ pub fn attach_mag(
         if shared { " on the recording's time line" } else { ", on its own time line" }
     ));
     if let (Some(r), Some(g)) = (rec.reading.as_deref_mut(), mag.reading.as_deref()) {
+        // A `t x y z` file's triad was read in the accelerometer's slots, unconverted: its unit
+        // is the magnetometer's, not the counts those slots were read as.
         let mut t = g.magnetometer.clone().or_else(|| g.accelerometer.clone()).unwrap_or_default();
+        t.units = units.map(|u| u.name()).unwrap_or("unstated").into();
+        if g.magnetometer.is_none() {
+            let roles = t.evidence.split("; unit from").next().unwrap_or("").to_string();
+            let why = if units.is_some() {
+                "the unit given (--mag-units)"
+            } else {
+                "nothing yet: guessed from the field's radius where it is calibrated, with a notice"
+            };
+            t.evidence = format!("{roles}; unit from {why}");
+            t.guessed |= units.is_none();
+        }
         t.evidence = format!("the file {name} (--mag), {}", t.evidence);
         r.magnetometer = Some(t);
         r.notices.extend(g.notices.iter().cloned());
     }
     rec.mag_times = if shared { None } else { Some(mag.times) };
-    rec.mag_units = units.or(mag.mag_units);
+    rec.mag_units = units;
     rec.mag = Some(samples);
     Ok(())
 }

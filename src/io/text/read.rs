@@ -466,15 +466,15 @@ pub(super) fn read_with_sink<R: Read + Send>(
             message: "this MT Manager export has no SampleTimeFine column and its header states no update rate: give the sample rate with --rate HZ".into(),
         });
     }
-    let numbered;
-    let options = if header.mag_only && layout.time.is_none() && options.rate_hz.is_none() && header.meta_rate.is_none()
-    {
-        // A magnetometer alone needs no time: its samples are numbered.
+    // A magnetometer alone needs no time: with none and no rate, its samples are numbered.
+    let numbered = header.mag_only && layout.time.is_none() && options.rate_hz.is_none() && header.meta_rate.is_none();
+    let numbering;
+    let options = if numbered {
         rec.notices.push(format!(
             "{name}: no time column: the magnetometer's samples are numbered (1 per second); a magnetometer-only calibration needs no time"
         ));
-        numbered = ReadOptions { rate_hz: Some(1.0), ..options.clone() };
-        &numbered
+        numbering = ReadOptions { rate_hz: Some(1.0), ..options.clone() };
+        &numbering
     } else {
         options
     };
@@ -490,14 +490,13 @@ pub(super) fn read_with_sink<R: Read + Send>(
     }
     let rows = rec.acc.len();
     if header.mag_only {
-        finish_mag_only(&mut rec, &header, &layout, d.plan.delim, options, rows, guesses);
+        let (delim, header, layout) = (d.plan.delim, &header, &layout);
+        let inputs = ReadingInputs { name, header, layout, delim, options, rows, acc_units: None, numbered, guesses };
+        finish_mag_only(&mut rec, inputs);
         return Ok(rec);
     }
     finish_mag_units(&mut rec, &header, options);
     finish_reading(&mut rec, &header, &layout, d.plan.delim, options, rows, guesses)?;
-    if let (Some(r), Some(m)) = (rec.reading.as_deref_mut(), layout.mag) {
-        r.magnetometer = Some(mag_reading(&rec.mag_units, m, &header, options));
-    }
     Ok(rec)
 }
 
@@ -517,7 +516,17 @@ fn finish_reading(
     let rest = at_rest_norms(&rec.acc, rec.gyro.as_deref());
     let acc_units = finish_units(rec, options, declared_acc(header), rest.map(|r| r.0), name)?;
     guesses.extend(acc_units.guess.clone());
-    let inputs = ReadingInputs { name, header, layout, delim, options, rows, acc_units: &acc_units, guesses };
+    let inputs = ReadingInputs {
+        name,
+        header,
+        layout,
+        delim,
+        options,
+        rows,
+        acc_units: Some(&acc_units),
+        numbered: false,
+        guesses,
+    };
     let reading = Box::new(build_reading(inputs, rec));
     if let Err(message) = check_physics(rest, acc_units.units, !acc_units.guessed, name, options) {
         return Err(ReadError::Refused { path: name.into(), message, reading });
@@ -534,55 +543,16 @@ fn finish_mag_units(rec: &mut Recording, header: &HeaderState, options: &ReadOpt
     }
 }
 
-/// The magnetometer's part of the reading.
-fn mag_reading(
-    units: &Option<crate::calib::mag::MagUnits>,
-    cols: [usize; 3],
-    header: &HeaderState,
-    options: &ReadOptions,
-) -> crate::calib::reading::TriadReading {
-    let roles = if options.mag_cols.is_some() { "the columns given (--mag-cols)" } else { "header names" };
-    let unit_why = if options.mag_units.is_some() {
-        "the unit given (--mag-units)".to_string()
-    } else if let Some((_, names)) = &header.evidence.mag_units {
-        format!("the header {names}")
-    } else {
-        "nothing yet: guessed from the field's radius where it is calibrated, with a notice".to_string()
-    };
-    crate::calib::reading::TriadReading {
-        columns: Some(cols),
-        units: units.map(|u| u.name()).unwrap_or("unstated").into(),
-        evidence: format!("{roles}; unit from {unit_why}"),
-        guessed: units.is_none(),
-    }
-}
-
 /// A file with a magnetometer and no accelerometer: the triad read into `acc` moves to `mag`,
 /// and the reading says so (no accelerometer unit, no physics check of gravity).
-fn finish_mag_only(
-    rec: &mut Recording,
-    header: &HeaderState,
-    layout: &Layout,
-    delim: Delimiter,
-    options: &ReadOptions,
-    rows: usize,
-    guesses: Vec<String>,
-) {
-    let name = header.name.as_str();
+fn finish_mag_only(rec: &mut Recording, inputs: ReadingInputs) {
     rec.mag = Some(std::mem::take(&mut rec.acc));
-    rec.mag_units = options.mag_units.or(header.evidence.mag_units.as_ref().map(|u| u.0));
-    rec.notices.push(format!("{name}: a magnetometer alone (no accelerometer, no gyroscope): {rows} samples"));
-    let acc_units = AccUnits { units: Units::Raw, evidence: String::new(), guessed: false, factor: 1.0, guess: None };
-    let inputs = ReadingInputs { name, header, layout, delim, options, rows, acc_units: &acc_units, guesses };
-    let mut reading = build_reading(inputs, rec);
-    reading.accelerometer = None;
-    reading.magnetometer = Some(mag_reading(&rec.mag_units, layout.acc, header, options));
-    for c in reading.columns.iter_mut() {
-        if c.role.starts_with("acc ") {
-            c.role = c.role.replacen("acc ", "magnetometer ", 1);
-        }
-    }
-    rec.reading = Some(Box::new(reading));
+    finish_mag_units(rec, inputs.header, inputs.options);
+    rec.notices.push(format!(
+        "{}: a magnetometer alone (no accelerometer, no gyroscope): {} samples",
+        inputs.name, inputs.rows
+    ));
+    rec.reading = Some(Box::new(build_reading(inputs, rec)));
 }
 
 /// The accelerometer's unit as the file states it: its header, else its comment line.

@@ -12,14 +12,17 @@ pub(super) struct ReadingInputs<'a> {
     pub(super) delim: Delimiter,
     pub(super) options: &'a ReadOptions,
     pub(super) rows: usize,
-    /// The accelerometer's unit and where it came from.
-    pub(super) acc_units: &'a AccUnits,
+    /// The accelerometer's unit and where it came from (`None`: a magnetometer alone, whose
+    /// triad filled the accelerometer's slots).
+    pub(super) acc_units: Option<&'a AccUnits>,
+    /// No time column and no rate: the samples were numbered (a magnetometer alone).
+    pub(super) numbered: bool,
     /// What rests on a guess, in the words of its notice.
     pub(super) guesses: Vec<String>,
 }
 
 pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
-    let ReadingInputs { name, header, layout, delim, options: o, rows, acc_units, guesses } = i;
+    let ReadingInputs { name, header, layout, delim, options: o, rows, acc_units, numbered, guesses } = i;
     let ev = &header.evidence;
     let format = if header.xsens {
         "Xsens MT Manager export".to_string()
@@ -71,8 +74,17 @@ pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
     if let Some((t, _)) = layout.time {
         set(t, "time".into(), by_name(o.time_col.is_some()));
     }
-    for (k, &c) in layout.acc.iter().enumerate() {
-        set(c, format!("acc {}", XYZ[k]), by_name(o.acc_cols.is_some()));
+    // A magnetometer alone fills the triad's slots (`layout.acc`).
+    let mag_cols = if header.mag_only { Some(layout.acc) } else { layout.mag };
+    if !header.mag_only {
+        for (k, &c) in layout.acc.iter().enumerate() {
+            set(c, format!("acc {}", XYZ[k]), by_name(o.acc_cols.is_some()));
+        }
+    }
+    if let Some(m) = mag_cols {
+        for (k, &c) in m.iter().enumerate() {
+            set(c, format!("magnetometer {}", XYZ[k]), by_name(o.mag_cols.is_some()));
+        }
     }
     if let Some(g) = layout.gyro {
         for (k, &c) in g.iter().enumerate() {
@@ -92,7 +104,7 @@ pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
     });
     let triad = |cols: [usize; 3], flag: bool, units: String, unit_why: &str, unit_guess: bool| {
         let roles = match by_name(flag) {
-            "flag" => "columns given (--acc-cols, --gyro-cols)".to_string(),
+            "flag" => "columns given (--acc-cols, --gyro-cols, --mag-cols)".to_string(),
             "position" => "columns by position (no header names them)".to_string(),
             _ => format!(
                 "header names {}",
@@ -109,19 +121,28 @@ pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
             guessed: by_name(flag) == "position" || unit_guess,
         }
     };
-    let accelerometer = Some(triad(
-        layout.acc,
-        o.acc_cols.is_some(),
-        acc_units_word(acc_units.units).into(),
-        &acc_units.evidence,
-        acc_units.guessed,
-    ));
+    let accelerometer = acc_units
+        .map(|u| triad(layout.acc, o.acc_cols.is_some(), acc_units_word(u.units).into(), &u.evidence, u.guessed));
+    let magnetometer = mag_cols.map(|m| {
+        let unit_why = if o.mag_units.is_some() {
+            "the unit given (--mag-units)".to_string()
+        } else if let Some((_, names)) = &ev.mag_units {
+            format!("the header {names}")
+        } else {
+            "nothing yet: guessed from the field's radius where it is calibrated, with a notice".to_string()
+        };
+        let units = rec.mag_units.map(|u| u.name()).unwrap_or("unstated");
+        triad(m, o.mag_cols.is_some(), units.into(), &unit_why, rec.mag_units.is_none())
+    });
     let gyroscope = layout.gyro.map(|g| {
         let (units, why, guess) = gyro_unit_evidence(rec, header, o);
         triad(g, o.gyro_cols.is_some(), units, &why, guess)
     });
     let temperature = layout.temp.map(|c| ChannelReading { column: c, evidence: "header name".into() });
-    let rate_evidence = if o.rate_hz.is_some() {
+    let rate_evidence = if numbered {
+        "none: no time column, so the samples are numbered 1 per second (a magnetometer alone needs no time)"
+            .to_string()
+    } else if o.rate_hz.is_some() {
         "the rate given (--rate)".to_string()
     } else if layout.time.is_none() || rec.times.len() != rec.acc.len() && header.meta_rate.is_some() {
         "the file's metadata".to_string()
@@ -149,7 +170,7 @@ pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
         accelerometer,
         gyroscope,
         temperature,
-        magnetometer: None,
+        magnetometer,
         notices: guesses,
     }
 }
