@@ -8,20 +8,9 @@ use std::process::Command;
 use plumb::calib::model::{Params, norm3};
 use plumb::io::result_file::ResultFile;
 
-fn plumb() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_plumb"));
-    c.env("PLUMB_HOME", concat!(env!("CARGO_TARGET_TMPDIR"), "/plumb-home"));
-    c
-}
+mod common;
 
-fn run(args: &[&str]) -> (i32, String, String) {
-    let o = plumb().args(args).output().unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+use common::run_plumb as run;
 
 /// A calibrated simulated session (m/s², or raw counts).
 fn result(dir: &Path, raw: bool) -> PathBuf {

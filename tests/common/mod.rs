@@ -200,6 +200,16 @@ pub fn plumb_command() -> std::process::Command {
     c
 }
 
+/// `plumb ARGS…` as [`plumb_command`] runs it: (exit code, standard output, standard error).
+pub fn run_plumb(args: &[&str]) -> (i32, String, String) {
+    let o = plumb_command().args(args).output().unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
 /// A simulated six-axis session written without a header, the gyroscope's columns (1–3)
 /// before the accelerometer's (4–6): what physics refuses as read by position.
 pub fn write_swapped_triads(file: &Path, seed: u64) {
