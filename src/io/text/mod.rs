@@ -342,30 +342,18 @@ pub fn attach_gyro(
     name: &str,
     units: Option<GyroUnits>,
 ) -> Result<(), ReadError> {
-    let span = |t: &Times| (t.first().unwrap_or(0.0), t.last().unwrap_or(0.0));
-    let (a0, a1) = span(&rec.times);
-    let (g0, g1) = span(&gyro.times);
-    if g1 < a0 || g0 > a1 {
-        return Err(ReadError::File {
-            path: name.into(),
-            message: format!(
-                "the gyroscope file ({g0:.3}–{g1:.3} s) and the accelerometer's ({a0:.3}–{a1:.3} s) do not overlap in time: are they of the same recording?"
-            ),
-        });
-    }
-    let tol = 0.25 / rec.rate_hz.max(gyro.rate_hz).max(1e-9);
-    if g0 > a0 + tol || g1 < a1 - tol {
-        rec.notices.push(format!(
-            "{name}: the gyroscope covers {g0:.3}–{g1:.3} s of the accelerometer's {a0:.3}–{a1:.3} s; turns outside it cannot calibrate the gyroscope"
-        ));
-    }
-    let shared = gyro.times.close_to(&rec.times, tol);
-    rec.notices.push(format!(
-        "{name}: gyroscope, {} samples at {:.2} Hz{}",
-        gyro.len(),
-        gyro.rate_hz,
-        if shared { " on the accelerometer's time line" } else { ", on its own time line" }
-    ));
+    let shared = match_time_lines(
+        rec,
+        &gyro,
+        name,
+        Matched {
+            what: "gyroscope",
+            against: "the accelerometer's",
+            outside: "turns outside it cannot calibrate the gyroscope",
+            untimed: false,
+            samples: gyro.len(),
+        },
+    )?;
     // The reading says where the gyroscope came from, with the other file's own guesses.
     if let (Some(r), Some(g)) = (rec.reading.as_deref_mut(), gyro.reading.as_deref()) {
         let columns = g.accelerometer.as_ref().and_then(|t| t.columns);
@@ -421,11 +409,11 @@ pub fn read_mag_file(path: &Path, options: &ReadOptions) -> Result<Recording, Re
 /// samples as `rec`.
 pub fn attach_mag(
     rec: &mut Recording,
-    mag: Recording,
+    mut mag: Recording,
     name: &str,
     units: Option<crate::calib::mag::MagUnits>,
 ) -> Result<(), ReadError> {
-    let samples = mag.mag.clone().unwrap_or_default();
+    let samples = mag.mag.take().unwrap_or_default();
     // Without a time column of its own, a file matches only sample for sample.
     let untimed = mag.reading.as_deref().is_some_and(|r| r.time.is_none());
     if untimed && samples.len() != rec.acc.len() {
@@ -438,26 +426,15 @@ pub fn attach_mag(
             ),
         });
     }
-    let span = |t: &Times| (t.first().unwrap_or(0.0), t.last().unwrap_or(0.0));
-    let (a0, a1) = span(&rec.times);
-    let (m0, m1) = span(&mag.times);
-    if !untimed && (m1 < a0 || m0 > a1) {
-        return Err(ReadError::File {
-            path: name.into(),
-            message: format!(
-                "the magnetometer file ({m0:.3}–{m1:.3} s) and the recording ({a0:.3}–{a1:.3} s) do not overlap in time: are they of the same recording?"
-            ),
-        });
-    }
-    let tol = 0.25 / rec.rate_hz.max(mag.rate_hz).max(1e-9);
-    let shared = untimed || mag.times.close_to(&rec.times, tol);
+    let matched = Matched {
+        what: "magnetometer",
+        against: "the recording's",
+        outside: "the still poses outside it cannot align the magnetometer",
+        untimed,
+        samples: samples.len(),
+    };
+    let shared = match_time_lines(rec, &mag, name, matched)?;
     let units = units.or(mag.mag_units);
-    rec.notices.push(format!(
-        "{name}: magnetometer, {} samples at {:.2} Hz{}",
-        samples.len(),
-        mag.rate_hz,
-        if shared { " on the recording's time line" } else { ", on its own time line" }
-    ));
     if let (Some(r), Some(g)) = (rec.reading.as_deref_mut(), mag.reading.as_deref()) {
         // A `t x y z` file's triad was read in the accelerometer's slots, unconverted: its unit
         // is the magnetometer's, not the counts those slots were read as.
@@ -481,6 +458,57 @@ pub fn attach_mag(
     rec.mag_units = units;
     rec.mag = Some(samples);
     Ok(())
+}
+
+/// What a second file's time line is matched as.
+struct Matched {
+    /// The triad it holds, and the time line it is matched against, in words.
+    what: &'static str,
+    against: &'static str,
+    /// What is lost outside the part of the recording it covers.
+    outside: &'static str,
+    /// It has no time column: it matches sample for sample (its length already checked).
+    untimed: bool,
+    /// Its samples.
+    samples: usize,
+}
+
+/// Match the time line of `other` (a triad's own file, `name`) to `rec`'s: an error when they
+/// do not overlap, a notice when it covers only part, and whether the two share a time line
+/// (their times agree sample for sample), said in a notice.
+fn match_time_lines(rec: &mut Recording, other: &Recording, name: &str, m: Matched) -> Result<bool, ReadError> {
+    let shared = if m.untimed {
+        true
+    } else {
+        let span = |t: &Times| (t.first().unwrap_or(0.0), t.last().unwrap_or(0.0));
+        let (a0, a1) = span(&rec.times);
+        let (g0, g1) = span(&other.times);
+        let (what, against) = (m.what, m.against);
+        if g1 < a0 || g0 > a1 {
+            return Err(ReadError::File {
+                path: name.into(),
+                message: format!(
+                    "the {what} file ({g0:.3}–{g1:.3} s) and {against} ({a0:.3}–{a1:.3} s) do not overlap in time: are they of the same recording?"
+                ),
+            });
+        }
+        let tol = 0.25 / rec.rate_hz.max(other.rate_hz).max(1e-9);
+        if g0 > a0 + tol || g1 < a1 - tol {
+            rec.notices.push(format!(
+                "{name}: the {what} covers {g0:.3}–{g1:.3} s of {against} {a0:.3}–{a1:.3} s; {}",
+                m.outside
+            ));
+        }
+        other.times.close_to(&rec.times, tol)
+    };
+    rec.notices.push(format!(
+        "{name}: {}, {} samples at {:.2} Hz{}",
+        m.what,
+        m.samples,
+        other.rate_hz,
+        if shared { format!(" on {} time line", m.against) } else { ", on its own time line".to_string() }
+    ));
+    Ok(shared)
 }
 
 /// Write a recording as `t,ax,ay,az` CSV, with `gx,gy,gz` when it has a gyroscope on its
