@@ -316,6 +316,10 @@ pub fn calibrate_recording_gyro(
     Some(calibrate_gyro(&cal.fit.params, &cal.intervals, &rec.times, times, gyro, rec.gyro_units, &options, progress))
 }
 
+/// The threshold multiple k of the still moments that align a magnetometer when the
+/// accelerometer gave no calibration: the middle of the sweep's 2–10.
+pub const MAG_STILL_K: f64 = 4.0;
+
 /// The magnetometer of a recording, when it has one: every sample (thinned in the fit) for
 /// the hard and soft iron, and the still moments for the alignment — the accelerometer's
 /// calibrated poses when `acc` is given, else the still intervals its raw samples show (their
@@ -337,7 +341,8 @@ pub fn calibrate_recording_mag(
             let w = detect::window_samples(detect_options.window_s, rec.rate_hz);
             let noise = detect::noise_level(&rec.acc, rec.rate_hz, detect_options);
             let min_samples = (detect_options.min_still_s * rec.rate_hz).ceil() as usize;
-            let sets = detect::static_intervals_for(&rec.acc, &rec.times, w, &[4.0 * noise.value], min_samples);
+            let k = MAG_STILL_K;
+            let sets = detect::static_intervals_for(&rec.acc, &rec.times, w, &[k * noise.value], min_samples);
             sets.into_iter().next().unwrap_or_default().into_iter().map(|iv| (iv.clone(), iv.mean)).collect()
         }
         None => Vec::new(),

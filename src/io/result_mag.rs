@@ -88,8 +88,4 @@ impl Magnetometer {
         std::array::from_fn(|r| (0..3).map(|k| self.matrix[r][k] * v[k]).sum())
     }
 
-    /// The radius residual RMS in µT, when the output is in µT.
-    pub fn rms_ut(&self) -> Option<f64> {
-        (self.output_unit == "µT").then_some(self.rms)
-    }
 }
