@@ -15,6 +15,15 @@ fn options() -> SnapshotOptions {
     SnapshotOptions::new().output_path("screenshots").max_failed_pixels(6000)
 }
 
+/// The screen as it stands, frozen (see [`freeze`]), two frames drawn, compared with
+/// `snapshots/NAME.png`.
+fn shoot(h: &mut egui_kittest::Harness<'static, plumb::ui::PlumbApp>, name: &str) {
+    freeze(h);
+    h.step();
+    h.step();
+    h.snapshot_options(name, &options());
+}
+
 /// Make the text that depends on the wall clock stable.
 fn freeze(h: &mut egui_kittest::Harness<'static, plumb::ui::PlumbApp>) {
     // Let the worker confirm the saves first, or a late confirmation would stamp the header;
@@ -65,10 +74,7 @@ fn results_screen() {
     let mut h = harness(app(s, vec![]));
     to_capture(&mut h);
     assert!(step_until(&mut h, 4000, |a| a.step == Step::Results && a.fit_state == FitState::Done));
-    freeze(&mut h);
-    h.step();
-    h.step();
-    h.snapshot_options("results", &options());
+    shoot(&mut h, "results");
 }
 
 #[test]
@@ -84,10 +90,7 @@ fn recording_view() {
     let mut h = harness(app(s, vec![Some(xsens)]));
     assert!(open_recording(&mut h));
     h.state_mut().step = Step::Source;
-    freeze(&mut h);
-    h.step();
-    h.step();
-    h.snapshot_options("recording", &options());
+    shoot(&mut h, "recording");
 }
 
 /// A public recording nobody made for Plumb (EuRoC's `mav0/imu0/data.csv`): read right and
@@ -110,10 +113,7 @@ fn recording_read_from_a_public_dataset() {
     h.step();
     h.get_by_label("Columns and their roles (7)").click();
     h.get_by_label_contains("No calibration: no threshold gave a usable calibration");
-    freeze(&mut h);
-    h.step();
-    h.step();
-    h.snapshot_options("recording_euroc", &options());
+    shoot(&mut h, "recording_euroc");
 }
 
 /// A file physics refuses as read (no header, the gyroscope's columns before the
@@ -135,10 +135,7 @@ fn recording_refused_by_physics() {
     h.step();
     h.get_by_label("Open recording…").click();
     assert!(step_until(&mut h, 3000, |a| a.analysing.is_none() && a.reading_edit.is_some()));
-    freeze(&mut h);
-    h.step();
-    h.step();
-    h.snapshot_options("recording_refused", &options());
+    shoot(&mut h, "recording_refused");
 }
 
 /// The History screen: four calibrations of one device, years ago (so that it is overdue,
@@ -160,10 +157,7 @@ fn history_screen() {
     h.get_by_label("Device history").click();
     assert!(step_until(&mut h, 600, |a| a.history.as_ref().is_some_and(|x| x.loading.is_none() && x.data.is_some())));
     h.state_mut().history.as_mut().unwrap().param = "bz".into();
-    freeze(&mut h);
-    h.step();
-    h.step();
-    h.snapshot_options("history", &options());
+    shoot(&mut h, "history");
 }
 
 #[test]
@@ -198,10 +192,7 @@ fn results_with_both_triads() {
         h.get_by_label("Specification…").click();
     }
     assert!(step_until(&mut h, 600, |a| a.result.as_ref().is_some_and(|r| r.conformity.is_some())));
-    freeze(&mut h);
-    h.step();
-    h.step();
-    h.snapshot_options("results_imu", &options());
+    shoot(&mut h, "results_imu");
 }
 
 #[test]
@@ -220,10 +211,7 @@ fn compare_screen() {
     h.state_mut().handle(plumb::ui::app::Action::OpenCompare);
     assert!(step_until(&mut h, 200, |a| a.compare.as_ref().is_some_and(|c| c.loading.is_none() && c.rows.len() == 6)));
     h.state_mut().handle(plumb::ui::app::Action::CompareGroupByProcedure);
-    freeze(&mut h);
-    h.step();
-    h.step();
-    h.snapshot_options("compare", &options());
+    shoot(&mut h, "compare");
 }
 
 #[test]
@@ -247,10 +235,7 @@ fn noise_screen() {
     let done = |a: &plumb::ui::PlumbApp| a.noise_screen.as_ref().is_some_and(|s| s.job.is_none() && s.report.is_some());
     assert!(run_until(&mut h, std::time::Duration::from_secs(60), |_| {}, done));
     h.state_mut().noise_screen.as_mut().unwrap().source = "still-6h.csv".into();
-    freeze(&mut h);
-    h.step();
-    h.step();
-    h.snapshot_options("noise", &options());
+    shoot(&mut h, "noise");
 }
 
 #[test]
@@ -292,10 +277,7 @@ fn noise_screen_live_run() {
     if let Some(r) = screen.report.as_mut() {
         r.notices.retain(|n| !n.contains("a live run of"));
     }
-    freeze(&mut h);
-    h.step();
-    h.step();
-    h.snapshot_options("noise_live", &options());
+    shoot(&mut h, "noise_live");
 }
 
 #[test]
@@ -323,10 +305,7 @@ fn results_certificate_panel() {
     }
     assert!(step_until(&mut h, 600, |a| a.certificate.as_ref().is_some_and(|f| f.said.is_some())));
     assert!(matches!(&h.state().certificate.as_ref().unwrap().said, Some(Ok(t)) if t.contains("PML-00001")));
-    freeze(&mut h);
-    h.step();
-    h.step();
-    h.snapshot_options("results_certificate", &options());
+    shoot(&mut h, "results_certificate");
 }
 
 #[test]

@@ -383,11 +383,8 @@ impl Document {
         for (image, (id, mask)) in self.images.iter().zip(&image_ids) {
             let rgb = zlib(&image.rgb);
             let mut x = pdf.image_xobject(*id, &rgb);
-            x.filter(Filter::FlateDecode);
-            x.width(image.width as i32);
-            x.height(image.height as i32);
+            deflated_8bit(&mut x, image.width, image.height);
             x.color_space().device_rgb();
-            x.bits_per_component(8);
             if image.alpha.is_some() {
                 x.s_mask(*mask);
             }
@@ -395,11 +392,8 @@ impl Document {
             if let Some(alpha) = &image.alpha {
                 let a = zlib(alpha);
                 let mut m = pdf.image_xobject(*mask, &a);
-                m.filter(Filter::FlateDecode);
-                m.width(image.width as i32);
-                m.height(image.height as i32);
+                deflated_8bit(&mut m, image.width, image.height);
                 m.color_space().device_gray();
-                m.bits_per_component(8);
             }
         }
         for (face, font_id) in self.faces.iter().zip(font_ids) {
@@ -454,6 +448,14 @@ fn write_font(pdf: &mut Pdf, face: &FaceState, id: Ref, alloc: &mut impl FnMut()
     }
     pdf.stream(cmap, &map.finish());
     Ok(())
+}
+
+/// An image's deflated 8-bit samples of `width` × `height` (its colour space set by the caller).
+fn deflated_8bit(x: &mut pdf_writer::writers::ImageXObject, width: u32, height: u32) {
+    x.filter(Filter::FlateDecode);
+    x.width(width as i32);
+    x.height(height as i32);
+    x.bits_per_component(8);
 }
 
 #[cfg(test)]

@@ -87,5 +87,4 @@ impl Magnetometer {
         let v = [raw[0] - self.params.bx, raw[1] - self.params.by, raw[2] - self.params.bz];
         std::array::from_fn(|r| (0..3).map(|k| self.matrix[r][k] * v[k]).sum())
     }
-
 }
