@@ -77,44 +77,32 @@ fn px4s_naive_start_goes_through_a_negative_radius_and_ours_does_not() {
     assert!(r > 0.3 && r < 0.45, "the linear start's radius {r}");
 }
 
+/// `model`'s analytic Jacobian at `x` against central differences, every entry to 1e-7.
+fn assert_jacobian(what: &str, model: &impl Model, x: &[f64]) {
+    let (j, _) = model.jacobian(x).expect("jacobian");
+    let h = 1e-6;
+    for c in 0..x.len() {
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[c] += h;
+        xm[c] -= h;
+        let (rp, rm) = (model.residuals(&xp).expect("r"), model.residuals(&xm).expect("r"));
+        for r in 0..rp.len() {
+            let num = (rp[r] - rm[r]) / (2.0 * h);
+            assert!((num - j[(r, c)]).abs() < 1e-7, "{what} d r{r}/d x{c}: {num} vs {}", j[(r, c)]);
+        }
+    }
+}
+
 #[test]
 fn jacobians_match_numerics() {
     let pts = px4();
-    let x = [1.02, 0.97, 1.05, 0.03, -0.02, 0.01, -0.2, 0.04, -0.6];
-    let m = EllipsoidModel { points: &pts[..40], radius: 0.36 };
-    let (j, _) = m.jacobian(&x).expect("jacobian");
-    for c in 0..9 {
-        let h = 1e-6;
-        let mut xp = x;
-        xp[c] += h;
-        let mut xm = x;
-        xm[c] -= h;
-        let rp = m.residuals(&xp).expect("r");
-        let rm = m.residuals(&xm).expect("r");
-        for r in 0..40 {
-            let num = (rp[r] - rm[r]) / (2.0 * h);
-            assert!((num - j[(r, c)]).abs() < 1e-7, "ellipsoid d r{r}/d x{c}: {num} vs {}", j[(r, c)]);
-        }
-    }
-    // The alignment's.
+    let ellipsoid = EllipsoidModel { points: &pts[..40], radius: 0.36 };
+    assert_jacobian("ellipsoid", &ellipsoid, &[1.02, 0.97, 1.05, 0.03, -0.02, 0.01, -0.2, 0.04, -0.6]);
+    assert_jacobian("sphere", &super::fit::SphereModel { points: &pts[..40] }, &[0.35, -0.2, 0.04, -0.6]);
     let mut rng = StdRng::seed_from_u64(3);
     let up: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
-    let mm: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
-    let a = super::align::AlignModel { up, m: mm };
-    let x = [0.3, -0.2, 0.5, 0.4];
-    let (j, _) = a.jacobian(&x).expect("jacobian");
-    for c in 0..4 {
-        let h = 1e-6;
-        let mut xp = x;
-        xp[c] += h;
-        let mut xm = x;
-        xm[c] -= h;
-        let (rp, rm) = (a.residuals(&xp).expect("r"), a.residuals(&xm).expect("r"));
-        for r in 0..10 {
-            let num = (rp[r] - rm[r]) / (2.0 * h);
-            assert!((num - j[(r, c)]).abs() < 1e-7, "alignment d r{r}/d x{c}: {num} vs {}", j[(r, c)]);
-        }
-    }
+    let m: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
+    assert_jacobian("alignment", &super::align::AlignModel { up, m }, &[0.3, -0.2, 0.5, 0.4]);
 }
 
 fn random_unit(rng: &mut StdRng) -> Vector3<f64> {
