@@ -257,12 +257,14 @@ fn a_pose_far_from_the_expected_field_is_named_and_the_only_flag_is_checked() {
     let (rec, _) = simulate(dir.path(), 3);
     let r = rec.to_str().unwrap();
     // The simulator's field is 48 µT: against 60 µT every pose is 20 % low, as measured
-    // (the output scaled to F would agree with 60 by construction).
+    // (the output scaled to F would agree with 60 by construction) — said once, for the
+    // session (the sensor's scale, or steel near it all), not for each pose.
     let (code, out, err) = run(&["calibrate", r, "--field", "60uT", "--json"]);
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let w = v["magnetometer"]["warnings"].to_string();
-    assert!(w.contains("20 % lower than expected (48.0 µT against 60.0 µT)"), "{w}");
+    assert_eq!(w.matches("% lower than the expected 60.0 µT").count(), 1, "{w}");
+    assert!(!w.contains("pose 1:"), "{w}");
     let (code, out, _) = run(&["calibrate", r, "--field", "48uT", "--json"]);
     assert_eq!(code, 0);
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();

@@ -109,7 +109,8 @@ fn a_whole_calibration_from_an_xsens_mti() {
     let _ = socat.kill();
     let _ = socat.wait();
     let text = std::fs::read_to_string(&file).unwrap();
-    assert!(text.lines().nth(1) == Some("t,ax,ay,az,gx,gy,gz,temp"), "{}", &text[..300]);
+    // The MTi sends its MagneticField too (in its arbitrary units).
+    assert!(text.lines().nth(1) == Some("t,ax,ay,az,gx,gy,gz,temp,mx,my,mz"), "{}", &text[..300]);
     let out = plumb_command().args(["calibrate", "--json"]).arg(&file).output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();

@@ -390,13 +390,16 @@ pub struct Pose {
     /// Mean sensor temperature over the pose, °C, when the device reports one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub temp_c: Option<f64>,
+    /// Mean magnetic field over the pose, as the device sent it, when it has a magnetometer.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mag: Option<[f64; 3]>,
 }
 
 impl Pose {
     /// Build from raw samples with their time span.
     pub fn from_samples(t_start: f64, t_end: f64, raw: Vec<[f64; 3]>, target: Option<usize>) -> Self {
         let (mean, std) = mean_std(&raw);
-        Self { t_start, t_end, mean, std, target, raw, excluded: false, temp_c: None }
+        Self { t_start, t_end, mean, std, target, raw, excluded: false, temp_c: None, mag: None }
     }
 
     /// Unit direction of the mean reading ("up" in the sensor frame).

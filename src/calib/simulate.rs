@@ -312,6 +312,11 @@ impl Simulator {
         }
     }
 
+    /// Turns about the vertical from now on are drawn from ± `deg` (a hand turning freely: 180).
+    pub fn set_yaw_deg(&mut self, deg: f64) {
+        self.config.yaw_deg = deg;
+    }
+
     /// The magnetometer's reading of the last sample (µT), when one is simulated.
     pub fn last_mag(&self) -> Option<[f64; 3]> {
         self.last_mag

@@ -31,9 +31,7 @@ pub struct FieldArgs {
 }
 
 /// Today, `YYYY-MM-DD` (UTC).
-pub fn today() -> String {
-    humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string()[..10].to_string()
-}
+pub use crate::calib::mag::field::today;
 
 pub fn run_field(a: FieldArgs) -> Result<(), Failure> {
     let date = a.date.clone().unwrap_or_else(today);

@@ -44,6 +44,13 @@ pub fn run(a: RefitArgs) -> Result<(), Failure> {
             Err(e) => file.warnings.push(e),
         }
     }
+    // The magnetometer from the samples the session kept, aligned by its poses, as the wizard fitted it.
+    if let Some(m) = &s.magnetometer {
+        match crate::worker::MagJob::from_session(m, &poses).run(Some(&out.params)) {
+            Ok(c) => file.magnetometer = Some(crate::io::result_mag::Magnetometer::from_calibration(&c)),
+            Err(e) => file.warnings.push(e),
+        }
+    }
     // A pose-list session: the vector estimate beside the norm fit, as the wizard has it.
     if let Some(name) = &s.pose_list {
         let list = crate::calib::orientations::PoseList::read(name).map_err(|e| {

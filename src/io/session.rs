@@ -65,6 +65,23 @@ pub struct SessionGyro {
     pub leave_out_after: Vec<f64>,
 }
 
+/// A live session's magnetometer as the wizard fitted it: the samples kept for the fit
+/// (thinned as the fit thins them, as the device sent them) and the expected field; each
+/// pose's mean field is in its pose.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SessionMag {
+    pub units: Option<crate::calib::mag::MagUnits>,
+    /// The expected field the wizard was given (`None`: unknown, for the reason in `no_expected`).
+    pub expected: Option<crate::calib::mag::Expected>,
+    #[serde(default)]
+    pub no_expected: String,
+    /// The field samples of the session (poses, turns and the Magnetometer screen), at most
+    /// [`crate::calib::mag::coverage::CELL_CAP`] per cell of the sphere.
+    pub points: Vec<[f32; 3]>,
+    /// Samples the device sent in all (before thinning).
+    pub given: usize,
+}
+
 /// A wizard session on disk.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SessionFile {
@@ -94,6 +111,9 @@ pub struct SessionFile {
     /// The gyroscope's samples and poses, when the live source had one.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gyro: Option<SessionGyro>,
+    /// The magnetometer's samples, when the live device has one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub magnetometer: Option<SessionMag>,
     /// The live source and the file its raw stream was recorded to, when it came from a device.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stream: Option<StreamRecord>,
@@ -223,6 +243,7 @@ mod tests {
             result: None,
             verify: vec![],
             gyro: None,
+            magnetometer: None,
             stream: None,
         };
         let p = s.save(dir.path()).unwrap();

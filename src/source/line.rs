@@ -218,6 +218,8 @@ pub struct LiveSample {
     pub device_time_s: Option<f64>,
     pub acc_mps2: [f64; 3],
     pub gyro: Option<[f64; 3]>,
+    /// The magnetic field as sent (units guessed from its magnitude where it is calibrated).
+    pub mag: Option<[f64; 3]>,
 }
 
 /// What arrived.
@@ -401,10 +403,18 @@ impl LineParser {
         let layout = match self.layout {
             Some(l) => l,
             None => {
-                // As recordings: 3 numbers x y z; 4–6 t x y z; 7 or more t, acceleration, gyroscope.
+                // As recordings: 3 numbers x y z; 4–6 t x y z; 7, 8 or more than 10: t,
+                // acceleration, gyroscope; 9: acceleration, gyroscope, magnetometer (a 9-axis
+                // board without time); 10: t and those three.
                 let guess = match n {
                     3 => Layout::acc_only(None, [0, 1, 2]),
                     4..=6 => Layout::acc_only(Some((0, 1.0)), [1, 2, 3]),
+                    9 => Layout { gyro: Some([3, 4, 5]), mag: Some([6, 7, 8]), ..Layout::acc_only(None, [0, 1, 2]) },
+                    10 => Layout {
+                        gyro: Some([4, 5, 6]),
+                        mag: Some([7, 8, 9]),
+                        ..Layout::acc_only(Some((0, 1.0)), [1, 2, 3])
+                    },
                     n if n >= 7 => Layout { gyro: Some([4, 5, 6]), ..Layout::acc_only(Some((0, 1.0)), [1, 2, 3]) },
                     _ => return self.bad(format!("{n} numbers: a sample needs at least x, y, z")),
                 };
@@ -432,8 +442,13 @@ impl LineParser {
             let w = [get(g[0])?, get(g[1])?, get(g[2])?];
             Some(self.config.remap.map(|(i, s)| s * w.get(i).copied().unwrap_or(f64::NAN) / per))
         });
+        // The magnetometer on the same board: the same remap of its axes, as sent.
+        let mag = layout.mag.and_then(|m| {
+            let v = [get(m[0])?, get(m[1])?, get(m[2])?];
+            Some(self.config.remap.map(|(i, s)| s * v.get(i).copied().unwrap_or(f64::NAN)))
+        });
         self.stats.samples += 1;
-        let sample = LiveSample { device_time_s, acc_mps2: acc, gyro };
+        let sample = LiveSample { device_time_s, acc_mps2: acc, gyro, mag };
         if device_time_s.is_none() || self.time_stated {
             return out.push(sample);
         }

@@ -22,7 +22,7 @@ use super::spec::SourceSpec;
 impl TimedSample {
     /// A line-protocol sample at time `t_s`.
     fn from_line(s: &LiveSample, t_s: f64) -> Self {
-        Self { gyro: s.gyro, ..Self::acc(t_s, s.acc_mps2) }
+        Self { gyro: s.gyro, mag: s.mag, ..Self::acc(t_s, s.acc_mps2) }
     }
 }
 
@@ -33,6 +33,9 @@ pub struct Channels {
     /// The gyroscope's units, when the source states them.
     pub gyro_units: Option<crate::calib::recording::GyroUnits>,
     pub temp: bool,
+    pub mag: bool,
+    /// The magnetometer's units, when the source states them.
+    pub mag_units: Option<crate::calib::mag::MagUnits>,
 }
 
 /// What the source reports besides samples.
@@ -57,6 +60,8 @@ pub struct Status {
     pub xsens: Option<super::xsens::XsensInfo>,
     /// The units of the samples' angular rate, when the source has a gyroscope.
     pub gyro_units: Option<crate::calib::recording::GyroUnits>,
+    /// The units of the samples' magnetic field, when the source states them.
+    pub mag_units: Option<crate::calib::mag::MagUnits>,
 }
 
 /// How to run a source.
@@ -257,6 +262,13 @@ impl Recorder {
             said += "; temperature in °C";
             columns += ",temp";
         }
+        if c.mag {
+            said += &match c.mag_units {
+                Some(u) => format!("; magnetic field in {}", u.label()),
+                None => "; magnetic field as sent (units not stated)".to_string(),
+            };
+            columns += ",mx,my,mz";
+        }
         said += "; time in s";
         writeln!(self.out, "{said}").and_then(|_| writeln!(self.out, "{columns}")).map_err(|e| self.error(e))
     }
@@ -268,6 +280,7 @@ impl Recorder {
         {
             self.channels.gyro |= first.gyro.is_some();
             self.channels.temp |= first.temp_c.is_some();
+            self.channels.mag |= first.mag.is_some();
             self.write_header()?;
         }
         for s in samples {
@@ -287,6 +300,13 @@ impl Recorder {
                 match s.temp_c {
                     Some(t) => write!(self.out, ",{t}"),
                     None => write!(self.out, ","),
+                }
+                .map_err(|e| self.error(e))?;
+            }
+            if self.channels.mag {
+                match s.mag {
+                    Some([a, b, c]) => write!(self.out, ",{a},{b},{c}"),
+                    None => write!(self.out, ",,,"),
                 }
                 .map_err(|e| self.error(e))?;
             }
@@ -415,7 +435,14 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
         _ => Input::Bytes(connect(spec).map_err(fail)?),
     };
     let channels = match spec {
-        SourceSpec::Xsens { .. } => Channels { gyro: true, gyro_units: Some(options.xsens.gyro_units()), temp: true },
+        SourceSpec::Xsens { .. } => Channels {
+            gyro: true,
+            gyro_units: Some(options.xsens.gyro_units()),
+            temp: true,
+            // MagneticField is in the device's arbitrary units (about 1 where it was calibrated).
+            mag: options.xsens.output == super::xsens::XsensOutput::Calibrated,
+            mag_units: Some(crate::calib::mag::MagUnits::Raw),
+        },
         // The simulated session's gyroscope is in rad/s.
         SourceSpec::Sim => Channels { gyro_units: Some(crate::calib::recording::GyroUnits::Rad), ..Default::default() },
         _ => Channels { gyro_units: options.line.stated_gyro_units(), ..Default::default() },
@@ -443,6 +470,7 @@ pub fn open(spec: &SourceSpec, options: SourceOptions) -> Result<SourceHandle, O
         connected: true,
         listening,
         gyro_units: channels.gyro_units,
+        mag_units: channels.mag_units,
         ..Default::default()
     }));
     let stop = Arc::new(AtomicBool::new(false));
@@ -817,8 +845,10 @@ impl Paced for SimSession {
     fn next(&mut self, batch: &mut Vec<TimedSample>) -> bool {
         let end = (self.at + 1).max(self.at + (0.01 * self.rec.rate_hz).ceil() as usize).min(self.rec.len());
         let gyro = self.rec.gyro.as_deref();
+        let mag = self.rec.mag.as_deref().filter(|m| m.len() == self.rec.len());
         batch.extend((self.at..end).map(|i| TimedSample {
             gyro: gyro.map(|g| g[i]),
+            mag: mag.map(|m| m[i]),
             ..TimedSample::acc(self.rec.times.at(i), self.rec.acc[i])
         }));
         self.at = end;

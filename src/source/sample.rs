@@ -8,6 +8,8 @@ pub struct TimedSample {
     pub acc_mps2: [f64; 3],
     /// Angular rate, in the units the source states ([`super::run::Channels::gyro_units`]), when it has a gyroscope.
     pub gyro: Option<[f64; 3]>,
+    /// Magnetic field, in the units the source states ([`super::run::Channels::mag_units`]), when it has a magnetometer.
+    pub mag: Option<[f64; 3]>,
     /// Sensor temperature, °C.
     pub temp_c: Option<f64>,
     /// The device flagged this sample as clipped (a sensor at the end of its range).
@@ -17,6 +19,6 @@ pub struct TimedSample {
 impl TimedSample {
     /// An accelerometer-only sample.
     pub fn acc(t_s: f64, acc_mps2: [f64; 3]) -> Self {
-        Self { t_s, acc_mps2, gyro: None, temp_c: None, clipped: false }
+        Self { t_s, acc_mps2, gyro: None, mag: None, temp_c: None, clipped: false }
     }
 }

@@ -321,6 +321,13 @@ fn sample_frame(rec: &Recording, idx: usize, k: u64, t: f64, config: &OutputConf
             did::ACCELERATION => m.acc = Some(acc),
             did::RATE_OF_TURN => m.gyro = Some(gyro),
             did::TEMPERATURE => m.temp_c = Some(temp),
+            // The recording's field (µT) in the device's units, normalised to 50 µT; a
+            // recording without one: a 48 µT field dipping 64°, seen by a hand that never
+            // turns about the vertical.
+            did::MAGNETIC_FIELD => {
+                let field = rec.mag.as_ref().and_then(|v| v.get(idx)).copied().unwrap_or_else(|| held_field(acc));
+                m.mag = Some(field.map(|x| x / 50.0));
+            }
             did::STATUS_WORD => m.status = Some(0x0000_0003 | if clipped { 1 << 9 | 1 << 19 } else { 0 }),
             did::RAW_ACC_GYR_MAG_TEMP => {
                 // Nominal raw scales: 4096 counts per g, 2000 counts per rad/s, zero at 32768.
@@ -337,4 +344,15 @@ fn sample_frame(rec: &Recording, idx: usize, k: u64, t: f64, config: &OutputConf
         }
     }
     xbus::frame(mid::MTDATA2, &m.payload())
+}
+
+/// The field (µT, body frame) of an IMU whose up direction is along the reading `acc`, turned
+/// there from lying flat by the smallest rotation (no turn about the vertical).
+fn held_field(acc: [f64; 3]) -> [f64; 3] {
+    let world = crate::calib::simulate::MagSim::field(48.0, 64.0);
+    let u = nalgebra::Vector3::from(acc).try_normalize(1e-12).unwrap_or_else(nalgebra::Vector3::z);
+    let r = nalgebra::Rotation3::rotation_between(&nalgebra::Vector3::z(), &u)
+        .unwrap_or_else(|| nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::x_axis(), std::f64::consts::PI));
+    let b = r * nalgebra::Vector3::from(world);
+    [b.x, b.y, b.z]
 }

@@ -391,6 +391,9 @@ pub struct Mtdata2 {
     pub gyro: Option<[f64; 3]>,
     /// °C.
     pub temp_c: Option<f64>,
+    /// The magnetic field in the device's arbitrary units (normalised to the field where it
+    /// was calibrated at the factory: about 1), sensor frame.
+    pub mag: Option<[f64; 3]>,
     pub status: Option<u32>,
     pub raw: Option<RawImu>,
 }
@@ -407,6 +410,7 @@ impl Mtdata2 {
                 did::ACCELERATION => m.acc = item.vector(),
                 did::RATE_OF_TURN => m.gyro = item.vector(),
                 did::TEMPERATURE => m.temp_c = item.floats().first().copied(),
+                did::MAGNETIC_FIELD => m.mag = item.vector(),
                 did::STATUS_WORD => m.status = item.unsigned(),
                 did::RAW_ACC_GYR_MAG_TEMP if item.data.len() == 20 => {
                     let u = |k: usize| u16::from_be_bytes([item.data[2 * k], item.data[2 * k + 1]]);
@@ -417,7 +421,7 @@ impl Mtdata2 {
                         temp_raw: u(9) as i16,
                     });
                 }
-                _ => {} // orientation, magnetic field, …: not used
+                _ => {} // orientation, free acceleration, …: not used
             }
         }
         Ok(m)
@@ -453,6 +457,9 @@ impl Mtdata2 {
         }
         if let Some(t) = self.temp_c {
             item(did::TEMPERATURE, &f32s(&[t]));
+        }
+        if let Some(v) = self.mag {
+            item(did::MAGNETIC_FIELD, &f32s(&v));
         }
         if let Some(r) = self.raw {
             let mut b = Vec::with_capacity(20);

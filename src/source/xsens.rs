@@ -82,6 +82,7 @@ impl XsensOptions {
                 (did::ACCELERATION, r),
                 (did::RATE_OF_TURN, r),
                 (did::TEMPERATURE, r),
+                (did::MAGNETIC_FIELD, r),
                 (did::STATUS_WORD, 0xFFFF),
             ]),
             // The raw output cannot be combined with others: it is timed by the rate.
@@ -391,7 +392,7 @@ impl XsensSession {
         if clipped {
             self.info.clipped_samples += 1;
         }
-        Some(TimedSample { t_s: t, acc_mps2: acc, gyro, temp_c: temp, clipped })
+        Some(TimedSample { t_s: t, acc_mps2: acc, gyro, mag: m.mag, temp_c: temp, clipped })
     }
 
     /// The decoder's counts into the panel's figures.

@@ -27,10 +27,12 @@ mod actions;
 mod connection;
 mod fitting;
 mod live;
+mod magnetometer;
 mod noise;
 mod reading;
 mod sessions;
 
+pub use magnetometer::{FieldMode, FieldSettings, MagLog, MagScreen};
 pub use reading::{ReadingChoice, ReadingEdit, RoleChoice, TimeUnitChoice};
 
 /// Poses needed before a fit may be started by hand.
@@ -141,6 +143,8 @@ pub struct Settings {
     pub lab: Option<PathBuf>,
     /// The last customer a certificate was issued to.
     pub customer: String,
+    /// The Earth's field the magnetometer is checked against (and scaled to).
+    pub field: FieldSettings,
 }
 
 impl Default for Settings {
@@ -173,6 +177,7 @@ impl Default for Settings {
             pose_list: String::new(),
             lab: None,
             customer: String::new(),
+            field: FieldSettings::default(),
         }
     }
 }
@@ -364,6 +369,14 @@ pub enum Action {
     NoiseLoadPair,
     /// Export imu.yaml, the curves or the report.
     NoiseExport(DialogKind),
+    /// Show the Magnetometer screen (turn the IMU freely; the fit re-runs as points arrive).
+    OpenMag,
+    /// Leave it.
+    CloseMag,
+    /// Let the Magnetometer screen's result join the session now.
+    MagUse,
+    /// The Capture sphere shows the field's coverage (`true`) or gravity.
+    CaptureShowsField(bool),
 }
 
 /// The wizard.
@@ -383,6 +396,18 @@ pub struct PlumbApp {
     pub temp_start_c: Option<f64>,
     /// A live device's angular rate over the session, for its gyroscope's calibration.
     pub gyro_log: GyroLog,
+    /// A live device's magnetic field over the session, for its magnetometer's calibration.
+    pub mag_log: MagLog,
+    /// The Magnetometer screen, when open.
+    pub mag_screen: Option<MagScreen>,
+    /// The last magnetometer calibration of the session (Results draws it) and the field
+    /// samples it was fitted from (raw, thinned).
+    pub mag_calibration: Option<crate::calib::mag::MagCalibration>,
+    pub mag_points: Vec<[f64; 3]>,
+    /// What the session keeps of the magnetometer the result has (the samples it was fitted from).
+    pub mag_used: Option<crate::io::session::SessionMag>,
+    /// The Capture sphere shows the field's coverage instead of gravity.
+    pub capture_shows_field: bool,
     /// The gyroscope during the still check: its samples (for the bias, as imu_tk takes it
     /// from the initial still interval) and per-axis mean and standard deviation.
     pub still_gyro: Option<StillGyro>,
@@ -447,12 +472,16 @@ pub struct PlumbApp {
     pub last_autosave: Option<String>,
     pub view: super::sphere::SphereView,
     pub results_view: super::sphere::SphereView,
+    /// The field sphere's view (Results and the Magnetometer screen).
+    pub mag_view: super::sphere::SphereView,
     worker: Option<Worker>,
     wake: Option<Waker>,
     dialogs: Box<dyn Dialogs>,
     hand_ready_at: f64,
     hand_goal: Option<[f64; 3]>,
     verify_hand: usize,
+    /// The virtual hand's place in its tour on the Magnetometer screen.
+    mag_hand: usize,
     auto_fit_done: bool,
     /// Free capture: the stream time from which still runs may be poses (after the still check).
     free_since: Option<f64>,
@@ -472,6 +501,13 @@ impl PlumbApp {
             temps: Default::default(),
             temp_start_c: None,
             gyro_log: GyroLog::default(),
+            mag_log: MagLog::default(),
+            mag_view: Default::default(),
+            mag_screen: None,
+            mag_calibration: None,
+            mag_points: Vec::new(),
+            mag_used: None,
+            capture_shows_field: false,
             still_gyro: None,
             still_density: None,
             gyro_leave_out: Vec::new(),
@@ -518,6 +554,7 @@ impl PlumbApp {
             hand_ready_at: 0.0,
             hand_goal: None,
             verify_hand: 0,
+            mag_hand: 0,
             auto_fit_done: false,
             free_since: None,
             frame_count: 0,
@@ -632,10 +669,22 @@ impl PlumbApp {
             seed: self.settings.sim_seed,
             rate_hz: self.settings.sim_rate_hz,
             gravity_mps2: self.gravity().value,
+            // A 9-axis IMU: the expected field of the Source step (the model's inclination
+            // with it), else 48 µT dipping 64°; its own iron and alignment drawn from the seed.
+            mag: Some(crate::calib::simulate::MagSim {
+                truth: crate::calib::simulate::random_mag_truth(self.settings.sim_seed),
+                field_world_ut: match self.settings.expected_field() {
+                    Ok(Some(e)) => crate::calib::simulate::MagSim::field(e.f_ut, e.inclination_deg.unwrap_or(64.0)),
+                    _ => crate::calib::simulate::MagSim::field(48.0, 64.0),
+                },
+                noise_ut: 0.1,
+            }),
             ..Default::default()
         };
         self.sim = Some(Simulator::new(config, random_truth(self.settings.sim_seed)));
         self.gyro_log.clear();
+        self.mag_log.clear();
+        self.mag_log.units = Some(crate::calib::mag::MagUnits::Ut);
         self.buffer = LiveBuffer::new(config.rate_hz, KEEP_S, self.settings.capture.window_s);
         if let Some(n) = &self.noise {
             self.buffer.set_threshold(self.settings.capture.still_k * n.variance_norm);
@@ -875,6 +924,7 @@ fn new_session(settings: &Settings, current: &str) -> SessionFile {
         result: None,
         verify: Vec::new(),
         gyro: None,
+        magnetometer: None,
         stream: None,
     }
 }

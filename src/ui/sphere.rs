@@ -75,8 +75,25 @@ impl SphereView {
     }
 }
 
-/// Draw the sphere into `size`; returns the response (drag and double-click handled here).
-pub fn show(ui: &mut Ui, view: &mut SphereView, scene: &Scene, size: Vec2) -> egui::Response {
+/// The orthographic projection of a sphere view into its rectangle.
+#[derive(Debug, Clone, Copy)]
+pub struct Projection {
+    pub view: SphereView,
+    pub center: Pos2,
+    pub radius: f32,
+}
+
+impl Projection {
+    /// A point of the sensor frame (unit sphere) on screen, and whether it faces the viewer.
+    pub fn project(&self, p: [f64; 3]) -> (Pos2, bool) {
+        let (x, y, d) = self.view.rotate(p);
+        (self.center + vec2(x, -y) * self.radius, d <= 0.0)
+    }
+}
+
+/// Allocate the view, turn it by dragging (double-click resets), and draw its panel, title,
+/// hint, the shaded body, the grid and the sensor axes.
+fn backdrop(ui: &mut Ui, view: &mut SphereView, size: Vec2, title: &str, hint: &str) -> (egui::Response, Projection) {
     let (rect, response) = ui.allocate_exact_size(size, Sense::click_and_drag());
     let response = response.on_hover_text("drag to turn the view · double-click to reset");
     // Shift+drag is left to the caller (it turns the simulated IMU).
@@ -94,23 +111,16 @@ pub fn show(ui: &mut Ui, view: &mut SphereView, scene: &Scene, size: Vec2) -> eg
     painter.text(
         rect.left_top() + vec2(12.0, 10.0),
         Align2::LEFT_TOP,
-        scene.title,
+        title,
         FontId::proportional(15.0),
         ui.visuals().strong_text_color(),
     );
-    let hint = match (scene.legend, view.manual) {
-        (false, _) => "drag to turn · double-click to reset",
-        (true, true) => "drag to turn · double-click to follow the target again",
-        (true, false) => "follows the target · drag to turn · double-click to reset",
-    };
     painter.text(rect.left_top() + vec2(12.0, 30.0), Align2::LEFT_TOP, hint, FontId::proportional(11.5), theme::GREY);
 
     let radius = 0.38 * rect.width().min(rect.height() - 30.0);
     let center = rect.center() + vec2(0.0, 16.0);
-    let project = |p: [f64; 3]| -> (Pos2, bool) {
-        let (x, y, d) = view.rotate(p);
-        (center + vec2(x, -y) * radius, d <= 0.0)
-    };
+    let pr = Projection { view: *view, center, radius };
+    let project = |p: [f64; 3]| pr.project(p);
 
     // Body: a disc shaded towards a light at the upper left.
     painter.circle_filled(center, radius, theme::SPHERE_FILL);
@@ -152,6 +162,20 @@ pub fn show(ui: &mut Ui, view: &mut SphereView, scene: &Scene, size: Vec2) -> eg
         let (lab, _) = project([axis[0] * 1.22, axis[1] * 1.22, axis[2] * 1.22]);
         painter.text(lab, Align2::CENTER_CENTER, label, FontId::proportional(15.0), c);
     }
+    (response, pr)
+}
+
+/// Draw the sphere into `size`; returns the response (drag and double-click handled here).
+pub fn show(ui: &mut Ui, view: &mut SphereView, scene: &Scene, size: Vec2) -> egui::Response {
+    let hint = match (scene.legend, view.manual) {
+        (false, _) => "drag to turn · double-click to reset",
+        (true, true) => "drag to turn · double-click to follow the target again",
+        (true, false) => "follows the target · drag to turn · double-click to reset",
+    };
+    let (response, pr) = backdrop(ui, view, size, scene.title, hint);
+    let rect = response.rect;
+    let painter = ui.painter_at(rect);
+    let (center, project) = (pr.center, |p: [f64; 3]| pr.project(p));
 
     // Markers: back ones first (dimmed), then front ones.
     let neg = |d: [f64; 3]| {
@@ -256,4 +280,84 @@ fn legend(painter: &egui::Painter, rect: Rect, targets: bool) {
         },
         "captured pose",
     );
+}
+
+/// What the field sphere draws: directions as they are (the field, not negated).
+pub struct FieldScene<'a> {
+    pub title: &'a str,
+    /// Samples of each of MotionCal's 100 regions (the calibrated points).
+    pub cells: &'a [usize; 100],
+    /// The raw points about the fitted centre, in units of the radius (grey).
+    pub before: &'a [[f64; 3]],
+    /// The calibrated points in units of the field (coloured).
+    pub after: &'a [[f64; 3]],
+    /// The live field direction (an arrow).
+    pub arrow: Option<[f64; 3]>,
+}
+
+/// The field's sphere: the 100 regions shaded by how many points fell in each (empty ones
+/// an outline), the points before and after calibration, the live field's arrow.
+pub fn show_field(ui: &mut Ui, view: &mut SphereView, scene: &FieldScene, size: Vec2) -> egui::Response {
+    let (response, pr) = backdrop(ui, view, size, scene.title, "drag to turn · double-click to reset");
+    let rect = response.rect;
+    let painter = ui.painter_at(rect);
+    // A region's disc: 100 equal areas of 4π/100 sr each have a radius of about 0.2 rad.
+    let disc = 0.1 * pr.radius;
+    let mut cells: Vec<(Pos2, bool, usize)> = (0..100)
+        .map(|r| {
+            let (p, f) = pr.project(crate::calib::mag::coverage::ideal(r));
+            (p, f, scene.cells[r])
+        })
+        .collect();
+    cells.sort_by_key(|c| c.1);
+    for (p, front, n) in cells {
+        let fade = |c: Color32| if front { c } else { theme::dim(c) };
+        if n == 0 {
+            painter.circle_stroke(p, disc, Stroke::new(1.2, fade(theme::WARN)));
+        } else {
+            let k = (n as f32 / 10.0).min(1.0);
+            let c = Color32::from_rgb((40.0 + 20.0 * k) as u8, (110.0 + 90.0 * k) as u8, (90.0 + 40.0 * k) as u8);
+            painter.circle_filled(p, disc, fade(c).gamma_multiply(0.55));
+        }
+    }
+    let dot = |d: &[f64; 3], c: Color32| {
+        let (p, front) = pr.project(*d);
+        painter.circle_filled(p, 1.6, if front { c } else { theme::dim(c) });
+    };
+    // At most 2 000 of each: enough to see the shape, cheap to draw.
+    let every = |n: usize| n.div_ceil(2000).max(1);
+    for d in scene.before.iter().step_by(every(scene.before.len())) {
+        dot(d, theme::GREY);
+    }
+    for d in scene.after.iter().step_by(every(scene.after.len())) {
+        dot(d, theme::SKY);
+    }
+    if let Some(m) = scene.arrow {
+        let n = (m[0] * m[0] + m[1] * m[1] + m[2] * m[2]).sqrt();
+        if n > 0.0 {
+            let (tip, front) = pr.project(m.map(|v| v / n));
+            let c = if front { theme::NEXT } else { theme::NEXT.gamma_multiply(0.7) };
+            let dir = (tip - pr.center).normalized();
+            let shaft_end = tip - dir * 12.0;
+            painter.line_segment([pr.center, shaft_end], Stroke::new(4.0, c));
+            let side = vec2(-dir.y, dir.x) * 7.0;
+            painter.add(Shape::convex_polygon(vec![tip, shaft_end + side, shaft_end - side], c, Stroke::NONE));
+        }
+    }
+    let font = FontId::proportional(12.0);
+    let (x, mut y) = (rect.right() - 168.0, rect.bottom() - 74.0);
+    for (draw, text) in
+        [(0, "region with points"), (1, "empty region"), (2, "calibrated field"), (3, "raw, about the centre")]
+    {
+        let p = pos2(x, y);
+        match draw {
+            0 => painter.circle_filled(p, 5.0, Color32::from_rgb(60, 200, 130).gamma_multiply(0.55)),
+            1 => painter.circle_stroke(p, 5.0, Stroke::new(1.2, theme::WARN)),
+            2 => painter.circle_filled(p, 2.5, theme::SKY),
+            _ => painter.circle_filled(p, 2.5, theme::GREY),
+        };
+        painter.text(pos2(x + 14.0, y), Align2::LEFT_CENTER, text, font.clone(), theme::GREY);
+        y += 17.0;
+    }
+    response
 }

@@ -35,9 +35,23 @@ pub enum Command {
         /// With a pose list: the list and each pose's listed pose, for the vector estimator
         /// beside the norm fit (poses with none are left out of it).
         known: Option<Box<(crate::calib::orientations::PoseList, Vec<Option<usize>>)>>,
+        /// A live session's magnetometer, calibrated (and aligned by the poses) once the
+        /// accelerometer is fitted.
+        mag: Option<Box<MagJob>>,
     },
+    /// Fit the magnetometer alone (the Magnetometer screen's live refits), aligned by the
+    /// accelerometer `acc` when one is fitted.
+    MagFit { job: u64, mag: Box<MagJob>, acc: Option<Params> },
     /// Read a recording and calibrate it.
-    Analyse { job: u64, path: PathBuf, read: ReadOptions, g: f64, options: CalibrateOptions },
+    /// A recording with a magnetometer calibrates it too, with `mag` (the expected field).
+    Analyse {
+        job: u64,
+        path: PathBuf,
+        read: ReadOptions,
+        g: f64,
+        options: CalibrateOptions,
+        mag: Box<crate::calib::mag::MagOptions>,
+    },
     /// Read every session file in a folder.
     LoadSessions { job: u64, dir: PathBuf },
     /// Save a session atomically into a folder (saves run in the order they were sent).
@@ -148,6 +162,63 @@ impl GyroJob {
     }
 }
 
+/// The magnetometer of a live session: the samples kept for its fit, each pose's span,
+/// mean accelerometer reading and mean field, and the expected field.
+#[derive(Debug, Clone, Default)]
+pub struct MagJob {
+    pub points: Vec<[f64; 3]>,
+    /// (start s, end s, mean accelerometer reading, mean field) of each pose.
+    pub poses: Vec<(f64, f64, [f64; 3], [f64; 3])>,
+    pub options: crate::calib::mag::MagOptions,
+    /// Samples the device sent in all (the points are thinned from them).
+    pub given: usize,
+}
+
+impl MagJob {
+    /// The job a saved session's magnetometer makes with its (kept) poses.
+    pub fn from_session(m: &crate::io::session::SessionMag, poses: &[&crate::calib::capture::Pose]) -> Self {
+        Self {
+            points: m.points.iter().map(|p| p.map(f64::from)).collect(),
+            poses: poses.iter().filter_map(|p| Some((p.t_start, p.t_end, p.mean, p.mag?))).collect(),
+            options: crate::calib::mag::MagOptions {
+                units: m.units,
+                expected: m.expected.clone(),
+                no_expected: m.no_expected.clone(),
+                ..Default::default()
+            },
+            given: m.given,
+        }
+    }
+
+    /// Calibrate the magnetometer; the poses align it when the accelerometer `acc` is fitted.
+    pub fn run(&self, acc: Option<&Params>) -> Result<crate::calib::mag::MagCalibration, String> {
+        let statics: Vec<crate::calib::mag::StaticPair> = match acc {
+            Some(a) => self
+                .poses
+                .iter()
+                .map(|&(t_start, t_end, mean, raw)| crate::calib::mag::StaticPair {
+                    up: a.apply(mean),
+                    raw,
+                    t_start,
+                    t_end,
+                })
+                .collect(),
+            None => Vec::new(),
+        };
+        let mut c = crate::calib::mag::calibrate(&self.points, &statics, &self.options)
+            .map_err(|e| format!("magnetometer not calibrated: {e}"))?;
+        if self.given > c.given {
+            c.notices.push(format!(
+                "magnetometer: the session kept {} of the device's {} field samples (at most {} per cell of the sphere)",
+                c.given,
+                self.given,
+                crate::calib::mag::coverage::CELL_CAP
+            ));
+        }
+        Ok(c)
+    }
+}
+
 /// A recording read and calibrated.
 #[derive(Debug, Clone)]
 pub struct Analysis {
@@ -156,6 +227,8 @@ pub struct Analysis {
     pub calibration: RecordingCalibration,
     /// The gyroscope from the turns between the poses, when the recording has one.
     pub gyro: Option<Result<crate::calib::gyro::GyroCalibration, String>>,
+    /// The magnetometer, when the recording has one.
+    pub mag: Option<Result<crate::calib::mag::MagCalibration, String>>,
 }
 
 /// What the background thread reports.
@@ -183,6 +256,14 @@ pub enum Event {
         gyro: Option<Result<Box<crate::calib::gyro::GyroCalibration>, String>>,
         /// The vector estimate of the listed poses (and the list), when the fit had one.
         vector: Option<Result<Box<(crate::calib::known::KnownOutcome, crate::calib::orientations::PoseList)>, String>>,
+        /// The magnetometer, when the fit carried one.
+        mag: Option<Result<Box<crate::calib::mag::MagCalibration>, String>>,
+    },
+    /// A magnetometer fit of the Magnetometer screen, with how long it took (s).
+    MagFitDone {
+        job: u64,
+        result: Result<Box<crate::calib::mag::MagCalibration>, String>,
+        seconds: f64,
     },
     AnalyseProgress {
         job: u64,
@@ -336,7 +417,7 @@ impl Drop for Worker {
 
 fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn()) {
     match cmd {
-        Command::Fit { job, means, g, residual, initial_guess, gyro, known } => {
+        Command::Fit { job, means, g, residual, initial_guess, gyro, known, mag } => {
             let progress = |iteration: usize, cost: f64| {
                 if events.try_send(Event::FitProgress { job, iteration, cost }).is_ok() {
                     wake();
@@ -360,7 +441,18 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
                 }
                 _ => None,
             };
-            let _ = events.send(Event::FitDone { job, result: result.map(Box::new), gyro, vector });
+            let mag = match (&result, mag) {
+                (Ok(out), Some(m)) => Some(m.run(Some(&out.params)).map(Box::new)),
+                _ => None,
+            };
+            let _ = events.send(Event::FitDone { job, result: result.map(Box::new), gyro, vector, mag });
+            wake();
+        }
+        Command::MagFit { job, mag, acc } => {
+            let started = std::time::Instant::now();
+            let result = mag.run(acc.as_ref()).map(Box::new);
+            let seconds = started.elapsed().as_secs_f64();
+            let _ = events.send(Event::MagFitDone { job, result, seconds });
             wake();
         }
         Command::SaveSession { dir, mut session } => {
@@ -428,7 +520,7 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
             let _ = events.send(Event::SessionsLoaded { job, sessions, errors });
             wake();
         }
-        Command::Analyse { job, path, read, g, options } => {
+        Command::Analyse { job, path, read, g, options, mag } => {
             let _ = events.try_send(Event::AnalyseProgress { job, fraction: 0.0, stage: "reading" });
             wake();
             let refused = |e: crate::io::text::ReadError| {
@@ -465,7 +557,14 @@ fn run(cmd: Command, events: &Sender<Event>, cancel: &AtomicBool, wake: &dyn Fn(
                             )
                         })
                         .map(|r| r.map_err(|e| format!("gyroscope not calibrated: {e}")));
-                        Box::new(Analysis { path: path.clone(), recording, calibration, gyro })
+                        let mag = crate::calib::pipeline::calibrate_recording_mag(
+                            &recording,
+                            Some(&calibration),
+                            &options.detect,
+                            &mag,
+                        )
+                        .map(|r| r.map_err(|e| format!("magnetometer not calibrated: {e}")));
+                        Box::new(Analysis { path: path.clone(), recording, calibration, gyro, mag })
                     })
                     .map_err(|e| format!("{}: {e}", path.display()))
             });
@@ -502,6 +601,7 @@ mod tests {
                 initial_guess: None,
                 gyro: None,
                 known: None,
+                mag: None,
             })
             .expect("queued");
         let mut done = None;
@@ -526,6 +626,7 @@ mod tests {
             read: ReadOptions::default(),
             g: 9.8,
             options: CalibrateOptions::default(),
+            mag: Default::default(),
         });
         assert!(queued.is_some());
         loop {

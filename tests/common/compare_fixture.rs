@@ -66,6 +66,7 @@ pub fn saved_session(dir: &std::path::Path, id: &str, procedure: &str, bx: f64, 
         result: Some(result),
         verify: vec![],
         gyro: None,
+        magnetometer: None,
         stream: None,
     };
     s.save(dir).unwrap();

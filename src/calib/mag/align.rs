@@ -172,6 +172,14 @@ pub fn judge_poses(cal: &mut MagCalibration, statics: &[StaticPair]) {
     cal.field.inclination_deg = med_d;
     let expected_f = cal.field.expected_ut;
     let expected_i = cal.field.expected_inclination_deg;
+    // When every pose reads the same distance off the expected field, that is the sensor's
+    // own scale (or steel near the whole session), said once for the session: a pose is
+    // named against the expected field only when the session agrees with it.
+    let med_ut = median(&mut poses.iter().filter_map(|p| p.1).collect::<Vec<_>>());
+    let session_off = match (expected_f, med_ut) {
+        (Some(f), Some(m)) if (m / f - 1.0).abs() > POSE_MAGNITUDE_LIMIT => Some((f, m)),
+        _ => None,
+    };
     for (i, (p, physical_ut)) in poses.iter_mut().enumerate() {
         let mut said = Vec::new();
         if let Some(med) = med_m {
@@ -184,7 +192,7 @@ pub fn judge_poses(cal: &mut MagCalibration, statics: &[StaticPair]) {
                 ));
             }
         }
-        if let (Some(f), Some(ut)) = (expected_f, *physical_ut) {
+        if let (Some(f), Some(ut), None) = (expected_f, *physical_ut, session_off) {
             let off = ut / f - 1.0;
             if off.abs() > POSE_MAGNITUDE_LIMIT && said.is_empty() {
                 said.push(format!(
@@ -210,6 +218,13 @@ pub fn judge_poses(cal: &mut MagCalibration, statics: &[StaticPair]) {
         }
     }
     cal.warnings.extend(poses.iter().filter_map(|p| p.0.disturbed.clone()));
+    if let Some((f, m)) = session_off {
+        cal.warnings.push(format!(
+            "the still poses read {m:.1} µT in the input's unit, {:.0} % {} than the expected {f:.1} µT: the sensor's own scale, or steel near the whole session (the calibrated field is scaled to the expected)",
+            (m / f - 1.0).abs() * 100.0,
+            if m > f { "higher" } else { "lower" }
+        ));
+    }
     if let (Some(m), Some(e)) = (med_d, expected_i)
         && (m - e).abs() > POSE_DIP_LIMIT_DEG
     {

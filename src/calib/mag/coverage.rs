@@ -29,6 +29,10 @@ pub const GAPS_FULL: f64 = 15.0;
 pub const GAPS_HARD_IRON_ONLY: f64 = 35.0;
 /// The fit error must be below this, %.
 pub const FIT_ERROR_LIMIT: f64 = 5.0;
+/// MotionCal's gate on the variance (the spread of |m| about its mean), %.
+pub const VARIANCE_GATE: f64 = 4.5;
+/// MotionCal's gate on the wobble (the regions' means off a centred sphere), %.
+pub const WOBBLE_GATE: f64 = 4.0;
 
 /// MotionCal's coverage metrics, all in %.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

@@ -36,6 +36,11 @@ pub struct EarthField {
     pub date: String,
 }
 
+/// Today's date, YYYY-MM-DD (UTC).
+pub fn today() -> String {
+    humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string()[..10].to_string()
+}
+
 /// A date `YYYY-MM-DD` (or the start of an RFC 3339 time stamp) as (year, month, day).
 pub fn parse_date(s: &str) -> Result<(i32, u8, u8), String> {
     let d = s.get(..10).unwrap_or(s);

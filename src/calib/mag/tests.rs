@@ -289,3 +289,52 @@ fn units_are_guessed_from_the_radius() {
     assert_eq!(MagUnits::guess(4.8e-5), Some(MagUnits::Tesla));
     assert_eq!(MagUnits::guess(3000.0), None);
 }
+
+#[test]
+fn a_disturbed_pose_is_named_and_a_scale_off_the_expected_is_said_once() {
+    let f = 48.0;
+    let inc = 64f64.to_radians();
+    let n = Vector3::new(f * inc.cos(), 0.0, -f * inc.sin());
+    let mut rng = StdRng::seed_from_u64(7);
+    let truth = crate::calib::simulate::random_mag_truth(7);
+    let att: Vec<Rotation3<f64>> = (0..600).map(|_| random_rotation(&mut rng)).collect();
+    let pts = readings(&truth, n, &att, 0.1, &mut rng);
+    let poses: Vec<Rotation3<f64>> = (0..20).map(|_| random_rotation(&mut rng)).collect();
+    let mut pose_raw = readings(&truth, n, &poses, 0.01, &mut rng);
+    // Pose 5 near steel: 10 % more field. Pose 12: the field turned 6° (the dip off).
+    pose_raw[4] = readings(&truth, n * 1.1, &poses[4..5], 0.0, &mut rng)[0];
+    let turned = Rotation3::from_axis_angle(&Vector3::y_axis(), 6f64.to_radians()) * n;
+    pose_raw[11] = readings(&truth, turned, &poses[11..12], 0.0, &mut rng)[0];
+    let statics: Vec<StaticPair> = poses
+        .iter()
+        .zip(&pose_raw)
+        .enumerate()
+        .map(|(i, (a, raw))| {
+            let up = a * Vector3::z();
+            StaticPair { up: [up.x, up.y, up.z], raw: *raw, t_start: i as f64, t_end: i as f64 + 1.0 }
+        })
+        .collect();
+    let radius_ut = |expected: f64| {
+        let o = MagOptions {
+            units: Some(MagUnits::Ut),
+            expected: Some(Expected { f_ut: expected, inclination_deg: Some(64.0), source: "test".into() }),
+            ..Default::default()
+        };
+        calibrate(&pts, &statics, &o).expect("calibrates")
+    };
+    // Against the sensor's own radius, only the two disturbed poses are named.
+    let first = radius_ut(48.0);
+    let own = first.field.radius;
+    let cal = radius_ut(own);
+    let named: Vec<&PoseField> = cal.poses.iter().filter(|p| p.disturbed.is_some()).collect();
+    assert_eq!(named.len(), 2, "{:?}", cal.warnings);
+    let w = cal.warnings.join("\n");
+    assert!(w.contains("pose 5: field 10 % higher than the session's median"), "{w}");
+    assert!(w.contains("pose 12: dip"), "{w}");
+    assert!(!w.contains("than the expected"), "{w}");
+    // Against a field 20 % above the sensor's: said once for the session, not per pose.
+    let cal = radius_ut(own * 1.25);
+    let w = cal.warnings.join("\n");
+    assert_eq!(w.matches("20 % lower than the expected").count(), 1, "{w}");
+    assert_eq!(cal.poses.iter().filter(|p| p.disturbed.is_some()).count(), 2, "{w}");
+}

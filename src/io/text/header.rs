@@ -15,6 +15,8 @@ pub(super) struct HeaderState<'o> {
     pub(super) ranges: Vec<(usize, usize)>,
     /// Gyroscope units a comment line of the file states.
     pub(super) declared_gyro_units: Option<GyroUnits>,
+    /// The magnetometer's units as a comment line states them (Plumb's own recordings).
+    pub(super) declared_mag_units: Option<crate::calib::mag::MagUnits>,
     /// The accelerometer's units, as Plumb's own files say them in their comment line.
     pub(super) declared_acc_units: Option<Units>,
     /// An Xsens MT Manager export (its `//` header or its column names say so).
@@ -96,6 +98,15 @@ impl HeaderState<'_> {
             ] {
                 if text.contains(said) {
                     self.declared_gyro_units = Some(units);
+                }
+            }
+            if let Some(at) = text.find("magnetic field in ") {
+                let word: String = text[at + "magnetic field in ".len()..]
+                    .chars()
+                    .take_while(|c| !matches!(c, ';' | ' ' | ','))
+                    .collect();
+                if let Some(u) = crate::calib::mag::MagUnits::parse(&word) {
+                    self.declared_mag_units = Some(u);
                 }
             }
             // The first statement of the acceleration's units wins ("acceleration in m/s^2
@@ -371,6 +382,15 @@ impl HeaderState<'_> {
             4..=6 => {
                 self.guess(format!("{name}: no header; reading column 0 as time and columns 1, 2, 3 as x, y, z (counted from 0, as --time-col/--acc-cols count; use them otherwise)"));
                 Ok(Layout::acc_only(Some((0, 1.0)), [1, 2, 3]))
+            }
+            10 if !o.no_mag => {
+                let gyro = if o.no_gyro { None } else { Some(o.gyro_cols.unwrap_or([4, 5, 6])) };
+                let mag = Some(o.mag_cols.unwrap_or([7, 8, 9]));
+                self.guess(format!(
+                    "{name}: no header, 10 numbers a row; reading column 0 as time, columns 1, 2, 3 as acceleration x, y, z{}, columns 7, 8, 9 as magnetometer x, y, z (counted from 0, as --time-col/--acc-cols/--gyro-cols/--mag-cols count; use them, or --no-mag, otherwise)",
+                    if gyro.is_some() { ", columns 4, 5, 6 as gyroscope x, y, z" } else { "" }
+                ));
+                Ok(Layout { time: Some((0, 1.0)), acc: [1, 2, 3], gyro, temp: None, mag })
             }
             n if n >= 7 => {
                 let gyro = if o.no_gyro { None } else { Some(o.gyro_cols.unwrap_or([4, 5, 6])) };

@@ -132,6 +132,7 @@ pub(super) fn read_with_sink<R: Read + Send>(
         values: Vec::with_capacity(16),
         ranges: Vec::with_capacity(16),
         declared_gyro_units: None,
+        declared_mag_units: None,
         declared_acc_units: None,
         xsens: false,
         stf: false,
@@ -539,7 +540,8 @@ fn finish_reading(
 /// from the field's radius).
 fn finish_mag_units(rec: &mut Recording, header: &HeaderState, options: &ReadOptions) {
     if rec.mag.is_some() {
-        rec.mag_units = options.mag_units.or(header.evidence.mag_units.as_ref().map(|u| u.0));
+        rec.mag_units =
+            options.mag_units.or(header.evidence.mag_units.as_ref().map(|u| u.0)).or(header.declared_mag_units);
     }
 }
 

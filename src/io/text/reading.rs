@@ -128,6 +128,8 @@ pub(super) fn build_reading(i: ReadingInputs, rec: &Recording) -> Reading {
             "the unit given (--mag-units)".to_string()
         } else if let Some((_, names)) = &ev.mag_units {
             format!("the header {names}")
+        } else if header.declared_mag_units.is_some() {
+            "the file's comment line (\"magnetic field in …\")".to_string()
         } else {
             "nothing yet: guessed from the field's radius where it is calibrated, with a notice".to_string()
         };

@@ -73,7 +73,9 @@ impl PlumbApp {
                 self.settings.last_recording = Some(path.clone());
                 let read = self.settings.reading.apply(self.read_options());
                 let g = self.gravity().value;
-                let analyse = |job| Command::Analyse { job, path: path.clone(), read, g, options: Default::default() };
+                let mag = Box::new(self.settings.mag_options());
+                let analyse =
+                    |job| Command::Analyse { job, path: path.clone(), read, g, options: Default::default(), mag };
                 if let Some(job) = self.submit(analyse) {
                     self.analysing = Some((job, 0.0, "reading"));
                     // What came of the last file is gone with its poses (its reading stays
@@ -196,8 +198,22 @@ impl PlumbApp {
                     let targets: Vec<Option<usize>> = self.fit_poses().iter().map(|p| p.target).collect();
                     Box::new((list.clone(), crate::calib::known::wizard_matches(&targets, free, list.len())))
                 });
-                let fit =
-                    |job| Command::Fit { job, means, g, residual: Residual::Squared, initial_guess: None, gyro, known };
+                // A live device's magnetometer, aligned by these poses once the accelerometer is fitted.
+                let mag = self.mag_job().map(|(kept, job)| {
+                    self.mag_points = job.points.clone();
+                    self.mag_used = Some(kept);
+                    job
+                });
+                let fit = |job| Command::Fit {
+                    job,
+                    means,
+                    g,
+                    residual: Residual::Squared,
+                    initial_guess: None,
+                    gyro,
+                    known,
+                    mag,
+                };
                 if let Some(job) = self.submit(fit) {
                     self.fit_state = FitState::Running { job, iteration: 0, cost: 0.0 };
                     if self.step != Step::Results {
@@ -268,12 +284,14 @@ impl PlumbApp {
                 let loading = self.submit(|job| Command::LoadSessions { job, dir });
                 self.compare = Some(super::super::compare::CompareScreen { loading, ..Default::default() });
                 self.history = None;
+                self.mag_screen = None;
                 self.show_noise = false;
             }
             Action::CloseCompare => self.compare = None,
             Action::OpenHistory => {
                 self.compare = None;
                 self.show_noise = false;
+                self.mag_screen = None;
                 let screen = self.history.take().unwrap_or_default();
                 self.history = Some(screen);
                 self.load_history(None);
@@ -344,6 +362,9 @@ impl PlumbApp {
             | Action::NoiseLoad
             | Action::NoiseLoadPair
             | Action::NoiseExport(_)) => self.noise_action(a),
+            a @ (Action::OpenMag | Action::CloseMag | Action::MagUse | Action::CaptureShowsField(_)) => {
+                self.mag_action(a)
+            }
         }
     }
 

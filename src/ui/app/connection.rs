@@ -52,6 +52,7 @@ impl PlumbApp {
                     self.still_density = None;
                     self.still_check = None;
                     self.gyro_log.clear();
+                    self.mag_log.clear();
                 }
                 self.sim = None;
                 self.analysis = None;
@@ -151,10 +152,15 @@ impl PlumbApp {
     fn drain_device(&mut self) {
         let Some(dev) = self.device.as_mut() else { return };
         self.gyro_log.units = dev.status.gyro_units.or(self.gyro_log.units);
+        self.mag_log.units = dev.status.mag_units.or(self.mag_log.units);
         let (buffer, temps, temp0, gyro, noise) =
             (&mut self.buffer, &mut self.temps, &mut self.temp_start_c, &mut self.gyro_log, &mut self.noise_screen);
+        let mag = &mut self.mag_log;
         dev.drain(|t, s| {
             take_sample(buffer, temps, temp0, gyro, t, s);
+            if let Some(m) = s.mag {
+                mag.push(t, m);
+            }
             Self::feed_noise(noise, t, s.acc_mps2, s.gyro, gyro.units);
         });
     }

@@ -62,6 +62,14 @@ impl PlumbApp {
                             (None, Some(Err(e))) => r.warnings.push(e.clone()),
                             (None, None) => {}
                         }
+                        // The magnetometer as `plumb calibrate` gives it.
+                        match &a.mag {
+                            Some(Ok(m)) => {
+                                r.magnetometer = Some(crate::io::result_mag::Magnetometer::from_calibration(m));
+                            }
+                            Some(Err(e)) => r.warnings.push(e.clone()),
+                            None => {}
+                        }
                         r.assess_uncertainty(crate::calib::uncertainty::interval_temperatures(
                             &a.recording,
                             &a.calibration.intervals,
@@ -146,6 +154,7 @@ impl PlumbApp {
                                 let v = t.get(iv.start_index..=iv.end_index)?;
                                 (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
                             }),
+                            mag: None,
                         }
                     })
                     .collect();
@@ -153,6 +162,13 @@ impl PlumbApp {
                     self.notices.push(Notice { level: Level::Info, text: n.clone() });
                 }
                 let fit = a.calibration.fit.clone();
+                self.mag_calibration = a.mag.as_ref().and_then(|m| m.as_ref().ok()).cloned();
+                self.mag_points = match (&self.mag_calibration, a.recording.mag_channel()) {
+                    (Some(_), Some((_, m))) => {
+                        crate::calib::mag::coverage::thin(m, crate::calib::mag::coverage::CELL_CAP)
+                    }
+                    _ => Vec::new(),
+                };
                 self.settings.last_recording = Some(a.path.clone());
                 let asked = self.settings.reading.gyro_units;
                 self.reading_edit = a.recording.reading.as_deref().map(|r| ReadingEdit::new(a.path.clone(), r, asked));

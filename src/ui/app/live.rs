@@ -15,6 +15,7 @@ impl PlumbApp {
         self.update_still_check();
         self.update_capture();
         self.update_noise();
+        self.update_mag_screen();
         self.trim_gyro_log();
     }
 
@@ -53,6 +54,9 @@ impl PlumbApp {
             let t = t + self.sim_offset_s;
             self.buffer.push(t, v);
             self.gyro_log.push(t, w);
+            if let Some(m) = sim.last_mag() {
+                self.mag_log.push(t, m);
+            }
             Self::feed_noise(&mut self.noise_screen, t, v, Some(w), self.gyro_log.units);
             n += 1;
         }
@@ -72,14 +76,25 @@ impl PlumbApp {
             return;
         }
         let now = self.clock.now_s();
-        let goal = match self.step {
-            Step::Capture => self.next.as_ref().map(|n| self.targets[n.index]),
-            Step::Verify => {
-                let dirs =
-                    [[0.6, 0.3, 0.74], [-0.5, 0.7, -0.5], [0.2, -0.9, 0.38], [-0.7, -0.2, 0.68], [0.1, 0.5, -0.86]];
-                Some(normalize(dirs[self.verify_hand % dirs.len()]))
+        // On the Magnetometer screen the hand turns on through a spread of attitudes (each
+        // with its own turn about the vertical), a short pause at each.
+        let holding = self.sim.as_ref().is_some_and(|s| s.is_holding());
+        let goal = if self.mag_screen.is_some() {
+            let dirs = crate::calib::simulate::visiting_order(&icosidodecahedron());
+            if holding && self.hand_goal == Some(dirs[self.mag_hand % dirs.len()]) && now >= self.hand_ready_at {
+                self.mag_hand += 1;
             }
-            _ => None,
+            Some(dirs[self.mag_hand % dirs.len()])
+        } else {
+            match self.step {
+                Step::Capture => self.next.as_ref().map(|n| self.targets[n.index]),
+                Step::Verify => {
+                    let dirs =
+                        [[0.6, 0.3, 0.74], [-0.5, 0.7, -0.5], [0.2, -0.9, 0.38], [-0.7, -0.2, 0.68], [0.1, 0.5, -0.86]];
+                    Some(normalize(dirs[self.verify_hand % dirs.len()]))
+                }
+                _ => None,
+            }
         };
         let Some(goal) = goal else { return };
         let Some(sim) = self.sim.as_mut() else { return };
@@ -131,12 +146,16 @@ impl PlumbApp {
                     self.fit_state = FitState::Running { job, iteration, cost };
                 }
             }
-            Event::FitDone { job, result, gyro, vector } => {
+            Event::FitDone { job, result, gyro, vector, mag } => {
                 if matches!(self.fit_state, FitState::Running { job: j, .. } if j == job) {
                     self.fit_finished(result, gyro);
                     self.attach_vector(vector);
+                    if self.attach_mag(mag) {
+                        self.autosave();
+                    }
                 }
             }
+            Event::MagFitDone { job, result, seconds } => self.mag_fit_done(job, result, seconds),
             Event::HistoryLoaded { job, result } => {
                 if let Some(h) = self.history.as_mut().filter(|h| h.loading == Some(job)) {
                     h.loading = None;
@@ -442,6 +461,7 @@ impl PlumbApp {
                 continue; // a pose already captured, held again
             }
             pose.temp_c = self.mean_temp(start, b);
+            pose.mag = self.mag_log.mean(start, b);
             pose.target = self.nearest_target(pose.direction(), s.tolerance_deg);
             if !self.gyro_log.times.is_empty() {
                 self.gyro_log.poses.push(pose.t_start);
@@ -556,6 +576,7 @@ impl PlumbApp {
             let (start, end, raw) = self.recent_samples(s.capture_s).ok_or(Refusal::NoData)?;
             let mut pose = Pose::from_samples(start, end, raw, target);
             pose.temp_c = self.mean_temp(start, end);
+            pose.mag = self.mag_log.mean(start, end);
             check_separation(&self.poses, pose.direction(), s.min_separation_deg)?;
             Ok(pose)
         })();

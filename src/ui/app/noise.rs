@@ -26,6 +26,7 @@ impl PlumbApp {
                     self.noise_screen = Some(NoiseScreen { looking, ..Default::default() });
                 }
                 self.show_noise = true;
+                self.mag_screen = None;
                 self.compare = None;
                 self.history = None;
             }

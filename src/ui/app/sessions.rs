@@ -16,6 +16,7 @@ impl PlumbApp {
         self.session.verify = self.verify.clone();
         // The samples the gyroscope's fit uses, so that a refit has them.
         self.session.gyro = self.session_gyro();
+        self.session.magnetometer = self.session_mag_to_save();
     }
 
     /// Save the session atomically into the sessions folder.
@@ -67,6 +68,11 @@ impl PlumbApp {
         self.poses.clear();
         // The turns of the last session's poses are no use to this one's.
         self.gyro_log.clear();
+        self.mag_log.clear();
+        self.mag_calibration = None;
+        self.mag_used = None;
+        self.mag_points.clear();
+        self.mag_screen = None;
         self.gyro_leave_out.clear();
         self.skipped = vec![false; self.targets.len()];
         self.fit = None;
@@ -81,6 +87,15 @@ impl PlumbApp {
     /// The session's gyroscope samples back into the log (and the still check's part).
     fn restore_gyro(&mut self) {
         self.gyro_log.clear();
+        self.mag_log.clear();
+        // The field samples the session kept (each pose has its own mean): before anything
+        // the device sends now, so that they count for the coverage and the fit.
+        if let Some(m) = self.session.magnetometer.clone() {
+            self.mag_log.times = vec![f64::NEG_INFINITY; m.points.len()];
+            self.mag_log.values = m.points;
+            self.mag_log.units = m.units;
+            self.mag_log.given = m.given;
+        }
         self.still_gyro = None;
         if let Some(g) = self.session.gyro.clone() {
             self.gyro_log.times = g.times;

@@ -54,12 +54,16 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             app.view.follow(crate::calib::plan::normalize([t[0] + u[0], t[1] + u[1], t[2] + u[2]]));
         }
         let title = "Gravity in the sensor frame";
-        let resp = sphere::show(
-            ui,
-            &mut app.view,
-            &sphere::Scene { arrow_up: up, markers: &markers, title, legend: true },
-            sphere_size,
-        );
+        let resp = if app.capture_shows_field && !app.mag_log.is_empty() {
+            field_coverage(ui, app, sphere_size)
+        } else {
+            sphere::show(
+                ui,
+                &mut app.view,
+                &sphere::Scene { arrow_up: up, markers: &markers, title, legend: true },
+                sphere_size,
+            )
+        };
         // Shift+drag turns the simulated IMU when the virtual hand does not follow by itself.
         if resp.dragged()
             && ui.input(|i| i.modifiers.shift)
@@ -128,6 +132,21 @@ fn side(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
             })
             .desired_width(ui.available_width()),
     );
+    if !app.mag_log.is_empty() {
+        ui.horizontal(|ui| {
+            ui.label(RichText::new("Sphere shows").color(theme::GREY));
+            if ui.selectable_label(!app.capture_shows_field, "gravity").clicked() {
+                actions.push(Action::CaptureShowsField(false));
+            }
+            if ui
+                .selectable_label(app.capture_shows_field, "field coverage")
+                .on_hover_text("the magnetometer's directions so far, in MotionCal's 100 regions")
+                .clicked()
+            {
+                actions.push(Action::CaptureShowsField(true));
+            }
+        });
+    }
     ui.add_space(8.0);
     if let Some(why) = app.device_down() {
         egui::Frame::new().fill(theme::BAD.gamma_multiply(0.25)).inner_margin(8.0).corner_radius(4.0).show(ui, |ui| {
@@ -331,4 +350,27 @@ fn stillness_meter(ui: &mut Ui, app: &PlumbApp) {
         theme::GREY,
     );
     ui.add_space(14.0);
+}
+
+/// The Capture sphere's other face: the field's directions so far about the fitted centre
+/// (the last calibration's, else the linear sphere's), in MotionCal's 100 regions, with the
+/// live field's arrow.
+fn field_coverage(ui: &mut Ui, app: &mut PlumbApp, size: egui::Vec2) -> egui::Response {
+    let pts = app.mag_sample(5000);
+    let centre = match &app.mag_calibration {
+        Some(c) => c.sphere_offset,
+        None => crate::calib::mag::fit::linear_sphere(&pts).map(|(c, _)| c).unwrap_or([0.0; 3]),
+    };
+    let dirs: Vec<[f64; 3]> =
+        pts.iter().map(|p| crate::calib::plan::normalize(std::array::from_fn(|a| p[a] - centre[a]))).collect();
+    let cells = crate::calib::mag::coverage::histogram(&dirs);
+    let filled = cells.iter().filter(|&&n| n > 0).count();
+    let arrow = app.recent_mag(0.2).last().map(|v| std::array::from_fn(|a| v[a] as f64 - centre[a]));
+    let title = format!("Field directions in the sensor frame: {filled} of 100 regions");
+    sphere::show_field(
+        ui,
+        &mut app.mag_view,
+        &sphere::FieldScene { title: &title, cells: &cells, before: &dirs, after: &[], arrow },
+        size,
+    )
 }

@@ -8,6 +8,7 @@ mod device;
 mod fit;
 mod gyro;
 mod history;
+mod mag;
 mod noise;
 mod reading;
 mod results;
@@ -46,6 +47,10 @@ pub fn frame(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
     }
     if app.history.is_some() {
         egui::CentralPanel::default().show(ui, |ui| history::show(ui, app, actions));
+        return;
+    }
+    if app.mag_screen.is_some() {
+        egui::CentralPanel::default().show(ui, |ui| mag::screen(ui, app, actions));
         return;
     }
     if app.show_noise && app.noise_screen.is_some() {
@@ -146,6 +151,13 @@ fn step_list(ui: &mut Ui, app: &PlumbApp, actions: &mut Vec<Action>) {
             .clicked()
         {
             actions.push(if app.show_noise { Action::CloseNoise } else { Action::OpenNoise });
+        }
+        if ui
+            .button("Magnetometer")
+            .on_hover_text("turn the IMU freely while the fit re-runs: hard and soft iron, as MotionCal does")
+            .clicked()
+        {
+            actions.push(if app.mag_screen.is_some() { Action::CloseMag } else { Action::OpenMag });
         }
         if ui.button("New session").on_hover_text("close this session and start again").clicked() {
             actions.push(Action::NewSession);

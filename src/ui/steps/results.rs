@@ -229,6 +229,9 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 },
             );
         });
+        if let Some(m) = &result.magnetometer {
+            super::mag::results_section(ui, app, m);
+        }
     });
 }
 

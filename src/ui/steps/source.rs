@@ -236,6 +236,8 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 }
             }
             ui.label(RichText::new(app.gravity().describe()).color(theme::GREY));
+            ui.add_space(10.0);
+            field_settings(ui, app);
             if app.device.is_some() {
                 ui.add_space(10.0);
                 ui.label(RichText::new("Last 10 s from the device").strong());
@@ -300,4 +302,55 @@ pub fn show(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             plots::recording(ui, &a.recording, &spans, (ui.available_height() - 10.0).max(260.0));
         }
     });
+}
+
+/// The Earth's field the magnetometer is checked against and scaled to: the World Magnetic
+/// Model at the place and date, a value measured on site, or unknown.
+fn field_settings(ui: &mut Ui, app: &mut PlumbApp) {
+    use crate::ui::app::FieldMode;
+    ui.label(RichText::new("Expected magnetic field").strong());
+    let s = &mut app.settings;
+    ui.horizontal(|ui| {
+        ui.radio_value(&mut s.field.mode, FieldMode::Unknown, "unknown");
+        ui.radio_value(&mut s.field.mode, FieldMode::Value, "value");
+        ui.radio_value(&mut s.field.mode, FieldMode::Model, "World Magnetic Model at the place");
+    });
+    match s.field.mode {
+        FieldMode::Unknown => {}
+        FieldMode::Value => {
+            ui.horizontal(|ui| number_field(ui, "F", &mut s.field.value_ut, 0.1..=100.0, 0.01, " µT"));
+        }
+        FieldMode::Model => {
+            ui.horizontal(|ui| {
+                number_field(ui, "Latitude", &mut s.latitude_deg, -90.0..=90.0, 0.01, "°");
+                number_field(ui, "Longitude", &mut s.field.longitude_deg, -180.0..=180.0, 0.01, "° E");
+                number_field(ui, "Height", &mut s.height_m, -500.0..=10000.0, 1.0, " m");
+            });
+            ui.horizontal(|ui| {
+                let l = ui.label("Date");
+                ui.add(
+                    egui::TextEdit::singleline(&mut s.field.date).hint_text("today (YYYY-MM-DD)").desired_width(110.0),
+                )
+                .labelled_by(l.id);
+            });
+        }
+    }
+    let (text, colour) = match s.expected_field() {
+        Ok(Some(e)) => (
+            format!(
+                "F = {:.2} µT{} ({})",
+                e.f_ut,
+                e.inclination_deg.map(|i| format!(", inclination {i:.2}°")).unwrap_or_default(),
+                e.source
+            ),
+            theme::GREY,
+        ),
+        Ok(None) => (
+            "unknown: the calibrated field is in µT when the input states its unit, else in units of the fitted radius"
+                .into(),
+            theme::GREY,
+        ),
+        Err(e) => (format!("⚠ {e}"), theme::WARN),
+    };
+    ui.label(RichText::new(text).color(colour));
 }
