@@ -235,3 +235,92 @@ fn a_broken_imu_message_is_named_on_its_own_topic() {
         assert!(err.contains(&format!("{topic}: message {k} is not a sensor_msgs/Imu")), "{err}");
     }
 }
+
+/// A 9-axis session from `plumb simulate --mag` (µT), and its recording as read.
+fn nine_axis(dir: &Path) -> (PathBuf, plumb::calib::recording::Recording) {
+    let csv = dir.join("nine.csv");
+    let out = plumb().args(["simulate", "--mag", "--seed", "5", "--out"]).arg(&csv).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rec = plumb::io::text::read_recording(&csv, &Default::default()).unwrap();
+    assert!(rec.mag.is_some());
+    (csv, rec)
+}
+
+/// The magnetometer from the bag (tesla) is the text file's (µT) to 10⁻⁶: S the same, b × 10⁻⁶.
+fn mag_like_text(bag: &Path, csv: &Path) {
+    let (b, t) = (calibrate(bag, &["--field", "48uT"]), calibrate(csv, &["--field", "48uT"]));
+    let (mb, mt) = (&b["magnetometer"], &t["magnetometer"]);
+    assert_eq!(mb["input_units"], "tesla", "{mb}");
+    for (k, v) in mb["params"].as_object().unwrap() {
+        let scale = if k.starts_with('b') { 1e-6 } else { 1.0 };
+        let (a, want) = (v.as_f64().unwrap(), mt["params"][k].as_f64().unwrap() * scale);
+        assert!((a - want).abs() <= 1e-6 * want.abs().max(1e-3 * scale), "{k}: bag {a} vs text {want}");
+    }
+    assert!(b["notices"].to_string().contains("sensor_msgs/MagneticField"), "{}", b["notices"]);
+}
+
+#[test]
+fn a_bags_magnetic_field_topic_calibrates_the_magnetometer_in_tesla() {
+    let dir = tempfile::tempdir().unwrap();
+    let (csv, rec) = nine_axis(dir.path());
+    let (gyro, mag) = (rec.gyro.as_ref().unwrap(), rec.mag.as_ref().unwrap());
+    let t0 = 1_700_000_000.0;
+    // ROS 2: an Imu topic and a MagneticField topic, both stamped.
+    let bag = dir.path().join("nine.mcap");
+    {
+        let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(&bag).unwrap())).unwrap();
+        let imu_s = w.add_schema("sensor_msgs/msg/Imu", "ros2msg", b"").unwrap();
+        let mag_s = w.add_schema("sensor_msgs/msg/MagneticField", "ros2msg", b"").unwrap();
+        let imu = w.add_channel(imu_s, "/imu/data", "cdr", &BTreeMap::new()).unwrap();
+        let magc = w.add_channel(mag_s, "/imu/mag", "cdr", &BTreeMap::new()).unwrap();
+        for (i, (t, a)) in rec.times.iter().zip(&rec.acc).enumerate() {
+            let stamp = t0 + t;
+            let ns = (stamp * 1e9) as u64;
+            let h =
+                |c| mcap::records::MessageHeader { channel_id: c, sequence: i as u32, log_time: ns, publish_time: ns };
+            w.write_to_known_channel(&h(imu), &plumb::io::bag::encode_imu(stamp, "imu", gyro[i], *a)).unwrap();
+            let tesla = mag[i].map(|v| v * 1e-6);
+            w.write_to_known_channel(&h(magc), &plumb::io::bag::encode_mag(stamp, "imu", tesla)).unwrap();
+        }
+        w.finish().unwrap();
+    }
+    mag_like_text(&bag, &csv);
+    // ROS 1, the same.
+    let bag1 = dir.path().join("nine.bag");
+    let imu_msgs: Vec<(f64, Vec<u8>)> = (0..rec.len())
+        .map(|i| {
+            (
+                t0 + rec.times.at(i),
+                plumb::io::bag::encode_imu_ros1(i as u32, t0 + rec.times.at(i), "imu", gyro[i], rec.acc[i]),
+            )
+        })
+        .collect();
+    let mag_msgs: Vec<(f64, Vec<u8>)> = (0..rec.len())
+        .map(|i| {
+            let t = t0 + rec.times.at(i);
+            (t, plumb::io::bag::encode_mag_ros1(i as u32, t, "imu", mag[i].map(|v| v * 1e-6)))
+        })
+        .collect();
+    plumb::io::bag::write_ros1_bag(
+        &bag1,
+        &[("/imu", "sensor_msgs/Imu", imu_msgs), ("/mag", "sensor_msgs/MagneticField", mag_msgs)],
+    )
+    .unwrap();
+    mag_like_text(&bag1, &csv);
+    // The topics listed with the flag each takes; --no-mag leaves the field out; a topic
+    // that is not there is named with what the bag has.
+    let out = plumb().args(["inspect", "--list-topics"]).arg(&bag).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    assert!(text.contains("/imu/mag  sensor_msgs/msg/MagneticField") && text.contains("(--mag-topic)"), "{text}");
+    assert!(text.contains("/imu/data  sensor_msgs/msg/Imu") && text.contains("(--topic)"), "{text}");
+    assert!(calibrate(&bag, &["--no-mag"]).get("magnetometer").is_none_or(|m| m.is_null()));
+    let out = plumb().args(["calibrate", "--mag-topic", "/compass"]).arg(&bag1).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("no sensor_msgs/MagneticField topic '/compass'")
+            && err.contains("/mag (sensor_msgs/MagneticField"),
+        "{err}"
+    );
+}

@@ -327,3 +327,53 @@ fn capture_free_mode() {
     h.step();
     h.snapshot_options("capture_free", &options());
 }
+
+/// The paper's lab in Joinville: the World Magnetic Model's field there on a fixed day.
+fn joinville(mut s: plumb::ui::Settings) -> plumb::ui::Settings {
+    s.field.mode = plumb::ui::app::FieldMode::Model;
+    s.field.longitude_deg = -48.85;
+    s.field.date = "2026-12-13".into();
+    s
+}
+
+#[test]
+fn magnetometer_screen_part_way() {
+    use egui_kittest::kittest::Queryable;
+    let _ = std::fs::remove_dir_all("target/snapshot-sessions-m");
+    let mut s = joinville(fixed_settings());
+    s.sessions_dir = Some("target/snapshot-sessions-m".into());
+    let mut h = harness(app(s, vec![]));
+    to_capture(&mut h);
+    h.get_by_label("Magnetometer").click();
+    h.step();
+    // A minute of the hand's tour with the refits held back, then one refit of it all,
+    // waited for: the picture does not depend on the worker's timing (nor waits for many
+    // refits of an unoptimised build).
+    let hold = |h: &mut egui_kittest::Harness<'static, plumb::ui::PlumbApp>| {
+        h.state_mut().mag_screen.as_mut().unwrap().sent_at = Some((usize::MAX, f64::INFINITY));
+    };
+    hold(&mut h);
+    for _ in 0..600 {
+        h.step();
+    }
+    assert!(h.state().mag_screen.as_ref().unwrap().job.is_none());
+    h.state_mut().mag_screen.as_mut().unwrap().sent_at = None;
+    h.step();
+    assert!(h.state_mut().wait_for_mag_fit(std::time::Duration::from_secs(120)));
+    hold(&mut h);
+    let gaps = h.state().mag_screen.as_ref().and_then(|s| s.result.as_ref()).map(|c| c.coverage.gaps);
+    assert!(gaps.is_some_and(|g| (10.0..60.0).contains(&g)), "part way: {gaps:?}");
+    shoot(&mut h, "magnetometer");
+}
+
+#[test]
+fn results_with_the_magnetometer() {
+    let _ = std::fs::remove_dir_all("target/snapshot-sessions-rm");
+    let mut s = joinville(fixed_settings());
+    s.sessions_dir = Some("target/snapshot-sessions-rm".into());
+    let mut h = harness_sized(app(s, vec![]), egui::vec2(1280.0, 2500.0));
+    to_capture(&mut h);
+    assert!(step_until(&mut h, 4000, |a| a.step == Step::Results && a.fit_state == FitState::Done));
+    assert!(h.state().result.as_ref().is_some_and(|r| r.magnetometer.is_some()));
+    shoot(&mut h, "results_magnetometer");
+}

@@ -108,6 +108,10 @@ pub struct ReadArgs {
     /// The sensor_msgs/Imu topic of a ROS bag (ROS 2 MCAP or ROS 1), when it has more than one.
     #[arg(long, value_name = "TOPIC")]
     pub topic: Option<String>,
+    /// The sensor_msgs/MagneticField topic of a ROS bag (tesla), when it has more than one
+    /// (one alone is read by itself; `--no-mag` leaves it out).
+    #[arg(long, value_name = "TOPIC")]
+    pub mag_topic: Option<String>,
     /// The magnetometer in a file of its own (`t mx my mz`, or `mx,my,mz` with no time), matched
     /// by time.
     #[arg(long, value_name = "FILE")]
@@ -187,6 +191,7 @@ impl ReadArgs {
             no_gyro: self.no_gyro,
             gyro_units: self.gyro_units.map(GyroUnits::from),
             topic: self.topic.clone(),
+            mag_topic: self.mag_topic.clone(),
             mag_cols: self.mag_cols.map(|c| c.0),
             no_mag: self.no_mag,
             mag_units: self.mag_units,
@@ -210,6 +215,7 @@ impl ReadArgs {
             no_gyro: self.no_gyro,
             gyro_units: self.gyro_units.map(GyroUnits::from).or(base.gyro_units),
             topic: self.topic.clone().or_else(|| base.topic.clone()),
+            mag_topic: self.mag_topic.clone().or_else(|| base.mag_topic.clone()),
             mag_cols: self.mag_cols.map(|c| c.0).or(base.mag_cols),
             no_mag: self.no_mag || base.no_mag,
             mag_units: self.mag_units.or(base.mag_units),

@@ -20,9 +20,31 @@ pub struct InspectArgs {
     /// How many of the first rows to show.
     #[arg(long, value_name = "N", default_value_t = 5)]
     pub rows: usize,
+    /// List a ROS bag's topics (type and message count) instead, for --topic and --mag-topic.
+    #[arg(long)]
+    pub list_topics: bool,
 }
 
 pub fn run(a: InspectArgs) -> Result<(), Failure> {
+    if a.list_topics {
+        let topics = crate::io::bag::list_topics(&a.read.file).map_err(Failure::bad_input)?;
+        let mut s = String::new();
+        for (t, ty, n) in &topics {
+            let role = match ty.as_str() {
+                "sensor_msgs/msg/Imu" | "sensor_msgs/Imu" => "  (--topic)",
+                "sensor_msgs/msg/MagneticField" | "sensor_msgs/MagneticField" => "  (--mag-topic)",
+                _ => "",
+            };
+            let _ = writeln!(s, "{t}  {ty}  {n} messages{role}");
+        }
+        if a.json {
+            let v: Vec<_> =
+                topics.iter().map(|(t, ty, n)| serde_json::json!({"topic": t, "type": ty, "messages": n})).collect();
+            s = format!("{}\n", serde_json::to_string_pretty(&v).map_err(Failure::bad_input)?);
+        }
+        super::out(&s);
+        return Ok(());
+    }
     let rec = match a.read.read(None) {
         Ok(rec) => rec,
         // Refused by physics: the reading it was refused for is shown all the same (which

@@ -24,6 +24,87 @@ use crate::calib::recording::{GyroUnits, Recording, Units};
 /// The IMU message's schema names (ROS 2, and ROS 1 style).
 const IMU_SCHEMAS: [&str; 2] = ["sensor_msgs/msg/Imu", "sensor_msgs/Imu"];
 
+/// The magnetometer message's schema names (ROS 2, and ROS 1 style).
+const MAG_SCHEMAS: [&str; 2] = ["sensor_msgs/msg/MagneticField", "sensor_msgs/MagneticField"];
+
+/// Which topics of a bag to read.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct BagTopics<'a> {
+    /// The sensor_msgs/Imu topic (`None`: the only one there is).
+    pub imu: Option<&'a str>,
+    /// The sensor_msgs/MagneticField topic (`None`: the only one there is, if any).
+    pub mag: Option<&'a str>,
+    /// Leave the magnetometer out.
+    pub no_mag: bool,
+}
+
+/// One decoded `sensor_msgs/MagneticField` message.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MagMessage {
+    /// Header stamp, s (0 when the publisher left it empty).
+    pub stamp_s: f64,
+    /// Tesla (REP 103's unit for the message).
+    pub magnetic_field: [f64; 3],
+}
+
+/// Decode a `sensor_msgs/msg/MagneticField` CDR message: header, then the field and its
+/// covariance.
+pub fn decode_mag(data: &[u8]) -> Option<MagMessage> {
+    let mut c = Cdr::new(data)?;
+    let sec = c.u32()? as i32;
+    let nsec = c.u32()?;
+    c.skip_string()?;
+    let magnetic_field = c.f64s::<3>()?;
+    let _cov = c.f64s::<9>()?;
+    Some(MagMessage { stamp_s: sec as f64 + nsec as f64 * 1e-9, magnetic_field })
+}
+
+/// Encode a `sensor_msgs/msg/MagneticField` message in little-endian CDR (tests, tools).
+pub fn encode_mag(stamp_s: f64, frame_id: &str, field_t: [f64; 3]) -> Vec<u8> {
+    let mut b = vec![0x00, 0x01, 0x00, 0x00];
+    let sec = stamp_s.floor();
+    b.extend((sec as i32).to_le_bytes());
+    b.extend((((stamp_s - sec) * 1e9).round() as u32).to_le_bytes());
+    b.extend((frame_id.len() as u32 + 1).to_le_bytes());
+    b.extend(frame_id.as_bytes());
+    b.push(0);
+    for v in field_t.iter().chain(&[0.0; 9]) {
+        while !(b.len() - 4).is_multiple_of(8) {
+            b.push(0);
+        }
+        b.extend(v.to_le_bytes());
+    }
+    b
+}
+
+/// Decode a ROS 1 `sensor_msgs/MagneticField` (little-endian, packed).
+pub fn decode_mag_ros1(data: &[u8]) -> Option<MagMessage> {
+    let u32_at = |i: usize| Some(u32::from_le_bytes(data.get(i..i + 4)?.try_into().ok()?));
+    let (sec, nsec, len) = (u32_at(4)?, u32_at(8)?, u32_at(12)? as usize);
+    let start = 16usize.checked_add(len)?;
+    let f = |k: usize| {
+        let i = start + 8 * k;
+        Some(f64::from_le_bytes(data.get(i..i + 8)?.try_into().ok()?))
+    };
+    f(11)?;
+    Some(MagMessage { stamp_s: sec as f64 + nsec as f64 * 1e-9, magnetic_field: [f(0)?, f(1)?, f(2)?] })
+}
+
+/// Encode a ROS 1 `sensor_msgs/MagneticField` message (tests, tools).
+pub fn encode_mag_ros1(seq: u32, stamp_s: f64, frame_id: &str, field_t: [f64; 3]) -> Vec<u8> {
+    let sec = stamp_s.floor();
+    let mut b = Vec::with_capacity(16 + frame_id.len() + 12 * 8);
+    b.extend(seq.to_le_bytes());
+    b.extend((sec as u32).to_le_bytes());
+    b.extend((((stamp_s - sec) * 1e9).round() as u32).to_le_bytes());
+    b.extend((frame_id.len() as u32).to_le_bytes());
+    b.extend(frame_id.as_bytes());
+    for v in field_t.iter().chain(&[0.0; 9]) {
+        b.extend(v.to_le_bytes());
+    }
+    b
+}
+
 /// One decoded IMU message.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ImuMessage {
@@ -132,7 +213,12 @@ pub fn encode_imu(stamp_s: f64, frame_id: &str, gyro: [f64; 3], acc: [f64; 3]) -
 }
 
 /// Read the IMU topic of an MCAP bag: `topic`, or the only IMU topic there is.
-pub fn read_mcap(path: &Path, topic: Option<&str>) -> Result<Recording, ReadError> {
+pub fn read_mcap(path: &Path, topics: BagTopics) -> Result<Recording, ReadError> {
+    scan_mcap(path)?.into_recording(&path.display().to_string(), "ROS 2 bag", topics)
+}
+
+/// Every message of an MCAP bag counted by topic, the IMU and magnetometer topics decoded.
+fn scan_mcap(path: &Path) -> Result<ImuTopics, ReadError> {
     let name = path.display().to_string();
     let file_err = |message: String| ReadError::File { path: name.clone(), message };
     let bytes = std::fs::read(path).map_err(|cause| ReadError::Io { path: name.clone(), cause })?;
@@ -141,13 +227,37 @@ pub fn read_mcap(path: &Path, topic: Option<&str>) -> Result<Recording, ReadErro
     for m in stream {
         let m = m.map_err(|e| file_err(format!("the bag is truncated or damaged: {e}")))?;
         let schema = m.channel.schema.as_ref().map(|s| s.name.as_str()).unwrap_or_default();
-        let decoded = || match m.channel.message_encoding.as_str() {
-            "cdr" => decode_imu(&m.data).ok_or_else(|| "is not a sensor_msgs/Imu in CDR (too short)".to_string()),
+        let cdr = || match m.channel.message_encoding.as_str() {
+            "cdr" => Ok(()),
             other => Err(format!("is in '{other}', not CDR: only ROS 2 CDR messages are read")),
         };
-        found.add(&m.channel.topic, schema, m.log_time as f64 * 1e-9, decoded);
+        let imu = || {
+            cdr()?;
+            decode_imu(&m.data).ok_or_else(|| "is not a sensor_msgs/Imu in CDR (too short)".to_string())
+        };
+        let mag = || {
+            cdr()?;
+            decode_mag(&m.data).ok_or_else(|| "is not a sensor_msgs/MagneticField in CDR (too short)".to_string())
+        };
+        found.add(&m.channel.topic, schema, m.log_time as f64 * 1e-9, imu, mag);
     }
-    found.into_recording(&name, "ROS 2 bag", topic)
+    Ok(found)
+}
+
+/// The topics of a bag (ROS 2 MCAP or ROS 1): name, message type and count, in name order.
+pub fn list_topics(path: &Path) -> Result<Vec<(String, String, usize)>, ReadError> {
+    let name = path.display().to_string();
+    let io = |cause| ReadError::Io { path: name.clone(), cause };
+    let mut magic = [0u8; 8];
+    let n = std::io::Read::read(&mut std::fs::File::open(path).map_err(io)?, &mut magic).map_err(io)?;
+    let found = if magic[..n].starts_with(b"\x89MCAP") {
+        scan_mcap(path)?
+    } else if magic[..n].starts_with(b"#ROSBAG") {
+        scan_ros1(path)?
+    } else {
+        return Err(ReadError::File { path: name, message: "not a ROS bag (MCAP or ROS 1)".into() });
+    };
+    Ok(found.topics.0.into_iter().map(|(t, (s, k))| (t, s, k)).collect())
 }
 
 /// The topics of a bag as its messages pass: every topic's type and count, and the decoded
@@ -156,39 +266,102 @@ pub fn read_mcap(path: &Path, topic: Option<&str>) -> Result<Recording, ReadErro
 struct ImuTopics {
     topics: Topics,
     samples: BTreeMap<String, Vec<(f64, ImuMessage)>>,
-    /// Per IMU topic, its first message that is not an IMU message: number and why.
+    mags: BTreeMap<String, Vec<(f64, MagMessage)>>,
+    /// Per IMU or magnetometer topic, its first message that does not decode: number and why.
     bad: BTreeMap<String, (usize, String)>,
 }
 
 impl ImuTopics {
-    /// One message of `topic` (its type `schema`, logged at `log_time` s); `decode` is called
-    /// for IMU topics only.
-    fn add(&mut self, topic: &str, schema: &str, log_time: f64, decode: impl FnOnce() -> Result<ImuMessage, String>) {
+    /// One message of `topic` (its type `schema`, logged at `log_time` s); `imu` is called
+    /// for IMU topics only, `mag` for magnetometer topics only.
+    fn add(
+        &mut self,
+        topic: &str,
+        schema: &str,
+        log_time: f64,
+        imu: impl FnOnce() -> Result<ImuMessage, String>,
+        mag: impl FnOnce() -> Result<MagMessage, String>,
+    ) {
         self.topics.count(topic, schema);
-        if !IMU_SCHEMAS.contains(&schema) || self.bad.contains_key(topic) {
+        if self.bad.contains_key(topic) {
             return;
         }
-        let v = self.samples.entry(topic.to_string()).or_default();
-        match decode() {
-            Ok(msg) => v.push((log_time, msg)),
-            Err(why) => {
-                let k = self.topics.0.get(topic).map_or(0, |(_, n)| *n);
-                self.bad.insert(topic.to_string(), (k, why));
-            }
+        let decoded = if IMU_SCHEMAS.contains(&schema) {
+            imu().map(|m| self.samples.entry(topic.to_string()).or_default().push((log_time, m)))
+        } else if MAG_SCHEMAS.contains(&schema) {
+            mag().map(|m| self.mags.entry(topic.to_string()).or_default().push((log_time, m)))
+        } else {
+            Ok(())
+        };
+        if let Err(why) = decoded {
+            let k = self.topics.0.get(topic).map_or(0, |(_, n)| *n);
+            self.bad.insert(topic.to_string(), (k, why));
         }
     }
 
     /// The chosen topic's messages as a recording, in the order of their stamps (several
     /// publishers on one topic interleave).
-    fn into_recording(mut self, name: &str, kind: &str, topic: Option<&str>) -> Result<Recording, ReadError> {
+    fn into_recording(mut self, name: &str, kind: &str, topics: BagTopics) -> Result<Recording, ReadError> {
         let file_err = |message: String| ReadError::File { path: name.to_string(), message };
-        let chosen = self.topics.choose(topic).map_err(file_err)?;
+        let chosen = self.topics.choose(topics.imu).map_err(file_err)?;
         if let Some((k, why)) = self.bad.get(&chosen) {
             return Err(file_err(format!("{chosen}: message {k} {why}")));
         }
         let mut samples = self.samples.remove(&chosen).unwrap_or_default();
         samples.sort_by(|a, b| a.1.stamp_s.total_cmp(&b.1.stamp_s));
-        into_recording(name, kind, &chosen, samples)
+        let first = samples.first().map(|(log, m)| if m.stamp_s > 0.0 { m.stamp_s } else { *log });
+        let mut rec = into_recording(name, kind, &chosen, samples)?;
+        // The magnetometer: the topic named, else the only one there is (several: said).
+        let mag_topics: Vec<&String> = self.mags.keys().collect();
+        let mag_chosen = match (topics.no_mag, topics.mag) {
+            (true, _) => None,
+            (false, Some(t)) if self.topics.0.get(t).is_some_and(|(s, _)| MAG_SCHEMAS.contains(&s.as_str())) => {
+                Some(t.to_string())
+            }
+            (false, Some(t)) => {
+                return Err(file_err(format!(
+                    "no sensor_msgs/MagneticField topic '{t}' in the bag; it has: {}",
+                    self.topics.listing()
+                )));
+            }
+            (false, None) => match mag_topics.as_slice() {
+                [one] => Some(one.to_string()),
+                [] => None,
+                several => {
+                    rec.notices.push(format!(
+                        "{name}: several sensor_msgs/MagneticField topics ({}): none read; give --mag-topic",
+                        several.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+                    ));
+                    None
+                }
+            },
+        };
+        if let Some(t) = mag_chosen {
+            if let Some((k, why)) = self.bad.get(&t) {
+                return Err(file_err(format!("{t}: message {k} {why}")));
+            }
+            let mut m = self.mags.remove(&t).unwrap_or_default();
+            m.sort_by(|a, b| a.1.stamp_s.total_cmp(&b.1.stamp_s));
+            let t0 = first.unwrap_or(0.0);
+            let times: Vec<f64> =
+                m.iter().map(|(log, msg)| if msg.stamp_s > 0.0 { msg.stamp_s } else { *log } - t0).collect();
+            rec.notices.push(format!(
+                "{name}: topic {t}: {} sensor_msgs/MagneticField messages (tesla), matched to the IMU by their stamps",
+                m.len()
+            ));
+            rec.mag = Some(m.iter().map(|(_, msg)| msg.magnetic_field).collect());
+            rec.mag_times = Some(times.into());
+            rec.mag_units = Some(crate::calib::mag::MagUnits::Tesla);
+            if let Some(r) = rec.reading.as_mut() {
+                r.magnetometer = Some(crate::calib::reading::TriadReading {
+                    columns: None,
+                    units: "T".into(),
+                    evidence: format!("sensor_msgs/MagneticField magnetic_field on {t} (the message defines its unit)"),
+                    guessed: false,
+                });
+            }
+        }
+        Ok(rec)
     }
 }
 
@@ -201,6 +374,11 @@ impl Topics {
         self.0.entry(topic.to_string()).or_insert((schema.to_string(), 0)).1 += 1;
     }
 
+    /// Every topic with its type and count, for messages that name what a bag has.
+    fn listing(&self) -> String {
+        self.0.iter().map(|(t, (s, n))| format!("{t} ({s}, {n} messages)")).collect::<Vec<_>>().join(", ")
+    }
+
     fn is_imu(&self, topic: &str) -> bool {
         self.0.get(topic).is_some_and(|(s, _)| IMU_SCHEMAS.contains(&s.as_str()))
     }
@@ -208,8 +386,7 @@ impl Topics {
     /// `topic`, or the only IMU topic; else a message listing what the bag has.
     fn choose(&self, topic: Option<&str>) -> Result<String, String> {
         let imu: Vec<&String> = self.0.keys().filter(|t| self.is_imu(t)).collect();
-        let listing =
-            || self.0.iter().map(|(t, (s, n))| format!("{t} ({s}, {n} messages)")).collect::<Vec<_>>().join(", ");
+        let listing = || self.listing();
         match topic {
             Some(t) if self.is_imu(t) => Ok(t.to_string()),
             Some(t) => Err(format!("no sensor_msgs/Imu topic '{t}' in the bag; it has: {}", listing())),
@@ -361,7 +538,12 @@ fn ros1_index_pos(bytes: &[u8]) -> Result<u64, String> {
 ///
 /// The file is memory-mapped by the `rosbag` crate; a bag that is cut short (its index
 /// lies past its end, as when a recording was killed) is refused before anything is read.
-pub fn read_ros1(path: &Path, topic: Option<&str>) -> Result<Recording, ReadError> {
+pub fn read_ros1(path: &Path, topics: BagTopics) -> Result<Recording, ReadError> {
+    scan_ros1(path)?.into_recording(&path.display().to_string(), "ROS 1 bag", topics)
+}
+
+/// Every message of a ROS 1 bag counted by topic, the IMU and magnetometer topics decoded.
+fn scan_ros1(path: &Path) -> Result<ImuTopics, ReadError> {
     let name = path.display().to_string();
     let file_err = |message: String| ReadError::File { path: name.clone(), message };
     let io = |cause| ReadError::Io { path: name.clone(), cause };
@@ -398,14 +580,18 @@ pub fn read_ros1(path: &Path, topic: Option<&str>) -> Result<Recording, ReadErro
                             d.conn_id
                         )));
                     };
-                    let decoded =
+                    let imu =
                         || decode_imu_ros1(d.data).ok_or_else(|| "is not a sensor_msgs/Imu (too short)".to_string());
-                    found.add(t, tp, d.time as f64 * 1e-9, decoded);
+                    let mag = || {
+                        decode_mag_ros1(d.data)
+                            .ok_or_else(|| "is not a sensor_msgs/MagneticField (too short)".to_string())
+                    };
+                    found.add(t, tp, d.time as f64 * 1e-9, imu, mag);
                 }
             }
         }
     }
-    found.into_recording(&name, "ROS 1 bag", topic)
+    Ok(found)
 }
 
 /// One topic to write: name, ROS 1 message type, and its messages (log time s, bytes).
@@ -441,10 +627,10 @@ pub fn write_ros1_bag(path: &Path, topics: &[BagTopic]) -> std::io::Result<()> {
         let mut d = Vec::new();
         field(&mut d, "topic", topic.as_bytes());
         field(&mut d, "type", tp.as_bytes());
-        let md5 = if tp == "sensor_msgs/Imu" {
-            "6a62c6daae103f4ff57a132d6f95cec2"
-        } else {
-            "00000000000000000000000000000000"
+        let md5 = match tp {
+            "sensor_msgs/Imu" => "6a62c6daae103f4ff57a132d6f95cec2",
+            "sensor_msgs/MagneticField" => "2f3b0b43eed0c9501de0fa3ff89a45aa",
+            _ => "00000000000000000000000000000000",
         };
         field(&mut d, "md5sum", md5.as_bytes());
         field(&mut d, "message_definition", format!("# {tp}").as_bytes());

@@ -214,6 +214,7 @@ impl MagJob {
                 self.given,
                 crate::calib::mag::coverage::CELL_CAP
             ));
+            c.given = self.given;
         }
         Ok(c)
     }

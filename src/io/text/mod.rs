@@ -117,6 +117,8 @@ pub struct ReadOptions {
     pub skip_plausibility: bool,
     /// The IMU topic of a ROS bag (`None`: the only one there is).
     pub topic: Option<String>,
+    /// The sensor_msgs/MagneticField topic of a ROS bag (`None`: the only one there is, if any).
+    pub mag_topic: Option<String>,
 }
 
 /// Rows handed over block by block (the streamed path): times (s; empty without a time
@@ -214,11 +216,16 @@ pub fn read_recording(path: &Path, options: &ReadOptions) -> Result<Recording, R
 pub fn read_recording_engine(path: &Path, options: &ReadOptions, engine: &Engine) -> Result<Recording, ReadError> {
     let (name, file, magic) = open_sniffed(path)?;
     let magic = &magic[..];
+    let topics = super::bag::BagTopics {
+        imu: options.topic.as_deref(),
+        mag: options.mag_topic.as_deref(),
+        no_mag: options.no_mag,
+    };
     if magic.starts_with(b"\x89MCAP") {
-        return super::bag::read_mcap(path, options.topic.as_deref());
+        return super::bag::read_mcap(path, topics);
     }
     if magic.starts_with(b"#ROSBAG") {
-        return super::bag::read_ros1(path, options.topic.as_deref());
+        return super::bag::read_ros1(path, topics);
     }
     if let Some(what) = binary_kind(magic) {
         return Err(ReadError::File { path: name, message: what });

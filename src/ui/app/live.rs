@@ -137,6 +137,19 @@ impl PlumbApp {
         self.saves_in_flight + self.writes_in_flight == 0
     }
 
+    /// Block (without drawing a frame) until the Magnetometer screen's refit in flight is
+    /// back, or `timeout` passes; whether it is. Tests use it for pictures that do not depend
+    /// on the worker's timing.
+    pub fn wait_for_mag_fit(&mut self, timeout: std::time::Duration) -> bool {
+        let deadline = std::time::Instant::now() + timeout;
+        while self.mag_screen.as_ref().is_some_and(|s| s.job.is_some()) {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            let Some(e) = self.worker.as_ref().and_then(|w| w.wait(left)) else { break };
+            self.worker_event(e);
+        }
+        self.mag_screen.as_ref().is_none_or(|s| s.job.is_none())
+    }
+
     fn worker_event(&mut self, e: Event) {
         match e {
             Event::FitProgress { job, iteration, cost } => {

@@ -76,7 +76,8 @@ fn gauge_rows(ui: &mut Ui, c: &Coverage) {
 }
 
 /// The raw points about the sphere's centre in units of its radius, and the calibrated ones
-/// in units of their median (both for the sphere), with the calibrated points' regions.
+/// in units of their median (both for the sphere), with the regions of the directions turned
+/// through (about the sphere's centre: the gaps reported are theirs).
 fn field_points(m: &Magnetometer, raw: &[[f64; 3]]) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, [usize; 100]) {
     let r = m.field.radius.max(1e-300);
     let before: Vec<[f64; 3]> = raw.iter().map(|p| std::array::from_fn(|a| (p[a] - m.sphere_offset[a]) / r)).collect();
@@ -89,7 +90,7 @@ fn field_points(m: &Magnetometer, raw: &[[f64; 3]]) -> (Vec<[f64; 3]>, Vec<[f64;
             [v.x, v.y, v.z]
         })
         .collect();
-    let cells = coverage::histogram(&after);
+    let cells = coverage::histogram(&before);
     let mut norms: Vec<f64> = after.iter().map(|v| crate::calib::model::norm3(*v)).collect();
     norms.sort_by(f64::total_cmp);
     let median = norms.get(norms.len() / 2).copied().unwrap_or(1.0).max(1e-300);
@@ -141,7 +142,7 @@ pub fn results_section(ui: &mut Ui, app: &mut PlumbApp, m: &Magnetometer) {
     ui.label(RichText::new(format!("Expected field: {}", f.source)).small().color(theme::GREY));
     if !m.soft_iron {
         ui.label(
-            RichText::new("Hard iron only: the coverage is too thin to claim S (it is kept as fitted, σ not given, not exported).")
+            RichText::new("Hard iron only: the coverage is too thin to claim S (it is kept as fitted, σ not given, not exported). The Magnetometer screen (left, below the steps) fills the missing directions.")
                 .color(theme::WARN),
         );
     }
@@ -181,7 +182,7 @@ pub fn results_section(ui: &mut Ui, app: &mut PlumbApp, m: &Magnetometer) {
             .color(theme::GREY),
         );
         ui.add_space(6.0);
-        ui.label(RichText::new("Coverage (MotionCal's metrics, calibrated points)").strong());
+        ui.label(RichText::new("Coverage (MotionCal's metrics; gaps of the directions turned through)").strong());
         gauge_rows(ui, &m.coverage);
         for c in m.checks.iter().filter(|c| !c.passed) {
             ui.label(RichText::new(format!("✗ {}: {}", c.name, c.detail)).color(theme::BAD));
@@ -314,7 +315,7 @@ pub fn screen(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
             ui,
             &mut app.mag_view,
             &FieldScene { title: &title, cells: &cells, before: &before, after: &after, arrow },
-            vec2(ui.available_width(), 420.0),
+            vec2(ui.available_width(), (ui.available_height() - 10.0).max(420.0)),
         );
         let ui = &mut cols[1];
         match &s.result {
@@ -332,22 +333,21 @@ pub fn screen(ui: &mut Ui, app: &mut PlumbApp, actions: &mut Vec<Action>) {
                 for k in c.checks.iter().filter(|k| !k.passed) {
                     ui.label(RichText::new(format!("✗ {}: {}", k.name, k.detail)).color(theme::BAD));
                 }
-                for w in &c.warnings {
+                // The failing checks are said above; the other warnings here.
+                for w in c.warnings.iter().filter(|w| !w.starts_with("gaps failed")) {
                     ui.label(RichText::new(format!("⚠ {w}")).small().color(theme::WARN));
                 }
                 ui.add_space(6.0);
                 let b = c.params.offset();
                 ui.label(
-                    RichText::new(format!(
-                        "hard iron b = ({:+.3}, {:+.3}, {:+.3}) {}; soft iron {}",
-                        b.x,
-                        b.y,
-                        b.z,
-                        c.units.label(),
-                        if c.soft_iron { "fitted" } else { "not claimed yet" }
-                    ))
-                    .monospace(),
+                    RichText::new(format!("hard iron b = ({:+.3}, {:+.3}, {:+.3}) {}", b.x, b.y, b.z, c.units.label()))
+                        .monospace(),
                 );
+                ui.label(if c.soft_iron {
+                    RichText::new("soft iron S fitted").color(theme::OK)
+                } else {
+                    RichText::new("soft iron S not claimed yet (gaps above 35 %)").color(theme::WARN)
+                });
                 ui.label(RichText::new(format!("expected field: {}", c.field.source)).small().color(theme::GREY));
             }
             None => {
