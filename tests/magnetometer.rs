@@ -242,13 +242,62 @@ fn a_magnetometer_alone_is_read_as_it_is_and_said_so() {
     assert_eq!(code, 0, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["columns"][2]["evidence"], "flag");
-    // Commands that need an accelerometer say what the file is.
+    // Its report is the magnetometer's; commands that need an accelerometer say what the file is.
     let dir = tempfile::tempdir().unwrap();
     let res = dir.path().join("m.json");
     assert_eq!(run(&["calibrate", px4.to_str().unwrap(), "--out", res.to_str().unwrap()]).0, 0);
-    let (code, _, err) = run(&["report", res.to_str().unwrap(), "--out", dir.path().join("r.html").to_str().unwrap()]);
+    let html = dir.path().join("r.html");
+    let (code, _, err) = run(&["report", res.to_str().unwrap(), "--out", html.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(page.contains("<h2>Magnetometer</h2>") && page.contains("s_xx") && page.contains("gaps"), "{page}");
+    assert!(page.contains("not used (a magnetometer alone)"));
+    let (code, _, err) = run(&["export", res.to_str().unwrap(), "--to", "imutk"]);
     assert_ne!(code, 0);
-    assert!(err.contains("magnetometer alone") && err.contains("plumb export"), "{err}");
+    assert!(err.contains("a magnetometer alone exports to px4"), "{err}");
+}
+
+#[test]
+fn report_and_compare_cover_the_magnetometer() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut results = Vec::new();
+    for seed in [11, 12, 13, 14] {
+        let (rec, _) = simulate(dir.path(), seed);
+        let res = dir.path().join(format!("r{seed}.json"));
+        let (code, _, err) =
+            run(&["calibrate", rec.to_str().unwrap(), "--field", "48uT", "--out", res.to_str().unwrap()]);
+        assert_eq!(code, 0, "{err}");
+        results.push(res.to_str().unwrap().to_string());
+    }
+    let html = dir.path().join("r.html");
+    assert_eq!(run(&["report", &results[0], "--out", html.to_str().unwrap()]).0, 0);
+    let page = std::fs::read_to_string(&html).unwrap();
+    assert!(page.contains("<h2>Gyroscope</h2>") && page.contains("<h2>Magnetometer</h2>"), "{page}");
+    assert!(page.contains("48.000 µT (given (--field 48uT))") && page.contains("Dip (inclination)"), "{page}");
+    let (code, out, err) =
+        run(&["compare", "--group", "a", &results[0], &results[1], "--group", "b", &results[2], &results[3]]);
+    assert_eq!(code, 0, "{err}");
+    for row in ["mag s_xx", "mag r_x", "mag bx"] {
+        assert!(out.contains(row), "{row}: {out}");
+    }
+    assert!(out.contains("mrad") && out.contains("µT"), "{out}");
+    // A group with a magnetometer-less result leaves the magnetometer's rows out, and says so.
+    let plain = dir.path().join("plain.json");
+    let (rec, _) = simulate(dir.path(), 15);
+    assert_eq!(run(&["calibrate", rec.to_str().unwrap(), "--no-mag", "--out", plain.to_str().unwrap()]).0, 0);
+    let (code, out, err) = run(&[
+        "compare",
+        "--group",
+        "a",
+        &results[0],
+        &results[1],
+        "--group",
+        "b",
+        &results[2],
+        plain.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!out.contains("mag bx") && err.contains("only some results"), "{out}\n{err}");
 }
 
 #[test]
@@ -310,4 +359,45 @@ fn a_magnetometer_file_of_its_own_is_matched_by_time_or_refused() {
         run(&["calibrate", acc.to_str().unwrap(), "--mag", short.to_str().unwrap(), "--units", "mps2"]);
     assert_ne!(code, 0);
     assert!(err.contains("no time column and 500 samples"), "{err}");
+}
+
+#[test]
+fn apply_corrects_the_magnetometer_alone_and_beside_the_other_triads() {
+    let dir = tempfile::tempdir().unwrap();
+    // PX4's log alone: each calibrated sample has the fitted radius's magnitude (µT, no F).
+    let px4 = data("px4_mag/mag.csv");
+    let res = dir.path().join("px4.json");
+    assert_eq!(run(&["calibrate", px4.to_str().unwrap(), "--out", res.to_str().unwrap()]).0, 0);
+    let out = dir.path().join("px4.cal.csv");
+    let (code, said, err) =
+        run(&["apply", res.to_str().unwrap(), px4.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(said.contains("Wrote 231 calibrated field samples"), "{said}");
+    assert!(err.is_empty(), "{err}");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&res).unwrap()).unwrap();
+    let radius_ut = v["magnetometer"]["field"]["radius_ut"].as_f64().unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(text.starts_with("# plumb apply") && text.contains("calibrated magnetic field in µT"), "{text}");
+    let norms: Vec<f64> = text.lines().skip(2).map(|l| l.split(',').nth(4).unwrap().parse().unwrap()).collect();
+    assert_eq!(norms.len(), 231);
+    let rms = (norms.iter().map(|n| (n / radius_ut - 1.0).powi(2)).sum::<f64>() / 231.0).sqrt();
+    let fit = v["magnetometer"]["rms_percent"].as_f64().unwrap() / 100.0;
+    assert!((rms - fit).abs() < 0.2 * fit, "applied RMS {rms} against the fit's {fit}");
+    // A 9-axis session: the field columns beside the others, scaled to the expected 48 µT.
+    let (rec, _) = simulate(dir.path(), 4);
+    let res = dir.path().join("nine.json");
+    let r = rec.to_str().unwrap();
+    assert_eq!(run(&["calibrate", r, "--field", "48uT", "--out", res.to_str().unwrap()]).0, 0);
+    let out = dir.path().join("nine.cal.csv");
+    let (code, _, err) = run(&["apply", res.to_str().unwrap(), r, "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(text.lines().nth(1), Some("t,fx,fy,fz,norm,wx,wy,wz,mx,my,mz,mnorm"));
+    let m: Vec<f64> = text.lines().skip(2).map(|l| l.split(',').nth(11).unwrap().parse().unwrap()).collect();
+    let mean = m.iter().sum::<f64>() / m.len() as f64;
+    assert!((mean / 48.0 - 1.0).abs() < 0.005, "mean |m| {mean} µT");
+    // Read with --no-mag, the file has no field: said, and the rest is corrected.
+    let (code, _, err) = run(&["apply", res.to_str().unwrap(), r, "--no-mag", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert!(err.contains("the calibration has a magnetometer but") && err.contains("has none"), "{err}");
 }

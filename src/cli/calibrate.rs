@@ -202,6 +202,7 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
         }
         None => (calibrate_recording(&rec, gravity.value, &options, &|_| {}).map_err(no_calibration)?, None),
     };
+    let input = input_record(&a, &rec);
     let metadata = Metadata {
         device: a.device,
         serial: a.serial,
@@ -216,18 +217,7 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     let context =
         RecordingContext { rate_hz: rec.rate_hz, detect, gravity, units: rec.units(), residual, metadata, notices };
     let mut file = ResultFile::from_recording(&cal, context);
-    file.input = Some(InputRecord {
-        units: rec.read_units,
-        counts_per_g: a.read.counts_per_g,
-        time_col: a.read.time_col,
-        acc_cols: a.read.acc_cols.map(|c| c.0),
-        gyro_cols: a.read.gyro_cols.map(|c| c.0),
-        rate_hz: a.read.rate,
-        time_unit: a.read.time_unit.map(super::args::TimeUnitArg::factor),
-        no_time: a.read.no_time,
-        gyro_file: a.read.gyro.as_ref().map(|g| g.display().to_string()),
-        gyro_units: rec.gyro_units,
-    });
+    file.input = Some(input);
     file.reading = rec.reading.as_deref().cloned();
     if let (Some(k), Some(o)) = (&known, &known_outcome) {
         file.attach_known(o, k);
@@ -259,6 +249,27 @@ pub fn run(a: CalibrateArgs) -> Result<(), Failure> {
     conformity_exit(&file)
 }
 
+/// How the recording was read, for `plumb apply` to read a file the same way.
+fn input_record(a: &CalibrateArgs, rec: &crate::calib::recording::Recording) -> InputRecord {
+    InputRecord {
+        units: rec.read_units,
+        counts_per_g: a.read.counts_per_g,
+        time_col: a.read.time_col,
+        acc_cols: a.read.acc_cols.map(|c| c.0),
+        gyro_cols: a.read.gyro_cols.map(|c| c.0),
+        rate_hz: a.read.rate,
+        time_unit: a.read.time_unit.map(super::args::TimeUnitArg::factor),
+        no_time: a.read.no_time,
+        gyro_file: a.read.gyro.as_ref().map(|g| g.display().to_string()),
+        gyro_units: rec.gyro_units,
+        topic: a.read.topic.clone(),
+        mag_cols: a.read.mag_cols.map(|c| c.0),
+        mag_file: a.read.mag.as_ref().map(|g| g.display().to_string()),
+        mag_topic: a.read.mag_topic.clone(),
+        mag_units: rec.mag_units,
+    }
+}
+
 /// A magnetometer alone (a file with no accelerometer, or `--only mag`): its table, or its
 /// result (`plumb.calibration/3` with a `magnetometer` section and no accelerometer).
 fn run_mag_only(
@@ -287,6 +298,7 @@ fn run_mag_only(
         metadata,
         reading: rec.reading.as_deref().cloned(),
         notices: rec.notices.clone(),
+        input: Some(input_record(a, rec)),
     };
     if let Some(out) = &a.out {
         file.write(out)

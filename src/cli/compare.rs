@@ -188,11 +188,38 @@ pub fn run(mut a: CompareArgs) -> Result<(), Failure> {
         }
     };
     let labels = crate::io::comparison::labels(units, gyro);
+    // The magnetometer's join when every result has one in the same units: S where every
+    // result claims soft iron, R where every one estimated it.
+    let mags: Vec<Option<&crate::io::result_mag::Magnetometer>> = all.iter().map(|r| r.magnetometer.as_ref()).collect();
+    let mag_labels = match mags.first() {
+        Some(Some(m0)) if mags.iter().all(|m| m.is_some_and(|m| m.input_units == m0.input_units)) => {
+            let soft = mags.iter().all(|m| m.is_some_and(|m| m.soft_iron));
+            let aligned = mags.iter().all(|m| m.is_some_and(|m| m.aligned));
+            crate::io::comparison::mag_labels(m0.input_units, soft, aligned)
+        }
+        _ => {
+            if mags.iter().any(|m| m.is_some()) {
+                eprintln!(
+                    "plumb: note: only some results (or results in different units) have a magnetometer: its parameters are left out"
+                );
+            }
+            Vec::new()
+        }
+    };
     let groups = loaded
         .iter()
-        .map(|(name, rs)| (name.clone(), rs.iter().map(|(_, r)| crate::io::comparison::values(r, &labels)).collect()))
+        .map(|(name, rs)| {
+            let rows = rs.iter().map(|(_, r)| {
+                let mut v = crate::io::comparison::values(r, &labels);
+                if let Some(m) = r.magnetometer.as_ref().filter(|_| !mag_labels.is_empty()) {
+                    v.extend(crate::io::comparison::mag_values(m, &mag_labels));
+                }
+                v
+            });
+            (name.clone(), rows.collect())
+        })
         .collect();
-    let params = labels.into_iter().map(|l| l.0).collect();
+    let params = labels.into_iter().map(|l| l.0).chain(mag_labels.iter().map(|l| l.0.clone())).collect();
     let c = Comparison::new(params, groups, a.welch).map_err(|(name, e)| bad(format!("group '{name}': {e}")))?;
     if a.json {
         super::out(&format!("{}\n", serde_json::to_string_pretty(&to_json(&c, a.alpha)).unwrap_or_default()));

@@ -185,8 +185,11 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
 }
 
 pub fn run_report(a: ReportArgs) -> Result<(), Failure> {
-    let r = ResultFile::read(&a.input).map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))?;
-    write_out(&Some(a.out.clone()), &crate::io::report::html(&r))?;
+    let html = match crate::io::result_file::read_any(&a.input).map_err(|e| Failure::bad_input(anyhow::anyhow!(e)))? {
+        crate::io::result_file::AnyResult::Calibration(r) => crate::io::report::html(&r),
+        crate::io::result_file::AnyResult::MagnetometerAlone(m) => crate::io::report::html_mag(&m),
+    };
+    write_out(&Some(a.out.clone()), &html)?;
     super::out(&format!("Report written to {}\n", a.out.display()));
     Ok(())
 }

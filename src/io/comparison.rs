@@ -61,6 +61,39 @@ pub fn scaled(acc: &[f64], gyro: Option<&[f64; 12]>, labels: &[(ParamLabel, f64)
     v.iter().zip(labels).map(|(x, (_, k))| x * k).collect()
 }
 
+/// The magnetometer's compared parameters: S when every result claims it (soft iron), R in
+/// mrad when every result estimated it, b always (input units); each with its index in
+/// [`crate::calib::mag::MAG_PARAM_NAMES`].
+pub fn mag_labels(units: crate::calib::mag::MagUnits, soft: bool, aligned: bool) -> Vec<(ParamLabel, f64, usize)> {
+    use crate::calib::mag::MAG_PARAM_NAMES;
+    (0..MAG_PARAM_NAMES.len())
+        .filter(|&i| match i {
+            0..=5 => soft,
+            6..=8 => aligned,
+            _ => true,
+        })
+        .map(|i| {
+            let (unit, k) = match i {
+                6..=8 => ("mrad", 1000.0),
+                _ => (units.param_unit(i), 1.0),
+            };
+            let p = ParamLabel {
+                name: format!("mag {}", MAG_PARAM_NAMES[i]),
+                unit: unit.into(),
+                scale: k,
+                file_unit: units.param_unit(i).into(),
+            };
+            (p, k, i)
+        })
+        .collect()
+}
+
+/// A magnetometer's parameters in the order of [`mag_labels`], scaled.
+pub fn mag_values(m: &crate::io::result_mag::Magnetometer, labels: &[(ParamLabel, f64, usize)]) -> Vec<f64> {
+    let p = m.params.to_array();
+    labels.iter().map(|(_, k, i)| p[*i] * k).collect()
+}
+
 /// A value as people read it: six significant digits, fixed-point from 10⁻⁴ to 10⁶.
 pub fn readable(v: f64) -> String {
     if !v.is_finite() {

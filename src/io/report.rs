@@ -14,11 +14,9 @@ fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
-/// The report for a result file.
-pub fn html(r: &ResultFile) -> String {
-    let m = &r.metadata;
-    let units = r.accelerometer.input_units;
-    let g = r.gravity.value;
+/// The page's head, style and the calibration's particulars (`gravity` in words, or what
+/// stands for it).
+fn head(m: &super::result_file::Metadata, gravity: &str) -> String {
     let mut s = String::new();
     let _ = write!(
         s,
@@ -51,9 +49,17 @@ tr:nth-child(even) td {{ background: #f7f8fa; }} .mono {{ font-family: "DejaVu S
         created = esc(&m.created),
         source = esc(&m.source),
         notes = esc(&m.notes),
-        gravity = esc(&r.gravity.describe()),
+        gravity = esc(gravity),
         software = esc(&m.software),
     );
+    s
+}
+
+/// The report for a result file.
+pub fn html(r: &ResultFile) -> String {
+    let units = r.accelerometer.input_units;
+    let g = r.gravity.value;
+    let mut s = head(&r.metadata, &r.gravity.describe());
     let _ = write!(
         s,
         r#"<h2>Result</h2>
@@ -72,6 +78,9 @@ RMS of ‖f‖ − g over the poses: <b>{before:.3} mg before</b>, <b class="ok"
     known_section(&mut s, r);
     if let Some(gy) = &r.gyroscope {
         gyro_section(&mut s, gy);
+    }
+    if let Some(mag) = &r.magnetometer {
+        mag_section(&mut s, mag);
     }
     let _ = write!(
         s,
@@ -334,4 +343,110 @@ fn bars_svg(name: &str, v: &[f64], colour: &str) -> String {
     }
     s.push_str("</svg>");
     s
+}
+
+/// The report of a magnetometer alone (a file with no accelerometer).
+pub fn html_mag(r: &super::result_file::MagResultFile) -> String {
+    let mut s = head(&r.metadata, "not used (a magnetometer alone)");
+    mag_section(&mut s, &r.magnetometer);
+    s.push_str("</body></html>\n");
+    s
+}
+
+/// The magnetometer: model, parameters ± 1σ, the field expected and measured, MotionCal's
+/// metrics against their gates, the checks, the warnings, |m| and the dip per still pose.
+fn mag_section(s: &mut String, m: &super::result_mag::Magnetometer) {
+    use crate::calib::mag::MAG_PARAM_NAMES;
+    use crate::calib::mag::coverage::{FIT_ERROR_LIMIT, GAPS_FULL, VARIANCE_GATE, WOBBLE_GATE};
+    let f = &m.field;
+    let _ = write!(
+        s,
+        r#"<h2>Magnetometer</h2>
+<p>Model <span class="mono">m = R S (m<sub>raw</sub> − b)</span>: b the hard-iron offset in {u} (subtracted), S symmetric soft iron relative to the fitted radius, R = exp([r]×) into the accelerometer's frame (r in rad{aligned}); m in {out}. {n} samples, {k} fitted.{hard}</p>
+<p>Expected field: {exp}. Measured radius {radius}. Inclination: {incl}. RMS of the radius residual <b>{before:.2} % before</b> (about the sphere), <b class="ok">{after:.3} % after</b> ({rms:.4} {out}).</p>
+<table><tr><th>parameter</th><th>value</th><th>± 1σ</th><th>unit</th></tr>
+"#,
+        u = esc(m.input_units.label()),
+        aligned = if m.aligned { "" } else { "; not estimated: no still poses with an accelerometer" },
+        out = esc(&m.output_unit),
+        n = m.samples,
+        k = m.samples_fitted,
+        hard = if m.soft_iron {
+            String::new()
+        } else {
+            r#" <b class="warn">Hard iron only: the coverage is too thin to claim S (kept as fitted, σ not given, not exported).</b>"#.into()
+        },
+        exp = esc(&f.expected_ut.map(|v| format!("{v:.3} µT ({})", f.source)).unwrap_or_else(|| f.source.clone())),
+        radius = esc(&match f.radius_ut {
+            Some(r) => format!("{:.6} {} = {r:.3} µT", f.radius, m.input_units.label()),
+            None => format!("{:.6} {}", f.radius, m.input_units.label()),
+        }),
+        incl = esc(&format!(
+            "measured {}, expected {}",
+            f.inclination_deg.map(|v| format!("{v:.2}°")).unwrap_or_else(|| "not measured".into()),
+            f.expected_inclination_deg.map(|v| format!("{v:.2}°")).unwrap_or_else(|| "unknown".into())
+        )),
+        before = m.rms_before_percent,
+        after = m.rms_percent,
+        rms = m.rms,
+    );
+    let (p, sg) = (m.params.to_array(), m.sigma.to_array());
+    for i in 0..MAG_PARAM_NAMES.len() {
+        let sigma = if sg[i].is_finite() {
+            format!("{:.3e}", sg[i])
+        } else if i < 6 && !m.soft_iron {
+            "not claimed".into()
+        } else {
+            "not estimated".into()
+        };
+        let _ = writeln!(
+            s,
+            r#"<tr><td class="mono">{}</td><td class="mono">{:.9}</td><td class="mono">{sigma}</td><td>{}</td></tr>"#,
+            MAG_PARAM_NAMES[i],
+            p[i],
+            esc(m.input_units.param_unit(i))
+        );
+    }
+    s.push_str("</table>\n");
+    let c = &m.coverage;
+    s.push_str(r#"<table><tr><th>coverage (MotionCal)</th><th>value</th><th>gate</th><th></th></tr>"#);
+    for (name, v, gate) in [
+        ("gaps", c.gaps, GAPS_FULL),
+        ("variance", c.variance, VARIANCE_GATE),
+        ("wobble", c.wobble, WOBBLE_GATE),
+        ("fit error", c.fit_error, FIT_ERROR_LIMIT),
+    ] {
+        let (word, class) = if v < gate { ("passes", "ok") } else { ("over", "warn") };
+        let _ = write!(
+            s,
+            r#"<tr><td>{name}</td><td class="mono">{v:.2} %</td><td class="mono">&lt; {gate:.1} %</td><td class="{class}">{word}</td></tr>"#
+        );
+    }
+    s.push_str("</table>\n<ul>");
+    for k in &m.checks {
+        let _ = write!(
+            s,
+            r#"<li class="{}">{} {}: {}</li>"#,
+            if k.passed { "ok" } else { "warn" },
+            if k.passed { "✓" } else { "✗" },
+            esc(&k.name),
+            esc(&k.detail)
+        );
+    }
+    s.push_str("</ul>");
+    warning_list(s, &m.warnings, "No magnetometer warning.");
+    if !m.poses.is_empty() {
+        let before: Vec<f64> = m.poses.iter().map(|p| p.magnitude_raw).collect();
+        let after: Vec<f64> = m.poses.iter().map(|p| p.magnitude).collect();
+        let dip: Vec<f64> = m.poses.iter().map(|p| p.inclination_deg).filter(|d| d.is_finite()).collect();
+        let _ = writeln!(
+            s,
+            r#"<div class="figs"><div class="fig">{}{}<p class="small">|m| per still pose: before in {}, after in {} (each on its own scale).</p></div><div class="fig">{}<p class="small">Dip (inclination) per still pose, degrees.</p></div></div>"#,
+            bars_svg("before", &before, "#8a909c"),
+            bars_svg("after", &after, "#3d8fd1"),
+            esc(m.input_units.label()),
+            esc(&m.output_unit),
+            bars_svg("dip", &dip, "#b05aa0")
+        );
+    }
 }

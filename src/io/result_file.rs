@@ -296,6 +296,18 @@ pub struct InputRecord {
     /// The gyroscope's own file, when it came in one.
     pub gyro_file: Option<String>,
     pub gyro_units: Option<GyroUnits>,
+    /// The IMU topic of a ROS bag, when one was named.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub topic: Option<String>,
+    /// The magnetometer's columns, file, bag topic and units as read, when it had them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mag_cols: Option<[usize; 3]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mag_file: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mag_topic: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mag_units: Option<crate::calib::mag::MagUnits>,
 }
 
 impl InputRecord {
@@ -311,6 +323,10 @@ impl InputRecord {
             units: self.units,
             counts_per_g: self.counts_per_g,
             gyro_units: self.gyro_units,
+            topic: self.topic.clone(),
+            mag_cols: self.mag_cols,
+            mag_topic: self.mag_topic.clone(),
+            mag_units: self.mag_units,
             ..Default::default()
         }
     }
@@ -859,6 +875,9 @@ pub struct MagResultFile {
     pub reading: Option<crate::calib::reading::Reading>,
     #[serde(default)]
     pub notices: Vec<String>,
+    /// How the input was read, so that `plumb apply` reads a file the same way.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input: Option<InputRecord>,
 }
 
 impl MagResultFile {

@@ -81,15 +81,7 @@ fn gauge_rows(ui: &mut Ui, c: &Coverage) {
 fn field_points(m: &Magnetometer, raw: &[[f64; 3]]) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, [usize; 100]) {
     let r = m.field.radius.max(1e-300);
     let before: Vec<[f64; 3]> = raw.iter().map(|p| std::array::from_fn(|a| (p[a] - m.sphere_offset[a]) / r)).collect();
-    let mm = nalgebra::Matrix3::from_row_slice(&m.matrix.concat());
-    let b = m.params.offset();
-    let mut after: Vec<[f64; 3]> = raw
-        .iter()
-        .map(|p| {
-            let v = mm * (nalgebra::Vector3::from(*p) - b);
-            [v.x, v.y, v.z]
-        })
-        .collect();
+    let mut after: Vec<[f64; 3]> = raw.iter().map(|p| m.apply(*p)).collect();
     let cells = coverage::histogram(&before);
     let mut norms: Vec<f64> = after.iter().map(|v| crate::calib::model::norm3(*v)).collect();
     norms.sort_by(f64::total_cmp);
