@@ -1,5 +1,7 @@
 //! One frame of the capture screen (the `ui` pass, headless) with the simulator
-//! streaming at 1 kHz and the 10 s plot: `cargo bench --bench ui_frame`.
+//! streaming at 1 kHz and the 10 s plot: `cargo bench --bench ui_frame`. Then the
+//! Magnetometer screen while its fit re-runs on the worker as points arrive: every frame's
+//! time, the longest and the 99th percentile (target: no frame over 16 ms).
 
 #![allow(clippy::unwrap_used, clippy::expect_used)]
 
@@ -33,9 +35,39 @@ fn capture_screen() -> Harness<'static, PlumbApp> {
     h
 }
 
+/// Frames of the Magnetometer screen in real time (the worker refits meanwhile): the longest,
+/// the 99th percentile and the refits done.
+fn magnetometer_frames(h: &mut Harness<'static, PlumbApp>) {
+    h.state_mut().handle(plumb::ui::app::Action::OpenMag);
+    let mut ms = Vec::new();
+    let start = std::time::Instant::now();
+    while start.elapsed().as_secs_f64() < 20.0 {
+        let t = std::time::Instant::now();
+        h.step();
+        ms.push(t.elapsed().as_secs_f64() * 1e3);
+        // 60 frames a second of wall time, as a window would draw them.
+        std::thread::sleep(std::time::Duration::from_secs_f64((1.0 / 60.0 - t.elapsed().as_secs_f64()).max(0.0)));
+    }
+    let s = h.state().mag_screen.clone().unwrap();
+    ms.sort_by(f64::total_cmp);
+    eprintln!(
+        "magnetometer screen: {} frames, longest {:.2} ms, 99th percentile {:.2} ms, median {:.2} ms (target: none over 16 ms); {} refits on the worker, the last {:.1} ms, {} field samples, gates {}",
+        ms.len(),
+        ms[ms.len() - 1],
+        ms[ms.len() * 99 / 100],
+        ms[ms.len() / 2],
+        s.fits,
+        1e3 * s.seconds,
+        h.state().mag_log.times.len(),
+        if s.done { "passed" } else { "not yet passed" }
+    );
+    h.state_mut().handle(plumb::ui::app::Action::CloseMag);
+}
+
 fn bench(c: &mut Criterion) {
     let mut h = capture_screen();
     c.bench_function("capture_frame_1khz", |b| b.iter(|| h.step()));
+    magnetometer_frames(&mut h);
     // Memory over one hour of a 1 kHz stream: logic ticks only (no drawing), 60 per second.
     let rss_before = rss_kib();
     for i in 0..(3600 * 60) {

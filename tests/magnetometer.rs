@@ -355,6 +355,17 @@ fn a_magnetometer_file_of_its_own_is_matched_by_time_or_refused() {
     // Its unit is the magnetometer's (unstated here), not the counts its columns were read as.
     assert_eq!(v["magnetometer"]["units"], "unstated", "{}", v["magnetometer"]);
     assert!(v["magnetometer"]["evidence"].as_str().unwrap().contains("--mag"));
+    // The guess of its columns is said of the magnetometer, not of an accelerometer.
+    let (_, table, _) = run(&["inspect", acc.to_str().unwrap(), "--mag", mag.to_str().unwrap(), "--units", "mps2"]);
+    assert!(
+        table
+            .contains("mag.txt: no header; reading column 0 as time and columns 1, 2, 3 as the magnetometer's x, y, z"),
+        "{table}"
+    );
+    assert!(
+        !table.contains("1, 2, 3 as the magnetometer's x, y, z (counted from 0, as --time-col/--acc-cols"),
+        "{table}"
+    );
     let (code, _, err) =
         run(&["calibrate", acc.to_str().unwrap(), "--mag", short.to_str().unwrap(), "--units", "mps2"]);
     assert_ne!(code, 0);

@@ -152,8 +152,13 @@ fn thin_cell(v: [f64; 3]) -> usize {
 /// evenly spread in time (the cells are directions about the linear sphere's centre).
 /// Deterministic; the order of `points` is kept.
 pub fn thin(points: &[[f64; 3]], cap: usize) -> Vec<[f64; 3]> {
+    thin_indices(points, cap).into_iter().map(|i| points[i]).collect()
+}
+
+/// The indices of the points [`thin`] keeps, in order.
+pub fn thin_indices(points: &[[f64; 3]], cap: usize) -> Vec<usize> {
     let Some((c, _)) = super::fit::linear_sphere(points) else {
-        return points.to_vec();
+        return (0..points.len()).collect();
     };
     let cells: Vec<u16> = points.iter().map(|p| thin_cell([p[0] - c[0], p[1] - c[1], p[2] - c[2]]) as u16).collect();
     let mut count = vec![0usize; THIN_BANDS * THIN_SECTORS];
@@ -161,17 +166,17 @@ pub fn thin(points: &[[f64; 3]], cap: usize) -> Vec<[f64; 3]> {
         count[k as usize] += 1;
     }
     if count.iter().all(|&n| n <= cap) {
-        return points.to_vec();
+        return (0..points.len()).collect();
     }
     // The j-th point of a cell of n is kept when it starts a new stride of n / cap.
     let mut seen = vec![0usize; count.len()];
     let mut out = Vec::with_capacity(count.iter().map(|&n| n.min(cap)).sum());
-    for (p, &k) in points.iter().zip(&cells) {
+    for (i, &k) in cells.iter().enumerate() {
         let k = k as usize;
         let (j, n) = (seen[k], count[k]);
         seen[k] += 1;
         if n <= cap || (j * cap) / n != ((j + 1) * cap) / n {
-            out.push(*p);
+            out.push(i);
         }
     }
     out

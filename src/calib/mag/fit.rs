@@ -64,33 +64,24 @@ pub(super) struct SphereModel<'a> {
     pub(super) points: &'a [[f64; 3]],
 }
 
-impl Model for SphereModel<'_> {
-    fn residuals(&self, x: &[f64]) -> Option<DVector<f64>> {
-        let b = Vector3::new(x[1], x[2], x[3]);
-        Some(DVector::from_iterator(
-            self.points.len(),
-            self.points.iter().map(|p| (Vector3::from(*p) - b).norm() - x[0]),
-        ))
+impl Rows for SphereModel<'_> {
+    const N: usize = 4;
+
+    fn points(&self) -> &[[f64; 3]] {
+        self.points
     }
 
-    fn jacobian(&self, x: &[f64]) -> Option<(DMatrix<f64>, f64)> {
-        let b = Vector3::new(x[1], x[2], x[3]);
-        let mut j = DMatrix::zeros(self.points.len(), 4);
-        let mut cost = 0.0;
-        for (i, p) in self.points.iter().enumerate() {
-            let v = Vector3::from(*p) - b;
-            let n = v.norm();
-            if n == 0.0 {
-                return None;
-            }
-            let r = n - x[0];
-            cost += r * r;
-            j[(i, 0)] = -1.0;
-            for a in 0..3 {
-                j[(i, 1 + a)] = -v[a] / n;
-            }
+    fn row(&self, x: &[f64], p: &[f64; 3], j: &mut [f64]) -> Option<f64> {
+        let v = Vector3::from(*p) - Vector3::new(x[1], x[2], x[3]);
+        let n = v.norm();
+        if n == 0.0 {
+            return None;
         }
-        Some((j, cost))
+        j[0] = -1.0;
+        for a in 0..3 {
+            j[1 + a] = -v[a] / n;
+        }
+        Some(n - x[0])
     }
 }
 
@@ -104,43 +95,143 @@ fn s_of(x: &[f64]) -> nalgebra::Matrix3<f64> {
     nalgebra::Matrix3::new(x[0], x[3], x[4], x[3], x[1], x[5], x[4], x[5], x[2])
 }
 
-impl Model for EllipsoidModel<'_> {
-    fn residuals(&self, x: &[f64]) -> Option<DVector<f64>> {
+impl Rows for EllipsoidModel<'_> {
+    const N: usize = 9;
+
+    fn points(&self) -> &[[f64; 3]] {
+        self.points
+    }
+
+    fn row(&self, x: &[f64], p: &[f64; 3], j: &mut [f64]) -> Option<f64> {
         let s = s_of(x);
-        let b = Vector3::new(x[6], x[7], x[8]);
-        Some(DVector::from_iterator(
-            self.points.len(),
-            self.points.iter().map(|p| (s * (Vector3::from(*p) - b)).norm() - self.radius),
-        ))
+        let v = Vector3::from(*p) - Vector3::new(x[6], x[7], x[8]);
+        let w = s * v;
+        let n = w.norm();
+        if n == 0.0 {
+            return None;
+        }
+        let u = w / n; // dr/dw
+        j[0] = u.x * v.x;
+        j[1] = u.y * v.y;
+        j[2] = u.z * v.z;
+        j[3] = u.x * v.y + u.y * v.x;
+        j[4] = u.x * v.z + u.z * v.x;
+        j[5] = u.y * v.z + u.z * v.y;
+        let db = -(s * u); // S symmetric: Sᵀ u = S u
+        j[6] = db.x;
+        j[7] = db.y;
+        j[8] = db.z;
+        Some(n - self.radius)
+    }
+}
+
+/// A model of one residual per point, with its analytic Jacobian row: the full residual
+/// vector and Jacobian, and the normal equations in one pass, come from it.
+pub(super) trait Rows {
+    /// Parameters.
+    const N: usize;
+    fn points(&self) -> &[[f64; 3]];
+    /// The residual of point `p` at `x`, its derivatives written into `j` (`None`: not
+    /// defined there).
+    fn row(&self, x: &[f64], p: &[f64; 3], j: &mut [f64]) -> Option<f64>;
+}
+
+impl<R: Rows> Model for R {
+    fn residuals(&self, x: &[f64]) -> Option<DVector<f64>> {
+        let mut j = vec![0.0; R::N];
+        let r: Option<Vec<f64>> = self.points().iter().map(|p| self.row(x, p, &mut j)).collect();
+        r.map(DVector::from_vec)
     }
 
     fn jacobian(&self, x: &[f64]) -> Option<(DMatrix<f64>, f64)> {
-        let s = s_of(x);
-        let b = Vector3::new(x[6], x[7], x[8]);
-        let mut j = DMatrix::zeros(self.points.len(), 9);
+        let pts = self.points();
+        let mut jac = DMatrix::zeros(pts.len(), R::N);
+        let mut row = vec![0.0; R::N];
         let mut cost = 0.0;
-        for (i, p) in self.points.iter().enumerate() {
-            let v = Vector3::from(*p) - b;
-            let w = s * v;
-            let n = w.norm();
-            if n == 0.0 {
-                return None;
-            }
-            let r = n - self.radius;
+        for (i, p) in pts.iter().enumerate() {
+            let r = self.row(x, p, &mut row)?;
             cost += r * r;
-            let u = w / n; // dr/dw
-            j[(i, 0)] = u.x * v.x;
-            j[(i, 1)] = u.y * v.y;
-            j[(i, 2)] = u.z * v.z;
-            j[(i, 3)] = u.x * v.y + u.y * v.x;
-            j[(i, 4)] = u.x * v.z + u.z * v.x;
-            j[(i, 5)] = u.y * v.z + u.z * v.y;
-            let db = -(s * u); // S symmetric: Sᵀ u = S u
-            j[(i, 6)] = db.x;
-            j[(i, 7)] = db.y;
-            j[(i, 8)] = db.z;
+            for (k, v) in row.iter().enumerate() {
+                jac[(i, k)] = *v;
+            }
         }
-        Some((j, cost))
+        Some((jac, cost))
+    }
+}
+
+/// A model handed to the solver in its reduced form: at each point x, with J = Q R the
+/// Jacobian of the `inner` model (n columns, one row per point), the residual
+/// `[Qᵀ r ; ‖(I − Q Qᵀ) r‖]` and the Jacobian `[R ; 0]` (n + 1 rows).
+///
+/// The solver's model `‖r̃ + J̃ p‖²` is then exactly `‖r + J p‖²`, its cost `‖r̃‖²` exactly
+/// `‖r‖²`, `J̃ᵀ r̃ = Jᵀ r` and the column norms the same: every step, ratio and convergence
+/// test of Levenberg–Marquardt is the full problem's, while the solver's own pivoted QR runs
+/// on n + 1 rows instead of one per point. R comes from the Cholesky factor of JᵀJ (a
+/// matrix product, fast); where JᵀJ is not positive definite the full rows are handed over.
+struct Reduced<M> {
+    inner: M,
+    /// The last point reduced, its residual and Jacobian.
+    cache: std::cell::RefCell<Option<(Vec<f64>, DVector<f64>, DMatrix<f64>, f64)>>,
+}
+
+impl<M: Rows> Reduced<M> {
+    fn new(inner: M) -> Self {
+        Self { inner, cache: std::cell::RefCell::new(None) }
+    }
+
+    fn at(&self, x: &[f64]) -> Option<(DVector<f64>, DMatrix<f64>, f64)> {
+        if let Some((cx, r, j, cost)) = self.cache.borrow().as_ref()
+            && cx.as_slice() == x
+        {
+            return Some((r.clone(), j.clone(), *cost));
+        }
+        // JᵀJ, Jᵀr and rᵀr in one pass over the points, J never stored.
+        let n = M::N;
+        let mut ata = DMatrix::<f64>::zeros(n, n);
+        let mut atr = DVector::<f64>::zeros(n);
+        let mut cost = 0.0;
+        let mut row = vec![0.0; n];
+        for p in self.inner.points() {
+            let r = self.inner.row(x, p, &mut row)?;
+            cost += r * r;
+            for a in 0..n {
+                atr[a] += row[a] * r;
+                for b in a..n {
+                    ata[(a, b)] += row[a] * row[b];
+                }
+            }
+        }
+        for a in 0..n {
+            for b in 0..a {
+                ata[(a, b)] = ata[(b, a)];
+            }
+        }
+        let (rr, jj) = match ata.cholesky() {
+            Some(ch) => {
+                let l = ch.l();
+                let y = l.solve_lower_triangular(&atr).unwrap_or_else(|| DVector::zeros(n));
+                let mut rr = DVector::zeros(n + 1);
+                rr.rows_mut(0, n).copy_from(&y);
+                rr[n] = (cost - y.norm_squared()).max(0.0).sqrt();
+                let mut jj = DMatrix::zeros(n + 1, n);
+                jj.view_mut((0, 0), (n, n)).copy_from(&l.transpose());
+                (rr, jj)
+            }
+            // Not positive definite (degenerate points): the full rows, as they are.
+            None => (self.inner.residuals(x)?, self.inner.jacobian(x)?.0),
+        };
+        *self.cache.borrow_mut() = Some((x.to_vec(), rr.clone(), jj.clone(), cost));
+        Some((rr, jj, cost))
+    }
+}
+
+impl<M: Rows> Model for Reduced<M> {
+    fn residuals(&self, x: &[f64]) -> Option<DVector<f64>> {
+        self.at(x).map(|(r, _, _)| r)
+    }
+
+    fn jacobian(&self, x: &[f64]) -> Option<(DMatrix<f64>, f64)> {
+        self.at(x).map(|(_, j, cost)| (j, cost))
     }
 }
 
@@ -154,8 +245,8 @@ struct Solved<const N: usize> {
 
 /// Levenberg–Marquardt over every parameter of `model` from `start` (`N` parameters), with σ
 /// and the condition of JᵀJ at the solution.
-fn solve<M: Model, const N: usize>(model: M, start: &[f64; N]) -> Result<Solved<N>, MagError> {
-    let problem = Problem::new(model, start, (0..N).collect(), None);
+fn solve<M: Rows, const N: usize>(model: M, start: &[f64; N]) -> Result<Solved<N>, MagError> {
+    let problem = Problem::new(Reduced::new(model), start, (0..N).collect(), None);
     let (problem, report) = LevenbergMarquardt::new().with_patience(200).minimize(problem);
     if !report.termination.was_successful() {
         return Err(MagError::Failed(describe_termination(&report.termination)));
@@ -164,9 +255,11 @@ fn solve<M: Model, const N: usize>(model: M, start: &[f64; N]) -> Result<Solved<
     if x.iter().any(|v| !v.is_finite()) {
         return Err(MagError::Failed("the solution is not finite".into()));
     }
-    let (jac, cost) = problem.full_jacobian().ok_or_else(|| MagError::Failed("the Jacobian is not finite".into()))?;
-    let residuals: Vec<f64> = problem.model.residuals(&x).map(|r| r.iter().copied().collect()).unwrap_or_default();
-    let dof = jac.nrows().saturating_sub(N);
+    // σ from the reduced Jacobian at the solution: its JᵀJ is the full one's.
+    let (_, jac, cost) = problem.model.at(&x).ok_or_else(|| MagError::Failed("the Jacobian is not finite".into()))?;
+    let residuals: Vec<f64> =
+        problem.model.inner.residuals(&x).map(|r| r.iter().copied().collect()).unwrap_or_default();
+    let dof = residuals.len().saturating_sub(N);
     let rv = if dof > 0 { cost / dof as f64 } else { f64::NAN };
     let (sigma, _, condition) = crate::calib::fit::uncertainty::<N>(&jac, &(0..N).collect::<Vec<_>>(), rv);
     Ok(Solved { x, residuals, sigma, report: problem.report(&report, cost, rv, condition) })

@@ -401,6 +401,20 @@ pub fn read_mag_file(path: &Path, options: &ReadOptions) -> Result<Recording, Re
         ..Default::default()
     };
     let mut m = read_recording(path, &o)?;
+    // What the reader guessed of this file's columns is said of the magnetometer's (its
+    // columns are not the accelerometer's, and no --acc-cols chooses them).
+    let say = |n: &str| {
+        n.replace("as x, y, z", "as the magnetometer's x, y, z")
+            .replace(
+                ", as --time-col/--acc-cols count; use them otherwise",
+                "; give the file a header mx, my, mz otherwise",
+            )
+            .replace(", as --acc-cols counts; use it otherwise", "; give the file a header mx, my, mz otherwise")
+    };
+    m.notices = m.notices.iter().map(|n| say(n)).collect();
+    if let Some(r) = m.reading.as_mut() {
+        r.notices = r.notices.iter().map(|n| say(n)).collect();
+    }
     if m.mag.is_none() {
         // `t x y z`: the value columns were read as the triad.
         m.mag = Some(std::mem::take(&mut m.acc));

@@ -10,6 +10,14 @@ use crate::worker::MagJob;
 /// beyond, the oldest go (each pose keeps its own mean).
 pub const MAX_MAG_LOG: usize = 2_000_000;
 
+/// The log is thinned in place each time it grows by this many samples: its older part
+/// (more than [`MAG_KEEP_S`] back) to at most 4 × the fit's cap per cell, so that an hour
+/// at 1 kHz holds tens of thousands of samples, not millions, and the fit's own thinning
+/// still has its choice.
+pub const MAG_COMPACT_EVERY: usize = 50_000;
+/// Seconds of the newest samples never thinned (a pose being captured takes its mean there).
+pub const MAG_KEEP_S: f64 = 30.0;
+
 /// Shortest wait between two live refits of the Magnetometer screen, s of stream time.
 pub const MAG_REFIT_S: f64 = 0.5;
 
@@ -29,11 +37,30 @@ impl MagLog {
         self.times.push(t);
         self.values.push(v.map(|x| x as f32));
         self.given += 1;
+        if self.given.is_multiple_of(MAG_COMPACT_EVERY) {
+            self.compact();
+        }
         if self.times.len() > MAX_MAG_LOG + MAX_MAG_LOG / 8 {
             let k = self.times.len() - MAX_MAG_LOG;
             self.times.drain(..k);
             self.values.drain(..k);
         }
+    }
+
+    /// Thin the samples older than [`MAG_KEEP_S`] (see [`MAG_COMPACT_EVERY`]).
+    pub fn compact(&mut self) {
+        let Some(&last) = self.times.last() else { return };
+        let old = self.times.partition_point(|t| *t < last - MAG_KEEP_S);
+        let pts: Vec<[f64; 3]> = self.values[..old].iter().map(|v| v.map(f64::from)).collect();
+        let keep = crate::calib::mag::coverage::thin_indices(&pts, 4 * crate::calib::mag::coverage::CELL_CAP);
+        if keep.len() == old {
+            return;
+        }
+        let times: Vec<f64> = keep.iter().map(|&i| self.times[i]).chain(self.times[old..].iter().copied()).collect();
+        let values: Vec<[f32; 3]> =
+            keep.iter().map(|&i| self.values[i]).chain(self.values[old..].iter().copied()).collect();
+        self.times = times;
+        self.values = values;
     }
 
     pub fn clear(&mut self) {
@@ -319,5 +346,32 @@ impl PlumbApp {
             None => {}
         }
         had
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_log_thins_its_older_samples_and_keeps_the_newest_whole() {
+        let mut log = MagLog::default();
+        // An hour at 100 Hz of a field turning slowly about two axes, 48 µT.
+        let n = 360_000;
+        for i in 0..n {
+            let t = i as f64 / 100.0;
+            let (a, b) = (t * 0.05, t * 0.013);
+            log.push(t, [48.0 * a.cos() * b.cos(), 48.0 * a.sin() * b.cos(), 48.0 * b.sin()]);
+        }
+        assert_eq!(log.given, n);
+        assert!(log.times.len() < 40 * 1000 + MAG_COMPACT_EVERY, "{} samples kept", log.times.len());
+        // Time order kept, and the last 30 s whole.
+        assert!(log.times.windows(2).all(|w| w[0] < w[1]));
+        let last = *log.times.last().unwrap();
+        let recent = log.times.iter().filter(|t| **t >= last - MAG_KEEP_S).count();
+        assert_eq!(recent, (MAG_KEEP_S * 100.0) as usize + 1);
+        // A pose's mean over its span comes from every sample of it.
+        let m = log.mean(last - 2.0, last).unwrap();
+        assert!((crate::calib::model::norm3(m) - 48.0).abs() < 0.1, "{m:?}");
     }
 }
