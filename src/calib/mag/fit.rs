@@ -171,8 +171,11 @@ impl<R: Rows> Model for R {
 struct Reduced<M> {
     inner: M,
     /// The last point reduced, its residual and Jacobian.
-    cache: std::cell::RefCell<Option<(Vec<f64>, DVector<f64>, DMatrix<f64>, f64)>>,
+    cache: std::cell::RefCell<Option<ReducedAt>>,
 }
+
+/// A point, the reduced residual and Jacobian there, and the full cost Σ r².
+type ReducedAt = (Vec<f64>, DVector<f64>, DMatrix<f64>, f64);
 
 impl<M: Rows> Reduced<M> {
     fn new(inner: M) -> Self {
