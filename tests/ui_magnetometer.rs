@@ -52,6 +52,9 @@ fn a_simulated_session_calibrates_its_magnetometer_with_the_poses_and_a_refit_ag
     }
     assert_eq!(m.field.expected_ut, Some(48.0));
     assert_eq!(m.poses.len(), 30, "each pose's field is judged");
+    // No steel near the simulator: whatever the fit leaves (here soft iron may not be
+    // claimed, and its spread of |m| stays), no pose is named.
+    assert!(m.poses.iter().all(|p| p.disturbed.is_none()), "{:?}", m.warnings);
     // The session keeps the field's samples: a headless refit gives the wizard's magnetometer.
     let cli = refit(&h.state().session.path_in(dir.path()));
     let cm = cli.magnetometer.expect("refit fits the magnetometer too");

@@ -172,6 +172,20 @@ pub fn judge_poses(cal: &mut MagCalibration, statics: &[StaticPair]) {
     cal.field.inclination_deg = med_d;
     let expected_f = cal.field.expected_ut;
     let expected_i = cal.field.expected_inclination_deg;
+    // A pose is named only beyond what the fit itself leaves: 3 × its RMS (a relative error ε
+    // of the field tilts its direction by up to ε rad), so that a hard-iron-only fit, whose
+    // uncorrected soft iron spreads |m| by several per cent, accuses no pose of steel.
+    let slack = 3.0 * cal.rms_percent / 100.0;
+    let (limit_m, limit_d) = (POSE_MAGNITUDE_LIMIT.max(slack), POSE_DIP_LIMIT_DEG.max(slack.to_degrees()));
+    if limit_m > POSE_MAGNITUDE_LIMIT {
+        cal.notices.push(format!(
+            "magnetometer: still poses named only beyond {:.1} % of |m| and {:.1}° of dip (3 × the fit's {:.2} % RMS{})",
+            limit_m * 100.0,
+            limit_d,
+            cal.rms_percent,
+            if cal.soft_iron { "" } else { ", soft iron not corrected" }
+        ));
+    }
     // When every pose reads the same distance off the expected field, that is the sensor's
     // own scale (or steel near the whole session), said once for the session: a pose is
     // named against the expected field only when the session agrees with it.
@@ -184,7 +198,7 @@ pub fn judge_poses(cal: &mut MagCalibration, statics: &[StaticPair]) {
         let mut said = Vec::new();
         if let Some(med) = med_m {
             let off = p.magnitude / med - 1.0;
-            if off.abs() > POSE_MAGNITUDE_LIMIT {
+            if off.abs() > limit_m {
                 said.push(format!(
                     "field {:.0} % {} than the session's median",
                     off.abs() * 100.0,
@@ -194,7 +208,7 @@ pub fn judge_poses(cal: &mut MagCalibration, statics: &[StaticPair]) {
         }
         if let (Some(f), Some(ut), None) = (expected_f, *physical_ut, session_off) {
             let off = ut / f - 1.0;
-            if off.abs() > POSE_MAGNITUDE_LIMIT && said.is_empty() {
+            if off.abs() > limit_m && said.is_empty() {
                 said.push(format!(
                     "field {:.0} % {} than expected ({ut:.1} µT against {f:.1} µT)",
                     off.abs() * 100.0,
@@ -204,11 +218,11 @@ pub fn judge_poses(cal: &mut MagCalibration, statics: &[StaticPair]) {
         }
         if p.inclination_deg.is_finite() {
             if let Some(med) = med_d
-                && (p.inclination_deg - med).abs() > POSE_DIP_LIMIT_DEG
+                && (p.inclination_deg - med).abs() > limit_d
             {
                 said.push(format!("dip {:.1}° off the session's median", p.inclination_deg - med));
             } else if let Some(e) = expected_i
-                && (p.inclination_deg - e).abs() > POSE_DIP_LIMIT_DEG
+                && (p.inclination_deg - e).abs() > limit_d
             {
                 said.push(format!("dip {:.1}° off the expected inclination", p.inclination_deg - e));
             }

@@ -174,7 +174,7 @@ pub fn results_section(ui: &mut Ui, app: &mut PlumbApp, m: &Magnetometer) {
             .color(theme::GREY),
         );
         ui.add_space(6.0);
-        ui.label(RichText::new("Coverage (MotionCal's metrics; gaps of the directions turned through)").strong());
+        ui.label(RichText::new("Coverage (MotionCal's metrics, %)").strong());
         gauge_rows(ui, &m.coverage);
         for c in m.checks.iter().filter(|c| !c.passed) {
             ui.label(RichText::new(format!("✗ {}: {}", c.name, c.detail)).color(theme::BAD));
@@ -182,7 +182,10 @@ pub fn results_section(ui: &mut Ui, app: &mut PlumbApp, m: &Magnetometer) {
         if m.checks.iter().all(|c| c.passed) {
             ui.label(RichText::new(format!("✓ all {} checks pass", m.checks.len())).color(theme::OK));
         }
-        for w in &m.warnings {
+        // The failing checks are said above, each pose's departure beside its plot.
+        let said_elsewhere =
+            |w: &String| w.starts_with("gaps failed") || m.poses.iter().any(|p| p.disturbed.as_ref() == Some(w));
+        for w in m.warnings.iter().filter(|w| !said_elsewhere(w)) {
             ui.label(RichText::new(format!("⚠ {w}")).color(theme::WARN));
         }
 
@@ -208,10 +211,8 @@ pub fn results_section(ui: &mut Ui, app: &mut PlumbApp, m: &Magnetometer) {
             plots::bars(ui, "mag_after", "after", &after, theme::SKY, 90.0, ("pose", &m.output_unit));
             ui.label(RichText::new("Dip (inclination) per still pose").strong());
             plots::bars(ui, "mag_dip", "inclination", &dip, theme::PURPLE, 90.0, ("pose", "°"));
-            for (i, p) in m.poses.iter().enumerate() {
-                if let Some(d) = &p.disturbed {
-                    ui.label(RichText::new(format!("⚠ pose {}: {d}", i + 1)).color(theme::WARN));
-                }
+            for d in m.poses.iter().filter_map(|p| p.disturbed.as_ref()) {
+                ui.label(RichText::new(format!("⚠ {d}")).color(theme::WARN));
             }
         }
     });
