@@ -93,18 +93,6 @@ fn assert_jacobian(what: &str, model: &impl Model, x: &[f64]) {
     }
 }
 
-#[test]
-fn jacobians_match_numerics() {
-    let pts = px4();
-    let ellipsoid = EllipsoidModel { points: &pts[..40], radius: 0.36 };
-    assert_jacobian("ellipsoid", &ellipsoid, &[1.02, 0.97, 1.05, 0.03, -0.02, 0.01, -0.2, 0.04, -0.6]);
-    assert_jacobian("sphere", &super::fit::SphereModel { points: &pts[..40] }, &[0.35, -0.2, 0.04, -0.6]);
-    let mut rng = StdRng::seed_from_u64(3);
-    let up: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
-    let m: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
-    assert_jacobian("alignment", &super::align::AlignModel { up, m }, &[0.3, -0.2, 0.5, 0.4]);
-}
-
 fn random_unit(rng: &mut StdRng) -> Vector3<f64> {
     loop {
         let v = Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
@@ -337,4 +325,56 @@ fn a_disturbed_pose_is_named_and_a_scale_off_the_expected_is_said_once() {
     let w = cal.warnings.join("\n");
     assert_eq!(w.matches("20 % lower than the expected").count(), 1, "{w}");
     assert_eq!(cal.poses.iter().filter(|p| p.disturbed.is_some()).count(), 2, "{w}");
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+    /// The three models' analytic Jacobians against central differences at random parameters.
+    #[test]
+    fn jacobians_match_numerics_at_random_parameters(
+        d in [0.8..1.2f64, 0.8..1.2, 0.8..1.2],
+        o in [-0.1..0.1f64, -0.1..0.1, -0.1..0.1],
+        b in [-0.5..0.5f64, -0.5..0.5, -0.5..0.5],
+        radius in 0.2..0.6f64,
+        r in [-0.5..0.5f64, -0.5..0.5, -0.5..0.5],
+        c in -0.9..0.9f64,
+        seed in 0u64..1000,
+    ) {
+        let pts = px4();
+        let ellipsoid = EllipsoidModel { points: &pts[..40], radius };
+        assert_jacobian("ellipsoid", &ellipsoid, &[d[0], d[1], d[2], o[0], o[1], o[2], b[0], b[1], b[2]]);
+        assert_jacobian("sphere", &super::fit::SphereModel { points: &pts[..40] }, &[radius, b[0], b[1], b[2]]);
+        let mut rng = StdRng::seed_from_u64(seed);
+        let up: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
+        let m: Vec<Vector3<f64>> = (0..10).map(|_| random_unit(&mut rng)).collect();
+        assert_jacobian("alignment", &super::align::AlignModel { up, m }, &[r[0], r[1], r[2], c]);
+    }
+}
+
+#[test]
+fn the_reduced_solve_lands_where_the_full_problem_does() {
+    use levenberg_marquardt::LevenbergMarquardt;
+    // PX4's recording and a simulated one: the ellipsoid handed to the solver whole (one row
+    // per point) and through the reduced form (fit::ellipsoid) agree to 1e-9.
+    let mut rng = StdRng::seed_from_u64(21);
+    let truth = crate::calib::simulate::random_mag_truth(21);
+    let n = Vector3::new(48.0 * 64f64.to_radians().cos(), 0.0, -48.0 * 64f64.to_radians().sin());
+    let att: Vec<Rotation3<f64>> = (0..800).map(|_| random_rotation(&mut rng)).collect();
+    for pts in [px4(), readings(&truth, n, &att, 0.1, &mut rng)] {
+        let sphere = super::fit::sphere(&pts).expect("sphere");
+        let reduced = super::fit::ellipsoid(&pts, &sphere).expect("ellipsoid");
+        let start = [1.0, 1.0, 1.0, 0.0, 0.0, 0.0, sphere.offset[0], sphere.offset[1], sphere.offset[2]];
+        let model = EllipsoidModel { points: &pts, radius: sphere.radius };
+        let problem = crate::calib::lm::Problem::new(model, &start, (0..9).collect(), None);
+        let (problem, report) = LevenbergMarquardt::new().with_patience(200).minimize(problem);
+        assert!(report.termination.was_successful());
+        let full = problem.full();
+        let got = reduced.params.to_array();
+        let scale = sphere.radius;
+        for (k, &i) in [0, 1, 2, 3, 4, 5, 9, 10, 11].iter().enumerate() {
+            let tol = if i >= 9 { 1e-9 * scale } else { 1e-9 };
+            assert!((got[i] - full[k]).abs() < tol, "{}: reduced {} vs full {}", MAG_PARAM_NAMES[i], got[i], full[k]);
+        }
+    }
 }
