@@ -1,5 +1,6 @@
 //! Plumb: multi-position calibration of a MEMS IMU — the accelerometer triad from static
-//! poses, the gyroscope triad from the turns between them — and its noise.
+//! poses, the gyroscope triad from the turns between them, the magnetometer from every
+//! sample — and its noise.
 //!
 //! # Model (Tedaldi et al. 2014; paper eq. 2–8)
 //! A raw reading `f_m` is corrected to specific force `f = (K T)^-1 (f_m − b)` with
@@ -16,6 +17,20 @@
 //! For consecutive poses the calibrated rate is integrated between them (4th-order Magnus
 //! steps on the unit quaternion) into `R_k`, and the residual is `R_kᵀ u_k − u_{k+1}` with
 //! `u` the calibrated accelerometer's unit up-directions ([`calib::gyro`]).
+//!
+//! # Magnetometer (hard and soft iron, aligned to the accelerometer)
+//! `m = M (m_raw − b)`, `M = R·S`: `b` the hard-iron offset in input units (µT, nT, G, mG, T or
+//! raw counts), subtracted; `S` symmetric positive definite (soft iron: scale and
+//! non-orthogonality), dimensionless and relative to the fitted radius
+//! (`‖S (m_raw − b)‖ ≈ radius` in input units, as PX4's and ArduPilot's soft-iron matrices);
+//! `R = exp([r]×)` turns the magnetometer into the accelerometer's (body) frame, `r` three small
+//! angles in rad. Parameters in the order `[s_xx, s_yy, s_zz, s_xy, s_xz, s_yz, r_x, r_y, r_z,
+//! bx, by, bz]`. The result's `matrix` is `k·R·S`, `k` the factor to µT (`F / radius` with the
+//! expected field F, else the unit's own), so it maps `(m_raw − b)` to the calibrated field; raw
+//! input with no F is in units of the fitted radius, and says so. S and b come from a sphere
+//! then an ellipsoid by Levenberg–Marquardt (`r = ‖S (m_raw − b)‖ − radius`), R from the
+//! dip-angle invariance over the still poses (the angle between up and the field is the same
+//! in every attitude) ([`calib::mag`]).
 //!
 //! # Units and frames
 //! - Calibrated output is m/s². Scales are input units per m/s² (1 for a perfect

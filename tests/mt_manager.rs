@@ -200,3 +200,54 @@ fn a_still_export_read_block_by_block_keeps_its_rad_per_second() {
     );
     assert!((a / b - 1.0).abs() < 1e-9, "{a} vs {b}");
 }
+
+#[test]
+fn an_export_with_mag_columns_calibrates_the_magnetometer_in_the_devices_units() {
+    let dir = tempfile::tempdir().unwrap();
+    // A 9-axis session (µT), written as MT Manager writes it: the field in the MTi's
+    // arbitrary units, normalised to about 1 (here µT / 50).
+    let csv = dir.path().join("nine.csv");
+    let out = plumb_command().args(["simulate", "--mag", "--seed", "6", "--out"]).arg(&csv).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let rec = read_recording(&csv, &ReadOptions::default()).unwrap();
+    let (gyro, mag) = (rec.gyro.as_ref().unwrap(), rec.mag.as_ref().unwrap());
+    let mut s = String::from(
+        "// General information:\n//  MT Manager version: 2022.0.0\n// Device information:\n//  ProductCode: MTi-G-710\n",
+    );
+    s.push_str("PacketCounter\tSampleTimeFine\tAcc_X\tAcc_Y\tAcc_Z\tGyr_X\tGyr_Y\tGyr_Z\tMag_X\tMag_Y\tMag_Z\n");
+    for i in 0..rec.len() {
+        let (a, g, m) = (rec.acc[i], gyro[i], mag[i].map(|v| v / 50.0));
+        writeln!(
+            s,
+            "{}\t{}\t{:.6}\t{:.6}\t{:.6}\t{:.6}\t{:.6}\t{:.6}\t{:.6}\t{:.6}\t{:.6}",
+            i % 65536,
+            1_000_000 + i as u64 * 100,
+            a[0],
+            a[1],
+            a[2],
+            g[0],
+            g[1],
+            g[2],
+            m[0],
+            m[1],
+            m[2]
+        )
+        .unwrap();
+    }
+    let file = write(dir.path(), "MT_9axis.txt", &s);
+    let out = plumb_command().args(["calibrate", "--json", "--field", "48uT"]).arg(&file).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let m = &j["magnetometer"];
+    // The arbitrary units are read as such (raw), the output scaled to the field given.
+    assert_eq!(m["input_units"], "raw", "{m}");
+    assert_eq!(m["output_unit"], "µT", "{m}");
+    let radius = m["field"]["radius"].as_f64().unwrap();
+    assert!((0.8..1.2).contains(&radius), "radius {radius} a.u.");
+    assert!((m["field"]["inclination_deg"].as_f64().unwrap() - 64.0).abs() < 0.5, "{m}");
+    // The reading says where that unit comes from.
+    let out = plumb_command().args(["inspect", "--json"]).arg(&file).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let ev = v["magnetometer"]["evidence"].as_str().unwrap();
+    assert!(ev.contains("MT Manager export (the MTi's arbitrary units)"), "{ev}");
+}

@@ -210,10 +210,12 @@ impl MagUnits {
         }
     }
 
-    /// The unit a field radius reads as the Earth's field (20–70 µT, with a margin of 1.5 on
-    /// each side for a local anomaly or a lab's steel), `None` when no unit does.
+    /// The unit a field radius reads as the Earth's field (20–70 µT, with a margin of 1.5
+    /// below for a local anomaly or a lab's steel and 1.2 above), `None` when no unit does. The
+    /// upper margin stops at 84 µT so that a sensor normalised to about 1 (an MTi's arbitrary
+    /// units) is not read as 100 µT in gauss.
     pub fn guess(radius: f64) -> Option<MagUnits> {
-        let (lo, hi) = (EARTH_MIN_UT / 1.5, EARTH_MAX_UT * 1.5);
+        let (lo, hi) = (EARTH_MIN_UT / 1.5, EARTH_MAX_UT * 1.2);
         MagUnits::ALL[..5].iter().copied().find(|u| u.to_ut().is_some_and(|k| (lo..=hi).contains(&(radius * k))))
     }
 

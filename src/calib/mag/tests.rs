@@ -276,6 +276,9 @@ fn units_are_guessed_from_the_radius() {
     assert_eq!(MagUnits::guess(48_000.0), Some(MagUnits::Nt));
     assert_eq!(MagUnits::guess(4.8e-5), Some(MagUnits::Tesla));
     assert_eq!(MagUnits::guess(3000.0), None);
+    // A sensor normalised to about 1 (an MTi's arbitrary units) is no 100 µT field in gauss.
+    assert_eq!(MagUnits::guess(0.98), None);
+    assert_eq!(MagUnits::guess(1.02), None);
 }
 
 #[test]

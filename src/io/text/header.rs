@@ -252,6 +252,16 @@ impl HeaderState<'_> {
                         let at = |m: String| self.at(line_no, 1, m);
                         self.evidence.mag_units =
                             triad_unit(&written, &h.units, m, "magnetic field", mag_unit_of).map_err(at)?;
+                        // MT Manager writes the MTi's MagneticField in its arbitrary units
+                        // (normalised to the field where it was calibrated: about 1), never a
+                        // physical unit: read as such, not guessed from the radius (1 would
+                        // read as a gauss).
+                        if self.xsens && self.evidence.mag_units.is_none() {
+                            self.evidence.mag_units = Some((
+                                crate::calib::mag::MagUnits::Raw,
+                                "'Mag_X' of an MT Manager export (the MTi's arbitrary units)".into(),
+                            ));
+                        }
                     }
                     self.evidence.names = Some(written);
                     self.evidence.n_fields = names.len();
