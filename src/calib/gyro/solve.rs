@@ -245,6 +245,10 @@ pub(super) fn parallel_map<R: Send>(items: &[Transition], f: impl Fn(&Transition
 /// Calibrate the gyroscope from the turns between the accelerometer's static poses.
 /// `acc` is the accelerometer calibration (its poses give the directions); `intervals`
 /// index `acc_times`; the gyroscope has its own `gyro_times` (the same slice when shared).
+///
+/// The steps: the turns that can be used ([`usable_turns`]), the bias ([`choose_bias`]), the
+/// scale ([`choose_scale`]), the turns a clipped gyroscope spoils left out
+/// ([`without_saturated`]), the fit ([`fit_turns`]), and each turn's error before and after.
 #[allow(clippy::too_many_arguments)]
 pub fn calibrate_gyro(
     acc: &Params,
@@ -259,12 +263,72 @@ pub fn calibrate_gyro(
     if let Some(i) = gyro.iter().position(|v| v.iter().any(|x| !x.is_finite())) {
         return Err(GyroError::NonFinite(i));
     }
-    let shared = std::ptr::eq(acc_times, gyro_times) || acc_times == gyro_times;
-    let (transitions, left_out) = transitions(acc, intervals, acc_times, gyro_times, shared);
-    let (transitions, gapped) = drop_gapped(transitions, gyro_times);
+    let n_params: usize = if options.bias == GyroBiasMode::Fit { 12 } else { 9 };
+    // Three residual components per turn, but only two are independent (unit vectors).
+    let need = n_params.div_ceil(2) + 1;
+    let (mut warnings, mut notices) = (Vec::new(), Vec::new());
+    let data = GyroData { intervals, acc_times, gyro_times, gyro };
+    let transitions = usable_turns(acc, &data, options, need, &mut notices)?;
+    let bias = choose_bias(&data, options, &mut warnings, &mut notices);
+    let (scale, units) = choose_scale(&transitions, &data, bias.value, units, &mut notices)?;
+    let transitions = without_saturated(transitions, gyro, bias.value, need, &mut warnings);
+    let start = GyroParams::nominal(scale, bias.value);
+    let fitted = fit_turns(&transitions, &data, &start, n_params, progress)?;
+    let mut out = GyroCalibration {
+        params: fitted.params,
+        sigma: fitted.sigma,
+        correlation: fitted.correlation,
+        units,
+        bias_source: bias.source,
+        solve: fitted.solve,
+        transitions: fitted.records,
+        warnings,
+        notices,
+    };
+    out.warnings.extend(observability_warnings(&out, &transitions, gyro_times, gyro, n_params));
+    // A bias taken as a mean has the standard error of that mean where the fit does not
+    // estimate it.
+    if let Some(sem) = bias.sigma {
+        for i in 0..3 {
+            if out.sigma[9 + i].is_nan() {
+                out.sigma[9 + i] = sem[i];
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// What the gyroscope's calibration reads: the accelerometer's poses on its time line and
+/// the gyroscope's samples on theirs.
+struct GyroData<'a> {
+    intervals: &'a [Interval],
+    acc_times: &'a Times,
+    gyro_times: &'a Times,
+    gyro: &'a [[f64; 3]],
+}
+
+impl GyroData<'_> {
+    /// Each pose's span on the gyroscope's time line, s.
+    fn pose_spans(&self) -> Vec<(f64, f64)> {
+        let t = |i: usize, d: f64| self.acc_times.get(i).unwrap_or(d);
+        self.intervals.iter().map(|iv| (t(iv.start_index, iv.t_start), t(iv.end_index, iv.t_end))).collect()
+    }
+}
+
+/// The turns between consecutive poses that can be fitted: those on the gyroscope's time
+/// line, across no gap in its samples and not left out by choice, each exclusion said.
+fn usable_turns(
+    acc: &Params,
+    d: &GyroData,
+    options: &GyroOptions,
+    need: usize,
+    notices: &mut Vec<String>,
+) -> Result<Vec<Transition>, GyroError> {
+    let shared = std::ptr::eq(d.acc_times, d.gyro_times) || d.acc_times == d.gyro_times;
+    let (transitions, left_out) = transitions(acc, d.intervals, d.acc_times, d.gyro_times, shared);
+    let (transitions, gapped) = drop_gapped(transitions, d.gyro_times);
     let (transitions, chosen): (Vec<Transition>, Vec<Transition>) =
         transitions.into_iter().partition(|t| !options.leave_out.contains(&t.from));
-    let mut notices = Vec::new();
     if transitions.is_empty() && left_out > 0 {
         return Err(GyroError::NoOverlap);
     }
@@ -283,31 +347,41 @@ pub fn calibrate_gyro(
             which.join(", ")
         ));
     }
-    let fit_bias = options.bias == GyroBiasMode::Fit;
-    let n_params: usize = if fit_bias { 12 } else { 9 };
-    // Three residual components per turn, but only two are independent (unit vectors).
-    let need = n_params.div_ceil(2) + 1;
+    let params = if options.bias == GyroBiasMode::Fit { 12 } else { 9 };
     if transitions.len() < need {
-        return Err(GyroError::TooFewTransitions { found: transitions.len(), params: n_params, need });
+        return Err(GyroError::TooFewTransitions { found: transitions.len(), params, need });
     }
-    let t0 = gyro_times.first().unwrap_or(0.0);
+    Ok(transitions)
+}
+
+/// The bias the fit starts from (or holds): its value in input units, where it comes from,
+/// and the standard error of the mean it is (`None` when fitted).
+struct Bias {
+    value: [f64; 3],
+    source: GyroBiasSource,
+    sigma: Option<[f64; 3]>,
+}
+
+/// The bias as the options ask: the mean of the still start, of the static poses, or the
+/// poses' mean as the fit's start.
+fn choose_bias(d: &GyroData, options: &GyroOptions, warnings: &mut Vec<String>, notices: &mut Vec<String>) -> Bias {
+    let t0 = d.gyro_times.first().unwrap_or(0.0);
+    let spans = d.pose_spans();
     let poses_mean = || {
         let mut s = [0.0; 3];
         let mut n = 0;
-        for iv in intervals {
-            let t = |i: usize, d: f64| acc_times.get(i).unwrap_or(d);
-            let (m, k) = mean_between(gyro_times, gyro, t(iv.start_index, iv.t_start), t(iv.end_index, iv.t_end));
-            for a in 0..3 {
-                s[a] += m[a] * k as f64;
+        for &(a, b) in &spans {
+            let (m, k) = mean_between(d.gyro_times, d.gyro, a, b);
+            for i in 0..3 {
+                s[i] += m[i] * k as f64;
             }
             n += k;
         }
         (s.map(|v| v / n.max(1) as f64), n)
     };
-    let mut warnings = Vec::new();
-    let (bias, bias_source) = match (options.bias, options.start_is_still) {
+    let (value, source) = match (options.bias, options.start_is_still) {
         (GyroBiasMode::Auto, true) | (GyroBiasMode::Initial, _) => {
-            let (m, k) = mean_between(gyro_times, gyro, t0, t0 + options.init_static_s);
+            let (m, k) = mean_between(d.gyro_times, d.gyro, t0, t0 + options.init_static_s);
             if !options.start_is_still {
                 warnings.push(format!(
                     "the recording does not start still, yet the gyroscope bias is the mean of its first {:.1} s: use --gyro-bias poses or fit",
@@ -323,38 +397,41 @@ pub fn calibrate_gyro(
                     "the recording does not start still: the gyroscope bias is the mean over the static poses".into(),
                 );
             }
-            (m, GyroBiasSource::StaticPoses { poses: intervals.len(), samples: k })
+            (m, GyroBiasSource::StaticPoses { poses: d.intervals.len(), samples: k })
         }
         (GyroBiasMode::Fit, _) => (poses_mean().0, GyroBiasSource::Fitted),
     };
-    // A bias taken as a mean has the standard error of that mean (the samples' scatter,
-    // taken as white): its 1σ, where the fit does not estimate it.
-    let bias_sigma = {
-        let windows: Vec<(f64, f64)> = match bias_source {
-            GyroBiasSource::InitialStill { .. } => vec![(t0, t0 + options.init_static_s)],
-            GyroBiasSource::StaticPoses { .. } => intervals
-                .iter()
-                .map(|iv| {
-                    let t = |i: usize, d: f64| acc_times.get(i).unwrap_or(d);
-                    (t(iv.start_index, iv.t_start), t(iv.end_index, iv.t_end))
-                })
-                .collect(),
-            GyroBiasSource::Fitted => Vec::new(),
-        };
-        let (mut sq, mut n) = ([0.0; 3], 0usize);
-        for (a, b) in windows {
-            let (s, k) = squares_between(gyro_times, gyro, a, b, bias);
-            for i in 0..3 {
-                sq[i] += s[i];
-            }
-            n += k;
-        }
-        (n > 1).then(|| sq.map(|s| (s / (n - 1) as f64).sqrt() / (n as f64).sqrt()))
+    // A mean has the standard error of that mean (the samples' scatter, taken as white).
+    let windows: Vec<(f64, f64)> = match source {
+        GyroBiasSource::InitialStill { .. } => vec![(t0, t0 + options.init_static_s)],
+        GyroBiasSource::StaticPoses { .. } => spans,
+        GyroBiasSource::Fitted => Vec::new(),
     };
+    let (mut sq, mut n) = ([0.0; 3], 0usize);
+    for (a, b) in windows {
+        let (s, k) = squares_between(d.gyro_times, d.gyro, a, b, value);
+        for i in 0..3 {
+            sq[i] += s[i];
+        }
+        n += k;
+    }
+    let sigma = (n > 1).then(|| sq.map(|s| (s / (n - 1) as f64).sqrt() / (n as f64).sqrt()));
+    Bias { value, source, sigma }
+}
+
+/// The scale the fit starts from (input units per rad/s) and the units: as stated, or the
+/// common scale the turns fit best with (said).
+fn choose_scale(
+    transitions: &[Transition],
+    d: &GyroData,
+    bias: [f64; 3],
+    units: Option<GyroUnits>,
+    notices: &mut Vec<String>,
+) -> Result<(f64, GyroUnits), GyroError> {
     let scale = match units.and_then(GyroUnits::per_rad_s) {
         Some(s) => s,
         None => {
-            let s = best_common_scale(&transitions, gyro_times, gyro, bias).ok_or_else(|| {
+            let s = best_common_scale(transitions, d.gyro_times, d.gyro, bias).ok_or_else(|| {
                 GyroError::Failed("the turns between poses are too small to tell the gyroscope's scale".into())
             })?;
             if units.is_none() {
@@ -366,9 +443,18 @@ pub fn calibrate_gyro(
             s
         }
     };
-    let units = units.unwrap_or_else(|| units_of_scale(scale));
-    // A turn the gyroscope clipped in says nothing true about its scale: leave it out,
-    // while enough remain.
+    Ok((scale, units.unwrap_or_else(|| units_of_scale(scale))))
+}
+
+/// A turn the gyroscope clipped in says nothing true about its scale: left out while enough
+/// remain (each one said either way).
+fn without_saturated(
+    transitions: Vec<Transition>,
+    gyro: &[[f64; 3]],
+    bias: [f64; 3],
+    need: usize,
+    warnings: &mut Vec<String>,
+) -> Vec<Transition> {
     let saturated = saturated_turns(&transitions, gyro, bias);
     let mut clipped: Vec<usize> = saturated.iter().map(|s| s.0).collect();
     clipped.dedup();
@@ -387,13 +473,33 @@ pub fn calibrate_gyro(
             }
         ));
     }
-    let transitions: Vec<Transition> = if keep_clipped {
+    if keep_clipped {
         transitions
     } else {
         transitions.into_iter().enumerate().filter(|(k, _)| !clipped.contains(k)).map(|(_, t)| t).collect()
-    };
-    let start = GyroParams::nominal(scale, bias);
-    let model = GyroModel::new(&transitions, gyro_times, gyro);
+    }
+}
+
+/// The fit's outcome: parameters, 1σ, correlations, the solve's report and each turn's error.
+struct FittedTurns {
+    params: GyroParams,
+    sigma: [f64; N_GYRO],
+    correlation: [[f64; N_GYRO]; N_GYRO],
+    solve: crate::calib::lm::SolveReport,
+    records: Vec<TransitionRecord>,
+}
+
+/// Levenberg–Marquardt over the first `n_params` parameters from `start`, σ from its last
+/// Jacobian, and each turn's error at the start and at the solution.
+fn fit_turns(
+    transitions: &[Transition],
+    d: &GyroData,
+    start: &GyroParams,
+    n_params: usize,
+    progress: Option<&dyn Fn(usize, f64) -> bool>,
+) -> Result<FittedTurns, GyroError> {
+    let (gyro_times, gyro) = (d.gyro_times, d.gyro);
+    let model = GyroModel::new(transitions, gyro_times, gyro);
     let problem = crate::calib::lm::Problem::new(model, &start.to_array(), (0..n_params).collect(), progress);
     // Converged when a step lowers the cost by less than 1e-12 of itself: the parameters
     // then lie within about 1e-5 σ of the minimum. (The crate's default, 30 ε, spent half
@@ -425,7 +531,7 @@ pub fn calibrate_gyro(
         .map(|(k, tr)| {
             let before = match first {
                 Some((_, r)) => angle_of_residual(&r[3 * k..3 * k + 3]),
-                None => transition_angles(&start, tr, gyro_times, gyro).0,
+                None => transition_angles(start, tr, gyro_times, gyro).0,
             };
             let (after, angle) = match &last {
                 Some(l) => (angle_of_residual(&l.turns[k].0), l.turns[k].1),
@@ -441,24 +547,6 @@ pub fn calibrate_gyro(
             }
         })
         .collect();
-    let mut out = GyroCalibration {
-        params,
-        sigma,
-        correlation,
-        units,
-        bias_source,
-        solve: problem.report(&report, cost, residual_variance, condition),
-        transitions: records,
-        warnings,
-        notices,
-    };
-    out.warnings.extend(observability_warnings(&out, &transitions, gyro_times, gyro, n_params));
-    if let Some(sem) = bias_sigma {
-        for i in 0..3 {
-            if out.sigma[9 + i].is_nan() {
-                out.sigma[9 + i] = sem[i];
-            }
-        }
-    }
-    Ok(out)
+    let solve = problem.report(&report, cost, residual_variance, condition);
+    Ok(FittedTurns { params, sigma, correlation, solve, records })
 }
