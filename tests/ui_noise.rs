@@ -49,6 +49,9 @@ fn a_live_run_records_analyses_exports_and_resumes_after_a_crash() {
             !s.recording() && s.job.is_none() && s.report.as_ref().is_some_and(|r| r.duration_s >= 179.0)
         }
     ));
+    // The writer finishes the file on its own thread: the UI waited for nothing.
+    let on_disk = |a: &PlumbApp| a.noise_screen.as_ref().and_then(|s| s.run.as_ref()).is_some_and(|r| r.is_written());
+    assert!(run_until(&mut h, Duration::from_secs(10), |_| {}, on_disk));
     h.step();
     let s = h.state().noise_screen.as_ref().unwrap();
     let run = s.run.as_ref().unwrap();

@@ -115,6 +115,8 @@ pub struct NoiseRun {
     stalled: Option<String>,
     header_written: bool,
     last_flush_t: f64,
+    /// The writer of a finished run, writing its last pieces (nobody waits for it).
+    closing: Option<Writer>,
 }
 
 /// What the writer thread is given.
@@ -123,40 +125,84 @@ enum Write {
     Info(RunInfo),
 }
 
-/// The thread `plumb-noise-writer`: it opens the recording (created, or for appending) and
-/// writes what it is sent, flushing each piece; the first failure comes back as a message.
+/// The thread `plumb-noise-writer`: it opens the recording (a new one in its folder, or an
+/// old one for appending) and writes what it is sent, flushing each piece; the file it made
+/// and the first failure come back as messages. Every file operation is its own: the UI
+/// thread creates, opens and waits for nothing.
 struct Writer {
     tx: Option<crossbeam_channel::Sender<Write>>,
     errors: crossbeam_channel::Receiver<String>,
+    /// The recording's path once the thread has created it (a new run's name may differ
+    /// from the one planned when a file of that name is there already).
+    named: crossbeam_channel::Receiver<PathBuf>,
     handle: Option<std::thread::JoinHandle<()>>,
 }
 
+/// Which file the writer writes.
+enum Target {
+    /// A new recording in a folder (made if need be), named as planned or, when that file is
+    /// there already, with `-2`, `-3`, … after its stamp.
+    New(PathBuf),
+    /// An old one, appended to.
+    Append(PathBuf),
+}
+
+/// A free name beside `planned`: itself, else `noise-STAMP-2.csv`, `-3`, … (created at once,
+/// so that two runs never share one).
+fn create_free(planned: &Path) -> std::io::Result<(PathBuf, std::fs::File)> {
+    let stem = planned.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+    let dir = planned.parent().unwrap_or(Path::new("."));
+    let mut k = 1;
+    loop {
+        let path = if k == 1 { planned.to_path_buf() } else { dir.join(format!("{stem}-{k}.csv")) };
+        match std::fs::OpenOptions::new().write(true).create_new(true).open(&path) {
+            Ok(f) => return Ok((path, f)),
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && k < 10_000 => k += 1,
+            Err(e) => return Err(e),
+        }
+    }
+}
+
 impl Writer {
-    fn spawn(csv: PathBuf, create: bool) -> Result<Self, String> {
+    fn spawn(target: Target) -> Result<Self, String> {
         let (tx, rx) = crossbeam_channel::bounded::<Write>(16);
         let (etx, errors) = crossbeam_channel::bounded::<String>(1);
+        let (ntx, named) = crossbeam_channel::bounded::<PathBuf>(1);
         let handle = std::thread::Builder::new()
             .name("plumb-noise-writer".into())
             .spawn(move || {
-                let opened = if create {
-                    std::fs::File::create(&csv)
-                } else {
-                    std::fs::OpenOptions::new().append(true).open(&csv)
+                let opened = match &target {
+                    Target::New(planned) => {
+                        let dir = planned.parent().unwrap_or(Path::new("."));
+                        std::fs::create_dir_all(dir)
+                            .and_then(|_| create_free(planned))
+                            .map_err(|e| format!("{}: cannot create: {e}", planned.display()))
+                    }
+                    Target::Append(csv) => std::fs::OpenOptions::new()
+                        .append(true)
+                        .open(csv)
+                        .map(|f| (csv.clone(), f))
+                        .map_err(|e| format!("{}: cannot write: {e}", csv.display())),
                 };
-                let mut file = match opened {
+                let (csv, mut file) = match opened {
                     Ok(f) => f,
                     Err(e) => {
-                        let _ = etx.send(format!("{}: cannot write: {e}", csv.display()));
+                        let _ = etx.send(e);
                         return;
                     }
                 };
+                let _ = ntx.send(csv.clone());
+                let name = csv.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
                 for w in rx {
                     let done = match w {
                         Write::Text(t) => file
                             .write_all(t.as_bytes())
                             .and_then(|_| file.flush())
                             .map_err(|e| format!("{}: the recording stopped being written: {e}", csv.display())),
-                        Write::Info(i) => write_info(&csv, &i),
+                        Write::Info(mut i) => {
+                            i.file = name.clone();
+                            write_info(&csv, &i)
+                        }
                     };
                     if let Err(e) = done {
                         let _ = etx.send(e);
@@ -165,7 +211,21 @@ impl Writer {
                 }
             })
             .map_err(|e| format!("cannot start the thread that writes the noise run: {e}"))?;
-        Ok(Self { tx: Some(tx), errors, handle: Some(handle) })
+        Ok(Self { tx: Some(tx), errors, named, handle: Some(handle) })
+    }
+
+    /// Hand over the last pieces and let the thread finish them on its own.
+    fn close_later(&mut self, last: Vec<Write>) {
+        if let Some(tx) = self.tx.take() {
+            for w in last {
+                let _ = tx.send(w);
+            }
+        }
+    }
+
+    /// Whether the thread has written everything and ended.
+    fn is_done(&self) -> bool {
+        self.handle.as_ref().is_none_or(|h| h.is_finished())
     }
 
     /// Hand over without waiting; `false` when the thread is behind (or gone).
@@ -202,15 +262,12 @@ fn write_info(csv: &Path, info: &RunInfo) -> Result<(), String> {
 
 impl NoiseRun {
     /// Start a run of `target_s` seconds in `dir`, named by the time it started.
+    /// The folder and the file are made by the writer thread: the name is the one planned
+    /// unless a file has it, then [`NoiseRun::path`] follows the writer's (see
+    /// [`NoiseRun::take_write_error`]).
     pub fn start(dir: &Path, target_s: f64, source: &str, started: &str) -> Result<Self, String> {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create: {e}", dir.display()))?;
         let stamp: String = started.chars().filter(|c| c.is_ascii_digit()).take(14).collect();
-        let mut path = dir.join(format!("noise-{stamp}.csv"));
-        let mut k = 1;
-        while path.exists() {
-            k += 1;
-            path = dir.join(format!("noise-{stamp}-{k}.csv"));
-        }
+        let path = dir.join(format!("noise-{stamp}.csv"));
         let info = RunInfo {
             format: RUN_FORMAT.into(),
             file: path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
@@ -221,7 +278,7 @@ impl NoiseRun {
         };
         // The file and its side file are made by the writer thread; a failure there comes
         // back as the run's write error (the run goes on in memory).
-        let writer = Writer::spawn(path.clone(), true)?;
+        let writer = Writer::spawn(Target::New(path.clone()))?;
         let _ = writer.offer(Write::Info(info.clone()));
         Ok(Self::empty(path, info, Some(writer)))
     }
@@ -244,6 +301,7 @@ impl NoiseRun {
             stalled: None,
             header_written: false,
             last_flush_t: f64::NEG_INFINITY,
+            closing: None,
         }
     }
 
@@ -257,7 +315,7 @@ impl NoiseRun {
         let options =
             crate::io::text::ReadOptions { units: Some(Units::Mps2), skip_bad_lines: true, ..Default::default() };
         let rec = crate::io::text::read_recording(csv, &options).map_err(|e| e.to_string())?;
-        let writer = Writer::spawn(csv.to_path_buf(), false)?;
+        let writer = Writer::spawn(Target::Append(csv.to_path_buf()))?;
         let mut run = Self::empty(csv.to_path_buf(), info, Some(writer));
         run.header_written = true;
         run.restore(&rec);
@@ -394,16 +452,48 @@ impl NoiseRun {
         }
     }
 
-    /// Why the file stopped being written, once, if it did (the run goes on in memory).
+    /// Why the file stopped being written, once, if it did (the run goes on in memory). It
+    /// also takes in the file's name once the writer has made it, and the end of a finished
+    /// run's writer. Called each frame; it waits for nothing.
     pub fn take_write_error(&mut self) -> Option<String> {
         if let Some(e) = self.stalled.take() {
             return Some(e);
         }
+        for w in self.writer.iter().chain(self.closing.iter()) {
+            if let Ok(p) = w.named.try_recv() {
+                self.info.file = p.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+                self.path = p;
+                break;
+            }
+        }
+        if let Some(w) = self.closing.as_ref().filter(|w| w.is_done()) {
+            let e = w.errors.try_recv().ok();
+            if let Some(mut w) = self.closing.take() {
+                w.close(Vec::new()); // ended: the join does not wait
+            }
+            return e;
+        }
         let e = self.writer.as_ref()?.errors.try_recv().ok()?;
+        // The thread has ended with that error: its join does not wait.
         if let Some(mut w) = self.writer.take() {
             w.close(Vec::new());
         }
         Some(e)
+    }
+
+    /// Whether everything of a finished run is on disk (its writer has ended).
+    pub fn is_written(&self) -> bool {
+        self.writer.is_none() && self.closing.as_ref().is_none_or(Writer::is_done)
+    }
+
+    /// Wait until a finished run is on disk, then say how its writing ended (tests and the
+    /// command line; the wizard polls [`NoiseRun::take_write_error`] instead).
+    pub fn wait_written(&mut self) -> Result<(), String> {
+        let mut w = self.closing.take().ok_or_else(|| "the run is not finished".to_string())?;
+        match w.close(Vec::new()) {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
     }
 
     /// The samples so far, for the worker.
@@ -436,17 +526,18 @@ impl NoiseRun {
         }
     }
 
-    /// Stop: write what is left and mark the run as ended (it is no longer offered for
-    /// resuming), waiting for the writer thread (a second's lines at most).
+    /// Stop: hand the writer what is left and the run marked as ended (it is no longer
+    /// offered for resuming); the writer finishes on its own thread, nobody waits for it
+    /// ([`NoiseRun::is_written`], [`NoiseRun::wait_written`]; a failure comes back through
+    /// [`NoiseRun::take_write_error`]).
     pub fn finish(&mut self) -> Result<(), String> {
         self.info.done = true;
         match self.writer.take() {
             Some(mut w) => {
                 let text = Write::Text(std::mem::take(&mut self.pending));
-                match w.close(vec![text, Write::Info(self.info.clone())]) {
-                    Some(e) => Err(e),
-                    None => Ok(()),
-                }
+                w.close_later(vec![text, Write::Info(self.info.clone())]);
+                self.closing = Some(w);
+                Ok(())
             }
             None => Err(format!("{}: the recording was not being written", self.path.display())),
         }
@@ -459,6 +550,9 @@ impl Drop for NoiseRun {
     fn drop(&mut self) {
         if let Some(mut w) = self.writer.take() {
             w.close(vec![Write::Text(std::mem::take(&mut self.pending))]);
+        }
+        if let Some(mut w) = self.closing.take() {
+            w.close(Vec::new());
         }
     }
 }
@@ -507,6 +601,35 @@ mod tests {
     use super::*;
 
     #[test]
+    fn two_runs_started_in_one_second_get_a_file_each_made_by_the_writer() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = dir.path().join("noise"); // not there yet: the writer makes it
+        let mut a = NoiseRun::start(&folder, 60.0, "simulator", "2026-12-15T11:00:00").unwrap();
+        let mut b = NoiseRun::start(&folder, 60.0, "simulator", "2026-12-15T11:00:00").unwrap();
+        for run in [&mut a, &mut b] {
+            run.push(0.0, [0.0, 0.0, 9.8], None, None);
+            run.finish().unwrap();
+            // The writer's name is taken in as the wizard would, each frame.
+            let deadline = std::time::Instant::now() + std::time::Duration::from_secs(10);
+            while !run.is_written() && std::time::Instant::now() < deadline {
+                assert_eq!(run.take_write_error(), None);
+            }
+            assert_eq!(run.take_write_error(), None);
+        }
+        // Whichever thread came first has the planned name.
+        let mut names: Vec<String> =
+            [&a, &b].iter().map(|r| r.path.file_name().unwrap().to_string_lossy().into_owned()).collect();
+        names.sort();
+        assert_eq!(names, ["noise-20261215110000-2.csv", "noise-20261215110000.csv"]);
+        for run in [&a, &b] {
+            assert!(run.path.is_file());
+            let side: RunInfo = serde_json::from_str(&std::fs::read_to_string(side_file(&run.path)).unwrap()).unwrap();
+            assert_eq!(side.file, run.path.file_name().unwrap().to_string_lossy());
+            assert!(side.done);
+        }
+    }
+
+    #[test]
     fn a_run_is_written_as_it_goes_and_resumes_on_its_own_time_line() {
         let dir = tempfile::tempdir().unwrap();
         let mut run = NoiseRun::start(dir.path(), 10.0, "simulator", "2026-12-15T10:00:00").unwrap();
@@ -529,6 +652,7 @@ mod tests {
         assert!((run.elapsed_s() - 3.99).abs() < 1e-6, "{}", run.elapsed_s());
         assert_eq!(run.gaps, 0);
         run.finish().unwrap();
+        run.wait_written().unwrap();
         assert!(unfinished_run(dir.path()).is_none());
         let rec = crate::io::text::read_recording(&csv, &Default::default()).unwrap();
         assert_eq!(rec.len(), 400);
@@ -550,6 +674,7 @@ mod tests {
             run.push(t, a, Some(g), Some(GyroUnits::Rad));
         }
         run.finish().unwrap();
+        run.wait_written().unwrap();
         let live = run.snapshot().analyse().unwrap();
         let rec = crate::io::text::read_recording(&run.path, &Default::default()).unwrap();
         let file = crate::calib::noise::analyse(&rec, None).unwrap();
@@ -580,7 +705,7 @@ mod tests {
             done: false,
         };
         let mut run =
-            NoiseRun::empty(full.to_path_buf(), info, Some(Writer::spawn(full.to_path_buf(), false).unwrap()));
+            NoiseRun::empty(full.to_path_buf(), info, Some(Writer::spawn(Target::Append(full.to_path_buf())).unwrap()));
         let mut said = None;
         for i in 0..1000 {
             run.push(i as f64 * 0.01, [0.0, 0.0, 9.8], None, None);
