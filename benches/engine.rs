@@ -196,6 +196,37 @@ fn benches(c: &mut Criterion) {
         b.iter(|| rayon::scope(|_| job.run(&cal.fit.params).map(|g| g.solve.cost)))
     });
 
+    // The gyroscope's own quaternion helpers against nalgebra's, integrating one turn of
+    // 10 000 steps (1 kHz, 10 s): why they stand beside nalgebra.
+    let rates: Vec<[f64; 3]> = (0..10_000)
+        .map(|i| {
+            let t = i as f64 * 1e-3;
+            [0.5 * t.sin(), 0.3 * t.cos(), 0.2]
+        })
+        .collect();
+    c.bench_function("gyro_helpers/own_qmul_exp_quat", |b| {
+        b.iter(|| {
+            let mut q = [1.0, 0.0, 0.0, 0.0];
+            for w in rates.windows(2) {
+                q = plumb::calib::gyro::qmul(
+                    q,
+                    plumb::calib::gyro::exp_quat(plumb::calib::gyro::magnus_step(w[0], w[1], 1e-3)),
+                );
+            }
+            black_box(q)
+        })
+    });
+    c.bench_function("gyro_helpers/nalgebra_unit_quaternion", |b| {
+        b.iter(|| {
+            let mut q = nalgebra::UnitQuaternion::identity();
+            for w in rates.windows(2) {
+                let phi = plumb::calib::gyro::magnus_step(w[0], w[1], 1e-3);
+                q *= nalgebra::UnitQuaternion::from_scaled_axis(nalgebra::Vector3::from(phi));
+            }
+            black_box(q)
+        })
+    });
+
     c.bench_function("xsens_end_to_end", |b| {
         b.iter(|| {
             let rec = read_recording(&xsens(), &ReadOptions { units: Some(Units::Raw), ..Default::default() }).ok()?;

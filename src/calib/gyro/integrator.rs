@@ -4,8 +4,13 @@
 use super::*;
 
 /// Hamilton product a ⊗ b of quaternions (w, x, y, z).
+///
+/// This file's quaternion and 3×3 helpers stand beside nalgebra because the integration of
+/// every turn at every Jacobian is the gyroscope fit's hot loop: on a turn of 10 000 steps,
+/// `qmul(q, exp_quat(φ))` against nalgebra's `q * UnitQuaternion::from_scaled_axis(φ)` is
+/// measured by `cargo bench --bench engine -- gyro_helpers` (figures in docs/figures.md).
 #[inline]
-pub(super) fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
+pub fn qmul(a: [f64; 4], b: [f64; 4]) -> [f64; 4] {
     [
         a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
         a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
