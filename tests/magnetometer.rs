@@ -15,17 +15,7 @@ fn data(rel: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data").join(rel)
 }
 
-fn px4_points() -> Vec<[f64; 3]> {
-    std::fs::read_to_string(data("px4_mag/mag.csv"))
-        .unwrap()
-        .lines()
-        .skip(1)
-        .map(|l| {
-            let v: Vec<f64> = l.split(',').map(|f| f.parse().unwrap()).collect();
-            [v[0], v[1], v[2]]
-        })
-        .collect()
-}
+use common::px4_mag_points as px4_points;
 
 fn arr(v: &serde_json::Value) -> [f64; 3] {
     [v[0].as_f64().unwrap(), v[1].as_f64().unwrap(), v[2].as_f64().unwrap()]

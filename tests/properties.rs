@@ -11,6 +11,8 @@ use plumb::calib::model::Params;
 use plumb::io::export_mag::{ardupilot, ardupilot_apply, parse_params, px4, px4_apply};
 use proptest::prelude::*;
 
+mod common;
+
 fn vec3(r: f64) -> impl Strategy<Value = [f64; 3]> {
     [-r..r, -r..r, -r..r]
 }
@@ -104,16 +106,7 @@ fn px4_section() -> plumb::io::result_mag::Magnetometer {
     static SECTION: OnceLock<plumb::io::result_mag::Magnetometer> = OnceLock::new();
     SECTION
         .get_or_init(|| {
-            let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/px4_mag/mag.csv");
-            let points: Vec<[f64; 3]> = std::fs::read_to_string(path)
-                .unwrap()
-                .lines()
-                .skip(1)
-                .map(|l| {
-                    let v: Vec<f64> = l.split(',').map(|f| f.parse().unwrap()).collect();
-                    [v[0], v[1], v[2]]
-                })
-                .collect();
+            let points = common::px4_mag_points();
             let options =
                 plumb::calib::mag::MagOptions { units: Some(plumb::calib::mag::MagUnits::Gauss), ..Default::default() };
             let c = plumb::calib::mag::calibrate(&points, &[], &options).unwrap();

@@ -27,28 +27,13 @@ fn a_simulated_session_calibrates_its_magnetometer_with_the_poses_and_a_refit_ag
     let m = app.result.as_ref().unwrap().magnetometer.clone().expect("the simulated IMU has a magnetometer");
     let truth = plumb::calib::simulate::random_mag_truth(app.settings.sim_seed).to_array();
     let (p, sg) = (m.params.to_array(), m.sigma.to_array());
-    // The hard iron to 4σ (and within 1 µT), the alignment estimated from the poses.
-    for i in 9..12 {
-        assert!(
-            (p[i] - truth[i]).abs() <= 4.0 * sg[i],
-            "{}: {} vs {} (σ {})",
-            MAG_PARAM_NAMES[i],
-            p[i],
-            truth[i],
-            sg[i]
-        );
-        assert!((p[i] - truth[i]).abs() < 1.0, "{}: {} vs {}", MAG_PARAM_NAMES[i], p[i], truth[i]);
-    }
+    // The alignment (estimated from the poses) and the hard iron to 4σ, the hard iron also
+    // within 1 µT.
     assert!(m.aligned);
-    for i in 6..9 {
-        assert!(
-            (p[i] - truth[i]).abs() <= 4.0 * sg[i],
-            "{}: {} vs {} (σ {})",
-            MAG_PARAM_NAMES[i],
-            p[i],
-            truth[i],
-            sg[i]
-        );
+    for i in 6..12 {
+        let (name, off) = (MAG_PARAM_NAMES[i], (p[i] - truth[i]).abs());
+        assert!(off <= 4.0 * sg[i], "{name}: {} vs {} (σ {})", p[i], truth[i], sg[i]);
+        assert!(i < 9 || off < 1.0, "{name}: {} vs {}", p[i], truth[i]);
     }
     assert_eq!(m.field.expected_ut, Some(48.0));
     assert_eq!(m.poses.len(), 30, "each pose's field is judged");

@@ -61,6 +61,14 @@ pub fn decode_mag(data: &[u8]) -> Option<MagMessage> {
 
 /// Encode a `sensor_msgs/msg/MagneticField` message in little-endian CDR (tests, tools).
 pub fn encode_mag(stamp_s: f64, frame_id: &str, field_t: [f64; 3]) -> Vec<u8> {
+    let mut values = field_t.to_vec();
+    values.extend([0.0; 9]);
+    encode_cdr(stamp_s, frame_id, &values)
+}
+
+/// A little-endian CDR message: its `header` (stamp, frame id) and then `values`, each f64
+/// aligned to 8 bytes of the body.
+fn encode_cdr(stamp_s: f64, frame_id: &str, values: &[f64]) -> Vec<u8> {
     let mut b = vec![0x00, 0x01, 0x00, 0x00];
     let sec = stamp_s.floor();
     b.extend((sec as i32).to_le_bytes());
@@ -68,7 +76,7 @@ pub fn encode_mag(stamp_s: f64, frame_id: &str, field_t: [f64; 3]) -> Vec<u8> {
     b.extend((frame_id.len() as u32 + 1).to_le_bytes());
     b.extend(frame_id.as_bytes());
     b.push(0);
-    for v in field_t.iter().chain(&[0.0; 9]) {
+    for v in values {
         while !(b.len() - 4).is_multiple_of(8) {
             b.push(0);
         }
@@ -77,17 +85,26 @@ pub fn encode_mag(stamp_s: f64, frame_id: &str, field_t: [f64; 3]) -> Vec<u8> {
     b
 }
 
-/// Decode a ROS 1 `sensor_msgs/MagneticField` (little-endian, packed).
-pub fn decode_mag_ros1(data: &[u8]) -> Option<MagMessage> {
+/// A ROS 1 message's `header` (`seq` u32, `stamp` u32 s + u32 ns, `frame_id` string), little
+/// endian and packed: the stamp (s) and the message's k-th f64 after the header, when the
+/// message has `n` of them.
+fn ros1_after_header(data: &[u8], n: usize) -> Option<(f64, impl Fn(usize) -> f64 + '_)> {
     let u32_at = |i: usize| Some(u32::from_le_bytes(data.get(i..i + 4)?.try_into().ok()?));
     let (sec, nsec, len) = (u32_at(4)?, u32_at(8)?, u32_at(12)? as usize);
     let start = 16usize.checked_add(len)?;
-    let f = |k: usize| {
+    data.get(start..start.checked_add(8 * n)?)?;
+    let f = move |k: usize| {
         let i = start + 8 * k;
-        Some(f64::from_le_bytes(data.get(i..i + 8)?.try_into().ok()?))
+        data.get(i..i + 8).and_then(|b| b.try_into().ok()).map_or(f64::NAN, f64::from_le_bytes)
     };
-    f(11)?;
-    Some(MagMessage { stamp_s: sec as f64 + nsec as f64 * 1e-9, magnetic_field: [f(0)?, f(1)?, f(2)?] })
+    Some((sec as f64 + nsec as f64 * 1e-9, f))
+}
+
+/// Decode a ROS 1 `sensor_msgs/MagneticField` (little-endian, packed).
+pub fn decode_mag_ros1(data: &[u8]) -> Option<MagMessage> {
+    // The field 3, its covariance 9.
+    let (stamp_s, f) = ros1_after_header(data, 12)?;
+    Some(MagMessage { stamp_s, magnetic_field: [f(0), f(1), f(2)] })
 }
 
 /// Encode a ROS 1 `sensor_msgs/MagneticField` message (tests, tools).
@@ -185,31 +202,14 @@ pub fn decode_imu(data: &[u8]) -> Option<ImuMessage> {
 /// Encode a `sensor_msgs/msg/Imu` message in little-endian CDR (for tests and tools that
 /// write bags).
 pub fn encode_imu(stamp_s: f64, frame_id: &str, gyro: [f64; 3], acc: [f64; 3]) -> Vec<u8> {
-    let mut b = vec![0x00, 0x01, 0x00, 0x00];
-    let pad = |b: &mut Vec<u8>, n: usize| {
-        while !(b.len() - 4).is_multiple_of(n) {
-            b.push(0);
-        }
-    };
-    let sec = stamp_s.floor();
-    b.extend((sec as i32).to_le_bytes());
-    b.extend((((stamp_s - sec) * 1e9).round() as u32).to_le_bytes());
-    b.extend((frame_id.len() as u32 + 1).to_le_bytes());
-    b.extend(frame_id.as_bytes());
-    b.push(0);
-    let put = |b: &mut Vec<u8>, vals: &[f64]| {
-        for v in vals {
-            pad(b, 8);
-            b.extend(v.to_le_bytes());
-        }
-    };
-    put(&mut b, &[0.0, 0.0, 0.0, 1.0]);
-    put(&mut b, &[0.0; 9]);
-    put(&mut b, &gyro);
-    put(&mut b, &[0.0; 9]);
-    put(&mut b, &acc);
-    put(&mut b, &[0.0; 9]);
-    b
+    // orientation, its covariance, angular velocity, covariance, acceleration, covariance.
+    let mut values = vec![0.0, 0.0, 0.0, 1.0];
+    values.extend([0.0; 9]);
+    values.extend(gyro);
+    values.extend([0.0; 9]);
+    values.extend(acc);
+    values.extend([0.0; 9]);
+    encode_cdr(stamp_s, frame_id, &values)
 }
 
 /// Read the IMU topic of an MCAP bag: `topic`, or the only IMU topic there is.
@@ -476,20 +476,9 @@ fn bag_reading(name: &str, kind: &str, topic: &str, rec: &Recording) -> crate::c
 /// Decode a ROS 1 `sensor_msgs/Imu` (little-endian, packed): `header` (`seq` u32,
 /// `stamp` u32 s + u32 ns, `frame_id` string), then the same f64 fields as ROS 2.
 pub fn decode_imu_ros1(data: &[u8]) -> Option<ImuMessage> {
-    let u32_at = |i: usize| Some(u32::from_le_bytes(data.get(i..i + 4)?.try_into().ok()?));
-    let (sec, nsec, len) = (u32_at(4)?, u32_at(8)?, u32_at(12)? as usize);
-    let start = 16usize.checked_add(len)?;
-    let f = |k: usize| {
-        let i = start + 8 * k;
-        Some(f64::from_le_bytes(data.get(i..i + 8)?.try_into().ok()?))
-    };
     // orientation 4, its covariance 9, angular velocity 3, covariance 9, acceleration 3, covariance 9.
-    f(36)?;
-    Some(ImuMessage {
-        stamp_s: sec as f64 + nsec as f64 * 1e-9,
-        angular_velocity: [f(13)?, f(14)?, f(15)?],
-        linear_acceleration: [f(25)?, f(26)?, f(27)?],
-    })
+    let (stamp_s, f) = ros1_after_header(data, 37)?;
+    Some(ImuMessage { stamp_s, angular_velocity: [f(13), f(14), f(15)], linear_acceleration: [f(25), f(26), f(27)] })
 }
 
 /// Encode a ROS 1 `sensor_msgs/Imu` message (for tests and tools that write bags).

@@ -268,3 +268,17 @@ pub fn calibrate_series(dir: &Path, home: &Path, device: &str, serial: &str, dat
         ]);
     }
 }
+
+/// PX4's magnetometer test recording (`../shared/data/px4_mag/mag.csv`, Gauss) as points.
+pub fn px4_mag_points() -> Vec<[f64; 3]> {
+    let path = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/px4_mag/mag.csv");
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|f| f.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect()
+}

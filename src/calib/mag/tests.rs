@@ -118,6 +118,20 @@ fn readings(truth: &MagParams, n: Vector3<f64>, att: &[Rotation3<f64>], sigma: f
         .collect()
 }
 
+/// The still poses as the alignment sees them: the up direction of each attitude (world z in
+/// the body) with its raw field, a second each.
+fn statics_of(poses: &[Rotation3<f64>], raw: &[[f64; 3]]) -> Vec<StaticPair> {
+    poses
+        .iter()
+        .zip(raw)
+        .enumerate()
+        .map(|(i, (a, raw))| {
+            let up = a * Vector3::z();
+            StaticPair { up: [up.x, up.y, up.z], raw: *raw, t_start: i as f64, t_end: i as f64 + 1.0 }
+        })
+        .collect()
+}
+
 fn random_rotation(rng: &mut StdRng) -> Rotation3<f64> {
     // Uniform over the rotations (Haar measure): a unit quaternion of four normal components.
     let q: [f64; 4] = std::array::from_fn(|_| StandardNormal.sample(rng));
@@ -141,15 +155,7 @@ fn the_truth_of_s_b_and_r_is_within_3_sigma_for_90_percent_of_seeds() {
         let pts = readings(&truth, n, &att, 0.15, &mut rng);
         let poses: Vec<Rotation3<f64>> = (0..30).map(|_| random_rotation(&mut rng)).collect();
         let pose_raw = readings(&truth, n, &poses, 0.02, &mut rng);
-        let statics: Vec<StaticPair> = poses
-            .iter()
-            .zip(&pose_raw)
-            .enumerate()
-            .map(|(i, (a, raw))| {
-                let up = a * Vector3::z();
-                StaticPair { up: [up.x, up.y, up.z], raw: *raw, t_start: i as f64, t_end: i as f64 + 1.0 }
-            })
-            .collect();
+        let statics = statics_of(&poses, &pose_raw);
         let mut all = pts.clone();
         all.extend(&pose_raw);
         let cal = calibrate(&all, &statics, &MagOptions { units: Some(MagUnits::Ut), ..Default::default() })
@@ -296,15 +302,7 @@ fn a_disturbed_pose_is_named_and_a_scale_off_the_expected_is_said_once() {
     pose_raw[4] = readings(&truth, n * 1.1, &poses[4..5], 0.0, &mut rng)[0];
     let turned = Rotation3::from_axis_angle(&Vector3::y_axis(), 6f64.to_radians()) * n;
     pose_raw[11] = readings(&truth, turned, &poses[11..12], 0.0, &mut rng)[0];
-    let statics: Vec<StaticPair> = poses
-        .iter()
-        .zip(&pose_raw)
-        .enumerate()
-        .map(|(i, (a, raw))| {
-            let up = a * Vector3::z();
-            StaticPair { up: [up.x, up.y, up.z], raw: *raw, t_start: i as f64, t_end: i as f64 + 1.0 }
-        })
-        .collect();
+    let statics = statics_of(&poses, &pose_raw);
     let radius_ut = |expected: f64| {
         let o = MagOptions {
             units: Some(MagUnits::Ut),
