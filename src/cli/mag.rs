@@ -153,15 +153,8 @@ pub fn mag_table(s: &mut String, m: &Magnetometer) {
     );
     let _ = writeln!(s, "{:<6} {:>14} {:>12}  unit", "param", "value", "1σ");
     let p = m.params.to_array();
-    let sg = m.sigma.to_array();
     for i in 0..MAG_PARAM_NAMES.len() {
-        let sigma = if sg[i].is_finite() {
-            format!("{:.6}", sg[i])
-        } else if i < 6 && !m.soft_iron {
-            "not claimed".into()
-        } else {
-            "not estimated".into()
-        };
+        let sigma = m.sigma_text(i, |s| format!("{s:.6}"));
         let _ = writeln!(s, "{:<6} {:>14.6} {:>12}  {}", MAG_PARAM_NAMES[i], p[i], sigma, m.input_units.param_unit(i));
     }
     let r_deg = m.params.alignment_deg();

@@ -390,15 +390,9 @@ fn mag_section(s: &mut String, m: &super::result_mag::Magnetometer) {
         after = m.rms_percent,
         rms = m.rms,
     );
-    let (p, sg) = (m.params.to_array(), m.sigma.to_array());
+    let p = m.params.to_array();
     for i in 0..MAG_PARAM_NAMES.len() {
-        let sigma = if sg[i].is_finite() {
-            format!("{:.3e}", sg[i])
-        } else if i < 6 && !m.soft_iron {
-            "not claimed".into()
-        } else {
-            "not estimated".into()
-        };
+        let sigma = m.sigma_text(i, |s| format!("{s:.3e}"));
         let _ = writeln!(
             s,
             r#"<tr><td class="mono">{}</td><td class="mono">{:.9}</td><td class="mono">{sigma}</td><td>{}</td></tr>"#,

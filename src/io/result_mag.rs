@@ -53,6 +53,19 @@ pub struct Magnetometer {
 }
 
 impl Magnetometer {
+    /// Parameter `i`'s 1σ as `shown` writes a number, or why there is none: S's when soft
+    /// iron is not claimed ("not claimed"), any other not estimated ("not estimated").
+    pub fn sigma_text(&self, i: usize, shown: impl Fn(f64) -> String) -> String {
+        let s = self.sigma.to_array()[i];
+        if s.is_finite() {
+            shown(s)
+        } else if i < 6 && !self.soft_iron {
+            "not claimed".into()
+        } else {
+            "not estimated".into()
+        }
+    }
+
     /// The section of a calibration.
     pub fn from_calibration(c: &MagCalibration) -> Self {
         let m = c.matrix();

@@ -142,7 +142,6 @@ pub fn results_section(ui: &mut Ui, app: &mut PlumbApp, m: &Magnetometer) {
         let ui = &mut cols[0];
         ui.label(RichText::new(format!("Parameters ({} samples, {} fitted)", m.samples, m.samples_fitted)).strong());
         let p = m.params.to_array();
-        let s = m.sigma.to_array();
         egui::Grid::new("mag_params").num_columns(4).striped(true).spacing([18.0, 3.0]).show(ui, |ui| {
             for h in ["", "value", "± 1σ", "unit"] {
                 ui.label(RichText::new(h).color(theme::GREY));
@@ -151,14 +150,7 @@ pub fn results_section(ui: &mut Ui, app: &mut PlumbApp, m: &Magnetometer) {
             for i in 0..MAG_PARAM_NAMES.len() {
                 ui.label(RichText::new(MAG_PARAM_NAMES[i]).monospace());
                 ui.label(RichText::new(format!("{:.6}", p[i])).monospace());
-                let sigma = if s[i].is_finite() {
-                    format!("{:.2e}", s[i])
-                } else if i < 6 && !m.soft_iron {
-                    "not claimed".into()
-                } else {
-                    "not estimated".into()
-                };
-                ui.label(RichText::new(sigma).monospace());
+                ui.label(RichText::new(m.sigma_text(i, |s| format!("{s:.2e}"))).monospace());
                 ui.label(m.input_units.param_unit(i));
                 ui.end_row();
             }
