@@ -515,6 +515,25 @@ mod tests {
     }
 
     #[test]
+    fn nine_or_ten_numbers_bring_the_magnetometer_with_the_remap() {
+        // Nine numbers: acceleration, gyroscope, magnetometer (a 9-axis board with no time).
+        let (s, st) = parse(LineConfig::default(), &[b"1 2 3 0.1 0.2 0.3 20 -5 40\n"]);
+        assert_eq!((s.len(), st.bad), (1, 0));
+        assert_eq!((s[0].device_time_s, s[0].acc_mps2), (None, [1.0, 2.0, 3.0]));
+        assert_eq!((s[0].gyro, s[0].mag), (Some([0.1, 0.2, 0.3]), Some([20.0, -5.0, 40.0])));
+        // Ten: the time first (in s, as stated). The axis remap turns the magnetometer as the
+        // other triads.
+        let remap = LineConfig { remap: [(1, 1.0), (0, -1.0), (2, 1.0)], time_scale: Some(1.0), ..Default::default() };
+        let (s, _) = parse(remap, &[b"0.5,1,2,3,0.1,0.2,0.3,20,-5,40\n"]);
+        assert_eq!(s[0].device_time_s, Some(0.5));
+        assert_eq!(s[0].acc_mps2, [2.0, -1.0, 3.0]);
+        assert_eq!(s[0].mag, Some([-5.0, -20.0, 40.0]));
+        // Seven and eight stay without one.
+        let (s, _) = parse(LineConfig::default(), &[b"0.01 1 2 3 0.1 0.2 0.3 25\n"]);
+        assert_eq!(s[0].mag, None);
+    }
+
+    #[test]
     fn gyroscope_columns_come_with_the_acceleration_and_its_remap() {
         // Seven numbers without a header: t, acceleration, gyroscope.
         let (s, _) = parse(LineConfig::default(), &[b"0.01 1 2 3 0.1 0.2 0.3\n"]);

@@ -616,6 +616,22 @@ mod tests {
     }
 
     #[test]
+    fn magnetic_field_round_trips_and_reaches_the_sample() {
+        // MagneticField (0xC020, Float32, the device's arbitrary units) beside the acceleration.
+        let m = Mtdata2 { acc: Some([0.1, 0.2, 9.8]), mag: Some([0.5, -0.25, 0.75]), ..Default::default() };
+        let p = m.payload();
+        assert!(p.windows(3).any(|w| w == [0xC0, 0x20, 12]), "{p:02X?}");
+        let back = Mtdata2::parse(&p).unwrap();
+        assert_eq!(back.mag, Some([0.5, -0.25, 0.75]));
+        let mut session = crate::source::xsens::XsensSession::new(Default::default());
+        let sample = session.sample(&back).expect("a sample");
+        assert_eq!(sample.mag, Some([0.5, -0.25, 0.75]));
+        // The output Plumb sets asks for it, at the rate of the rest.
+        let wanted = crate::source::xsens::XsensOptions::default().wanted().unwrap();
+        assert!(wanted.contains(&(did::MAGNETIC_FIELD, 100)), "{wanted:?}");
+    }
+
+    #[test]
     fn fp1632_follows_the_documented_layout() {
         let it = Item { id: 0x0812, data: &[0x60, 0, 0, 0, 0, 0x18] };
         assert_eq!(it.floats(), vec![24.375]);
