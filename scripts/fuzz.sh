@@ -13,5 +13,8 @@ cargo fuzz build -O
 for t in "${targets[@]}"; do
     mkdir -p "corpus/$t"
     echo "fuzz: $t for ${seconds} s"
-    cargo fuzz run -O "$t" "corpus/$t" -- -max_total_time="$seconds" -rss_limit_mb=2048 -timeout=10 2>&1 | tail -n 3
+    # -malloc_limit_mb above the RSS limit: the mcap crate reserves the length a string
+    # declares before reading it (4 GB for a 30-byte file, fuzz/findings/) without touching the
+    # pages; the release binary reads that file in 7 MB and refuses it. RSS stays capped.
+    cargo fuzz run -O "$t" "corpus/$t" -- -max_total_time="$seconds" -rss_limit_mb=2048 -malloc_limit_mb=16384 -timeout=10 2>&1 | tail -n 3
 done

@@ -9,6 +9,11 @@ use plumb::io::text::{ReadOptions, read_recording};
 mod common;
 
 fuzz_target!(|data: &[u8]| {
+    // The reader catches a panic inside the mcap crate and says the bag is damaged; the
+    // fuzzer's own hook would abort at the panic itself, so it is quieted here. A panic that
+    // is not caught still unwinds out of this closure and fails the run.
+    static QUIET: std::sync::Once = std::sync::Once::new();
+    QUIET.call_once(|| std::panic::set_hook(Box::new(|_| {})));
     let Some((&first, rest)) = data.split_first() else { return };
     let mut bytes = match first % 3 {
         0 => b"\x89MCAP0\r\n".to_vec(),

@@ -218,11 +218,24 @@ pub fn read_mcap(path: &Path, topics: BagTopics) -> Result<Recording, ReadError>
 }
 
 /// Every message of an MCAP bag counted by topic, the IMU and magnetometer topics decoded.
+///
+/// The `mcap` crate (0.26) panics on some malformed records (a record length near 2⁶⁴
+/// overflows its bounds check; found by `fuzz/fuzz_targets/bags.rs`): a panic inside it is
+/// caught and said as a damaged bag, so that a bad file never takes the program down.
 fn scan_mcap(path: &Path) -> Result<ImuTopics, ReadError> {
     let name = path.display().to_string();
-    let file_err = |message: String| ReadError::File { path: name.clone(), message };
     let bytes = std::fs::read(path).map_err(|cause| ReadError::Io { path: name.clone(), cause })?;
-    let stream = mcap::MessageStream::new(&bytes).map_err(|e| file_err(format!("not a readable MCAP bag: {e}")))?;
+    std::panic::catch_unwind(|| scan_mcap_bytes(&name, &bytes)).unwrap_or_else(|_| {
+        Err(ReadError::File {
+            path: name.clone(),
+            message: "the bag is damaged: a record's length runs past the file (the MCAP reader gave up on it)".into(),
+        })
+    })
+}
+
+fn scan_mcap_bytes(name: &str, bytes: &[u8]) -> Result<ImuTopics, ReadError> {
+    let file_err = |message: String| ReadError::File { path: name.to_string(), message };
+    let stream = mcap::MessageStream::new(bytes).map_err(|e| file_err(format!("not a readable MCAP bag: {e}")))?;
     let mut found = ImuTopics::default();
     for m in stream {
         let m = m.map_err(|e| file_err(format!("the bag is truncated or damaged: {e}")))?;
@@ -705,6 +718,28 @@ pub fn write_ros1_bag(path: &Path, topics: &[BagTopic]) -> std::io::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The fuzzer's first finding (`fuzz/corpus/bags/` keeps it): MCAP's magic and one record
+    /// whose opcode and length are all ones. The mcap crate panicked on it.
+    #[test]
+    fn a_record_longer_than_anything_is_a_damaged_bag_not_a_panic() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("damaged.mcap");
+        let mut bytes = b"\x89MCAP0\r\n".to_vec();
+        bytes.extend([0xFF; 10]);
+        std::fs::write(&path, &bytes).unwrap();
+        let e = crate::io::text::read_recording(&path, &Default::default()).unwrap_err().to_string();
+        assert!(e.contains("damaged.mcap") && e.contains("the bag is damaged"), "{e}");
+        assert!(list_topics(&path).is_err());
+        // The second: a channel record whose topic string declares 4 GB, in a 30-byte file.
+        // The mcap crate reserves that much (untouched) and then refuses the record.
+        let mut bytes = b"\x89MCAP0\r\n".to_vec();
+        bytes.extend([0x04, 0x09, 0, 0, 0, 0, 0, 0, 0, 0, 0x2f, 0x2f, 0x2f, 0x85, 0xff, 0x29, 0xef, 0x3a]);
+        bytes.extend([0, 0, 0, 0, 0, 0, 0, 0x09]);
+        std::fs::write(&path, &bytes).unwrap();
+        let e = crate::io::text::read_recording(&path, &Default::default()).unwrap_err().to_string();
+        assert!(e.contains("damaged"), "{e}");
+    }
 
     #[test]
     fn cdr_round_trip_with_padding() {

@@ -213,12 +213,13 @@ pub(super) fn read_with_sink<R: Read + Send>(
             }
             line_no += 1;
             match header.line(line_no, line)? {
-                HeaderStep::More => pos = end + 1,
+                HeaderStep::More => pos = (end + 1).min(region_end),
                 HeaderStep::Layout { layout, delim, data: is_data } => {
                     if is_data {
                         line_no -= 1;
                     } else {
-                        pos = end + 1;
+                        // A last line with no newline ends at the end of the region.
+                        pos = (end + 1).min(region_end);
                     }
                     if stream.is_some() && header.stf {
                         return Err(ReadError::NotStreamed {

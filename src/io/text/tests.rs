@@ -415,3 +415,17 @@ fn gzip_is_read_through() {
     assert_eq!(r.acc, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
     assert!(r.notices[0].contains("gzip"), "{:?}", r.notices);
 }
+
+/// The fuzzer's finding (`fuzz/findings/`): a file whose last line is its header, with no
+/// newline after it, ran the reader one byte past its buffer. It is a file with no data.
+#[test]
+fn a_last_header_line_without_its_newline_is_no_data_not_a_panic() {
+    for text in ["t,ax,ay,az", "# comment\nt,ax,ay,az", "t,ax,ay,az\r"] {
+        let e = read_recording_from(text.as_bytes(), "h.csv", &ReadOptions::default()).unwrap_err().to_string();
+        assert!(e.contains("a header but no data rows"), "{text:?}: {e}");
+        same_on_both_paths(text, &ReadOptions::default(), text);
+    }
+    let found = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/fuzz/findings/text-header-at-eof-past-the-buffer"))
+        .expect("the finding");
+    assert!(read_recording_from(&*found, "found.csv", &ReadOptions::default()).is_err());
+}
