@@ -389,9 +389,15 @@ pub fn read_imutk_gyro(text: &str, name: &str) -> Result<GyroParams, String> {
         .try_inverse()
         .ok_or_else(|| format!("{name}: the misalignment and scale matrices are singular"))?;
     let k = [kt[(0, 0)], kt[(1, 1)], kt[(2, 2)]];
+    if k.iter().any(|v| !(v.is_finite() && *v != 0.0)) {
+        return Err(format!(
+            "{name}: (T K)⁻¹ has a zero on its diagonal ({:?}): these matrices give no gyroscope scale",
+            k
+        ));
+    }
     let t = Matrix3::from_fn(|r, c| kt[(r, c)] / k[r]);
     // T = [[1, −a_yz, a_zy], [a_xz, 1, −a_zx], [−a_xy, a_yx, 1]].
-    Ok(GyroParams::from_array([
+    let p = GyroParams::from_array([
         k[0],
         k[1],
         k[2],
@@ -404,7 +410,21 @@ pub fn read_imutk_gyro(text: &str, name: &str) -> Result<GyroParams, String> {
         rows[6].1[0],
         rows[7].1[0],
         rows[8].1[0],
-    ]))
+    ]);
+    finite(name, &p.to_array())?;
+    Ok(p)
+}
+
+/// Parameters read from a file are refused when one is not finite (a matrix too near singular).
+fn finite(name: &str, values: &[f64]) -> Result<(), String> {
+    match values.iter().position(|v| !v.is_finite()) {
+        Some(i) => Err(format!(
+            "{name}: the matrices give a parameter that is not finite (number {} of {}): they are too near singular",
+            i + 1,
+            values.len()
+        )),
+        None => Ok(()),
+    }
 }
 
 /// The nine rows of a `.calib` file (3 + 3 + 3 × 1 numbers), with their line numbers.
@@ -466,7 +486,7 @@ pub fn read_imutk(text: &str, name: &str) -> Result<Params, String> {
     }
     // T_tk = T⁻¹ = [[1, a_yz, a_yz·a_zx − a_zy], [0, 1, a_zx], [0, 0, 1]].
     let (t01, t02, t12) = (t_tk[(0, 1)], t_tk[(0, 2)], t_tk[(1, 2)]);
-    Ok(Params::from_array([
+    let p = Params::from_array([
         1.0 / k_tk[(0, 0)],
         1.0 / k_tk[(1, 1)],
         1.0 / k_tk[(2, 2)],
@@ -476,7 +496,9 @@ pub fn read_imutk(text: &str, name: &str) -> Result<Params, String> {
         rows[6].1[0],
         rows[7].1[0],
         rows[8].1[0],
-    ]))
+    ]);
+    finite(name, &p.to_array())?;
+    Ok(p)
 }
 
 fn c_header(r: &ResultFile) -> Result<String, ExportError> {
@@ -561,6 +583,23 @@ fn c_header(r: &ResultFile) -> Result<String, ExportError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The fuzzer's finding (`fuzz/findings/`): a gyroscope `.calib` whose matrices give a
+    /// zero scale was read as infinite misalignments. It is refused, with the file's name.
+    #[test]
+    fn a_calib_file_too_near_singular_is_refused_not_read_as_infinity() {
+        let found = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/fuzz/findings/imutk-gyro-singular-scale-gives-infinity"
+        ))
+        .expect("the finding");
+        let e = read_imutk_gyro(&found, "found.calib").unwrap_err();
+        assert!(e.starts_with("found.calib: ") && e.contains("zero on its diagonal"), "{e}");
+        // An accelerometer's scale so small that its inverse overflows.
+        let tiny = "1 0 0\n0 1 0\n0 0 1\n\n1e-320 0 0\n0 1 0\n0 0 1\n\n0\n0\n0\n";
+        let e = read_imutk(tiny, "tiny.calib").unwrap_err();
+        assert!(e.contains("not finite"), "{e}");
+    }
 
     #[test]
     fn imutk_round_trip_is_exact_to_1e_12() {
