@@ -10,7 +10,7 @@ mod common;
 use common::*;
 use egui_kittest::kittest::Queryable;
 use plumb::calib::mag::MAG_PARAM_NAMES;
-use plumb::ui::app::{Action, FitState, Step};
+use plumb::ui::app::{FitState, Step};
 
 #[test]
 fn a_simulated_session_calibrates_its_magnetometer_with_the_poses_and_a_refit_agrees() {
@@ -90,5 +90,4 @@ fn the_magnetometer_screen_refits_as_the_hand_turns_until_every_gate_passes() {
     h.get_by_label("Close").click();
     h.run_steps(2);
     assert!(h.state().mag_screen.is_none());
-    let _ = Action::CloseMag;
 }

@@ -210,13 +210,11 @@ impl MagUnits {
         }
     }
 
-    /// The unit a field radius reads as the Earth's field (20–70 µT, with a margin of 1.5
-    /// below for a local anomaly or a lab's steel and 1.2 above), `None` when no unit does. The
-    /// upper margin stops at 84 µT so that a sensor normalised to about 1 (an MTi's arbitrary
-    /// units) is not read as 100 µT in gauss.
+    /// The unit a field radius reads as the Earth's field ([`earth_range_ut`]), `None` when
+    /// no unit does.
     pub fn guess(radius: f64) -> Option<MagUnits> {
-        let (lo, hi) = (EARTH_MIN_UT / 1.5, EARTH_MAX_UT * 1.2);
-        MagUnits::ALL[..5].iter().copied().find(|u| u.to_ut().is_some_and(|k| (lo..=hi).contains(&(radius * k))))
+        let range = earth_range_ut();
+        MagUnits::ALL[..5].iter().copied().find(|u| u.to_ut().is_some_and(|k| range.contains(&(radius * k))))
     }
 
     /// Unit of parameter `i` (order of [`MAG_PARAM_NAMES`]).
@@ -233,6 +231,14 @@ impl MagUnits {
 pub const EARTH_MIN_UT: f64 = 20.0;
 /// The strongest, µT (about 67 µT near the south magnetic pole).
 pub const EARTH_MAX_UT: f64 = 70.0;
+
+/// The radius, µT, that can be the Earth's field where nothing is expected: 20–70 µT with a
+/// margin of 1.5 below (a local anomaly, a lab's steel) and 1.2 above, so that a sensor
+/// normalised to about 1 (an MTi's arbitrary units) is not 100 µT in gauss. The units guess
+/// and the radius check without an expected field both use it.
+pub fn earth_range_ut() -> std::ops::RangeInclusive<f64> {
+    EARTH_MIN_UT / 1.5..=EARTH_MAX_UT * 1.2
+}
 
 /// Where the expected field came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -584,11 +590,11 @@ pub fn acceptance(cal: &MagCalibration) -> Vec<Check> {
         }),
         (None, Some(r)) => checks.push(Check {
             name: "radius".into(),
-            passed: (EARTH_MIN_UT / 1.5..=EARTH_MAX_UT * 1.5).contains(&r),
+            passed: earth_range_ut().contains(&r),
             detail: format!(
                 "{r:.2} µT, within the Earth's field range [{:.1}, {:.1}] µT (no expected field given)",
-                EARTH_MIN_UT / 1.5,
-                EARTH_MAX_UT * 1.5
+                earth_range_ut().start(),
+                earth_range_ut().end()
             ),
         }),
         _ => {}

@@ -285,6 +285,9 @@ fn units_are_guessed_from_the_radius() {
     // A sensor normalised to about 1 (an MTi's arbitrary units) is no 100 µT field in gauss.
     assert_eq!(MagUnits::guess(0.98), None);
     assert_eq!(MagUnits::guess(1.02), None);
+    // One range for the guess and for the radius check without an expected field.
+    assert!(earth_range_ut().contains(&83.9) && !earth_range_ut().contains(&84.1));
+    assert!(earth_range_ut().contains(&13.4) && !earth_range_ut().contains(&13.3));
 }
 
 #[test]

@@ -80,7 +80,9 @@ impl PlumbApp {
         // with its own turn about the vertical), a short pause at each.
         let holding = self.sim.as_ref().is_some_and(|s| s.is_holding());
         let goal = if self.mag_screen.is_some() {
-            let dirs = crate::calib::simulate::visiting_order(&icosidodecahedron());
+            // The tour, worked out once: 30 directions in nearest-neighbour order.
+            static TOUR: std::sync::OnceLock<Vec<[f64; 3]>> = std::sync::OnceLock::new();
+            let dirs = TOUR.get_or_init(|| crate::calib::simulate::visiting_order(&icosidodecahedron()));
             if holding && self.hand_goal == Some(dirs[self.mag_hand % dirs.len()]) && now >= self.hand_ready_at {
                 self.mag_hand += 1;
             }
